@@ -1,0 +1,21 @@
+"""adsref: the classic ADS (ambient + diffuse + specular) lighting model as a vectorized software rasterizer.
+
+>>> import adsref
+>>> scene = adsref.load_scene("configs/showcase.toml")
+>>> result = adsref.render(scene)
+>>> result.rgb.shape, result.mask.dtype, sorted(result.layers)
+
+Importing adsref never imports Mitsuba.
+"""
+
+from .errors import SceneError
+from .renderer import RenderResult, render
+from .scene import (AreaLight, Camera, DirectionalLight, Material, MeshData, PointLight, RenderSettings, Scene,
+                    SceneObject, SpotLight)
+from .scenefile import load_scene, scene_from_dict
+
+__all__ = [
+    "AreaLight", "Camera", "DirectionalLight", "Material", "MeshData", "PointLight", "RenderResult",
+    "RenderSettings", "Scene", "SceneError", "SceneObject", "SpotLight", "load_scene", "render", "scene_from_dict",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,138 @@
+"""Cameras: look-at view matrix, OpenGL-style projection, the pixel-centre convention.
+
+Conventions (SPEC section 3): right-handed world; the camera looks down its
+-z axis with +y up and +x right.  Image ``(H, W)``, row 0 at the top.  Pixel
+``(i, j)`` is sampled at its centre::
+
+    x_ndc = 2 (j + 0.5) / W - 1        (right)
+    y_ndc = 1 - 2 (i + 0.5) / H        (up)
+
+and the aspect ``W / H`` applies to x.  ``fov`` is the vertical field of view.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scene import Camera
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """A camera resolved for an image size: matrices and the view basis (float64)."""
+
+    eye: np.ndarray      # (3,) camera position
+    right: np.ndarray    # (3,) world +x of the image
+    up: np.ndarray       # (3,) world +y of the image
+    forward: np.ndarray  # (3,) viewing direction (camera -z)
+    view: np.ndarray     # (4,4) world -> eye
+    proj: np.ndarray     # (4,4) eye -> clip
+    width: int
+    height: int
+    near: float
+    far: float
+    perspective: bool
+    half_h: float        # tan(fov/2) (perspective) or world half-height (orthographic)
+
+    @property
+    def aspect(self) -> float:
+        return self.width / self.height
+
+    @property
+    def view_proj(self) -> np.ndarray:
+        return self.proj @ self.view
+
+
+def look_at(position, target, up) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Right-handed look-at (gluLookAt): ``f = normalize(target - eye)``, ``s = normalize(f x up)``, ``u = s x f``."""
+    eye = np.asarray(position, dtype=np.float64)
+    f = np.asarray(target, dtype=np.float64) - eye
+    f /= np.linalg.norm(f)
+    s = np.cross(f, np.asarray(up, dtype=np.float64))
+    s /= np.linalg.norm(s)
+    u = np.cross(s, f)
+    view = np.eye(4)
+    view[0, :3], view[1, :3], view[2, :3] = s, u, -f
+    view[:3, 3] = -view[:3, :3] @ eye
+    return view, s, u, f
+
+
+def clip_range(cam: Camera, eye: np.ndarray, forward: np.ndarray, bounds: tuple[np.ndarray, float] | None):
+    """``(near, far)``: the camera's values, or fitted to the scene's bounding sphere ``(centre, radius)``.
+
+    Depth is resolved on ``w`` (float32 keeps a uniform relative precision of
+    6e-8 at every distance), so a tiny near plane costs no depth precision: the
+    fitted ``near`` is ``far * 1e-7`` for perspective and 0 (the camera plane)
+    for orthographic, the fitted ``far`` just encloses the scene.
+    """
+    if bounds is None:
+        centre, radius = eye + forward, 1.0
+    else:
+        centre, radius = bounds
+    far_fit = max(float(np.dot(centre - eye, forward)) + radius, 1e-30) * 1.0001 + 1e-30
+    far = cam.far if cam.far is not None else far_fit
+    if cam.near is not None:
+        near = cam.near
+    else:
+        near = far * 1e-7 if cam.type == "perspective" else 0.0
+    if cam.far is None and far <= near:
+        far = near * 2.0
+    return near, far
+
+
+def camera_frame(cam: Camera, width: int, height: int, bounds=None) -> CameraFrame:
+    """Resolve a :class:`Camera` for an image of ``width`` x ``height`` pixels."""
+    view, s, u, f = look_at(cam.position, cam.target, cam.up)
+    near, far = clip_range(cam, view_eye(cam), f, bounds)
+    aspect = width / height
+    proj = np.zeros((4, 4))
+    if cam.type == "perspective":
+        t = math.tan(math.radians(cam.fov) / 2.0)
+        # OpenGL glFrustum/gluPerspective: w_clip = -z_eye
+        proj[0, 0] = 1.0 / (t * aspect)
+        proj[1, 1] = 1.0 / t
+        proj[2, 2] = (far + near) / (near - far)
+        proj[2, 3] = 2.0 * far * near / (near - far)
+        proj[3, 2] = -1.0
+        half = t
+    else:
+        half = cam.height / 2.0
+        # OpenGL glOrtho: w_clip = 1
+        proj[0, 0] = 1.0 / (half * aspect)
+        proj[1, 1] = 1.0 / half
+        proj[2, 2] = -2.0 / (far - near)
+        proj[2, 3] = -(far + near) / (far - near)
+        proj[3, 3] = 1.0
+    return CameraFrame(eye=view_eye(cam), right=s, up=u, forward=f, view=view, proj=proj, width=width,
+                       height=height, near=near, far=far, perspective=cam.type == "perspective", half_h=half)
+
+
+def view_eye(cam: Camera) -> np.ndarray:
+    return np.asarray(cam.position, dtype=np.float64)
+
+
+def pixel_ndc(i, j, width: int, height: int):
+    """NDC of pixel centres (SPEC section 3): ``x = 2 (j + 0.5)/W - 1``, ``y = 1 - 2 (i + 0.5)/H``."""
+    return 2.0 * (np.asarray(j) + 0.5) / width - 1.0, 1.0 - 2.0 * (np.asarray(i) + 0.5) / height
+
+
+def primary_rays(frame: CameraFrame, i: np.ndarray, j: np.ndarray):
+    """Ray origins and (unnormalized) directions through pixel centres.
+
+    Perspective: origin the eye, direction ``x t a right + y t up + forward``
+    (so the view depth along ``forward`` is the ray parameter).  Orthographic:
+    origin on the camera plane, direction ``forward``.  Both (3, N) float64.
+    """
+    x, y = pixel_ndc(i, j, frame.width, frame.height)
+    sx = x * frame.half_h * frame.aspect
+    sy = y * frame.half_h
+    if frame.perspective:
+        d = frame.right[:, None] * sx + frame.up[:, None] * sy + frame.forward[:, None]
+        o = np.broadcast_to(frame.eye[:, None], d.shape)
+    else:
+        o = frame.eye[:, None] + frame.right[:, None] * sx + frame.up[:, None] * sy
+        d = np.broadcast_to(frame.forward[:, None], o.shape)
+    return o, d

@@ -1,0 +1,139 @@
+"""World-space scene geometry: all objects merged into one triangle list.
+
+Shared by the rasterizer and (later) the Mitsuba bridge, so both see the same
+triangles, vertex normals, per-vertex colours, UVs and textures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SceneError
+from .images import read_texture
+from .meshes import normal_matrix, object_matrix, object_mesh
+from .normals import face_normals, safe_normalize, vertex_normals
+from .scene import Scene
+
+
+@dataclass
+class Geometry:
+    """Merged world-space mesh.
+
+    ``ka``/``kd``/``ks`` (V, 3) and ``shininess`` (V,) are per vertex;
+    ``varying[name]`` says whether any object's value varies across its
+    vertices (otherwise ``object_*`` tables, indexed by ``face_object``, are
+    exact and cheaper).  ``textures[o]`` is object o's linear kd texture or None.
+    """
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    face_normals: np.ndarray
+    face_object: np.ndarray
+    ka: np.ndarray
+    kd: np.ndarray
+    ks: np.ndarray
+    shininess: np.ndarray
+    object_ka: np.ndarray
+    object_kd: np.ndarray
+    object_ks: np.ndarray
+    object_shininess: np.ndarray
+    varying: dict
+    uv: np.ndarray | None
+    textures: list
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, float] | None:
+        """Bounding sphere ``(centre, radius)`` of the axis-aligned box, or None when empty."""
+        if len(self.vertices) == 0:
+            return None
+        lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)
+        return (lo + hi) / 2.0, float(np.linalg.norm(hi - lo) / 2.0)
+
+    @property
+    def any_specular(self) -> bool:
+        return bool(np.any(self.ks > 0))
+
+
+def build_geometry(scene: Scene) -> Geometry:
+    """Transform every object to world space and merge (normals by the object's ``normals`` mode)."""
+    parts = []
+    offset = 0
+    for o, obj in enumerate(scene.objects):
+        key = f"objects[{o}]"
+        mesh = object_mesh(obj, scene.source, key)
+        M = object_matrix(obj)
+        v = mesh.vertices @ M[:3, :3].T + M[:3, 3]
+        faces = np.asarray(mesh.faces, dtype=np.int64)
+        if len(faces) and (faces.min() < 0 or faces.max() >= len(v)):
+            raise SceneError(scene.source, f"{key}.mesh", "face indices out of range")
+        if np.linalg.det(M[:3, :3]) < 0:
+            faces = faces[:, ::-1]  # a mirroring transform reverses winding; keep the front faces in front
+        if obj.normals == "mesh":
+            if mesh.normals is None:
+                raise SceneError(scene.source, f"{key}.normals",
+                                 "\"mesh\" asks for stored normals, but this mesh has none")
+            n = safe_normalize(mesh.normals @ normal_matrix(M).T)
+        else:
+            n = vertex_normals(v, faces, obj.normals)
+        mat = obj.material
+        nv = len(v)
+        colours = {}
+        varying = {}
+        for name, const, attr in (("ka", mat.ambient, mesh.ka), ("kd", mat.diffuse, mesh.kd), ("ks", mat.specular, mesh.ks)):
+            target = {"ka": "ambient", "kd": "diffuse", "ks": "specular"}[name]
+            per_vertex = attr
+            if per_vertex is None and mesh.kd is not None and target in mat.vertex_colors:
+                per_vertex = mesh.kd  # a file's single vertex-colour set goes where vertex_colors says
+            if per_vertex is not None:
+                colours[name] = np.asarray(per_vertex, dtype=np.float64)[:, :3]
+                varying[name] = True
+            else:
+                colours[name] = np.broadcast_to(np.asarray(const, dtype=np.float64), (nv, 3))
+                varying[name] = False
+        texture = None
+        if mat.texture is not None:
+            if mesh.uv is None:
+                raise SceneError(scene.source, f"{key}.material.texture", "the mesh has no UV coordinates")
+            if mat.texture == "mesh":
+                if mesh.texture is None:
+                    raise SceneError(scene.source, f"{key}.material.texture",
+                                     "\"mesh\" asks for the mesh file's texture, but it has none")
+                texture = mesh.texture
+            else:
+                texture = read_texture(mat.texture, mat.color_space, scene.source, f"{key}.material.texture")
+        elif mesh.texture is not None and mesh.uv is not None and "diffuse" in mat.vertex_colors:
+            texture = mesh.texture
+        parts.append(dict(v=v, n=n, f=faces + offset, nf=len(faces), colours=colours, varying=varying,
+                          shin=np.full(nv, mat.shininess), uv=mesh.uv, texture=texture, mat=mat, nv=nv))
+        offset += nv
+
+    if not parts:
+        empty3 = np.zeros((0, 3))
+        return Geometry(empty3, empty3, np.zeros((0, 3), np.int64), empty3, np.zeros(0, np.int64), empty3, empty3,
+                        empty3, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0),
+                        {"ka": False, "kd": False, "ks": False}, None, [])
+    verts = np.concatenate([p["v"] for p in parts])
+    faces = np.concatenate([p["f"] for p in parts])
+    any_uv = any(p["uv"] is not None for p in parts)
+    uv = np.concatenate([p["uv"] if p["uv"] is not None else np.zeros((p["nv"], 2)) for p in parts]) if any_uv else None
+    return Geometry(
+        vertices=verts,
+        normals=np.concatenate([p["n"] for p in parts]),
+        faces=faces,
+        face_normals=face_normals(verts, faces),
+        face_object=np.concatenate([np.full(p["nf"], o, dtype=np.int64) for o, p in enumerate(parts)]),
+        ka=np.concatenate([p["colours"]["ka"] for p in parts]),
+        kd=np.concatenate([p["colours"]["kd"] for p in parts]),
+        ks=np.concatenate([p["colours"]["ks"] for p in parts]),
+        shininess=np.concatenate([p["shin"] for p in parts]),
+        object_ka=np.array([p["mat"].ambient for p in parts], dtype=np.float64),
+        object_kd=np.array([p["mat"].diffuse for p in parts], dtype=np.float64),
+        object_ks=np.array([p["mat"].specular for p in parts], dtype=np.float64),
+        object_shininess=np.array([p["mat"].shininess for p in parts], dtype=np.float64),
+        varying={k: any(p["varying"][k] for p in parts) for k in ("ka", "kd", "ks")},
+        uv=uv,
+        textures=[p["texture"] for p in parts],
+    )

@@ -1,0 +1,140 @@
+"""Meshes: built-in primitives and mesh files (through trimesh), object transforms.
+
+Built-ins (parameters in ``BUILTIN_PARAMS``):
+
+- ``plane``: ``size`` x ``size`` square in the xz-plane centred at the origin,
+  normal +y, ``subdivisions`` quads per side, UVs (0,0) at (-x,+z) ... (1,1) at (+x,-z).
+- ``sphere``: icosphere of ``radius`` with ``subdivisions`` (4 -> 5120 triangles);
+  stored normals are the exact sphere normals.
+- ``uv_sphere``: latitude/longitude sphere with ``rings`` x ``segments``.
+- ``box``: cube of side ``size``; ``cylinder``: ``radius``, ``height``,
+  ``sections``; ``torus``: ``major_radius``, ``minor_radius``, ``major_sections``,
+  ``minor_sections``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from .colors import srgb_to_linear
+from .errors import SceneError
+from .scene import MeshData, SceneObject
+
+# name -> {param: (kind, minimum)}; float params must be > minimum, int params >= minimum
+BUILTIN_PARAMS: dict[str, dict[str, tuple[str, float]]] = {
+    "plane": {"size": ("float", 0), "subdivisions": ("int", 1)},
+    "sphere": {"radius": ("float", 0), "subdivisions": ("int", 0)},
+    "uv_sphere": {"radius": ("float", 0), "rings": ("int", 2), "segments": ("int", 3)},
+    "box": {"size": ("float", 0)},
+    "cylinder": {"radius": ("float", 0), "height": ("float", 0), "sections": ("int", 3)},
+    "torus": {"major_radius": ("float", 0), "minor_radius": ("float", 0),
+              "major_sections": ("int", 3), "minor_sections": ("int", 3)},
+}
+MESH_SUFFIXES = {".obj", ".ply", ".stl", ".glb", ".gltf", ".off"}
+
+
+def plane_mesh(size: float = 2.0, subdivisions: int = 1) -> MeshData:
+    """A square grid in the xz-plane, counter-clockwise seen from +y (so its normal is +y)."""
+    n = subdivisions
+    t = np.linspace(-size / 2, size / 2, n + 1)
+    x, z = np.meshgrid(t, t, indexing="ij")  # x[i, k], z[i, k]
+    verts = np.stack([x.ravel(), np.zeros(x.size), z.ravel()], axis=1)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = idx[:-1, :-1], idx[:-1, 1:], idx[1:, :-1], idx[1:, 1:]  # (x0,z0) (x0,z1) (x1,z0) (x1,z1)
+    faces = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([c, b, d], -1).reshape(-1, 3)])
+    uv = np.stack([(x.ravel() + size / 2) / size, (z.ravel() + size / 2) / size], axis=1)
+    normals = np.tile([0.0, 1.0, 0.0], (len(verts), 1))
+    return MeshData(vertices=verts, faces=faces, normals=normals, uv=uv)
+
+
+def builtin_mesh(name: str, params: dict) -> MeshData:
+    """Build a built-in primitive (trimesh.creation) as :class:`MeshData`."""
+    p = dict(params)
+    if name == "plane":
+        return plane_mesh(p.get("size", 2.0), p.get("subdivisions", 1))
+    if name == "sphere":
+        r = p.get("radius", 1.0)
+        m = trimesh.creation.icosphere(subdivisions=p.get("subdivisions", 4), radius=r)
+        v = np.asarray(m.vertices, dtype=np.float64)
+        return MeshData(vertices=v, faces=np.asarray(m.faces), normals=v / np.linalg.norm(v, axis=1, keepdims=True))
+    if name == "uv_sphere":
+        r = p.get("radius", 1.0)
+        m = trimesh.creation.uv_sphere(radius=r, count=[p.get("rings", 32), p.get("segments", 64)])
+        m.merge_vertices()
+        m.update_faces(m.nondegenerate_faces())
+        v = np.asarray(m.vertices, dtype=np.float64)
+        return MeshData(vertices=v, faces=np.asarray(m.faces), normals=v / np.linalg.norm(v, axis=1, keepdims=True))
+    if name == "box":
+        s = p.get("size", 1.0)
+        m = trimesh.creation.box(extents=(s, s, s))
+    elif name == "cylinder":
+        m = trimesh.creation.cylinder(radius=p.get("radius", 0.5), height=p.get("height", 1.0),
+                                      sections=p.get("sections", 32))
+    elif name == "torus":
+        m = trimesh.creation.torus(major_radius=p.get("major_radius", 1.0), minor_radius=p.get("minor_radius", 0.3),
+                                   major_sections=p.get("major_sections", 48), minor_sections=p.get("minor_sections", 24))
+    else:
+        raise KeyError(name)
+    return MeshData(vertices=np.asarray(m.vertices, dtype=np.float64), faces=np.asarray(m.faces))
+
+
+def load_mesh_file(path: str, source: str, keypath: str, color_space: str = "srgb") -> MeshData:
+    """Load OBJ/PLY/STL/GLB/OFF through trimesh, keeping vertex order, stored normals, colours, UVs and texture."""
+    try:
+        m = trimesh.load(path, force="mesh", process=False, maintain_order=True)
+    except Exception as exc:  # trimesh raises many types for corrupt files
+        raise SceneError(source, keypath, f"cannot read mesh file {path}: {exc}") from None
+    if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
+        raise SceneError(source, keypath, f"mesh file {path} holds no triangles")
+    verts = np.asarray(m.vertices, dtype=np.float64)
+    faces = np.asarray(m.faces, dtype=np.int64)
+    normals = None
+    cached = m._cache.cache.get("vertex_normals") if hasattr(m, "_cache") else None
+    if cached is not None and np.shape(cached) == verts.shape:
+        normals = np.asarray(cached, dtype=np.float64)
+    decode = srgb_to_linear if color_space == "srgb" else (lambda x: x)
+    kd = uv = texture = None
+    visual = m.visual
+    if visual is not None and visual.kind == "vertex":
+        kd = decode(np.asarray(visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0)
+    elif visual is not None and visual.kind == "texture":
+        if visual.uv is not None and len(visual.uv) == len(verts):
+            uv = np.asarray(visual.uv, dtype=np.float64)
+        mat = visual.material
+        image = getattr(mat, "image", None) or getattr(mat, "baseColorTexture", None)
+        if image is not None:
+            texture = decode(np.asarray(image.convert("RGB"), dtype=np.float64) / 255.0)
+    if not np.all(np.isfinite(verts)):
+        raise SceneError(source, keypath, f"mesh file {path} has non-finite vertex coordinates")
+    return MeshData(vertices=verts, faces=faces, normals=normals, uv=uv, kd=kd, texture=texture)
+
+
+def object_matrix(obj: SceneObject) -> np.ndarray:
+    """Model matrix ``M = T * Rz * Ry * Rx * S`` (rotations in degrees about the world axes)."""
+    rx, ry, rz = (math.radians(a) for a in obj.rotate)
+    cx, sx, cy, sy, cz, sz = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry), math.cos(rz), math.sin(rz)
+    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    M = np.eye(4)
+    M[:3, :3] = Rz @ Ry @ Rx @ np.diag(obj.scale)
+    M[:3, 3] = obj.translate
+    return M
+
+
+def normal_matrix(M: np.ndarray) -> np.ndarray:
+    """Normals transform with the inverse transpose of the model matrix: ``N = (M^-1)^T`` (keeps non-uniform scale correct)."""
+    return np.linalg.inv(M[:3, :3]).T
+
+
+def object_mesh(obj: SceneObject, base_source: str, keypath: str) -> MeshData:
+    """The object's mesh in its own (model) space."""
+    if isinstance(obj.mesh, MeshData):
+        return obj.mesh
+    if obj.mesh in BUILTIN_PARAMS:
+        return builtin_mesh(obj.mesh, obj.params)
+    return load_mesh_file(str(Path(obj.mesh)), base_source, f"{keypath}.mesh", obj.material.color_space)

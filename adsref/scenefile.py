@@ -1,0 +1,321 @@
+"""Scene files (TOML, SPEC section 4): parsing and validation at the boundary.
+
+Every problem is reported as one :class:`~adsref.errors.SceneError` naming the
+file, the key path (``lights[1].inner``), what was expected and what was found.
+Nothing past this module re-checks the scene.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+from . import scene as S
+from .errors import SceneError
+from .meshes import BUILTIN_PARAMS, MESH_SUFFIXES
+
+
+def load_scene(path: str | Path) -> S.Scene:
+    """Read and validate a TOML scene file."""
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(str(path), "", "scene file not found")
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(str(path), "", f"invalid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise SceneError(str(path), "", "invalid TOML: the file is not UTF-8 text") from None
+    return scene_from_dict(data, base_dir=path.parent, source=str(path))
+
+
+def scene_from_dict(data: dict, base_dir: str | Path | None = None, source: str = "<dict>") -> S.Scene:
+    """Validate a scene given as a dict (the parsed TOML) and build the dataclasses."""
+    v = _Validator(source, Path(base_dir) if base_dir is not None else Path.cwd())
+    return v.scene(data)
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"boolean {str(value).lower()}"
+    if isinstance(value, str):
+        return f'string "{value}"'
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"an array of {len(value)}"
+    return repr(value)
+
+
+class _Validator:
+    def __init__(self, source: str, base_dir: Path):
+        self.source = source
+        self.base_dir = base_dir
+
+    def fail(self, path: str, message: str):
+        raise SceneError(self.source, path, message)
+
+    # -- primitives -----------------------------------------------------------------
+    def table(self, value, path: str, allowed: set[str]) -> dict:
+        if not isinstance(value, dict):
+            self.fail(path, f"expected a table, got {_describe(value)}")
+        for key in value:
+            if key not in allowed:
+                hint = difflib.get_close_matches(key, sorted(allowed), n=1)
+                extra = f" (did you mean '{hint[0]}'?)" if hint else ""
+                self.fail(f"{path}.{key}" if path else key,
+                          f"unknown key{extra}; expected one of: {', '.join(sorted(allowed))}")
+        return value
+
+    def number(self, value, path: str, *, minimum=None, exclusive=False, maximum=None, integer=False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            kind = "an integer" if integer else "a number"
+            self.fail(path, f"expected {kind}, got {_describe(value)}")
+        if integer and not isinstance(value, int):
+            self.fail(path, f"expected an integer, got {value!r}")
+        if not math.isfinite(value):
+            self.fail(path, f"expected a finite number, got {value!r}")
+        if minimum is not None and (value <= minimum if exclusive else value < minimum):
+            self.fail(path, f"must be {'>' if exclusive else '>='} {minimum}, got {value!r}")
+        if maximum is not None and value > maximum:
+            self.fail(path, f"must be <= {maximum}, got {value!r}")
+        return int(value) if integer else float(value)
+
+    def vec3(self, value, path: str, *, nonnegative=False, nonzero=False) -> S.Vec3:
+        if not isinstance(value, list) or len(value) != 3:
+            self.fail(path, f"expected an array of 3 numbers, got {_describe(value)}")
+        out = tuple(self.number(x, f"{path}[{i}]") for i, x in enumerate(value))
+        if nonnegative and min(out) < 0:
+            self.fail(path, f"colour components must be >= 0, got {list(value)}")
+        if nonzero and math.hypot(*out) == 0.0:
+            self.fail(path, f"expected a non-zero vector, got {list(value)}")
+        return out
+
+    def color(self, value, path: str) -> S.Vec3:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            value = [value] * 3
+        return self.vec3(value, path, nonnegative=True)
+
+    def choice(self, value, path: str, options) -> str:
+        if not isinstance(value, str) or value not in options:
+            self.fail(path, f"expected one of {', '.join(map(repr, options))}, got {_describe(value)}")
+        return value
+
+    def string(self, value, path: str) -> str:
+        if not isinstance(value, str):
+            self.fail(path, f"expected a string, got {_describe(value)}")
+        return value
+
+    def file(self, value, path: str, suffixes) -> str:
+        name = self.string(value, path)
+        full = (self.base_dir / name)
+        if full.suffix.lower() not in suffixes:
+            self.fail(path, f"expected a file ending in {', '.join(sorted(suffixes))}, got \"{name}\"")
+        if not full.is_file():
+            self.fail(path, f"file not found: {full}")
+        return str(full.resolve())
+
+    # -- sections -------------------------------------------------------------------
+    def scene(self, data) -> S.Scene:
+        top = self.table(data, "", {"render", "camera", "ambient", "objects", "lights"})
+        render = self.render(top.get("render", {}))
+        camera = self.camera(top.get("camera", {}))
+        ambient = self.table(top.get("ambient", {}), "ambient", {"color"})
+        amb = self.color(ambient.get("color", [0, 0, 0]), "ambient.color")
+        objects = top.get("objects", [])
+        if not isinstance(objects, list):
+            self.fail("objects", f"expected an array of tables ([[objects]]), got {_describe(objects)}")
+        lights = top.get("lights", [])
+        if not isinstance(lights, list):
+            self.fail("lights", f"expected an array of tables ([[lights]]), got {_describe(lights)}")
+        return S.Scene(
+            render=render,
+            camera=camera,
+            ambient=amb,
+            objects=tuple(self.obj(o, f"objects[{i}]") for i, o in enumerate(objects)),
+            lights=tuple(self.light(l, f"lights[{i}]") for i, l in enumerate(lights)),
+            base_dir=self.base_dir,
+            source=self.source,
+        )
+
+    def render(self, t) -> S.RenderSettings:
+        t = self.table(t, "render", {f.name for f in fields(S.RenderSettings)})
+        d = S.RenderSettings()
+        kw = {}
+        for key in ("width", "height"):
+            if key in t:
+                kw[key] = self.number(t[key], f"render.{key}", minimum=1, integer=True, maximum=65536)
+        if "ssaa" in t:
+            kw["ssaa"] = self.number(t["ssaa"], "render.ssaa", minimum=1, maximum=64, integer=True)
+        for key, opts in (("shading", S.SHADING_MODES), ("specular_model", S.SPECULAR_MODELS),
+                          ("cull", S.CULL_MODES), ("interpolation", S.INTERPOLATIONS)):
+            if key in t:
+                kw[key] = self.choice(t[key], f"render.{key}", opts)
+        if "background" in t:
+            kw["background"] = self.color(t["background"], "render.background")
+        return S.RenderSettings(**{**d.__dict__, **kw})
+
+    def camera(self, t) -> S.Camera:
+        t = self.table(t, "camera", {f.name for f in fields(S.Camera)})
+        kw = {}
+        for key in ("position", "target", "up"):
+            if key in t:
+                kw[key] = self.vec3(t[key], f"camera.{key}", nonzero=(key == "up"))
+        if "type" in t:
+            kw["type"] = self.choice(t["type"], "camera.type", S.CAMERA_TYPES)
+        if "fov" in t:
+            kw["fov"] = self.number(t["fov"], "camera.fov", minimum=0, exclusive=True)
+            if kw["fov"] >= 180:
+                self.fail("camera.fov", f"must be < 180 degrees, got {t['fov']!r}")
+        if "height" in t:
+            kw["height"] = self.number(t["height"], "camera.height", minimum=0, exclusive=True)
+        cam = S.Camera(**kw)
+        is_persp = cam.type == "perspective"
+        if "near" in t:
+            kw["near"] = self.number(t["near"], "camera.near", minimum=0, exclusive=is_persp)
+        if "far" in t:
+            kw["far"] = self.number(t["far"], "camera.far", minimum=0, exclusive=True)
+        if "near" in kw and "far" in kw and kw["far"] <= kw["near"]:
+            self.fail("camera.far", f"must be > near ({t['near']}), got {t['far']!r}")
+        cam = S.Camera(**kw)
+        fwd = [b - a for a, b in zip(cam.position, cam.target)]
+        if math.hypot(*fwd) == 0.0:
+            self.fail("camera.target", "must differ from camera.position")
+        cross = (fwd[1] * cam.up[2] - fwd[2] * cam.up[1], fwd[2] * cam.up[0] - fwd[0] * cam.up[2],
+                 fwd[0] * cam.up[1] - fwd[1] * cam.up[0])
+        if math.hypot(*cross) <= 1e-12 * math.hypot(*fwd) * math.hypot(*cam.up):
+            self.fail("camera.up", f"must not be parallel to the view direction, got {list(cam.up)}")
+        return cam
+
+    def material(self, t, path: str) -> S.Material:
+        t = self.table(t, path, {f.name for f in fields(S.Material)})
+        kw = {}
+        for key in ("ambient", "diffuse", "specular"):
+            if key in t:
+                kw[key] = self.color(t[key], f"{path}.{key}")
+        if "shininess" in t:
+            kw["shininess"] = self.number(t["shininess"], f"{path}.shininess", minimum=0)
+        if "texture" in t:
+            if t["texture"] == "mesh":
+                kw["texture"] = "mesh"
+            else:
+                kw["texture"] = self.file(t["texture"], f"{path}.texture", {".png", ".jpg", ".jpeg", ".exr"})
+        if "vertex_colors" in t:
+            vc = t["vertex_colors"]
+            if isinstance(vc, str):
+                vc = [vc]
+            if not isinstance(vc, list):
+                self.fail(f"{path}.vertex_colors", f"expected an array of names, got {_describe(vc)}")
+            kw["vertex_colors"] = tuple(self.choice(x, f"{path}.vertex_colors[{i}]", S.VERTEX_COLOR_TARGETS)
+                                        for i, x in enumerate(vc))
+        if "color_space" in t:
+            kw["color_space"] = self.choice(t["color_space"], f"{path}.color_space", ("srgb", "linear"))
+        return S.Material(**kw)
+
+    def obj(self, t, path: str) -> S.SceneObject:
+        if not isinstance(t, dict):
+            self.fail(path, f"expected a table, got {_describe(t)}")
+        base = {"mesh", "translate", "rotate", "scale", "material", "normals", "name"}
+        mesh = self.string(t.get("mesh", "plane"), f"{path}.mesh")
+        builtin = mesh in BUILTIN_PARAMS
+        if builtin:
+            self.table(t, path, base | set(BUILTIN_PARAMS[mesh]))
+            params = {}
+            for key, (kind, minimum) in BUILTIN_PARAMS[mesh].items():
+                if key in t:
+                    if kind == "int":
+                        params[key] = self.number(t[key], f"{path}.{key}", minimum=minimum, integer=True)
+                    else:
+                        params[key] = self.number(t[key], f"{path}.{key}", minimum=minimum, exclusive=True)
+        else:
+            self.table(t, path, base)
+            if not Path(mesh).suffix:
+                self.fail(f"{path}.mesh", f"expected a built-in mesh ({', '.join(BUILTIN_PARAMS)}) "
+                                          f"or a mesh file ({', '.join(sorted(MESH_SUFFIXES))}), got \"{mesh}\"")
+            mesh = self.file(mesh, f"{path}.mesh", MESH_SUFFIXES)
+            params = {}
+        kw = {"mesh": mesh, "params": params}
+        for key in ("translate", "rotate"):
+            if key in t:
+                kw[key] = self.vec3(t[key], f"{path}.{key}")
+        if "scale" in t:
+            s = t["scale"]
+            if isinstance(s, (int, float)) and not isinstance(s, bool):
+                s = [s, s, s]
+            sc = self.vec3(s, f"{path}.scale")
+            if any(c == 0 for c in sc):
+                self.fail(f"{path}.scale", f"components must be non-zero, got {t['scale']!r}")
+            kw["scale"] = sc
+        if "material" in t:
+            kw["material"] = self.material(t["material"], f"{path}.material")
+        if "normals" in t:
+            kw["normals"] = self.choice(t["normals"], f"{path}.normals", S.NORMAL_MODES)
+        if "name" in t:
+            kw["name"] = self.string(t["name"], f"{path}.name")
+        return S.SceneObject(**kw)
+
+    def light(self, t, path: str) -> S.Light:
+        if not isinstance(t, dict):
+            self.fail(path, f"expected a table, got {_describe(t)}")
+        kinds = {"directional": S.DirectionalLight, "point": S.PointLight, "spot": S.SpotLight, "area": S.AreaLight}
+        if "type" not in t:
+            self.fail(f"{path}.type", f"missing; expected one of {', '.join(map(repr, kinds))}")
+        kind = self.choice(t["type"], f"{path}.type", tuple(kinds))
+        cls = kinds[kind]
+        self.table(t, path, {f.name for f in fields(cls)})
+        for key in _REQUIRED[kind]:
+            if key not in t:
+                self.fail(f"{path}.{key}", f"missing; a {kind} light needs {', '.join(_REQUIRED[kind])}")
+        kw = {}
+        for key in ("color", "specular"):
+            if key in t:
+                kw[key] = self.color(t[key], f"{path}.{key}")
+        for key in ("position", "center"):
+            if key in t:
+                kw[key] = self.vec3(t[key], f"{path}.{key}")
+        for key in ("direction", "edge1", "edge2"):
+            if key in t:
+                kw[key] = self.vec3(t[key], f"{path}.{key}", nonzero=True)
+        if "attenuation" in t:
+            att = self.vec3(t["attenuation"], f"{path}.attenuation")
+            if min(att) < 0:
+                self.fail(f"{path}.attenuation", f"coefficients must be >= 0, got {t['attenuation']!r}")
+            if max(att) == 0:
+                self.fail(f"{path}.attenuation", "coefficients must not all be 0")
+            kw["attenuation"] = att
+        if kind == "spot":
+            for key in ("inner", "outer"):
+                if key in t:
+                    kw[key] = self.number(t[key], f"{path}.{key}", minimum=0, maximum=90)
+            if "falloff" in t:
+                kw["falloff"] = self.choice(t["falloff"], f"{path}.falloff", S.SPOT_FALLOFFS)
+            if "exponent" in t:
+                kw["exponent"] = self.number(t["exponent"], f"{path}.exponent", minimum=0)
+            light = cls(**kw)
+            if light.outer < light.inner:
+                self.fail(f"{path}.outer", f"must be >= inner ({_fmt(light.inner)}), got {_fmt(light.outer)}")
+            return light
+        light = cls(**kw)
+        if kind == "area":
+            e1, e2 = light.edge1, light.edge2
+            cr = (e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0])
+            if math.hypot(*cr) <= 1e-12 * math.hypot(*e1) * math.hypot(*e2):
+                self.fail(f"{path}.edge2", "must not be parallel to edge1 (the rectangle has no area)")
+        return light
+
+
+_REQUIRED = {
+    "directional": ("direction",),
+    "point": ("position",),
+    "spot": ("position", "direction"),
+    "area": ("direction", "center", "edge1", "edge2"),
+}
+
+
+def _fmt(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else repr(x)

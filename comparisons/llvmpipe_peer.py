@@ -1,0 +1,243 @@
+"""Speed peer: render a mesh with Mesa's llvmpipe (software OpenGL) via moderngl.
+
+A headless EGL context is created (no display, no GPU needed).  The shading is
+per-fragment Phong with the classic ambient/diffuse/specular model and an
+inverse-square point light, written to an unclamped float32 framebuffer, so the
+output is directly comparable to a linear-float software rasterizer.
+
+System requirements (Debian/Ubuntu): ``apt-get install libegl1 libgl1-mesa-dri
+libegl-mesa0 libgbm1`` and ``pip install moderngl``.
+"""
+import os
+import statistics
+import time
+
+import numpy as np
+
+# Force a headless, Mesa-only EGL setup before libEGL is loaded.  setdefault
+# lets the caller override; the vendor file stops glvnd picking a GPU driver.
+os.environ.setdefault("EGL_PLATFORM", "surfaceless")
+os.environ.setdefault("LIBGL_ALWAYS_SOFTWARE", "1")
+_MESA_VENDOR = "/usr/share/glvnd/egl_vendor.d/50_mesa.json"
+if os.path.exists(_MESA_VENDOR):
+    os.environ.setdefault("__EGL_VENDOR_LIBRARY_FILENAMES", _MESA_VENDOR)
+
+_VERTEX_SHADER = """
+#version 330
+uniform mat4 u_mvp;
+in vec3 in_pos;
+in vec3 in_nrm;
+out vec3 v_pos;
+out vec3 v_nrm;
+void main() {
+    v_pos = in_pos;
+    v_nrm = in_nrm;
+    gl_Position = u_mvp * vec4(in_pos, 1.0);
+}
+"""
+
+_FRAGMENT_SHADER = """
+#version 330
+uniform vec3 u_cam;
+uniform vec3 u_light_pos;
+uniform vec3 u_light_color;
+uniform vec3 u_ambient;
+uniform vec3 u_kd;
+uniform vec3 u_ks;
+uniform float u_shininess;
+in vec3 v_pos;
+in vec3 v_nrm;
+out vec4 f_color;
+void main() {
+    vec3 n = normalize(v_nrm);
+    vec3 to_light = u_light_pos - v_pos;
+    float att = 1.0 / dot(to_light, to_light);
+    vec3 l = normalize(to_light);
+    vec3 v = normalize(u_cam - v_pos);
+    float ndl = dot(n, l);
+    vec3 c = u_kd * u_ambient;                      // ka = kd
+    if (ndl > 0.0) {
+        vec3 r = 2.0 * ndl * n - l;
+        float spec = pow(max(dot(r, v), 0.0), u_shininess);
+        c += att * u_light_color * (u_kd * ndl + u_ks * spec);
+    }
+    f_color = vec4(c, 1.0);
+}
+"""
+
+_CTX = None
+
+
+def _context():
+    """Return the process-wide headless EGL moderngl context (created lazily)."""
+    global _CTX
+    if _CTX is None:
+        import moderngl
+        _CTX = moderngl.create_standalone_context(backend="egl")
+    return _CTX
+
+
+def available():
+    """(True, GL_RENDERER string) if a headless llvmpipe context can be created, else (False, reason)."""
+    try:
+        renderer = _context().info["GL_RENDERER"]
+    except Exception as exc:  # missing moderngl / libEGL / Mesa driver
+        return False, f"{type(exc).__name__}: {exc}"
+    if "llvmpipe" not in renderer:
+        return False, f"renderer is not llvmpipe: {renderer}"
+    return True, renderer
+
+
+def _vec3(x):
+    """Broadcast a scalar or 3-sequence to a tuple of 3 floats."""
+    return tuple(float(c) for c in np.broadcast_to(np.asarray(x, np.float64), (3,)))
+
+
+def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
+                    light_pos, light_color, ambient, kd, ks, shininess,
+                    repeats=5, read_back=True):
+    """Render a mesh with llvmpipe and time it.
+
+    positions, normals: (V,3) world-space positions and unit normals.
+    faces: (F,3) vertex indices, counter-clockwise = front.
+    view, proj: 4x4 row-major matrices, clip = proj @ view @ [p, 1].
+    kd, ks: scalar or RGB; ambient, light_color, light_pos: 3 floats.
+
+    One untimed warm-up frame is drawn, then ``repeats`` timed frames, each
+    clear + draw + ``ctx.finish()`` (+ framebuffer readback if ``read_back``).
+    Returns (image float32 (H,W,3), row 0 at the top, stats dict).
+    """
+    ok, renderer = available()
+    if not ok:
+        raise RuntimeError(renderer)
+    import moderngl
+    ctx = _context()
+    view = np.asarray(view, np.float64)
+    mvp = np.asarray(proj, np.float64) @ view
+    cam = np.linalg.inv(view)[:3, 3]
+    width, height = int(width), int(height)
+
+    prog = ctx.program(vertex_shader=_VERTEX_SHADER, fragment_shader=_FRAGMENT_SHADER)
+    prog["u_mvp"].write(mvp.T.astype("f4").tobytes())  # GLSL is column-major
+    prog["u_cam"].value = tuple(float(c) for c in cam)
+    prog["u_light_pos"].value = _vec3(light_pos)
+    prog["u_light_color"].value = _vec3(light_color)
+    prog["u_ambient"].value = _vec3(ambient)
+    prog["u_kd"].value = _vec3(kd)
+    prog["u_ks"].value = _vec3(ks)
+    prog["u_shininess"].value = float(shininess)
+
+    color_rb = ctx.renderbuffer((width, height), components=4, dtype="f4")
+    depth_rb = ctx.depth_renderbuffer((width, height))
+    fbo = ctx.framebuffer(color_attachments=[color_rb], depth_attachment=depth_rb)
+
+    t0 = time.perf_counter()
+    interleaved = np.hstack([np.asarray(positions, np.float32),
+                             np.asarray(normals, np.float32)])
+    vbo = ctx.buffer(np.ascontiguousarray(interleaved).tobytes())
+    ibo = ctx.buffer(np.ascontiguousarray(faces, dtype=np.int32).tobytes())
+    vao = ctx.vertex_array(prog, [(vbo, "3f 3f", "in_pos", "in_nrm")],
+                           index_buffer=ibo, index_element_size=4)
+    ctx.finish()
+    upload_s = time.perf_counter() - t0
+
+    out = np.empty((height, width, 3), np.float32)
+    ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+    ctx.front_face = "ccw"
+    ctx.cull_face = "back"
+    fbo.use()
+
+    def frame(read):
+        fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+        vao.render(moderngl.TRIANGLES)
+        ctx.finish()
+        t_draw = time.perf_counter()
+        if read:
+            fbo.read_into(out, components=3, dtype="f4")
+        return t_draw
+
+    try:
+        frame(True)  # warm-up: shader JIT, first-touch of buffers
+        total, noread = [], []
+        for _ in range(int(repeats)):
+            t0 = time.perf_counter()
+            t_draw = frame(read_back)
+            total.append(time.perf_counter() - t0)
+            noread.append(t_draw - t0)
+        if not read_back:
+            frame(True)  # untimed, so the caller still gets the image
+    finally:
+        for obj in (vao, ibo, vbo, fbo, depth_rb, color_rb, prog):
+            obj.release()
+
+    stats = {
+        "median_s": statistics.median(total),
+        "min_s": min(total),
+        "median_noread_s": statistics.median(noread),
+        "min_noread_s": min(noread),
+        "times_s": total,
+        "renderer": renderer,
+        "upload_s": upload_s,
+        "read_back": bool(read_back),
+        "width": width,
+        "height": height,
+        "n_faces": int(len(faces)),
+        "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
+        "cpu_count": os.cpu_count(),
+    }
+    return np.ascontiguousarray(out[::-1]), stats  # GL rows are bottom-up
+
+
+def _look_at(eye, target, up):
+    """Row-major world->camera matrix (camera looks down -z)."""
+    eye, target, up = (np.asarray(a, np.float64) for a in (eye, target, up))
+    f = target - eye
+    f /= np.linalg.norm(f)
+    s = np.cross(f, up)
+    s /= np.linalg.norm(s)
+    u = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def _perspective(fovy_deg, aspect, near, far):
+    """Row-major OpenGL perspective projection matrix."""
+    t = 1.0 / np.tan(np.radians(fovy_deg) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0], m[1, 1] = t / aspect, t
+    m[2, 2], m[2, 3] = (far + near) / (near - far), 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+if __name__ == "__main__":
+    import trimesh
+    from PIL import Image
+
+    ok, info = available()
+    print("available:", ok, info)
+    print("LP_NUM_THREADS:", os.environ.get("LP_NUM_THREADS"), "cpu_count:", os.cpu_count())
+    sphere = trimesh.creation.uv_sphere(radius=1.0, count=[88, 88])
+    pos = sphere.vertices.astype(np.float32)
+    nrm = (pos / np.linalg.norm(pos, axis=1, keepdims=True)).astype(np.float32)
+    tri = sphere.faces.astype(np.int32)
+    quad_pos = np.array([[-2, -2, 0], [2, -2, 0], [2, 2, 0], [-2, 2, 0]], np.float32)
+    quad_nrm = np.tile(np.float32([0, 0, 1]), (4, 1))
+    quad_tri = np.array([[0, 1, 2], [0, 2, 3]], np.int32)
+    view = _look_at((0, 0, 3), (0, 0, 0), (0, 1, 0))
+    shading = dict(light_pos=(-2, 2, 2), light_color=(12, 12, 12), ambient=(0.05, 0.05, 0.05),
+                   kd=(0.8, 0.3, 0.2), ks=0.5, shininess=32.0)
+    jobs = [("sphere", pos, nrm, tri, s) for s in (512, 1024, 2048)]
+    jobs.append(("quad", quad_pos, quad_nrm, quad_tri, 2048))
+    for name, p, n, f, size in jobs:
+        img, st = render_llvmpipe(p, n, f, view=view, proj=_perspective(45, 1, 0.1, 100),
+                                  width=size, height=size, repeats=15, **shading)
+        print(f"{name:6s} F={len(f):6d} {size:4d}^2  median {st['median_s'] * 1e3:7.2f} ms  "
+              f"min {st['min_s'] * 1e3:7.2f} ms  noread {st['median_noread_s'] * 1e3:7.2f} ms  "
+              f"upload {st['upload_s'] * 1e3:6.2f} ms")
+        if name == "sphere" and size == 512:
+            png = (np.clip(img, 0, 1) ** (1 / 2.2) * 255 + 0.5).astype(np.uint8)
+            Image.fromarray(png).save("/tmp/llvmpipe_demo.png")
+            print("saved /tmp/llvmpipe_demo.png")
