@@ -85,8 +85,8 @@ def build_geometry(scene: Scene) -> Geometry:
         for name, const, attr in (("ka", mat.ambient, mesh.ka), ("kd", mat.diffuse, mesh.kd), ("ks", mat.specular, mesh.ks)):
             target = {"ka": "ambient", "kd": "diffuse", "ks": "specular"}[name]
             per_vertex = attr
-            if per_vertex is None and mesh.kd is not None and target in mat.vertex_colors:
-                per_vertex = mesh.kd  # a file's single vertex-colour set goes where vertex_colors says
+            if per_vertex is None and mesh.colors is not None and target in mat.vertex_colors:
+                per_vertex = mesh.colors  # a file's single vertex-colour set goes where vertex_colors says
             if per_vertex is not None:
                 colours[name] = np.asarray(per_vertex, dtype=np.float64)[:, :3]
                 varying[name] = True

@@ -3,7 +3,8 @@
 Built-ins (parameters in ``BUILTIN_PARAMS``):
 
 - ``plane``: ``size`` x ``size`` square in the xz-plane centred at the origin,
-  normal +y, ``subdivisions`` quads per side, UVs (0,0) at (-x,+z) ... (1,1) at (+x,-z).
+  normal +y, ``subdivisions`` quads per side; UV (0, 0) at (-x, +z) and (1, 1) at (+x, -z),
+  so a texture reads upright seen from above with -z up (from a camera on +z).
 - ``sphere``: icosphere of ``radius`` with ``subdivisions`` (4 -> 5120 triangles);
   stored normals are the exact sphere normals.
 - ``uv_sphere``: latitude/longitude sphere with ``rings`` x ``segments``.
@@ -46,7 +47,7 @@ def plane_mesh(size: float = 2.0, subdivisions: int = 1) -> MeshData:
     idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
     a, b, c, d = idx[:-1, :-1], idx[:-1, 1:], idx[1:, :-1], idx[1:, 1:]  # (x0,z0) (x0,z1) (x1,z0) (x1,z1)
     faces = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([c, b, d], -1).reshape(-1, 3)])
-    uv = np.stack([(x.ravel() + size / 2) / size, (z.ravel() + size / 2) / size], axis=1)
+    uv = np.stack([(x.ravel() + size / 2) / size, (size / 2 - z.ravel()) / size], axis=1)
     normals = np.tile([0.0, 1.0, 0.0], (len(verts), 1))
     return MeshData(vertices=verts, faces=faces, normals=normals, uv=uv)
 
@@ -97,10 +98,10 @@ def load_mesh_file(path: str, source: str, keypath: str, color_space: str = "srg
     if cached is not None and np.shape(cached) == verts.shape:
         normals = np.asarray(cached, dtype=np.float64)
     decode = srgb_to_linear if color_space == "srgb" else (lambda x: x)
-    kd = uv = texture = None
+    colors = uv = texture = None
     visual = m.visual
     if visual is not None and visual.kind == "vertex":
-        kd = decode(np.asarray(visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0)
+        colors = decode(np.asarray(visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0)
     elif visual is not None and visual.kind == "texture":
         if visual.uv is not None and len(visual.uv) == len(verts):
             uv = np.asarray(visual.uv, dtype=np.float64)
@@ -110,7 +111,7 @@ def load_mesh_file(path: str, source: str, keypath: str, color_space: str = "srg
             texture = decode(np.asarray(image.convert("RGB"), dtype=np.float64) / 255.0)
     if not np.all(np.isfinite(verts)):
         raise SceneError(source, keypath, f"mesh file {path} has non-finite vertex coordinates")
-    return MeshData(vertices=verts, faces=faces, normals=normals, uv=uv, kd=kd, texture=texture)
+    return MeshData(vertices=verts, faces=faces, normals=normals, uv=uv, colors=colors, texture=texture)
 
 
 def object_matrix(obj: SceneObject) -> np.ndarray:

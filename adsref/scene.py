@@ -86,7 +86,9 @@ class MeshData:
 
     ``vertices`` (V,3), ``faces`` (F,3) counter-clockwise = front.  Optional
     per-vertex ``normals`` (V,3), ``uv`` (V,2), linear colours ``ka``/``kd``/``ks``
-    (V,3), and a linear ``texture`` (h,w,3) for kd.
+    (V,3), a mesh file's single vertex-colour set ``colors`` (V,3, linear; it
+    replaces the colours the material's ``vertex_colors`` names), and a linear
+    ``texture`` (h,w,3) for kd.
     """
 
     vertices: np.ndarray
@@ -96,6 +98,7 @@ class MeshData:
     ka: np.ndarray | None = None
     kd: np.ndarray | None = None
     ks: np.ndarray | None = None
+    colors: np.ndarray | None = None
     texture: np.ndarray | None = None
 
 

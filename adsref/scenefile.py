@@ -233,11 +233,11 @@ class _Validator:
                     else:
                         params[key] = self.number(t[key], f"{path}.{key}", minimum=minimum, exclusive=True)
         else:
-            self.table(t, path, base)
             if not Path(mesh).suffix:
                 self.fail(f"{path}.mesh", f"expected a built-in mesh ({', '.join(BUILTIN_PARAMS)}) "
                                           f"or a mesh file ({', '.join(sorted(MESH_SUFFIXES))}), got \"{mesh}\"")
             mesh = self.file(mesh, f"{path}.mesh", MESH_SUFFIXES)
+            self.table(t, path, base)
             params = {}
         kw = {"mesh": mesh, "params": params}
         for key in ("translate", "rotate"):

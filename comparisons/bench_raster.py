@@ -1,0 +1,161 @@
+"""Speed and memory benchmark of the adsref rasterizer against Mesa's llvmpipe (software OpenGL).
+
+Run:  python comparisons/bench_raster.py [--quick] [--skip-memory] [--repeats N]
+
+Cases (issue 2): an icosphere of 20480 triangles, one point light, Phong
+shading with specular, at 512^2, 1024^2, 2048^2; a 1M-triangle mesh at 1024^2;
+a full-screen quad at 2048^2.  Each case is rendered by adsref and by llvmpipe
+(same camera, mesh, light and material) in the same run; the printed ratio is
+adsref time / llvmpipe time (median of the repeats; llvmpipe includes the
+read-back of the float framebuffer, as adsref returns an array).  Peak memory
+of a 4096^2 render of the 1M-triangle mesh is measured in a child process
+(``ru_maxrss``).  Also prints the cost of the float64 geometry stages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import adsref  # noqa: E402
+from adsref.cameras import camera_frame  # noqa: E402
+from adsref.geometry import build_geometry  # noqa: E402
+from adsref.scene import Camera, Material, MeshData, PointLight, RenderSettings, Scene, SceneObject  # noqa: E402
+
+KD = (0.8, 0.3, 0.2)
+KS = (0.5, 0.5, 0.5)
+SHININESS = 32.0
+AMBIENT = (0.05, 0.05, 0.05)
+LIGHT = PointLight(position=(-2.0, 2.0, 2.0), color=(6.0, 6.0, 6.0))
+
+
+def sphere_scene(size: int, subdivisions: int = 5, mesh: MeshData | None = None) -> Scene:
+    obj = SceneObject(mesh=mesh if mesh is not None else "sphere", params={"radius": 1.0, "subdivisions": subdivisions},
+                      material=Material(ambient=KD, diffuse=KD, specular=KS, shininess=SHININESS))
+    return Scene(render=RenderSettings(width=size, height=size, shading="phong"),
+                 camera=Camera(position=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=45.0),
+                 ambient=AMBIENT, objects=(obj,), lights=(LIGHT,))
+
+
+def quad_scene(size: int) -> Scene:
+    """A quad filling the whole view: a plane facing the camera, larger than the frustum."""
+    obj = SceneObject(mesh="plane", params={"size": 4.0}, rotate=(90.0, 0.0, 0.0),
+                      material=Material(ambient=KD, diffuse=KD, specular=KS, shininess=SHININESS))
+    return Scene(render=RenderSettings(width=size, height=size, shading="phong"),
+                 camera=Camera(position=(0.0, 0.0, 1.5), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=90.0),
+                 ambient=AMBIENT, objects=(obj,), lights=(PointLight(position=(0.3, 0.4, 1.0), color=(1, 1, 1)),))
+
+
+def million_mesh() -> MeshData:
+    """A 1,310,720-triangle icosphere (subdivision 8) with a bumpy radius, so it is not a trivial sphere."""
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=8)
+    v = np.asarray(m.vertices)
+    r = 1.0 + 0.05 * np.sin(7 * v[:, 0]) * np.sin(5 * v[:, 1]) * np.sin(6 * v[:, 2])
+    return MeshData(vertices=v * r[:, None], faces=np.asarray(m.faces))
+
+
+def time_adsref(scene: Scene, repeats: int):
+    adsref.render(scene)  # warm-up (imports, trimesh primitive caches)
+    times, stages = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        res = adsref.render(scene)
+        times.append(time.perf_counter() - t)
+        stages.append(res.timings)
+    best = stages[int(np.argmin(times))]
+    return statistics.median(times), min(times), best, res
+
+
+def time_llvmpipe(scene: Scene, repeats: int):
+    import llvmpipe_peer
+
+    ok, why = llvmpipe_peer.available()
+    if not ok:
+        return None, why
+    geo = build_geometry(scene)
+    rs = scene.render
+    frame = camera_frame(scene.camera, rs.width, rs.height, geo.bounds)
+    light = scene.lights[0]
+    img, st = llvmpipe_peer.render_llvmpipe(
+        geo.vertices.astype(np.float32), geo.normals.astype(np.float32), geo.faces.astype(np.int32),
+        view=frame.view, proj=frame.proj, width=rs.width, height=rs.height, light_pos=light.position,
+        light_color=light.color, ambient=scene.ambient, kd=KD, ks=KS, shininess=SHININESS, repeats=repeats)
+    return (img, st), st["renderer"]
+
+
+def agreement(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
+    """Median relative difference over pixels both cover (sanity check that both render the same thing)."""
+    m = mask & (b.sum(-1) > 1e-3)
+    return float(np.median(np.abs(a[m] - b[m]).sum(-1) / b[m].sum(-1))) if m.any() else float("nan")
+
+
+def memory_child(size: int) -> None:
+    scene = sphere_scene(size, mesh=million_mesh())
+    t = time.perf_counter()
+    res = adsref.render(scene)
+    dt = time.perf_counter() - t
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(json.dumps({"peak_mib": peak, "seconds": dt, "covered": int(res.mask.sum())}))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--quick", action="store_true", help="only the 1024^2 sphere")
+    ap.add_argument("--skip-memory", action="store_true")
+    ap.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.memory_child:
+        memory_child(args.memory_child)
+        return
+
+    print(f"machine: {os.cpu_count()} cores; numpy {np.__version__}; adsref {adsref.__version__}")
+    cases = [("sphere 20480 tris", sphere_scene, 1024)]
+    if not args.quick:
+        big = million_mesh()
+        cases = [("sphere 20480 tris", sphere_scene, 512), ("sphere 20480 tris", sphere_scene, 1024),
+                 ("sphere 20480 tris", sphere_scene, 2048),
+                 (f"mesh {len(big.faces)} tris", lambda s: sphere_scene(s, mesh=big), 1024),
+                 ("full-screen quad", quad_scene, 2048)]
+    header = f"{'case':<26}{'size':>7}{'adsref ms':>11}{'llvmpipe ms':>13}{'ratio':>8}{'agree':>9}   adsref stages (ms)"
+    print(header)
+    renderer = None
+    for name, make, size in cases:
+        scene = make(size)
+        med, _, stages, res = time_adsref(scene, args.repeats)
+        peer, renderer = time_llvmpipe(scene, args.repeats)
+        if peer is None:
+            lp, ratio, agree = float("nan"), float("nan"), float("nan")
+        else:
+            img, st = peer
+            lp = st["median_s"]
+            ratio = med / lp
+            agree = agreement(res.rgb, img, res.mask)
+        st_txt = " ".join(f"{k}={v * 1e3:.1f}" for k, v in stages.items() if k != "total")
+        print(f"{name:<26}{size:>5}^2{med * 1e3:>11.1f}{lp * 1e3:>13.1f}{ratio:>8.2f}{agree:>9.1e}   {st_txt}")
+    print(f"peer: {renderer}")
+    if not args.skip_memory and not args.quick:
+        out = subprocess.run([sys.executable, __file__, "--memory-child", "4096"], capture_output=True, text=True)
+        if out.returncode != 0:
+            print("memory run failed:", out.stderr[-2000:])
+        else:
+            m = json.loads(out.stdout.strip().splitlines()[-1])
+            print(f"4096^2, {len(million_mesh().faces)} triangles: peak RSS {m['peak_mib']:.0f} MiB "
+                  f"(target < 2048 MiB), {m['seconds']:.2f} s")
+
+
+if __name__ == "__main__":
+    main()

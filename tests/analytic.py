@@ -1,0 +1,130 @@
+"""Independent closed-form references for the tests.
+
+Written from the equations of SPEC sections 2 and 3 (and the lecture), in
+plain (N, 3) numpy, deliberately sharing no code with ``adsref``: camera rays
+through pixel centres, ray/plane and ray/sphere intersections, and the ADS
+formula itself.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def unit(v):
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def camera_rays(position, target, up, fov_deg, W, H, ortho_height=None):
+    """Rays through pixel centres: x_ndc = 2(j+0.5)/W - 1, y_ndc = 1 - 2(i+0.5)/H; returns origins, unit dirs (H, W, 3)."""
+    eye = np.asarray(position, float)
+    f = unit(np.asarray(target, float) - eye)
+    s = unit(np.cross(f, up))
+    u = np.cross(s, f)
+    j, i = np.meshgrid(np.arange(W), np.arange(H))
+    x = 2 * (j + 0.5) / W - 1
+    y = 1 - 2 * (i + 0.5) / H
+    aspect = W / H
+    if ortho_height is None:
+        t = math.tan(math.radians(fov_deg) / 2)
+        d = unit(x[..., None] * t * aspect * s + y[..., None] * t * u + f)
+        o = np.broadcast_to(eye, d.shape)
+    else:
+        hh = ortho_height / 2
+        o = eye + x[..., None] * hh * aspect * s + y[..., None] * hh * u
+        d = np.broadcast_to(f, o.shape)
+    return o, d
+
+
+def hit_plane_y0(o, d):
+    """Intersection with the plane y = 0: (points, t)."""
+    t = -o[..., 1] / d[..., 1]
+    return o + t[..., None] * d, t
+
+
+def hit_sphere(o, d, centre, radius):
+    """First intersection with a sphere; NaN where missed. Returns (points, hit mask)."""
+    oc = o - centre
+    b = np.sum(oc * d, -1)
+    c = np.sum(oc * oc, -1) - radius**2
+    disc = b * b - c
+    hit = disc > 0
+    t = -b - np.sqrt(np.where(hit, disc, 0))
+    P = o + t[..., None] * d
+    return P, hit & (t > 0)
+
+
+def spot_reference(theta_deg, inner, outer, falloff, exponent=1.0):
+    """Spot factor straight from SPEC section 2 (theta, inner, outer in degrees)."""
+    th = np.asarray(theta_deg, float)
+    if inner == outer:
+        return (th <= inner).astype(float)
+    ci, co, ct = math.cos(math.radians(inner)), math.cos(math.radians(outer)), np.cos(np.radians(th))
+    if falloff == "linear_angle":
+        mid = (outer - th) / (outer - inner)
+    else:
+        ratio = np.clip((ct - co) / (ci - co), 0, 1)
+        mid = {"linear_cosine": ratio, "smoothstep": ratio * ratio * (3 - 2 * ratio),
+               "d3d9": ratio**exponent}[falloff]
+    return np.where(th <= inner, 1.0, np.where(th > outer, 0.0, mid))
+
+
+def ads_reference(P, n, eye, ka, kd, ks, p, A, lights, model="phong"):
+    """The ADS colour of SPEC section 2 at points P (N,3) with normals n; returns (ambient, diffuse, specular).
+
+    ``lights`` are dicts with the scene-file keys.  ``eye`` may be a (3,) position
+    or, for an orthographic camera, ``("dir", view_direction)``.
+    """
+    P = np.asarray(P, float)
+    n = unit(n)
+    if isinstance(eye, tuple):
+        v = np.broadcast_to(-unit(eye[1]), P.shape)
+    else:
+        v = unit(np.asarray(eye, float) - P)
+    amb = np.broadcast_to(np.asarray(ka) * np.asarray(A), P.shape).astype(float)
+    dif = np.zeros_like(P)
+    spe = np.zeros_like(P)
+    for L in lights:
+        kind = L["type"]
+        D = np.asarray(L.get("color", [1, 1, 1]), float)
+        S = np.asarray(L.get("specular", D), float)
+        if kind in ("directional", "area"):
+            l = np.broadcast_to(-unit(L["direction"]), P.shape)
+            f = np.ones(len(P))
+            if kind == "area":
+                c = np.asarray(L["center"], float)
+                e1 = np.asarray(L["edge1"], float)
+                e2 = np.asarray(L["edge2"], float)
+                nr = np.cross(e1, e2)
+                t = ((c - P) @ nr) / (l @ nr)
+                Q = P + t[:, None] * l - c
+                # e1, e2 orthogonal in the tests: coordinates by projection
+                a = Q @ e1 / (e1 @ e1)
+                b = Q @ e2 / (e2 @ e2)
+                f = ((t > 0) & (np.abs(a) <= 0.5) & (np.abs(b) <= 0.5)).astype(float)
+        else:
+            to = np.asarray(L["position"], float) - P
+            r = np.linalg.norm(to, axis=-1)
+            l = to / r[:, None]
+            a0, a1, a2 = L.get("attenuation", [0, 0, 1])
+            f = 1.0 / (a0 + a1 * r + a2 * r * r)
+            if kind == "spot":
+                axis = unit(L["direction"])
+                cos_t = np.clip(np.sum(-l * axis, -1), -1, 1)
+                theta = np.degrees(np.arccos(cos_t))
+                f = f * spot_reference(theta, L.get("inner", 20), L.get("outer", 30),
+                                       L.get("falloff", "linear_angle"), L.get("exponent", 1.0))
+        ndl = np.sum(n * l, -1)
+        dif += f[:, None] * np.maximum(ndl, 0)[:, None] * D
+        if model == "phong":
+            r_ = 2 * ndl[:, None] * n - l
+            base = np.maximum(np.sum(r_ * v, -1), 0)
+        else:
+            h = unit(l + v)
+            base = np.maximum(np.sum(n * h, -1), 0)
+        spec = np.where(ndl > 0, base**p, 0.0)
+        spe += f[:, None] * spec[:, None] * S
+    return amb, dif * np.asarray(kd), spe * np.asarray(ks)

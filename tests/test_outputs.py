@@ -1,0 +1,100 @@
+"""Outputs and the command line: formats, exit codes, ``import adsref`` without Mitsuba, skipped terms."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import adsref
+from adsref.colors import linear_to_srgb, srgb_to_linear
+from adsref.images import read_image
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = {
+    "render": {"width": 40, "height": 30},
+    "camera": {"position": [0, 2, 3], "target": [0, 0, 0]},
+    "ambient": {"color": [0.1, 0.1, 0.1]},
+    "objects": [{"mesh": "plane", "size": 4, "material": {"diffuse": [0.8, 0.6, 0.4], "ambient": [0.8, 0.6, 0.4]}}],
+    "lights": [{"type": "point", "position": [0, 1, 0], "color": [3, 3, 3]}],
+}
+
+
+def test_srgb_transfer_known_values():
+    """IEC 61966-2-1: linear 0.5 encodes to 0.7353569830524495; 0.0031308 is the linear segment's end (12.92x)."""
+    np.testing.assert_allclose(linear_to_srgb(np.array([0.0, 0.0031308, 0.5, 1.0])),
+                               [0.0, 0.0031308 * 12.92, 0.7353569830524495, 1.0], rtol=1e-6)
+    np.testing.assert_allclose(srgb_to_linear(linear_to_srgb(np.linspace(0, 1, 11))), np.linspace(0, 1, 11), atol=1e-12)
+
+
+@pytest.mark.parametrize("suffix", [".exr", ".png", ".npy"])
+def test_cli_render_writes_each_format(tmp_path, suffix):
+    scene = tmp_path / "s.toml"
+    scene.write_text((ROOT / "configs" / "showcase.toml").read_text())
+    out = tmp_path / f"img{suffix}"
+    r = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(scene), "-o", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    ref = adsref.render(adsref.load_scene(scene)).rgb
+    img = read_image(out)
+    assert img.shape == ref.shape
+    if suffix == ".png":
+        np.testing.assert_allclose(img, np.round(linear_to_srgb(np.clip(ref, 0, 1)) * 255) / 255, atol=1e-9)
+    else:
+        np.testing.assert_array_equal(img, ref.astype(np.float64))  # HDR kept exactly, values above 1 included
+        if suffix == ".exr":
+            assert ref.max() > 1.0
+
+
+def test_cli_exit_codes(tmp_path):
+    bad_suffix = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(ROOT / "configs/showcase.toml"),
+                                 "-o", str(tmp_path / "x.jpg")], capture_output=True, text=True)
+    assert bad_suffix.returncode == 2 and "expected an output ending in" in bad_suffix.stderr
+    missing = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(tmp_path / "none.toml"), "-o",
+                              str(tmp_path / "x.png")], capture_output=True, text=True)
+    assert missing.returncode == 2 and "scene file not found" in missing.stderr
+    usage = subprocess.run([sys.executable, "-m", "adsref.cli", "render"], capture_output=True, text=True)
+    assert usage.returncode == 2
+
+
+def test_import_does_not_import_mitsuba():
+    code = "import sys, adsref; adsref.render(adsref.Scene()); print('mitsuba' in sys.modules, 'drjit' in sys.modules)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "False False"
+
+
+def test_no_specular_work_when_every_ks_is_zero(monkeypatch):
+    """Every ks is zero: the specular functions must not run (they raise if called)."""
+    import adsref.shading as sh
+
+    def boom(*a, **k):
+        raise AssertionError("specular evaluated")
+
+    monkeypatch.setitem(sh.SPECULAR, "phong", boom)
+    res = adsref.render(adsref.scene_from_dict(SCENE))
+    assert res.stats["specular_pass"] is False and res.mask.any()
+    with_ks = {**SCENE, "objects": [{**SCENE["objects"][0], "material": {"specular": [0.5, 0.5, 0.5]}}]}
+    with pytest.raises(AssertionError, match="specular evaluated"):
+        adsref.render(adsref.scene_from_dict(with_ks))
+
+
+def test_no_spot_maths_without_spots(monkeypatch):
+    import adsref.lights as lights
+
+    def boom(*a, **k):
+        raise AssertionError("spot evaluated")
+
+    monkeypatch.setattr(lights, "spot_factor", boom)
+    adsref.render(adsref.scene_from_dict(SCENE))
+    spot = {**SCENE, "lights": [{"type": "spot", "position": [0, 1, 0], "direction": [0, -1, 0]}]}
+    with pytest.raises(AssertionError, match="spot evaluated"):
+        adsref.render(adsref.scene_from_dict(spot))
+
+
+def test_timings_and_layers_present():
+    res = adsref.render(adsref.scene_from_dict(SCENE))
+    assert set(res.layers) == {"ambient", "diffuse", "specular"}
+    assert all(v.dtype == np.float32 and v.shape == (30, 40, 3) for v in res.layers.values())
+    assert res.mask.dtype == bool and res.rgb.dtype == np.float32
+    assert {"geometry", "setup", "raster", "shade", "resolve", "total"} <= set(res.timings)
