@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .errors import SceneError
 from .images import OUTPUT_SUFFIXES
+from .memory import tune_allocator
 
 
 class _Parser(argparse.ArgumentParser):
@@ -32,6 +33,27 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _progress(label: str):
+    """A progress callback: a bar redrawn in place on a terminal, or a line per quarter otherwise."""
+    tty = sys.stderr.isatty()
+    shown = set()
+
+    def report(done: int, total: int) -> None:
+        if total < 8:  # small renders finish before a progress line would help
+            return
+        if tty:
+            bar = "#" * int(30 * done / total)
+            end = "\n" if done == total else ""
+            print(f"\r{label}: [{bar:<30}] {done}/{total}", end=end, file=sys.stderr, flush=True)
+        else:
+            quarter = 4 * done // total
+            if quarter not in shown and quarter > 0:
+                shown.add(quarter)
+                print(f"{label}: {done}/{total} bands", file=sys.stderr, flush=True)
+
+    return report
+
+
 def _cmd_render(args) -> int:
     from . import load_scene, render
     from .images import write_image
@@ -43,7 +65,7 @@ def _cmd_render(args) -> int:
     rs = scene.render
     if not args.quiet:
         print(f"rendering {args.scene}: {rs.width}x{rs.height}, ssaa {rs.ssaa}, shading {rs.shading}", file=sys.stderr)
-    result = render(scene)
+    result = render(scene, progress=None if args.quiet else _progress("render"))
     out.parent.mkdir(parents=True, exist_ok=True)
     write_image(out, result.rgb)
     if not args.quiet:
@@ -56,6 +78,7 @@ def _cmd_render(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    tune_allocator()
     try:
         return {"render": _cmd_render}[args.command](args)
     except SceneError as exc:

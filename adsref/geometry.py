@@ -7,6 +7,7 @@ triangles, vertex normals, per-vertex colours, UVs and textures.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -55,6 +56,25 @@ class Geometry:
     @property
     def any_specular(self) -> bool:
         return bool(np.any(self.ks > 0))
+
+
+_CACHE: list[tuple[tuple, Path | None, Geometry]] = []
+_CACHE_SIZE = 2
+
+
+def cached_geometry(scene: Scene) -> Geometry:
+    """:func:`build_geometry`, reusing the result for the same ``scene.objects`` tuple (by identity).
+
+    Scenes are immutable, so a scene derived with ``dataclasses.replace`` that
+    keeps its objects (a camera or light sweep) shares their geometry.
+    """
+    for objects, base, geo in _CACHE:
+        if objects is scene.objects and base == scene.base_dir:
+            return geo
+    geo = build_geometry(scene)
+    _CACHE.insert(0, (scene.objects, scene.base_dir, geo))
+    del _CACHE[_CACHE_SIZE:]
+    return geo
 
 
 def build_geometry(scene: Scene) -> Geometry:

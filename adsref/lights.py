@@ -10,10 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from .scene import AreaLight, DirectionalLight, Light, PointLight, SpotLight
+from .vectors import cross, dot, normalize
 
 # Below this squared distance a point counts as lying on the light: the light
 # vector is undefined there, and the light contributes nothing.
-_R2_MIN = 1e-300
+_R2_MIN = 1e-300  # below float32's range: only an exact hit (r = 0) counts
 
 
 def attenuation(r: np.ndarray, coeffs) -> np.ndarray:
@@ -60,56 +61,66 @@ def spot_factor(cos_t: np.ndarray, sin_t: np.ndarray, light: SpotLight) -> np.nd
     return np.where(inside, 1.0, np.where(beyond, 0.0, np.clip(t, 0.0, 1.0)))
 
 
-def area_mask(P: np.ndarray, l: np.ndarray, light: AreaLight) -> np.ndarray:
+def area_mask(P: np.ndarray, l: np.ndarray, light: AreaLight, origin: np.ndarray) -> np.ndarray:
     """The lecture's area light: 1 where the ray ``P + t l`` (t > 0) crosses the parallelogram, else 0.
 
     With ``Q - c = a e1 + b e2`` on the rectangle's plane, the ray hits when
-    ``|a| <= 1/2`` and ``|b| <= 1/2`` (corners ``c +- e1/2 +- e2/2``).
+    ``|a| <= 1/2`` and ``|b| <= 1/2`` (corners ``c +- e1/2 +- e2/2``).  ``P`` is
+    relative to ``origin``.
     """
-    c = np.asarray(light.center, dtype=np.float64)[:, None]
+    dt = P.dtype
+    c = (np.asarray(light.center, dtype=np.float64) - origin).astype(dt)[:, None]
     e1 = np.asarray(light.edge1, dtype=np.float64)
     e2 = np.asarray(light.edge2, dtype=np.float64)
     nrm = np.cross(e1, e2)
     denom = float(np.dot(nrm, l[:, 0]))  # l is the same for every point
     if denom == 0.0:
-        return np.zeros(P.shape[1])
-    t = np.einsum("i,in->n", nrm, c - P) / denom
-    Q = P + t * l - c
+        return np.zeros(P.shape[1], dtype=dt)
+    cp = c - P
+    t = dot(nrm.astype(dt)[:, None], cp) / dt.type(denom)
+    Q = t * l - cp                       # P + t l - c
     # dual basis of (e1, e2) within the plane: a = Q . d1, b = Q . d2
-    g = np.array([[e1 @ e1, e1 @ e2], [e1 @ e2, e2 @ e2]])
-    gi = np.linalg.inv(g)
-    d1 = gi[0, 0] * e1 + gi[0, 1] * e2
-    d2 = gi[1, 0] * e1 + gi[1, 1] * e2
-    a = np.einsum("i,in->n", d1, Q)
-    b = np.einsum("i,in->n", d2, Q)
-    return ((t > 0) & (np.abs(a) <= 0.5) & (np.abs(b) <= 0.5)).astype(np.float64)
+    gi = np.linalg.inv(np.array([[e1 @ e1, e1 @ e2], [e1 @ e2, e2 @ e2]]))
+    d1 = (gi[0, 0] * e1 + gi[0, 1] * e2).astype(dt)[:, None]
+    d2 = (gi[1, 0] * e1 + gi[1, 1] * e2).astype(dt)[:, None]
+    inside = (t > 0) & (np.abs(dot(d1, Q)) <= 0.5) & (np.abs(dot(d2, Q)) <= 0.5)
+    return inside.astype(dt)
 
 
-def light_at(light: Light, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def light_at(light: Light, P: np.ndarray, origin=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """``(l, f)`` for a light at points ``P`` (3, N): unit vector to the light and the factor ``f``.
 
-    Where a point coincides with a point or spot light (r = 0) the direction is
-    undefined; ``l`` is zero and ``f`` is 0 there.
+    ``P`` is given relative to ``origin`` (the renderer passes camera-relative
+    float32 points; light positions are subtracted from the origin in float64
+    first, so large world coordinates do not cancel in float32).  Where a point
+    coincides with a point or spot light (r = 0) the direction is undefined;
+    ``l`` is zero and ``f`` is 0 there.  Directional lights return ``l`` as (3, 1).
     """
+    dt = P.dtype
+    origin = np.asarray(origin, dtype=np.float64)
     n = P.shape[1]
     if isinstance(light, (DirectionalLight, AreaLight)):
         d = np.asarray(light.direction, dtype=np.float64)
-        l = np.broadcast_to((-d / np.linalg.norm(d))[:, None], (3, n))
+        l = (-d / np.linalg.norm(d)).astype(dt)[:, None]
         if isinstance(light, DirectionalLight):
-            return l, np.ones(n)
-        return l, area_mask(P, l, light)
-    to_light = np.asarray(light.position, dtype=np.float64)[:, None] - P
-    r2 = np.einsum("in,in->n", to_light, to_light)
+            return l, np.ones(n, dtype=dt)
+        return l, area_mask(P, l, light, origin)
+    rel = (np.asarray(light.position, dtype=np.float64) - origin).astype(dt)[:, None]
+    to_light = rel - P
+    l, r2 = normalize(to_light)
     ok = r2 > _R2_MIN
-    r = np.sqrt(r2)
-    inv_r = np.divide(1.0, r, out=np.zeros_like(r), where=ok)
-    l = to_light * inv_r
-    f = np.where(ok, attenuation(r, light.attenuation), 0.0)
+    a0, a1, a2 = light.attenuation
+    if (a0, a1, a2) == (0.0, 0.0, 1.0):
+        with np.errstate(divide="ignore", over="ignore"):
+            f = np.where(ok, 1.0 / r2, 0.0).astype(dt, copy=False)
+    else:
+        f = np.where(ok, attenuation(np.sqrt(r2), light.attenuation), 0.0).astype(dt, copy=False)
     if isinstance(light, SpotLight):
         axis = np.asarray(light.direction, dtype=np.float64)
-        axis = axis / np.linalg.norm(axis)
-        # direction light -> point is -l
-        cos_t = -np.einsum("i,in->n", axis, l)
-        sin_t = np.linalg.norm(np.cross(axis[:, None], -l, axis=0), axis=0)
-        f = f * spot_factor(cos_t, sin_t, light)
+        axis = (axis / np.linalg.norm(axis)).astype(dt)[:, None]
+        # the direction from the light to the point is -l
+        cos_t = -dot(axis, l)
+        c = cross(axis, l)
+        sin_t = np.sqrt(dot(c, c))
+        f = f * spot_factor(cos_t, sin_t, light).astype(dt, copy=False)
     return l, f

@@ -15,6 +15,7 @@ Built-ins (parameters in ``BUILTIN_PARAMS``):
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -53,8 +54,20 @@ def plane_mesh(size: float = 2.0, subdivisions: int = 1) -> MeshData:
 
 
 def builtin_mesh(name: str, params: dict) -> MeshData:
-    """Build a built-in primitive (trimesh.creation) as :class:`MeshData`."""
-    p = dict(params)
+    """A built-in primitive (trimesh.creation) as :class:`MeshData`; cached, with read-only arrays."""
+    return _builtin_cached(name, tuple(sorted(params.items())))
+
+
+@functools.lru_cache(maxsize=64)
+def _builtin_cached(name: str, items: tuple) -> MeshData:
+    mesh = _make_builtin(name, dict(items))
+    for a in (mesh.vertices, mesh.faces, mesh.normals, mesh.uv):
+        if a is not None:
+            a.flags.writeable = False
+    return mesh
+
+
+def _make_builtin(name: str, p: dict) -> MeshData:
     if name == "plane":
         return plane_mesh(p.get("size", 2.0), p.get("subdivisions", 1))
     if name == "sphere":

@@ -30,7 +30,7 @@ SUBPIXEL = 256          # 8 bits of sub-pixel precision
 HALF = SUBPIXEL // 2
 EMPTY = np.iinfo(np.int64).max
 PAIR_CHUNK = 1 << 20    # (triangle, row) pairs per chunk
-FRAG_CHUNK = 1 << 22    # fragments per chunk
+FRAG_CHUNK = 1 << 18    # fragments per chunk (keeps the temporaries in cache)
 _F32_INF_BITS = 0x7F800000
 
 
@@ -57,6 +57,7 @@ class Triangles:
     n_direct: int
     piece_bary: np.ndarray
     perspective: bool
+    prep: "RasterPrep | None" = None
 
     def __len__(self) -> int:
         return len(self.parent)
@@ -73,40 +74,57 @@ def _to_screen(clip: np.ndarray, width: int, height: int):
 
 def setup_triangles(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, height: int,
                     cull_back: bool, perspective: bool) -> Triangles:
-    """Cull, clip and snap triangles given vertex clip coordinates ``clip`` (V, 4) and view depths ``view_z`` (V,)."""
-    d = clip @ PLANES.T                      # (V, 6) signed distances to the clip planes
-    out = d < 0.0
-    o0, o1, o2 = out[faces[:, 0]], out[faces[:, 1]], out[faces[:, 2]]
-    rejected = np.any(o0 & o1 & o2, axis=1)  # wholly outside one plane
-    needs_clip = ~rejected & np.any(o0 | o1 | o2, axis=1)
-    direct = np.nonzero(~rejected & ~needs_clip)[0]
+    """Cull, clip and snap triangles given vertex clip coordinates ``clip`` (V, 4) and view depths ``view_z`` (V,).
 
-    Xv, Yv, qv = _to_screen(clip, width, height)  # only used for vertices of direct triangles
-    fd = faces[direct]
-    X, Y, q = Xv[fd], Yv[fd], qv[fd]
-    z = view_z[fd]
-    parent = direct
+    Per-vertex work first (outcodes, screen coordinates, snapping), then only
+    the triangles that survive culling are gathered, so a million-triangle
+    mesh seen from one side costs half.
+    """
+    code = np.zeros(len(clip), dtype=np.uint8)                 # outcodes: bit k set if outside plane k
+    for bit, plane in enumerate(PLANES):                       # six planes, each vectorized over vertices
+        code |= ((clip @ plane) < 0.0).astype(np.uint8) << bit
+    c0, c1, c2 = code[faces[:, 0]], code[faces[:, 1]], code[faces[:, 2]]
+    rejected = (c0 & c1 & c2) != 0                             # wholly outside one plane
+    touched = (c0 | c1 | c2) != 0
+    direct = np.flatnonzero(~touched)
+    cidx = np.flatnonzero(touched & ~rejected)
 
-    cidx = np.nonzero(needs_clip)[0]
-    piece_bary = np.zeros((0, 3, 3))
-    if len(cidx):
-        tri = clip[faces[cidx]]
-        pieces, piece_bary, pp = clip_triangles(tri)
-        Xp, Yp, qp = _to_screen(pieces, width, height)
-        zp = np.einsum("pij,pj->pi", piece_bary, view_z[faces[cidx[pp]]])
-        X, Y, q, z = (np.concatenate([a, b]) for a, b in ((X, Xp), (Y, Yp), (q, qp), (z, zp)))
-        parent = np.concatenate([parent, cidx[pp]])
-    n_direct = len(direct)
+    inside_v = code == 0                                       # screen coordinates only where w > 0 is guaranteed
+    safe = np.where(inside_v[:, None], clip, [0.0, 0.0, 0.0, 1.0])
+    Xv, Yv, qv = _to_screen(safe, width, height)
+    Xfv = np.rint(Xv * SUBPIXEL).astype(np.int64)
+    Yfv = np.rint(Yv * SUBPIXEL).astype(np.int64)
 
-    Xf = np.rint(X * SUBPIXEL).astype(np.int64)
-    Yf = np.rint(Y * SUBPIXEL).astype(np.int64)
-    area2 = (Xf[:, 1] - Xf[:, 0]) * (Yf[:, 2] - Yf[:, 0]) - (Xf[:, 2] - Xf[:, 0]) * (Yf[:, 1] - Yf[:, 0])
-    back = area2 > 0                          # counter-clockwise in NDC (y up) is negative here (y down)
+    fd = faces[~touched]
+    area2 = _area2(Xfv[fd], Yfv[fd])
+    back = area2 > 0                                           # counter-clockwise in NDC (y up) is negative here (y down)
     keep = (area2 != 0) & ~(back & cull_back)
-    n_direct = int(np.count_nonzero(keep[:n_direct]))
-    piece_bary = piece_bary[keep[len(direct):]]
-    return Triangles(X=X[keep], Y=Y[keep], Xf=Xf[keep], Yf=Yf[keep], q=q[keep], z=z[keep], parent=parent[keep],
-                     back=back[keep], n_direct=n_direct, piece_bary=piece_bary, perspective=perspective)
+    fd, direct, back_d = fd[keep], direct[keep], back[keep]
+    X, Y, q, z, Xf, Yf = Xv[fd], Yv[fd], qv[fd], view_z[fd], Xfv[fd], Yfv[fd]
+    parent, back = direct, back_d
+    piece_bary = np.zeros((0, 3, 3))
+    n_direct = len(direct)
+    if len(cidx):
+        pieces, pb, pp = clip_triangles(clip[faces[cidx]])
+        Xp, Yp, qp = _to_screen(pieces, width, height)
+        Xfp = np.rint(Xp * SUBPIXEL).astype(np.int64)
+        Yfp = np.rint(Yp * SUBPIXEL).astype(np.int64)
+        ap = _area2(Xfp, Yfp)
+        bp = ap > 0
+        kp = (ap != 0) & ~(bp & cull_back)
+        zp = np.einsum("pij,pj->pi", pb[kp], view_z[faces[cidx[pp[kp]]]])
+        X, Y, q, Xf, Yf = (np.concatenate([a, b[kp]]) for a, b in ((X, Xp), (Y, Yp), (q, qp), (Xf, Xfp), (Yf, Yfp)))
+        z = np.concatenate([z, zp])
+        parent = np.concatenate([parent, cidx[pp[kp]]])
+        back = np.concatenate([back, bp[kp]])
+        piece_bary = pb[kp]
+    return Triangles(X=X, Y=Y, Xf=Xf, Yf=Yf, q=q, z=z, parent=parent, back=back, n_direct=n_direct,
+                     piece_bary=piece_bary, perspective=perspective)
+
+
+def _area2(Xf: np.ndarray, Yf: np.ndarray) -> np.ndarray:
+    """Twice the signed area of snapped triangles (exact int64); negative for counter-clockwise in NDC."""
+    return (Xf[:, 1] - Xf[:, 0]) * (Yf[:, 2] - Yf[:, 0]) - (Xf[:, 2] - Xf[:, 0]) * (Yf[:, 1] - Yf[:, 0])
 
 
 def _edges(Xf: np.ndarray, Yf: np.ndarray):
@@ -142,41 +160,97 @@ def barycentric_planes(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return np.stack([a * inv, b * inv, c * inv], axis=-1)
 
 
+def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool) -> np.ndarray:
+    """Screen-space planes of per-vertex attributes ``values`` (R, 3, K); returns (R, K + 1, 3) float32.
+
+    Plane ``k`` holds ``(a, b, c)`` with ``num_k(x, y) = a (x - X0) + b (y - Y0) + c``
+    relative to the triangle's first vertex (small offsets keep float32 exact);
+    the last plane is the denominator.  Perspective-correct interpolation:
+    ``attr_k = num_k / den`` with ``num_k = sum_i lambda_i(x, y) v_ik / w_i`` and
+    ``den = sum_i lambda_i / w_i`` (``1/w`` is affine in screen space, so is
+    ``attr/w``).  With ``perspective=False`` the weights are 1 (screen-space
+    interpolation, the lecture's scanline rule) and ``den = 1``.
+    """
+    lam = barycentric_planes(tris.X, tris.Y)                 # (R, 3 vertices, 3 [a, b, c])
+    w = tris.q if perspective else np.ones_like(tris.q)      # (R, 3)
+    wv = np.concatenate([values * w[:, :, None], w[:, :, None]], axis=2)   # (R, 3, K + 1)
+    out = np.empty((len(tris), wv.shape[2], 3), dtype=np.float32)
+    out[:, :, 0] = np.einsum("ri,rik->rk", lam[:, :, 0], wv)
+    out[:, :, 1] = np.einsum("ri,rik->rk", lam[:, :, 1], wv)
+    out[:, :, 2] = wv[:, 0, :]                               # lambda = (1, 0, 0) at the first vertex
+    return out
+
+
 def _depth_key(value: np.ndarray, perspective: bool) -> np.ndarray:
-    """Monotone 31-bit integer key from a depth value, smaller = nearer."""
-    v = np.maximum(value, 0.0).astype(np.float32)
-    bits = v.view(np.int32).astype(np.int64)
+    """Monotone 31-bit integer key (int64) from a depth value, smaller = nearer.
+
+    Non-negative float32 bit patterns order like the floats themselves.
+    """
+    bits = np.maximum(value, 0.0).astype(np.float32).view(np.int32).astype(np.int64)
     if perspective:  # larger 1/w is nearer
-        return np.maximum(_F32_INF_BITS - bits, 0)
+        np.subtract(_F32_INF_BITS, bits, out=bits)
+        np.maximum(bits, 0, out=bits)
     return bits
+
+
+@dataclass
+class RasterPrep:
+    """Per-triangle rasterization constants, computed once and shared by every band (and thread).
+
+    ``i0..i1`` / ``j0..j1``: rows and columns whose sample centres fall in the
+    snapped bounding box (clipped to the image); ``A, B, C, T``: (3, R)
+    integer edge functions and top-left biases; ``dplane``: (3, R) depth plane.
+    """
+
+    i0: np.ndarray
+    i1: np.ndarray
+    j0: np.ndarray
+    j1: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    T: np.ndarray
+    dplane: np.ndarray
+
+
+def prepare_raster(tris: Triangles, width: int, height: int) -> RasterPrep:
+    """Bounding boxes, edge functions and depth planes of all triangles (stored on ``tris.prep``)."""
+    Xf, Yf = tris.Xf, tris.Yf
+    ymin = np.minimum(np.minimum(Yf[:, 0], Yf[:, 1]), Yf[:, 2])
+    ymax = np.maximum(np.maximum(Yf[:, 0], Yf[:, 1]), Yf[:, 2])
+    xmin = np.minimum(np.minimum(Xf[:, 0], Xf[:, 1]), Xf[:, 2])
+    xmax = np.maximum(np.maximum(Xf[:, 0], Xf[:, 1]), Xf[:, 2])
+    # rows (columns) whose centre lies within the snapped extent: ceil((min - 128)/256) .. floor((max - 128)/256)
+    i0 = np.maximum(-((HALF - ymin) // SUBPIXEL), 0)
+    i1 = np.minimum((ymax - HALF) // SUBPIXEL, height - 1)
+    j0 = np.maximum(-((HALF - xmin) // SUBPIXEL), 0)
+    j1 = np.minimum((xmax - HALF) // SUBPIXEL, width - 1)
+    A, B, C, T = (np.ascontiguousarray(x.T) for x in _edges(Xf, Yf))
+    dplane = np.ascontiguousarray(depth_planes_subset(tris, slice(None)).T)
+    tris.prep = RasterPrep(i0, i1, j0, j1, A, B, C, T, dplane)
+    return tris.prep
 
 
 def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | None = None) -> np.ndarray:
     """Visibility buffer for image rows ``rows = (r0, r1)``: (r1 - r0, width) int64, triangle index or -1."""
     r0, r1 = rows if rows is not None else (0, height)
     nrows = r1 - r0
-    zbuf = np.full(nrows * width, EMPTY, dtype=np.int64)
     if len(tris) == 0:
         return np.full((nrows, width), -1, dtype=np.int64)
-    # rows whose centre lies within the snapped vertical extent
-    ymin, ymax = tris.Yf.min(axis=1), tris.Yf.max(axis=1)
-    i0 = np.maximum(-((HALF - ymin) // SUBPIXEL), r0)        # ceil((ymin - 128) / 256)
-    i1 = np.minimum((ymax - HALF) // SUBPIXEL, r1 - 1)        # floor((ymax - 128) / 256)
-    xmin, xmax = tris.Xf.min(axis=1), tris.Xf.max(axis=1)
-    j0 = np.maximum(-((HALF - xmin) // SUBPIXEL), 0)
-    j1 = np.minimum((xmax - HALF) // SUBPIXEL, width - 1)
-    nr = np.where(j1 >= j0, np.maximum(i1 - i0 + 1, 0), 0)
-    live = np.nonzero(nr)[0]
+    p = tris.prep if tris.prep is not None else prepare_raster(tris, width, height)
+    first_row = np.maximum(p.i0, r0)
+    nr = np.where(p.j1 >= p.j0, np.maximum(np.minimum(p.i1, r1 - 1) - first_row + 1, 0), 0)
+    live = np.flatnonzero(nr)
+    zbuf = np.full(nrows * width, EMPTY, dtype=np.int64)
     if len(live) == 0:
         return np.full((nrows, width), -1, dtype=np.int64)
-    A, B, C, T = _edges(tris.Xf[live], tris.Yf[live])
-    dplane = depth_planes_subset(tris, live)
     nr = nr[live]
+    first_row = first_row[live]
     bounds = np.concatenate([[0], np.cumsum(nr)])
     starts = np.searchsorted(bounds, np.arange(0, bounds[-1], PAIR_CHUNK), side="right") - 1
     starts = np.unique(np.append(starts, len(live)))
     for s, e in zip(starts[:-1], starts[1:]):
-        _raster_chunk(np.arange(s, e), live, nr, i0, j0, j1, A, B, C, T, dplane, tris.perspective, zbuf, r0, width)
+        _raster_chunk(live[s:e], nr[s:e], first_row[s:e], p, tris.perspective, zbuf, r0, width)
     vis = np.where(zbuf == EMPTY, -1, zbuf & 0xFFFFFFFF)
     return vis.reshape(nrows, width)
 
@@ -192,43 +266,43 @@ def depth_planes_subset(tris: Triangles, idx: np.ndarray) -> np.ndarray:
     return np.einsum("rkc,rk->rc", lam, values)
 
 
-def _raster_chunk(sel, live, nr, i0, j0, j1, A, B, C, T, dplane, perspective, zbuf, r0, width):
-    """Spans and fragments for the (triangle, row) pairs of live triangles ``sel``; updates ``zbuf``."""
-    counts = nr[sel]
-    t = np.repeat(sel, counts)                               # local triangle per pair
+def _raster_chunk(tri, counts, first_row, p: RasterPrep, perspective, zbuf, r0, width):
+    """Spans and fragments for triangles ``tri`` covering ``counts`` rows from ``first_row``; updates ``zbuf``."""
+    t = np.repeat(tri, counts)                               # triangle per (triangle, row) pair
     first = np.repeat(np.cumsum(counts) - counts, counts)
-    row = i0[live][t] + (np.arange(len(t)) - first)          # image row per pair
+    row = np.repeat(first_row, counts) + (np.arange(len(t)) - first)   # image row per pair
     py = row * SUBPIXEL + HALF
-    lo = j0[live][t]
-    hi = j1[live][t]
+    lo = np.take(p.j0, t)
+    hi = np.take(p.j1, t)
     empty = np.zeros(len(t), dtype=bool)
     for e in range(3):  # three edges
-        a, b, c, bias = A[t, e], B[t, e], C[t, e], T[t, e]
+        a, b, c, bias = np.take(p.A[e], t), np.take(p.B[e], t), np.take(p.C[e], t), np.take(p.T[e], t)
         K = b * py + c - bias
         R = -K - HALF * a                                    # need a * 256 j >= R
         den = np.where(a == 0, 1, a * SUBPIXEL)
-        lower = -((-R) // den)                               # ceil(R / den) for a > 0
-        upper = R // den                                     # floor(R / den) for a < 0
-        lo = np.where(a > 0, np.maximum(lo, lower), lo)
-        hi = np.where(a < 0, np.minimum(hi, upper), hi)
-        empty |= (a == 0) & (K < 0)
+        pos, neg = a > 0, a < 0
+        lo = np.where(pos, np.maximum(lo, -((-R) // den)), lo)   # ceil(R / den) for a > 0
+        hi = np.where(neg, np.minimum(hi, R // den), hi)         # floor(R / den) for a < 0
+        empty |= ~(pos | neg) & (K < 0)
     length = np.where(empty, 0, np.maximum(hi - lo + 1, 0))
     keep = np.nonzero(length)[0]
     if len(keep) == 0:
         return
     t, row, lo, length = t[keep], row[keep], lo[keep], length[keep]
-    tri_id = live[t]
-    yc = row + 0.5
-    dstart = dplane[t, 0] * (lo + 0.5) + dplane[t, 1] * yc + dplane[t, 2]
-    dstep = dplane[t, 0]
+    dstep = np.take(p.dplane[0], t)
+    # depth at each span's first sample centre (lo + 0.5, row + 0.5)
+    dstart = dstep * (lo + 0.5) + np.take(p.dplane[1], t) * (row + 0.5) + np.take(p.dplane[2], t)
     pixbase = (row - r0) * width + lo
     fb = np.concatenate([[0], np.cumsum(length)])
     cuts = np.searchsorted(fb, np.arange(0, fb[-1], FRAG_CHUNK), side="right") - 1
     cuts = np.unique(np.append(cuts, len(length)))
     for s, e in zip(cuts[:-1], cuts[1:]):
         ln = length[s:e]
-        offs = np.arange(int(ln.sum())) - np.repeat(fb[s:e] - fb[s], ln)
-        pix = np.repeat(pixbase[s:e], ln) + offs
-        depth = np.repeat(dstart[s:e], ln) + np.repeat(dstep[s:e], ln) * offs
-        key = (_depth_key(depth, perspective) << 32) | np.repeat(tri_id[s:e], ln)
+        span = np.repeat(np.arange(e - s), ln)                 # span index per fragment
+        offs = np.arange(len(span)) - np.take(fb[s:e] - fb[s], span)
+        pix = np.take(pixbase[s:e], span) + offs
+        depth = np.take(dstart[s:e], span) + np.take(dstep[s:e], span) * offs
+        key = _depth_key(depth, perspective)
+        key <<= 32
+        key |= np.take(t[s:e], span)
         np.minimum.at(zbuf, pix, key)

@@ -8,21 +8,24 @@ bands and shading chunks, so memory is bounded by the output image.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import Callable
 from time import perf_counter
 
 import numpy as np
 
-from .cameras import CameraFrame, camera_frame, primary_rays
-from .geometry import Geometry, build_geometry
-from .normals import safe_normalize
-from .rasterization import Triangles, barycentric_planes, rasterize, setup_triangles
+from .cameras import CameraFrame, camera_frame
+from .geometry import Geometry, cached_geometry
+from .rasterization import Triangles, attribute_planes, prepare_raster, rasterize, setup_triangles
 from .scene import Scene
 from .shading import Layers, shade
 from .textures import sample_bilinear
+from .vectors import normalize
 
 BAND_SAMPLES = 1 << 22   # samples rasterized at once (bounds the z-buffer and band buffers)
-SHADE_CHUNK = 1 << 16    # samples shaded at once (keeps temporaries in cache)
+SHADE_CHUNK = 1 << 15    # samples shaded at once (keeps temporaries in cache)
 LAYER_NAMES = ("ambient", "diffuse", "specular")
 
 
@@ -40,11 +43,21 @@ class RenderResult:
     stats: dict = field(default_factory=dict)
 
 
-def render(scene: Scene) -> RenderResult:
-    """Render ``scene`` with the classic ADS model (SPEC sections 2 and 3)."""
+def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], None] | None = None) -> RenderResult:
+    """Render ``scene`` with the classic ADS model (SPEC sections 2 and 3).
+
+    ``layers=False`` skips writing the ambient/diffuse/specular images
+    (``result.layers`` is then empty), for callers that need only ``rgb``.
+    Image bands are rendered by a pool of threads (``ADSREF_THREADS``, default
+    one per CPU); ``timings`` of the raster/shade/resolve stages add up the
+    threads' times, ``total`` is wall-clock.  ``progress(done, total)`` is
+    called as image bands complete.  The world-space geometry of the last few
+    object sets is cached (keyed by the identity of ``scene.objects``), so
+    re-rendering a scene with another camera, lights or settings skips it.
+    """
     timings: dict[str, float] = {}
     t_start = perf_counter()
-    geo = build_geometry(scene)
+    geo = cached_geometry(scene)
     timings["geometry"] = perf_counter() - t_start
 
     t = perf_counter()
@@ -57,62 +70,118 @@ def render(scene: Scene) -> RenderResult:
     view_z = -(hom @ frame.view[2])
     tris = setup_triangles(clip, view_z, geo.faces, W, H, cull_back=rs.cull == "back",
                            perspective=frame.perspective)
+    prepare_raster(tris, W, H)
     shader = _Shader(scene, geo, frame, tris)
     timings["setup"] = perf_counter() - t
 
-    out_rgb = np.empty((rs.height, rs.width, 3), dtype=np.float32)
-    out_layers = {name: np.empty((rs.height, rs.width, 3), dtype=np.float32) for name in LAYER_NAMES}
-    out_cov = np.empty((rs.height, rs.width), dtype=np.float32)
-    background = np.asarray(rs.background, dtype=np.float32)
+    n_out = 4 if layers else 1            # rgb, then ambient, diffuse, specular
+    out = np.zeros((n_out, rs.height * rs.width, 3), dtype=np.float32)
+    out_cov = np.zeros(rs.height * rs.width, dtype=np.float32)
+    workers = _thread_count()
     band_rows = max(k, (BAND_SAMPLES // W) // k * k)
-    t_raster = t_shade = t_resolve = 0.0
-    for r0 in range(0, H, band_rows):
-        r1 = min(H, r0 + band_rows)
+    if workers > 1:  # at least two bands per worker, so the threads share the work evenly
+        band_rows = max(k, min(band_rows, -(-H // (2 * workers * k)) * k))
+    bands = [(r0, min(H, r0 + band_rows)) for r0 in range(0, H, band_rows)]
+    stage = {"raster": 0.0, "shade": 0.0, "resolve": 0.0}
+
+    def run_band(band):
+        r0, r1 = band
         t = perf_counter()
         vis = rasterize(tris, W, H, (r0, r1)).ravel()
-        t_raster += perf_counter() - t
+        t_raster = perf_counter() - t
 
         t = perf_counter()
-        band = np.zeros((3, (r1 - r0) * W, 3), dtype=np.float32)   # layer, sample, channel
         idx = np.flatnonzero(vis >= 0)
+        if k == 1:
+            target, base = out, r0 * W
+        else:
+            target, base = np.zeros((n_out, (r1 - r0) * W, 3), dtype=np.float32), 0
         for s in range(0, len(idx), SHADE_CHUNK):
             chunk = idx[s:s + SHADE_CHUNK]
-            layers = shader.shade(chunk // W + r0, chunk % W, vis[chunk])
-            for li, name in enumerate(LAYER_NAMES):
-                band[li, chunk] = getattr(layers, name).T
-        t_shade += perf_counter() - t
+            i, j = np.divmod(chunk, W)
+            part = shader.shade(i + r0, j, vis[chunk])
+            dst = chunk + base
+            total = part.total
+            for c in range(3):  # per-channel scatter: the fastest numpy form for AoS images
+                target[0, dst, c] = total[c]
+                if layers:
+                    target[1, dst, c] = part.ambient[c]
+                    target[2, dst, c] = part.diffuse[c]
+                    target[3, dst, c] = part.specular[c]
+        t_shade = perf_counter() - t
 
         t = perf_counter()
-        covered = (vis >= 0).reshape(r1 - r0, W)
-        rgb = band.sum(axis=0).reshape(r1 - r0, W, 3)
-        rgb[~covered] = background
-        o0, o1 = r0 // k, r1 // k
-        out_rgb[o0:o1] = _box(rgb, k)
-        for li, name in enumerate(LAYER_NAMES):
-            out_layers[name][o0:o1] = _box(band[li].reshape(r1 - r0, W, 3), k)
-        out_cov[o0:o1] = _box(covered.astype(np.float32)[..., None], k)[..., 0]
-        t_resolve += perf_counter() - t
-    timings["raster"] = t_raster
-    timings["shade"] = t_shade
-    timings["resolve"] = t_resolve
+        covered = (vis >= 0).astype(np.float32)
+        if k == 1:
+            out_cov[r0 * W:r1 * W] = covered
+        else:
+            o0, o1 = r0 // k * rs.width, r1 // k * rs.width
+            out_cov[o0:o1] = _box(covered.reshape(r1 - r0, W, 1), k).ravel()
+            if any(rs.background):  # background fills the uncovered samples before filtering
+                target[0, vis < 0] = rs.background
+            for li in range(n_out):
+                out[li, o0:o1] = _box(target[li].reshape(r1 - r0, W, 3), k).reshape(-1, 3)
+        return t_raster, t_shade, perf_counter() - t
+
+    results = []
+    if workers > 1 and len(bands) > 1:
+        with ThreadPoolExecutor(max_workers=workers) as pool:  # numpy releases the GIL in its array loops
+            for res in pool.map(run_band, bands):
+                results.append(res)
+                if progress is not None:
+                    progress(len(results), len(bands))
+    else:
+        for b in bands:
+            results.append(run_band(b))
+            if progress is not None:
+                progress(len(results), len(bands))
+    for tr, ts, tv in results:
+        stage["raster"] += tr
+        stage["shade"] += ts
+        stage["resolve"] += tv
+    t = perf_counter()
+    if k == 1 and any(rs.background):
+        out[0, out_cov == 0] = rs.background
+    timings.update(stage)
+    timings["resolve"] += perf_counter() - t
     timings["total"] = perf_counter() - t_start
     stats = {"triangles": len(geo.faces), "raster_triangles": len(tris),
              "clipped_pieces": len(tris) - tris.n_direct, "specular_pass": shader.with_specular,
              "near": frame.near, "far": frame.far}
-    return RenderResult(rgb=out_rgb, mask=out_cov > 0, layers=out_layers, timings=timings, coverage=out_cov,
-                        stats=stats)
+    shape = (rs.height, rs.width, 3)
+    cov = out_cov.reshape(rs.height, rs.width)
+    layer_images = {name: out[li + 1].reshape(shape) for li, name in enumerate(LAYER_NAMES)} if layers else {}
+    return RenderResult(rgb=out[0].reshape(shape), mask=cov > 0, layers=layer_images,
+                        timings=timings, coverage=cov, stats=stats)
+
+
+def _thread_count() -> int:
+    """Worker threads for bands: ``ADSREF_THREADS`` if set, else the CPUs this process may use."""
+    env = os.environ.get("ADSREF_THREADS")
+    if env:
+        return max(1, int(env))
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def _box(img: np.ndarray, k: int) -> np.ndarray:
     """Box filter: the mean of each k x k block of samples (SPEC section 3, Mitsuba's ``box`` rfilter)."""
-    if k == 1:
-        return img
     h, w, c = img.shape
     return img.reshape(h // k, k, w // k, k, c).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
 
 
 class _Shader:
-    """Everything shading needs, precomputed once per render; :meth:`shade` handles one chunk of samples."""
+    """Everything shading needs, precomputed once per render; :meth:`shade` handles one chunk of samples.
+
+    Per raster triangle, the attributes a mode needs are stored as screen-space
+    planes (:func:`adsref.rasterization.attribute_planes`): with perspective,
+    ``attr = plane(x, y) / den(x, y)`` is perspective-correct; normals need no
+    division as they are renormalized.  Back faces of two-sided scenes get
+    flipped normals (or back-lit vertex colours) in their planes, and clipped
+    pieces get their vertices' values from the parent triangle.
+    """
 
     def __init__(self, scene: Scene, geo: Geometry, frame: CameraFrame, tris: Triangles):
         self.scene = scene
@@ -123,155 +192,189 @@ class _Shader:
         self.mode = rs.shading
         self.two_sided = rs.cull == "none"
         self.with_specular = self.mode != "none" and bool(scene.lights) and geo.any_specular
-        self.planes = barycentric_planes(tris.X, tris.Y)
         self.textured = np.array([t is not None for t in geo.textures], dtype=bool)
+        self.tri_object = geo.face_object[tris.parent]
+        self.tri_textured = self.textured[self.tri_object] if len(self.textured) else np.zeros(0, bool)
+        self.any_texture = bool(np.any(self.tri_textured))
+        self.X0 = tris.X[:, 0].copy()
+        self.Y0 = tris.Y[:, 0].copy()
+        f32 = np.float32
+        self.obj_tables = {name: getattr(geo, f"object_{name}").astype(f32) for name in ("ka", "kd", "ks")}
+        self.obj_shininess = geo.object_shininess.astype(f32)
+        # which attributes are interpolated, in plane order
+        attrs: list[tuple[str, np.ndarray]] = []
+        perspective = frame.perspective
         if self.mode == "flat":
-            self.face_layers = [self._flat_layers(False)] + ([self._flat_layers(True)] if self.two_sided else [])
-        elif self.mode == "gouraud":
-            self.vertex_layers = [self._vertex_layers(False)] + ([self._vertex_layers(True)] if self.two_sided else [])
+            self.flat = self._flat_table()
+            return
+        if self.mode == "gouraud":
+            perspective = frame.perspective and rs.interpolation == "perspective"
+            front = self._vertex_layers(False)
+            back = self._vertex_layers(True) if self.two_sided and np.any(tris.back) else None
+            attrs.append(("layers", (front, back)))
+        if self.mode == "phong":
+            attrs.append(("normal", (geo.normals, -geo.normals if self.two_sided else None)))
+            if not frame.perspective:
+                attrs.append(("depth", None))
+        if self.mode in ("phong", "none"):
+            for name in ("ka", "kd", "ks") if self.mode == "phong" else ("kd",):
+                if geo.varying[name]:
+                    attrs.append((name, (getattr(geo, name), None)))
+        if self.any_texture:
+            attrs.append(("uv", (geo.uv, None)))
+        self.slots, self.planes = self._build_planes(attrs, perspective)
+        self.perspective = perspective
 
-    # -- per-triangle and per-vertex lighting ---------------------------------------------------
-    def _view_vectors(self, P: np.ndarray) -> np.ndarray:
-        """Unit vectors from points (3, N) to the viewer (the eye; for orthographic, against the view direction)."""
+    # -- precomputation ----------------------------------------------------------------------
+    def _raster_values(self, per_vertex: np.ndarray) -> np.ndarray:
+        """Per raster-triangle vertex values (R, 3, K) of a per-vertex attribute (V, K); clipped pieces
+        take theirs from the parent triangle through their barycentrics."""
+        tris = self.tris
+        vals = per_vertex[self.geo.faces[tris.parent]]
+        nd = tris.n_direct
+        if nd < len(tris):
+            vals[nd:] = np.einsum("pij,pjk->pik", tris.piece_bary, vals[nd:])
+        return vals
+
+    def _build_planes(self, attrs, perspective: bool):
+        blocks, slots, col = [], {}, 0
+        back = self.tris.back
+        for name, payload in attrs:
+            if name == "depth":
+                vals = self.tris.z[:, :, None]
+            else:
+                front, bk = payload
+                vals = self._raster_values(front)
+                if bk is not None and np.any(back):
+                    vals[back] = self._raster_values(bk)[back]
+            blocks.append(vals)
+            slots[name] = slice(col, col + vals.shape[2])
+            col += vals.shape[2]
+        values = np.concatenate(blocks, axis=2) if blocks else np.zeros((len(self.tris), 3, 0))
+        return slots, np.ascontiguousarray(attribute_planes(self.tris, values, perspective).transpose(0, 2, 1))
+
+    def _view_vectors_world(self, P: np.ndarray) -> np.ndarray:
         if self.frame.perspective:
-            return safe_normalize(self.frame.eye[:, None] - P, axis=0)
+            v, _ = normalize(self.frame.eye[:, None] - P)
+            return v
         return np.broadcast_to(-self.frame.forward[:, None], P.shape)
 
-    def _kd_lit(self, kd: np.ndarray, textured_points: np.ndarray) -> np.ndarray:
-        """kd for lighting at vertices: 1 where a texture modulates the result per fragment (GL_MODULATE)."""
-        return np.where(textured_points[None, :], 1.0, kd)
-
-    def _flat_layers(self, flip: bool) -> Layers:
-        """Flat shading: the model once per triangle at its centroid with the triangle normal."""
+    def _flat_table(self) -> np.ndarray:
+        """Flat shading: the model once per triangle at its centroid with the triangle normal; (R, 9) per raster triangle."""
         g = self.geo
-        P = g.vertices[g.faces].mean(axis=1).T
-        n = (-g.face_normals if flip else g.face_normals).T
-        third = np.full((len(g.faces), 3), 1.0 / 3.0)
-        ka, kd, ks, shin = (self._face_material(name, third) for name in ("ka", "kd", "ks", "shininess"))
-        tex_obj = self.textured[g.face_object]
-        if np.any(tex_obj):
-            kd = np.broadcast_to(kd, (3, len(g.faces))).copy()
-            kd[:, tex_obj] = self._texture_kd(np.nonzero(tex_obj)[0], third[tex_obj])
-        return shade(P, n, self._view_vectors(P), ka, kd, ks, shin, self.scene.ambient, self.scene.lights,
-                     self.scene.render.specular_model, self.with_specular)
+        faces = np.unique(self.tris.parent)
+        table = np.zeros((len(g.faces), 2 if self.two_sided else 1, 9), dtype=np.float32)
+        if len(faces):
+            P = g.vertices[g.faces[faces]].mean(axis=1).T
+            third = np.full((len(faces), 3), 1.0 / 3.0)
+            ka, kd, ks, shin = (self._face_material(nm, third, faces) for nm in ("ka", "kd", "ks", "shininess"))
+            tex = self.textured[g.face_object[faces]]
+            if np.any(tex):
+                kd = np.broadcast_to(kd, (3, len(faces))).copy()
+                uv = np.einsum("nk,nkc->cn", third[tex], g.uv[g.faces[faces[tex]]])
+                kd[:, tex] = self._texture_kd(g.face_object[faces][tex], uv)
+            for side in range(table.shape[1]):
+                n = (g.face_normals[faces] * (1 - 2 * side)).T
+                L = shade(P, n, self._view_vectors_world(P), ka, kd, ks, shin, self.scene.ambient, self.scene.lights,
+                          self.scene.render.specular_model, self.with_specular)
+                table[faces, side] = np.concatenate([L.ambient, L.diffuse, L.specular]).T
+        side = self.tris.back.astype(np.int64) if self.two_sided else np.zeros(len(self.tris), np.int64)
+        return table[self.tris.parent, side]
 
-    def _vertex_layers(self, flip: bool) -> Layers:
-        """Gouraud shading: the model at every vertex with the vertex normal (kd = 1 under a texture)."""
+    def _vertex_layers(self, flip: bool) -> np.ndarray:
+        """Gouraud shading: the model at every vertex with the vertex normal (kd = 1 under a texture); (V, 9)."""
         g = self.geo
         P = g.vertices.T
         n = (-g.normals if flip else g.normals).T
-        textured_v = np.zeros(len(g.vertices), dtype=bool)
+        kd = g.kd.T
         if np.any(self.textured):
+            textured_v = np.zeros(len(g.vertices), dtype=bool)
             textured_v[g.faces[self.textured[g.face_object]].ravel()] = True
-        return shade(P, n, self._view_vectors(P), g.ka.T, self._kd_lit(g.kd.T, textured_v), g.ks.T, g.shininess,
-                     self.scene.ambient, self.scene.lights, self.scene.render.specular_model, self.with_specular)
+            kd = np.where(textured_v[None, :], 1.0, kd)  # the texture modulates per fragment (GL_MODULATE)
+        L = shade(P, n, self._view_vectors_world(P), g.ka.T, kd, g.ks.T, g.shininess, self.scene.ambient,
+                  self.scene.lights, self.scene.render.specular_model, self.with_specular)
+        return np.concatenate([L.ambient, L.diffuse, L.specular]).T
 
-    # -- materials ------------------------------------------------------------------------------
-    def _face_material(self, name: str, bary: np.ndarray, faces: np.ndarray | None = None):
-        """Material value at barycentrics ``bary`` (N, 3) of triangles ``faces`` (all when None): (3, N) or (N,)."""
+    def _face_material(self, name: str, bary: np.ndarray, faces: np.ndarray):
+        """Material value (3, N) or (N,) at barycentrics ``bary`` (N, 3) of original triangles ``faces``."""
         g = self.geo
-        fidx = slice(None) if faces is None else faces
         if name == "shininess":
-            if len(g.object_shininess) == 1:
-                return g.object_shininess[0]
-            return g.object_shininess[g.face_object[fidx]]
+            return g.object_shininess[g.face_object[faces]]
         if g.varying[name]:
-            vals = getattr(g, name)
-            vids = g.faces[fidx]
-            return np.einsum("nk,nkc->cn", bary, vals[vids])
-        table = getattr(g, f"object_{name}")
-        if len(table) == 1:
-            return table[0][:, None]
-        return table[g.face_object[fidx]].T
+            return np.einsum("nk,nkc->cn", bary, getattr(g, name)[g.faces[faces]])
+        return getattr(g, f"object_{name}")[g.face_object[faces]].T
 
-    def _texture_kd(self, faces: np.ndarray, bary: np.ndarray) -> np.ndarray:
-        """kd from each face's object texture at the interpolated UV; (3, N)."""
-        g = self.geo
-        uv = np.einsum("nk,nkc->cn", bary, g.uv[g.faces[faces]])
-        out = np.empty((3, len(faces)))
-        objs = g.face_object[faces]
-        for o in np.unique(objs):  # loop over textured objects, not pixels
-            sel = objs == o
-            out[:, sel] = sample_bilinear(g.textures[o], uv[:, sel])
+    def _texture_kd(self, objects: np.ndarray, uv: np.ndarray) -> np.ndarray:
+        """kd (3, N) from each point's object texture at ``uv`` (2, N)."""
+        out = np.empty((3, uv.shape[1]), dtype=uv.dtype)
+        for o in np.unique(objects):  # loop over textured objects, not pixels
+            sel = objects == o
+            out[:, sel] = sample_bilinear(self.geo.textures[o], uv[:, sel])
         return out
 
     # -- per-sample -----------------------------------------------------------------------------
-    def _barycentrics(self, i, j, r, perspective: bool):
-        """Barycentrics (N, 3) in the *original* triangle at sample centres, and the screen-space ones of the raster triangle."""
-        x = j + 0.5
-        y = i + 0.5
-        pl = self.planes[r]
-        lam = pl[:, :, 0] * x[:, None] + pl[:, :, 1] * y[:, None] + pl[:, :, 2]
-        if perspective:
-            num = lam * self.tris.q[r]
-            b = num / num.sum(axis=1, keepdims=True)
-        else:
-            b = lam
-        pieces = r >= self.tris.n_direct
-        if np.any(pieces):
-            b = b.copy()
-            b[pieces] = np.einsum("ni,nik->nk", b[pieces], self.tris.piece_bary[r[pieces] - self.tris.n_direct])
-        return b, lam
-
-    def _positions(self, i, j, r, lam) -> np.ndarray:
-        """World positions (3, N) of the surface at sample centres, from the interpolated depth along the primary ray."""
-        o, d = primary_rays(self.frame, i, j)
-        if self.frame.perspective:
-            depth = 1.0 / np.einsum("nk,nk->n", lam, self.tris.q[r])
-        else:
-            depth = np.einsum("nk,nk->n", lam, self.tris.z[r])
-        return o + d * depth
+    def _object_value(self, name: str, r: np.ndarray):
+        table = self.obj_shininess if name == "shininess" else self.obj_tables[name]
+        if len(table) == 1:
+            return table[0] if name == "shininess" else table[0][:, None]
+        vals = np.take(table, np.take(self.tri_object, r), axis=0)
+        return vals if name == "shininess" else vals.T
 
     def shade(self, i: np.ndarray, j: np.ndarray, r: np.ndarray) -> Layers:
-        g = self.geo
-        p = self.tris.parent[r]
-        back = self.tris.back[r]
-        N = len(r)
+        f32 = np.float32
         if self.mode == "flat":
-            src = self.face_layers
-            pick = (lambda a: a[:, p]) if not self.two_sided else \
-                (lambda a0, a1: np.where(back[None, :], a1[:, p], a0[:, p]))
-            if not self.two_sided:
-                return Layers(*(pick(getattr(src[0], nm)) for nm in LAYER_NAMES))
-            return Layers(*(pick(getattr(src[0], nm), getattr(src[1], nm)) for nm in LAYER_NAMES))
-
-        persp = self.frame.perspective and not (self.mode == "gouraud" and self.scene.render.interpolation == "screen")
-        b, lam = self._barycentrics(i, j, r, persp)
-        vids = g.faces[p]
-        tex = self.textured[g.face_object[p]] if np.any(self.textured) else None
+            g = np.take(self.flat, r, axis=0).T
+            return Layers(g[0:3], g[3:6], g[6:9])
+        x = j + 0.5
+        y = i + 0.5
+        dx = (x - np.take(self.X0, r)).astype(f32)
+        dy = (y - np.take(self.Y0, r)).astype(f32)
+        g = np.take(self.planes, r, axis=0).transpose(1, 2, 0)   # (3 [a, b, c], K + 1, N)
+        g = np.ascontiguousarray(g)
+        num = g[0] * dx                                        # (K + 1, N), last row the denominator
+        num += g[1] * dy
+        num += g[2]
+        den = num[-1]
+        slots = self.slots
+        inv_den = (1.0 / den) if self.perspective else None
+        attr = (lambda nm: num[slots[nm]] * inv_den) if self.perspective else (lambda nm: num[slots[nm]])  # noqa: E731
+        N = len(r)
+        kd = attr("kd") if "kd" in slots else self._object_value("kd", r)
+        if self.any_texture:
+            tex = np.take(self.tri_textured, r)
+            if np.any(tex):
+                kd = np.broadcast_to(kd, (3, N)).astype(f32, copy=True)
+                kd[:, tex] = self._texture_kd(np.take(self.tri_object, r)[tex], attr("uv")[:, tex])
         if self.mode == "gouraud":
-            out = []
-            for nm in LAYER_NAMES:
-                vals = getattr(self.vertex_layers[0], nm)
-                c = np.einsum("nk,cnk->cn", b, vals[:, vids])
-                if self.two_sided and np.any(back):
-                    vb = getattr(self.vertex_layers[1], nm)
-                    c[:, back] = np.einsum("nk,cnk->cn", b[back], vb[:, vids[back]])
-                out.append(c)
-            if tex is not None and np.any(tex):
-                out[1][:, tex] *= self._texture_kd(p[tex], b[tex])
-            return Layers(*out)
-
-        kd = self._face_material("kd", b, p)
-        if tex is not None and np.any(tex):
-            kd = np.broadcast_to(kd, (3, N)).copy()
-            kd[:, tex] = self._texture_kd(p[tex], b[tex])
+            c = attr("layers")
+            dif = c[3:6]
+            if self.any_texture and np.any(tex):
+                dif = dif.copy()
+                dif[:, tex] *= kd[:, tex]
+            return Layers(c[0:3], dif, c[6:9])
         if self.mode == "none":
-            z = np.zeros((3, N))
-            return Layers(ambient=z, diffuse=np.broadcast_to(kd, (3, N)).copy(), specular=z.copy())
+            z = np.zeros((3, N), dtype=f32)
+            return Layers(z, np.broadcast_to(kd, (3, N)).astype(f32, copy=True), z.copy())
 
-        # phong: interpolate and renormalize the normal, evaluate the model per sample
-        n = np.einsum("nk,nkc->cn", b, g.normals[vids])
-        length = np.sqrt(np.einsum("cn,cn->n", n, n))
-        degenerate = length < 1e-6
-        n = n / np.where(degenerate, 1.0, length)
+        # phong: renormalize the interpolated normal, reconstruct the position on the primary ray
+        n, n2 = normalize(num[slots["normal"]])
+        degenerate = n2 <= (1e-6 * den) ** 2 if self.perspective else n2 <= 1e-12
         if np.any(degenerate):  # opposite vertex normals cancel: fall back to the triangle's own normal
-            n[:, degenerate] = g.face_normals[p[degenerate]].T
-        if self.two_sided:
-            n = np.where(back[None, :], -n, n)
-        P = self._positions(i, j, r, lam)
-        ka = self._face_material("ka", b, p)
-        ks = self._face_material("ks", b, p)
-        shin = self._face_material("shininess", b, p)
-        return shade(P, n, self._view_vectors(P), ka, kd, ks, shin, self.scene.ambient, self.scene.lights,
-                     self.scene.render.specular_model, self.with_specular)
+            fn = self.geo.face_normals[self.tris.parent[r[degenerate]]]
+            flip = np.where(self.tris.back[r[degenerate]] & self.two_sided, -1.0, 1.0)
+            n[:, degenerate] = (fn * flip[:, None]).T
+        fr = self.frame
+        sx = ((2.0 * x / fr.width - 1.0) * (fr.half_h * fr.aspect)).astype(f32)
+        sy = ((1.0 - 2.0 * y / fr.height) * fr.half_h).astype(f32)
+        R, U, F = (a.astype(f32)[:, None] for a in (fr.right, fr.up, fr.forward))
+        if fr.perspective:
+            d = R * sx + U * sy + F
+            P = d * inv_den                                    # camera-relative: eye + w d with w = 1 / den
+            v, _ = normalize(-d)
+        else:
+            P = R * sx + U * sy + F * num[slots["depth"]][0]
+            v = np.broadcast_to(-F, P.shape)
+        ka = attr("ka") if "ka" in slots else self._object_value("ka", r)
+        ks = attr("ks") if "ks" in slots else self._object_value("ks", r)
+        return shade(P, n, v, ka, kd, ks, self._object_value("shininess", r), self.scene.ambient,
+                     self.scene.lights, self.scene.render.specular_model, self.with_specular, origin=fr.eye)

@@ -19,37 +19,44 @@ from dataclasses import dataclass
 import numpy as np
 
 from .lights import light_at
-from .normals import safe_normalize
 from .scene import Light, specular_color
+from .vectors import dot, normalize
 
 
-def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise dot product of component-major (3, N) vectors."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def lambert(n: np.ndarray, l: np.ndarray) -> np.ndarray:
+def lambert(n: np.ndarray, l: np.ndarray, ndl=None) -> np.ndarray:
     """Lambert's cosine law ``max(n.l, 0)`` (lecture: "Model oswietlenia Lamberta")."""
-    return np.maximum(dot(n, l), 0.0)
+    return np.maximum(dot(n, l) if ndl is None else ndl, 0)
 
 
-def phong_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p) -> np.ndarray:
-    """Phong's specular term ``max(r.v, 0)^p`` with ``r = 2 (n.l) n - l``; 0 where ``n.l <= 0`` (lecture: "Odblaski")."""
-    ndl = dot(n, l)
-    r = 2.0 * ndl * n - l
-    rv = np.maximum(dot(r, v), 0.0)
-    return np.where(ndl > 0.0, np.power(rv, p), 0.0)
+def shininess_power(x: np.ndarray, p) -> np.ndarray:
+    """``x^p`` for ``x`` in [0, 1] and ``p >= 0`` as ``exp2(p log2 x)`` (twice as fast as ``pow`` in float32), with
+    ``0^0 = 1`` and ``0^p = 0`` for ``p > 0``, as ``pow`` defines them."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.exp2(p * np.log2(x))
+    if np.any(np.asarray(p) == 0):
+        out = np.where(np.asarray(p) == 0, 1, out).astype(x.dtype, copy=False)
+    return out
 
 
-def blinn_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p) -> np.ndarray:
+def phong_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
+    """Phong's specular term ``max(r.v, 0)^p`` with ``r = 2 (n.l) n - l``; 0 where ``n.l <= 0`` (lecture: "Odblaski").
+
+    ``r.v = 2 (n.l)(n.v) - l.v`` is evaluated without forming ``r``.
+    """
+    ndl = dot(n, l) if ndl is None else ndl
+    rv = np.maximum(2 * ndl * dot(n, v) - dot(l, v), 0)
+    return np.where(ndl > 0, shininess_power(rv, p), 0).astype(rv.dtype, copy=False)
+
+
+def blinn_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
     """Blinn-Phong ``max(n.h, 0)^p`` with ``h = normalize(l + v)`` (OpenGL / D3D9 fixed function); 0 where ``n.l <= 0``.
 
     ``l = -v`` leaves ``h`` undefined; it is taken as zero (no highlight).
     """
-    ndl = dot(n, l)
-    h = safe_normalize(l + v, axis=0)
-    nh = np.maximum(dot(n, h), 0.0)
-    return np.where(ndl > 0.0, np.power(nh, p), 0.0)
+    ndl = dot(n, l) if ndl is None else ndl
+    h, _ = normalize(l + v)
+    nh = np.maximum(dot(n, h), 0)
+    return np.where(ndl > 0, shininess_power(nh, p), 0).astype(nh.dtype, copy=False)
 
 
 SPECULAR = {"phong": phong_specular, "blinn": blinn_specular}
@@ -57,7 +64,7 @@ SPECULAR = {"phong": phong_specular, "blinn": blinn_specular}
 
 @dataclass
 class Layers:
-    """The three ADS parts at N points, each (3, N) float64; ``total`` is their sum."""
+    """The three ADS parts at N points, each (3, N); ``total`` is their sum."""
 
     ambient: np.ndarray
     diffuse: np.ndarray
@@ -69,29 +76,28 @@ class Layers:
 
 
 def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], model: str = "phong",
-          with_specular: bool = True) -> Layers:
-    """Evaluate the ADS model at points ``P`` with unit normals ``n`` and unit view vectors ``v``.
+          with_specular: bool = True, origin=(0.0, 0.0, 0.0)) -> Layers:
+    """Evaluate the ADS model at points ``P`` (relative to ``origin``) with unit normals ``n`` and view vectors ``v``.
 
     ``ka``, ``kd``, ``ks`` broadcast against (3, N); ``shininess`` against (N,);
     ``ambient`` is the global ambient light ``A``.  ``with_specular=False``
-    skips the specular pass (every ``ks`` is zero).
+    skips the specular pass (every ``ks`` is zero).  The arithmetic follows
+    ``P``'s dtype (the renderer uses float32).
     """
+    dt = P.dtype
     N = P.shape[1]
-    amb = np.asarray(ka, dtype=np.float64) * np.asarray(ambient, dtype=np.float64)[:, None]
-    amb = np.broadcast_to(amb, (3, N)).copy()
-    dif = np.zeros((3, N))
-    spec = np.zeros((3, N)) if with_specular else None
+    col = lambda c: np.asarray(c, dtype=np.float64).astype(dt)[:, None]  # noqa: E731
+    amb = np.broadcast_to(np.asarray(ka, dtype=dt) * col(ambient), (3, N)).astype(dt, copy=True)
+    dif = np.zeros((3, N), dtype=dt)
+    spec = np.zeros((3, N), dtype=dt)
     spec_fn = SPECULAR[model]
+    p = np.asarray(shininess, dtype=dt)
     for light in lights:  # loop over lights, each fully vectorized over points
-        l, f = light_at(light, P)
-        lit = f * lambert(n, l)
-        dif += np.asarray(light.color, dtype=np.float64)[:, None] * lit
+        l, f = light_at(light, P, origin)
+        ndl = dot(n, l)
+        dif += col(light.color) * (f * lambert(n, l, ndl))
         if with_specular:
-            s = f * spec_fn(n, l, v, shininess)
-            spec += np.asarray(specular_color(light), dtype=np.float64)[:, None] * s
-    dif *= kd
-    if with_specular:
-        spec *= ks
-    else:
-        spec = np.zeros((3, N))
+            spec += col(specular_color(light)) * (f * spec_fn(n, l, v, p, ndl))
+    dif *= np.asarray(kd, dtype=dt)
+    spec *= np.asarray(ks, dtype=dt)
     return Layers(ambient=amb, diffuse=dif, specular=spec)

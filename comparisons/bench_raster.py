@@ -2,6 +2,8 @@
 
 Run:  python comparisons/bench_raster.py [--quick] [--skip-memory] [--repeats N]
 
+Run with ADSREF_THREADS=1 to measure one thread.
+
 Cases (issue 2): an icosphere of 20480 triangles, one point light, Phong
 shading with specular, at 512^2, 1024^2, 2048^2; a 1M-triangle mesh at 1024^2;
 a full-screen quad at 2048^2.  Each case is rendered by adsref and by llvmpipe
@@ -15,6 +17,7 @@ of a 4096^2 render of the 1M-triangle mesh is measured in a child process
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import resource
@@ -67,16 +70,20 @@ def million_mesh() -> MeshData:
     return MeshData(vertices=v * r[:, None], faces=np.asarray(m.faces))
 
 
-def time_adsref(scene: Scene, repeats: int):
-    adsref.render(scene)  # warm-up (imports, trimesh primitive caches)
+def time_adsref(scene: Scene, repeats: int, layers: bool):
+    """(median s, best-run stage timings, last result, first-render s): the first render also builds and caches the
+    world-space geometry (like llvmpipe's untimed upload); the repeats reuse it."""
+    t = time.perf_counter()
+    adsref.render(scene, layers=layers)
+    cold = time.perf_counter() - t
     times, stages = [], []
     for _ in range(repeats):
         t = time.perf_counter()
-        res = adsref.render(scene)
+        res = adsref.render(scene, layers=layers)
         times.append(time.perf_counter() - t)
         stages.append(res.timings)
     best = stages[int(np.argmin(times))]
-    return statistics.median(times), min(times), best, res
+    return statistics.median(times), best, res, cold
 
 
 def time_llvmpipe(scene: Scene, repeats: int):
@@ -103,6 +110,7 @@ def agreement(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
 
 
 def memory_child(size: int) -> None:
+    adsref.tune_allocator()
     scene = sphere_scene(size, mesh=million_mesh())
     t = time.perf_counter()
     res = adsref.render(scene)
@@ -122,7 +130,11 @@ def main() -> None:
         memory_child(args.memory_child)
         return
 
-    print(f"machine: {os.cpu_count()} cores; numpy {np.__version__}; adsref {adsref.__version__}")
+    tuned = adsref.tune_allocator()
+    print(f"machine: {os.cpu_count()} cores; numpy {np.__version__}; adsref {adsref.__version__}; "
+          f"threads {os.environ.get('ADSREF_THREADS', 'all')}; malloc tuning {'on' if tuned else 'off'}")
+    print("rgb ms: median render without the layer images (what llvmpipe produces); +layers: with them; cold: the "
+          "first render, building the geometry; ratio = rgb / llvmpipe; agree: median relative difference")
     cases = [("sphere 20480 tris", sphere_scene, 1024)]
     if not args.quick:
         big = million_mesh()
@@ -130,12 +142,15 @@ def main() -> None:
                  ("sphere 20480 tris", sphere_scene, 2048),
                  (f"mesh {len(big.faces)} tris", lambda s: sphere_scene(s, mesh=big), 1024),
                  ("full-screen quad", quad_scene, 2048)]
-    header = f"{'case':<26}{'size':>7}{'adsref ms':>11}{'llvmpipe ms':>13}{'ratio':>8}{'agree':>9}   adsref stages (ms)"
+    header = (f"{'case':<24}{'size':>7}{'rgb ms':>9}{'+layers':>9}{'cold':>8}{'llvmpipe':>10}{'ratio':>7}"
+              f"{'agree':>9}   adsref rgb-only stages (ms)")
     print(header)
     renderer = None
     for name, make, size in cases:
         scene = make(size)
-        med, _, stages, res = time_adsref(scene, args.repeats)
+        gc.collect()
+        med, stages, res, cold = time_adsref(scene, args.repeats, layers=False)
+        med_layers, _, _, _ = time_adsref(scene, max(3, args.repeats // 2), layers=True)
         peer, renderer = time_llvmpipe(scene, args.repeats)
         if peer is None:
             lp, ratio, agree = float("nan"), float("nan"), float("nan")
@@ -145,7 +160,8 @@ def main() -> None:
             ratio = med / lp
             agree = agreement(res.rgb, img, res.mask)
         st_txt = " ".join(f"{k}={v * 1e3:.1f}" for k, v in stages.items() if k != "total")
-        print(f"{name:<26}{size:>5}^2{med * 1e3:>11.1f}{lp * 1e3:>13.1f}{ratio:>8.2f}{agree:>9.1e}   {st_txt}")
+        print(f"{name:<24}{size:>5}^2{med * 1e3:>9.1f}{med_layers * 1e3:>9.1f}{cold * 1e3:>8.0f}{lp * 1e3:>10.1f}"
+              f"{ratio:>7.2f}{agree:>9.1e}   {st_txt}", flush=True)
     print(f"peer: {renderer}")
     if not args.skip_memory and not args.quick:
         out = subprocess.run([sys.executable, __file__, "--memory-child", "4096"], capture_output=True, text=True)

@@ -93,7 +93,9 @@ def away_from_discontinuities(P, lights):
     return ok
 
 
-def assert_close(got, ref, where, rtol=1e-4, atol=1e-7):
+def assert_close(got, ref, where, rtol=1e-4, atol=1e-6):
+    """1e-4 relative; the 1e-6 absolute floor covers values near zero (e.g. at a spot's outer cone), where the
+    renderer's float32 shading arithmetic on O(1) quantities leaves ~1e-7 absolute error."""
     err = np.abs(got[where] - ref[where])
     bad = err > rtol * np.abs(ref[where]) + atol
     assert where.sum() > 200, "too few pixels compared"
