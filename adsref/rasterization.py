@@ -164,7 +164,8 @@ def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool) -> 
     """Screen-space planes of per-vertex attributes ``values`` (R, 3, K); returns (R, K + 1, 3) float32.
 
     Plane ``k`` holds ``(a, b, c)`` with ``num_k(x, y) = a (x - X0) + b (y - Y0) + c``
-    relative to the triangle's first vertex (small offsets keep float32 exact);
+    relative to the reference point :func:`plane_origin` (the first vertex
+    rounded to float32, so that ``x - X0`` is formed in float32 without loss);
     the last plane is the denominator.  Perspective-correct interpolation:
     ``attr_k = num_k / den`` with ``num_k = sum_i lambda_i(x, y) v_ik / w_i`` and
     ``den = sum_i lambda_i / w_i`` (``1/w`` is affine in screen space, so is
@@ -177,8 +178,15 @@ def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool) -> 
     out = np.empty((len(tris), wv.shape[2], 3), dtype=np.float32)
     out[:, :, 0] = np.einsum("ri,rik->rk", lam[:, :, 0], wv)
     out[:, :, 1] = np.einsum("ri,rik->rk", lam[:, :, 1], wv)
-    out[:, :, 2] = wv[:, 0, :]                               # lambda = (1, 0, 0) at the first vertex
+    X0, Y0 = plane_origin(tris)
+    lam0 = lam[:, :, 0] * X0[:, None] + lam[:, :, 1] * Y0[:, None] + lam[:, :, 2]   # barycentrics at (X0, Y0)
+    out[:, :, 2] = np.einsum("ri,rik->rk", lam0, wv)
     return out
+
+
+def plane_origin(tris: Triangles) -> tuple[np.ndarray, np.ndarray]:
+    """Reference point of each triangle's attribute planes: its first vertex, rounded to float32 (float64 arrays)."""
+    return tris.X[:, 0].astype(np.float32).astype(np.float64), tris.Y[:, 0].astype(np.float32).astype(np.float64)
 
 
 def _depth_key(value: np.ndarray, perspective: bool) -> np.ndarray:

@@ -18,7 +18,7 @@ import numpy as np
 
 from .cameras import CameraFrame, camera_frame
 from .geometry import Geometry, cached_geometry
-from .rasterization import Triangles, attribute_planes, prepare_raster, rasterize, setup_triangles
+from .rasterization import Triangles, attribute_planes, plane_origin, prepare_raster, rasterize, setup_triangles
 from .scene import Scene
 from .shading import Layers, shade
 from .textures import sample_bilinear
@@ -87,19 +87,21 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     def run_band(band):
         r0, r1 = band
         t = perf_counter()
-        vis = rasterize(tris, W, H, (r0, r1)).ravel()
+        vis2 = rasterize(tris, W, H, (r0, r1))
+        vis = vis2.ravel()
         t_raster = perf_counter() - t
 
         t = perf_counter()
-        idx = np.flatnonzero(vis >= 0)
+        rows, cols = np.nonzero(vis2 >= 0)
+        idx = rows * W + cols
+        rows += r0
         if k == 1:
             target, base = out, r0 * W
         else:
             target, base = np.zeros((n_out, (r1 - r0) * W, 3), dtype=np.float32), 0
         for s in range(0, len(idx), SHADE_CHUNK):
             chunk = idx[s:s + SHADE_CHUNK]
-            i, j = np.divmod(chunk, W)
-            part = shader.shade(i + r0, j, vis[chunk])
+            part = shader.shade(rows[s:s + SHADE_CHUNK], cols[s:s + SHADE_CHUNK], vis[chunk])
             dst = chunk + base
             total = part.total
             for c in range(3):  # per-channel scatter: the fastest numpy form for AoS images
@@ -196,8 +198,7 @@ class _Shader:
         self.tri_object = geo.face_object[tris.parent]
         self.tri_textured = self.textured[self.tri_object] if len(self.textured) else np.zeros(0, bool)
         self.any_texture = bool(np.any(self.tri_textured))
-        self.X0 = tris.X[:, 0].copy()
-        self.Y0 = tris.Y[:, 0].copy()
+        self.X0, self.Y0 = (a.astype(np.float32) for a in plane_origin(tris))
         f32 = np.float32
         self.obj_tables = {name: getattr(geo, f"object_{name}").astype(f32) for name in ("ka", "kd", "ks")}
         self.obj_shininess = geo.object_shininess.astype(f32)
@@ -325,10 +326,10 @@ class _Shader:
         if self.mode == "flat":
             g = np.take(self.flat, r, axis=0).T
             return Layers(g[0:3], g[3:6], g[6:9])
-        x = j + 0.5
-        y = i + 0.5
-        dx = (x - np.take(self.X0, r)).astype(f32)
-        dy = (y - np.take(self.Y0, r)).astype(f32)
+        x = j.astype(f32) + f32(0.5)                          # sample centres (exact in float32)
+        y = i.astype(f32) + f32(0.5)
+        dx = x - np.take(self.X0, r)
+        dy = y - np.take(self.Y0, r)
         g = np.take(self.planes, r, axis=0).transpose(1, 2, 0)   # (3 [a, b, c], K + 1, N)
         g = np.ascontiguousarray(g)
         num = g[0] * dx                                        # (K + 1, N), last row the denominator
@@ -364,8 +365,8 @@ class _Shader:
             flip = np.where(self.tris.back[r[degenerate]] & self.two_sided, -1.0, 1.0)
             n[:, degenerate] = (fn * flip[:, None]).T
         fr = self.frame
-        sx = ((2.0 * x / fr.width - 1.0) * (fr.half_h * fr.aspect)).astype(f32)
-        sy = ((1.0 - 2.0 * y / fr.height) * fr.half_h).astype(f32)
+        sx = x * f32(2.0 * fr.half_h * fr.aspect / fr.width) - f32(fr.half_h * fr.aspect)   # x_ndc tan(fov/2) aspect
+        sy = y * f32(-2.0 * fr.half_h / fr.height) + f32(fr.half_h)                        # y_ndc tan(fov/2)
         R, U, F = (a.astype(f32)[:, None] for a in (fr.right, fr.up, fr.forward))
         if fr.perspective:
             d = R * sx + U * sy + F
