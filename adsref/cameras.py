@@ -65,8 +65,9 @@ def clip_range(cam: Camera, eye: np.ndarray, forward: np.ndarray, bounds: tuple[
 
     Depth is resolved on ``w`` (float32 keeps a uniform relative precision of
     6e-8 at every distance), so a tiny near plane costs no depth precision: the
-    fitted ``near`` is ``far * 1e-7`` for perspective and 0 (the camera plane)
-    for orthographic, the fitted ``far`` just encloses the scene.
+    fitted ``near`` is ``far * 1e-10`` for perspective (small enough for a
+    ground plane of 1e9 units under a camera one unit above it) and 0 (the
+    camera plane) for orthographic; the fitted ``far`` just encloses the scene.
     """
     if bounds is None:
         centre, radius = eye + forward, 1.0
@@ -77,7 +78,7 @@ def clip_range(cam: Camera, eye: np.ndarray, forward: np.ndarray, bounds: tuple[
     if cam.near is not None:
         near = cam.near
     else:
-        near = far * 1e-7 if cam.type == "perspective" else 0.0
+        near = far * 1e-10 if cam.type == "perspective" else 0.0
     if cam.far is None and far <= near:
         far = near * 2.0
     return near, far

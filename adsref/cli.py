@@ -1,4 +1,4 @@
-"""Command line: ``adsref render SCENE -o OUT`` (SPEC section 6).
+"""Command line (SPEC section 6): ``adsref render``, ``adsref mitsuba``, ``adsref compare``.
 
 Exit status: 0 on success, 2 on a bad scene or argument (one line naming the
 file and key), 1 on an internal failure.
@@ -30,7 +30,38 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scene", help="scene file (TOML)")
     r.add_argument("-o", "--output", required=True, help="output image: .exr (HDR), .png (sRGB 8-bit) or .npy")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
+
+    m = sub.add_parser("mitsuba", help="render the matched physically based image with Mitsuba 3")
+    m.add_argument("scene", help="scene file (TOML)")
+    m.add_argument("-o", "--output", required=True, help="output image: .exr, .png or .npy")
+    _mitsuba_args(m)
+
+    c = sub.add_parser("compare", help="adsref against Mitsuba: images, metrics, report")
+    c.add_argument("scene", help="scene file (TOML)")
+    c.add_argument("--out", required=True, help="report directory (index.html, metrics.json, PNGs)")
+    _mitsuba_args(c)
+    c.add_argument("--no-curves", action="store_true", help="skip the error-against-run-time measurements")
+    c.add_argument("--ref-spp", type=_positive_int, help="spp of the converged reference for the curves (4 x spp)")
     return p
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
+def _mitsuba_args(p) -> None:
+    p.add_argument("--spp", type=_positive_int, default=64, help="samples per pixel (default 64)")
+    p.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"],
+                   help="Mitsuba variant (default: llvm_ad_rgb where LLVM 16+ is found, else scalar_rgb)")
+    p.add_argument("--mode", choices=["per-light", "joint"], default="per-light",
+                   help="per-light: one light per render, summed (noise-free for delta lights); joint: all at once")
+    p.add_argument("--no-specular", action="store_true", help="Lambert only (no ADS Phong BSDF in Mitsuba)")
 
 
 def _progress(label: str):
@@ -58,9 +89,7 @@ def _cmd_render(args) -> int:
     from . import load_scene, render
     from .images import write_image
 
-    out = Path(args.output)
-    if out.suffix.lower() not in OUTPUT_SUFFIXES:
-        raise SceneError(str(out), "-o", f"expected an output ending in {', '.join(OUTPUT_SUFFIXES)}, got \"{out.name}\"")
+    out = _check_output(args.output)
     scene = load_scene(args.scene)
     rs = scene.render
     if not args.quiet:
@@ -76,11 +105,55 @@ def _cmd_render(args) -> int:
     return 0
 
 
+def _check_output(path: str) -> Path:
+    out = Path(path)
+    if out.suffix.lower() not in OUTPUT_SUFFIXES:
+        raise SceneError(str(out), "-o", f"expected an output ending in {', '.join(OUTPUT_SUFFIXES)}, got \"{out.name}\"")
+    return out
+
+
+def _cmd_mitsuba(args) -> int:
+    from . import load_scene
+    from .images import write_image
+    from .mitsuba_bridge import render_mitsuba
+
+    out = _check_output(args.output)
+    scene = load_scene(args.scene)
+    res = render_mitsuba(scene, spp=args.spp, variant=args.variant, mode=args.mode, specular=not args.no_specular,
+                         progress=lambda k, n, label: print(f"mitsuba pass {k}/{n}: {label}", file=sys.stderr))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_image(out, res.rgb)
+    for note in res.notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"wrote {out} ({res.variant}, {res.spp} spp, {res.mode}) in {res.seconds:.2f} s", file=sys.stderr)
+    return 0
+
+
+def _cmd_compare(args) -> int:
+    from . import load_scene
+    from .comparison import compare
+    from .reports import write_report
+
+    scene = load_scene(args.scene)
+    comp = compare(scene, spp=args.spp, variant=args.variant, mode=args.mode, specular=not args.no_specular,
+                   curves=not args.no_curves, ref_spp=args.ref_spp,
+                   progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+    path = write_report(comp, args.out)
+    m = comp.metrics["covered"]
+    for note in comp.notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"adsref {comp.timings['adsref_s'] * 1e3:.0f} ms, Mitsuba {comp.timings['mitsuba_s']:.2f} s; covered pixels: "
+          f"RMSE {m['rmse']:.4g}, relMSE {m['relmse']:.3g}, PSNR {m['psnr']:.1f} dB, CIEDE2000 {m['cie2000_mean']:.3f}, "
+          f"FLIP {m['flip_mean'] if m['flip_mean'] is None else round(m['flip_mean'], 4)}", file=sys.stderr)
+    print(f"report: {path.resolve()}", file=sys.stderr)
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     tune_allocator()
     try:
-        return {"render": _cmd_render}[args.command](args)
+        return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare}[args.command](args)
     except SceneError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)
         return 2

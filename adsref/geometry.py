@@ -44,6 +44,7 @@ class Geometry:
     varying: dict
     uv: np.ndarray | None
     textures: list
+    vertex_ranges: list = None   # per object (first, end) into vertices; faces of object o index only these
 
     @property
     def bounds(self) -> tuple[np.ndarray, float] | None:
@@ -68,6 +69,8 @@ def cached_geometry(scene: Scene) -> Geometry:
     Scenes are immutable, so a scene derived with ``dataclasses.replace`` that
     keeps its objects (a camera or light sweep) shares their geometry.
     """
+    if not isinstance(scene.objects, tuple):  # a list could change in place: no caching
+        return build_geometry(scene)
     for objects, base, geo in _CACHE:
         if objects is scene.objects and base == scene.base_dir:
             return geo
@@ -134,7 +137,7 @@ def build_geometry(scene: Scene) -> Geometry:
         empty3 = np.zeros((0, 3))
         return Geometry(empty3, empty3, np.zeros((0, 3), np.int64), empty3, np.zeros(0, np.int64), empty3, empty3,
                         empty3, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0),
-                        {"ka": False, "kd": False, "ks": False}, None, [])
+                        {"ka": False, "kd": False, "ks": False}, None, [], [])
     verts = np.concatenate([p["v"] for p in parts])
     faces = np.concatenate([p["f"] for p in parts])
     any_uv = any(p["uv"] is not None for p in parts)
@@ -156,4 +159,5 @@ def build_geometry(scene: Scene) -> Geometry:
         varying={k: any(p["varying"][k] for p in parts) for k in ("ka", "kd", "ks")},
         uv=uv,
         textures=[p["texture"] for p in parts],
+        vertex_ranges=[(int(o), int(o + p["nv"])) for o, p in zip(np.cumsum([0] + [p["nv"] for p in parts]), parts)],
     )

@@ -59,6 +59,8 @@ def read_texture(path: str, color_space: str, source: str, keypath: str) -> np.n
         img = read_image(path)
     except Exception as exc:
         raise SceneError(source, keypath, f"cannot read texture {path}: {exc}") from None
+    if not np.all(np.isfinite(img)) or img.min(initial=0.0) < 0:
+        raise SceneError(source, keypath, f"texture {path} has negative or non-finite texels")
     if Path(path).suffix.lower() != ".exr" and color_space == "srgb":
         img = srgb_to_linear(img)
     return img

@@ -99,7 +99,10 @@ def _make_builtin(name: str, p: dict) -> MeshData:
 def load_mesh_file(path: str, source: str, keypath: str, color_space: str = "srgb") -> MeshData:
     """Load OBJ/PLY/STL/GLB/OFF through trimesh, keeping vertex order, stored normals, colours, UVs and texture."""
     try:
-        m = trimesh.load(path, force="mesh", process=False, maintain_order=True)
+        # without force="mesh": that path drops the normals stored in OBJ/PLY files
+        m = trimesh.load(path, process=False, maintain_order=True)
+        if isinstance(m, trimesh.Scene):  # GLB/glTF: the scene's meshes, in world space, concatenated
+            m = m.to_geometry() if hasattr(m, "to_geometry") else m.dump(concatenate=True)
     except Exception as exc:  # trimesh raises many types for corrupt files
         raise SceneError(source, keypath, f"cannot read mesh file {path}: {exc}") from None
     if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
@@ -108,7 +111,7 @@ def load_mesh_file(path: str, source: str, keypath: str, color_space: str = "srg
     faces = np.asarray(m.faces, dtype=np.int64)
     normals = None
     cached = m._cache.cache.get("vertex_normals") if hasattr(m, "_cache") else None
-    if cached is not None and np.shape(cached) == verts.shape:
+    if cached is not None and np.shape(cached) == verts.shape and np.all(np.isfinite(cached)):
         normals = np.asarray(cached, dtype=np.float64)
     decode = srgb_to_linear if color_space == "srgb" else (lambda x: x)
     colors = uv = texture = None

@@ -38,12 +38,13 @@ _F32_INF_BITS = 0x7F800000
 class Triangles:
     """Screen-space triangles ready to rasterize (after culling and clipping).
 
-    ``X``, ``Y``: (R, 3) pixel coordinates (y down, unsnapped float64);
+    ``X``, ``Y``: (R, 3) pixel coordinates (y down, float64; unsnapped, or snapped for slivers);
     ``Xf``, ``Yf``: the same snapped to 1/256 pixel (int64); ``q``: (R, 3)
     ``1/w``; ``z``: (R, 3) view depth; ``parent``: original triangle index;
     ``back``: back-facing (clockwise on screen); ``n_direct``: the first
     ``n_direct`` triangles are unclipped, the rest are clipped pieces whose
-    vertices have barycentrics ``piece_bary`` (P, 3, 3) in their parent.
+    vertices have clip-space barycentrics ``piece_bary`` (P, 3, 3) in their
+    parent, whose vertices have clip ``w`` ``piece_w`` (P, 3).
     """
 
     X: np.ndarray
@@ -57,6 +58,7 @@ class Triangles:
     n_direct: int
     piece_bary: np.ndarray
     perspective: bool
+    piece_w: np.ndarray | None = None
     prep: "RasterPrep | None" = None
 
     def __len__(self) -> int:
@@ -92,6 +94,7 @@ def setup_triangles(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, wid
     inside_v = code == 0                                       # screen coordinates only where w > 0 is guaranteed
     safe = np.where(inside_v[:, None], clip, [0.0, 0.0, 0.0, 1.0])
     Xv, Yv, qv = _to_screen(safe, width, height)
+    del safe
     Xfv = np.rint(Xv * SUBPIXEL).astype(np.int64)
     Yfv = np.rint(Yv * SUBPIXEL).astype(np.int64)
 
@@ -103,6 +106,7 @@ def setup_triangles(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, wid
     X, Y, q, z, Xf, Yf = Xv[fd], Yv[fd], qv[fd], view_z[fd], Xfv[fd], Yfv[fd]
     parent, back = direct, back_d
     piece_bary = np.zeros((0, 3, 3))
+    piece_w = np.zeros((0, 3))
     n_direct = len(direct)
     if len(cidx):
         pieces, pb, pp = clip_triangles(clip[faces[cidx]])
@@ -118,8 +122,18 @@ def setup_triangles(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, wid
         parent = np.concatenate([parent, cidx[pp[kp]]])
         back = np.concatenate([back, bp[kp]])
         piece_bary = pb[kp]
+        piece_w = clip[faces[cidx[pp[kp]]], 3]                  # the parents' clip w, for screen-space barycentrics
+    # Interpolation uses the exact (unsnapped) triangle, except where snapping changed it materially
+    # (slivers, near-degenerate triangles): there the snapped triangle, the one coverage tested, keeps every
+    # covered sample's barycentrics in [0, 1] and its area non-zero.
+    Xs, Ys = Xf / SUBPIXEL, Yf / SUBPIXEL
+    a_exact = _area2(X, Y)
+    a_snap = _area2(Xs, Ys)
+    sliver = ~(np.abs(a_exact - a_snap) <= 1e-3 * np.abs(a_snap))
+    X = np.where(sliver[:, None], Xs, X)
+    Y = np.where(sliver[:, None], Ys, Y)
     return Triangles(X=X, Y=Y, Xf=Xf, Yf=Yf, q=q, z=z, parent=parent, back=back, n_direct=n_direct,
-                     piece_bary=piece_bary, perspective=perspective)
+                     piece_bary=piece_bary, perspective=perspective, piece_w=piece_w)
 
 
 def _area2(Xf: np.ndarray, Yf: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ bands and shading chunks, so memory is bounded by the output image.
 from __future__ import annotations
 
 import os
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable
@@ -33,7 +34,8 @@ LAYER_NAMES = ("ambient", "diffuse", "specular")
 class RenderResult:
     """``rgb`` float32 (H, W, 3) linear; ``mask`` bool (H, W) covered pixels; ``layers`` the ambient, diffuse and
     specular parts (zero off coverage; with ``ssaa > 1`` each is the box-filtered mean of its samples);
-    ``coverage`` the fraction of samples covered; ``timings`` seconds per stage."""
+    ``coverage`` the fraction of samples covered; ``timings`` seconds per stage; ``object_id`` int32 (H, W) the
+    index of the object seen (-1 background, -2 a pixel whose samples see several)."""
 
     rgb: np.ndarray
     mask: np.ndarray
@@ -41,6 +43,7 @@ class RenderResult:
     timings: dict[str, float]
     coverage: np.ndarray
     stats: dict = field(default_factory=dict)
+    object_id: np.ndarray | None = None
 
 
 def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], None] | None = None) -> RenderResult:
@@ -77,6 +80,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     n_out = 4 if layers else 1            # rgb, then ambient, diffuse, specular
     out = np.zeros((n_out, rs.height * rs.width, 3), dtype=np.float32)
     out_cov = np.zeros(rs.height * rs.width, dtype=np.float32)
+    out_obj = np.full(rs.height * rs.width, -1, dtype=np.int32)
     workers = _thread_count()
     band_rows = max(k, (BAND_SAMPLES // W) // k * k)
     if workers > 1:  # at least two bands per worker, so the threads share the work evenly
@@ -114,11 +118,16 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
 
         t = perf_counter()
         covered = (vis >= 0).astype(np.float32)
+        obj = np.where(vis >= 0, shader.tri_object[np.maximum(vis, 0)] if len(tris) else -1, -1).astype(np.int32)
         if k == 1:
             out_cov[r0 * W:r1 * W] = covered
+            out_obj[r0 * W:r1 * W] = obj
         else:
             o0, o1 = r0 // k * rs.width, r1 // k * rs.width
             out_cov[o0:o1] = _box(covered.reshape(r1 - r0, W, 1), k).ravel()
+            blocks = obj.reshape((r1 - r0) // k, k, W // k, k)
+            lo, hi = blocks.min(axis=(1, 3)), blocks.max(axis=(1, 3))
+            out_obj[o0:o1] = np.where(lo == hi, lo, -2).ravel()   # -2: samples of several objects
             if any(rs.background):  # background fills the uncovered samples before filtering
                 target[0, vis < 0] = rs.background
             for li in range(n_out):
@@ -142,6 +151,17 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
         stage["shade"] += ts
         stage["resolve"] += tv
     t = perf_counter()
+    finite = np.isfinite(out)
+    overflow = 0
+    if shader.clamped_vertices:
+        warnings.warn(f"adsref: {shader.clamped_vertices} vertex colours exceeded 1e37 (beyond float32 range once "
+                      "interpolated) and were clamped", RuntimeWarning, stacklevel=2)
+    if not finite.all():
+        # a result beyond float32 (e.g. a 1e30 light 1e-9 from a surface): clamp to the largest float32 and say so
+        overflow = int(np.count_nonzero(~finite.all(axis=-1)))
+        np.nan_to_num(out, copy=False, nan=0.0, posinf=np.finfo(np.float32).max, neginf=0.0)
+        warnings.warn(f"adsref: {overflow} pixel values exceeded float32 and were clamped to its maximum "
+                      f"({np.finfo(np.float32).max:.3g})", RuntimeWarning, stacklevel=2)
     if k == 1 and any(rs.background):
         out[0, out_cov == 0] = rs.background
     timings.update(stage)
@@ -149,12 +169,13 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     timings["total"] = perf_counter() - t_start
     stats = {"triangles": len(geo.faces), "raster_triangles": len(tris),
              "clipped_pieces": len(tris) - tris.n_direct, "specular_pass": shader.with_specular,
-             "near": frame.near, "far": frame.far}
+             "near": frame.near, "far": frame.far, "overflow_values": overflow,
+             "clamped_vertices": shader.clamped_vertices}
     shape = (rs.height, rs.width, 3)
     cov = out_cov.reshape(rs.height, rs.width)
     layer_images = {name: out[li + 1].reshape(shape) for li, name in enumerate(LAYER_NAMES)} if layers else {}
     return RenderResult(rgb=out[0].reshape(shape), mask=cov > 0, layers=layer_images,
-                        timings=timings, coverage=cov, stats=stats)
+                        timings=timings, coverage=cov, stats=stats, object_id=out_obj.reshape(rs.height, rs.width))
 
 
 def _thread_count() -> int:
@@ -194,6 +215,7 @@ class _Shader:
         self.mode = rs.shading
         self.two_sided = rs.cull == "none"
         self.with_specular = self.mode != "none" and bool(scene.lights) and geo.any_specular
+        self.clamped_vertices = 0
         self.textured = np.array([t is not None for t in geo.textures], dtype=bool)
         self.tri_object = geo.face_object[tris.parent]
         self.tri_textured = self.textured[self.tri_object] if len(self.textured) else np.zeros(0, bool)
@@ -223,8 +245,8 @@ class _Shader:
                     attrs.append((name, (getattr(geo, name), None)))
         if self.any_texture:
             attrs.append(("uv", (geo.uv, None)))
-        self.slots, self.planes = self._build_planes(attrs, perspective)
         self.perspective = perspective
+        self.slots, self.planes = self._build_planes(attrs, perspective)
 
     # -- precomputation ----------------------------------------------------------------------
     def _raster_values(self, per_vertex: np.ndarray) -> np.ndarray:
@@ -234,7 +256,13 @@ class _Shader:
         vals = per_vertex[self.geo.faces[tris.parent]]
         nd = tris.n_direct
         if nd < len(tris):
-            vals[nd:] = np.einsum("pij,pjk->pik", tris.piece_bary, vals[nd:])
+            bary = tris.piece_bary
+            if not self.perspective and self.frame.perspective and np.all(tris.piece_w > 0):
+                # screen-space interpolation of the whole triangle: a clip-space point with barycentrics b
+                # projects to screen barycentrics b_i w_i / sum_j b_j w_j
+                bw = bary * tris.piece_w[:, None, :]
+                bary = bw / bw.sum(axis=2, keepdims=True)
+            vals[nd:] = np.einsum("pij,pjk->pik", bary, vals[nd:])
         return vals
 
     def _build_planes(self, attrs, perspective: bool):
@@ -294,7 +322,11 @@ class _Shader:
             kd = np.where(textured_v[None, :], 1.0, kd)  # the texture modulates per fragment (GL_MODULATE)
         L = shade(P, n, self._view_vectors_world(P), g.ka.T, kd, g.ks.T, g.shininess, self.scene.ambient,
                   self.scene.lights, self.scene.render.specular_model, self.with_specular)
-        return np.concatenate([L.ambient, L.diffuse, L.specular]).T
+        # keep the float32 planes finite: vertex values beyond 1e37 are clamped there (and reported)
+        layers = np.concatenate([L.ambient, L.diffuse, L.specular]).T
+        big = ~(layers <= 1e37)
+        self.clamped_vertices += int(np.count_nonzero(big.any(axis=1)))
+        return np.where(big, 1e37, layers)
 
     def _face_material(self, name: str, bary: np.ndarray, faces: np.ndarray):
         """Material value (3, N) or (N,) at barycentrics ``bary`` (N, 3) of original triangles ``faces``."""

@@ -19,6 +19,10 @@ from .errors import SceneError
 from .meshes import BUILTIN_PARAMS, MESH_SUFFIXES
 
 
+MAX_COLOR = 1e30       # SPEC section 9: intensities from 1e-30 to 1e30
+MAX_SHININESS = 1e6
+
+
 def load_scene(path: str | Path) -> S.Scene:
     """Read and validate a TOML scene file."""
     path = Path(path)
@@ -78,7 +82,11 @@ class _Validator:
             self.fail(path, f"expected {kind}, got {_describe(value)}")
         if integer and not isinstance(value, int):
             self.fail(path, f"expected an integer, got {value!r}")
-        if not math.isfinite(value):
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # a Python int beyond float range (dict API)
+            finite = False
+        if not finite:
             self.fail(path, f"expected a finite number, got {value!r}")
         if minimum is not None and (value <= minimum if exclusive else value < minimum):
             self.fail(path, f"must be {'>' if exclusive else '>='} {minimum}, got {value!r}")
@@ -92,6 +100,8 @@ class _Validator:
         out = tuple(self.number(x, f"{path}[{i}]") for i, x in enumerate(value))
         if nonnegative and min(out) < 0:
             self.fail(path, f"colour components must be >= 0, got {list(value)}")
+        if nonnegative and max(out) > MAX_COLOR:
+            self.fail(path, f"colour components must be <= {MAX_COLOR:g} (SPEC section 9's range), got {list(value)}")
         if nonzero and math.hypot(*out) == 0.0:
             self.fail(path, f"expected a non-zero vector, got {list(value)}")
         return out
@@ -199,7 +209,7 @@ class _Validator:
             if key in t:
                 kw[key] = self.color(t[key], f"{path}.{key}")
         if "shininess" in t:
-            kw["shininess"] = self.number(t["shininess"], f"{path}.shininess", minimum=0)
+            kw["shininess"] = self.number(t["shininess"], f"{path}.shininess", minimum=0, maximum=MAX_SHININESS)
         if "texture" in t:
             if t["texture"] == "mesh":
                 kw["texture"] = "mesh"
@@ -287,6 +297,8 @@ class _Validator:
                 self.fail(f"{path}.attenuation", f"coefficients must be >= 0, got {t['attenuation']!r}")
             if max(att) == 0:
                 self.fail(f"{path}.attenuation", "coefficients must not all be 0")
+            if any(0 < a < 1e-30 or a > 1e30 for a in att):
+                self.fail(f"{path}.attenuation", f"non-zero coefficients must lie in [1e-30, 1e30], got {t['attenuation']!r}")
             kw["attenuation"] = att
         if kind == "spot":
             for key in ("inner", "outer"):

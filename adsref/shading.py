@@ -32,7 +32,7 @@ def shininess_power(x: np.ndarray, p) -> np.ndarray:
     """``x^p`` for ``x`` in [0, 1] and ``p >= 0`` as ``exp2(p log2 x)`` (twice as fast as ``pow`` in float32), with
     ``0^0 = 1`` and ``0^p = 0`` for ``p > 0``, as ``pow`` defines them."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.exp2(p * np.log2(x))
+        out = np.exp2(p * np.log2(np.minimum(x, 1)))   # x <= 1 by construction; rounding may exceed it
     if np.any(np.asarray(p) == 0):
         out = np.where(np.asarray(p) == 0, 1, out).astype(x.dtype, copy=False)
     return out

@@ -147,3 +147,14 @@ def test_builtins_are_closed_or_flat_and_outward(name, params, faces):
     if name != "plane":
         m = trimesh.Trimesh(geo.vertices, geo.faces, process=False)
         assert m.volume > 0
+
+
+def test_stored_normals_from_obj_are_used(tmp_path):
+    """normals = "mesh" takes the file's vn (here deliberately tilted, unlike the face normal +z)."""
+    (tmp_path / "tri.obj").write_text("v -1 0 0\nv 1 0 0\nv 0 1 0\nvn 0.6 0 0.8\nvn 0.6 0 0.8\nvn 0.6 0 0.8\n"
+                                      "f 1//1 2//2 3//3\n")
+    scene = adsref.scene_from_dict({"objects": [{"mesh": "tri.obj", "normals": "mesh"}]}, base_dir=tmp_path)
+    geo = build_geometry(scene)
+    np.testing.assert_allclose(geo.normals, np.tile([0.6, 0, 0.8], (3, 1)), atol=1e-12)
+    mean = build_geometry(adsref.scene_from_dict({"objects": [{"mesh": "tri.obj"}]}, base_dir=tmp_path))
+    np.testing.assert_allclose(mean.normals, np.tile([0, 0, 1.0], (3, 1)), atol=1e-12)

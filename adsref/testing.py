@@ -1,0 +1,132 @@
+"""Tolerance tests for users, in the style of ``numpy.testing``.
+
+>>> from adsref import testing
+>>> img = my_shader_output()                                  # (H, W, 3) linear float
+>>> testing.assert_matches_golden(img, "showcase", metric="rmse", tol=1e-3)
+>>> testing.assert_image_close(img, adsref.render(scene).rgb, metric="flip_mean", tol=0.05)
+>>> testing.assert_relative_error(img, reference, median=1e-4, p99=1e-3, mask=testing.interior_mask(result))
+
+Every failure says which metric, by how much, over how many pixels, and where
+the worst pixel is with both values.  Golden images of the bundled scenes
+(adsref renders, linear EXR) live in ``configs/golden/``;
+``python -m adsref.testing --update`` rewrites them.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics as M
+
+GOLDEN_DIR = Path(__file__).resolve().parent.parent / "configs" / "golden"
+CONFIG_DIR = GOLDEN_DIR.parent
+GOLDEN_SCENES = ("showcase", "validation_lambert", "validation_phong", "ambient_convex", "area_plane")
+_LOWER_IS_BETTER = {"rmse", "relmse", "max_abs", "cie2000_mean", "cie2000_p99", "flip_mean"}
+
+
+def interior_mask(result, margin: int = 1) -> np.ndarray:
+    """Pixels that see one object and whose neighbours within ``margin`` see the same one (away from silhouettes)."""
+    ids = result.object_id
+    ok = ids >= 0
+    H, W = ids.shape
+    pad = np.pad(ids, margin, constant_values=-1)
+    for di in range(-margin, margin + 1):
+        for dj in range(-margin, margin + 1):
+            ok &= pad[margin + di:margin + di + H, margin + dj:margin + dj + W] == ids
+    return ok
+
+
+def _worst(actual, desired, mask) -> str:
+    err = np.where(mask[..., None], np.abs(actual - desired), -1.0).max(axis=-1)
+    i, j = np.unravel_index(int(np.argmax(err)), err.shape)
+    a = np.array2string(actual[i, j], precision=5)
+    d = np.array2string(desired[i, j], precision=5)
+    return f"largest error at pixel (row {i}, col {j}): actual {a}, desired {d}, |diff| {err[i, j]:.4g}"
+
+
+def _prepare(actual, desired, mask):
+    actual = np.asarray(actual, dtype=np.float64)[..., :3]
+    desired = np.asarray(desired, dtype=np.float64)[..., :3]
+    if actual.shape != desired.shape:
+        raise AssertionError(f"image shapes differ: actual {actual.shape}, desired {desired.shape}")
+    if mask is None:
+        mask = np.ones(actual.shape[:2], dtype=bool)
+    bad = ~np.all(np.isfinite(actual), axis=-1) & mask
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise AssertionError(f"actual image has {int(bad.sum())} non-finite pixels, first at (row {i}, col {j})")
+    return actual, desired, mask
+
+
+def assert_image_close(actual, desired, *, metric: str = "rmse", tol: float, mask=None, exposure: float = 1.0):
+    """Assert ``metric(actual, desired) <= tol`` over ``mask`` (``psnr >= tol``); metrics of :mod:`adsref.metrics`."""
+    if metric not in M.METRIC_NAMES:
+        raise ValueError(f"unknown metric {metric!r}; expected one of {', '.join(M.METRIC_NAMES)}")
+    actual, desired, mask = _prepare(actual, desired, mask)
+    value = M.compute(actual, desired, mask, exposure=exposure, with_flip=metric == "flip_mean")["covered"][metric]
+    if value is None:
+        raise AssertionError(f"{metric} is undefined here (no pixels, or an all-black reference)")
+    ok = value <= tol if metric in _LOWER_IS_BETTER else value >= tol
+    if not ok:
+        rel = ">" if metric in _LOWER_IS_BETTER else "<"
+        raise AssertionError(f"images differ: {metric} = {value:.6g} {rel} tolerance {tol:g} over {int(mask.sum())} "
+                             f"pixels; {_worst(actual, desired, mask)}")
+    return value
+
+
+def assert_relative_error(actual, desired, *, median: float | None = None, p99: float | None = None,
+                          max: float | None = None, mask=None, floor: float = 1e-4):
+    """Assert quantiles of the per-pixel relative error ``sum|x - y| / max(sum y, floor)`` over ``mask``."""
+    actual, desired, mask = _prepare(actual, desired, mask)
+    rel = M.relative_error(actual, desired, floor)[mask]
+    if rel.size == 0:
+        raise AssertionError("no pixels to compare")
+    got = {"median": float(np.median(rel)), "p99": float(np.percentile(rel, 99)), "max": float(rel.max())}
+    fails = [f"{k} {got[k]:.3g} > {lim:g}" for k, lim in (("median", median), ("p99", p99), ("max", max))
+             if lim is not None and got[k] > lim]
+    if fails:
+        over = int(np.count_nonzero(rel > (p99 if p99 is not None else (median or 0))))
+        raise AssertionError(f"relative error too large: {', '.join(fails)} over {rel.size} pixels "
+                             f"({over} above the limit); {_worst(actual, desired, mask)}")
+    return got
+
+
+def golden_image(name: str) -> np.ndarray:
+    """The golden adsref render (linear float32) of bundled scene ``name`` (``configs/NAME.toml``)."""
+    from .images import read_image
+
+    path = GOLDEN_DIR / f"{name}.exr"
+    if not path.is_file():
+        raise FileNotFoundError(f"no golden image {path}; bundled: {', '.join(GOLDEN_SCENES)}")
+    return read_image(path).astype(np.float32)
+
+
+def assert_matches_golden(actual, name: str, *, metric: str = "rmse", tol: float = 1e-4, mask=None):
+    """Assert an image matches the golden render of bundled scene ``name`` under ``metric``."""
+    return assert_image_close(actual, golden_image(name), metric=metric, tol=tol, mask=mask)
+
+
+def update_golden(names=GOLDEN_SCENES) -> list[Path]:
+    """Re-render the golden images (only when a change to the renderer is intended)."""
+    from .images import write_image
+    from .renderer import render
+    from .scenefile import load_scene
+
+    GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
+    out = []
+    for name in names:
+        path = GOLDEN_DIR / f"{name}.exr"
+        write_image(path, render(load_scene(CONFIG_DIR / f"{name}.toml")).rgb)
+        out.append(path)
+    return out
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description="adsref golden images")
+    ap.add_argument("--update", action="store_true", help="re-render configs/golden/*.exr")
+    if ap.parse_args().update:
+        for p in update_golden():
+            print(f"wrote {p}")
