@@ -191,8 +191,8 @@ class _Builder:
         g = self.geo
         lo, hi = g.vertex_ranges[o]
         if g.textures[o] is not None:
-            kd = {"type": "bitmap", "data": np.ascontiguousarray(g.textures[o], dtype=np.float32), "raw": True,
-                  "filter_type": "bilinear", "wrap_mode": "repeat"}
+            kd = {"type": "bitmap", "data": self.mi.TensorXf(np.ascontiguousarray(g.textures[o], dtype=np.float32)),
+                  "raw": True, "filter_type": "bilinear", "wrap_mode": "repeat"}
         elif self.vertex_coloured(o):
             kd = {"type": "mesh_attribute", "name": "vertex_color"}
         else:

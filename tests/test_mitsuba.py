@@ -151,3 +151,36 @@ def test_variant_falls_back_to_scalar_without_llvm16(monkeypatch, tmp_path):
     monkeypatch.delenv("DRJIT_LIBLLVM_PATH")
     assert find_llvm()[0] == str(tmp_path / "libLLVM-19.so")
     assert choose_variant("scalar_rgb")[0] == "scalar_rgb"
+
+
+def test_texture_carried_over_with_the_same_orientation(tmp_path):
+    """A smooth, asymmetric 4 x 4 texture: bilinear in both renderers, v up in adsref, flipped for Mitsuba."""
+    from PIL import Image
+
+    yy, xx = np.mgrid[0:4, 0:4]
+    tex = np.stack([xx * 60 + 20, yy * 60 + 20, np.full_like(xx, 90)], -1).astype(np.uint8)
+    Image.fromarray(tex).save(tmp_path / "grad.png")
+    scene = adsref.scene_from_dict({
+        "render": {"width": 32, "height": 32, "ssaa": 8},
+        "camera": {"position": [0.2, 3, 0.3], "target": [0, 0, 0], "up": [0, 0, -1], "fov": 50},
+        "objects": [{"mesh": "plane", "size": 2, "material": {"texture": "grad.png"}}],
+        "lights": [{"type": "directional", "direction": [0.2, -1, 0.1], "color": [1, 1, 1]}]}, base_dir=tmp_path)
+    ads = adsref.render(scene)
+    mit = render_mitsuba(scene, spp=64, variant=VARIANT)
+    testing.assert_relative_error(mit.rgb, ads.rgb, median=1e-4, p99=1e-3, mask=testing.interior_mask(ads, 2))
+
+
+def test_vertex_colours_and_two_sided_carried_over():
+    """Per-vertex kd (mesh_attribute in Mitsuba) on a quad seen from below with cull = "none" (twosided)."""
+    V = np.array([[-1.0, 0, -1.0], [-1.0, 0, 1.0], [1.0, 0, -1.0], [1.0, 0, 1.0]])
+    kd = np.array([[0.9, 0.1, 0.1], [0.1, 0.9, 0.1], [0.1, 0.1, 0.9], [0.8, 0.8, 0.8]])
+    quad = adsref.MeshData(vertices=V, faces=np.array([[0, 1, 2], [2, 1, 3]]), kd=kd)
+    scene = adsref.Scene(
+        render=adsref.RenderSettings(width=32, height=32, ssaa=8, cull="none"),
+        camera=adsref.Camera(position=(0.2, -3, 0.3), target=(0, 0, 0), up=(0, 0, -1), fov=50),
+        objects=(adsref.SceneObject(mesh=quad),),
+        lights=(adsref.PointLight(position=(0.3, -1.5, 0.2), color=(2, 2, 2)),))
+    ads = adsref.render(scene)
+    assert ads.mask.sum() > 300
+    mit = render_mitsuba(scene, spp=64, variant=VARIANT)
+    testing.assert_relative_error(mit.rgb, ads.rgb, median=1e-4, p99=1e-3, mask=testing.interior_mask(ads, 1))

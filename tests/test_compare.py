@@ -1,0 +1,79 @@
+"""`adsref compare` and `adsref mitsuba`: the report a person opens, metrics.json, exit codes; adsref.testing."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import adsref
+from adsref import testing
+from adsref.comparison import compare
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+
+
+def test_compare_cli_writes_report(tmp_path):
+    out = tmp_path / "report"
+    r = subprocess.run([sys.executable, "-m", "adsref.cli", "compare", str(CONFIGS / "validation_phong.toml"),
+                        "--out", str(out), "--spp", "16", "--variant", "scalar_rgb", "--ref-spp", "32"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "mitsuba pass 1/3" in r.stderr and "report:" in r.stderr  # progress while Mitsuba renders
+    data = json.loads((out / "metrics.json").read_text())
+    assert set(data["metrics"]) >= {"rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean"}
+    assert set(data["timings"]) == {"adsref_s", "mitsuba_s"}
+    assert data["compared"] == "diffuse + specular"
+    assert data["metrics"]["rmse"] < 0.01          # the Phong validation scene agrees closely
+    assert len(data["curves"]) == 3 + 9            # 3 Mitsuba spp levels, 3 shading modes x 3 ssaa levels
+    page = (out / "index.html").read_text()
+    for png in ("adsref.png", "mitsuba.png", "diff.png", "flip.png", "curve.png"):
+        assert (out / png).is_file() and png in page
+    assert "<table>" in page and "error against run time" in page
+
+
+def test_mitsuba_cli_and_bad_arguments(tmp_path):
+    out = tmp_path / "m.exr"
+    r = subprocess.run([sys.executable, "-m", "adsref.cli", "mitsuba", str(CONFIGS / "validation_lambert.toml"),
+                        "-o", str(out), "--spp", "4", "--variant", "scalar_rgb"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "Mitsuba variant scalar_rgb" in r.stderr and out.is_file()
+    bad = subprocess.run([sys.executable, "-m", "adsref.cli", "mitsuba", str(CONFIGS / "validation_lambert.toml"),
+                          "-o", str(out), "--spp", "0"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "positive integer" in bad.stderr
+
+
+def test_compare_is_one_call_with_metrics_and_timings():
+    scene = adsref.load_scene(CONFIGS / "validation_lambert.toml")
+    comp = compare(scene, spp=16, variant="scalar_rgb")
+    assert comp.compared == "diffuse"
+    assert comp.timings["adsref_s"] > 0 and comp.timings["mitsuba_s"] > 0
+    assert comp.metrics["covered"]["psnr"] > 40
+    assert comp.summary()["mitsuba"]["passes"] == ["light 0 (point)", "light 1 (spot)", "light 2 (directional)"]
+
+
+@pytest.mark.parametrize("name", testing.GOLDEN_SCENES)
+def test_golden_images_match_current_renders(name):
+    """The bundled goldens are adsref renders; regenerate with `python -m adsref.testing --update` on purpose."""
+    img = adsref.render(adsref.load_scene(CONFIGS / f"{name}.toml")).rgb
+    testing.assert_matches_golden(img, name, metric="max_abs", tol=1e-5)
+
+
+def test_testing_helpers_fail_with_where_and_how_much():
+    ref = testing.golden_image("validation_lambert")
+    bad = ref.copy()
+    bad[10, 20] += 0.5
+    with pytest.raises(AssertionError, match=r"max_abs = 0\.5 > tolerance 0\.01 .* pixel \(row 10, col 20\)"):
+        testing.assert_image_close(bad, ref, metric="max_abs", tol=0.01)
+    with pytest.raises(AssertionError, match=r"p99 .* > 0\.001"):
+        testing.assert_relative_error(ref * 1.01, ref, p99=1e-3, mask=ref.sum(-1) > 0)
+    with pytest.raises(AssertionError, match="psnr"):
+        testing.assert_image_close(ref * 1.5, ref, metric="psnr", tol=60)
+    with pytest.raises(AssertionError, match="non-finite"):
+        nan = ref.copy()
+        nan[0, 0] = np.nan
+        testing.assert_image_close(nan, ref, tol=1)
+    assert testing.assert_image_close(ref, ref, metric="rmse", tol=0.0) == 0.0
