@@ -254,18 +254,18 @@ def prepare_raster(tris: Triangles, width: int, height: int) -> RasterPrep:
 
 
 def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | None = None) -> np.ndarray:
-    """Visibility buffer for image rows ``rows = (r0, r1)``: (r1 - r0, width) int64, triangle index or -1."""
+    """Visibility buffer for image rows ``rows = (r0, r1)``: (r1 - r0, width) int32, triangle index or -1."""
     r0, r1 = rows if rows is not None else (0, height)
     nrows = r1 - r0
     if len(tris) == 0:
-        return np.full((nrows, width), -1, dtype=np.int64)
+        return np.full((nrows, width), -1, dtype=np.int32)
     p = tris.prep if tris.prep is not None else prepare_raster(tris, width, height)
     first_row = np.maximum(p.i0, r0)
     nr = np.where(p.j1 >= p.j0, np.maximum(np.minimum(p.i1, r1 - 1) - first_row + 1, 0), 0)
     live = np.flatnonzero(nr)
     zbuf = np.full(nrows * width, EMPTY, dtype=np.int64)
     if len(live) == 0:
-        return np.full((nrows, width), -1, dtype=np.int64)
+        return np.full((nrows, width), -1, dtype=np.int32)
     nr = nr[live]
     first_row = first_row[live]
     bounds = np.concatenate([[0], np.cumsum(nr)])
@@ -273,7 +273,7 @@ def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | 
     starts = np.unique(np.append(starts, len(live)))
     for s, e in zip(starts[:-1], starts[1:]):
         _raster_chunk(live[s:e], nr[s:e], first_row[s:e], p, tris.perspective, zbuf, r0, width)
-    vis = np.where(zbuf == EMPTY, -1, zbuf & 0xFFFFFFFF)
+    vis = np.where(zbuf == EMPTY, -1, zbuf & 0xFFFFFFFF).astype(np.int32)   # triangle ids fit 31 bits
     return vis.reshape(nrows, width)
 
 

@@ -35,7 +35,7 @@ class RenderResult:
     """``rgb`` float32 (H, W, 3) linear; ``mask`` bool (H, W) covered pixels; ``layers`` the ambient, diffuse and
     specular parts (zero off coverage; with ``ssaa > 1`` each is the box-filtered mean of its samples);
     ``coverage`` the fraction of samples covered; ``timings`` seconds per stage; ``object_id`` int32 (H, W) the
-    index of the object seen (-1 background, -2 a pixel whose samples see several)."""
+    index of the object seen (-1 background, -2 a pixel whose samples see several; int16 below 32767 objects)."""
 
     rgb: np.ndarray
     mask: np.ndarray
@@ -80,13 +80,15 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     n_out = 4 if layers else 1            # rgb, then ambient, diffuse, specular
     out = np.zeros((n_out, rs.height * rs.width, 3), dtype=np.float32)
     out_cov = np.zeros(rs.height * rs.width, dtype=np.float32)
-    out_obj = np.full(rs.height * rs.width, -1, dtype=np.int32)
+    out_obj = np.full(rs.height * rs.width, -1, dtype=np.int16 if len(scene.objects) < 32767 else np.int32)
     workers = _thread_count()
     band_rows = max(k, (BAND_SAMPLES // W) // k * k)
     if workers > 1:  # at least two bands per worker, so the threads share the work evenly
         band_rows = max(k, min(band_rows, -(-H // (2 * workers * k)) * k))
     bands = [(r0, min(H, r0 + band_rows)) for r0 in range(0, H, band_rows)]
     stage = {"raster": 0.0, "shade": 0.0, "resolve": 0.0}
+    nonfinite: list[bool] = []   # set by any band that produced a non-finite value
+    obj_of = np.concatenate([[-1], shader.tri_object]).astype(out_obj.dtype)   # entry vis + 1: object of a sample
 
     def run_band(band):
         r0, r1 = band
@@ -108,6 +110,8 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
             part = shader.shade(rows[s:s + SHADE_CHUNK], cols[s:s + SHADE_CHUNK], vis[chunk])
             dst = chunk + base
             total = part.total
+            if not np.isfinite(total).all():
+                nonfinite.append(True)
             for c in range(3):  # per-channel scatter: the fastest numpy form for AoS images
                 target[0, dst, c] = total[c]
                 if layers:
@@ -118,11 +122,11 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
 
         t = perf_counter()
         covered = (vis >= 0).astype(np.float32)
-        obj = np.where(vis >= 0, shader.tri_object[np.maximum(vis, 0)] if len(tris) else -1, -1).astype(np.int32)
         if k == 1:
             out_cov[r0 * W:r1 * W] = covered
-            out_obj[r0 * W:r1 * W] = obj
+            np.take(obj_of, vis + 1, out=out_obj[r0 * W:r1 * W])
         else:
+            obj = np.take(obj_of, vis + 1)
             o0, o1 = r0 // k * rs.width, r1 // k * rs.width
             out_cov[o0:o1] = _box(covered.reshape(r1 - r0, W, 1), k).ravel()
             blocks = obj.reshape((r1 - r0) // k, k, W // k, k)
@@ -151,12 +155,12 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
         stage["shade"] += ts
         stage["resolve"] += tv
     t = perf_counter()
-    finite = np.isfinite(out)
     overflow = 0
     if shader.clamped_vertices:
         warnings.warn(f"adsref: {shader.clamped_vertices} vertex colours exceeded 1e37 (beyond float32 range once "
                       "interpolated) and were clamped", RuntimeWarning, stacklevel=2)
-    if not finite.all():
+    if nonfinite:
+        finite = np.isfinite(out)
         # a result beyond float32 (e.g. a 1e30 light 1e-9 from a surface): clamp to the largest float32 and say so
         overflow = int(np.count_nonzero(~finite.all(axis=-1)))
         np.nan_to_num(out, copy=False, nan=0.0, posinf=np.finfo(np.float32).max, neginf=0.0)
@@ -217,7 +221,7 @@ class _Shader:
         self.with_specular = self.mode != "none" and bool(scene.lights) and geo.any_specular
         self.clamped_vertices = 0
         self.textured = np.array([t is not None for t in geo.textures], dtype=bool)
-        self.tri_object = geo.face_object[tris.parent]
+        self.tri_object = geo.face_object[tris.parent].astype(np.int32)
         self.tri_textured = self.textured[self.tri_object] if len(self.textured) else np.zeros(0, bool)
         self.any_texture = bool(np.any(self.tri_textured))
         self.X0, self.Y0 = (a.astype(np.float32) for a in plane_origin(tris))

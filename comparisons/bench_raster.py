@@ -47,7 +47,8 @@ def sphere_scene(size: int, subdivisions: int = 5, mesh: MeshData | None = None)
     obj = SceneObject(mesh=mesh if mesh is not None else "sphere", params={"radius": 1.0, "subdivisions": subdivisions},
                       material=Material(ambient=KD, diffuse=KD, specular=KS, shininess=SHININESS))
     return Scene(render=RenderSettings(width=size, height=size, shading="phong"),
-                 camera=Camera(position=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=45.0),
+                 camera=Camera(position=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=45.0,
+                               near=0.1, far=20.0),  # explicit: OpenGL's depth buffer needs a sane near/far ratio
                  ambient=AMBIENT, objects=(obj,), lights=(LIGHT,))
 
 
@@ -56,7 +57,8 @@ def quad_scene(size: int) -> Scene:
     obj = SceneObject(mesh="plane", params={"size": 4.0}, rotate=(90.0, 0.0, 0.0),
                       material=Material(ambient=KD, diffuse=KD, specular=KS, shininess=SHININESS))
     return Scene(render=RenderSettings(width=size, height=size, shading="phong"),
-                 camera=Camera(position=(0.0, 0.0, 1.5), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=90.0),
+                 camera=Camera(position=(0.0, 0.0, 1.5), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=90.0,
+                               near=0.1, far=20.0),
                  ambient=AMBIENT, objects=(obj,), lights=(PointLight(position=(0.3, 0.4, 1.0), color=(1, 1, 1)),))
 
 
