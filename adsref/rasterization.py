@@ -174,8 +174,8 @@ def barycentric_planes(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return np.stack([a * inv, b * inv, c * inv], axis=-1)
 
 
-def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool) -> np.ndarray:
-    """Screen-space planes of per-vertex attributes ``values`` (R, 3, K); returns (R, K + 1, 3) float32.
+def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool, dtype=np.float32) -> np.ndarray:
+    """Screen-space planes of per-vertex attributes ``values`` (R, 3, K); returns (R, K + 1, 3) ``dtype``.
 
     Plane ``k`` holds ``(a, b, c)`` with ``num_k(x, y) = a (x - X0) + b (y - Y0) + c``
     relative to the reference point :func:`plane_origin` (the first vertex
@@ -189,7 +189,7 @@ def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool) -> 
     lam = barycentric_planes(tris.X, tris.Y)                 # (R, 3 vertices, 3 [a, b, c])
     w = tris.q if perspective else np.ones_like(tris.q)      # (R, 3)
     wv = np.concatenate([values * w[:, :, None], w[:, :, None]], axis=2)   # (R, 3, K + 1)
-    out = np.empty((len(tris), wv.shape[2], 3), dtype=np.float32)
+    out = np.empty((len(tris), wv.shape[2], 3), dtype=dtype)
     out[:, :, 0] = np.einsum("ri,rik->rk", lam[:, :, 0], wv)
     out[:, :, 1] = np.einsum("ri,rik->rk", lam[:, :, 1], wv)
     X0, Y0 = plane_origin(tris)

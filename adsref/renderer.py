@@ -251,6 +251,12 @@ class _Shader:
             attrs.append(("uv", (geo.uv, None)))
         self.perspective = perspective
         self.slots, self.planes = self._build_planes(attrs, perspective)
+        self.geometry64 = self.mode == "phong" and rs.geometry_precision == "float64"
+        if self.geometry64:  # the depth plane again, in float64, for positions and light vectors
+            depth = tris.z[:, :, None] if not frame.perspective else np.zeros((len(tris), 3, 0))
+            planes = attribute_planes(tris, depth, frame.perspective, dtype=np.float64)
+            self.depth64 = np.ascontiguousarray(planes[:, 0 if not frame.perspective else -1, :])
+            self.X0_64, self.Y0_64 = plane_origin(tris)
 
     # -- precomputation ----------------------------------------------------------------------
     def _raster_values(self, per_vertex: np.ndarray) -> np.ndarray:
@@ -401,16 +407,25 @@ class _Shader:
             flip = np.where(self.tris.back[r[degenerate]] & self.two_sided, -1.0, 1.0)
             n[:, degenerate] = (fn * flip[:, None]).T
         fr = self.frame
-        sx = x * f32(2.0 * fr.half_h * fr.aspect / fr.width) - f32(fr.half_h * fr.aspect)   # x_ndc tan(fov/2) aspect
-        sy = y * f32(-2.0 * fr.half_h / fr.height) + f32(fr.half_h)                        # y_ndc tan(fov/2)
-        R, U, F = (a.astype(f32)[:, None] for a in (fr.right, fr.up, fr.forward))
+        gt = np.float64 if self.geometry64 else f32
+        if self.geometry64:
+            x, y = j + 0.5, i + 0.5                            # float64 sample centres
+            pl = np.take(self.depth64, r, axis=0)
+            depth = pl[:, 0] * (x - np.take(self.X0_64, r)) + pl[:, 1] * (y - np.take(self.Y0_64, r)) + pl[:, 2]
+            if fr.perspective:
+                depth = 1.0 / depth                            # w = 1 / (1/w)
+        else:
+            depth = inv_den if fr.perspective else num[slots["depth"]][0]
+        sx = x * gt(2.0 * fr.half_h * fr.aspect / fr.width) - gt(fr.half_h * fr.aspect)   # x_ndc tan(fov/2) aspect
+        sy = y * gt(-2.0 * fr.half_h / fr.height) + gt(fr.half_h)                        # y_ndc tan(fov/2)
+        R, U, F = (a.astype(gt)[:, None] for a in (fr.right, fr.up, fr.forward))
         if fr.perspective:
             d = R * sx + U * sy + F
-            P = d * inv_den                                    # camera-relative: eye + w d with w = 1 / den
-            v, _ = normalize(-d)
+            P = d * depth                                      # camera-relative: eye + w d
+            v, _ = normalize(-d.astype(f32))
         else:
-            P = R * sx + U * sy + F * num[slots["depth"]][0]
-            v = np.broadcast_to(-F, P.shape)
+            P = R * sx + U * sy + F * depth
+            v = np.broadcast_to(-F.astype(f32), P.shape)
         ka = attr("ka") if "ka" in slots else self._object_value("ka", r)
         ks = attr("ks") if "ks" in slots else self._object_value("ks", r)
         return shade(P, n, v, ka, kd, ks, self._object_value("shininess", r), self.scene.ambient,

@@ -27,7 +27,13 @@ VERTEX_COLOR_TARGETS = ("ambient", "diffuse", "specular")
 
 @dataclass(frozen=True)
 class RenderSettings:
-    """``[render]``: image size, shading mode, specular model, anti-aliasing."""
+    """``[render]``: image size, shading mode, specular model, anti-aliasing.
+
+    ``geometry_precision``: the dtype of per-sample positions and light vectors
+    in Phong shading (``float64`` by default, so that a light 1e-9 from a
+    surface, or a scene far from the origin, keeps its digits; ``float32`` is
+    faster, with ~1e-7 x distance position error).
+    """
 
     width: int = 320
     height: int = 240
@@ -37,6 +43,7 @@ class RenderSettings:
     background: Vec3 = (0.0, 0.0, 0.0)
     cull: Literal["back", "none"] = "back"
     interpolation: Literal["perspective", "screen"] = "perspective"
+    geometry_precision: Literal["float64", "float32"] = "float64"
 
 
 @dataclass(frozen=True)

@@ -81,10 +81,12 @@ def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], mo
 
     ``ka``, ``kd``, ``ks`` broadcast against (3, N); ``shininess`` against (N,);
     ``ambient`` is the global ambient light ``A``.  ``with_specular=False``
-    skips the specular pass (every ``ks`` is zero).  The arithmetic follows
-    ``P``'s dtype (the renderer uses float32).
+    skips the specular pass (every ``ks`` is zero).  Light vectors and
+    distances are computed in ``P``'s dtype (float64 in the renderer by default:
+    ``L - P`` cancels when a light is close to a surface far from the origin),
+    the rest in the normals' dtype (float32 in the renderer).
     """
-    dt = P.dtype
+    dt = n.dtype
     N = P.shape[1]
     col = lambda c: np.asarray(c, dtype=np.float64).astype(dt)[:, None]  # noqa: E731
     amb = np.broadcast_to(np.asarray(ka, dtype=dt) * col(ambient), (3, N)).astype(dt, copy=True)
@@ -94,6 +96,8 @@ def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], mo
     p = np.asarray(shininess, dtype=dt)
     for light in lights:  # loop over lights, each fully vectorized over points
         l, f = light_at(light, P, origin)
+        with np.errstate(over="ignore"):  # a value beyond float32 becomes inf; the renderer reports it
+            l, f = l.astype(dt, copy=False), f.astype(dt, copy=False)
         ndl = dot(n, l)
         dif += col(light.color) * (f * lambert(n, l, ndl))
         if with_specular:

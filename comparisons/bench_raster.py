@@ -17,6 +17,7 @@ of a 4096^2 render of the 1M-triangle mesh is measured in a child process
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import gc
 import json
 import os
@@ -165,6 +166,13 @@ def main() -> None:
         print(f"{name:<24}{size:>5}^2{med * 1e3:>9.1f}{med_layers * 1e3:>9.1f}{cold * 1e3:>8.0f}{lp * 1e3:>10.1f}"
               f"{ratio:>7.2f}{agree:>9.1e}   {st_txt}", flush=True)
     print(f"peer: {renderer}")
+    # the cost of float64 positions and light vectors (the default) against float32 geometry
+    base = sphere_scene(1024)
+    f32 = dataclasses.replace(base, render=dataclasses.replace(base.render, geometry_precision="float32"))
+    m64, _, _, _ = time_adsref(base, args.repeats, layers=False)
+    m32, _, _, _ = time_adsref(f32, args.repeats, layers=False)
+    print(f"geometry precision, sphere 1024^2 rgb: float64 {m64 * 1e3:.1f} ms, float32 {m32 * 1e3:.1f} ms "
+          f"(float64 costs {100 * (m64 / m32 - 1):+.0f} %)")
     if not args.skip_memory and not args.quick:
         out = subprocess.run([sys.executable, __file__, "--memory-child", "4096"], capture_output=True, text=True)
         if out.returncode != 0:
