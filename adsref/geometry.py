@@ -6,14 +6,16 @@ triangles, vertex normals, per-vertex colours, UVs and textures.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
 from .errors import SceneError
 from .images import read_texture
-from .meshes import normal_matrix, object_matrix, object_mesh
+from .meshes import BUILTIN_PARAMS, normal_matrix, object_matrix, object_mesh
 from .normals import face_normals, safe_normalize, vertex_normals
 from .scene import Scene
 
@@ -80,6 +82,24 @@ def cached_geometry(scene: Scene) -> Geometry:
     return geo
 
 
+def _consistent_winding(vertices: np.ndarray, faces: np.ndarray, source: str, key: str) -> np.ndarray:
+    """Faces whose winding disagrees with their neighbours are reversed (trimesh.repair.fix_normals), with a warning.
+
+    Inconsistent winding makes vertex normals cancel or point inwards across the seam, and back-face culling
+    drop half the surface; a closed mesh is also turned outwards.
+    """
+    tm = trimesh.Trimesh(vertices, faces, process=False)
+    if tm.is_winding_consistent and (not tm.is_watertight or tm.volume >= 0):
+        return faces
+    trimesh.repair.fix_normals(tm, multibody=True)
+    fixed = np.asarray(tm.faces, dtype=np.int64)
+    flipped = int(np.count_nonzero(np.any(np.sort(fixed, axis=1) == np.sort(faces, axis=1), axis=1)
+                                   & np.any(fixed != faces, axis=1)))
+    warnings.warn(f"{source}: {key}.mesh: inconsistent winding: {flipped} of {len(faces)} faces reversed to agree "
+                  "with their neighbours", RuntimeWarning, stacklevel=3)
+    return fixed
+
+
 def build_geometry(scene: Scene) -> Geometry:
     """Transform every object to world space and merge (normals by the object's ``normals`` mode)."""
     parts = []
@@ -92,6 +112,8 @@ def build_geometry(scene: Scene) -> Geometry:
         faces = np.asarray(mesh.faces, dtype=np.int64)
         if len(faces) and (faces.min() < 0 or faces.max() >= len(v)):
             raise SceneError(scene.source, f"{key}.mesh", "face indices out of range")
+        if not (isinstance(obj.mesh, str) and obj.mesh in BUILTIN_PARAMS) and len(faces):
+            faces = _consistent_winding(mesh.vertices, faces, scene.source, key)
         if np.linalg.det(M[:3, :3]) < 0:
             faces = faces[:, ::-1]  # a mirroring transform reverses winding; keep the front faces in front
         if obj.normals == "mesh":

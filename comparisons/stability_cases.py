@@ -1,0 +1,315 @@
+"""The catalogue of stiff and extreme cases (issue 4, SPEC section 9), with each case's expected behaviour.
+
+Each :class:`Case` builds a small scene and states what must happen: a
+closed-form value at a probe pixel (computed here from the equations, not by
+adsref) with a tolerance, or a named error, or a stated property of the whole
+image.  ``tests/test_stability.py`` runs every case; ``python
+comparisons/stability_report.py`` writes the table (with Mitsuba's result) to
+``comparisons/stability.md``.
+
+Most cases look straight down at the plane y = 0 with an orthographic camera,
+so pixel (i, j) of a W x W image sees x = -1 + 2 (j + 0.5) / W and
+z = -1 + 2 (i + 0.5) / W (view height 2, up = -z).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from analytic import ads_reference  # noqa: E402  (independent closed-form ADS, shared with the tests)
+
+import adsref  # noqa: E402
+from adsref import testing  # noqa: E402
+
+W = 8
+KD = [0.8, 0.6, 0.4]
+
+
+@dataclass
+class Case:
+    name: str
+    what: str                                   # the expected behaviour, in words
+    scene: Callable[[], dict]                   # a scene dict (scene_from_dict)
+    check: Callable | None = None               # check(result) -> (got, expected, error, ok)
+    error: str | None = None                    # a SceneError expected to contain this
+    mitsuba: bool = True                        # render it with Mitsuba in the report
+    warns: str | None = None                    # a RuntimeWarning expected to contain this
+    tags: list[str] = field(default_factory=list)
+
+
+def top_down(objects, lights, shading="phong", ambient=(0, 0, 0), size=W, **render):
+    return {"render": {"width": size, "height": size, "shading": shading, **render},
+            "camera": {"type": "orthographic", "position": [0, 5, 0], "target": [0, 0, 0], "up": [0, 0, -1],
+                       "height": 2},
+            "ambient": {"color": list(ambient)},
+            "objects": objects, "lights": lights}
+
+
+def plane(size=4.0, **material):
+    return {"mesh": "plane", "size": size, "material": {"ambient": KD, "diffuse": KD, **material}}
+
+
+def pixel_xz(i, j, size=W):
+    return -1 + 2 * (j + 0.5) / size, -1 + 2 * (i + 0.5) / size
+
+
+def probe_plane(i, j, lights, rtol, eye=("dir", [0, -1, 0]), ks=(0, 0, 0), p=32.0, ambient=(0, 0, 0),
+                channel=None, atol=0.0):
+    """check(): adsref's pixel (i, j) against the closed-form ADS colour at the plane point it sees."""
+    x, z = pixel_xz(i, j)
+
+    def check(res):
+        P = np.array([[x, 0.0, z]])
+        amb, dif, spe = ads_reference(P, np.array([[0, 1.0, 0]]), eye, KD, KD, list(ks), p, list(ambient), lights)
+        want = (amb + dif + spe)[0]
+        got = res.rgb[i, j].astype(np.float64)
+        err = float(np.max(np.abs(got - want) / np.maximum(np.abs(want), 1e-300))) if np.any(want) else \
+            float(np.max(np.abs(got)))
+        ok = bool(np.all(np.abs(got - want) <= rtol * np.abs(want) + atol))
+        return _fmt(got), _fmt(want), err, ok
+
+    return check
+
+
+def _fmt(v) -> str:
+    return "[" + ", ".join(f"{x:.6g}" for x in np.ravel(v)) + "]"
+
+
+def image_property(pred, describe: str):
+    def check(res):
+        ok, got = pred(res)
+        return got, describe, 0.0 if ok else 1.0, bool(ok)
+    return check
+
+
+def finite_nonneg(res):
+    return bool(np.all(np.isfinite(res.rgb)) and res.rgb.min() >= 0), f"finite, min {res.rgb.min():.3g}"
+
+
+def same_as(other: Callable[[], dict], rtol: float, interior=True):
+    """check(): the image equals the render of another scene (an invariance)."""
+    def check(res):
+        ref = adsref.render(adsref.scene_from_dict(other()))
+        mask = testing.interior_mask(ref) if interior else np.ones(ref.mask.shape, bool)
+        a, b = res.rgb[mask].astype(np.float64), ref.rgb[mask].astype(np.float64)
+        err = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-30))) if mask.any() else 0.0
+        return f"{mask.sum()} px", "equal images", err, bool(mask.any() and err <= rtol)
+    return check
+
+
+def _scaled_scene(s: float):
+    """The point-light plane scene with every length times s and the inverse-square intensity times s^2."""
+    def build():
+        d = top_down([plane(4.0 * s)], [{"type": "point", "position": [0.3 * s, 0.7 * s, -0.2 * s],
+                                         "color": [s * s] * 3}])
+        d["camera"].update(position=[0, 5 * s, 0], height=2 * s)
+        return d
+    return build
+
+
+# pixel (0, 7) sees (0.875, 0, -0.875): a spot 1.75 / tan 60 above (-0.875, ., -0.875) sees it at theta = 60 deg
+SPOT60 = (-0.875, 1.75 / math.tan(math.radians(60)), -0.875)
+# pixel (4, 4) sees (0.125, 0, 0.125): a spot 1 above, offset by tan(1e-4 deg), sees it at theta = 1e-4 deg
+SPOT_AXIS = (0.125 - math.tan(math.radians(1e-4)), 1.0, 0.125)
+POINT = {"type": "point", "position": [0.3, 0.7, -0.2], "color": [1, 1, 1]}
+AT30 = {"type": "directional", "direction": [math.sin(math.radians(30)), -math.cos(math.radians(30)), 0],
+        "color": [1, 1, 1]}
+
+
+def _grazing(deg):
+    t = math.radians(deg)
+    return {"type": "directional", "direction": [math.sin(t), -math.cos(t), 0], "color": [1, 1, 1]}
+
+
+def _spot(inner, outer, falloff="linear_angle", pos=(0, 1, 0)):
+    return {"type": "spot", "position": list(pos), "direction": [0, -1, 0], "color": [1, 1, 1], "inner": inner,
+            "outer": outer, "falloff": falloff}
+
+
+def _sheet_both_ways():
+    """A quad and its mirror image on the same vertices: every vertex's adjacent normals cancel."""
+    V = [[-1, 0, -1], [-1, 0, 1], [1, 0, -1], [1, 0, 1]]
+    F = [[0, 1, 2], [2, 1, 3], [0, 2, 1], [2, 3, 1]]
+    return V, F
+
+
+def catalogue() -> list[Case]:
+    """All cases, in the report's order."""
+    c: list[Case] = []
+    add = c.append
+    # -- lights close to surfaces -------------------------------------------------------------
+    add(Case("light on the surface", "point light exactly on the plane: n.l = 0 everywhere, so 0 (finite)",
+             lambda: top_down([plane()], [{**POINT, "position": [0.3, 0.0, -0.2]}]),
+             probe_plane(3, 4, [{**POINT, "position": [0.3, 0.0, -0.2]}], 0.0, atol=1e-15)))
+    add(Case("light 1e-9 above the surface", "diffuse = c h / r^3 with h = 1e-9 (float64 light vectors)",
+             lambda: top_down([plane()], [{**POINT, "position": [0.3, 1e-9, -0.2]}]),
+             probe_plane(3, 4, [{**POINT, "position": [0.3, 1e-9, -0.2]}], 1e-5)))
+    add(Case("light 1e-9 above, at a pixel centre", "the pixel under the light: r = h, n.l = 1: c / h^2 = 1e18",
+             lambda: top_down([plane()], [{**POINT, "position": [-0.75, 1e-9, -0.75]}]),
+             probe_plane(0, 0, [{**POINT, "position": [-0.75, 1e-9, -0.75]}], 1e-5)))
+    # -- grazing ----------------------------------------------------------------------------
+    add(Case("grazing light 89.999 deg", "kd c cos(89.999 deg) = 1.745e-5 kd",
+             lambda: top_down([plane()], [_grazing(89.999)]), probe_plane(4, 4, [_grazing(89.999)], 1e-4)))
+    add(Case("light just below the horizon", "90.001 deg: n.l < 0, exactly 0",
+             lambda: top_down([plane()], [_grazing(90.001)]), probe_plane(4, 4, [_grazing(90.001)], 0.0)))
+    add(Case("grazing view", "camera 0.01 deg above the plane: finite, the covered pixels equal kd c cos 30",
+             lambda: {"render": {"width": 32, "height": 8},
+                      "camera": {"position": [0, 1.7e-4, 1], "target": [0, 0, 0], "fov": 20},
+                      "objects": [plane(40.0)], "lights": [AT30]},
+             image_property(lambda r: (bool(r.mask.any() and np.allclose(
+                 r.rgb[r.mask], math.cos(math.radians(30)) * np.array(KD), rtol=1e-5)), f"{r.mask.sum()} px"),
+                 "covered pixels = kd cos 30")))
+    # -- shininess ----------------------------------------------------------------------------
+    add(Case("shininess 0, lit", "0^0 = 1: a lit point gets ks S whatever the view",
+             lambda: top_down([plane(specular=[0.5, 0.5, 0.5], shininess=0)], [AT30]),
+             probe_plane(2, 5, [AT30], 1e-5, ks=(0.5, 0.5, 0.5), p=0.0)))
+    add(Case("shininess 0, unlit", "spec = 0 where n.l <= 0, even with 0^0",
+             lambda: top_down([plane(specular=[0.5, 0.5, 0.5], shininess=0)], [_grazing(120)]),
+             probe_plane(2, 5, [_grazing(120)], 0.0, ks=(0.5, 0.5, 0.5), p=0.0)))
+    add(Case("shininess 1e4", "a needle highlight: max(r.v, 0)^1e4 at a pixel beside the mirror point",
+             lambda: top_down([plane(specular=[1, 1, 1], shininess=1e4)], [_grazing(0.5)], specular_model="phong"),
+             probe_plane(4, 4, [_grazing(0.5)], 2e-3, ks=(1, 1, 1), p=1e4)))
+    add(Case("shininess 1e4, Blinn", "max(n.h, 0)^1e4 with h halfway between l and v",
+             lambda: top_down([plane(specular=[1, 1, 1], shininess=1e4)], [_grazing(1.0)], specular_model="blinn"),
+             lambda r: _probe_model(r, "blinn")))
+    # -- spot cones ---------------------------------------------------------------------------
+    add(Case("spot inner == outer", "a hard edge at 30 deg: 1 inside (pixel under the light), 0 outside",
+             lambda: top_down([plane()], [_spot(30, 30)]),
+             image_property(lambda r: (bool(r.rgb[3, 3, 0] > 0 and r.rgb[0, 0, 0] == 0),
+                                       f"inside {r.rgb[3, 3, 0]:.4g}, outside {r.rgb[0, 0, 0]:.4g}"),
+                            "inside kd/r^2, outside 0")))
+    add(Case("spot outer = 0", "a zero cone lights only its axis: every pixel 0",
+             lambda: top_down([plane()], [_spot(0, 0)]),
+             image_property(lambda r: (bool(np.all(r.rgb == 0)), f"max {r.rgb.max():.3g}"), "all 0")))
+    add(Case("spot outer = 90", "inner 45, outer 90 (linear_angle): at theta = 60 deg the factor is 2/3",
+             lambda: top_down([plane()], [_spot(45, 90, pos=SPOT60)]), probe_plane(0, 7, [_spot(45, 90, pos=SPOT60)], 1e-5)))
+    add(Case("spot near its axis", "theta = 1e-4 deg inside inner = 1e-3 deg: full intensity (atan2, not acos)",
+             lambda: top_down([plane()], [_spot(1e-3, 2e-3, pos=SPOT_AXIS)]),
+             probe_plane(4, 4, [_spot(1e-3, 2e-3, pos=SPOT_AXIS)], 1e-5)))
+    # -- geometry -----------------------------------------------------------------------------
+    add(Case("zero-area triangle", "three collinear vertices: draws nothing",
+             lambda: top_down([{"mesh_data": ([[-1, 0, -1], [0, 0, 0], [1, 0, 1]], [[0, 1, 2]])}], [AT30],
+                              cull="none"),
+             image_property(lambda r: (not r.mask.any(), f"{r.mask.sum()} px"), "no pixel"), mitsuba=False))
+    add(Case("sliver triangle", "1e-7 wide sliver, Gouraud: finite and within its vertex colours (no extrapolation)",
+             lambda: top_down([{"mesh_data": ([[-1, 0, -1], [1, 0, 1], [1e-7 - 0.7, 0, -0.7]], [[0, 1, 2]]),
+                                "material": {"diffuse": [1, 1, 1]}}], [AT30], shading="gouraud", cull="none",
+                              size=64),
+             image_property(lambda r: (bool(np.all(np.isfinite(r.rgb)) and r.rgb.max() <= math.cos(math.radians(30))
+                                            * (1 + 1e-5)), f"{r.mask.sum()} px, max {r.rgb.max():.4g}"),
+                            "finite, <= cos 30"), mitsuba=False))
+    add(Case("cancelling vertex normals", "a sheet drawn both ways: mean normals are 0; Phong falls back to the "
+                                          "triangle normal (lit like a plane)",
+             lambda: top_down([{"mesh_data": _sheet_both_ways(), "material": {"ambient": KD, "diffuse": KD}}], [AT30]),
+             probe_plane(4, 4, [AT30], 1e-5), mitsuba=False))
+    add(Case("triangle behind the camera", "wholly behind: nothing drawn, finite",
+             lambda: {"render": {"width": 16, "height": 12, "cull": "none"},
+                      "camera": {"position": [0, 2, 4], "target": [0, 0, 0]},
+                      "objects": [{"mesh_data": ([[-1, 0, 6], [0, 0, 8], [1, 0, 6]], [[0, 1, 2]])}],
+                      "lights": [AT30]},
+             image_property(lambda r: (not r.mask.any() and bool(np.all(np.isfinite(r.rgb))), f"{r.mask.sum()} px"),
+                            "no pixel")))
+    add(Case("triangle across the near plane", "a ground triangle through the eye's plane: clipped, pixels exact",
+             lambda: {"render": {"width": 32, "height": 24}, "camera": {"position": [0, 1, 0], "target": [0, 0, -3],
+                                                                        "fov": 60, "near": 0.5},
+                      "objects": [{"mesh_data": ([[-20, 0, -20], [0, 0, 20], [20, 0, -20]], [[0, 1, 2]]),
+                                   "material": {"diffuse": KD}}], "lights": [AT30]},
+             image_property(lambda r: (bool(r.stats["clipped_pieces"] > 0 and np.allclose(
+                 r.rgb[r.coverage == 1], math.cos(math.radians(30)) * np.array(KD), rtol=1e-5)),
+                 f"{r.stats['clipped_pieces']} pieces"), "clipped; covered = kd cos 30")))
+    add(Case("camera inside a sphere, culled", "inside faces are back faces: nothing drawn",
+             lambda: {"render": {"width": 16, "height": 12}, "camera": {"position": [0, 0, 0.1], "target": [0, 0, -1]},
+                      "objects": [{"mesh": "sphere", "radius": 1}], "lights": [POINT]},
+             image_property(lambda r: (not r.mask.any(), f"{r.mask.sum()} px"), "no pixel"), mitsuba=False))
+    add(Case("camera inside a sphere, two-sided", "cull = none: every pixel sees the inside, lit with flipped "
+                                                  "normals; a light at the centre lights it (n.l > 0)",
+             lambda: {"render": {"width": 16, "height": 12, "cull": "none"},
+                      "camera": {"position": [0, 0, 0.1], "target": [0, 0, -1]},
+                      "objects": [{"mesh": "sphere", "radius": 1, "normals": "mesh"}],
+                      "lights": [{"type": "point", "position": [0, 0, 0], "color": [1, 1, 1]}]},
+             image_property(lambda r: (bool(r.mask.all() and np.all(r.rgb > 0) and np.all(np.isfinite(r.rgb))),
+                                       f"{r.mask.sum()} px, min {r.rgb.min():.3g}"), "all covered, lit")))
+    add(Case("duplicate vertices", "a plane whose 4 corners are duplicated per triangle: same image as shared ones",
+             lambda: top_down([{"mesh_data": ([[-2, 0, -2], [-2, 0, 2], [2, 0, -2], [2, 0, -2], [-2, 0, 2], [2, 0, 2]],
+                                              [[0, 1, 2], [3, 4, 5]]), "material": {"ambient": KD, "diffuse": KD}}],
+                              [POINT]),
+             same_as(lambda: top_down([plane()], [POINT]), 1e-6)))
+    add(Case("inconsistent winding", "one triangle of the plane flipped: repaired at load (warning), then the "
+                                     "same image as the consistent plane",
+             lambda: top_down([{"mesh_data": ([[-2, 0, -2], [-2, 0, 2], [2, 0, -2], [2, 0, 2]],
+                                              [[0, 1, 2], [2, 3, 1]]), "material": {"ambient": KD, "diffuse": KD},
+                                "normals": "angle"}], [POINT], cull="none"),
+             same_as(lambda: top_down([plane()], [POINT], cull="none"), 1e-5), warns="inconsistent winding"))
+    # -- scale and intensity ------------------------------------------------------------------
+    add(Case("coordinates at 1e-6 scale", "all lengths x 1e-6, intensity x 1e-12: the unit-scale image",
+             _scaled_scene(1e-6), same_as(_scaled_scene(1.0), 1e-5)))
+    add(Case("coordinates at 1e6 scale", "all lengths x 1e6, intensity x 1e12: the unit-scale image",
+             _scaled_scene(1e6), same_as(_scaled_scene(1.0), 1e-5)))
+    add(Case("scene far from the origin", "the point-light plane translated by 1e6 (camera and light too): same image",
+             lambda: _translated(1e6), same_as(lambda: _translated(0.0), 1e-5)))
+    add(Case("light 1e6 away", "point light 1e6 above with colour 1e12: the directional value kd cos(theta)",
+             lambda: top_down([plane()], [{"type": "point", "position": [0, 1e6, 0], "color": [1e12] * 3}]),
+             probe_plane(0, 0, [{"type": "point", "position": [0, 1e6, 0], "color": [1e12] * 3}], 1e-5)))
+    add(Case("intensity 1e-30", "tiny but exact: kd c cos 30 with c = 1e-30",
+             lambda: top_down([plane()], [{**AT30, "color": [1e-30] * 3}]),
+             probe_plane(4, 4, [{**AT30, "color": [1e-30] * 3}], 1e-5)))
+    add(Case("intensity 1e30", "large but representable: kd c cos 30 with c = 1e30",
+             lambda: top_down([plane()], [{**AT30, "color": [1e30] * 3}]),
+             probe_plane(4, 4, [{**AT30, "color": [1e30] * 3}], 1e-5)))
+    add(Case("result beyond float32", "a 1e30 light 1e-9 above a vertex (Gouraud): 1e48 does not fit float32; "
+                                      "clamped, with a RuntimeWarning, never inf or NaN",
+             lambda: top_down([{"mesh": "plane", "size": 4, "subdivisions": 2}],
+                              [{"type": "point", "position": [0, 1e-9, 0], "color": [1e30] * 3}], shading="gouraud"),
+             image_property(lambda r: (bool(np.all(np.isfinite(r.rgb)) and r.stats["clamped_vertices"] > 0),
+                                       f"max {r.rgb.max():.3g}, {r.stats['clamped_vertices']} vertices clamped"),
+                            "finite, clamped"), warns="clamped"))
+    # -- refused at the boundary ----------------------------------------------------------------
+    add(Case("NaN in a scene file", "refused: 'expected a finite number'",
+             lambda: top_down([plane()], [{**POINT, "position": [float("nan"), 1, 0]}]), error="finite"))
+    add(Case("intensity above 1e30", "refused: outside SPEC section 9's range",
+             lambda: top_down([plane()], [{**POINT, "color": [1e31] * 3}]), error="<= 1e+30"))
+    add(Case("zero-length spot axis", "refused: 'non-zero vector'",
+             lambda: top_down([plane()], [{**_spot(10, 20), "direction": [0, 0, 0]}]), error="non-zero vector"))
+    add(Case("outer < inner", "refused: 'must be >= inner'",
+             lambda: top_down([plane()], [_spot(20, 10)]), error="must be >= inner"))
+    return c
+
+
+def _translated(t: float) -> dict:
+    d = top_down([{**plane(), "translate": [t, t, t]}], [{**POINT, "position": [0.3 + t, 0.7 + t, -0.2 + t]}])
+    d["camera"].update(position=[t, 5 + t, t], target=[t, t, t])
+    return d
+
+
+def _probe_model(res, model):
+    x, z = pixel_xz(4, 4)
+    amb, dif, spe = ads_reference(np.array([[x, 0, z]]), np.array([[0, 1.0, 0]]), ("dir", [0, -1, 0]), KD, KD,
+                                  [1, 1, 1], 1e4, [0, 0, 0], [_grazing(1.0)], model)
+    want = (amb + dif + spe)[0]
+    got = res.rgb[4, 4].astype(np.float64)
+    err = float(np.max(np.abs(got - want) / np.abs(want)))
+    return _fmt(got), _fmt(want), err, err <= 2e-3
+
+
+def build_scene(case: Case):
+    """The case's scene (``mesh_data`` objects become :class:`adsref.MeshData`)."""
+    import dataclasses
+
+    d = case.scene()
+    meshes = {}
+    for k, o in enumerate(d.get("objects", [])):
+        if "mesh_data" in o:
+            v, f = o.pop("mesh_data")
+            meshes[k] = adsref.MeshData(vertices=np.asarray(v, float), faces=np.asarray(f))
+            o["mesh"] = "plane"  # placeholder for validation; replaced below
+    scene = adsref.scene_from_dict(d)
+    objs = tuple(dataclasses.replace(o, mesh=meshes[k], params={}) if k in meshes else o
+                 for k, o in enumerate(scene.objects))
+    return dataclasses.replace(scene, objects=objs)
