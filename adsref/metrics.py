@@ -49,6 +49,11 @@ def flip_map(test: np.ndarray, ref: np.ndarray) -> np.ndarray | None:
     test = np.ascontiguousarray(np.nan_to_num(np.maximum(test, 0.0), posinf=0.0), dtype=np.float32)
     if ref.ndim != 3 or ref.shape != test.shape or ref.shape[2] != 3 or not np.any(ref > 0):
         return None  # flip-evaluator calls sys.exit on bad input: validate first
+    # FLIP's automatic exposure range breaks down (it aborts the process) for references far from unit scale
+    # (1e-30 lights); HDR-FLIP's exposures follow the reference, so scaling both by 1 / max(ref) keeps the result
+    scale = 1.0 / float(ref.max())
+    ref = np.ascontiguousarray(ref * scale, dtype=np.float32)
+    test = np.ascontiguousarray(np.minimum(test * scale, np.finfo(np.float32).max), dtype=np.float32)
     err, _, _ = flip.evaluate(ref, test, "HDR", inputsRGB=False, applyMagma=False, computeMeanError=False)
     return np.asarray(err, dtype=np.float64).reshape(ref.shape[:2])
 

@@ -118,6 +118,7 @@ def _scaled_scene(s: float):
 SPOT60 = (-0.875, 1.75 / math.tan(math.radians(60)), -0.875)
 # pixel (4, 4) sees (0.125, 0, 0.125): a spot 1 above, offset by tan(1e-4 deg), sees it at theta = 1e-4 deg
 SPOT_AXIS = (0.125 - math.tan(math.radians(1e-4)), 1.0, 0.125)
+ZROW = -1 + 2 * 32.5 / 64   # the world z of pixel row 32's centres in a 64 x 64 top-down view
 POINT = {"type": "point", "position": [0.3, 0.7, -0.2], "color": [1, 1, 1]}
 AT30 = {"type": "directional", "direction": [math.sin(math.radians(30)), -math.cos(math.radians(30)), 0],
         "color": [1, 1, 1]}
@@ -151,9 +152,9 @@ def catalogue() -> list[Case]:
     add(Case("light 1e-9 above the surface", "diffuse = c h / r^3 with h = 1e-9 (float64 light vectors)",
              lambda: top_down([plane()], [{**POINT, "position": [0.3, 1e-9, -0.2]}]),
              probe_plane(3, 4, [{**POINT, "position": [0.3, 1e-9, -0.2]}], 1e-5)))
-    add(Case("light 1e-9 above, at a pixel centre", "the pixel under the light: r = h, n.l = 1: c / h^2 = 1e18",
-             lambda: top_down([plane()], [{**POINT, "position": [-0.75, 1e-9, -0.75]}]),
-             probe_plane(0, 0, [{**POINT, "position": [-0.75, 1e-9, -0.75]}], 1e-5)))
+    add(Case("light 1e-9 above a pixel centre", "the pixel under the light: r = h, n.l = 1: kd c / h^2 = 8e17",
+             lambda: top_down([plane()], [{**POINT, "position": [-0.875, 1e-9, -0.875]}]),
+             probe_plane(0, 0, [{**POINT, "position": [-0.875, 1e-9, -0.875]}], 1e-5)))
     # -- grazing ----------------------------------------------------------------------------
     add(Case("grazing light 89.999 deg", "kd c cos(89.999 deg) = 1.745e-5 kd",
              lambda: top_down([plane()], [_grazing(89.999)]), probe_plane(4, 4, [_grazing(89.999)], 1e-4)))
@@ -198,13 +199,15 @@ def catalogue() -> list[Case]:
              lambda: top_down([{"mesh_data": ([[-1, 0, -1], [0, 0, 0], [1, 0, 1]], [[0, 1, 2]])}], [AT30],
                               cull="none"),
              image_property(lambda r: (not r.mask.any(), f"{r.mask.sum()} px"), "no pixel"), mitsuba=False))
-    add(Case("sliver triangle", "1e-7 wide sliver, Gouraud: finite and within its vertex colours (no extrapolation)",
-             lambda: top_down([{"mesh_data": ([[-1, 0, -1], [1, 0, 1], [1e-7 - 0.7, 0, -0.7]], [[0, 1, 2]]),
-                                "material": {"diffuse": [1, 1, 1]}}], [AT30], shading="gouraud", cull="none",
-                              size=64),
-             image_property(lambda r: (bool(np.all(np.isfinite(r.rgb)) and r.rgb.max() <= math.cos(math.radians(30))
-                                            * (1 + 1e-5)), f"{r.mask.sum()} px, max {r.rgb.max():.4g}"),
-                            "finite, <= cos 30"), mitsuba=False))
+    add(Case("sliver triangle", "0.02 px high, 64 px wide, around the centres of row 32 of 64, with vertex "
+                                "colours 0, 0 and 1: covers pixels, finite, within [0, 1] (no extrapolation)",
+             lambda: top_down([{"mesh_data": ([[-1, 0, ZROW + 3e-4], [1, 0, ZROW + 3e-4], [0, 0, ZROW - 3e-4]],
+                                              [[0, 1, 2]], [[0, 0, 0], [0, 0, 0], [1, 1, 1]])}],
+                              [], shading="none", cull="none", size=64),
+             image_property(lambda r: (bool(r.mask.sum() > 5 and np.all(np.isfinite(r.rgb)) and r.rgb.min() >= 0
+                                            and r.rgb.max() <= 1 + 1e-6),
+                                       f"{r.mask.sum()} px, in [{r.rgb.min():.3g}, {r.rgb.max():.3g}]"),
+                            "covered, values in [0, 1]"), mitsuba=False))
     add(Case("cancelling vertex normals", "a sheet drawn both ways: mean normals are 0; Phong falls back to the "
                                           "triangle normal (lit like a plane)",
              lambda: top_down([{"mesh_data": _sheet_both_ways(), "material": {"ambient": KD, "diffuse": KD}}], [AT30]),
@@ -306,8 +309,9 @@ def build_scene(case: Case):
     meshes = {}
     for k, o in enumerate(d.get("objects", [])):
         if "mesh_data" in o:
-            v, f = o.pop("mesh_data")
-            meshes[k] = adsref.MeshData(vertices=np.asarray(v, float), faces=np.asarray(f))
+            v, f, *kd = o.pop("mesh_data")
+            meshes[k] = adsref.MeshData(vertices=np.asarray(v, float), faces=np.asarray(f),
+                                        kd=np.asarray(kd[0], float) if kd else None)
             o["mesh"] = "plane"  # placeholder for validation; replaced below
     scene = adsref.scene_from_dict(d)
     objs = tuple(dataclasses.replace(o, mesh=meshes[k], params={}) if k in meshes else o
