@@ -184,3 +184,27 @@ def test_vertex_colours_and_two_sided_carried_over():
     assert ads.mask.sum() > 300
     mit = render_mitsuba(scene, spp=64, variant=VARIANT)
     testing.assert_relative_error(mit.rgb, ads.rgb, median=1e-4, p99=1e-3, mask=testing.interior_mask(ads, 1))
+
+
+def test_non_finite_mitsuba_pixels_are_reported_not_propagated(monkeypatch):
+    """If Mitsuba returns NaN or inf somewhere, the harness zeroes those pixels, says so, and the metrics leave
+    them out instead of becoming NaN."""
+    import mitsuba as mi
+
+    from adsref.comparison import compare
+
+    real = mi.render
+
+    def spoiled(*a, **k):
+        img = np.array(real(*a, **k))
+        img[5, 7] = np.nan
+        img[6, 8] = np.inf
+        return img
+
+    monkeypatch.setattr(mi, "render", spoiled)
+    comp = compare(_load("validation_lambert"), spp=4, variant=VARIANT)
+    assert any("non-finite" in n for n in comp.notes)
+    assert not comp.mitsuba.finite[5, 7] and not comp.mitsuba.finite[6, 8]
+    for region in ("covered", "all"):
+        m = comp.metrics[region]
+        assert all(np.isfinite(m[k]) for k in ("rmse", "relmse", "max_abs", "cie2000_mean", "flip_mean"))
