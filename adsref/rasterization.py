@@ -64,6 +64,11 @@ class Triangles:
     def __len__(self) -> int:
         return len(self.parent)
 
+    def release_vertices(self) -> None:
+        """Drop the per-vertex screen data once :func:`prepare_raster` and the attribute planes are built
+        (it is a few hundred MB for a million triangles)."""
+        self.X = self.Y = self.Xf = self.Yf = self.q = self.z = None
+
 
 def _to_screen(clip: np.ndarray, width: int, height: int):
     """Clip -> pixel coordinates: ``X = (x/w + 1) W/2``, ``Y = (1 - y/w) H/2`` (row 0 at the top)."""

@@ -75,6 +75,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
                            perspective=frame.perspective)
     prepare_raster(tris, W, H)
     shader = _Shader(scene, geo, frame, tris)
+    tris.release_vertices()  # the raster prep and the shader's planes hold all that is needed from here on
     timings["setup"] = perf_counter() - t
 
     n_out = 4 if layers else 1            # rgb, then ambient, diffuse, specular
