@@ -115,25 +115,15 @@ def view_eye(cam: Camera) -> np.ndarray:
     return np.asarray(cam.position, dtype=np.float64)
 
 
-def pixel_ndc(i, j, width: int, height: int):
-    """NDC of pixel centres (SPEC section 3): ``x = 2 (j + 0.5)/W - 1``, ``y = 1 - 2 (i + 0.5)/H``."""
-    return 2.0 * (np.asarray(j) + 0.5) / width - 1.0, 1.0 - 2.0 * (np.asarray(i) + 0.5) / height
+def image_plane(frame: CameraFrame, x: np.ndarray, y: np.ndarray, dtype=np.float64):
+    """Camera-plane coordinates of sample centres given in pixel units (``x = j + 0.5``, ``y = i + 0.5``).
 
-
-def primary_rays(frame: CameraFrame, i: np.ndarray, j: np.ndarray):
-    """Ray origins and (unnormalized) directions through pixel centres.
-
-    Perspective: origin the eye, direction ``x t a right + y t up + forward``
-    (so the view depth along ``forward`` is the ray parameter).  Orthographic:
-    origin on the camera plane, direction ``forward``.  Both (3, N) float64.
+    ``x_ndc = 2 x / W - 1`` and ``y_ndc = 1 - 2 y / H`` (SPEC section 3), scaled
+    to ``(x_ndc tan(fov/2) aspect, y_ndc tan(fov/2))`` for perspective (the
+    ray is ``sx right + sy up + forward``) or by the half extents for
+    orthographic views (the ray starts at ``eye + sx right + sy up``).
     """
-    x, y = pixel_ndc(i, j, frame.width, frame.height)
-    sx = x * frame.half_h * frame.aspect
-    sy = y * frame.half_h
-    if frame.perspective:
-        d = frame.right[:, None] * sx + frame.up[:, None] * sy + frame.forward[:, None]
-        o = np.broadcast_to(frame.eye[:, None], d.shape)
-    else:
-        o = frame.eye[:, None] + frame.right[:, None] * sx + frame.up[:, None] * sy
-        d = np.broadcast_to(frame.forward[:, None], o.shape)
-    return o, d
+    t = dtype
+    sx = x * t(2.0 * frame.half_h * frame.aspect / frame.width) - t(frame.half_h * frame.aspect)
+    sy = y * t(-2.0 * frame.half_h / frame.height) + t(frame.half_h)
+    return sx, sy

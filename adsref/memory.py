@@ -23,7 +23,7 @@ _done = False
 
 
 def tune_allocator() -> bool:
-    """Raise glibc's ``M_MMAP_THRESHOLD`` (to its 32 MiB maximum) and ``M_TRIM_THRESHOLD`` (256 MiB kept); True if
+    """Raise glibc's ``M_MMAP_THRESHOLD`` (to its 32 MiB maximum) and ``M_TRIM_THRESHOLD`` (64 MiB kept); True if
     applied."""
     global _done
     if _done:
@@ -35,7 +35,7 @@ def tune_allocator() -> bool:
         mallopt = libc.mallopt
     except (OSError, AttributeError):
         return False
-    ok = (mallopt(_M_MMAP_THRESHOLD, 32 << 20) == 1) & (mallopt(_M_TRIM_THRESHOLD, 256 << 20) == 1) \
+    ok = (mallopt(_M_MMAP_THRESHOLD, 32 << 20) == 1) & (mallopt(_M_TRIM_THRESHOLD, 64 << 20) == 1) \
         & (mallopt(_M_TOP_PAD, 16 << 20) == 1)
     _done = bool(ok)
     return _done

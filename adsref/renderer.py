@@ -17,7 +17,7 @@ from time import perf_counter
 
 import numpy as np
 
-from .cameras import CameraFrame, camera_frame
+from .cameras import CameraFrame, camera_frame, image_plane
 from .geometry import Geometry, cached_geometry
 from .rasterization import Triangles, attribute_planes, plane_origin, prepare_raster, rasterize, setup_triangles
 from .scene import Scene
@@ -25,7 +25,7 @@ from .shading import Layers, shade
 from .textures import sample_bilinear
 from .vectors import normalize
 
-BAND_SAMPLES = 1 << 22   # samples rasterized at once (bounds the z-buffer and band buffers)
+BAND_SAMPLES = 1 << 21   # samples rasterized at once (bounds the z-buffer and band buffers)
 SHADE_CHUNK = 1 << 15    # samples shaded at once (keeps temporaries in cache)
 LAYER_NAMES = ("ambient", "diffuse", "specular")
 
@@ -417,8 +417,7 @@ class _Shader:
                 depth = 1.0 / depth                            # w = 1 / (1/w)
         else:
             depth = inv_den if fr.perspective else num[slots["depth"]][0]
-        sx = x * gt(2.0 * fr.half_h * fr.aspect / fr.width) - gt(fr.half_h * fr.aspect)   # x_ndc tan(fov/2) aspect
-        sy = y * gt(-2.0 * fr.half_h / fr.height) + gt(fr.half_h)                        # y_ndc tan(fov/2)
+        sx, sy = image_plane(fr, x, y, gt)
         R, U, F = (a.astype(gt)[:, None] for a in (fr.right, fr.up, fr.forward))
         if fr.perspective:
             d = R * sx + U * sy + F
