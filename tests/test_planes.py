@@ -126,7 +126,7 @@ def test_none_shading_shows_kd():
     assert_close(res.rgb, np.broadcast_to(np.asarray(KD), (H, W, 3)), where, rtol=1e-6)
 
 
-@pytest.mark.parametrize("light", ["point", "spot_linear_angle", "directional"])
+@pytest.mark.parametrize("light", sorted(LIGHTS))
 def test_flat_shading_uses_centroid_and_face_normal(light):
     lights = LIGHTS[light]
     size = 6.0
@@ -161,7 +161,7 @@ def _bary2d(p, a, b, c):
 
 
 @pytest.mark.parametrize("interpolation", ["perspective", "screen"])
-@pytest.mark.parametrize("light", ["point", "spot_smoothstep", "mixed"])
+@pytest.mark.parametrize("light", sorted(LIGHTS))
 def test_gouraud_interpolates_vertex_colours(interpolation, light):
     lights = LIGHTS[light]
     size = 3.0
