@@ -73,8 +73,7 @@ def compare(scene: Scene, spp: int = 64, variant: str | None = None, mode: str =
     mit = render_mitsuba(scene, spp=spp, variant=variant, mode=mode, specular=specular,
                          progress=lambda k, n, label: say(f"mitsuba pass {k}/{n}: {label}"))
     ads_img, compared = comparable_image(ads, mit.includes_ambient, mit.includes_specular)
-    mask = ads.mask & mit.finite
-    met = M.compute(ads_img, mit.rgb, mask)
+    met = M.compute(ads_img, mit.rgb, ads.mask, valid=mit.finite)
     timings = {"adsref_s": t_ads, "mitsuba_s": mit.seconds}
     comp = Comparison(scene=scene, adsref=ads, adsref_image=ads_img, mitsuba=mit, metrics=met, timings=timings,
                       compared=compared, notes=list(mit.notes))
@@ -91,11 +90,10 @@ def error_curves(scene: Scene, comp: Comparison, ref_spp: int, variant, spp_leve
 
     say(f"converged reference: per-light Mitsuba at {ref_spp} spp")
     ref = render_mitsuba(scene, spp=ref_spp, variant=variant, mode="per-light", specular=specular, quiet=True)
-    mask = comp.adsref.mask & ref.finite
     rows = []
 
     def add(kind, label, img, seconds):
-        m = M.compute(img, ref.rgb, mask)["covered"]
+        m = M.compute(img, ref.rgb, comp.adsref.mask, valid=ref.finite)["covered"]
         rows.append({"renderer": kind, "setting": label, "seconds": seconds, "rmse": m["rmse"],
                      "flip_mean": m["flip_mean"], "cie2000_mean": m["cie2000_mean"]})
 

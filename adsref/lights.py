@@ -9,24 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from .attenuation import factor as attenuation_factor
+from .attenuation import is_inverse_square
 from .scene import AreaLight, DirectionalLight, Light, PointLight, SpotLight
 from .vectors import cross, dot, normalize
 
 # Below this squared distance a point counts as lying on the light: the light
 # vector is undefined there, and the light contributes nothing.
 _R2_MIN = 1e-300  # below float32's range: only an exact hit (r = 0) counts
-
-
-def attenuation(r: np.ndarray, coeffs) -> np.ndarray:
-    """Distance attenuation ``att(r) = 1 / (a0 + a1 r + a2 r^2)`` (the lecture's model; default ``[0, 0, 1]``).
-
-    Evaluated as a reciprocal of a non-negative polynomial; a zero denominator
-    (the point on an inverse-square light) gives ``inf``, which callers mask.
-    """
-    a0, a1, a2 = (float(c) for c in coeffs)
-    den = a0 + r * (a1 + r * a2)
-    with np.errstate(divide="ignore"):
-        return 1.0 / den
 
 
 def spot_factor(cos_t: np.ndarray, sin_t: np.ndarray, light: SpotLight) -> np.ndarray:
@@ -109,12 +99,11 @@ def light_at(light: Light, P: np.ndarray, origin=(0.0, 0.0, 0.0)) -> tuple[np.nd
     to_light = rel - P
     l, r2 = normalize(to_light)
     ok = r2 > _R2_MIN
-    a0, a1, a2 = light.attenuation
-    if (a0, a1, a2) == (0.0, 0.0, 1.0):
+    if is_inverse_square(light.attenuation):
         with np.errstate(divide="ignore", over="ignore"):
             f = np.where(ok, 1.0 / r2, 0.0).astype(dt, copy=False)
-    else:
-        f = np.where(ok, attenuation(np.sqrt(r2), light.attenuation), 0.0).astype(dt, copy=False)
+    else:  # the lecture's polynomial or an engine model (adsref.attenuation)
+        f = np.where(ok, attenuation_factor(light.attenuation, np.sqrt(r2)), 0.0).astype(dt, copy=False)
     if isinstance(light, SpotLight):
         axis = np.asarray(light.direction, dtype=np.float64)
         axis = (axis / np.linalg.norm(axis)).astype(dt)[:, None]

@@ -59,13 +59,18 @@ def flip_map(test: np.ndarray, ref: np.ndarray) -> np.ndarray | None:
 
 
 def compute(test: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None, exposure: float = 1.0,
-            with_flip: bool = True) -> dict:
-    """All metrics over ``covered`` (``mask``, default: all) and ``all`` pixels: ``{"covered": {...}, "all": {...}}``."""
+            with_flip: bool = True, valid: np.ndarray | None = None) -> dict:
+    """All metrics over ``covered`` (``mask``, default: all) and ``all`` pixels: ``{"covered": {...}, "all": {...}}``.
+
+    ``valid`` (H, W) marks pixels known to be invalid in either image (e.g. non-finite in a Mitsuba render,
+    already replaced); they are excluded like non-finite ones and counted in ``nonfinite``."""
     test = np.asarray(test, dtype=np.float64)[..., :3]
     ref = np.asarray(ref, dtype=np.float64)[..., :3]
     if test.shape != ref.shape:
         raise ValueError(f"image shapes differ: {test.shape} vs {ref.shape}")
     finite = np.all(np.isfinite(test), axis=-1) & np.all(np.isfinite(ref), axis=-1)
+    if valid is not None:
+        finite &= valid
     if mask is None:
         mask = np.ones(test.shape[:2], dtype=bool)
     de = cie2000(test, ref, exposure)

@@ -41,6 +41,7 @@ from typing import Callable
 
 import numpy as np
 
+from .attenuation import AttenuationModel, is_inverse_square
 from .cameras import camera_frame
 from .geometry import Geometry, cached_geometry
 from .mitsuba_variant import load_mitsuba
@@ -251,6 +252,18 @@ class _Builder:
             return {"type": "directional", "direction": list(light.direction), "irradiance": _rgb(PI * c)}
         raise TypeError(type(light))
 
+    def rectangle_visible(self, areas) -> bool:
+        """Whether any area light's parallelogram has a corner inside the view."""
+        for light in areas:
+            c, e1, e2 = (np.asarray(v, dtype=np.float64) for v in (light.center, light.edge1, light.edge2))
+            corners = np.array([c + a * e1 / 2 + b * e2 / 2 for a in (-1, 1) for b in (-1, 1)])
+            clip = np.c_[corners, np.ones(4)] @ self.frame.view_proj.T
+            w = clip[:, 3]
+            inside = (w > 0) & np.all(np.abs(clip[:, :3]) <= np.abs(w)[:, None], axis=1)
+            if inside.any():
+                return True
+        return False
+
     def area_shape(self, light: AreaLight) -> dict:
         """The light's beam as a ``directionalarea`` emitter on a ``rectangle``.
 
@@ -278,8 +291,10 @@ class _Builder:
                             "radiance": _rgb(PI * np.asarray(light.color))}}
 
     def scene_dict(self, emitters: dict, integrator: dict, ks_scale=None) -> dict:
-        return {"type": "scene", "integrator": integrator, "sensor": self.sensor(), **self.meshes(ks_scale),
-                **emitters}
+        sensor = self.sensor()
+        if integrator["type"] == "ptracer":  # Mitsuba 3.9.1's ptracer hangs with multijitter unless spp = 4^k
+            sensor["sampler"] = {"type": "independent", "sample_count": self.spp, "seed": self.seed}
+        return {"type": "scene", "integrator": integrator, "sensor": sensor, **self.meshes(ks_scale), **emitters}
 
 
 # emitter_samples stays 1: Mitsuba 3.9.1 counts delta lights emitter_samples times (upstream issue 1861).
@@ -317,8 +332,10 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
         notes.append("ambient not comparable: ka != kd (or kd is textured), so Mitsuba's constant emitter cannot "
                      "reproduce ka * A; the comparison leaves ambient out")
     for l in delta:
-        if not isinstance(l, DirectionalLight) and tuple(l.attenuation) != (0.0, 0.0, 1.0):
-            notes.append(f"attenuation {list(l.attenuation)} is not inverse square: Mitsuba's 1/r^2 is the physics "
+        if not isinstance(l, DirectionalLight) and not is_inverse_square(l.attenuation):
+            att = l.attenuation
+            desc = list(att) if not isinstance(att, AttenuationModel) else f"{att.model} {dict(att.params)}"
+            notes.append(f"attenuation {desc} is not inverse square: Mitsuba's 1/r^2 is the physics "
                          "the difference measures")
         if isinstance(l, SpotLight) and l.falloff != "linear_angle":
             notes.append(f"spot falloff {l.falloff!r} differs from Mitsuba's linear_angle: measured, not hidden")
@@ -331,22 +348,39 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
             scale = None
             if with_spec:
                 c = np.asarray(l.color, dtype=np.float64)
-                scale = np.divide(np.asarray(specular_color(l), dtype=np.float64), c, out=np.zeros(3), where=c > 0)
+                sc = np.asarray(specular_color(l), dtype=np.float64)
+                scale = np.divide(sc, c, out=np.zeros(3), where=c > 0)
+                if np.any((c == 0) & (sc > 0)):
+                    notes.append(f"light {scene.lights.index(l)}: colour 0 with a specular colour: Mitsuba's emitter "
+                                 "carries the colour, so that specular light is missing there")
             passes.append((f"light {scene.lights.index(l)} ({l.type})",
                            b.scene_dict({"light": b.emitter(l)}, DIRECT_DELTA, scale)))
-        if want_amb and amb:
-            passes.append(("ambient (constant emitter)",
-                           b.scene_dict({"ambient": {"type": "constant", "radiance": _rgb(scene.ambient)}}, DIRECT_MIS)))
     else:
         em = {f"light{i}": b.emitter(l) for i, l in enumerate(delta)}
-        if want_amb and amb:
-            em["ambient"] = {"type": "constant", "radiance": _rgb(scene.ambient)}
         if em:
-            passes.append(("all lights", b.scene_dict(em, DIRECT_MIS if "ambient" in em else DIRECT_DELTA)))
+            passes.append(("all lights", b.scene_dict(em, DIRECT_DELTA)))
+    if want_amb and amb:
+        # the ADS ambient term has no specular part: the constant emitter sees diffuse-only BSDFs (ks scaled by 0)
+        passes.append(("ambient (constant emitter)",
+                       b.scene_dict({"ambient": {"type": "constant", "radiance": _rgb(scene.ambient)}}, DIRECT_MIS,
+                                    np.zeros(3) if with_spec else None)))
     for i, l in enumerate(areas):
         passes.append((f"area light {scene.lights.index(l)} (ptracer)",
                        b.scene_dict({f"area{i}": b.area_shape(l)}, {"type": "ptracer", "max_depth": 2,
-                                                                    "hide_emitters": True})))
+                                                                    "hide_emitters": True},
+                                    np.zeros(3) if with_spec else None)))
+    if areas and with_spec:
+        notes.append("the area light's specular term is not rendered by Mitsuba (its particle tracer swaps the "
+                     "BSDF's roles): the difference includes it")
+    if areas and b.rectangle_visible(areas):
+        notes.append("an area light's rectangle is in view: in Mitsuba it is a surface that hides what lies behind it")
+    if scene.render.shading == "none":
+        notes.append("shading = \"none\" shows unlit kd: it is compared with Mitsuba's light transport only for "
+                     "reference")
+    for o in range(len(geo.vertex_ranges)):
+        lo, hi = geo.vertex_ranges[o]
+        if with_spec and hi > lo and not np.allclose(geo.ks[lo:hi], geo.ks[lo]):
+            notes.append(f"objects[{o}]: per-vertex ks is not carried over; Mitsuba uses its first vertex's ks")
     total = np.zeros((rs.height, rs.width, 3), dtype=np.float64)
     t0 = perf_counter()
     for k, (label, d) in enumerate(passes):

@@ -56,6 +56,8 @@ def choose_variant(requested: str | None = None) -> tuple[str, str]:
             path, why = find_llvm()
             if path is not None:
                 os.environ["DRJIT_LIBLLVM_PATH"] = path
+            else:
+                return requested, f"Mitsuba variant {requested} (requested; warning: {why}, drjit may crash)"
         return requested, f"Mitsuba variant {requested} (requested)"
     path, why = find_llvm()
     if path is None:

@@ -383,14 +383,15 @@ class _Shader:
         inv_den = (1.0 / den) if self.perspective else None
         attr = (lambda nm: num[slots[nm]] * inv_den) if self.perspective else (lambda nm: num[slots[nm]])  # noqa: E731
         N = len(r)
-        kd = attr("kd") if "kd" in slots else self._object_value("kd", r)
+        kd = np.maximum(attr("kd"), 0) if "kd" in slots else self._object_value("kd", r)
         if self.any_texture:
             tex = np.take(self.tri_textured, r)
             if np.any(tex):
                 kd = np.broadcast_to(kd, (3, N)).astype(f32, copy=True)
                 kd[:, tex] = self._texture_kd(np.take(self.tri_object, r)[tex], attr("uv")[:, tex])
         if self.mode == "gouraud":
-            c = attr("layers")
+            # interpolated non-negative vertex colours; float32 plane rounding can dip below 0 by ~1e-7 of the range
+            c = np.maximum(attr("layers"), 0)
             dif = c[3:6]
             if self.any_texture and np.any(tex):
                 dif = dif.copy()
@@ -426,7 +427,7 @@ class _Shader:
         else:
             P = R * sx + U * sy + F * depth
             v = np.broadcast_to(-F.astype(f32), P.shape)
-        ka = attr("ka") if "ka" in slots else self._object_value("ka", r)
-        ks = attr("ks") if "ks" in slots else self._object_value("ks", r)
+        ka = np.maximum(attr("ka"), 0) if "ka" in slots else self._object_value("ka", r)
+        ks = np.maximum(attr("ks"), 0) if "ks" in slots else self._object_value("ks", r)
         return shade(P, n, v, ka, kd, ks, self._object_value("shininess", r), self.scene.ambient,
                      self.scene.lights, self.scene.render.specular_model, self.with_specular, origin=fr.eye)

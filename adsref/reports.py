@@ -70,6 +70,9 @@ def _curve_plot(path: Path, rows: list[dict]):
         key = r["renderer"] if r["renderer"] == "mitsuba" else f"adsref {r['setting'].split()[0]}"
         groups.setdefault(key, []).append(r)
     for key, rs in groups.items():
+        rs = [r for r in rs if r["rmse"] is not None]   # nothing covered: no error to plot
+        if not rs:
+            continue
         xs = [max(r["seconds"], 1e-4) for r in rs]
         ys = [max(r["rmse"], 1e-9) for r in rs]
         ax.loglog(xs, ys, "o-" if key == "mitsuba" else "s--", label=key)

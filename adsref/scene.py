@@ -13,6 +13,8 @@ from typing import Literal, Union
 
 import numpy as np
 
+from .attenuation import AttenuationModel
+
 Vec3 = tuple[float, float, float]
 
 SHADING_MODES = ("none", "flat", "gouraud", "phong")
@@ -139,12 +141,13 @@ class DirectionalLight:
 
 @dataclass(frozen=True)
 class PointLight:
-    """Omnidirectional light at ``position``; ``f = att(r)``."""
+    """Omnidirectional light at ``position``; ``f = att(r)``: ``[a0, a1, a2]`` or an engine
+    :class:`~adsref.attenuation.AttenuationModel`."""
 
     position: Vec3 = (0.0, 1.0, 0.0)
     color: Vec3 = (1.0, 1.0, 1.0)
     specular: Vec3 | None = None
-    attenuation: Vec3 = (0.0, 0.0, 1.0)
+    attenuation: "Vec3 | AttenuationModel" = (0.0, 0.0, 1.0)
     type: Literal["point"] = "point"
 
 
@@ -160,7 +163,7 @@ class SpotLight:
     direction: Vec3 = (0.0, -1.0, 0.0)
     color: Vec3 = (1.0, 1.0, 1.0)
     specular: Vec3 | None = None
-    attenuation: Vec3 = (0.0, 0.0, 1.0)
+    attenuation: "Vec3 | AttenuationModel" = (0.0, 0.0, 1.0)
     inner: float = 20.0
     outer: float = 30.0
     falloff: Literal["linear_angle", "linear_cosine", "smoothstep", "d3d9"] = "linear_angle"

@@ -15,6 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from . import scene as S
+from .attenuation import MODELS as ATT_MODELS
+from .attenuation import OGRE_TABLE, AttenuationModel
 from .errors import SceneError
 from .meshes import BUILTIN_PARAMS, MESH_SUFFIXES
 
@@ -228,6 +230,22 @@ class _Validator:
             kw["color_space"] = self.choice(t["color_space"], f"{path}.color_space", ("srgb", "linear"))
         return S.Material(**kw)
 
+    def attenuation_model(self, t: dict, path: str) -> AttenuationModel:
+        """``{model = "ue4", radius = 10}``: a model of :data:`adsref.attenuation.MODELS` and its parameters."""
+        if "model" not in t:
+            self.fail(f"{path}.model", f"missing; expected one of {', '.join(map(repr, ATT_MODELS))}")
+        name = self.choice(t["model"], f"{path}.model", tuple(ATT_MODELS))
+        spec = ATT_MODELS[name][1]
+        self.table(t, path, {"model"} | set(spec))
+        params = []
+        for key, (_, minimum, exclusive) in spec.items():
+            if key in t:
+                params.append((key, self.number(t[key], f"{path}.{key}", minimum=minimum, exclusive=exclusive)))
+        if name == "ogre" and "range" in t and int(t["range"]) not in OGRE_TABLE:
+            self.fail(f"{path}.range", f"expected one of the Ogre table's ranges {sorted(OGRE_TABLE)}, "
+                                       f"got {t['range']!r}")
+        return AttenuationModel(model=name, params=tuple(sorted(params)))
+
     def obj(self, t, path: str) -> S.SceneObject:
         if not isinstance(t, dict):
             self.fail(path, f"expected a table, got {_describe(t)}")
@@ -292,7 +310,9 @@ class _Validator:
         for key in ("direction", "edge1", "edge2"):
             if key in t:
                 kw[key] = self.vec3(t[key], f"{path}.{key}", nonzero=True)
-        if "attenuation" in t:
+        if "attenuation" in t and isinstance(t["attenuation"], dict):
+            kw["attenuation"] = self.attenuation_model(t["attenuation"], f"{path}.attenuation")
+        elif "attenuation" in t:
             att = self.vec3(t["attenuation"], f"{path}.attenuation")
             if min(att) < 0:
                 self.fail(f"{path}.attenuation", f"coefficients must be >= 0, got {t['attenuation']!r}")

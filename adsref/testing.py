@@ -88,7 +88,8 @@ def assert_relative_error(actual, desired, *, median: float | None = None, p99: 
     fails = [f"{k} {got[k]:.3g} > {lim:g}" for k, lim in (("median", median), ("p99", p99), ("max", max))
              if lim is not None and got[k] > lim]
     if fails:
-        over = int(np.count_nonzero(rel > (p99 if p99 is not None else (median or 0))))
+        failed = [lim for k, lim in (("median", median), ("p99", p99), ("max", max)) if lim is not None and got[k] > lim]
+        over = int(np.count_nonzero(rel > min(failed)))
         raise AssertionError(f"relative error too large: {', '.join(fails)} over {rel.size} pixels "
                              f"({over} above the limit); {_worst(actual, desired, mask)}")
     return got

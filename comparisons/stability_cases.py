@@ -182,10 +182,7 @@ def catalogue() -> list[Case]:
              lambda r: _probe_model(r, "blinn")))
     # -- spot cones ---------------------------------------------------------------------------
     add(Case("spot inner == outer", "a hard edge at 30 deg: 1 inside (pixel under the light), 0 outside",
-             lambda: top_down([plane()], [_spot(30, 30)]),
-             image_property(lambda r: (bool(r.rgb[3, 3, 0] > 0 and r.rgb[0, 0, 0] == 0),
-                                       f"inside {r.rgb[3, 3, 0]:.4g}, outside {r.rgb[0, 0, 0]:.4g}"),
-                            "inside kd/r^2, outside 0")))
+             lambda: top_down([plane()], [_spot(30, 30)]), _hard_edge_check))
     add(Case("spot outer = 0", "a zero cone lights only its axis: every pixel 0",
              lambda: top_down([plane()], [_spot(0, 0)]),
              image_property(lambda r: (bool(np.all(r.rgb == 0)), f"max {r.rgb.max():.3g}"), "all 0")))
@@ -283,6 +280,14 @@ def catalogue() -> list[Case]:
     add(Case("outer < inner", "refused: 'must be >= inner'",
              lambda: top_down([plane()], [_spot(20, 10)]), error="must be >= inner"))
     return c
+
+
+def _hard_edge_check(res):
+    """Inside the 30-degree cone (pixel (3, 3), theta = 10 deg): the full closed-form value; outside (pixel (0, 0),
+    theta = 51 deg): exactly 0; a soft edge would fail the first."""
+    got, want, err, ok = probe_plane(3, 3, [_spot(30, 30)], 1e-5)(res)
+    outside = float(res.rgb[0, 0].max())
+    return f"{got}; outside {outside:.3g}", f"{want}; outside 0", err, ok and outside == 0.0
 
 
 def _translated(t: float) -> dict:

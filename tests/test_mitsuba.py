@@ -100,6 +100,26 @@ def test_ambient_not_comparable_when_ka_differs():
     assert any("ambient not comparable" in n for n in mit.notes)
 
 
+def test_ptracer_spp_not_a_power_of_four_finishes():
+    """Mitsuba 3.9.1's ptracer hangs with the multijitter sampler unless spp is a power of 4: area passes use
+    the independent sampler (this would time out otherwise)."""
+    mit = render_mitsuba(_load("area_plane"), spp=6, variant=VARIANT)
+    assert mit.passes == ["area light 0 (ptracer)"] and np.isfinite(mit.rgb).all()
+
+
+def test_ambient_pass_has_no_specular_lobe():
+    """ks > 0 with ambient: the constant emitter must light only ka * A (the ADS ambient has no specular part)."""
+    scene = _load("ambient_convex")
+    objs = tuple(dataclasses.replace(o, material=dataclasses.replace(o.material, specular=(0.8, 0.8, 0.8),
+                                                                     shininess=8.0)) for o in scene.objects)
+    scene = dataclasses.replace(scene, objects=objs)
+    ads = adsref.render(scene)
+    mit = render_mitsuba(scene, spp=256, variant=VARIANT)
+    mask = testing.interior_mask(ads)
+    ratio = mit.rgb[mask].sum(-1) / ads.rgb[mask].sum(-1)
+    assert abs(np.mean(ratio) - 1.0) < 5e-3  # the bug gave 1.44
+
+
 def test_area_light_directionalarea_ptracer():
     """The lecture's area light against directionalarea + ptracer: unit scale (E = pi c) up to particle noise."""
     scene = _load("area_plane")
@@ -208,3 +228,5 @@ def test_non_finite_mitsuba_pixels_are_reported_not_propagated(monkeypatch):
     for region in ("covered", "all"):
         m = comp.metrics[region]
         assert all(np.isfinite(m[k]) for k in ("rmse", "relmse", "max_abs", "cie2000_mean", "flip_mean"))
+    H, W = comp.mitsuba.rgb.shape[:2]
+    assert comp.metrics["all"]["pixels"] == H * W - 2 and comp.metrics["all"]["nonfinite"] == 2

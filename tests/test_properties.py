@@ -14,7 +14,7 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import adsref
@@ -70,11 +70,11 @@ def scenes(draw, smooth=False):
         objects.append(obj)
     theta = draw(st.floats(0.0, 2 * np.pi))
     return {
-        "render": {"width": 24, "height": 18, "shading": draw(st.sampled_from(
+        "render": {"width": 40, "height": 30, "shading": draw(st.sampled_from(
                        ["none", "gouraud", "phong"] if smooth else ["none", "flat", "gouraud", "phong"])),
                    "specular_model": draw(st.sampled_from(["phong", "blinn"])),
                    "ssaa": draw(st.sampled_from([1, 2])), "cull": draw(st.sampled_from(["back", "none"]))},
-        "camera": {"position": [5 * np.cos(theta), draw(st.floats(0.5, 4.0)), 5 * np.sin(theta)],
+        "camera": {"position": [3.5 * np.cos(theta), draw(st.floats(0.5, 3.0)), 3.5 * np.sin(theta)],
                    "target": [0.0, 0.0, 0.0], "fov": draw(st.floats(30.0, 70.0))},
         "ambient": {"color": draw(st.lists(st.floats(0.0, 0.3), min_size=3, max_size=3))},
         "objects": objects,
@@ -82,7 +82,8 @@ def scenes(draw, smooth=False):
     }
 
 
-SETTINGS = settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=30, deadline=None, derandomize=True,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 
 
 @SETTINGS
@@ -128,10 +129,10 @@ def _scale(d, s):
 
 def _assert_same(a, b):
     mask = testing.interior_mask(a, margin=1) & testing.interior_mask(b, margin=1) & (a.coverage == 1)
-    if mask.any():
-        x, y = a.rgb[mask].astype(np.float64), b.rgb[mask].astype(np.float64)
-        scale = max(float(np.abs(y).max()), 1e-12)
-        np.testing.assert_allclose(x, y, rtol=1e-3, atol=1e-5 * scale)
+    assume(mask.sum() >= 50)  # scenes whose objects hardly show say nothing about invariance
+    x, y = a.rgb[mask].astype(np.float64), b.rgb[mask].astype(np.float64)
+    scale = max(float(np.abs(y).max()), 1e-12)
+    np.testing.assert_allclose(x, y, rtol=1e-3, atol=1e-5 * scale)
 
 
 @SETTINGS
