@@ -310,8 +310,9 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
 
     ``mode = "per-light"`` renders each light alone (noise-free for delta
     lights apart from the pixel filter) and sums; ``"joint"`` renders all
-    emitters together, as Mitsuba would by itself (it then picks one light per
-    sample).  ``specular`` uses :class:`ADSPhongBSDF` where ``ks > 0``
+    delta lights together, as Mitsuba would by itself (it then picks one light
+    per sample); in both modes the ambient constant emitter (with diffuse-only
+    BSDFs) and each area light (particle tracer) are passes of their own.  ``specular`` uses :class:`ADSPhongBSDF` where ``ks > 0``
     (otherwise the specular term is left out).  ``progress(done, total, label)``
     is called per pass.
     """
