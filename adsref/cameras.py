@@ -87,7 +87,8 @@ def clip_range(cam: Camera, eye: np.ndarray, forward: np.ndarray, bounds: tuple[
 def camera_frame(cam: Camera, width: int, height: int, bounds=None) -> CameraFrame:
     """Resolve a :class:`Camera` for an image of ``width`` x ``height`` pixels."""
     view, s, u, f = look_at(cam.position, cam.target, cam.up)
-    near, far = clip_range(cam, view_eye(cam), f, bounds)
+    eye = np.asarray(cam.position, dtype=np.float64)
+    near, far = clip_range(cam, eye, f, bounds)
     aspect = width / height
     proj = np.zeros((4, 4))
     if cam.type == "perspective":
@@ -107,12 +108,8 @@ def camera_frame(cam: Camera, width: int, height: int, bounds=None) -> CameraFra
         proj[2, 2] = -2.0 / (far - near)
         proj[2, 3] = -(far + near) / (far - near)
         proj[3, 3] = 1.0
-    return CameraFrame(eye=view_eye(cam), right=s, up=u, forward=f, view=view, proj=proj, width=width,
+    return CameraFrame(eye=eye, right=s, up=u, forward=f, view=view, proj=proj, width=width,
                        height=height, near=near, far=far, perspective=cam.type == "perspective", half_h=half)
-
-
-def view_eye(cam: Camera) -> np.ndarray:
-    return np.asarray(cam.position, dtype=np.float64)
 
 
 def image_plane(frame: CameraFrame, x: np.ndarray, y: np.ndarray, dtype=np.float64):

@@ -1,6 +1,6 @@
-"""Lights: light vectors, distance attenuation, spot falloff and the area-light mask.
+"""Lights: light vectors, spot falloff and the area-light mask (distance attenuation: :mod:`adsref.attenuation`).
 
-All functions take points as (3, N) float64 arrays and return the unit vector
+All functions take points as (3, N) arrays (their dtype sets the arithmetic) and return the unit vector
 ``l`` from the point to the light (3, N) and the factor ``f`` (N,) of SPEC
 section 2: attenuation x spot factor x area mask.
 """

@@ -253,7 +253,7 @@ def prepare_raster(tris: Triangles, width: int, height: int) -> RasterPrep:
     j0 = np.maximum(-((HALF - xmin) // SUBPIXEL), 0)
     j1 = np.minimum((xmax - HALF) // SUBPIXEL, width - 1)
     A, B, C, T = (np.ascontiguousarray(x.T) for x in _edges(Xf, Yf))
-    dplane = np.ascontiguousarray(depth_planes_subset(tris, slice(None)).T)
+    dplane = np.ascontiguousarray(depth_planes(tris).T)
     tris.prep = RasterPrep(i0, i1, j0, j1, A, B, C, T, dplane)
     return tris.prep
 
@@ -282,14 +282,14 @@ def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | 
     return vis.reshape(nrows, width)
 
 
-def depth_planes_subset(tris: Triangles, idx: np.ndarray) -> np.ndarray:
-    """Screen-space plane ``(a, b, c)`` of the z-buffer's depth value for triangles ``idx``.
+def depth_planes(tris: Triangles) -> np.ndarray:
+    """Screen-space plane ``(a, b, c)`` of the z-buffer's depth value, per triangle.
 
     ``1/w`` for perspective (affine in screen space, larger is nearer) and the
     view depth for orthographic cameras (affine, smaller is nearer).
     """
-    values = tris.q[idx] if tris.perspective else tris.z[idx]
-    lam = barycentric_planes(tris.X[idx], tris.Y[idx])
+    values = tris.q if tris.perspective else tris.z
+    lam = barycentric_planes(tris.X, tris.Y)
     return np.einsum("rkc,rk->rc", lam, values)
 
 

@@ -61,13 +61,14 @@ def pixel_xz(i, j, size=W):
 
 
 def probe_plane(i, j, lights, rtol, eye=("dir", [0, -1, 0]), ks=(0, 0, 0), p=32.0, ambient=(0, 0, 0),
-                channel=None, atol=0.0):
+                atol=0.0, model="phong"):
     """check(): adsref's pixel (i, j) against the closed-form ADS colour at the plane point it sees."""
     x, z = pixel_xz(i, j)
 
     def check(res):
         P = np.array([[x, 0.0, z]])
-        amb, dif, spe = ads_reference(P, np.array([[0, 1.0, 0]]), eye, KD, KD, list(ks), p, list(ambient), lights)
+        amb, dif, spe = ads_reference(P, np.array([[0, 1.0, 0]]), eye, KD, KD, list(ks), p, list(ambient), lights,
+                                      model)
         want = (amb + dif + spe)[0]
         got = res.rgb[i, j].astype(np.float64)
         err = float(np.max(np.abs(got - want) / np.maximum(np.abs(want), 1e-300))) if np.any(want) else \
@@ -179,7 +180,7 @@ def catalogue() -> list[Case]:
              probe_plane(4, 4, [_grazing(0.5)], 2e-3, ks=(1, 1, 1), p=1e4)))
     add(Case("shininess 1e4, Blinn", "max(n.h, 0)^1e4 with h halfway between l and v",
              lambda: top_down([plane(specular=[1, 1, 1], shininess=1e4)], [_grazing(1.0)], specular_model="blinn"),
-             lambda r: _probe_model(r, "blinn")))
+             probe_plane(4, 4, [_grazing(1.0)], 2e-3, ks=(1, 1, 1), p=1e4, model="blinn")))
     # -- spot cones ---------------------------------------------------------------------------
     add(Case("spot inner == outer", "a hard edge at 30 deg: 1 inside (pixel under the light), 0 outside",
              lambda: top_down([plane()], [_spot(30, 30)]), _hard_edge_check))
@@ -294,16 +295,6 @@ def _translated(t: float) -> dict:
     d = top_down([{**plane(), "translate": [t, t, t]}], [{**POINT, "position": [0.3 + t, 0.7 + t, -0.2 + t]}])
     d["camera"].update(position=[t, 5 + t, t], target=[t, t, t])
     return d
-
-
-def _probe_model(res, model):
-    x, z = pixel_xz(4, 4)
-    amb, dif, spe = ads_reference(np.array([[x, 0, z]]), np.array([[0, 1.0, 0]]), ("dir", [0, -1, 0]), KD, KD,
-                                  [1, 1, 1], 1e4, [0, 0, 0], [_grazing(1.0)], model)
-    want = (amb + dif + spe)[0]
-    got = res.rgb[4, 4].astype(np.float64)
-    err = float(np.max(np.abs(got - want) / np.abs(want)))
-    return _fmt(got), _fmt(want), err, err <= 2e-3
 
 
 def build_scene(case: Case):
