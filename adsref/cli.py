@@ -1,4 +1,4 @@
-"""Command line (SPEC section 6): ``adsref render``, ``adsref mitsuba``, ``adsref compare``.
+"""Command line (SPEC section 6): ``adsref render``, ``adsref mitsuba``, ``adsref compare``; ``adsref study``.
 
 Exit status: 0 on success, 2 on a bad scene or argument (one line naming the
 file and key), 1 on an internal failure.
@@ -42,6 +42,15 @@ def _parser() -> argparse.ArgumentParser:
     _mitsuba_args(c)
     c.add_argument("--no-curves", action="store_true", help="skip the error-against-run-time measurements")
     c.add_argument("--ref-spp", type=_positive_int, help="spp of the converged reference for the curves (4 x spp)")
+
+    from .studies import STUDIES
+
+    s = sub.add_parser("study", help="a study of one classic choice against physics: write-up, plots, tables")
+    s.add_argument("name", choices=STUDIES + ("all",), help="which study ('all' runs every one into OUT/NAME)")
+    s.add_argument("--out", required=True, help="output directory (README.md, index.html, results.json, PNGs)")
+    s.add_argument("--quick", action="store_true", help="a smaller run (fewer pixels, samples and parameters)")
+    s.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"],
+                   help="Mitsuba variant (default: llvm_ad_rgb where LLVM 16+ is found, else scalar_rgb)")
     return p
 
 
@@ -149,11 +158,27 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+def _cmd_study(args) -> int:
+    from .studies import STUDIES, run_study
+
+    names = STUDIES if args.name == "all" else (args.name,)
+    for name in names:
+        out = Path(args.out) / name if args.name == "all" else Path(args.out)
+        print(f"study {name}: running{' (quick)' if args.quick else ''}", file=sys.stderr, flush=True)
+        study = run_study(name, out, quick=args.quick, variant=args.variant,
+                          progress=lambda msg, n=name: print(f"study {n}: {msg}", file=sys.stderr, flush=True))
+        for finding in study.findings:
+            print(f"  - {finding}", file=sys.stderr)
+        print(f"write-up: {(out / 'README.md').resolve()} (and index.html)", file=sys.stderr)
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     tune_allocator()
     try:
-        return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare}[args.command](args)
+        return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare,
+                "study": _cmd_study}[args.command](args)
     except SceneError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)
         return 2

@@ -94,7 +94,8 @@ def _register_bsdf(mi) -> None:
             self.kd = props["kd"]
             self.ks = props["ks"]
             self.p = float(props["shininess"])
-            self.blinn = bool(props["blinn"]) if "blinn" in props else False
+            self.model = str(props["model"]) if "model" in props else "phong"
+            self.blinn = self.model.startswith("blinn")
             flags = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide
             self.m_components = [flags]
             self.m_flags = flags
@@ -110,6 +111,8 @@ def _register_bsdf(mi) -> None:
             else:  # r.v = 2 (n.l)(n.v) - l.v with n = +z
                 base = dr.maximum(2.0 * co * ci - dr.dot(wo, si.wi), 0.0)
             spec = dr.power(base, self.p) if self.p != 0 else dr.full(mi.Float, 1.0, dr.width(base))
+            if self.model.endswith("_normalized"):  # (p+2)/2 or (p+8)/8 times n.l (adsref.shading)
+                spec = spec * ((self.p + 2.0) / 2.0 if self.model == "phong_normalized" else (self.p + 8.0) / 8.0) * co
             v = (self._colour(self.kd, si, active) * co + self._colour(self.ks, si, active) * spec) * dr.inv_pi
             return dr.select(active & (ci > 0) & (co > 0), v, 0.0)
 
@@ -133,7 +136,7 @@ def _register_bsdf(mi) -> None:
             return bs, dr.select(pdf > 0, self._value(si, wo, active) / pdf, 0.0)
 
         def to_string(self):
-            return f"ADSPhongBSDF[p={self.p}, blinn={self.blinn}]"
+            return f"ADSPhongBSDF[p={self.p}, model={self.model}]"
 
     mi.register_bsdf("adsphong", lambda props: ADSPhongBSDF(props))
     _registered.add(mi.variant())
@@ -204,7 +207,7 @@ class _Builder:
             kd_obj = self.mi.load_dict(kd) if kd.get("type") != "rgb" else [float(x) for x in kd["value"]]
             d = {"type": "adsphong", "kd": kd_obj, "ks": [float(x) for x in ks],
                  "shininess": float(g.shininess[lo] if hi > lo else g.object_shininess[o]),
-                 "blinn": self.scene.render.specular_model == "blinn"}
+                 "model": self.scene.render.specular_model}
         else:
             d = {"type": "diffuse", "reflectance": kd}
         if self.scene.render.cull == "none":

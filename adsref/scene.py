@@ -18,7 +18,7 @@ from .attenuation import AttenuationModel
 Vec3 = tuple[float, float, float]
 
 SHADING_MODES = ("none", "flat", "gouraud", "phong")
-SPECULAR_MODELS = ("phong", "blinn")
+SPECULAR_MODELS = ("phong", "blinn", "phong_normalized", "blinn_normalized")
 INTERPOLATIONS = ("perspective", "screen")
 CULL_MODES = ("back", "none")
 CAMERA_TYPES = ("perspective", "orthographic")
@@ -40,7 +40,7 @@ class RenderSettings:
     width: int = 320
     height: int = 240
     shading: Literal["none", "flat", "gouraud", "phong"] = "phong"
-    specular_model: Literal["phong", "blinn"] = "phong"
+    specular_model: Literal["phong", "blinn", "phong_normalized", "blinn_normalized"] = "phong"
     ssaa: int = 1
     background: Vec3 = (0.0, 0.0, 0.0)
     cull: Literal["back", "none"] = "back"

@@ -5,6 +5,8 @@
     colour = ka * A + sum_i f_i * ( kd * D_i * max(n.l_i, 0) + ks * S_i * spec_i )
     spec_i = max(r_i.v, 0)^p,  r_i = 2 (n.l_i) n - l_i      (model "phong")
            = max(n.h_i, 0)^p,  h_i = normalize(l_i + v)      (model "blinn")
+           = (p+2)/2 max(r_i.v, 0)^p max(n.l_i, 0)           (model "phong_normalized", energy-conserving)
+           = (p+8)/8 max(n.h_i, 0)^p max(n.l_i, 0)           (model "blinn_normalized")
     spec_i = 0 wherever n.l_i <= 0
 
 Vectors are component-major (3, N) arrays; colours broadcast as (3, N) or (3, 1).
@@ -59,7 +61,29 @@ def blinn_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> 
     return np.where(ndl > 0, shininess_power(nh, p), 0).astype(nh.dtype, copy=False)
 
 
-SPECULAR = {"phong": phong_specular, "blinn": blinn_specular}
+def phong_normalized_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
+    """Energy-conserving ("modified") Phong in ADS units: ``(p + 2)/2 max(r.v, 0)^p max(n.l, 0)``.
+
+    The BRDF ``f = ks (p + 2)/(2 pi) (r.v)^p`` (Lafortune & Willems 1994, "Using the modified Phong
+    reflectance model for physically based rendering"; Mitsuba 0.6 ``phong``) under a light of irradiance
+    ``E = pi I`` (the ADS intensity ``I``, SPEC section 7) gives ``f E cos = ks I (p + 2)/2 (r.v)^p (n.l)``.
+    """
+    ndl = dot(n, l) if ndl is None else ndl
+    return phong_specular(n, l, v, p, ndl) * ((np.asarray(p) + 2) / 2 * np.maximum(ndl, 0)).astype(ndl.dtype)
+
+
+def blinn_normalized_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
+    """Normalized Blinn-Phong in ADS units: ``(p + 8)/8 max(n.h, 0)^p max(n.l, 0)``.
+
+    The BRDF ``f = ks (p + 8)/(8 pi) (n.h)^p`` (Akenine-Moller, Haines & Hoffman, *Real-Time Rendering*,
+    3rd ed., section 7.6, eq. 7.49) under ``E = pi I``.
+    """
+    ndl = dot(n, l) if ndl is None else ndl
+    return blinn_specular(n, l, v, p, ndl) * ((np.asarray(p) + 8) / 8 * np.maximum(ndl, 0)).astype(ndl.dtype)
+
+
+SPECULAR = {"phong": phong_specular, "blinn": blinn_specular,
+            "phong_normalized": phong_normalized_specular, "blinn_normalized": blinn_normalized_specular}
 
 
 @dataclass

@@ -119,12 +119,18 @@ def ads_reference(P, n, eye, ka, kd, ks, p, A, lights, model="phong"):
                                        L.get("falloff", "linear_angle"), L.get("exponent", 1.0))
         ndl = np.sum(n * l, -1)
         dif += f[:, None] * np.maximum(ndl, 0)[:, None] * D
-        if model == "phong":
+        if model.startswith("phong"):
             r_ = 2 * ndl[:, None] * n - l
             base = np.maximum(np.sum(r_ * v, -1), 0)
         else:
             h = unit(l + v)
             base = np.maximum(np.sum(n * h, -1), 0)
         spec = np.where(ndl > 0, base**p, 0.0)
+        # energy-normalized lobes: BRDF ks (p+2)/(2 pi) (r.v)^p [Lafortune & Willems 1994] or ks (p+8)/(8 pi) (n.h)^p
+        # [Real-Time Rendering 3rd ed. eq. 7.49] times E cos(theta_l) with E = pi I (SPEC section 7)
+        if model == "phong_normalized":
+            spec = spec * (p + 2) / (2 * np.pi) * np.pi * np.maximum(ndl, 0)
+        elif model == "blinn_normalized":
+            spec = spec * (p + 8) / (8 * np.pi) * np.pi * np.maximum(ndl, 0)
         spe += f[:, None] * spec[:, None] * S
     return amb, dif * np.asarray(kd), spe * np.asarray(ks)

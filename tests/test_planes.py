@@ -103,7 +103,7 @@ def assert_close(got, ref, where, rtol=1e-4, atol=1e-6):
 
 
 @pytest.mark.parametrize("light", sorted(LIGHTS))
-@pytest.mark.parametrize("model", ["phong", "blinn"])
+@pytest.mark.parametrize("model", ["phong", "blinn", "phong_normalized", "blinn_normalized"])
 def test_phong_shading_matches_closed_form(light, model):
     lights = LIGHTS[light]
     res = adsref.render(adsref.scene_from_dict(plane_dict("phong", lights, model=model)))

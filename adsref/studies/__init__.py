@@ -1,0 +1,35 @@
+"""Studies: how far each classic real-time choice is from the physically based render.
+
+Each study is a module with ``run(quick=False, variant=None, progress=None) -> Study``
+(:mod:`adsref.studies.writeup`); ``adsref study NAME --out DIR`` runs one and
+writes its Markdown write-up, HTML page, figures and results.json.
+
+- ``attenuation``: engine distance-attenuation models fitted to inverse-square physics
+- ``spot``: spot falloff curves against Mitsuba's ``spot``
+- ``specular``: energy of the ADS Phong / Blinn lobes against energy-conserving lobes
+- ``ambient``: the ambient term against Mitsuba's ``constant`` emitter (the occlusion gap)
+- ``area``: the exact rectangular Lambertian emitter against Mitsuba's ``area`` on a ``rectangle``
+
+``quick=True`` runs a smaller version (fewer pixels, samples and parameter
+values) with the same headline numbers to looser precision; the tests use it.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+STUDIES = ("attenuation", "spot", "specular", "ambient", "area")
+
+
+def run_study(name: str, out, quick: bool = False, variant: str | None = None, progress=None):
+    """Run study ``name`` and write it to ``out``; returns the :class:`~adsref.studies.writeup.Study`."""
+    if name not in STUDIES:
+        raise ValueError(f"unknown study {name!r}; choose from {', '.join(STUDIES)}")
+    from .writeup import write
+
+    module = importlib.import_module(f"{__name__}.{name}")
+    study = module.run(quick=quick, variant=variant, progress=progress)
+    study.command = f"adsref study {name} --out {out}" + (" --quick" if quick else "")
+    write(study, Path(out))
+    return study
