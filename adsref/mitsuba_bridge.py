@@ -12,6 +12,7 @@ spot, colour c, inner, outer (half-angles)  ``spot``, ``intensity = pi c``, ``be
                                             ``cutoff_angle = outer`` (linear in angle: src/emitters/spot.cpp)
 ambient A with ka == kd                     ``constant``, ``radiance = A`` (``L_o = kd A`` unoccluded; adds AO)
 area (directional through a rectangle)      ``directionalarea`` on a ``rectangle``, ``ptracer`` integrator
+rectangle (Lambertian emitter), radiance c  ``area`` on a ``rectangle``, ``radiance = c`` (no pi: ``L_o = kd c F``)
 ==========================================  =================================================================
 
 Camera: ``perspective`` with the same look-at, ``fov`` and ``fov_axis = "y"``
@@ -45,7 +46,7 @@ from .attenuation import AttenuationModel, is_inverse_square
 from .cameras import camera_frame
 from .geometry import Geometry, cached_geometry
 from .mitsuba_variant import load_mitsuba
-from .scene import AreaLight, DirectionalLight, PointLight, Scene, SpotLight, specular_color
+from .scene import AreaLight, DirectionalLight, PointLight, RectangleLight, Scene, SpotLight, specular_color
 
 PI = math.pi
 _registered: set[str] = set()
@@ -256,7 +257,7 @@ class _Builder:
         raise TypeError(type(light))
 
     def rectangle_visible(self, areas) -> bool:
-        """Whether any area light's parallelogram has a corner inside the view."""
+        """Whether any area or rectangle light's parallelogram has a corner inside the view."""
         for light in areas:
             c, e1, e2 = (np.asarray(v, dtype=np.float64) for v in (light.center, light.edge1, light.edge2))
             corners = np.array([c + a * e1 / 2 + b * e2 / 2 for a in (-1, 1) for b in (-1, 1)])
@@ -293,6 +294,19 @@ class _Builder:
                 "emitter": {"type": "directionalarea",
                             "radiance": _rgb(PI * np.asarray(light.color))}}
 
+    def rectangle_emitter(self, light: RectangleLight) -> dict:
+        """A Lambertian ``area`` emitter on a ``rectangle`` (Mitsuba's is [-1, 1]^2 in xy, normal +z,
+        src/shapes/rectangle.cpp): ``to_world`` columns ``edge1/2, edge2/2, unit normal, center``, so that +z
+        maps to ``edge1 x edge2``, the emitting side (``area`` is one-sided, src/emitters/area.cpp)."""
+        T = self.mi.ScalarTransform4f
+        e1 = np.asarray(light.edge1, dtype=np.float64)
+        e2 = np.asarray(light.edge2, dtype=np.float64)
+        nrm = np.cross(e1, e2)
+        M = np.eye(4)
+        M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = e1 / 2, e2 / 2, nrm / np.linalg.norm(nrm), light.center
+        return {"type": "rectangle", "to_world": T(M.tolist()),
+                "emitter": {"type": "area", "radiance": _rgb(light.color)}}
+
     def scene_dict(self, emitters: dict, integrator: dict, ks_scale=None) -> dict:
         sensor = self.sensor()
         if integrator["type"] == "ptracer":  # Mitsuba 3.9.1's ptracer hangs with multijitter unless spp = 4^k
@@ -328,8 +342,9 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
     b = _Builder(mi, scene, geo, spp, with_spec, seed)
     notes = []
     lights = [l for l in scene.lights]
-    delta = [l for l in lights if not isinstance(l, AreaLight)]
+    delta = [l for l in lights if not isinstance(l, (AreaLight, RectangleLight))]
     areas = [l for l in lights if isinstance(l, AreaLight)]
+    rects = [l for l in lights if isinstance(l, RectangleLight)]
     amb = ambient_comparable(geo)
     want_amb = any(a > 0 for a in scene.ambient)
     if want_amb and not amb:
@@ -373,6 +388,15 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
                        b.scene_dict({f"area{i}": b.area_shape(l)}, {"type": "ptracer", "max_depth": 2,
                                                                     "hide_emitters": True},
                                     np.zeros(3) if with_spec else None)))
+    for i, l in enumerate(rects):
+        passes.append((f"rectangle light {scene.lights.index(l)} (direct, MIS)",
+                       b.scene_dict({f"rect{i}": b.rectangle_emitter(l)}, DIRECT_MIS,
+                                    np.zeros(3) if with_spec else None)))
+    if rects and with_spec:
+        notes.append("a rectangle light's specular term (adsref: along its irradiance vector) is not rendered by "
+                     "Mitsuba: the difference includes it")
+    if rects and b.rectangle_visible(rects):
+        notes.append("a rectangle light is in view: in Mitsuba it is a surface that hides what lies behind it")
     if areas and with_spec:
         notes.append("the area light's specular term is not rendered by Mitsuba (its particle tracer swaps the "
                      "BSDF's roles): the difference includes it")

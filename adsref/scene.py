@@ -189,7 +189,27 @@ class AreaLight:
     type: Literal["area"] = "area"
 
 
-Light = Union[DirectionalLight, PointLight, SpotLight, AreaLight]
+@dataclass(frozen=True)
+class RectangleLight:
+    """A rectangular Lambertian emitter of uniform radiance ``color`` (a physical area light).
+
+    Corners ``center +- edge1/2 +- edge2/2``; it emits on the side of
+    ``edge1 x edge2`` only (as Mitsuba's ``area`` emitter on a ``rectangle``).
+    Diffuse: ``kd * color * F`` with ``F`` the exact point-to-polygon form
+    factor (Lambert's formula, clipped to the surface's horizon:
+    :func:`adsref.lights.rectangle_form_factor`).  Specular: the classic term
+    along the rectangle's irradiance vector (a representative direction).
+    """
+
+    center: Vec3 = (0.0, 2.0, 0.0)
+    edge1: Vec3 = (1.0, 0.0, 0.0)
+    edge2: Vec3 = (0.0, 0.0, -1.0)
+    color: Vec3 = (1.0, 1.0, 1.0)
+    specular: Vec3 | None = None
+    type: Literal["rectangle"] = "rectangle"
+
+
+Light = Union[DirectionalLight, PointLight, SpotLight, AreaLight, RectangleLight]
 
 
 @dataclass(frozen=True)

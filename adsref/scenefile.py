@@ -291,7 +291,8 @@ class _Validator:
     def light(self, t, path: str) -> S.Light:
         if not isinstance(t, dict):
             self.fail(path, f"expected a table, got {_describe(t)}")
-        kinds = {"directional": S.DirectionalLight, "point": S.PointLight, "spot": S.SpotLight, "area": S.AreaLight}
+        kinds = {"directional": S.DirectionalLight, "point": S.PointLight, "spot": S.SpotLight, "area": S.AreaLight,
+                 "rectangle": S.RectangleLight}
         if "type" not in t:
             self.fail(f"{path}.type", f"missing; expected one of {', '.join(map(repr, kinds))}")
         kind = self.choice(t["type"], f"{path}.type", tuple(kinds))
@@ -334,7 +335,7 @@ class _Validator:
                 self.fail(f"{path}.outer", f"must be >= inner ({_fmt(light.inner)}), got {_fmt(light.outer)}")
             return light
         light = cls(**kw)
-        if kind == "area":
+        if kind in ("area", "rectangle"):
             e1, e2 = light.edge1, light.edge2
             cr = (e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0])
             if math.hypot(*cr) <= 1e-12 * math.hypot(*e1) * math.hypot(*e2):
@@ -347,6 +348,7 @@ _REQUIRED = {
     "point": ("position",),
     "spot": ("position", "direction"),
     "area": ("direction", "center", "edge1", "edge2"),
+    "rectangle": ("center", "edge1", "edge2"),
 }
 
 

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lights import light_at
-from .scene import Light, specular_color
+from .lights import light_at, rectangle_form_factor
+from .scene import Light, RectangleLight, specular_color
 from .vectors import dot, normalize
 
 
@@ -123,7 +123,10 @@ def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], mo
         with np.errstate(over="ignore"):  # a value beyond float32 becomes inf; the renderer reports it
             l, f = l.astype(dt, copy=False), f.astype(dt, copy=False)
         ndl = dot(n, l)
-        dif += col(light.color) * (f * lambert(n, l, ndl))
+        if isinstance(light, RectangleLight):  # exact: kd L F (Lambert's polygon formula)
+            dif += col(light.color) * rectangle_form_factor(light, P, n.astype(P.dtype), origin).astype(dt)
+        else:
+            dif += col(light.color) * (f * lambert(n, l, ndl))
         if with_specular:
             spec += col(specular_color(light)) * (f * spec_fn(n, l, v, p, ndl))
     dif *= np.asarray(kd, dtype=dt)

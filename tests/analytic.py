@@ -91,6 +91,14 @@ def ads_reference(P, n, eye, ka, kd, ks, p, A, lights, model="phong"):
         kind = L["type"]
         D = np.asarray(L.get("color", [1, 1, 1]), float)
         S = np.asarray(L.get("specular", D), float)
+        if kind == "rectangle":
+            F, g = rectangle_quadrature(P, n, L["center"], L["edge1"], L["edge2"])
+            dif += F[:, None] * D
+            f = np.linalg.norm(g, axis=-1)
+            l = g / np.maximum(f, 1e-300)[:, None]
+            ndl = np.sum(n * l, -1)
+            spe += f[:, None] * _spec(n, l, v, ndl, p, model)[:, None] * S
+            continue
         if kind in ("directional", "area"):
             l = np.broadcast_to(-unit(L["direction"]), P.shape)
             f = np.ones(len(P))
@@ -119,18 +127,56 @@ def ads_reference(P, n, eye, ka, kd, ks, p, A, lights, model="phong"):
                                        L.get("falloff", "linear_angle"), L.get("exponent", 1.0))
         ndl = np.sum(n * l, -1)
         dif += f[:, None] * np.maximum(ndl, 0)[:, None] * D
-        if model.startswith("phong"):
-            r_ = 2 * ndl[:, None] * n - l
-            base = np.maximum(np.sum(r_ * v, -1), 0)
-        else:
-            h = unit(l + v)
-            base = np.maximum(np.sum(n * h, -1), 0)
-        spec = np.where(ndl > 0, base**p, 0.0)
-        # energy-normalized lobes: BRDF ks (p+2)/(2 pi) (r.v)^p [Lafortune & Willems 1994] or ks (p+8)/(8 pi) (n.h)^p
-        # [Real-Time Rendering 3rd ed. eq. 7.49] times E cos(theta_l) with E = pi I (SPEC section 7)
-        if model == "phong_normalized":
-            spec = spec * (p + 2) / (2 * np.pi) * np.pi * np.maximum(ndl, 0)
-        elif model == "blinn_normalized":
-            spec = spec * (p + 8) / (8 * np.pi) * np.pi * np.maximum(ndl, 0)
-        spe += f[:, None] * spec[:, None] * S
+        spe += f[:, None] * _spec(n, l, v, ndl, p, model)[:, None] * S
     return amb, dif * np.asarray(kd), spe * np.asarray(ks)
+
+
+def _spec(n, l, v, ndl, p, model):
+    if model.startswith("phong"):
+        r_ = 2 * ndl[:, None] * n - l
+        base = np.maximum(np.sum(r_ * v, -1), 0)
+    else:
+        h = unit(l + v)
+        base = np.maximum(np.sum(n * h, -1), 0)
+    spec = np.where(ndl > 0, base**p, 0.0)
+    # energy-normalized lobes: BRDF ks (p+2)/(2 pi) (r.v)^p [Lafortune & Willems 1994] or ks (p+8)/(8 pi) (n.h)^p
+    # [Real-Time Rendering 3rd ed. eq. 7.49] times E cos(theta_l) with E = pi I (SPEC section 7)
+    if model == "phong_normalized":
+        spec = spec * (p + 2) / (2 * np.pi) * np.pi * np.maximum(ndl, 0)
+    elif model == "blinn_normalized":
+        spec = spec * (p + 8) / (8 * np.pi) * np.pi * np.maximum(ndl, 0)
+    return spec
+
+
+def rectangle_quadrature(P, n, center, edge1, edge2, nodes=32, rule="gauss"):
+    """Form factor F and form-factor vector g of a one-sided Lambertian rectangle, by quadrature over its area.
+
+    ``F = int max(cos t, 0) cos t' / (pi r^2) dA`` and ``g = int w cos t' / (pi r^2) dA`` (w the unit vector to
+    the area element, t' its angle at the emitter, counted only on the emitting side edge1 x edge2): the
+    definition of the differential form factor (e.g. Cohen & Wallace, *Radiosity and Realistic Image
+    Synthesis*, eq. 4.3), not Lambert's closed form.  ``rule = "gauss"`` (Gauss-Legendre, for smooth
+    integrands) or ``"midpoint"`` (for receivers whose horizon cuts the rectangle).
+    """
+    c, e1, e2 = (np.asarray(x, float) for x in (center, edge1, edge2))
+    if rule == "gauss":
+        x, w = np.polynomial.legendre.leggauss(nodes)
+        x, w = x / 2, w / 2
+    else:
+        x = (np.arange(nodes) + 0.5) / nodes - 0.5
+        w = np.full(nodes, 1.0 / nodes)
+    a, b = np.meshgrid(x, x, indexing="ij")
+    wt = (w[:, None] * w[None, :]).ravel() * np.linalg.norm(np.cross(e1, e2))
+    Q = c + a.ravel()[:, None] * e1 + b.ravel()[:, None] * e2          # (M, 3)
+    ne = unit(np.cross(e1, e2))
+    F = np.zeros(len(P))
+    g = np.zeros((len(P), 3))
+    step = max(1, 2_000_000 // len(Q))
+    for s in range(0, len(P), step):
+        d = Q[None] - P[s:s + step, None]                              # (k, M, 3)
+        r2 = np.sum(d * d, -1)
+        wdir = d / np.sqrt(r2)[..., None]
+        cos_e = np.maximum(-np.sum(wdir * ne, -1), 0)                 # emits towards +ne only
+        k = cos_e / (np.pi * r2) * wt
+        F[s:s + step] = np.sum(np.maximum(np.sum(wdir * n[s:s + step, None], -1), 0) * k, -1)
+        g[s:s + step] = np.sum(wdir * k[..., None], 1)
+    return F, g

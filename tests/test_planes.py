@@ -38,6 +38,8 @@ LIGHTS = {
                        inner=25, outer=25)],
     "area": [dict(type="area", direction=[0.3, -1.0, 0.2], center=[0.0, 2.0, 0.0], edge1=[1.6, 0, 0],
                   edge2=[0, 0, 1.2], color=[0.8, 0.9, 1.0])],
+    "rectangle": [dict(type="rectangle", center=[0.2, 1.0, -0.1], edge1=[1.6, 0, 0], edge2=[0, 0, 1.2],
+                       color=[1.5, 1.4, 1.2])],
     "mixed": [dict(type="directional", direction=[0.4, -1.0, -0.3], color=[0.3, 0.3, 0.3]),
               dict(type="point", position=[0.5, 1.2, 0.4], color=[1.0, 0.9, 0.7]),
               dict(type="spot", position=[-0.4, 1.5, 0.1], direction=[0, -1, 0], color=[3, 3, 3],
