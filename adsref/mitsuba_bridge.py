@@ -156,7 +156,9 @@ def _orthonormal_up(d: np.ndarray) -> list[float]:
 class _Builder:
     """Builds Mitsuba scene dictionaries for one adsref scene (meshes and BSDFs are shared between passes)."""
 
-    def __init__(self, mi, scene: Scene, geo: Geometry, spp: int, specular: bool, seed: int):
+    def __init__(self, mi, scene: Scene, geo: Geometry, spp: int, specular: bool, seed: int,
+                 sampler: str = "multijitter"):
+        self.sampler = sampler
         self.mi = mi
         self.scene = scene
         self.geo = geo
@@ -176,7 +178,7 @@ class _Builder:
         to_world = T().look_at(origin=list(cam.position), target=list(cam.target), up=list(cam.up))
         film = {"type": "hdrfilm", "width": rs.width, "height": rs.height, "rfilter": {"type": "box"},
                 "pixel_format": "rgb"}
-        sampler = {"type": "multijitter", "sample_count": self.spp, "seed": self.seed}
+        sampler = {"type": self.sampler, "sample_count": self.spp, "seed": self.seed}
         near = max(f.near, 1e-7 * f.far) if f.perspective else max(f.near, 1e-7 * f.far)
         common = {"film": film, "sampler": sampler, "near_clip": near, "far_clip": f.far * 1.001}
         if f.perspective:
@@ -322,7 +324,8 @@ DIRECT_MIS = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 1, "hide_e
 
 def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode: str = "per-light",
                    specular: bool = True, seed: int = 0,
-                   progress: Callable[[int, int, str], None] | None = None, quiet: bool = False) -> MitsubaRender:
+                   progress: Callable[[int, int, str], None] | None = None, quiet: bool = False,
+                   sampler: str = "multijitter") -> MitsubaRender:
     """Render ``scene`` physically with Mitsuba 3 (direct illumination).
 
     ``mode = "per-light"`` renders each light alone (noise-free for delta
@@ -331,15 +334,19 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
     per sample); in both modes the ambient constant emitter (with diffuse-only
     BSDFs) and each area light (particle tracer) are passes of their own.  ``specular`` uses :class:`ADSPhongBSDF` where ``ks > 0``
     (otherwise the specular term is left out).  ``progress(done, total, label)``
-    is called per pass.
+    is called per pass.  ``sampler``: ``"multijitter"`` (stratified: its error falls faster than
+    ``spp^-1/2`` on smooth images) or ``"independent"`` (plain Monte Carlo, ``spp^-1/2``); the particle
+    tracer always uses ``independent``.
     """
     if mode not in ("per-light", "joint"):
         raise ValueError(f"mode must be 'per-light' or 'joint', got {mode!r}")
+    if sampler not in ("multijitter", "independent"):
+        raise ValueError(f"sampler must be 'multijitter' or 'independent', got {sampler!r}")
     mi = load_mitsuba(variant, quiet=quiet)
     geo = cached_geometry(scene)
     rs = scene.render
     with_spec = specular and geo.any_specular
-    b = _Builder(mi, scene, geo, spp, with_spec, seed)
+    b = _Builder(mi, scene, geo, spp, with_spec, seed, sampler)
     notes = []
     lights = [l for l in scene.lights]
     delta = [l for l in lights if not isinstance(l, (AreaLight, RectangleLight))]

@@ -6,6 +6,7 @@ tables and figures) and :func:`write` puts it in a directory::
     DIR/README.md      the write-up (plots linked as PNGs beside it)
     DIR/index.html     the same, as a page that opens from disk
     DIR/results.json   the headline numbers, tables and timings
+    DIR/arrays.npz     the study's final images, where it keeps any (``Study.arrays``)
     DIR/*.png          the figures
 
 Text is plain Markdown with two inline forms the HTML side understands:
@@ -72,6 +73,7 @@ class Study:
     sections: list[Section] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     command: str = ""
+    arrays: dict = field(default_factory=dict)   # final images etc., written to arrays.npz beside results.json
 
 
 def pyplot():
@@ -180,6 +182,10 @@ def write(study: Study, out: Path) -> Path:
         f"<!doctype html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(study.title)}</title>"
         f"<style>{_CSS}</style></head><body>{''.join(body)}</body></html>\n")
 
+    if study.arrays:
+        import numpy as np
+
+        np.savez_compressed(out / "arrays.npz", **study.arrays)
     write_json(out / "results.json", {
         "study": study.name, "title": study.title, "headline": study.headline, "timings": study.timings,
         "findings": study.findings,
