@@ -11,12 +11,12 @@ Importing adsref never imports Mitsuba.
 from .errors import SceneError
 from .memory import tune_allocator
 from .renderer import RenderResult, render
-from .scene import (AreaLight, Camera, DirectionalLight, Material, MeshData, PointLight, RenderSettings, Scene,
-                    SceneObject, SpotLight)
+from .scene import (AreaLight, Camera, DirectionalLight, Material, MeshData, PointLight, RectangleLight,
+                    RenderSettings, Scene, SceneObject, SpotLight)
 from .scenefile import load_scene, scene_from_dict
 
 __all__ = [
-    "AreaLight", "Camera", "DirectionalLight", "Material", "MeshData", "PointLight", "RenderResult",
+    "AreaLight", "Camera", "DirectionalLight", "Material", "MeshData", "PointLight", "RectangleLight", "RenderResult",
     "RenderSettings", "Scene", "SceneError", "SceneObject", "SpotLight", "load_scene", "render", "scene_from_dict", "tune_allocator",
 ]
 __version__ = "0.1.0"

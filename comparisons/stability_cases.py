@@ -156,6 +156,20 @@ def catalogue() -> list[Case]:
     add(Case("light 1e-9 above a pixel centre", "the pixel under the light: r = h, n.l = 1: kd c / h^2 = 8e17",
              lambda: top_down([plane()], [{**POINT, "position": [-0.875, 1e-9, -0.875]}]),
              probe_plane(0, 0, [{**POINT, "position": [-0.875, 1e-9, -0.875]}], 1e-5)))
+    x34, z34 = pixel_xz(3, 4)
+    rect_low = {"type": "rectangle", "center": [x34, 1e-9, z34], "edge1": [0.4, 0, 0], "edge2": [0, 0, 0.4],
+                "color": [2.0, 2.0, 2.0]}
+    add(Case("rectangle light 1e-9 above the surface", "the pixel under it sees the whole hemisphere filled: "
+             "F = 1 - O(1e-9), so kd c; elsewhere the rectangle lies in the tangent plane: finite, >= 0",
+             lambda: top_down([plane()], [rect_low]),
+             image_property(lambda r: (bool(np.allclose(r.rgb[3, 4], 2.0 * np.asarray(KD), rtol=1e-6)
+                                            and np.all(np.isfinite(r.rgb)) and r.rgb.min() >= 0),
+                                       _fmt(r.rgb[3, 4])), f"{_fmt(2.0 * np.asarray(KD))} at (3, 4)"),
+             tags=["rectangle"]))
+    add(Case("rectangle light facing away", "a one-sided emitter whose lit side faces up: the plane below gets 0",
+             lambda: top_down([plane()], [{**rect_low, "center": [0, 0.5, 0], "edge2": [0, 0, -0.4]}]),
+             image_property(lambda r: (bool(np.all(r.rgb == 0)), f"max {r.rgb.max():.3g}"), "0 everywhere"),
+             tags=["rectangle"]))
     # -- grazing ----------------------------------------------------------------------------
     add(Case("grazing light 89.999 deg", "kd c cos(89.999 deg) = 1.745e-5 kd",
              lambda: top_down([plane()], [_grazing(89.999)]), probe_plane(4, 4, [_grazing(89.999)], 1e-4)))
