@@ -58,10 +58,11 @@ def ogre(r, range=100.0):  # noqa: A002
     return np.where(r > range, 0.0, polynomial(r, c, l, q))
 
 
-def ue4(r, radius=10.0, bias=1.0):
+def ue4(r, radius=10.0, bias=1e-4):
     """Unreal Engine 4 (Karis 2013; DeferredLightingCommon.ush): ``saturate(1 - (d/r)^4)^2 / (d^2 + bias)``.
 
-    ``bias`` is the shader's ``DistanceBiasSqr``, 1 in UE's units (cm): a scene in metres uses ``bias = 1e-4``.
+    ``bias`` is the shader's ``DistanceBiasSqr``, 1 cm^2: ``1e-4`` for a scene in metres (the default, like the
+    other models' metre-based clamps), ``1`` for a scene in UE's centimetres.
     """
     return _sat(1.0 - (r / radius) ** 4) ** 2 / (r * r + bias)
 
@@ -111,7 +112,7 @@ MODELS = {
     "d3d9": (d3d9, {"att0": (0.0, 0.0, False), "att1": (0.0, 0.0, False), "att2": (1.0, 0.0, False),
                     "range": (np.inf, 0.0, True)}),
     "ogre": (ogre, {"range": (100.0, 0.0, True)}),
-    "ue4": (ue4, {"radius": (10.0, 0.0, True), "bias": (1.0, 0.0, False)}),
+    "ue4": (ue4, {"radius": (10.0, 0.0, True), "bias": (1e-4, 0.0, False)}),
     "frostbite": (frostbite, {"radius": (10.0, 0.0, True)}),
     "unity_urp": (unity_urp, {"range": (10.0, 0.0, True)}),
     "godot": (godot, {"range": (5.0, 0.0, True), "decay": (1.0, 0.0, False)}),

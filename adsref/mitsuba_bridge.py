@@ -320,12 +320,13 @@ class _Builder:
 # hide_emitters: the constant (ambient) emitter must not show as background, where adsref has its own.
 DIRECT_DELTA = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0, "hide_emitters": True}
 DIRECT_MIS = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 1, "hide_emitters": True}
+PATH = {"type": "path", "max_depth": -1, "hide_emitters": True}   # global illumination: every bounce
 
 
 def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode: str = "per-light",
                    specular: bool = True, seed: int = 0,
                    progress: Callable[[int, int, str], None] | None = None, quiet: bool = False,
-                   sampler: str = "multijitter") -> MitsubaRender:
+                   sampler: str = "multijitter", integrator: str = "direct") -> MitsubaRender:
     """Render ``scene`` physically with Mitsuba 3 (direct illumination).
 
     ``mode = "per-light"`` renders each light alone (noise-free for delta
@@ -336,12 +337,17 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
     (otherwise the specular term is left out).  ``progress(done, total, label)``
     is called per pass.  ``sampler``: ``"multijitter"`` (stratified: its error falls faster than
     ``spp^-1/2`` on smooth images) or ``"independent"`` (plain Monte Carlo, ``spp^-1/2``); the particle
-    tracer always uses ``independent``.
+    tracer always uses ``independent``.  ``integrator``: ``"direct"`` (direct illumination, what the ADS model
+    counts) or ``"path"`` (Mitsuba's path tracer with every bounce: interreflections too, for measuring what
+    direct lighting leaves out); area lights (particle tracer) stay direct.
     """
     if mode not in ("per-light", "joint"):
         raise ValueError(f"mode must be 'per-light' or 'joint', got {mode!r}")
     if sampler not in ("multijitter", "independent"):
         raise ValueError(f"sampler must be 'multijitter' or 'independent', got {sampler!r}")
+    if integrator not in ("direct", "path"):
+        raise ValueError(f"integrator must be 'direct' or 'path', got {integrator!r}")
+    delta_int, mis_int = (DIRECT_DELTA, DIRECT_MIS) if integrator == "direct" else (PATH, PATH)
     mi = load_mitsuba(variant, quiet=quiet)
     geo = cached_geometry(scene)
     rs = scene.render
@@ -380,15 +386,15 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
                     notes.append(f"light {scene.lights.index(l)}: colour 0 with a specular colour: Mitsuba's emitter "
                                  "carries the colour, so that specular light is missing there")
             passes.append((f"light {scene.lights.index(l)} ({l.type})",
-                           b.scene_dict({"light": b.emitter(l)}, DIRECT_DELTA, scale)))
+                           b.scene_dict({"light": b.emitter(l)}, delta_int, scale)))
     else:
         em = {f"light{i}": b.emitter(l) for i, l in enumerate(delta)}
         if em:
-            passes.append(("all lights", b.scene_dict(em, DIRECT_DELTA)))
+            passes.append(("all lights", b.scene_dict(em, delta_int)))
     if want_amb and amb:
         # the ADS ambient term has no specular part: the constant emitter sees diffuse-only BSDFs (ks scaled by 0)
         passes.append(("ambient (constant emitter)",
-                       b.scene_dict({"ambient": {"type": "constant", "radiance": _rgb(scene.ambient)}}, DIRECT_MIS,
+                       b.scene_dict({"ambient": {"type": "constant", "radiance": _rgb(scene.ambient)}}, mis_int,
                                     np.zeros(3) if with_spec else None)))
     for i, l in enumerate(areas):
         passes.append((f"area light {scene.lights.index(l)} (ptracer)",
@@ -397,7 +403,7 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
                                     np.zeros(3) if with_spec else None)))
     for i, l in enumerate(rects):
         passes.append((f"rectangle light {scene.lights.index(l)} (direct, MIS)",
-                       b.scene_dict({f"rect{i}": b.rectangle_emitter(l)}, DIRECT_MIS,
+                       b.scene_dict({f"rect{i}": b.rectangle_emitter(l)}, mis_int,
                                     np.zeros(3) if with_spec else None)))
     if rects and with_spec:
         notes.append("a rectangle light's specular term (adsref: along its irradiance vector) is not rendered by "

@@ -119,13 +119,15 @@ def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], mo
     spec_fn = SPECULAR[model]
     p = np.asarray(shininess, dtype=dt)
     for light in lights:  # loop over lights, each fully vectorized over points
+        if isinstance(light, RectangleLight):  # exact diffuse: kd L F (Lambert's polygon formula)
+            dif += col(light.color) * rectangle_form_factor(light, P, n.astype(P.dtype), origin).astype(dt)
+            if not with_specular:
+                continue
         l, f = light_at(light, P, origin)
         with np.errstate(over="ignore"):  # a value beyond float32 becomes inf; the renderer reports it
             l, f = l.astype(dt, copy=False), f.astype(dt, copy=False)
         ndl = dot(n, l)
-        if isinstance(light, RectangleLight):  # exact: kd L F (Lambert's polygon formula)
-            dif += col(light.color) * rectangle_form_factor(light, P, n.astype(P.dtype), origin).astype(dt)
-        else:
+        if not isinstance(light, RectangleLight):
             dif += col(light.color) * (f * lambert(n, l, ndl))
         if with_specular:
             spec += col(specular_color(light)) * (f * spec_fn(n, l, v, p, ndl))

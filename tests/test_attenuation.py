@@ -24,10 +24,10 @@ def test_polynomial_is_the_lecture_model():
     # Ogre range 13 row: 1 / (1 + 0.35 d + 0.44 d^2), cut at 13
     ("ogre", {"range": 13}, [1 / (1 + 0.175 + 0.11), 1 / (1 + 0.7 + 1.76), 1 / (1 + 3.15 + 35.64),
                              1 / (1 + 3.85 + 53.24)]),
-    # UE4 radius 10: (1 - (d/10)^4)^2 / (d^2 + 1); 0 beyond the radius
-    ("ue4", {"radius": 10.0}, [(1 - 0.05 ** 4) ** 2 / 1.25, (1 - 0.2 ** 4) ** 2 / 5, (1 - 0.9 ** 4) ** 2 / 82, 0.0]),
-    # UE4 in metres: DistanceBiasSqr 1 cm^2 = 1e-4 m^2
-    ("ue4", {"radius": 10.0, "bias": 1e-4}, [(1 - 0.05 ** 4) ** 2 / 0.2501, (1 - 0.2 ** 4) ** 2 / 4.0001,
+    # UE4 radius 10 in centimetres (bias 1): (1 - (d/10)^4)^2 / (d^2 + 1); 0 beyond the radius
+    ("ue4", {"radius": 10.0, "bias": 1.0}, [(1 - 0.05 ** 4) ** 2 / 1.25, (1 - 0.2 ** 4) ** 2 / 5, (1 - 0.9 ** 4) ** 2 / 82, 0.0]),
+    # UE4 in metres (the default): DistanceBiasSqr 1 cm^2 = 1e-4 m^2
+    ("ue4", {"radius": 10.0}, [(1 - 0.05 ** 4) ** 2 / 0.2501, (1 - 0.2 ** 4) ** 2 / 4.0001,
                                              (1 - 0.9 ** 4) ** 2 / 81.0001, 0.0]),
     # Frostbite radius 10: (1 - (d^2/100)^2)^2 / max(d^2, 1e-4)
     ("frostbite", {"radius": 10.0}, [(1 - 0.0025 ** 2) ** 2 / 0.25, (1 - 0.04 ** 2) ** 2 / 4, (1 - 0.81 ** 2) ** 2 / 81,
@@ -52,14 +52,15 @@ def test_engine_models(name, params, expected):
 
 
 def test_model_from_scene_file_renders_its_factor():
-    """A point light 2 above a plane with {model = "ue4", radius = 10}: the pixel under it gets kd c f(2)."""
+    """A point light 2 above a plane with {model = "ue4", radius = 10}: the pixel under it gets kd c f(2),
+    f(2) = (1 - 0.2^4)^2 / (2^2 + 1e-4) (Karis 2013 with the 1 cm^2 bias in metres)."""
     d = {"render": {"width": 8, "height": 8},
          "camera": {"type": "orthographic", "position": [0, 5, 0], "target": [0, 0, 0], "up": [0, 0, -1], "height": 2},
          "objects": [{"mesh": "plane", "size": 4, "material": {"diffuse": [0.5, 0.5, 0.5]}}],
          "lights": [{"type": "point", "position": [-0.875, 2, -0.875], "color": [1, 1, 1],
                      "attenuation": {"model": "ue4", "radius": 10}}]}
     res = adsref.render(adsref.scene_from_dict(d))
-    np.testing.assert_allclose(res.rgb[0, 0], 0.5 * (1 - 0.2 ** 4) ** 2 / 5, rtol=1e-5)
+    np.testing.assert_allclose(res.rgb[0, 0], 0.5 * (1 - 0.2 ** 4) ** 2 / 4.0001, rtol=1e-5)
 
 
 @pytest.mark.parametrize("att,words", [({"model": "quake"}, "expected one of"),

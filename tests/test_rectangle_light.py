@@ -38,22 +38,29 @@ def test_horizon_clipping_matches_quadrature():
     rng = np.random.default_rng(7)
     light = RectangleLight(center=(0.1, 1.0, -0.2), edge1=(1.4, 0.0, 0.3), edge2=(0.2, -0.5, 1.1))
     nrm = np.cross(light.edge1, light.edge2)
-    P, n = [], []
-    while len(P) < 24:
+    corners = np.array([np.asarray(light.center) + a * np.asarray(light.edge1) / 2 + b * np.asarray(light.edge2) / 2
+                        for a in (-1, 1) for b in (-1, 1)])
+    P, n, count = [], [], {1: 0, 2: 0, 3: 0, 4: 0}
+    while min(count.values()) < 4:               # receivers whose horizon leaves 1, 2, 3 or 4 corners above
         p = rng.uniform([-1.5, -0.8, -1.5], [1.5, 0.3, 1.5])
         if np.dot(nrm, p - np.asarray(light.center)) <= 0.3:   # on the emitting side, not too close
             continue
-        v = unit(np.asarray(light.center) - p) + rng.normal(size=3) * 0.9   # mostly facing it, often cut
+        v = unit(corners[rng.integers(4)] - p) + rng.normal(size=3) * 1.2
+        v /= np.linalg.norm(v)
+        k = int(((corners - p) @ v > 0).sum())
+        if k == 0 or count[k] >= 6:
+            continue
+        count[k] += 1
         P.append(p)
-        n.append(v / np.linalg.norm(v))
+        n.append(v)
     P, n = np.array(P), np.array(n)
     F = rectangle_form_factor(light, P.T.copy(), n.T.copy())
     Fq, _ = rectangle_quadrature(P, n, light.center, light.edge1, light.edge2, nodes=1000, rule="midpoint")
-    corners = np.array([np.asarray(light.center) + a * np.asarray(light.edge1) / 2 + b * np.asarray(light.edge2) / 2
-                        for a in (-1, 1) for b in (-1, 1)])
     heights = np.einsum("kc,nc->nk", corners, n) - np.sum(P * n, -1)[:, None]
     clipped = (heights.min(1) < 0) & (heights.max(1) > 0)
     assert clipped.sum() >= 8, "the sample must exercise the horizon clipping"
+    above = (heights > 0).sum(1)[Fq > 1e-5]
+    assert {1, 2, 3, 4} <= set(above.tolist()), "clipped to a triangle, a quad, a pentagon, and unclipped"
     assert (Fq > 1e-3).sum() >= 12
     np.testing.assert_allclose(F, Fq, rtol=2e-4, atol=2e-6)
 

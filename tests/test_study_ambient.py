@@ -258,3 +258,13 @@ def test_corner_profile_and_mean_gap(study):
     assert abs(hl["corner_mean_gap_analytic"] - F[region].mean()) < 0.003
     assert abs(hl["corner_mean_overestimate"] - np.mean(F[region] / (1 - F[region]))) < 0.01
     assert 0.1 < hl["corner_mean_gap"] < 0.4
+
+
+def test_interreflections_lie_between_direct_and_ads(study):
+    """Bounded by hand: bounced light only adds (path >= direct), and no surface can outshine the unoccluded
+    ``kd A``: every incoming radiance is the sky A or a surface whose radiance is at most ``kd A <= A`` (by
+    induction over bounces, kd <= 1), so ``path <= kd A``.  Hence 0 <= ADS/path - 1 <= ADS/direct - 1, and
+    the bounce light here is real (kd 0.55-0.8), so the inequalities are strict."""
+    h = study[0].headline
+    assert 0.0 < h["corner_gi_mean_overestimate"] < h["corner_mean_overestimate"]
+    assert h["corner_gi_over_direct"] > 0.02

@@ -34,10 +34,10 @@ GRID = np.geomspace(0.01, 100.0, 61)          # the quick study's distances
 MID = (GRID >= 0.5 * (1 - 1e-9)) & (GRID <= 5.0 * (1 + 1e-9))
 NEAR = (GRID >= 0.05 * (1 - 1e-9)) & (GRID <= 0.5 * (1 + 1e-9))
 FORMULAS = {
-    "UE4 radius 10 (bias 1 cm^2)": lambda d: np.clip(1 - (d / 10) ** 4, 0, 1) ** 2 / (d * d + 1e-4),
+    "UE4 radius 10": lambda d: np.clip(1 - (d / 10) ** 4, 0, 1) ** 2 / (d * d + 1e-4),
     "Ogre table, range 20": lambda d: np.where(d > 20, 0, 1 / (1 + 0.22 * d + 0.20 * d * d)),
     "three.js legacy, distance 10": lambda d: np.clip(1 - d / 10, 0, 1),
-    "Godot range 10, decay 1 (default)": lambda d: np.maximum(1 - (d / 10) ** 4, 0) ** 2 / np.maximum(d, 1e-4),
+    "Godot range 10, decay 1 (its default)": lambda d: np.maximum(1 - (d / 10) ** 4, 0) ** 2 / np.maximum(d, 1e-4),
     "three.js physical, distance 10": lambda d: np.clip(1 - (d / 10) ** 4, 0, 1) ** 2 / np.maximum(d * d, 0.01),
 }
 
@@ -66,7 +66,7 @@ def test_rms_per_range_matches_closed_form(study, label, rng, sel):
 def test_ue4_cutoff_where_window_costs_ten_percent(study):
     """With its mid-range scale, UE4 radius 10 falls 10 % below physics where s (1-(d/10)^4)^2 d^2/(d^2+1e-4) = 0.9;
     near the light its 1 cm^2 bias gives 0.9 at d^2/(d^2 + 1e-4) = 0.9 / s, i.e. d ~ 3 cm."""
-    label = "UE4 radius 10 (bias 1 cm^2)"
+    label = "UE4 radius 10"
     s, _ = _closed_form_rms(FORMULAS[label](GRID[MID]) * GRID[MID] ** 2)
     hi = brentq(lambda x: s * FORMULAS[label](x) * x * x - 0.9, 1.0, 9.999)
     lo = brentq(lambda x: s * FORMULAS[label](x) * x * x - 0.9, 1e-3, 0.5)
@@ -76,12 +76,16 @@ def test_ue4_cutoff_where_window_costs_ten_percent(study):
 
 
 def test_a0_one_cannot_fit_the_near_field(study):
-    """1/(1 + a1 d + a2 d^2) is at most 1 while physics is 1/d^2 = 400 at 5 cm: within 0.05-0.5 m the relative
-    error is at least 1 - d^2 at the near end for any a1, a2 >= 0, so the RMS stays large (> 50 %); far away
-    (5-50 m) the a0 = 1 bias is d^-2 <= 4 %, so a fit gets within a few per cent."""
+    """1/(1 + a1 d + a2 d^2) <= 1 while physics is 1/d^2, so for d < 1 the relative error is at most d^2 - 1 < 0
+    whatever a1, a2 >= 0, and a1 = a2 = 0 attains that bound everywhere: over the near range (0.05-0.5 m) the
+    best RMS is exactly sqrt(mean((1 - d^2)^2)).  Far away (5-50 m) the hand choice a1 = 0, a2 = 1 leaves
+    e = -1/(1 + d^2); the fit must do at least as well."""
     h = study[0].headline
-    assert h["poly_a0_1.near.rms"] > 0.5
-    assert h["poly_a0_1.far.rms"] < 0.04
+    dn = GRID[NEAR]
+    assert h["poly_a0_1.near.rms"] == pytest.approx(float(np.sqrt(np.mean((1 - dn * dn) ** 2))), rel=1e-6)
+    far = (GRID >= 5.0 * (1 - 1e-9)) & (GRID <= 50.0 * (1 + 1e-9))
+    hand = float(np.sqrt(np.mean((1 / (1 + GRID[far] ** 2)) ** 2)))
+    assert 0 < h["poly_a0_1.far.rms"] <= hand * (1 + 1e-9)
 
 
 def test_writes_the_write_up(study):

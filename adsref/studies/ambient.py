@@ -350,6 +350,18 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     prof_dev = float(max(np.max(np.abs(prof_floor[:, 1] - true_floor[:, 1])),
                          np.max(np.abs(prof_wall[:, 1] - true_wall[:, 1]))))
 
+    # interreflections: the same corner with every bounce (Mitsuba's path tracer); the ADS constant ambient
+    # stands for sky and bounced light together, so this is the gap a user of ambient actually sees
+    gi_spp = 64 if quick else 1024
+    say(f"corner with interreflections (path tracer, {gi_spp} spp)")
+    with timer("Mitsuba corner (path tracer)"):
+        from ..mitsuba_bridge import render_mitsuba
+
+        gi = render_mitsuba(corner, spp=gi_spp, variant=variant, quiet=True, integrator="path")
+    m_gi = np.asarray(gi.rgb, dtype=np.float64)
+    over_gi = a_co[reg_co].sum(-1) / m_gi[reg_co].sum(-1) - 1.0
+    gi_vs_direct = float(m_gi[reg_co].sum() / m_co[reg_co].sum() - 1.0)
+
     rx = {r["spp"]: r for r in rows_cx if r["sampler"] == "independent"}
     rxm = {r["spp"]: r for r in rows_cx if r["sampler"] == "multijitter"}
     ro = {r["spp"]: r for r in rows_co if r["sampler"] == "independent"}
@@ -385,6 +397,10 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         "mitsuba_seconds_256_convex": rxm[256]["seconds"],
         "mitsuba_seconds_256_corner": rom[256]["seconds"],
         "top_spp": float(top),
+        "corner_gi_mean_overestimate": float(np.mean(over_gi)),
+        "corner_gi_p99_overestimate": float(np.percentile(over_gi, 99)),
+        "corner_gi_over_direct": gi_vs_direct,
+        "corner_gi_spp": float(gi_spp),
     }
     for x in FLOOR_POINTS:
         headline[f"corner_floor_gap_x{x:g}"] = interp(prof_floor, x)
@@ -407,8 +423,9 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         f"`multijitter` sampler converges faster, slope {s['convex_slope_multijitter']:.2f} (RMSE "
         f"{s['convex_rmse_256_multijitter']:.2g} at 256 spp, mean ratio {s['convex_mean_ratio_top_multijitter']:.5f} "
         f"at {top} spp).",
-        f"**In a corner the ADS ambient is too bright**: physics gives `ka A (1 - F)`, F the blocked cosine-weighted "
-        f"fraction (ambient occlusion), while ADS keeps `ka A`.  At the crease F = 1/2: **ADS overestimates by "
+        f"**In a corner the ADS ambient is too bright**: direct sky light (Mitsuba's `direct` integrator, the light "
+        f"the ADS model itself counts) gives `ka A (1 - F)`, F the blocked cosine-weighted fraction (ambient "
+        f"occlusion), while ADS keeps `ka A`.  At the crease F = 1/2: **ADS overestimates by "
         f"{crease:.0%}** (measured: up to {s['corner_max_overestimate']:.0%}, gap {s['corner_max_gap']:.3f}); on the "
         f"floor F = (1/2)(1 - x/sqrt(x^2 + h^2)) falls to {s['corner_floor_gap_x0.5']:.3f} at x = h/2, "
         f"{s['corner_floor_gap_x1']:.3f} at x = h and {s['corner_floor_gap_x2']:.3f} at x = 2h (measured; analytic "
@@ -424,6 +441,12 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         f"**More samples do not close the gap**: in the corner Mitsuba's RMSE against adsref levels off at "
         f"{s['corner_rmse_vs_adsref_top']:.3f} ({top} spp), the ambient-occlusion gap itself (adsref against the "
         f"analytic truth: {rmse_gap:.3f}), while on the convex object it keeps falling.",
+        f"**Interreflections close part of the gap, not all of it**: with every bounce (Mitsuba's path tracer, "
+        f"{gi_spp} spp) the corner's surfaces light each other ({s['corner_gi_over_direct']:+.0%} over direct-only), "
+        f"and ADS overestimates by {s['corner_gi_mean_overestimate']:.0%} on average ({s['corner_gi_p99_overestimate']:.0%} "
+        f"at the 99th percentile, near the crease) instead of {s['corner_mean_overestimate']:.0%}.  Ambient occlusion "
+        f"is the upper bound of the error of a constant ambient; bounced light makes the real error smaller, "
+        f"but only where the blockers are bright (here kd = ka).",
         f"Cost: adsref renders the ambient term in {t_ads_cx * 1e3:.0f} ms (convex) and {t_ads_co * 1e3:.0f} ms "
         f"(corner) at {W} x {H} pixels; Mitsuba ({variant}) needs {s['mitsuba_seconds_256_convex']:.2f} s and "
         f"{s['mitsuba_seconds_256_corner']:.2f} s at 256 spp.  adsref is exact on the convex object at that cost "
@@ -431,8 +454,8 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         "Which classic choices agree with physics: **`ka A` with `ka = kd` and A the sky radiance is the physical "
         "ambient of an unoccluded surface** (the π of Lambert cancels: E = π L, L_o = ρ L).  **A constant ambient "
         "that ignores visibility does not**: the error is geometric, not noise, largest in creases and on "
-        "surfaces that face other surfaces (a factor 2 at a right-angled crease), and only ambient occlusion (F) "
-        "removes it.  `ka != kd` has no physical counterpart at all (the constant emitter lights the surface "
+        "surfaces that face other surfaces (a factor 2 of direct sky light at a right-angled crease; less once the "
+        "surfaces' bounced light is counted), and only occlusion-aware ambient removes it.  `ka != kd` has no physical counterpart at all (the constant emitter lights the surface "
         "through its albedo kd).",
     ]
 

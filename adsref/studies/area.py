@@ -101,6 +101,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     lecture = np.where(inside, L, 0.0)                          # c = L: same power on the infinite floor
     centre = float(rectangle_form_factor(rect, np.zeros((3, 1)), np.array([[0.0], [1.0], [0.0]]))[0])
     rms_rel = float(np.sqrt(np.mean((lecture - F) ** 2)) / np.mean(F))
+    edge = float(rectangle_form_factor(rect, np.array([[half], [0.0], [0.0]]), np.array([[0.0], [1.0], [0.0]]))[0])
 
     # 3. point approximation ----------------------------------------------------------------------------------
     rat = np.geomspace(0.25, 20, 60)
@@ -123,7 +124,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         f"The lecture's area light (directional rays through the rectangle) is not an area light: for a 1 m square "
         f"1 m above the floor carrying the same power, it puts all of it inside the footprint, uniformly, while "
         f"physically only {frac_inside * 100:.0f} % lands there; it is {L / centre:.2f} x too bright under the "
-        f"centre and 0 outside, where the real light still gives {F[k // 2, -1] / centre * 100:.0f} % of the centre "
+        f"centre and 0 outside, where the real light still gives {edge / centre * 100:.0f} % of the centre "
         f"value at {half:g} m off-axis. RMS error relative to the mean: {rms_rel * 100:.0f} %.",
         f"A rectangle may be treated as a point light (I = L A, inverse square) beyond about {d1:.1f} x its size on "
         f"its axis for 1 % error ({d10:.2f} x for 10 %); at the rule-of-thumb 5 x the error is {e5 * 100:.2f} %.",

@@ -37,7 +37,13 @@ TOLERANCE = 0.10  # the band in which a model counts as "within 10 % of physics"
 class Candidate:
     label: str
     attenuation: object  # (a0, a1, a2) or AttenuationModel
-    family: str          # "inverse-square based" | "legacy (unitless)"
+    family: str          # INVERSE_SQUARE | NOT_INVERSE_SQUARE
+    reach: float = float("inf")  # the radius or range where the model cuts off (m)
+
+
+INVERSE_SQUARE = "inverse square with a window or clamp"
+NOT_INVERSE_SQUARE = "not inverse square (unitless falloff)"
+WITHIN = 0.02  # "close to physics": RMS relative error under 2 % in a range
 
 
 def _m(model: str, **params) -> AttenuationModel:
@@ -46,22 +52,23 @@ def _m(model: str, **params) -> AttenuationModel:
 
 def candidates(quick: bool = False) -> list[Candidate]:
     """The engine models and parameter sets compared (scene units = metres)."""
-    radii = (10.0,) if quick else (10.0, 50.0)
-    out = [Candidate("lecture [0, 0, 1] (inverse square)", (0.0, 0.0, 1.0), "inverse-square based"),
-           Candidate("OpenGL (1, 0, 1)", _m("opengl", constant=1, linear=0, quadratic=1), "legacy (unitless)"),
-           Candidate("three.js physical, distance 0", _m("threejs", distance=0, decay=2), "inverse-square based")]
+    radii = (10.0,) if quick else (10.0, 50.0, 200.0)
+    inv, non = INVERSE_SQUARE, NOT_INVERSE_SQUARE
+    out = [Candidate("lecture [0, 0, 1] (inverse square)", (0.0, 0.0, 1.0), inv),
+           Candidate("OpenGL (1, 0, 1)", _m("opengl", constant=1, linear=0, quadratic=1), non),
+           Candidate("three.js physical, distance 0", _m("threejs", distance=0, decay=2), inv)]
     for r in radii:
-        out += [Candidate(f"D3D9 1/d^2, range {r:g}", _m("d3d9", att0=0, att1=0, att2=1, range=r), "inverse-square based"),
-                Candidate(f"UE4 radius {r:g} (bias 1 cm^2)", _m("ue4", radius=r, bias=1e-4), "inverse-square based"),
-                Candidate(f"Frostbite radius {r:g}", _m("frostbite", radius=r), "inverse-square based"),
-                Candidate(f"Unity URP range {r:g}", _m("unity_urp", range=r), "inverse-square based"),
-                Candidate(f"Godot range {r:g}, decay 2", _m("godot", range=r, decay=2), "inverse-square based"),
-                Candidate(f"Godot range {r:g}, decay 1 (default)", _m("godot", range=r, decay=1), "legacy (unitless)"),
-                Candidate(f"three.js physical, distance {r:g}", _m("threejs", distance=r, decay=2), "inverse-square based"),
-                Candidate(f"three.js legacy, distance {r:g}", _m("threejs_legacy", distance=r, decay=1), "legacy (unitless)"),
-                Candidate(f"EEVEE radius {r:g}", _m("eevee", radius=r), "inverse-square based")]
+        out += [Candidate(f"D3D9 1/d^2, range {r:g}", _m("d3d9", att0=0, att1=0, att2=1, range=r), inv, r),
+                Candidate(f"UE4 radius {r:g}", _m("ue4", radius=r, bias=1e-4), inv, r),
+                Candidate(f"Frostbite radius {r:g}", _m("frostbite", radius=r), inv, r),
+                Candidate(f"Unity URP range {r:g}", _m("unity_urp", range=r), inv, r),
+                Candidate(f"Godot range {r:g}, decay 2", _m("godot", range=r, decay=2), inv, r),
+                Candidate(f"Godot range {r:g}, decay 1 (its default)", _m("godot", range=r, decay=1), non, r),
+                Candidate(f"three.js physical, distance {r:g}", _m("threejs", distance=r, decay=2), inv, r),
+                Candidate(f"three.js legacy, distance {r:g}", _m("threejs_legacy", distance=r, decay=1), non, r),
+                Candidate(f"EEVEE radius {r:g}", _m("eevee", radius=r), inv, r)]
     for rng in ((7, 20, 100) if quick else (7, 13, 20, 32, 50, 65, 100, 200)):
-        out.append(Candidate(f"Ogre table, range {rng}", _m("ogre", range=rng), "legacy (unitless)"))
+        out.append(Candidate(f"Ogre table, range {rng}", _m("ogre", range=rng), non, float(rng)))
     return out
 
 
@@ -199,7 +206,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
 
     with timer("pictures"):
         say("rendering the floor strip")
-        strip = _strip_figure(quick, variant)
+        strip = _strip_figure(quick, variant, bands["UE4 radius 10"])
 
     headline = {"mitsuba_probe_max_rel_err": probe_err,
                 "poly_free.a0": float(coef_full[0] / coef_full[2]), "poly_free.a1": float(coef_full[1] / coef_full[2]),
@@ -217,13 +224,8 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         headline[f"band_lo.{key}"], headline[f"band_hi.{key}"] = bands[key]
 
     # ------------------------------------------------------------------ write-up
-    best = {}
-    for name in RANGES:
-        order = sorted((c for c in cands if c.label != cands[0].label and "distance 0" not in c.label),
-                       key=lambda c: fits[c.label, name][1])
-        best[name] = order
-    ue4 = next(c for c in cands if c.label.startswith("UE4 radius 10"))
-    ue4_s = fits[ue4.label, "mid"][0]
+    ue4 = next(c for c in cands if c.label == "UE4 radius 10")
+    three = next(c for c in cands if c.label == "three.js physical, distance 10")
     findings = [
         f"Mitsuba's point light is inverse square to float32 precision: max relative deviation "
         f"{probe_err:.1e} over {FULL[0]:g}-{FULL[1]:g} m. It is the physics every model is measured against.",
@@ -231,28 +233,41 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         f"a0/a2 = {headline['poly_free.a0']:.1e}, a1/a2 = {headline['poly_free.a1']:.1e} (i.e. [0, 0, 1]). "
         f"With a0 = 1 (full brightness at the light, OpenGL/Ogre style, the light's colour kept as its intensity) "
         f"the best a1, a2 leave RMS errors of "
-        + ", ".join(f"{poly[n][3] * 100:.3g} % ({n})" for n in RANGES) + ": a0 = 1 is a near-field bias of "
-        f"d^2 / (1 + d^2) that no a1, a2 can fit away below about 3 m (10 % at d = 3 m, 50 % at 1 m).",
+        + ", ".join(f"{poly[n][3] * 100:.3g} % ({n})" for n in RANGES) + ". Near the light no a1, a2 can help: "
+        f"the factor is at most 1 while physics is 1/d^2, so the error is at least 1 - d^2 for d < 1 m; far away "
+        f"the a0 = 1 bias fades like 1/d^2.",
     ]
     for name, (lo, hi) in RANGES.items():
-        good = [c.label for c in best[name] if fits[c.label, name][1] < 0.01]
-        legacy = [c for c in best[name] if c.family.startswith("legacy")]
-        worst = best[name][-1]
-        findings.append(
-            f"{name} ({lo:g}-{hi:g} m): within 1 % RMS of physics: {len(good)} of {len(best[name])} models"
-            + (f" ({', '.join(good)})" if good else "")
-            + f". Best legacy model: {legacy[0].label} (RMS {fits[legacy[0].label, name][1] * 100:.3g} %); "
-            f"worst: {worst.label} (RMS {fits[worst.label, name][1] * 100:.3g} %).")
+        pool = [c for c in cands if c.reach >= 2 * hi and not _exact(c)]
+        left_out = sum(1 for c in cands if c.reach < 2 * hi)
+        pool.sort(key=lambda c: fits[c.label, name][1])
+        good = [c.label for c in pool if fits[c.label, name][1] < WITHIN]
+        non = [c for c in pool if c.family == NOT_INVERSE_SQUARE]
+        text = (f"{name} ({lo:g}-{hi:g} m): of the {len(pool)} models that reach beyond {2 * hi:g} m, {len(good)} are "
+                f"within {WITHIN * 100:g} % RMS of physics" + (f" ({', '.join(good)})" if good else ""))
+        if non:
+            text += (f"; the best falloff that is not inverse square is {non[0].label} (RMS "
+                     f"{fits[non[0].label, name][1] * 100:.3g} %)")
+        text += f"; worst {pool[-1].label} (RMS {fits[pool[-1].label, name][1] * 100:.3g} %)."
+        if left_out:
+            text += (f" {left_out} setting{'s' if left_out > 1 else ''} with a radius or range under {2 * hi:g} m "
+                     f"{'are' if left_out > 1 else 'is'} left out: they cut off in or near this range by design "
+                     f"(the band columns show where).")
+        findings.append(text)
     lo, hi = bands[ue4.label]
     findings += [
         f"Windowed inverse-square models (UE4, Frostbite, URP, Godot decay 2, three.js with a distance, EEVEE) are "
-        f"physics up to the window: UE4 radius 10 stays within 10 % from {lo:.3g} m to {hi:.3g} m "
-        f"(the window (1 - (d/r)^4)^2 reaches 0.9 at d = {(1 - np.sqrt(0.9)) ** 0.25:.3f} r) and is 0 beyond r; "
-        f"its 1 cm^2 bias only matters below ~3 cm. D3D9's Range is a hard cut with no fade.",
-        "Legacy unitless models are not inverse square over any decade: with the best light scale for the "
-        "mid range (0.5-5 m) their RMS error is " + ", ".join(
-            f"{c.label} {fits[c.label, 'mid'][1] * 100:.0f} %" for c in cands if c.family.startswith("legacy"))
-        + ". OpenGL (1, 0, 1) becomes inverse square only where d^2 >> 1 (far range).",
+        f"physics up to their window: UE4 radius 10 stays within 10 % from {lo:.3g} m to {hi:.3g} m (the window "
+        f"(1 - (d/r)^4)^2 is 0.9 at d = {(1 - np.sqrt(0.9)) ** 0.25:.3f} r) and is 0 beyond r. D3D9's Range is a "
+        f"hard cut with no fade.",
+        f"Near-field clamps bend the law close to the light: UE4's 1 cm^2 bias costs 10 % at {lo * 100:.2g} cm, "
+        f"three.js's max(d^2, 0.01) flattens it below 10 cm (its 10 % band starts at {bands[three.label][0] * 100:.2g} "
+        f"cm), Frostbite's max(d^2, 1e-4) only below 1 cm.",
+        "Falloffs that are not inverse square (Ogre's table, OpenGL (1, 0, 1), three.js legacy, Godot's default decay "
+        "1) miss physics in the mid range (0.5-5 m) even with their best light scale: RMS " + ", ".join(
+            f"{c.label} {fits[c.label, 'mid'][1] * 100:.0f} %" for c in cands if c.family == NOT_INVERSE_SQUARE)
+        + ". OpenGL (1, 0, 1) = 1/(1 + d^2) becomes inverse square only where d^2 >> 1 (RMS "
+        f"{fits[cands[1].label, 'far'][1] * 100:.2g} % over the far range).",
     ]
 
     range_rows = []
@@ -302,10 +317,15 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
                                    figures=figs)])
 
 
+def _exact(c: Candidate) -> bool:
+    """The pure inverse square itself (left out of the rankings: it is physics by construction)."""
+    return c.label.startswith(("lecture [0, 0, 1]", "three.js physical, distance 0"))
+
+
 def _error_figure(d, curves, cands) -> Figure:
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), sharey=True)
-    for ax, fam in zip(axes, ("inverse-square based", "legacy (unitless)")):
+    for ax, fam in zip(axes, (INVERSE_SQUARE, NOT_INVERSE_SQUARE)):
         for c in cands:
             if c.family == fam:
                 ax.plot(d, np.clip(curves[c.label] * 100, -100, 300), label=c.label, lw=1.2)
@@ -329,7 +349,7 @@ def _curve_figure(d, ref, att, fits, cands) -> Figure:
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
     ax.plot(d, ref, "k.", ms=3, label="Mitsuba point light (probe)")
     for c in cands:
-        if c.label.startswith(("UE4 radius 10", "Ogre table, range 100", "OpenGL", "three.js legacy, distance 10",
+        if c.label in ("UE4 radius 10",) or c.label.startswith(("Ogre table, range 100", "OpenGL", "three.js legacy, distance 10",
                                "Godot range 10, decay 1", "D3D9 1/d^2, range 10")):
             ax.plot(d, fits[c.label, "mid"][0] * att[c.label], lw=1.2, label=c.label)
     ax.set_xscale("log")
@@ -344,7 +364,7 @@ def _curve_figure(d, ref, att, fits, cands) -> Figure:
                   "slope -2.", fig)
 
 
-def _strip_figure(quick: bool, variant: str | None) -> Figure | None:
+def _strip_figure(quick: bool, variant: str | None, ue4_band: tuple[float, float]) -> Figure | None:
     """A floor lit by a point light 0.5 m up, rendered by adsref with four models and by Mitsuba."""
     from .. import render
     from ..colors import to_srgb8
@@ -378,8 +398,9 @@ def _strip_figure(quick: bool, variant: str | None) -> Figure | None:
         ax.axis("off")
     fig.tight_layout()
     return Figure("attenuation_floor.png", "A floor under a point light 0.5 m up (same exposure; the unitless models "
-                  "are scaled to match physics at 1.5 m). Windowed UE4 is indistinguishable from physics inside its "
-                  "radius; the legacy tables are too bright far away.", fig)
+                  f"are scaled to match physics at 1.5 m). UE4 radius 10 is within 10 % of physics from "
+                  f"{ue4_band[0]:.2g} m to {ue4_band[1]:.2g} m and fades to 0 at 10 m; the legacy tables are too "
+                  "bright far away.", fig)
 
 
 def _value(att, r: float) -> float:

@@ -501,7 +501,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
             f"recovered by rendering a Lambertian plane at {n_rays} points per cone, f = pi L d^2 / (I cos_i) matches "
             f"anchors' (cutoff - theta) / (cutoff - beam) to max error {h['mitsuba_profile_max_err']:.1e} "
             f"(float32), on {len(cones)} cone{'s' if len(cones) > 1 else ''}.",
-            f"**adsref `linear_angle` agrees with physics (it is Mitsuba's curve)**: RMS "
+            f"**adsref `linear_angle` matches Mitsuba's spot profile (it is the same curve)**: RMS "
             f"{h['rms_naive.linear_angle']:.1e}, max error {h['max_naive.linear_angle']:.1e} with the same cone; "
             f"the plane rendered by adsref matches Mitsuba's pixel-centre radiance to "
             f"{h['image_max_err.linear_angle']:.1e}.",

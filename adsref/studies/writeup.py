@@ -189,6 +189,7 @@ def write(study: Study, out: Path) -> Path:
     write_json(out / "results.json", {
         "study": study.name, "title": study.title, "headline": study.headline, "timings": study.timings,
         "findings": study.findings,
-        "tables": {t.title: {"columns": t.columns, "rows": t.rows} for s in study.sections for t in s.tables},
+        "tables": [{"section": s.heading, "title": t.title, "columns": t.columns, "rows": t.rows}
+                   for s in study.sections for t in s.tables],
     })
     return readme
