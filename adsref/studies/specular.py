@@ -611,7 +611,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         f"Blinn ((p+8)/(8 pi)) gives {series('blinn_normalized')} (towards 1/2: its albedo falls as cos^2), and its "
         f"directional albedo exceeds 1 near normal incidence by up to {nb0[p_nb] - 1:.1%} (p = {p_nb}): "
         "(p+8)/(8 pi) is an approximate normalization.",
-        f"**Physical lobes at matched roughness lose no energy as they narrow (they lose less)**: Mitsuba's `roughconductor` "
+        f"**Physical lobes at matched roughness keep more of their energy as they narrow, not less**: Mitsuba's `roughconductor` "
         f"(Fresnel 1, Beckmann alpha = sqrt(2/(p+2))) reflects {series('roughconductor')}; what it lacks is Smith "
         f"shadowing-masking (single scattering), large only when rough ({1 - A('roughconductor', p1):.0%} at "
         f"alpha = {float(beckmann_alpha(p1)):.2f}, {rc_loss:.1%} at p = {p_ref}).  The metallic `principled` (GGX, "
