@@ -65,3 +65,15 @@ def test_files(study):
     for name in ("README.md", "index.html", "results.json", "area_images.png", "area_convergence.png",
                  "area_profiles.png"):
         assert (out / name).stat().st_size > 500, name
+
+
+def test_cli_study_command(tmp_path, capsys):
+    """`adsref study NAME --out DIR` exits 0 and writes the write-up; an unknown study is a usage error (exit 2)."""
+    from adsref.cli import main
+
+    assert main(["study", "area", "--out", str(tmp_path / "a"), "--quick", "--variant", "scalar_rgb"]) == 0
+    assert (tmp_path / "a" / "README.md").read_text().startswith("# The area light")
+    assert "write-up:" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["study", "glare", "--out", str(tmp_path / "b")])
+    assert exc.value.code == 2
