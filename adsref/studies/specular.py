@@ -33,18 +33,83 @@ McCall & Tatum 1979, JRASC 73, 233); the same lobe rendered by adsref and by Mit
 The lobes (per unit ``ks``, adsref.shading; ``theta_i`` the angle of incidence):
 
 - ADS ``phong`` ``max(r.v, 0)^p`` and ``blinn`` ``max(n.h, 0)^p``: as BRDFs ``f = spec / (pi cos theta_i)``.
-  Where the lobe lies inside the hemisphere ``integral (r.v)^p (n.v) dw = 2 pi (n.r) / (p + 2)``, so the
-  ADS Phong sphere reflects ``A ~ 2 / (p + 2)``; its directional albedo ``a(theta_i) = 2 / (p + 2)``
-  until the horizon clips the lobe, and grows as ``1 / cos theta_i`` at grazing incidence.
+  Where the lobe lies inside the hemisphere ``integral (r.v)^p (n.v) dw = 2 pi (n.r) / (p + 2)``, so ADS
+  Phong's directional albedo is ``a(theta_i) = 2 / (p + 2)`` (exactly at ``theta_i = 0``, for every
+  ``p > 0``) until the horizon clips the lobe, and grows as ``1 / cos theta_i`` at grazing incidence.
 - ``phong_normalized``, the modified Phong BRDF ``(p + 2)/(2 pi) (r.v)^p`` (Lafortune & Willems 1994,
   "Using the modified Phong reflectance model for physically based rendering"): ``a(0) = 1`` and
   ``a(theta_i) <= 1`` (energy conserving), ``a ~ cos theta_i`` for a narrow lobe, so ``A -> 2/3``.
 - ``blinn_normalized``, ``(p + 8)/(8 pi) (n.h)^p`` (Akenine-Moller, Haines & Hoffman, *Real-Time
   Rendering* 3rd ed., eq. 7.49), an approximate normalization.
 
+Closed forms for the sphere (derived here; :func:`bond_albedo_closed`; the quadrature and the renders are
+checked against them).  With ``J(theta) = integral S (n.v)+ dw_v`` (``S`` the lobe per unit ``ks`` and light
+intensity) the sphere reflects
+
+    A = (2 / pi) integral_0^{pi/2} J(theta) sin theta d theta                                    (1)
+
+(rings of the lit hemisphere at angle of incidence ``theta``, received power ``pi I pi R^2``); equivalently,
+holding the normal fixed and moving the light (the sphere's symmetry), ``A = (1 / pi^2) integral_H
+integral_H S (n.v) dw_l dw_v``, the surface's hemispherical-hemispherical reflectance.
+
+- Phong lobes: a sky-tilt (form-factor) argument.  Write ``v = cos psi r + sin psi (cos beta t + sin beta
+  b)`` about the mirror direction ``r`` (``n.r = cos theta``, ``dw_v = sin psi d psi d beta``), so ``r.v =
+  cos psi`` and ``n.v = cos psi cos theta + sin psi sin theta cos beta``.  In (1) do ``theta`` and ``beta``
+  first, at fixed ``psi``: the integrand is the ``(n.v)+`` of a normal ``n`` at polar angle ``theta`` and
+  azimuth ``beta`` about a pole ``r``, with ``v`` at ``psi`` from the pole, so the ``(theta, beta)``
+  integral is that of ``(n.v)+`` over the hemisphere of normals ``n.r > 0``: the cosine-weighted solid angle
+  of a hemispherical sky seen from a plane tilted by ``psi``, ``pi (1 + cos psi) / 2`` (the isotropic-sky
+  tilt factor, e.g. Liu & Jordan 1963, Solar Energy 7, 53; Duffie & Beckman, *Solar Engineering of Thermal
+  Processes*, the isotropic-sky model).  Hence
+
+      A_Phong = integral_0^{pi/2} cos^p psi sin psi (1 + cos psi) d psi = 1/(p+1) + 1/(p+2)
+              = (2p + 3) / ((p + 1)(p + 2)),
+
+  ``3/2`` as ``p -> 0``; ``A = 1`` at ``p^2 + p - 1 = 0``, ``p = (sqrt(5) - 1)/2``.  Normalized Phong
+  multiplies ``S`` by ``(p + 2)/2 (n.l)`` with ``n.l = n.r``; the ``(theta, beta)`` integral becomes
+  ``integral_{n.r > 0} (n.r)(n.v)+ dw_n = (2/3)(sin psi + (pi - psi) cos psi)`` (the two-cosine integral of
+  the Lambert phase function, Russell 1916), and by parts, with ``W(p + 2) = (p + 1)/(p + 2) W(p)``,
+
+      A_norm = (2 (p + 2) / (3 pi)) integral_0^{pi/2} cos^p psi sin psi (sin psi + (pi - psi) cos psi) d psi
+             = 2/3 + 2 W(p) / (3 pi (p + 2)),      W(p) = integral_0^{pi/2} cos^p x dx  (Wallis),
+
+  ``5/6`` as ``p -> 0`` and ``2/3`` as ``p -> infinity``.
+- Blinn lobes: the half-vector change of variables ``dw_v = 4 (h.l) dw_h`` at fixed ``l`` (Torrance &
+  Sparrow 1967; Walter et al. 2007), so ``dw_l dw_v = 4 (h.l) dw_l dw_h``.  At fixed ``h`` (at
+  angle ``t`` from ``n``) project ``l`` onto the plane normal to ``h``: ``q = l - (h.l) h = (x, y)`` in the
+  unit disc, ``(h.l) dw_l = dx dy`` (Nusselt's projection), ``v = (h.l) h - q``.  With ``x`` along the
+  projection of ``n``, ``n.l = z cos t + x sin t`` and ``n.v = z cos t - x sin t`` (``z = sqrt(1 - x^2 -
+  y^2)``); both are positive iff ``|x| < X = sqrt(1 - y^2) cos t``.  Normalized Blinn has ``S (n.v) =
+  (p+8)/8 (n.h)^p (n.l)(n.v)`` with ``(n.l)(n.v) = X^2 - x^2``: ``4 integral dy integral_{-X}^{X} (X^2 - x^2)
+  dx = (16/3) cos^3 t integral_{-1}^{1} (1 - y^2)^{3/2} dy = 2 pi cos^3 t``, and
+
+      A_normBlinn = (p+8)/8 (1/pi^2) integral_0^{pi/2} cos^p t 2 pi cos^3 t 2 pi sin t dt = (p + 8) / (2 (p + 4)).
+
+  ADS Blinn has ``S (n.v) = (n.h)^p (n.v)``; the ``x sin t`` part is odd in ``x``, and ``integral_{-X}^{X}
+  sqrt(1 - y^2 - x^2) dx = (1 - y^2)(pi/2 - t + sin t cos t)``, so the ``q`` integral is ``(16/3) cos t
+  (pi/2 - t + sin t cos t)`` and
+
+      A_Blinn = (32 / (3 pi)) integral_0^{pi/2} cos^{p+1} t sin t (pi/2 - t + sin t cos t) dt
+              = 16 / (3 (p + 2)) - 64 W(p + 2) / (3 pi (p + 2)(p + 4)),
+
+  the second term (``O(p^-5/2)``) being what the horizon takes.  The directional albedo of a narrow lobe is
+  ``a(theta_i) = 8 cos theta_i / p + O(p^-2)``: ``dw_v = 4 (h.v) dw_h`` with ``h.v ~ n.v ~ cos theta_i``
+  makes it ``4 cos theta_i`` times Phong's ``2/(p+2)``; ``4 cos theta_i`` averages to ``8/3``
+  over the sphere (weight ``2 cos sin``), so at high ``p`` ADS Blinn keeps ``8/3`` of ADS Phong's energy,
+  ``16/(3p)``.  Per ``dw_h`` ADS Blinn's albedo integrand is ``(n.h)^p / (pi n.l) (n.v) 4 (h.v) ~ (4/pi) cos
+  theta_i (n.h)^p``; a microfacet BRDF ``D G / (4 (n.l)(n.v))`` carries the ``1/(4 n.v)`` that ADS Blinn's
+  ``(n.h)^p / (pi n.l)`` lacks, which cancels the Jacobian's 4 and the ``n.v`` and keeps its albedo flat where
+  ADS Blinn's falls as ``cos theta_i``.
+- Normalized Blinn at normal incidence (``l = n``, ``v`` at ``2 t``, ``n.v = 2 cos^2 t - 1 > 0`` for ``t <
+  pi/4``): ``a(0) = (p+8)/(8 pi) 2 pi integral_0^{pi/4} 4 cos^{p+1} t (2 cos^2 t - 1) sin t dt = (p + 8)
+  (p + 2^(-p/2)) / ((p + 2)(p + 4))`` (Giesen 2009, "Normalized Blinn-Phong"): above 1 for every ``p > 0``
+  (``2p + (p + 8) 2^(-p/2) - 8`` is convex, 0 at ``p = 0`` with a positive slope), largest (1.0752) near
+  ``p = 8.8``.
+
 The physical references are Mitsuba 3 microfacet BSDFs (Walter, Marschner, Li & Torrance 2007, "Microfacet
 models for refraction through rough surfaces", EGSR) at the roughness Walter et al. match to a Phong
-exponent (their eq. 33, ``alpha_b = sqrt(2 / (p + 2))``; the Phong NDF there is the half-vector lobe
+exponent (their eq. 33, ``alpha_b = sqrt(2 / (p + 2))``: equal peaks, the Beckmann ``D(0) = 1/(pi
+alpha_b^2)`` against the Phong NDF's ``(p + 2)/(2 pi)``; the Phong NDF there is the half-vector lobe
 ``(n.h)^p``, so the match is to Blinn; a reflection-vector lobe ``(r.v)^p`` is about as narrow as
 ``(n.h)^(4p)`` near normal incidence):
 
@@ -53,13 +118,15 @@ exponent (their eq. 33, ``alpha_b = sqrt(2 / (p + 2))``; the Phong NDF there is 
 - ``roughplastic``, Beckmann ``alpha_b``, ``diffuse_reflectance = 0``, ``int_ior = 1.49``,
   ``ext_ior = 1``: a dielectric coat with Fresnel ``F0 = ((n - 1)/(n + 1))^2 = 0.0387``, reported as is,
   divided by ``F0`` and divided by the smooth dielectric sphere's Bond albedo ``2 int F(theta) cos sin``
-  (its ``p -> infinity`` limit);
+  (its ``p -> infinity`` limit).  Under a directional light and an orthographic camera every pixel has
+  ``h.l = cos(alpha / 2)``, so its phase curve is ``roughconductor``'s times ``F(cos(alpha / 2))``;
 - ``principled``, ``base_color = 1``, ``metallic = 1`` (Schlick with ``F0 = 1``: Fresnel 1), GGX
-  ``alpha_g = sqrt(2 / (p + 2))``, ``roughness = sqrt(alpha_g)`` (src@v3.9.1 principledhelpers.h:
-  ``alpha = max(0.001, roughness^2)``).
+  ``alpha_g = sqrt(2 / (p + 2))`` by the same criterion (GGX's peak is also ``D(0) = 1/(pi alpha_g^2)``),
+  ``roughness = sqrt(alpha_g)`` (src@v3.9.1 principledhelpers.h: ``alpha = max(0.001, roughness^2)``).
 
 Expected values for the ADS lobes are computed by quadrature of adsref's own lobe functions over the
-hemisphere (:func:`directional_albedo`, :func:`bond_albedo`), independently of any rendering.
+hemisphere (:func:`directional_albedo`, :func:`bond_albedo`), independently of any rendering, and checked
+against the closed forms above.
 """
 
 from __future__ import annotations
@@ -132,7 +199,9 @@ def beckmann_alpha(p):
 
 
 def principled_roughness(p):
-    """``roughness = sqrt(alpha_g)`` with GGX ``alpha_g = sqrt(2 / (p + 2))`` (Mitsuba squares it)."""
+    """``roughness = sqrt(alpha_g)`` with GGX ``alpha_g = sqrt(2 / (p + 2))`` (Mitsuba squares it): GGX's peak
+    ``D(0) = 1/(pi alpha_g^2)`` equals Beckmann's, so the Phong match of Walter et al. 2007 eq. 33 (equal peaks)
+    gives the same alpha."""
     return np.sqrt(beckmann_alpha(p))
 
 
@@ -166,6 +235,40 @@ def lambert_phase(alpha, rho=RHO, E=math.pi, R=1.0):
     return 2 * rho * E * R * R / (3 * math.pi) * (np.sin(a) + (math.pi - a) * np.cos(a))
 
 
+def wallis(p: float) -> float:
+    """``W(p) = integral_0^{pi/2} cos^p x dx = (sqrt(pi)/2) Gamma((p+1)/2) / Gamma(p/2 + 1)`` (Wallis; the Beta
+    function B(1/2, (p+1)/2) / 2, DLMF 5.12.2)."""
+    return 0.5 * math.sqrt(math.pi) * math.exp(math.lgamma((p + 1) / 2) - math.lgamma(p / 2 + 1))
+
+
+def bond_albedo_closed(model: str, p: float) -> float:
+    """The sphere's Bond albedo of an ADS lobe in closed form (derived in the module docstring):
+
+    - ``phong``: ``1/(p+1) + 1/(p+2)`` (sky-tilt factor ``pi (1 + cos psi)/2``);
+    - ``phong_normalized``: ``2/3 + 2 W(p) / (3 pi (p+2))`` (two-cosine integral
+      ``(2/3)(sin psi + (pi - psi) cos psi)``);
+    - ``blinn``: ``16/(3(p+2)) - 64 W(p+2) / (3 pi (p+2)(p+4))`` (half vector, Nusselt projection);
+    - ``blinn_normalized``: ``(p+8) / (2(p+4))`` (likewise).
+    """
+    p = float(p)
+    if model == "phong":
+        return 1.0 / (p + 1) + 1.0 / (p + 2)
+    if model == "phong_normalized":
+        return 2.0 / 3.0 + 2.0 * wallis(p) / (3.0 * math.pi * (p + 2))
+    if model == "blinn":
+        return 16.0 / (3.0 * (p + 2)) - 64.0 * wallis(p + 2) / (3.0 * math.pi * (p + 2) * (p + 4))
+    if model == "blinn_normalized":
+        return (p + 8) / (2.0 * (p + 4))
+    raise ValueError(model)
+
+
+def blinn_normalized_albedo0(p: float) -> float:
+    """Directional albedo of normalized Blinn at normal incidence, ``a(0) = (p+8)(p + 2^(-p/2)) / ((p+2)(p+4))``
+    (Giesen 2009, "Normalized Blinn-Phong"; derived in the module docstring)."""
+    p = float(p)
+    return (p + 8) * (p + 2.0 ** (-p / 2)) / ((p + 2) * (p + 4))
+
+
 def clenshaw_curtis(N: int) -> tuple[np.ndarray, np.ndarray]:
     """Nodes ``theta_j = j pi / N`` (so ``mu_j = cos theta_j``) and weights of the Clenshaw-Curtis rule for
     ``integral_{-1}^{1} f(mu) d mu`` (Waldvogel 2006, BIT 46: ``w_j = c_j / N (1 - sum_k b_k cos(2 k theta_j)
@@ -192,15 +295,20 @@ def directional_albedo(model: str, p: float, theta_i, n_psi: int = 160, n_beta: 
 
     The view direction is parametrized about the mirror direction ``r``, ``v = cos psi r + sin psi (cos beta
     e1 + sin beta e2)`` (``dw = sin psi d psi d beta``): Gauss-Legendre in ``psi`` on
-    ``[0, min(pi, 24 / sqrt(p + 1))]`` (the lobe has fallen below 1e-8 beyond), midpoint in ``beta``
-    on ``[0, pi]`` (the lobes are even in beta; the horizon ``n.v = 0`` is a kink in beta).  Vectorized
-    over ``theta_i``.
+    ``[0, min(pi, 24 / sqrt(p + 1))]`` (the lobe has fallen below 1e-8 beyond), split at ``psi = pi/2`` for
+    the Phong lobes (``max(r.v, 0)^p`` has a kink there; for ``p > 0`` it is 0 beyond, and that part is
+    skipped), midpoint in ``beta`` on ``[0, pi]`` (the lobes are even in beta; the horizon ``n.v = 0`` is a
+    kink in beta).  Vectorized over ``theta_i``.
     """
     th = np.atleast_1d(np.asarray(theta_i, dtype=np.float64))
     psi_max = min(math.pi, 24.0 / math.sqrt(p + 1.0))
+    pieces = [(0.0, psi_max)]
+    if model.startswith("phong") and psi_max > math.pi / 2:
+        pieces = [(0.0, math.pi / 2)] + ([(math.pi / 2, psi_max)] if p == 0 else [])
     x, wx = np.polynomial.legendre.leggauss(n_psi)
-    psi = (x + 1) / 2 * psi_max
-    w_psi = wx / 2 * psi_max * np.sin(psi)
+    psi = np.concatenate([(x + 1) / 2 * (hi - lo) + lo for lo, hi in pieces])
+    w_psi = np.concatenate([wx / 2 * (hi - lo) for lo, hi in pieces]) * np.sin(psi)
+    n_psi = len(psi)
     beta = (np.arange(n_beta) + 0.5) * (math.pi / n_beta)     # [0, pi]: the lobes are symmetric in beta
     w_beta = 2 * math.pi / n_beta
     cp, sp = np.cos(psi)[None, :, None], np.sin(psi)[None, :, None]
@@ -233,7 +341,10 @@ def bond_albedo(model: str, p: float, n_theta: int = 128, **kw) -> float:
 
 
 def _bisect(f, lo: float, hi: float, iters: int = 50) -> float:
-    flo = f(lo)
+    """A root of ``f`` in ``[lo, hi]`` by bisection; ``f(lo)`` and ``f(hi)`` must differ in sign."""
+    flo, fhi = f(lo), f(hi)
+    if (flo > 0) == (fhi > 0):
+        raise ValueError(f"no sign change on [{lo}, {hi}]: f = {flo}, {fhi}")
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
         fm = f(mid)
@@ -438,9 +549,16 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
             f = lambda t, p=p: float(directional_albedo("phong", p, t, **qkw)[0]) - 1.0   # noqa: E731
             hi = math.pi / 2 - 1e-9
             grazing[p] = math.degrees(_bisect(f, 0.0, hi)) if f(hi) > 0 else float("nan")
+        # where the sphere reflects exactly what it receives: from the quadrature, and from the closed forms
         p_unit = _bisect(lambda p: bond_albedo("phong", p, n_theta=nt, **qkw) - 1.0, 1e-3, 1.0, iters=20)
         p_unit_blinn = _bisect(lambda p: bond_albedo("blinn", p, n_theta=nt, **qkw) - 1.0, 1.0, 10.0, iters=20)
+        p_unit_cf = (math.sqrt(5.0) - 1.0) / 2.0                  # p^2 + p - 1 = 0
+        p_unit_blinn_cf = _bisect(lambda p: bond_albedo_closed("blinn", p) - 1.0, 1.0, 10.0, iters=60)
         A_phong_p0 = bond_albedo("phong", 1e-6, n_theta=nt, **qkw)
+        closed = {m: np.array([bond_albedo_closed(m, p) for p in ps]) for m in ADS_MODELS}
+        pg = np.geomspace(0.1, 1000.0, 40001)                    # normalized Blinn's a(0), Giesen's closed form
+        a0g = np.array([blinn_normalized_albedo0(p) for p in pg])
+        nb0_cf_max, nb0_cf_argmax = float(a0g.max()), float(pg[a0g.argmax()])
     say(f"quadrature: ADS Phong A = {quad['phong'][0]:.4f} (p = {ps[0]}) .. {quad['phong'][-1]:.5f} (p = {ps[-1]})")
 
     # ---- adsref: every ADS lobe, plus the Lambert sphere
@@ -559,9 +677,24 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     for p in ps:
         h[f"phong_grazing_deg_p{p}"] = grazing[p]
     h["phong_p_where_albedo_is_1"] = float(p_unit)
-    closed = np.array([(2 * p + 3) / ((p + 1) * (p + 2)) for p in ps])
-    h["phong_closed_form_max_rel_dev"] = float(np.abs(quad["phong"] / closed - 1).max())
+    h["phong_p_where_albedo_is_1_closed_form"] = float(p_unit_cf)
     h["blinn_p_where_albedo_is_1"] = float(p_unit_blinn)
+    h["blinn_p_where_albedo_is_1_closed_form"] = float(p_unit_blinn_cf)
+    for m in ADS_MODELS:
+        for i, p in enumerate(ps):
+            h[f"closed_form_{m}_p{p}"] = float(closed[m][i])
+        # quadrature error: the quadrature of the lobe against its closed form (module docstring)
+        h[f"quadrature_error_vs_closed_form_{m}"] = float(np.abs(quad[m] / closed[m] - 1).max())
+    h["blinn_normalized_albedo0_max_closed_form"] = nb0_cf_max
+    h["blinn_normalized_albedo0_argmax_p_closed_form"] = nb0_cf_argmax
+    # roughplastic's phase curve over roughconductor's: F(h.l) / F0 with h.l = cos(alpha/2) at every pixel
+    j_fr = int(np.nonzero(alphas < 180.0 - 1e-9)[0][-1])
+    rendered_a = alphas < 180.0 - 1e-9
+    fr_meas = I_mi["roughplastic"][rendered_a, :-1] / (F0 * I_mi["roughconductor"][rendered_a, :-1])
+    fr_pred = (fresnel_dielectric(np.cos(np.radians(alphas[rendered_a] / 2)), IOR) / F0)[:, None]
+    h["roughplastic_over_roughconductor_vs_fresnel_max_rel_dev"] = float(np.abs(fr_meas / fr_pred - 1).max())
+    h["roughplastic_fresnel_alpha_deg"] = float(alphas[j_fr])
+    h["roughplastic_fresnel_ratio_over_f0"] = float(fr_meas[-1].mean())
     h["crosscheck_terminator_alpha_deg"], h["crosscheck_terminator_rel_diff"] = cross_terminator
     h["phong_albedo_p_to_0"] = float(A_phong_p0)
     if conv_rows:
@@ -586,55 +719,86 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     h["blinn_normalized_albedo0_max"] = nb0[p_nb]
     h["blinn_normalized_albedo0_argmax_p"] = float(p_nb)
     rc_loss = 1 - A("roughconductor", p_ref)
+    pr_loss = 1 - A("principled", p_ref)
+    qerr = max(h[f"quadrature_error_vs_closed_form_{m}"] for m in ADS_MODELS)
+    rp_f0 = [A("roughplastic_over_f0", p) for p in ps]
+    a_fr, r_fr = h["roughplastic_fresnel_alpha_deg"], h["roughplastic_fresnel_ratio_over_f0"]
+
+    def exact(m, fmt="{:.4g}"):
+        return ", ".join(fmt.format(h[f"closed_form_{m}_p{p}"]) for p in show)
+
     findings = [
         f"**The method is exact on a Lambert sphere**: its Bond albedo is rho = {RHO} analytically; measured on the "
         f"images {A_lam_ads:.4f} (adsref, icosphere) and {A_lam_mi:.4f} (Mitsuba, analytic sphere), and the phase "
         f"curve I(alpha) is within {h['lambert_phase_max_rel_err_adsref']:.1e} (adsref) and "
         f"{h['lambert_phase_max_rel_err_mitsuba']:.1e} (Mitsuba) of the Lambert phase function below 150 deg.  The "
         f"ADS lobes measured on the images are within {worst:.2%} of quadrature of the same lobes ({len(ps)} shininess "
-        "values x 4 lobes; the largest differences at the highest p, whose highlight is smallest).",
+        "values x 4 lobes; the largest differences at the highest p, whose highlight is smallest), and the quadrature "
+        f"is within {qerr:.0e} of the closed forms derived in the module docstring (quadrature error).",
         f"**ADS Phong loses energy as p grows, as 2/(p+2)**: with ks = 1 the sphere reflects, of the power it "
-        f"receives, {series('phong', '{:.4g}')} (2/(p+2): " + ", ".join(f"{2 / (p + 2):.4g}" for p in show) + "; the "
-        "quadrature follows (2p+3)/((p+1)(p+2)) = 2/(p+2) + 1/((p+1)(p+2)) to "
-        f"{max(h['phong_closed_form_max_rel_dev'], 1e-6):.0e}, an exact fit found numerically).  To keep "
+        f"receives, {series('phong', '{:.4g}')}; exactly A = 1/(p+1) + 1/(p+2) = (2p+3)/((p+1)(p+2)) ("
+        + exact("phong") + "; derived by integrating over the normals first: a hemisphere of normals seen from a "
+        "direction psi off the mirror direction gives the sky-tilt factor pi (1 + cos psi)/2), "
+        "that is 2/(p+2) plus 1/((p+1)(p+2)) from near-grazing incidence, where the horizon cuts the lobe and "
+        "a(theta_i) rises above 2/(p+2).  To keep "
         f"its energy a classic highlight's ks would have to grow as (p+2)/2: at p = {pN} it carries "
         f"1/{A('phong_normalized', pN) / A('phong', pN):.0f} of the normalized lobe's energy; at p = {p_ref} it "
         f"reflects {dark:.0f}x less than a perfectly reflecting microfacet surface of matched roughness.",
-        f"**ADS Blinn adds energy at low p and loses it at high p, as 16/(3(p+1))**: {series('blinn')}; it "
-        f"reflects exactly what it receives at p = {p_unit_blinn:.2f}.  Its lobe is wider in the view direction "
-        f"((n.h)^p is about (r.v)^(p/4)), so at p = {pN} it keeps {A('blinn', pN) / A('phong', pN):.1f}x ADS Phong's energy.",
-        f"**Normalized (modified) Phong conserves energy but keeps only about 2/3 of it**: {series('phong_normalized')}.  "
+        f"**ADS Blinn adds energy at low p and loses it at high p, as 16/(3(p+2))**: {series('blinn')}; exactly "
+        "A = 16/(3(p+2)) - 64 W(p+2)/(3 pi (p+2)(p+4)) (W(p) = integral_0^{pi/2} cos^p x dx, the Wallis integral; the "
+        f"second term is what the horizon takes): " + exact("blinn") + f".  It reflects exactly what it receives "
+        f"at p = {p_unit_blinn_cf:.4f}.  It is a half-vector lobe: with dw_v = 4 (h.v) dw_h its directional albedo "
+        "is, for a narrow lobe, 4 cos(theta_i) times ADS Phong's 2/(p+2), falling as cos(theta_i); 4 cos(theta_i) "
+        f"averages to 8/3 over the sphere, so at p = {pN} it keeps {A('blinn', pN) / A('phong', pN):.2f}x ADS "
+        "Phong's energy (8/3 = 2.67 as p -> infinity).  A microfacet BRDF, D G / (4 (n.l)(n.v)), carries the "
+        "1/(4 n.v) that ADS Blinn's (n.h)^p / (pi n.l) lacks; it cancels the Jacobian's 4 and the n.v, which keeps "
+        "its albedo flat.",
+        "**Normalized (modified) Phong conserves energy but keeps only about 2/3 of it**: "
+        f"{series('phong_normalized')}; "
+        f"exactly 2/3 + 2 W(p)/(3 pi (p+2)) ({exact('phong_normalized')}; 5/6 as p -> 0).  "
         "Its directional albedo is exactly 1 at normal incidence and falls as cos(theta_i): the (p+2)/(2 pi) factor "
         "normalizes the lobe about r, then the cosine of the outgoing direction takes its share.  Its energy "
         f"hardly depends on p ({min(A('phong_normalized', p) for p in ps):.3f} .. "
         f"{max(A('phong_normalized', p) for p in ps):.3f}), which is what the normalization is for.  Normalized "
-        f"Blinn ((p+8)/(8 pi)) gives {series('blinn_normalized')} (towards 1/2: its albedo falls as cos^2), and its "
-        f"directional albedo exceeds 1 near normal incidence by up to {nb0[p_nb] - 1:.1%} (p = {p_nb}): "
+        f"Blinn ((p+8)/(8 pi)) gives {series('blinn_normalized')}; exactly (p+8)/(2(p+4)) "
+        f"({exact('blinn_normalized')}; towards 1/2: its albedo falls as cos^2(theta_i)).  Its directional albedo "
+        "at normal incidence, (p+8)(p + 2^(-p/2))/((p+2)(p+4)) (Giesen 2009), exceeds 1 for every p > 0, by up "
+        f"to {nb0_cf_max - 1:.2%} (at p = {nb0_cf_argmax:.2f}; {nb0[p_nb] - 1:.2%} at p = {p_nb} by quadrature): "
         "(p+8)/(8 pi) is an approximate normalization.",
         f"**Physical lobes at matched roughness keep more of their energy as they narrow, not less**: Mitsuba's `roughconductor` "
         f"(Fresnel 1, Beckmann alpha = sqrt(2/(p+2))) reflects {series('roughconductor')}; what it lacks is Smith "
         f"shadowing-masking (single scattering), large only when rough ({1 - A('roughconductor', p1):.0%} at "
         f"alpha = {float(beckmann_alpha(p1)):.2f}, {rc_loss:.1%} at p = {p_ref}).  The metallic `principled` (GGX, "
-        f"Fresnel 1) reflects {series('principled')}.  `roughplastic` (a dielectric coat, F0 = {F0:.4f}) reflects "
-        f"{A('roughplastic', p1):.4f} .. {A('roughplastic', pN):.4f}: {A('roughplastic_over_f0', p1):.2f} .. "
-        f"{A('roughplastic_over_f0', pN):.2f} x F0 (Fresnel rises towards grazing incidence), "
-        f"{A('roughplastic_over_smooth', p1):.3f} .. {A('roughplastic_over_smooth', pN):.3f} of a smooth dielectric "
-        f"sphere ({A_smooth:.4f}).",
+        f"Fresnel 1, the same alpha) reflects {series('principled')} ({pr_loss:.1%} lost at p = {p_ref}).  "
+        f"`roughplastic` (a dielectric coat, F0 = {F0:.4f}) reflects "
+        f"{A('roughplastic', p1):.4f} .. {A('roughplastic', pN):.4f}: {min(rp_f0):.2f} .. {max(rp_f0):.2f} x F0 "
+        f"(Fresnel rises towards grazing incidence), {A('roughplastic_over_smooth', p1):.3f} .. "
+        f"{A('roughplastic_over_smooth', pN):.3f} of a smooth dielectric sphere ({A_smooth:.4f}).  Every pixel "
+        "sees h.l = cos(alpha/2), so its phase curve is roughconductor's times F(cos(alpha/2)) (to "
+        f"{h['roughplastic_over_roughconductor_vs_fresnel_max_rel_dev']:.0e}): {r_fr:.2f} x F0 at alpha = "
+        f"{a_fr:g} deg.",
         f"**Where the classic term adds energy: at grazing incidence, and overall only at very low p.**  As a BRDF "
         "the ADS lobe is ks spec / (pi cos theta_i), so its directional albedo grows without bound as theta_i -> "
         f"90 deg: it exceeds 1 beyond theta_i = {grazing[p1]:.1f} deg at p = {p1}"
         + "".join(f", {grazing[p]:.2f} deg at p = {p}" for p in mids)
         + f" and {grazing[pN]:.3f} deg at p = {pN} (quadrature; ADS Blinn alike).  Over the whole sphere ADS Phong "
-        f"reflects more than it receives only for p < {p_unit:.2f} (A = {A_phong_p0:.2f} as p -> 0), ADS Blinn for "
-        f"p < {p_unit_blinn:.2f} ({A('blinn', p1):.2f} at p = {p1}).",
-        "**Which classic choices agree with physics.**  Agree: a lobe about the mirror direction whose width follows "
-        "p (at matched roughness the microfacet spheres' phase curves are as flat as ADS Phong's, only higher), and "
-        "the (p+2)/(2 pi) normalization (energy no longer depends on p and never exceeds what arrives).  Disagree: "
-        f"a fixed ks (energy falls as 1/p: {dark:.0f}x too little at p = {p_ref}); ADS Blinn below p = "
-        f"{p_unit_blinn:.1f} and both ADS lobes near grazing incidence (more out than in: the BRDF divides by a "
-        "cosine the lobe never had); normalized Phong's cos(theta_i) fall-off (about a third of the energy missing, "
-        f"where a Fresnel-1 microfacet surface loses {rc_loss:.1%} at p = {p_ref}); and (p+8)/(8 pi) Blinn, which "
-        "creates a little energy at normal incidence and keeps about half overall.",
+        f"reflects more than it receives only for p < (sqrt(5) - 1)/2 = {p_unit_cf:.4f} (where 1/(p+1) + 1/(p+2) = 1; "
+        f"A = 3/2 as p -> 0), ADS Blinn for p < {p_unit_blinn_cf:.4f} ({A('blinn', p1):.2f} at p = {p1}); the "
+        f"quadrature's roots are {p_unit:.4f} and {p_unit_blinn:.4f}.",
+        "**Which classic choices agree with physics.**  Agree: a lobe whose width is set by p (the match of Walter "
+        "et al. 2007 is Beckmann alpha = sqrt(2/(p+2)), equal peaks); the half-vector (Blinn) lobe shape, which is "
+        "what a microfacet lobe is (a distribution of h: at oblique incidence it stretches away from the mirror "
+        "direction, as Blinn's does); and the (p+2)/(2 pi) normalization (energy no longer depends on p and never "
+        "exceeds what arrives).  Disagree: the r-centred (Phong) lobe shape, which stays round about the mirror "
+        f"direction at every angle of incidence; a ks fixed as p changes (energy falls as 1/p: {dark:.0f}x too "
+        f"little at p = {p_ref}); a ks constant over angle, where a dielectric's Fresnel reflectance rises towards "
+        f"grazing (roughplastic reflects {min(rp_f0):.2f} .. {max(rp_f0):.2f} x F0 over the sphere, and its phase "
+        f"curve is F = {r_fr:.1f} F0 times roughconductor's at alpha = {a_fr:g} deg); ADS Blinn below "
+        f"p = {p_unit_blinn_cf:.1f} and both ADS lobes near "
+        "grazing incidence (more out than in: the BRDF divides by a cosine the lobe never had); normalized Phong's "
+        "cos(theta_i) fall-off (about a third of the energy missing, where a Fresnel-1 Beckmann microfacet surface, "
+        f"roughconductor, loses {rc_loss:.1%} at p = {p_ref} and the GGX one, principled, {pr_loss:.1%}); and "
+        "(p+8)/(8 pi) Blinn, which creates a little energy at normal incidence and keeps about half overall.",
     ]
     if cross_err == cross_err:   # not NaN
         findings.insert(1, f"The same ADS Phong lobe rendered by Mitsuba (`adsphong`, adsref.mitsuba_bridge, same "
@@ -654,6 +818,15 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     t_err = Table("Measured / quadrature - 1", ["p"] + [LABELS[m] for m in ADS_MODELS],
                   [[str(p)] + [A(m, p) / h[f"quadrature_{m}_p{p}"] - 1 for m in ADS_MODELS] for p in ps],
                   fmt="{:+.2e}")
+    t_cf = Table("Closed forms of the sphere's Bond albedo (module docstring) and the quadrature error",
+                 ["p"] + [LABELS[m] for m in ADS_MODELS]
+                 + [f"{LABELS[m]}: quadrature / closed form - 1" for m in ADS_MODELS],
+                 [[str(p)] + [h[f"closed_form_{m}_p{p}"] for m in ADS_MODELS]
+                  + [f"{h[f'quadrature_{m}_p{p}'] / h[f'closed_form_{m}_p{p}'] - 1:+.1e}" for m in ADS_MODELS]
+                  for p in ps],
+                 note="ADS Phong 1/(p+1) + 1/(p+2); normalized Phong 2/3 + 2 W(p)/(3 pi (p+2)); ADS Blinn "
+                      "16/(3(p+2)) - 64 W(p+2)/(3 pi (p+2)(p+4)); normalized Blinn (p+8)/(2(p+4)); W the Wallis "
+                      "integral.")
     t_mi = Table("Bond albedo of Mitsuba's microfacet lobes at matched roughness",
                  ["p", "Beckmann alpha", "principled roughness", LABELS["roughconductor"], LABELS["principled"],
                   LABELS["roughplastic"], LABELS["roughplastic_over_f0"], LABELS["roughplastic_over_smooth"]],
@@ -661,7 +834,9 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
                    A("principled", p), A("roughplastic", p), A("roughplastic_over_f0", p),
                    A("roughplastic_over_smooth", p)] for p in ps],
                  note=f"roughplastic: int_ior {IOR}, ext_ior 1, F0 = {F0:.5f}; smooth dielectric sphere "
-                      f"(p -> infinity) {A_smooth:.5f}.  GGX alpha = Beckmann alpha; principled roughness = sqrt(alpha).")
+                      f"(p -> infinity) {A_smooth:.5f}.  GGX alpha = Beckmann alpha (both peak at "
+                      "D(0) = 1/(pi alpha^2), "
+                      "the criterion of the Phong-Beckmann match); principled roughness = sqrt(alpha).")
     t_lam = Table(f"Method check: the Lambert sphere (rho = {RHO})",
                   ["renderer", "Bond albedo", "A / rho - 1", "max abs(I / I_Lambert - 1), alpha < 150 deg"],
                   [["adsref (icosphere)", f"{A_lam_ads:.5f}", A_lam_ads / RHO - 1, h["lambert_phase_max_rel_err_adsref"]],
@@ -673,7 +848,8 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
                     "that is, within ... deg of grazing"],
                    [[str(p)] + [float(directional_albedo("phong", p, math.radians(t), **qkw)[0]) for t in (0, 60, 85, 89)]
                     + [f"{grazing[p]:.4f}", 90.0 - grazing[p]] for p in ps],
-                   note="a(0) = 2/(p+2) for p >= 1 (the lobe lies inside the hemisphere); a = 1 is energy conservation.")
+                   note="a(0) = 2/(p+2) for every p > 0 (at normal incidence the lobe about r = n lies inside the "
+                        "hemisphere); a = 1 is energy conservation.")
     conv_cols = ["resolution"]
     for p in [p for p in cfg.convergence_ps if p in ps]:
         conv_cols += [f"A, p = {p}", f"vs quadrature, p = {p}"]
@@ -705,7 +881,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     for m in ("roughconductor", "principled", "roughplastic_over_f0", "roughplastic_over_smooth"):
         ax.plot(ps, [A(m, p) for p in ps], "s--", color=colors[m], ms=4, lw=0.8, label=f"{LABELS[m]} (Mitsuba)")
     ax.plot(pf, 2 / (pf + 2), ":", color="0.4", label="2/(p+2)")
-    ax.plot(pf, 16 / (3 * (pf + 1)), "-.", color="0.6", lw=0.8, label="16/(3(p+1))")
+    ax.plot(pf, 16 / (3 * (pf + 2)), "-.", color="0.6", lw=0.8, label="16/(3(p+2))")
     ax.axhline(1.0, color="0.6", lw=0.8)
     ax.axhline(2 / 3, color="0.8", lw=0.8, ls="--")
     ax.set_xscale("log")
@@ -774,11 +950,13 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         "RGB variant, grey inputs (the RGB-multiplication caveat of anchors section 3.7 does not arise).\n\n"
         "Bond albedo A = 2 pi sum_j w_j I(alpha_j) / (E pi R^2) with I = sum of pixel radiance x pixel area.  "
         "Roughness matching: Beckmann alpha = sqrt(2/(p+2)) (Walter et al. 2007, eq. 33, for the half-vector "
-        "lobe (n.h)^p); GGX alpha the same, principled roughness = sqrt(alpha).  roughplastic is a dielectric "
+        "lobe (n.h)^p: equal peaks, D(0) = 1/(pi alpha^2) = (p+2)/(2 pi)); GGX alpha the same (GGX's peak is also "
+        "1/(pi alpha^2)), principled roughness = sqrt(alpha).  roughplastic is a dielectric "
         f"coat (int_ior {IOR}, ext_ior 1, diffuse_reflectance 0): its energy is shown as is, over F0 = {F0:.4f} "
         f"and over its p -> infinity limit {A_smooth:.4f} (a smooth dielectric sphere).  The match is to the Blinn "
-        "lobe: the reflection-vector lobe (r.v)^p is about as narrow as (n.h)^(4p), so at the same p the "
-        "microfacet highlights are about twice as wide as ADS Phong's (the energies barely depend on it)."
+        "lobe: near normal incidence the reflection-vector lobe (r.v)^p is about as narrow as (n.h)^(4p), so at "
+        "the same p the microfacet highlights are about twice as wide as ADS Phong's (the energies barely depend "
+        "on it)."
     )
     sections = [
         Section("Method check: the Lambert sphere",
@@ -788,22 +966,24 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         Section("Energy against shininess",
                 "Each point is a Bond albedo measured on the rendered images; the lines are quadrature of the same "
                 "ADS lobe.  ADS Phong and Blinn fall like 1/p; the normalized lobes and the microfacet BSDFs stay "
-                "near constant.", [t_ads, t_err, t_mi], [Figure("specular_energy.png",
+                "near constant.", [t_ads, t_err, t_cf, t_mi], [Figure("specular_energy.png",
                 "Bond albedo (energy reflected / received) against shininess for every lobe, log axes.", fig1)]),
         Section("Phase curves",
                 "I(alpha), the sphere's radiant intensity towards the camera, relative to a perfect mirror sphere "
                 "(E R^2 / 4 at every alpha).  With a narrow lobe the highlight sits where the normal bisects light and "
                 "view, at the angle of incidence theta_i = alpha / 2, so I(alpha) follows the directional albedo "
                 "a(alpha / 2): flat for ADS Phong and for the Fresnel-1 microfacet lobes (a mirror ball, at a level "
-                "set by the lobe's energy), falling as cos(alpha / 2) for normalized Phong and cos^2 for normalized "
-                "Blinn, rising towards grazing for roughplastic (Fresnel).", [],
+                "set by the lobe's energy), falling as cos(alpha / 2) for ADS Blinn and normalized Phong and as "
+                "cos^2(alpha / 2) for normalized Blinn, rising towards grazing for roughplastic (Fresnel: h.l = "
+                "cos(alpha / 2) at every pixel, so its curve is roughconductor's times F(cos(alpha / 2))).", [],
                 [Figure("specular_phase.png", "I(alpha) / (E R^2/4) for p = " + ", ".join(map(str, cps_show))
                         + " (adsref: ADS lobes; Mitsuba: microfacet lobes).", fig2)]),
         Section("Where the classic term adds energy",
                 "As a BRDF the ADS specular term is ks spec / (pi cos theta_i): the cosine it leaves out makes the "
                 "directional albedo grow without bound at grazing incidence.  Normalized Phong's albedo is 1 at "
                 f"normal incidence and never above.  Over the sphere these grazing excesses are small: ADS Phong's "
-                f"total exceeds 1 only for p < {p_unit:.2f}, ADS Blinn's for p < {p_unit_blinn:.2f}.", [t_graz],
+                f"total exceeds 1 only for p < {p_unit_cf:.3f}, ADS Blinn's for p < {p_unit_blinn_cf:.3f} (closed "
+                "forms).", [t_graz],
                 [Figure("specular_directional_albedo.png", "Directional albedo a(theta_i) of the ADS and normalized "
                         "lobes (quadrature), log scale; 1 is energy conservation.", fig3)]),
         Section("Pictures",
