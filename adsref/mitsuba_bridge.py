@@ -402,7 +402,7 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
                                                                     "hide_emitters": True},
                                     np.zeros(3) if with_spec else None)))
     for i, l in enumerate(rects):
-        passes.append((f"rectangle light {scene.lights.index(l)} (direct, MIS)",
+        passes.append((f"rectangle light {scene.lights.index(l)} " + ("(direct, MIS)" if integrator == "direct" else "(path)"),
                        b.scene_dict({f"rect{i}": b.rectangle_emitter(l)}, mis_int,
                                     np.zeros(3) if with_spec else None)))
     if rects and with_spec:
