@@ -305,15 +305,19 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
              f"Distances: {n} values log-spaced over {FULL[0]:g}-{FULL[1]:g} m; ranges "
              + ", ".join(f"{k} {a:g}-{b:g} m" for k, (a, b) in RANGES.items())
              + ". Engine parameters are in metres (UE4's DistanceBiasSqr of 1 cm^2 becomes bias = 1e-4 m^2).")
+    arrays = {"distance_m": d, "mitsuba_inverse_square": ref,
+              **{f"residual_mid_scale: {c.label}": curves[c.label] for c in cands}}
     return Study(name="attenuation", title="Distance attenuation: engine models against inverse-square physics",
-                 setup=setup, findings=findings, headline=headline, timings=timer.seconds,
+                 setup=setup, findings=findings, headline=headline, timings=timer.seconds, arrays=arrays,
                  sections=[Section("Fits per range", "Every model gets the light scale that suits it best in each "
                                    "range, so the table shows shape errors only, not unit conventions.",
                                    [fit_table]),
                            Section("The lecture's polynomial", "", [poly_table]),
                            Section("Where each model breaks", "Relative error against Mitsuba over the whole "
                                    "distance span, each model at its mid-range scale: the cut-offs (windows and "
-                                   "ranges) on the right, the near-field bias of a0 > 0 models on the left.",
+                                   "ranges) on the right, the near-field bias of a0 > 0 models on the left. "
+                                   "The command also writes `arrays.npz`: the distances, Mitsuba's law and every "
+                                   "model's residual per distance.",
                                    figures=figs)])
 
 
