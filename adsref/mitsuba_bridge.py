@@ -147,6 +147,42 @@ def _rgb(value) -> dict:
     return {"type": "rgb", "value": [float(x) for x in value]}
 
 
+def orthographic_to_world(mi, origin, target, up, view_height: float, width: int, height: int):
+    """``to_world`` of Mitsuba's ``orthographic`` sensor for a view ``view_height`` high: its camera space spans
+    x in [-1, 1] and y in [-1/aspect, 1/aspect] (src/sensors/orthographic.cpp), so both are scaled by the
+    view's half-width."""
+    T = mi.ScalarTransform4f
+    half_w = view_height / 2.0 * width / height
+    return T().look_at(origin=list(origin), target=list(target), up=list(up)) @ T().scale([half_w, half_w, 1.0])
+
+
+def radiance_along_rays(mi, scene, origins: np.ndarray, directions: np.ndarray, seed: int = 0):
+    """Mitsuba's radiance (N, 3) and first hits (N, 3) along rays of our own: ``integrator.sample`` on the
+    rays, no pixel filter (exact points, anchors section 3.7).  JIT variants trace the batch at once; scalar
+    variants loop, since Mitsuba's scalar API takes one ray at a time."""
+    origins = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
+    directions = np.broadcast_to(np.asarray(directions, dtype=np.float64), origins.shape)
+    integrator = scene.integrator()
+    sampler = mi.load_dict({"type": "independent"})
+    n = len(origins)
+    if mi.variant().startswith("scalar"):
+        sampler.seed(seed, 1)
+        L, P = np.empty((n, 3)), np.empty((n, 3))
+        for k in range(n):
+            ray = mi.Ray3f(mi.Point3f(*map(float, origins[k])), mi.Vector3f(*map(float, directions[k])))
+            P[k] = np.array(scene.ray_intersect(ray).p, dtype=np.float64)
+            L[k] = np.array(integrator.sample(scene, sampler, ray)[0], dtype=np.float64)
+        return L, P
+    sampler.seed(seed, n)
+    F = mi.Float
+    col = lambda a, i: F(np.ascontiguousarray(a[:, i], dtype=np.float32))  # noqa: E731
+    ray = mi.Ray3f(mi.Point3f(col(origins, 0), col(origins, 1), col(origins, 2)),
+                   mi.Vector3f(col(directions, 0), col(directions, 1), col(directions, 2)))
+    P = np.array(scene.ray_intersect(ray).p, dtype=np.float64).T
+    L = np.array(integrator.sample(scene, sampler, ray)[0], dtype=np.float64).T
+    return L, P
+
+
 def _orthonormal_up(d: np.ndarray) -> list[float]:
     """Any unit vector not parallel to ``d`` (for look-at frames of spots)."""
     a = np.array([0.0, 1.0, 0.0]) if abs(d[1]) < 0.9 * np.linalg.norm(d) else np.array([1.0, 0.0, 0.0])
@@ -183,10 +219,9 @@ class _Builder:
         common = {"film": film, "sampler": sampler, "near_clip": near, "far_clip": f.far * 1.001}
         if f.perspective:
             return {"type": "perspective", "fov": cam.fov, "fov_axis": "y", "to_world": to_world, **common}
-        # Mitsuba's orthographic sensor spans x in [-1, 1] and y in [-1/aspect, 1/aspect] of camera space
-        # (src/sensors/orthographic.cpp): scale both by the view's half-width
-        half_w = cam.height / 2.0 * rs.width / rs.height
-        return {"type": "orthographic", "to_world": to_world @ T().scale([half_w, half_w, 1.0]), **common}
+        return {"type": "orthographic", **common,
+                "to_world": orthographic_to_world(self.mi, cam.position, cam.target, cam.up, cam.height,
+                                                  rs.width, rs.height)}
 
     def vertex_coloured(self, o: int) -> bool:
         """Object o's kd varies per vertex (and is not textured): carried as a ``vertex_color`` mesh attribute."""

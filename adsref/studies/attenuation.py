@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..attenuation import AttenuationModel
+from ..attenuation import AttenuationModel, factor
 from ..scene import PointLight
 from ..shading import shade
 from .writeup import Figure, Section, Study, Table, Timer, pyplot
@@ -79,6 +79,7 @@ def mitsuba_inverse_square(distances: np.ndarray, variant: str = "scalar_rgb") -
     half the probes sit under the light (cos 1), half at ``h/2`` off (cos 0.894), so the cosine
     bookkeeping is exercised too.
     """
+    from ..mitsuba_bridge import radiance_along_rays
     from ..mitsuba_variant import load_mitsuba
 
     mi = load_mitsuba(variant, quiet=True)
@@ -87,9 +88,6 @@ def mitsuba_inverse_square(distances: np.ndarray, variant: str = "scalar_rgb") -
         "plane": {"type": "rectangle", "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [1, 1, 1]}}},
         "light": {"type": "point", "position": [0, 0, 1], "intensity": {"type": "rgb", "value": [np.pi] * 3}}})
     params = mi.traverse(scene)
-    integrator = scene.integrator()
-    sampler = mi.load_dict({"type": "independent"})
-    sampler.seed(0, 1)
     out = np.empty(len(distances))
     for k, d in enumerate(np.asarray(distances, dtype=np.float64)):
         off = 0.0 if k % 2 == 0 else 0.5
@@ -97,9 +95,8 @@ def mitsuba_inverse_square(distances: np.ndarray, variant: str = "scalar_rgb") -
         params["light.position"] = [0.0, 0.0, float(h)]
         params["plane.to_world"] = mi.ScalarTransform4f().scale([10 * h, 10 * h, 1])
         params.update()
-        ray = mi.Ray3f([float(off * h), 0.0, float(h / 2)], [0.0, 0.0, -1.0])
-        L = float(np.asarray(integrator.sample(scene, sampler, ray)[0])[0])
-        out[k] = L / (h / d)                       # divide out cos = h / d
+        L, _ = radiance_along_rays(mi, scene, [off * h, 0.0, h / 2], (0.0, 0.0, -1.0))
+        out[k] = L[0, 0] / (h / d)                 # divide out cos = h / d
     return out
 
 
@@ -392,7 +389,7 @@ def _strip_figure(quick: bool, variant: str | None, ue4_band: tuple[float, float
         else:
             img = render(scene).rgb
             if label.startswith(("Ogre", "OpenGL")):  # unitless: scaled to physics at 1.5 m
-                img = img * 1.5 ** -2 / _value(att, 1.5)
+                img = img * 1.5 ** -2 / float(factor(scene.lights[0].attenuation, np.array([1.5]))[0])
         imgs.append((label, img))
     plt = pyplot()
     fig, axes = plt.subplots(1, len(imgs), figsize=(3.0 * len(imgs), 2.3))
@@ -405,13 +402,3 @@ def _strip_figure(quick: bool, variant: str | None, ue4_band: tuple[float, float
                   f"are scaled to match physics at 1.5 m). UE4 radius 10 is within 10 % of physics from "
                   f"{ue4_band[0]:.2g} m to {ue4_band[1]:.2g} m and fades to 0 at 10 m; the legacy tables are too "
                   "bright far away.", fig)
-
-
-def _value(att, r: float) -> float:
-    from ..attenuation import factor
-    from ..scenefile import scene_from_dict
-
-    if isinstance(att, dict):
-        scene = scene_from_dict({"lights": [{"type": "point", "position": [0, 0, 0], "attenuation": att}]})
-        att = scene.lights[0].attenuation
-    return float(factor(att, np.array([r]))[0])

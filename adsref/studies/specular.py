@@ -468,18 +468,19 @@ def mi_bsdf(kind: str, p: float | None, alpha_b: float | None = None) -> dict:
 
 
 def mi_column_scene(mi, bsdfs: list[dict], radius_px: int, spp: int, seed: int = 0):
-    """A Mitsuba scene of the column with analytic ``sphere`` shapes: orthographic sensor (scaled by the view's
-    half-width, as adsref.mitsuba_bridge does), box filter, ``multijitter`` sampler, ``direct`` integrator
+    """A Mitsuba scene of the column with analytic ``sphere`` shapes: orthographic sensor
+    (adsref.mitsuba_bridge.orthographic_to_world), box filter, ``multijitter`` sampler, ``direct`` integrator
     with one emitter sample and no BSDF sample (the delta light; anchors section 3.5), a ``directional``
     emitter of irradiance pi (ADS intensity 1).  Returns (scene, params, column)."""
+    from ..mitsuba_bridge import orthographic_to_world
+
     T = mi.ScalarTransform4f
     col = Column(len(bsdfs), radius_px)
     W, H = col.band, col.n * col.band
-    half_w = col.height / 2 * W / H
     d = {"type": "scene",
          "integrator": {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0, "hide_emitters": True},
          "sensor": {"type": "orthographic",
-                    "to_world": T().look_at(origin=[0, 0, 5], target=[0, 0, 0], up=[0, 1, 0]) @ T().scale([half_w, half_w, 1.0]),
+                    "to_world": orthographic_to_world(mi, [0, 0, 5], [0, 0, 0], [0, 1, 0], col.height, W, H),
                     "film": {"type": "hdrfilm", "width": W, "height": H, "rfilter": {"type": "box"},
                              "pixel_format": "rgb"},
                     "sampler": {"type": "multijitter", "sample_count": spp, "seed": seed}},

@@ -67,31 +67,13 @@ def mitsuba_scene(mi, beam: float, cutoff: float, h: float = HEIGHT):
 
 
 def trace(mi, scene, x: np.ndarray, z: np.ndarray, h: float = HEIGHT) -> tuple[np.ndarray, np.ndarray]:
-    """Radiance (mean of RGB) and hit points (N, 3) of vertical rays down onto the plane at ``(x, 0, z)``.
+    """Radiance (mean of RGB) and hit points (N, 3) of vertical rays down onto the plane at ``(x, 0, z)``
+    (:func:`adsref.mitsuba_bridge.radiance_along_rays`)."""
+    from ..mitsuba_bridge import radiance_along_rays
 
-    JIT variants trace the batch at once; scalar variants loop (Mitsuba's scalar API is per ray).
-    """
-    integrator = scene.integrator()
-    sampler = mi.load_dict({"type": "independent"})
-    n = len(x)
-    y0 = 0.5 * h  # below the light; nothing else is in the scene
-    if mi.variant().startswith("scalar"):
-        sampler.seed(0, 1)
-        L = np.empty(n)
-        P = np.empty((n, 3))
-        down = mi.Vector3f(0.0, -1.0, 0.0)
-        for k in range(n):
-            ray = mi.Ray3f(mi.Point3f(float(x[k]), y0, float(z[k])), down)
-            P[k] = np.array(scene.ray_intersect(ray).p, dtype=np.float64)
-            L[k] = float(np.mean(np.array(integrator.sample(scene, sampler, ray)[0])))
-        return L, P
-    sampler.seed(0, n)
-    F = mi.Float
-    ray = mi.Ray3f(mi.Point3f(F(x.astype(np.float32)), F(np.full(n, y0, np.float32)), F(z.astype(np.float32))),
-                   mi.Vector3f(0.0, -1.0, 0.0))
-    P = np.array(scene.ray_intersect(ray).p, dtype=np.float64).T
-    L = np.array(integrator.sample(scene, sampler, ray)[0], dtype=np.float64).mean(axis=0)
-    return L, P
+    origins = np.stack([x, np.full(len(x), 0.5 * h), z], axis=1)   # below the light; nothing else is in the scene
+    L, P = radiance_along_rays(mi, scene, origins, (0.0, -1.0, 0.0))
+    return L.mean(axis=1), P
 
 
 def recover(L: np.ndarray, P: np.ndarray, h: float = HEIGHT, intensity: float = PI) -> tuple[np.ndarray, np.ndarray]:
