@@ -259,16 +259,28 @@ def prepare_raster(tris: Triangles, width: int, height: int) -> RasterPrep:
 
 
 def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | None = None) -> np.ndarray:
-    """Visibility buffer for image rows ``rows = (r0, r1)``: (r1 - r0, width) int32, triangle index or -1."""
+    """Visibility buffer for image rows ``rows = (r0, r1)``: (r1 - r0, width) int32, triangle index or -1.
+
+    Hidden surfaces are removed per span (a span buffer, as in the classic
+    software renderers): the spans of the band are sorted by their first
+    pixel, and runs of spans that overlap one another form *clusters*.  A span
+    that overlaps no other owns its pixels outright and is written as a run
+    (one ``np.repeat`` decodes the whole band).  Only the fragments of clusters
+    go through the z-buffer, on a compact buffer of the clusters' pixels.  The
+    result is the per-pixel z-test's: a pixel covered once is that triangle's
+    whatever the depth, and the top-left rule makes triangles that share an
+    edge cover disjoint pixels, so a closed, back-face-culled mesh needs no
+    depth test except where it overlaps itself.
+    """
     r0, r1 = rows if rows is not None else (0, height)
     nrows = r1 - r0
+    n_pix = nrows * width
     if len(tris) == 0:
         return np.full((nrows, width), -1, dtype=np.int32)
     p = tris.prep if tris.prep is not None else prepare_raster(tris, width, height)
     first_row = np.maximum(p.i0, r0)
     nr = np.where(p.j1 >= p.j0, np.maximum(np.minimum(p.i1, r1 - 1) - first_row + 1, 0), 0)
     live = np.flatnonzero(nr)
-    zbuf = np.full(nrows * width, EMPTY, dtype=np.int64)
     if len(live) == 0:
         return np.full((nrows, width), -1, dtype=np.int32)
     nr = nr[live]
@@ -276,25 +288,22 @@ def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | 
     bounds = np.concatenate([[0], np.cumsum(nr)])
     starts = np.searchsorted(bounds, np.arange(0, bounds[-1], PAIR_CHUNK), side="right") - 1
     starts = np.unique(np.append(starts, len(live)))
-    for s, e in zip(starts[:-1], starts[1:]):
-        _raster_chunk(live[s:e], nr[s:e], first_row[s:e], p, tris.perspective, zbuf, r0, width)
-    vis = np.where(zbuf == EMPTY, -1, zbuf & 0xFFFFFFFF).astype(np.int32)   # triangle ids fit 31 bits
-    return vis.reshape(nrows, width)
+    parts = [_spans(live[s:e], nr[s:e], first_row[s:e], p, r0, width) for s, e in zip(starts[:-1], starts[1:])]
+    tri, begin, length = (np.concatenate(x) for x in zip(*parts)) if len(parts) > 1 else parts[0]
+    if len(tri) == 0:
+        return np.full((nrows, width), -1, dtype=np.int32)
+    return _resolve_spans(tri, begin, length, p, tris.perspective, r0, width, n_pix).reshape(nrows, width)
 
 
-def depth_planes(tris: Triangles) -> np.ndarray:
-    """Screen-space plane ``(a, b, c)`` of the z-buffer's depth value, per triangle.
+def _spans(tri, counts, first_row, p: RasterPrep, r0: int, width: int):
+    """Exact covered spans of triangles ``tri`` over ``counts`` rows from ``first_row``.
 
-    ``1/w`` for perspective (affine in screen space, larger is nearer) and the
-    view depth for orthographic cameras (affine, smaller is nearer).
+    Returns ``(triangle, first pixel, length)`` of the non-empty spans, pixels
+    indexed ``(row - r0) * width + column`` within the band.  For each edge
+    ``E(x, y) = a x + b y + c`` (1/256-pixel integers) the columns ``j`` with
+    ``E(256 j + 128, py) - bias >= 0`` form a half-line, solved exactly in
+    integers (``ceil`` for ``a > 0``, ``floor`` for ``a < 0``).
     """
-    values = tris.q if tris.perspective else tris.z
-    lam = barycentric_planes(tris.X, tris.Y)
-    return np.einsum("rkc,rk->rc", lam, values)
-
-
-def _raster_chunk(tri, counts, first_row, p: RasterPrep, perspective, zbuf, r0, width):
-    """Spans and fragments for triangles ``tri`` covering ``counts`` rows from ``first_row``; updates ``zbuf``."""
     t = np.repeat(tri, counts)                               # triangle per (triangle, row) pair
     first = np.repeat(np.cumsum(counts) - counts, counts)
     row = np.repeat(first_row, counts) + (np.arange(len(t)) - first)   # image row per pair
@@ -313,23 +322,86 @@ def _raster_chunk(tri, counts, first_row, p: RasterPrep, perspective, zbuf, r0, 
         empty |= ~(pos | neg) & (K < 0)
     length = np.where(empty, 0, np.maximum(hi - lo + 1, 0))
     keep = np.nonzero(length)[0]
-    if len(keep) == 0:
-        return
-    t, row, lo, length = t[keep], row[keep], lo[keep], length[keep]
+    return t[keep], (row[keep] - r0) * width + lo[keep], length[keep]
+
+
+def _resolve_spans(tri, begin, length, p: RasterPrep, perspective: bool, r0: int, width: int, n_pix: int):
+    """Visibility of a band (flat int32, ``n_pix`` pixels) from its spans: runs for lone spans, z-buffer in clusters.
+
+    Sorted by first pixel, span ``k`` starts a new cluster when it begins at or
+    after the furthest end of all earlier spans (spans never cross rows, so one
+    running maximum serves the whole band).  A cluster's pixels are a
+    contiguous interval, every one of them covered.
+    """
+    order = np.argsort(begin, kind="stable")
+    tri, begin, length = tri[order], begin[order], length[order]
+    end = begin + length                                      # one past the last pixel
+    reach = np.maximum.accumulate(end)
+    new = np.empty(len(tri), dtype=bool)
+    new[0] = True
+    np.greater_equal(begin[1:], reach[:-1], out=new[1:])
+    heads = np.flatnonzero(new)                               # first span of each cluster
+    c_begin = begin[heads]
+    c_end = reach[np.append(heads[1:] - 1, len(tri) - 1)]
+    c_spans = np.diff(np.append(heads, len(tri)))
+    crowded = c_spans > 1
+    values = np.where(crowded, -2, tri[heads]).astype(np.int32)
+    # runs: the gap before each cluster (-1), the cluster; then the gap to the band's end
+    runs = np.empty(2 * len(heads) + 1, dtype=np.int64)
+    runs[0:-1:2] = c_begin - np.concatenate([[0], c_end[:-1]])
+    runs[1::2] = c_end - c_begin
+    runs[-1] = n_pix - c_end[-1]
+    vals = np.full(len(runs), -1, dtype=np.int32)
+    vals[1::2] = values
+    vis = np.repeat(vals, runs)
+    if np.any(crowded):
+        _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p, perspective, r0, width)
+    return vis
+
+
+def _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p: RasterPrep, perspective, r0, width):
+    """Depth-test the fragments of the spans in crowded clusters on a compact z-buffer of those clusters' pixels.
+
+    The key is ``depth_bits << 32 | triangle`` (:func:`_depth_key`), so the
+    nearest fragment wins and equal depths go to the lower triangle index.
+    """
+    cid = np.cumsum(new) - 1                                  # cluster of each span
+    sel = np.flatnonzero(crowded[cid])
+    c_size = np.where(crowded, c_end - c_begin, 0)
+    c_off = np.cumsum(c_size) - c_size                        # each crowded cluster's place in the compact buffer
+    t, b, ln = tri[sel], begin[sel], length[sel]
+    base = np.take(c_off, cid[sel]) + b - np.take(c_begin, cid[sel])   # compact index of each span's first pixel
+    row = b // width + r0
+    lo = b % width
     dstep = np.take(p.dplane[0], t)
     # depth at each span's first sample centre (lo + 0.5, row + 0.5)
     dstart = dstep * (lo + 0.5) + np.take(p.dplane[1], t) * (row + 0.5) + np.take(p.dplane[2], t)
-    pixbase = (row - r0) * width + lo
-    fb = np.concatenate([[0], np.cumsum(length)])
+    zbuf = np.full(int(c_size.sum()), EMPTY, dtype=np.int64)
+    fb = np.concatenate([[0], np.cumsum(ln)])
     cuts = np.searchsorted(fb, np.arange(0, fb[-1], FRAG_CHUNK), side="right") - 1
-    cuts = np.unique(np.append(cuts, len(length)))
+    cuts = np.unique(np.append(cuts, len(ln)))
     for s, e in zip(cuts[:-1], cuts[1:]):
-        ln = length[s:e]
-        span = np.repeat(np.arange(e - s), ln)                 # span index per fragment
+        span = np.repeat(np.arange(e - s), ln[s:e])           # span index per fragment
         offs = np.arange(len(span)) - np.take(fb[s:e] - fb[s], span)
-        pix = np.take(pixbase[s:e], span) + offs
+        pix = np.take(base[s:e], span) + offs
         depth = np.take(dstart[s:e], span) + np.take(dstep[s:e], span) * offs
         key = _depth_key(depth, perspective)
         key <<= 32
         key |= np.take(t[s:e], span)
         np.minimum.at(zbuf, pix, key)
+    # write the winners back at the clusters' pixels
+    cb, cs = c_begin[crowded], c_size[crowded]
+    first = np.repeat(np.cumsum(cs) - cs, cs)
+    where = np.repeat(cb, cs) + (np.arange(len(zbuf)) - first)
+    vis[where] = (zbuf & 0xFFFFFFFF).astype(np.int32)         # every pixel of a cluster is covered
+
+
+def depth_planes(tris: Triangles) -> np.ndarray:
+    """Screen-space plane ``(a, b, c)`` of the z-buffer's depth value, per triangle.
+
+    ``1/w`` for perspective (affine in screen space, larger is nearer) and the
+    view depth for orthographic cameras (affine, smaller is nearer).
+    """
+    values = tris.q if tris.perspective else tris.z
+    lam = barycentric_planes(tris.X, tris.Y)
+    return np.einsum("rkc,rk->rc", lam, values)
