@@ -8,16 +8,41 @@ emitter has an exact diffuse form factor instead (:func:`rectangle_form_factor`)
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .attenuation import factor as attenuation_factor
 from .attenuation import is_inverse_square
 from .scene import AreaLight, DirectionalLight, Light, PointLight, RectangleLight, SpotLight
-from .vectors import cross, dot, normalize
+from .vectors import cross, dot, normalize, normalize_with_inverse
 
 # Below this squared distance a point counts as lying on the light: the light
 # vector is undefined there, and the light contributes nothing.
 _R2_MIN = 1e-300  # below float32's range: only an exact hit (r = 0) counts
+
+
+def in_frame(light: Light, rotation: np.ndarray, origin) -> Light:
+    """The same light in another orthonormal frame: positions ``rotation @ (p - origin)``, directions
+    ``rotation @ d`` (float64).  Distances, angles and dot products do not change, so shading in the camera's
+    frame (the renderer's, with the eye at the origin) gives the world-space result."""
+    o = np.asarray(origin, dtype=np.float64)
+    pos = lambda v: tuple((rotation @ (np.asarray(v, dtype=np.float64) - o)).tolist())  # noqa: E731
+    vec = lambda v: tuple((rotation @ np.asarray(v, dtype=np.float64)).tolist())        # noqa: E731
+    moved = {name: pos(getattr(light, name)) for name in ("position", "center") if hasattr(light, name)}
+    moved.update({name: vec(getattr(light, name)) for name in ("direction", "edge1", "edge2") if hasattr(light, name)})
+    return dataclasses.replace(light, **moved)
+
+
+def extent(light: Light) -> tuple[np.ndarray, float] | None:
+    """``(centre, radius)`` of a ball holding every point of a light the shading subtracts from surface points
+    (the position of a point or spot light, an area or rectangle light's corners); None for directional lights."""
+    if isinstance(light, (PointLight, SpotLight)):
+        return np.asarray(light.position, dtype=np.float64), 0.0
+    if isinstance(light, (AreaLight, RectangleLight)):
+        e1, e2 = np.asarray(light.edge1, dtype=np.float64), np.asarray(light.edge2, dtype=np.float64)
+        return np.asarray(light.center, dtype=np.float64), 0.5 * max(np.linalg.norm(e1 + e2), np.linalg.norm(e1 - e2))
+    return None
 
 
 def spot_factor(cos_t: np.ndarray, sin_t: np.ndarray, light: SpotLight) -> np.ndarray:
@@ -187,14 +212,16 @@ def light_at(light: Light, P: np.ndarray, origin=(0.0, 0.0, 0.0)) -> tuple[np.nd
             return l, np.ones(n, dtype=dt)
         return l, area_mask(P, l, light, origin)
     rel = (np.asarray(light.position, dtype=np.float64) - origin).astype(dt)[:, None]
-    to_light = rel - P
-    l, r2 = normalize(to_light)
-    ok = r2 > _R2_MIN
+    l, r2, inv_r = normalize_with_inverse(rel - P)             # inv_r = 0 where r = 0: no light there
+    on_light = r2 <= _R2_MIN
+    if np.any(on_light):                                        # (float64 subnormal distances count as r = 0)
+        inv_r[on_light] = 0
+        l[:, on_light] = 0
     if is_inverse_square(light.attenuation):
-        with np.errstate(divide="ignore", over="ignore"):
-            f = np.where(ok, 1.0 / r2, 0.0).astype(dt, copy=False)
+        with np.errstate(over="ignore"):
+            f = np.square(inv_r, out=inv_r)                     # 1 / r^2
     else:  # the lecture's polynomial or an engine model (adsref.attenuation)
-        f = np.where(ok, attenuation_factor(light.attenuation, np.sqrt(r2)), 0.0).astype(dt, copy=False)
+        f = np.where(on_light, 0.0, attenuation_factor(light.attenuation, r2 * inv_r)).astype(dt, copy=False)
     if isinstance(light, SpotLight):
         axis = np.asarray(light.direction, dtype=np.float64)
         axis = (axis / np.linalg.norm(axis)).astype(dt)[:, None]

@@ -30,14 +30,30 @@ def lambert(n: np.ndarray, l: np.ndarray, ndl=None) -> np.ndarray:
     return np.maximum(dot(n, l) if ndl is None else ndl, 0)
 
 
-def shininess_power(x: np.ndarray, p) -> np.ndarray:
+_EXP2_MIN = -126.0   # exp2 below float32's normal range (2^-126) takes numpy's slow scalar path
+
+
+def shininess_power(x: np.ndarray, p, lit: np.ndarray | None = None) -> np.ndarray:
     """``x^p`` for ``x`` in [0, 1] and ``p >= 0`` as ``exp2(p log2 x)`` (twice as fast as ``pow`` in float32), with
-    ``0^0 = 1`` and ``0^p = 0`` for ``p > 0``, as ``pow`` defines them."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.exp2(p * np.log2(np.minimum(x, 1)))   # x <= 1 by construction; rounding may exceed it
-    if np.any(np.asarray(p) == 0):
-        out = np.where(np.asarray(p) == 0, 1, out).astype(x.dtype, copy=False)
-    return out
+    ``0^0 = 1`` and ``0^p = 0`` for ``p > 0``, as ``pow`` defines them; 0 where ``lit`` is False.
+
+    Results below 2^-126 (float32's smallest normal number) are flushed to 0,
+    and ``log2`` never sees a zero: numpy's SIMD ``log2`` and ``exp2`` fall back
+    to a scalar path on zeros and on subnormal results (7x slower).
+    """
+    p = np.asarray(p, dtype=x.dtype)
+    y = np.clip(x, 2.0 ** _EXP2_MIN, 1)            # x <= 1 by construction; rounding may exceed it
+    np.log2(y, out=y)
+    y *= p
+    dead = y < _EXP2_MIN                           # below 2^-126: flushed to 0
+    if np.any(p > 0):
+        dead |= (x <= 0) & (p > 0)                 # 0^p = 0 (x was clipped to 2^-126 above)
+    if lit is not None:
+        dead |= ~lit
+    np.maximum(y, _EXP2_MIN, out=y)
+    np.exp2(y, out=y)
+    y[dead] = 0
+    return y
 
 
 def phong_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
@@ -46,8 +62,11 @@ def phong_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> 
     ``r.v = 2 (n.l)(n.v) - l.v`` is evaluated without forming ``r``.
     """
     ndl = dot(n, l) if ndl is None else ndl
-    rv = np.maximum(2 * ndl * dot(n, v) - dot(l, v), 0)
-    return np.where(ndl > 0, shininess_power(rv, p), 0).astype(rv.dtype, copy=False)
+    rv = dot(n, v)
+    rv *= ndl
+    rv *= 2
+    rv -= dot(l, v)
+    return shininess_power(rv, p, lit=ndl > 0)
 
 
 def blinn_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
@@ -57,8 +76,7 @@ def blinn_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> 
     """
     ndl = dot(n, l) if ndl is None else ndl
     h, _ = normalize(l + v)
-    nh = np.maximum(dot(n, h), 0)
-    return np.where(ndl > 0, shininess_power(nh, p), 0).astype(nh.dtype, copy=False)
+    return shininess_power(dot(n, h), p, lit=ndl > 0)
 
 
 def phong_normalized_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
@@ -106,14 +124,15 @@ def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], mo
     ``ka``, ``kd``, ``ks`` broadcast against (3, N); ``shininess`` against (N,);
     ``ambient`` is the global ambient light ``A``.  ``with_specular=False``
     skips the specular pass (every ``ks`` is zero).  Light vectors and
-    distances are computed in ``P``'s dtype (float64 in the renderer by default:
-    ``L - P`` cancels when a light is close to a surface far from the origin),
-    the rest in the normals' dtype (float32 in the renderer).
+    distances are computed in ``P``'s dtype (the renderer passes float64 where
+    ``L - P`` would cancel in float32: a light close to a surface far from the
+    camera), the rest in the normals' dtype (float32 in the renderer).
     """
     dt = n.dtype
-    N = P.shape[1]
+    N = n.shape[1]
     col = lambda c: np.asarray(c, dtype=np.float64).astype(dt)[:, None]  # noqa: E731
-    amb = np.broadcast_to(np.asarray(ka, dtype=dt) * col(ambient), (3, N)).astype(dt, copy=True)
+    amb = np.empty((3, N), dtype=dt)
+    np.multiply(np.asarray(ka, dtype=dt), col(ambient), out=amb)
     dif = np.zeros((3, N), dtype=dt)
     spec = np.zeros((3, N), dtype=dt)
     spec_fn = SPECULAR[model]
@@ -128,9 +147,13 @@ def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], mo
             l, f = l.astype(dt, copy=False), f.astype(dt, copy=False)
         ndl = dot(n, l)
         if not isinstance(light, RectangleLight):
-            dif += col(light.color) * (f * lambert(n, l, ndl))
+            w = lambert(n, l, ndl)
+            w *= f
+            dif += col(light.color) * w
         if with_specular:
-            spec += col(specular_color(light)) * (f * spec_fn(n, l, v, p, ndl))
+            s = spec_fn(n, l, v, p, ndl)
+            s *= f
+            spec += col(specular_color(light)) * s
     dif *= np.asarray(kd, dtype=dt)
     spec *= np.asarray(ks, dtype=dt)
     return Layers(ambient=amb, diffuse=dif, specular=spec)
