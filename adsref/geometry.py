@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -48,9 +49,9 @@ class Geometry:
     textures: list
     vertex_ranges: list = None   # per object (first, end) into vertices; faces of object o index only these
 
-    @property
+    @cached_property
     def bounds(self) -> tuple[np.ndarray, float] | None:
-        """Bounding sphere ``(centre, radius)`` of the axis-aligned box, or None when empty."""
+        """Bounding sphere ``(centre, radius)`` of the axis-aligned box, or None when empty (computed once)."""
         if len(self.vertices) == 0:
             return None
         lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)

@@ -258,8 +258,75 @@ def prepare_raster(tris: Triangles, width: int, height: int) -> RasterPrep:
     return tris.prep
 
 
+@dataclass
+class Spans:
+    """Visible spans of an image band: ``length`` pixels from ``begin`` (band pixel index ``(row - r0) * width + col``)
+    see triangle ``tri``.  Disjoint; together they are exactly the band's covered pixels."""
+
+    tri: np.ndarray
+    begin: np.ndarray
+    length: np.ndarray
+
+    @staticmethod
+    def empty() -> "Spans":
+        z = np.zeros(0, dtype=np.int64)
+        return Spans(z.astype(np.int32), z, z)
+
+
+def chunks(counts: np.ndarray, size: int) -> list[tuple[int, int]]:
+    """Split items with ``counts`` sub-items (rows, samples) into consecutive ``(start, stop)`` ranges of about ``size``
+    sub-items each (a range holds at least one item, so one larger than ``size`` gets its own)."""
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    cuts = np.searchsorted(bounds, np.arange(0, bounds[-1], size), side="right") - 1
+    cuts = np.unique(np.append(cuts, len(counts)))
+    return list(zip(cuts[:-1].tolist(), cuts[1:].tolist()))
+
+
+class Fragments:
+    """The samples of a run of visible spans, in span order, for shading.
+
+    Per-span values (triangle, row, first column) expand to per-sample ones with
+    :meth:`per_sample` (``np.repeat``, cheaper than a gather); ``offset`` is each
+    sample's column offset within its span, so that an attribute plane is
+    evaluated as ``value at the span's first sample + a * offset``.
+    """
+
+    def __init__(self, tri: np.ndarray, row: np.ndarray, col: np.ndarray, length: np.ndarray):
+        self.tri, self.row, self.col, self.length = tri, row, col, length
+        self.n = int(length.sum())
+        self.first = np.cumsum(length) - length              # each span's first sample
+        self.offset = (np.arange(self.n) - np.repeat(self.first, length)).astype(np.float32)
+
+    def __len__(self) -> int:
+        return self.n
+
+    def per_sample(self, values: np.ndarray) -> np.ndarray:
+        """Per-span ``values`` (..., S) repeated for each sample of its span: (..., N)."""
+        return np.repeat(values, self.length, axis=-1)
+
+    def x(self, dtype=np.float32) -> np.ndarray:
+        """Sample centres' x in pixels: ``col + offset + 0.5``."""
+        x = self.per_sample(self.col.astype(dtype) + dtype(0.5))
+        x += self.offset
+        return x
+
+    def y(self, dtype=np.float32) -> np.ndarray:
+        """Sample centres' y in pixels: ``row + 0.5``."""
+        return self.per_sample(self.row.astype(dtype) + dtype(0.5))
+
+    def triangles(self) -> np.ndarray:
+        """The raster triangle of each sample."""
+        return self.per_sample(self.tri)
+
+
 def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | None = None) -> np.ndarray:
-    """Visibility buffer for image rows ``rows = (r0, r1)``: (r1 - r0, width) int32, triangle index or -1.
+    """Visibility buffer for image rows ``rows = (r0, r1)``: (r1 - r0, width) int32, triangle index or -1."""
+    return rasterize_spans(tris, width, height, rows)[0]
+
+
+def rasterize_spans(tris: Triangles, width: int, height: int,
+                    rows: tuple[int, int] | None = None) -> tuple[np.ndarray, Spans]:
+    """Visibility buffer (r1 - r0, width) int32 of image rows ``rows = (r0, r1)`` and its visible :class:`Spans`.
 
     Hidden surfaces are removed per span (a span buffer, as in the classic
     software renderers): the spans of the band are sorted by their first
@@ -275,24 +342,23 @@ def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | 
     r0, r1 = rows if rows is not None else (0, height)
     nrows = r1 - r0
     n_pix = nrows * width
+    nothing = np.full((nrows, width), -1, dtype=np.int32), Spans.empty()
     if len(tris) == 0:
-        return np.full((nrows, width), -1, dtype=np.int32)
+        return nothing
     p = tris.prep if tris.prep is not None else prepare_raster(tris, width, height)
     first_row = np.maximum(p.i0, r0)
     nr = np.where(p.j1 >= p.j0, np.maximum(np.minimum(p.i1, r1 - 1) - first_row + 1, 0), 0)
     live = np.flatnonzero(nr)
     if len(live) == 0:
-        return np.full((nrows, width), -1, dtype=np.int32)
+        return nothing
     nr = nr[live]
     first_row = first_row[live]
-    bounds = np.concatenate([[0], np.cumsum(nr)])
-    starts = np.searchsorted(bounds, np.arange(0, bounds[-1], PAIR_CHUNK), side="right") - 1
-    starts = np.unique(np.append(starts, len(live)))
-    parts = [_spans(live[s:e], nr[s:e], first_row[s:e], p, r0, width) for s, e in zip(starts[:-1], starts[1:])]
+    parts = [_spans(live[s:e], nr[s:e], first_row[s:e], p, r0, width) for s, e in chunks(nr, PAIR_CHUNK)]
     tri, begin, length = (np.concatenate(x) for x in zip(*parts)) if len(parts) > 1 else parts[0]
     if len(tri) == 0:
-        return np.full((nrows, width), -1, dtype=np.int32)
-    return _resolve_spans(tri, begin, length, p, tris.perspective, r0, width, n_pix).reshape(nrows, width)
+        return nothing
+    vis, spans = _resolve_spans(tri, begin, length, p, tris.perspective, r0, width, n_pix)
+    return vis.reshape(nrows, width), spans
 
 
 def _spans(tri, counts, first_row, p: RasterPrep, r0: int, width: int):
@@ -354,9 +420,12 @@ def _resolve_spans(tri, begin, length, p: RasterPrep, perspective: bool, r0: int
     vals = np.full(len(runs), -1, dtype=np.int32)
     vals[1::2] = values
     vis = np.repeat(vals, runs)
+    lone = np.flatnonzero(~crowded)
+    spans = Spans(tri[heads[lone]].astype(np.int32), c_begin[lone], c_end[lone] - c_begin[lone])
     if np.any(crowded):
-        _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p, perspective, r0, width)
-    return vis
+        won = _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p, perspective, r0, width)
+        spans = Spans(*(np.concatenate([a, b]) for a, b in zip((spans.tri, spans.begin, spans.length), won)))
+    return vis, spans
 
 
 def _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p: RasterPrep, perspective, r0, width):
@@ -364,6 +433,8 @@ def _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p: 
 
     The key is ``depth_bits << 32 | triangle`` (:func:`_depth_key`), so the
     nearest fragment wins and equal depths go to the lower triangle index.
+    Writes the winners into ``vis`` and returns them as spans ``(tri, begin,
+    length)``: the runs of one triangle within each cluster.
     """
     cid = np.cumsum(new) - 1                                  # cluster of each span
     sel = np.flatnonzero(crowded[cid])
@@ -378,9 +449,7 @@ def _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p: 
     dstart = dstep * (lo + 0.5) + np.take(p.dplane[1], t) * (row + 0.5) + np.take(p.dplane[2], t)
     zbuf = np.full(int(c_size.sum()), EMPTY, dtype=np.int64)
     fb = np.concatenate([[0], np.cumsum(ln)])
-    cuts = np.searchsorted(fb, np.arange(0, fb[-1], FRAG_CHUNK), side="right") - 1
-    cuts = np.unique(np.append(cuts, len(ln)))
-    for s, e in zip(cuts[:-1], cuts[1:]):
+    for s, e in chunks(ln, FRAG_CHUNK):
         span = np.repeat(np.arange(e - s), ln[s:e])           # span index per fragment
         offs = np.arange(len(span)) - np.take(fb[s:e] - fb[s], span)
         pix = np.take(base[s:e], span) + offs
@@ -393,7 +462,13 @@ def _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p: 
     cb, cs = c_begin[crowded], c_size[crowded]
     first = np.repeat(np.cumsum(cs) - cs, cs)
     where = np.repeat(cb, cs) + (np.arange(len(zbuf)) - first)
-    vis[where] = (zbuf & 0xFFFFFFFF).astype(np.int32)         # every pixel of a cluster is covered
+    won = (zbuf & 0xFFFFFFFF).astype(np.int32)                # every pixel of a cluster is covered
+    vis[where] = won
+    cut = np.ones(len(won), dtype=bool)                       # a run starts at a cluster's first pixel or a new triangle
+    cut[1:] = won[1:] != won[:-1]
+    cut[np.cumsum(cs) - cs] = True
+    heads = np.flatnonzero(cut)
+    return won[heads], where[heads], np.diff(np.append(heads, len(won)))
 
 
 def depth_planes(tris: Triangles) -> np.ndarray:

@@ -19,13 +19,16 @@ import numpy as np
 
 from .cameras import CameraFrame, camera_frame, image_plane
 from .geometry import Geometry, cached_geometry
-from .rasterization import Triangles, attribute_planes, plane_origin, prepare_raster, rasterize, setup_triangles
+from .lights import extent, in_frame
+from .rasterization import (Fragments, Triangles, attribute_planes, chunks, plane_origin, prepare_raster, rasterize_spans,
+                            setup_triangles)
 from .scene import Scene
 from .shading import Layers, shade
 from .textures import sample_bilinear
 from .vectors import normalize
 
 BAND_SAMPLES = 1 << 21   # samples rasterized at once (bounds the z-buffer and band buffers)
+KAPPA_FLOAT32 = 32.0     # geometry_precision "auto": float64 positions where the float32 error bound exceeds 32 ulp
 SHADE_CHUNK = 1 << 15    # samples shaded at once (keeps temporaries in cache)
 LAYER_NAMES = ("ambient", "diffuse", "specular")
 
@@ -94,31 +97,30 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     def run_band(band):
         r0, r1 = band
         t = perf_counter()
-        vis2 = rasterize(tris, W, H, (r0, r1))
+        vis2, spans = rasterize_spans(tris, W, H, (r0, r1))
         vis = vis2.ravel()
         t_raster = perf_counter() - t
 
         t = perf_counter()
-        rows, cols = np.nonzero(vis2 >= 0)
-        idx = rows * W + cols
-        rows += r0
         if k == 1:
             target, base = out, r0 * W
         else:
             target, base = np.zeros((n_out, (r1 - r0) * W, 3), dtype=np.float32), 0
-        for s in range(0, len(idx), SHADE_CHUNK):
-            chunk = idx[s:s + SHADE_CHUNK]
-            part = shader.shade(rows[s:s + SHADE_CHUNK], cols[s:s + SHADE_CHUNK], vis[chunk])
-            dst = chunk + base
+        for s, e in chunks(spans.length, SHADE_CHUNK):
+            begin = spans.begin[s:e]
+            frag = Fragments(spans.tri[s:e], begin // W + r0, begin % W, spans.length[s:e])
+            part = shader.shade(frag)
+            dst = frag.per_sample(begin + base - frag.first)
+            dst += np.arange(len(frag))
             total = part.total
             if not np.isfinite(total).all():
                 nonfinite.append(True)
-            for c in range(3):  # per-channel scatter: the fastest numpy form for AoS images
-                target[0, dst, c] = total[c]
+            for c in range(3):  # per-channel scatter through a 1-D view: the fastest numpy form for AoS images
+                target[0][:, c][dst] = total[c]
                 if layers:
-                    target[1, dst, c] = part.ambient[c]
-                    target[2, dst, c] = part.diffuse[c]
-                    target[3, dst, c] = part.specular[c]
+                    target[1][:, c][dst] = part.ambient[c]
+                    target[2][:, c][dst] = part.diffuse[c]
+                    target[3][:, c][dst] = part.specular[c]
         t_shade = perf_counter() - t
 
         t = perf_counter()
@@ -240,8 +242,11 @@ class _Shader:
             front = self._vertex_layers(False)
             back = self._vertex_layers(True) if self.two_sided and np.any(tris.back) else None
             attrs.append(("layers", (front, back)))
-        if self.mode == "phong":
-            attrs.append(("normal", (geo.normals, -geo.normals if self.two_sided else None)))
+        if self.mode == "phong":  # shaded in the camera's frame: eye at the origin, x right, y up, looking down -z
+            self.rotation = frame.view[:3, :3]
+            self.lights = tuple(in_frame(light, self.rotation, frame.eye) for light in scene.lights)
+            normals = geo.normals @ self.rotation.T
+            attrs.append(("normal", (normals, -normals if self.two_sided else None)))
             if not frame.perspective:
                 attrs.append(("depth", None))
         if self.mode in ("phong", "none"):
@@ -252,14 +257,59 @@ class _Shader:
             attrs.append(("uv", (geo.uv, None)))
         self.perspective = perspective
         self.slots, self.planes = self._build_planes(attrs, perspective)
-        self.geometry64 = self.mode == "phong" and rs.geometry_precision == "float64"
-        if self.geometry64:  # the depth plane again, in float64, for positions and light vectors
+        self.precision = rs.geometry_precision if self.mode == "phong" else "float32"
+        self.tri_precise = None
+        if self.precision == "auto":
+            self.tri_precise = self._precise_triangles()
+            if not np.any(self.tri_precise):
+                self.precision, self.tri_precise = "float32", None
+        if self.precision != "float32":  # the depth plane again, in float64, for positions and light vectors
             depth = tris.z[:, :, None] if not frame.perspective else np.zeros((len(tris), 3, 0))
             planes = attribute_planes(tris, depth, frame.perspective, dtype=np.float64)
-            self.depth64 = np.ascontiguousarray(planes[:, 0 if not frame.perspective else -1, :])
+            self.depth64 = np.ascontiguousarray(planes[:, 0 if not frame.perspective else -1, :].T)   # (3, R)
             self.X0_64, self.Y0_64 = plane_origin(tris)
 
     # -- precomputation ----------------------------------------------------------------------
+    def _precise_triangles(self) -> np.ndarray:
+        """Raster triangles whose samples need float64 positions (``geometry_precision = "auto"``).
+
+        In float32 the reconstructed position ``P = w d`` carries an error of a
+        few ulp of ``|P|``, times ``q_max / q_min`` (the spread of ``1/w`` over
+        the triangle: its depth plane is evaluated from terms up to ``q_max``).
+        ``L - P`` then has a relative error ``~ eps kappa`` with
+        ``kappa = (q_max / q_min) |P| / |L - P|``.  Over a bounding ball of each
+        triangle (centre ``c``, radius ``rho``) and each light (centre, radius),
+        ``|P| <= |c| + rho`` and ``|L - P| >= |L - c| - rho - rho_L``; triangles
+        with ``kappa > KAPPA_FLOAT32`` (or touching a light's ball) get float64
+        positions.  Directional lights do not use ``P``.
+        """
+        tris, g, fr = self.tris, self.geo, self.frame
+        balls = [b for b in (extent(light) for light in self.scene.lights) if b is not None]
+        if not balls or len(tris) == 0:
+            return np.zeros(len(tris), dtype=bool)
+        spread = 1.0
+        if fr.perspective:
+            q = tris.q
+            qmin = np.min(q, axis=1)
+            with np.errstate(divide="ignore"):
+                spread = np.where(qmin > 0, np.max(q, axis=1) / qmin, np.inf)
+        # first the whole scene's bounding ball: usually no triangle can come near the limit
+        centre, radius = g.bounds
+        reach = np.linalg.norm(centre - fr.eye) + radius
+        gap = min(np.linalg.norm(centre - lc) - radius - lr for lc, lr in balls)
+        if gap > 0 and np.max(spread) * reach / gap <= KAPPA_FLOAT32:
+            return np.zeros(len(tris), dtype=bool)
+        V = g.vertices[g.faces[tris.parent]] - fr.eye             # parent triangles (clipped pieces lie inside)
+        c = (V[:, 0] + V[:, 1] + V[:, 2]) / 3
+        rho = np.sqrt(np.max(np.sum((V - c[:, None]) ** 2, axis=2), axis=1))
+        reach = np.sqrt(np.sum(c * c, axis=1)) + rho
+        gap = np.full(len(tris), np.inf)
+        for lc, lr in balls:
+            gap = np.minimum(gap, np.sqrt(np.sum((c - (lc - fr.eye)) ** 2, axis=1)) - rho - lr)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa = np.where(gap > 0, spread * reach / gap, np.inf)
+        return ~(kappa <= KAPPA_FLOAT32)
+
     def _raster_values(self, per_vertex: np.ndarray) -> np.ndarray:
         """Per raster-triangle vertex values (R, 3, K) of a per-vertex attribute (V, K); clipped pieces
         take theirs from the parent triangle through their barycentrics."""
@@ -291,7 +341,8 @@ class _Shader:
             slots[name] = slice(col, col + vals.shape[2])
             col += vals.shape[2]
         values = np.concatenate(blocks, axis=2) if blocks else np.zeros((len(self.tris), 3, 0))
-        return slots, np.ascontiguousarray(attribute_planes(self.tris, values, perspective).transpose(0, 2, 1))
+        planes = attribute_planes(self.tris, values, perspective)          # (R, K + 1, 3 [a, b, c])
+        return slots, tuple(np.ascontiguousarray(planes[:, :, c].T) for c in range(3))   # a, b, c: (K + 1, R) each
 
     def _view_vectors_world(self, P: np.ndarray) -> np.ndarray:
         if self.frame.perspective:
@@ -357,38 +408,48 @@ class _Shader:
         return out
 
     # -- per-sample -----------------------------------------------------------------------------
-    def _object_value(self, name: str, r: np.ndarray):
+    def _object_value(self, name: str, frag: Fragments):
+        """A per-object material value at the samples: (3, N) or (3, 1) colours, (N,) or scalar shininess."""
         table = self.obj_shininess if name == "shininess" else self.obj_tables[name]
         if len(table) == 1:
             return table[0] if name == "shininess" else table[0][:, None]
-        vals = np.take(table, np.take(self.tri_object, r), axis=0)
-        return vals if name == "shininess" else vals.T
+        vals = np.take(table, np.take(self.tri_object, frag.tri), axis=0)
+        return frag.per_sample(vals if name == "shininess" else vals.T)
 
-    def shade(self, i: np.ndarray, j: np.ndarray, r: np.ndarray) -> Layers:
+    def _interpolate(self, frag: Fragments) -> np.ndarray:
+        """The attribute planes at the samples: (K + 1, N) numerators, the last row the denominator.
+
+        Per span, the plane ``a (x - X0) + b (y - Y0) + c`` is evaluated at the
+        first sample; per sample, ``a * offset`` is added (exact column offsets).
+        """
+        t = frag.tri
+        a = np.take(self.planes[0], t, axis=1)                # (K + 1, S)
+        v0 = np.take(self.planes[1], t, axis=1)
+        v0 *= frag.row.astype(np.float32) + np.float32(0.5) - np.take(self.Y0, t)
+        v0 += np.take(self.planes[2], t, axis=1)
+        v0 += a * (frag.col.astype(np.float32) + np.float32(0.5) - np.take(self.X0, t))
+        num = frag.per_sample(v0)
+        num += frag.per_sample(a) * frag.offset
+        return num
+
+    def shade(self, frag: Fragments) -> Layers:
         f32 = np.float32
+        N = len(frag)
         if self.mode == "flat":
-            g = np.take(self.flat, r, axis=0).T
+            g = frag.per_sample(np.take(self.flat, frag.tri, axis=0).T)
             return Layers(g[0:3], g[3:6], g[6:9])
-        x = j.astype(f32) + f32(0.5)                          # sample centres (exact in float32)
-        y = i.astype(f32) + f32(0.5)
-        dx = x - np.take(self.X0, r)
-        dy = y - np.take(self.Y0, r)
-        g = np.take(self.planes, r, axis=0).transpose(1, 2, 0)   # (3 [a, b, c], K + 1, N)
-        g = np.ascontiguousarray(g)
-        num = g[0] * dx                                        # (K + 1, N), last row the denominator
-        num += g[1] * dy
-        num += g[2]
+        num = self._interpolate(frag)
         den = num[-1]
         slots = self.slots
         inv_den = (1.0 / den) if self.perspective else None
         attr = (lambda nm: num[slots[nm]] * inv_den) if self.perspective else (lambda nm: num[slots[nm]])  # noqa: E731
-        N = len(r)
-        kd = np.maximum(attr("kd"), 0) if "kd" in slots else self._object_value("kd", r)
+        kd = np.maximum(attr("kd"), 0) if "kd" in slots else self._object_value("kd", frag)
         if self.any_texture:
-            tex = np.take(self.tri_textured, r)
+            tex = frag.per_sample(np.take(self.tri_textured, frag.tri))
             if np.any(tex):
                 kd = np.broadcast_to(kd, (3, N)).astype(f32, copy=True)
-                kd[:, tex] = self._texture_kd(np.take(self.tri_object, r)[tex], attr("uv")[:, tex])
+                objects = frag.per_sample(np.take(self.tri_object, frag.tri))
+                kd[:, tex] = self._texture_kd(objects[tex], attr("uv")[:, tex])
         if self.mode == "gouraud":
             # interpolated non-negative vertex colours; float32 plane rounding can dip below 0 by ~1e-7 of the range
             c = np.maximum(attr("layers"), 0)
@@ -401,33 +462,72 @@ class _Shader:
             z = np.zeros((3, N), dtype=f32)
             return Layers(z, np.broadcast_to(kd, (3, N)).astype(f32, copy=True), z.copy())
 
-        # phong: renormalize the interpolated normal, reconstruct the position on the primary ray
+        # phong, in the camera's frame: renormalize the interpolated normal, reconstruct the position on the primary
+        # ray d = (sx, sy, -1) (perspective: P = w d) or from (sx, sy) and the depth (orthographic)
         n, n2 = normalize(num[slots["normal"]])
         degenerate = n2 <= (1e-6 * den) ** 2 if self.perspective else n2 <= 1e-12
         if np.any(degenerate):  # opposite vertex normals cancel: fall back to the triangle's own normal
-            fn = self.geo.face_normals[self.tris.parent[r[degenerate]]]
-            flip = np.where(self.tris.back[r[degenerate]] & self.two_sided, -1.0, 1.0)
+            r = frag.triangles()[degenerate]
+            fn = self.geo.face_normals[self.tris.parent[r]] @ self.rotation.T
+            flip = np.where(self.tris.back[r] & self.two_sided, -1.0, 1.0)
             n[:, degenerate] = (fn * flip[:, None]).T
         fr = self.frame
-        gt = np.float64 if self.geometry64 else f32
-        if self.geometry64:
-            x, y = j + 0.5, i + 0.5                            # float64 sample centres
-            pl = np.take(self.depth64, r, axis=0)
-            depth = pl[:, 0] * (x - np.take(self.X0_64, r)) + pl[:, 1] * (y - np.take(self.Y0_64, r)) + pl[:, 2]
-            if fr.perspective:
-                depth = 1.0 / depth                            # w = 1 / (1/w)
-        else:
-            depth = inv_den if fr.perspective else num[slots["depth"]][0]
-        sx, sy = image_plane(fr, x, y, gt)
-        R, U, F = (a.astype(gt)[:, None] for a in (fr.right, fr.up, fr.forward))
+        sx, sy = image_plane(fr, frag.x(), frag.y(), f32)
         if fr.perspective:
-            d = R * sx + U * sy + F
-            P = d * depth                                      # camera-relative: eye + w d
-            v, _ = normalize(-d.astype(f32))
+            v = np.empty((3, N), dtype=f32)                    # v = -d / |d|
+            inv = np.multiply(sx, sx, out=v[2])
+            inv += sy * sy
+            inv += 1
+            np.sqrt(inv, out=inv)
+            np.reciprocal(inv, out=inv)
+            np.multiply(sx, inv, out=v[0])
+            np.multiply(sy, inv, out=v[1])
+            v[:2] *= -1
         else:
-            P = R * sx + U * sy + F * depth
-            v = np.broadcast_to(-F.astype(f32), P.shape)
-        ka = np.maximum(attr("ka"), 0) if "ka" in slots else self._object_value("ka", r)
-        ks = np.maximum(attr("ks"), 0) if "ks" in slots else self._object_value("ks", r)
-        return shade(P, n, v, ka, kd, ks, self._object_value("shininess", r), self.scene.ambient,
-                     self.scene.lights, self.scene.render.specular_model, self.with_specular, origin=fr.eye)
+            v = np.array([[0.0], [0.0], [1.0]], dtype=f32)
+        sel = None
+        if self.precision == "float64":
+            P = self._positions64(frag)
+        else:
+            P = np.empty((3, N), dtype=f32)
+            if fr.perspective:
+                np.multiply(sx, inv_den, out=P[0])
+                np.multiply(sy, inv_den, out=P[1])
+                np.negative(inv_den, out=P[2])
+            else:
+                P[0], P[1] = sx, sy
+                np.negative(num[slots["depth"]][0], out=P[2])
+            if self.tri_precise is not None:
+                precise = np.take(self.tri_precise, frag.tri)
+                if np.any(precise):
+                    sel = np.flatnonzero(frag.per_sample(precise))
+        ka = np.maximum(attr("ka"), 0) if "ka" in slots else self._object_value("ka", frag)
+        ks = np.maximum(attr("ks"), 0) if "ks" in slots else self._object_value("ks", frag)
+        shin = self._object_value("shininess", frag)
+        rs = self.scene.render
+        out = shade(P, n, v, ka, kd, ks, shin, self.scene.ambient, self.lights, rs.specular_model, self.with_specular)
+        if sel is not None:  # the samples float32 positions cannot resolve, again with float64 positions
+            sub = lambda a: a[..., sel] if np.ndim(a) and np.shape(a)[-1] == N else a  # noqa: E731
+            fix = shade(self._positions64(frag, sel), n[:, sel], sub(v), sub(ka), sub(kd), sub(ks), sub(shin),
+                        self.scene.ambient, self.lights, rs.specular_model, self.with_specular)
+            for name in ("ambient", "diffuse", "specular"):
+                getattr(out, name)[:, sel] = getattr(fix, name)
+        return out
+
+    def _positions64(self, frag: Fragments, sel: np.ndarray | None = None) -> np.ndarray:
+        """Camera-frame positions (3, M) float64 of the samples ``sel`` (all by default), from float64 depth planes."""
+        fr = self.frame
+        span = np.repeat(np.arange(len(frag.tri)), frag.length)
+        off = frag.offset.astype(np.float64)
+        if sel is not None:
+            span, off = span[sel], off[sel]
+        t = frag.tri[span]
+        x = frag.col[span] + 0.5 + off
+        y = frag.row[span] + 0.5
+        pl = np.take(self.depth64, t, axis=1)                  # (3 [a, b, c], M)
+        depth = pl[0] * (x - np.take(self.X0_64, t)) + pl[1] * (y - np.take(self.Y0_64, t)) + pl[2]
+        sx, sy = image_plane(fr, x, y, np.float64)
+        if fr.perspective:
+            w = 1.0 / depth                                    # w = 1 / (1/w)
+            return np.stack([sx * w, sy * w, -w])
+        return np.stack([sx, sy, -depth])

@@ -32,9 +32,11 @@ class RenderSettings:
     """``[render]``: image size, shading mode, specular model, anti-aliasing.
 
     ``geometry_precision``: the dtype of per-sample positions and light vectors
-    in Phong shading (``float64`` by default, so that a light 1e-9 from a
-    surface, or a scene far from the origin, keeps its digits; ``float32`` is
-    faster, with ~1e-7 x distance position error).
+    in Phong shading.  ``auto`` (default): float32, and float64 for the
+    triangles where a bound on the float32 error of ``L - P`` exceeds 32 ulp (a
+    light close to a surface far from the camera, or a light touching a
+    triangle's bounding ball); ``float64``: everywhere; ``float32``: nowhere
+    (fastest, with ~1e-7 x distance position error).
     """
 
     width: int = 320
@@ -45,7 +47,7 @@ class RenderSettings:
     background: Vec3 = (0.0, 0.0, 0.0)
     cull: Literal["back", "none"] = "back"
     interpolation: Literal["perspective", "screen"] = "perspective"
-    geometry_precision: Literal["float64", "float32"] = "float64"
+    geometry_precision: Literal["auto", "float64", "float32"] = "auto"
 
 
 @dataclass(frozen=True)

@@ -166,7 +166,7 @@ class _Validator:
             kw["ssaa"] = self.number(t["ssaa"], "render.ssaa", minimum=1, maximum=64, integer=True)
         for key, opts in (("shading", S.SHADING_MODES), ("specular_model", S.SPECULAR_MODELS),
                           ("cull", S.CULL_MODES), ("interpolation", S.INTERPOLATIONS),
-                          ("geometry_precision", ("float64", "float32"))):
+                          ("geometry_precision", ("auto", "float64", "float32"))):
             if key in t:
                 kw[key] = self.choice(t[key], f"render.{key}", opts)
         if "background" in t:
