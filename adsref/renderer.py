@@ -177,7 +177,9 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     stats = {"triangles": len(geo.faces), "raster_triangles": len(tris),
              "clipped_pieces": len(tris) - tris.n_direct, "specular_pass": shader.with_specular,
              "near": frame.near, "far": frame.far, "overflow_values": overflow,
-             "clamped_vertices": shader.clamped_vertices}
+             "clamped_vertices": shader.clamped_vertices,
+             "float64_triangles": int(np.count_nonzero(shader.tri_precise)) if shader.tri_precise is not None else
+             (len(tris) if shader.precision == "float64" else 0)}
     shape = (rs.height, rs.width, 3)
     cov = out_cov.reshape(rs.height, rs.width)
     layer_images = {name: out[li + 1].reshape(shape) for li, name in enumerate(LAYER_NAMES)} if layers else {}

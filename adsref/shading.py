@@ -38,7 +38,7 @@ def shininess_power(x: np.ndarray, p, lit: np.ndarray | None = None) -> np.ndarr
     ``0^0 = 1`` and ``0^p = 0`` for ``p > 0``, as ``pow`` defines them; 0 where ``lit`` is False.
 
     Results below 2^-126 (float32's smallest normal number) are flushed to 0,
-    and ``log2`` never sees a zero: numpy's SIMD ``log2`` and ``exp2`` fall back
+    inputs below it count as 2^-126, and ``log2`` never sees a zero: numpy's SIMD ``log2`` and ``exp2`` fall back
     to a scalar path on zeros and on subnormal results (7x slower).
     """
     p = np.asarray(p, dtype=x.dtype)

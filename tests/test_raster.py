@@ -199,3 +199,34 @@ def test_ssaa_sample_positions(k, expected):
 def test_mirroring_transform_keeps_front_faces():
     scene = _plane_scene(extra_objects=[{"mesh": "plane", "size": 4, "scale": [-1, 1, 1]}])
     assert adsref.render(scene).mask.sum() > 1000
+
+
+def test_visible_spans_tile_the_visibility_buffer_exactly():
+    """The span buffer's visible spans, decoded, are the visibility buffer itself (every covered pixel once, with
+    its triangle), on a soup of 300 random, heavily overlapping triangles (two-sided, random depths), so most
+    pixels go through the clusters' z-buffer; and the z-buffer agrees with a per-pixel brute-force depth test."""
+    from adsref.rasterization import rasterize_spans
+
+    rng = np.random.default_rng(7)
+    W, H, n = 96, 64, 300
+    X = rng.uniform(-10, W + 10, 3 * n)
+    Y = rng.uniform(-10, H + 10, 3 * n)
+    tri_w = np.repeat(rng.uniform(1.0, 5.0, n), 3)            # one depth per triangle: flat in depth
+    clip = np.stack([(2 * X / W - 1) * tri_w, (1 - 2 * Y / H) * tri_w, np.zeros_like(X), tri_w], axis=1)
+    faces = np.arange(3 * n).reshape(n, 3)
+    tris = setup_triangles(clip, tri_w, faces, W, H, cull_back=False, perspective=True)
+    vis, spans = rasterize_spans(tris, W, H)
+    decoded = np.full(W * H, -1)
+    for t, b, ln in zip(spans.tri, spans.begin, spans.length):  # test-side loop: the reference, not the renderer
+        assert (decoded[b:b + ln] == -1).all(), "spans overlap"
+        decoded[b:b + ln] = t
+    np.testing.assert_array_equal(decoded.reshape(H, W), vis)
+    # brute force: each original triangle alone, nearest (largest 1/w) wins (depths are distinct: no ties)
+    best = np.full((H, W), -1)
+    best_q = np.zeros((H, W))
+    for j in range(n):
+        one = setup_triangles(clip, tri_w, faces[j:j + 1], W, H, cull_back=False, perspective=True)
+        cov = rasterize(one, W, H) >= 0
+        win = cov & (1.0 / tri_w[3 * j] > best_q)
+        best[win], best_q[win] = j, 1.0 / tri_w[3 * j]
+    np.testing.assert_array_equal(np.where(vis >= 0, tris.parent[vis], -1), best)
