@@ -29,7 +29,9 @@ from .vectors import normalize
 
 BAND_SAMPLES = 1 << 21   # samples rasterized at once (bounds the z-buffer and band buffers)
 KAPPA_FLOAT32 = 32.0     # geometry_precision "auto": float64 positions where the float32 error bound exceeds 32 ulp
-SHADE_CHUNK = 1 << 15    # samples shaded at once (keeps temporaries in cache)
+SHADE_CHUNK = 1 << 16    # samples shaded at once by one thread (keeps temporaries in cache)
+SHADE_CHUNK_THREADED = 1 << 17   # with several threads: fewer, longer numpy calls, fewer GIL hand-offs
+BANDS_PER_WORKER = 2
 LAYER_NAMES = ("ambient", "diffuse", "specular")
 
 
@@ -87,9 +89,10 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     out_obj = np.full(rs.height * rs.width, -1, dtype=np.int16 if len(scene.objects) < 32767 else np.int32)
     workers = _thread_count()
     band_rows = max(k, (BAND_SAMPLES // W) // k * k)
-    if workers > 1:  # at least two bands per worker, so the threads share the work evenly
-        band_rows = max(k, min(band_rows, -(-H // (2 * workers * k)) * k))
+    if workers > 1:  # a few bands per worker, so the threads share the work evenly
+        band_rows = max(k, min(band_rows, -(-H // (BANDS_PER_WORKER * workers * k)) * k))
     bands = [(r0, min(H, r0 + band_rows)) for r0 in range(0, H, band_rows)]
+    shade_chunk = SHADE_CHUNK_THREADED if workers > 1 and len(bands) > 1 else SHADE_CHUNK
     stage = {"raster": 0.0, "shade": 0.0, "resolve": 0.0}
     nonfinite: list[bool] = []   # set by any band that produced a non-finite value
     obj_of = np.concatenate([[-1], shader.tri_object]).astype(out_obj.dtype)   # entry vis + 1: object of a sample
@@ -106,7 +109,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
             target, base = out, r0 * W
         else:
             target, base = np.zeros((n_out, (r1 - r0) * W, 3), dtype=np.float32), 0
-        for s, e in chunks(spans.length, SHADE_CHUNK):
+        for s, e in chunks(spans.length, shade_chunk):
             begin = spans.begin[s:e]
             frag = Fragments(spans.tri[s:e], begin // W + r0, begin % W, spans.length[s:e])
             part = shader.shade(frag)
@@ -225,6 +228,7 @@ class _Shader:
         self.two_sided = rs.cull == "none"
         self.with_specular = self.mode != "none" and bool(scene.lights) and geo.any_specular
         self.clamped_vertices = 0
+        self.precision, self.tri_precise = "float32", None   # per-sample positions: Phong only (below)
         self.textured = np.array([t is not None for t in geo.textures], dtype=bool)
         self.tri_object = geo.face_object[tris.parent].astype(np.int32)
         self.tri_textured = self.textured[self.tri_object] if len(self.textured) else np.zeros(0, bool)
@@ -259,8 +263,8 @@ class _Shader:
             attrs.append(("uv", (geo.uv, None)))
         self.perspective = perspective
         self.slots, self.planes = self._build_planes(attrs, perspective)
-        self.precision = rs.geometry_precision if self.mode == "phong" else "float32"
-        self.tri_precise = None
+        if self.mode == "phong":
+            self.precision = rs.geometry_precision
         if self.precision == "auto":
             self.tri_precise = self._precise_triangles()
             if not np.any(self.tri_precise):
@@ -279,11 +283,13 @@ class _Shader:
         few ulp of ``|P|``, times ``q_max / q_min`` (the spread of ``1/w`` over
         the triangle: its depth plane is evaluated from terms up to ``q_max``).
         ``L - P`` then has a relative error ``~ eps kappa`` with
-        ``kappa = (q_max / q_min) |P| / |L - P|``.  Over a bounding ball of each
-        triangle (centre ``c``, radius ``rho``) and each light (centre, radius),
-        ``|P| <= |c| + rho`` and ``|L - P| >= |L - c| - rho - rho_L``; triangles
-        with ``kappa > KAPPA_FLOAT32`` (or touching a light's ball) get float64
-        positions.  Directional lights do not use ``P``.
+        ``kappa = (q_max / q_min) |P| / |L - P|``.  With a bounding ball of each
+        triangle (centre ``c``, radius ``rho``) and of each light (centre,
+        radius ``rho_L``): ``|P| <= |c| + rho``, and ``|L - P|`` is at least the
+        larger of ``|L - c| - rho`` and the light's distance to the triangle's
+        plane, less ``rho_L``.  Triangles with ``kappa > KAPPA_FLOAT32`` (or a
+        light touching them) get float64 positions.  Directional lights do not
+        use ``P``.
         """
         tris, g, fr = self.tris, self.geo, self.frame
         balls = [b for b in (extent(light) for light in self.scene.lights) if b is not None]
@@ -305,9 +311,13 @@ class _Shader:
         c = (V[:, 0] + V[:, 1] + V[:, 2]) / 3
         rho = np.sqrt(np.max(np.sum((V - c[:, None]) ** 2, axis=2), axis=1))
         reach = np.sqrt(np.sum(c * c, axis=1)) + rho
+        fn = g.face_normals[tris.parent]                          # unit normals of the triangles' planes
         gap = np.full(len(tris), np.inf)
         for lc, lr in balls:
-            gap = np.minimum(gap, np.sqrt(np.sum((c - (lc - fr.eye)) ** 2, axis=1)) - rho - lr)
+            rel = lc - fr.eye
+            ball = np.sqrt(np.sum((c - rel) ** 2, axis=1)) - rho
+            plane = np.abs(np.sum(fn * (rel - V[:, 0]), axis=1))
+            gap = np.minimum(gap, np.maximum(ball, plane) - lr)
         with np.errstate(divide="ignore", invalid="ignore"):
             kappa = np.where(gap > 0, spread * reach / gap, np.inf)
         return ~(kappa <= KAPPA_FLOAT32)
@@ -487,8 +497,13 @@ class _Shader:
             v[:2] *= -1
         else:
             v = np.array([[0.0], [0.0], [1.0]], dtype=f32)
-        sel = None
-        if self.precision == "float64":
+        sel, all64 = None, self.precision == "float64"
+        if self.tri_precise is not None:                       # "auto": float64 on the flagged triangles' samples
+            precise = np.take(self.tri_precise, frag.tri)
+            all64 = bool(np.all(precise))
+            if not all64 and np.any(precise):
+                sel = np.flatnonzero(frag.per_sample(precise))
+        if all64:
             P = self._positions64(frag)
         else:
             P = np.empty((3, N), dtype=f32)
@@ -499,10 +514,6 @@ class _Shader:
             else:
                 P[0], P[1] = sx, sy
                 np.negative(num[slots["depth"]][0], out=P[2])
-            if self.tri_precise is not None:
-                precise = np.take(self.tri_precise, frag.tri)
-                if np.any(precise):
-                    sel = np.flatnonzero(frag.per_sample(precise))
         ka = np.maximum(attr("ka"), 0) if "ka" in slots else self._object_value("ka", frag)
         ks = np.maximum(attr("ks"), 0) if "ks" in slots else self._object_value("ks", frag)
         shin = self._object_value("shininess", frag)

@@ -11,7 +11,7 @@ a full-screen quad at 2048^2.  Each case is rendered by adsref and by llvmpipe
 adsref time / llvmpipe time (median of the repeats; llvmpipe includes the
 read-back of the float framebuffer, as adsref returns an array).  Peak memory
 of a 4096^2 render of the 1M-triangle mesh is measured in a child process
-(``ru_maxrss``).  Also prints the cost of the float64 geometry stages.
+(``ru_maxrss``).  Also prints the cost of float64 per-sample positions (``geometry_precision``).
 """
 
 from __future__ import annotations
@@ -166,13 +166,15 @@ def main() -> None:
         print(f"{name:<24}{size:>5}^2{med * 1e3:>9.1f}{med_layers * 1e3:>9.1f}{cold * 1e3:>8.0f}{lp * 1e3:>10.1f}"
               f"{ratio:>7.2f}{agree:>9.1e}   {st_txt}", flush=True)
     print(f"peer: {renderer}")
-    # the cost of float64 positions and light vectors (the default) against float32 geometry
+    # per-sample position precision: auto (the default: float64 only where float32 cannot resolve L - P) against
+    # float64 and float32 everywhere
     base = sphere_scene(1024)
-    f32 = dataclasses.replace(base, render=dataclasses.replace(base.render, geometry_precision="float32"))
-    m64, _, _, _ = time_adsref(base, args.repeats, layers=False)
-    m32, _, _, _ = time_adsref(f32, args.repeats, layers=False)
-    print(f"geometry precision, sphere 1024^2 rgb: float64 {m64 * 1e3:.1f} ms, float32 {m32 * 1e3:.1f} ms "
-          f"(float64 costs {100 * (m64 / m32 - 1):+.0f} %)")
+    times = {}
+    for prec in ("auto", "float64", "float32"):
+        sc = dataclasses.replace(base, render=dataclasses.replace(base.render, geometry_precision=prec))
+        times[prec] = time_adsref(sc, args.repeats, layers=False)[0]
+    print("geometry precision, sphere 1024^2 rgb: " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in times.items())
+          + f" (float64 everywhere costs {100 * (times['float64'] / times['float32'] - 1):+.0f} %)")
     if not args.skip_memory and not args.quick:
         out = subprocess.run([sys.executable, __file__, "--memory-child", "4096"], capture_output=True, text=True)
         if out.returncode != 0:
