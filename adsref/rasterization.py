@@ -60,14 +60,21 @@ class Triangles:
     perspective: bool
     piece_w: np.ndarray | None = None
     prep: "RasterPrep | None" = None
+    _lam: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.parent)
 
+    def barycentrics(self) -> np.ndarray:
+        """:func:`barycentric_planes` of the triangles, computed once (depth and attribute planes share them)."""
+        if self._lam is None:
+            self._lam = barycentric_planes(self.X, self.Y)
+        return self._lam
+
     def release_vertices(self) -> None:
         """Drop the per-vertex screen data once :func:`prepare_raster` and the attribute planes are built
         (it is a few hundred MB for a million triangles)."""
-        self.X = self.Y = self.Xf = self.Yf = self.q = self.z = None
+        self.X = self.Y = self.Xf = self.Yf = self.q = self.z = self._lam = None
 
 
 def _to_screen(clip: np.ndarray, width: int, height: int):
@@ -191,7 +198,7 @@ def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool, dty
     ``attr/w``).  With ``perspective=False`` the weights are 1 (screen-space
     interpolation, the lecture's scanline rule) and ``den = 1``.
     """
-    lam = barycentric_planes(tris.X, tris.Y)                 # (R, 3 vertices, 3 [a, b, c])
+    lam = tris.barycentrics()                                # (R, 3 vertices, 3 [a, b, c])
     w = tris.q if perspective else np.ones_like(tris.q)      # (R, 3)
     wv = np.concatenate([values * w[:, :, None], w[:, :, None]], axis=2)   # (R, 3, K + 1)
     out = np.empty((len(tris), wv.shape[2], 3), dtype=dtype)
@@ -478,5 +485,5 @@ def depth_planes(tris: Triangles) -> np.ndarray:
     view depth for orthographic cameras (affine, smaller is nearer).
     """
     values = tris.q if tris.perspective else tris.z
-    lam = barycentric_planes(tris.X, tris.Y)
+    lam = tris.barycentrics()
     return np.einsum("rkc,rk->rc", lam, values)
