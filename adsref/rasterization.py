@@ -10,11 +10,14 @@ Coverage follows the Direct3D / OpenGL rules:
 - each (triangle, row) gives an exact span of columns, solved in integers,
   so fragments are generated without testing candidate pixels.
 
-Depth is resolved per pixel with ``np.minimum.at`` on a 64-bit key
+Hidden surfaces are removed per span (:func:`rasterize_spans`): a span that
+overlaps no other span owns its pixels; only overlapping spans are
+depth-tested, per pixel with ``np.minimum.at`` on a 64-bit key
 ``depth_bits << 32 | triangle``: perspective cameras compare ``1/w`` (affine in
 screen space), orthographic ones the view depth, both as float32 bit patterns
-(monotone for non-negative floats).  The winning triangle id per pixel is the
-visibility buffer; shading happens afterwards, once per visible pixel.
+(monotone for non-negative floats).  The result is a visibility buffer (the
+winning triangle per pixel) and its visible spans; shading happens
+afterwards, once per visible pixel, span by span (:class:`Fragments`).
 Work is chunked so memory stays bounded for any image or mesh size.
 """
 
