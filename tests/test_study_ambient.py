@@ -93,7 +93,7 @@ def test_strip_form_factor_by_monte_carlo():
     n = 400_000
     u1, u2 = rng.random(n), rng.random(n)
     r, phi = np.sqrt(u1), 2 * math.pi * u2
-    dx, dz, dy = r * np.cos(phi), r * np.sin(phi), np.sqrt(1 - u1)   # pdf cos(theta) / pi about +y
+    dz, dy = r * np.sin(phi), np.sqrt(1 - u1)                      # pdf cos(theta) / pi about +y (x unused)
     for x, h in [(0.25, 1.0), (1.0, 1.0)]:
         toward = dz < 0                                               # the wall is the plane z = -x
         y_hit = np.where(toward, x * dy / np.where(toward, -dz, 1.0), np.inf)

@@ -237,7 +237,7 @@ def test_naive_rms_against_dense_closed_form(quick):
 def test_best_parameters_by_grid_search(quick):
     h = quick[0].headline
     c, fm = dense_samples()
-    co, ci_beam = math.cos(math.radians(CUT)), math.cos(math.radians(BEAM))
+    co = math.cos(math.radians(CUT))
 
     def best(values, curves):
         rms = np.sqrt(np.mean((curves - fm[None, :]) ** 2, axis=1))

@@ -364,7 +364,6 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
 
     rx = {r["spp"]: r for r in rows_cx if r["sampler"] == "independent"}
     rxm = {r["spp"]: r for r in rows_cx if r["sampler"] == "multijitter"}
-    ro = {r["spp"]: r for r in rows_co if r["sampler"] == "independent"}
     rom = {r["spp"]: r for r in rows_co if r["sampler"] == "multijitter"}
     headline = {
         "convex_rmse_256_independent": rx[256]["rmse"],

@@ -231,8 +231,8 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         f"With a0 = 1 (full brightness at the light, OpenGL/Ogre style, the light's colour kept as its intensity) "
         f"the best a1, a2 leave RMS errors of "
         + ", ".join(f"{poly[n][3] * 100:.3g} % ({n})" for n in RANGES) + ". Near the light no a1, a2 can help: "
-        f"the factor is at most 1 while physics is 1/d^2, so the error is at least 1 - d^2 for d < 1 m; far away "
-        f"the a0 = 1 bias fades like 1/d^2.",
+        "the factor is at most 1 while physics is 1/d^2, so the error is at least 1 - d^2 for d < 1 m; far away "
+        "the a0 = 1 bias fades like 1/d^2.",
     ]
     for name, (lo, hi) in RANGES.items():
         pool = [c for c in cands if c.reach >= 2 * hi and not _exact(c)]

@@ -469,7 +469,6 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     say("writing figures and tables")
     with timer("figures"):
         r0 = all_results[cones[0]]
-        prof0 = profiles[0]
         h = headline
 
         def agree(kind, res) -> str:
