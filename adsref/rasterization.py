@@ -409,7 +409,7 @@ def _resolve_spans(tri, begin, length, p: RasterPrep, perspective: bool, r0: int
     running maximum serves the whole band).  A cluster's pixels are a
     contiguous interval, every one of them covered.
     """
-    order = np.argsort(begin, kind="stable")
+    order = _argsort_pixels(begin, n_pix)
     tri, begin, length = tri[order], begin[order], length[order]
     end = begin + length                                      # one past the last pixel
     reach = np.maximum.accumulate(end)
@@ -436,6 +436,15 @@ def _resolve_spans(tri, begin, length, p: RasterPrep, perspective: bool, r0: int
         won = _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p, perspective, r0, width)
         spans = Spans(*(np.concatenate([a, b]) for a, b in zip((spans.tri, spans.begin, spans.length), won)))
     return vis, spans
+
+
+def _argsort_pixels(index: np.ndarray, n_pix: int) -> np.ndarray:
+    """Stable argsort of pixel indices in ``[0, n_pix)``: an LSD radix sort of two 16-bit digits (numpy sorts
+    16-bit keys by radix, 3-4x faster than its merge sort of int64) where the indices fit in 32 bits."""
+    if n_pix > 1 << 32:
+        return np.argsort(index, kind="stable")
+    low = np.argsort((index & 0xFFFF).astype(np.uint16), kind="stable")
+    return low[np.argsort((index[low] >> 16).astype(np.uint16), kind="stable")]
 
 
 def _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p: RasterPrep, perspective, r0, width):
