@@ -121,6 +121,11 @@ def image_plane(frame: CameraFrame, x: np.ndarray, y: np.ndarray, dtype=np.float
     orthographic views (the ray starts at ``eye + sx right + sy up``).
     """
     t = dtype
-    sx = x * t(2.0 * frame.half_h * frame.aspect / frame.width) - t(frame.half_h * frame.aspect)
-    sy = y * t(-2.0 * frame.half_h / frame.height) + t(frame.half_h)
-    return sx, sy
+    (ax, bx), (ay, by) = image_plane_maps(frame)
+    return x * t(ax) + t(bx), y * t(ay) + t(by)
+
+
+def image_plane_maps(frame: CameraFrame) -> tuple[tuple[float, float], tuple[float, float]]:
+    """``((ax, bx), (ay, by))`` of :func:`image_plane`: ``sx = ax x + bx``, ``sy = ay y + by`` (float64)."""
+    return ((2.0 * frame.half_h * frame.aspect / frame.width, -frame.half_h * frame.aspect),
+            (-2.0 * frame.half_h / frame.height, frame.half_h))

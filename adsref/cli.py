@@ -30,6 +30,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scene", help="scene file (TOML)")
     r.add_argument("-o", "--output", required=True, help="output image: .exr (HDR), .png (sRGB 8-bit) or .npy")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
+    r.add_argument("--backend", choices=["auto", "numpy", "drjit"],
+                   help="who runs the Phong pass (default ADSREF_BACKEND, else auto: the drjit kernel where it can)")
 
     m = sub.add_parser("mitsuba", help="render the matched physically based image with Mitsuba 3")
     m.add_argument("scene", help="scene file (TOML)")
@@ -103,13 +105,14 @@ def _cmd_render(args) -> int:
     rs = scene.render
     if not args.quiet:
         print(f"rendering {args.scene}: {rs.width}x{rs.height}, ssaa {rs.ssaa}, shading {rs.shading}", file=sys.stderr)
-    result = render(scene, progress=None if args.quiet else _progress("render"))
+    result = render(scene, progress=None if args.quiet else _progress("render"), backend=args.backend)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_image(out, result.rgb)
     if not args.quiet:
         t = result.timings
         print(f"wrote {out} ({result.stats['triangles']} triangles, {int(result.mask.sum())} covered pixels) in "
-              f"{t['total'] * 1e3:.1f} ms (raster {t['raster'] * 1e3:.1f} ms, shade {t['shade'] * 1e3:.1f} ms)",
+              f"{t['total'] * 1e3:.1f} ms (raster {t['raster'] * 1e3:.1f} ms, shade {t['shade'] * 1e3:.1f} ms on "
+              f"{result.stats['backend']})",
               file=sys.stderr)
     return 0
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from .cameras import CameraFrame, camera_frame, image_plane
 from .geometry import Geometry, cached_geometry
+from . import phong_kernel
 from .lights import extent, in_frame
 from .rasterization import (Fragments, Triangles, attribute_planes, chunks, plane_origin, prepare_raster, rasterize_spans,
                             setup_triangles)
@@ -32,6 +33,7 @@ KAPPA_FLOAT32 = 32.0     # geometry_precision "auto": float64 positions where th
 SHADE_CHUNK = 1 << 16    # samples shaded at once by one thread (keeps temporaries in cache)
 SHADE_CHUNK_THREADED = 1 << 17   # with several threads: fewer, longer numpy calls, fewer GIL hand-offs
 BANDS_PER_WORKER = 2
+KERNEL_SAMPLES = 1 << 24  # samples recorded into one Phong kernel launch (bounds its index and id buffers)
 LAYER_NAMES = ("ambient", "diffuse", "specular")
 
 
@@ -51,7 +53,8 @@ class RenderResult:
     object_id: np.ndarray | None = None
 
 
-def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], None] | None = None) -> RenderResult:
+def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], None] | None = None,
+           backend: str | None = None) -> RenderResult:
     """Render ``scene`` with the classic ADS model (SPEC sections 2 and 3).
 
     ``layers=False`` skips writing the ambient/diffuse/specular images
@@ -62,7 +65,16 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     called as image bands complete.  The world-space geometry of the last few
     object sets is cached (keyed by the identity of ``scene.objects``), so
     re-rendering a scene with another camera, lights or settings skips it.
+
+    ``backend`` (default ``ADSREF_BACKEND``, else ``"auto"``) picks who runs the
+    per-sample Phong pass: ``"numpy"``, the reference shader; ``"drjit"``, the
+    same equations as one fused LLVM kernel on every core
+    (:mod:`adsref.phong_kernel`; an error where the scene needs what it lacks);
+    ``"auto"``, the kernel where drjit's LLVM backend works and the scene is
+    supported, else numpy.  ``stats["backend"]`` says which ran and
+    ``stats["backend_note"]`` why ``auto`` chose numpy.
     """
+    choice = phong_kernel.backend_choice(backend)
     timings: dict[str, float] = {}
     t_start = perf_counter()
     geo = cached_geometry(scene)
@@ -81,34 +93,56 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     prepare_raster(tris, W, H)
     shader = _Shader(scene, geo, frame, tris)
     tris.release_vertices()  # the raster prep and the shader's planes hold all that is needed from here on
+    kernel, backend_note = None, ""
+    if shader.mode != "phong":
+        backend_note = f"shading mode {shader.mode!r}: no per-sample lighting"
+    elif choice != "numpy":
+        dr, why = phong_kernel.drjit_llvm()
+        reason = phong_kernel.unsupported(scene, shader) if dr is not None else why
+        if reason is None:
+            kernel = phong_kernel.PhongKernel(shader)
+        elif choice == "drjit":
+            raise ValueError(f"backend 'drjit' cannot shade this scene: {reason}")
+        else:
+            backend_note = reason
+            if dr is None:
+                phong_kernel.tell_fallback(why)
     timings["setup"] = perf_counter() - t
 
     n_out = 4 if layers else 1            # rgb, then ambient, diffuse, specular
-    out = np.zeros((n_out, rs.height * rs.width, 3), dtype=np.float32)
-    out_cov = np.zeros(rs.height * rs.width, dtype=np.float32)
-    out_obj = np.full(rs.height * rs.width, -1, dtype=np.int16 if len(scene.objects) < 32767 else np.int32)
+    out = None  # the output images (n_out of (h * w, 3)): numpy's, or the kernel's own (below)
+    out_cov = np.empty(rs.height * rs.width, dtype=np.float32)    # every band writes all its pixels of both
+    out_obj = np.empty(rs.height * rs.width, dtype=np.int16 if len(scene.objects) < 32767 else np.int32)
     workers = _thread_count()
     band_rows = max(k, (BAND_SAMPLES // W) // k * k)
-    if workers > 1:  # a few bands per worker, so the threads share the work evenly
+    if kernel is not None:  # numpy rasterizes a band with the GIL mostly held: threads only for several bands
+        workers = min(workers, -(-H // band_rows))
+    elif workers > 1:  # a few bands per worker, so the threads share the work evenly
         band_rows = max(k, min(band_rows, -(-H // (BANDS_PER_WORKER * workers * k)) * k))
     bands = [(r0, min(H, r0 + band_rows)) for r0 in range(0, H, band_rows)]
     shade_chunk = SHADE_CHUNK_THREADED if workers > 1 and len(bands) > 1 else SHADE_CHUNK
     stage = {"raster": 0.0, "shade": 0.0, "resolve": 0.0}
     nonfinite: list[bool] = []   # set by any band that produced a non-finite value
-    obj_of = np.concatenate([[-1], shader.tri_object]).astype(out_obj.dtype)   # entry vis + 1: object of a sample
+    obj_of = np.append(shader.tri_object, -1).astype(out_obj.dtype)   # object of a sample; vis = -1: the last, -1
 
-    def run_band(band):
+    if kernel is not None and k == 1:  # the kernel writes straight into its own images, returned without a copy
+        images = kernel.images(H * W, layers)
+    else:
+        out = [np.zeros((rs.height * rs.width, 3), dtype=np.float32) for _ in range(n_out)]
+
+    def raster_band(band):
         r0, r1 = band
         t = perf_counter()
         vis2, spans = rasterize_spans(tris, W, H, (r0, r1))
-        vis = vis2.ravel()
-        t_raster = perf_counter() - t
+        return vis2.ravel(), spans, perf_counter() - t
 
-        t = perf_counter()
+    def shade_spans(band, vis, spans):
+        """The numpy shader over the band's visible spans: the band's images (n_out, n, 3)."""
+        r0, r1 = band
         if k == 1:
             target, base = out, r0 * W
         else:
-            target, base = np.zeros((n_out, (r1 - r0) * W, 3), dtype=np.float32), 0
+            target, base = [np.zeros(((r1 - r0) * W, 3), dtype=np.float32) for _ in range(n_out)], 0
         for s, e in chunks(spans.length, shade_chunk):
             begin = spans.begin[s:e]
             frag = Fragments(spans.tri[s:e], begin // W + r0, begin % W, spans.length[s:e])
@@ -124,38 +158,106 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
                     target[1][:, c][dst] = part.ambient[c]
                     target[2][:, c][dst] = part.diffuse[c]
                     target[3][:, c][dst] = part.specular[c]
-        t_shade = perf_counter() - t
+        return target
 
-        t = perf_counter()
+    def shade_kernel(band, vis):
+        """ssaa: the kernel over one band of samples, its images (n_out of (n, 3)) for :func:`resolve`."""
+        r0, r1 = band
+        band_images = kernel.images(len(vis), layers)
+        kernel.shade(vis, r0 * W, W, band_images, offset=r0 * W)
+        target, bad = kernel.finish(band_images)
+        if bad:
+            nonfinite.append(True)
+        return target
+
+    def resolve(band, vis, target):
+        """Coverage and object ids of the band; with ssaa, its samples box-filtered into ``out``."""
+        r0, r1 = band
         covered = (vis >= 0).astype(np.float32)
         if k == 1:
             out_cov[r0 * W:r1 * W] = covered
-            np.take(obj_of, vis + 1, out=out_obj[r0 * W:r1 * W])
-        else:
-            obj = np.take(obj_of, vis + 1)
-            o0, o1 = r0 // k * rs.width, r1 // k * rs.width
-            out_cov[o0:o1] = _box(covered.reshape(r1 - r0, W, 1), k).ravel()
-            blocks = obj.reshape((r1 - r0) // k, k, W // k, k)
-            lo, hi = blocks.min(axis=(1, 3)), blocks.max(axis=(1, 3))
-            out_obj[o0:o1] = np.where(lo == hi, lo, -2).ravel()   # -2: samples of several objects
-            if any(rs.background):  # background fills the uncovered samples before filtering
-                target[0, vis < 0] = rs.background
-            for li in range(n_out):
-                out[li, o0:o1] = _box(target[li].reshape(r1 - r0, W, 3), k).reshape(-1, 3)
+            np.take(obj_of, vis, out=out_obj[r0 * W:r1 * W])
+            return
+        obj = np.take(obj_of, vis)
+        o0, o1 = r0 // k * rs.width, r1 // k * rs.width
+        out_cov[o0:o1] = _box(covered.reshape(r1 - r0, W, 1), k).ravel()
+        obj = obj.reshape(r1 - r0, W)
+        lo, hi = obj[0::k, 0::k].copy(), obj[0::k, 0::k].copy()   # per block by strided slices, as _box
+        for i in range(k):
+            for j in range(k):
+                np.minimum(lo, obj[i::k, j::k], out=lo)
+                np.maximum(hi, obj[i::k, j::k], out=hi)
+        out_obj[o0:o1] = np.where(lo == hi, lo, -2).ravel()   # -2: samples of several objects
+        if any(rs.background):  # background fills the uncovered samples before filtering
+            target[0][vis < 0] = rs.background
+        for li in range(n_out):
+            out[li][o0:o1] = _box(target[li].reshape(r1 - r0, W, 3), k).reshape(-1, 3)
+
+    def numpy_band(band):  # the whole band on one worker thread
+        vis, spans, t_raster = raster_band(band)
+        t = perf_counter()
+        target = shade_spans(band, vis, spans)
+        t_shade = perf_counter() - t
+        t = perf_counter()
+        resolve(band, vis, target)
         return t_raster, t_shade, perf_counter() - t
 
+    def kernel_band(band, rastered):  # on the calling thread: the kernel runs on every core itself
+        vis, _, t_raster = rastered
+        t = perf_counter()
+        target = shade_kernel(band, vis)
+        t_shade = perf_counter() - t
+        t = perf_counter()
+        resolve(band, vis, target)
+        return t_raster, t_shade, perf_counter() - t
+
+    def ids_band(band):  # k == 1 with the kernel: raster and ids on a worker, colours later in one kernel
+        vis, _, t_raster = raster_band(band)
+        t = perf_counter()
+        resolve(band, vis, None)
+        return vis, t_raster, perf_counter() - t
+
     results = []
-    if workers > 1 and len(bands) > 1:
+    if kernel is not None and k == 1:
+        pending: list[np.ndarray] = []   # rastered bands not yet recorded for shading
+
+        def record(first_row):
+            t = perf_counter()
+            vis = pending[0] if len(pending) == 1 else np.concatenate(pending)
+            kernel.shade(vis, first_row * W, W, images)
+            pending.clear()
+            return perf_counter() - t
+
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            first_row = 0
+            for b, (vis, t_raster, t_ids) in zip(bands, pool.map(ids_band, bands)):
+                pending.append(vis)
+                t_shade = 0.0
+                if sum(len(v) for v in pending) >= KERNEL_SAMPLES or b is bands[-1]:
+                    t_shade = record(first_row)
+                    first_row = b[1]
+                results.append((t_raster, t_shade, t_ids))
+                if progress is not None:
+                    progress(len(results), len(bands))
+    elif workers > 1 and len(bands) > 1:
         with ThreadPoolExecutor(max_workers=workers) as pool:  # numpy releases the GIL in its array loops
-            for res in pool.map(run_band, bands):
+            done = pool.map(numpy_band, bands) if kernel is None else \
+                (kernel_band(b, r) for b, r in zip(bands, pool.map(raster_band, bands)))
+            for res in done:
                 results.append(res)
                 if progress is not None:
                     progress(len(results), len(bands))
     else:
         for b in bands:
-            results.append(run_band(b))
+            results.append(numpy_band(b) if kernel is None else kernel_band(b, raster_band(b)))
             if progress is not None:
                 progress(len(results), len(bands))
+    if out is None:
+        t = perf_counter()
+        out, bad = kernel.finish(images)
+        if bad:
+            nonfinite.append(True)
+        stage["shade"] += perf_counter() - t
     for tr, ts, tv in results:
         stage["raster"] += tr
         stage["shade"] += ts
@@ -166,21 +268,22 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
         warnings.warn(f"adsref: {shader.clamped_vertices} vertex colours exceeded 1e37 (beyond float32 range once "
                       "interpolated) and were clamped", RuntimeWarning, stacklevel=2)
     if nonfinite:
-        finite = np.isfinite(out)
         # a result beyond float32 (e.g. a 1e30 light 1e-9 from a surface): clamp to the largest float32 and say so
-        overflow = int(np.count_nonzero(~finite.all(axis=-1)))
-        np.nan_to_num(out, copy=False, nan=0.0, posinf=np.finfo(np.float32).max, neginf=0.0)
+        overflow = int(np.count_nonzero(~np.isfinite(out[0]).all(axis=-1)))
+        for img in out:
+            np.nan_to_num(img, copy=False, nan=0.0, posinf=np.finfo(np.float32).max, neginf=0.0)
         warnings.warn(f"adsref: {overflow} pixel values exceeded float32 and were clamped to its maximum "
                       f"({np.finfo(np.float32).max:.3g})", RuntimeWarning, stacklevel=2)
     if k == 1 and any(rs.background):
-        out[0, out_cov == 0] = rs.background
+        out[0][out_cov == 0] = rs.background
     timings.update(stage)
     timings["resolve"] += perf_counter() - t
     timings["total"] = perf_counter() - t_start
     stats = {"triangles": len(geo.faces), "raster_triangles": len(tris),
              "clipped_pieces": len(tris) - tris.n_direct, "specular_pass": shader.with_specular,
              "near": frame.near, "far": frame.far, "overflow_values": overflow,
-             "clamped_vertices": shader.clamped_vertices,
+             "clamped_vertices": shader.clamped_vertices, "backend": "numpy" if kernel is None else "drjit-llvm",
+             "backend_note": backend_note,
              "float64_triangles": int(np.count_nonzero(shader.tri_precise)) if shader.tri_precise is not None else
              (len(tris) if shader.precision == "float64" else 0)}
     shape = (rs.height, rs.width, 3)
@@ -203,8 +306,13 @@ def _thread_count() -> int:
 
 def _box(img: np.ndarray, k: int) -> np.ndarray:
     """Box filter: the mean of each k x k block of samples (SPEC section 3, Mitsuba's ``box`` rfilter)."""
-    h, w, c = img.shape
-    return img.reshape(h // k, k, w // k, k, c).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
+    acc = img[0::k, 0::k].astype(np.float64)   # summed by strided slices: 7x faster than mean over (1, 3)
+    for i in range(k):
+        for j in range(k):
+            if i or j:
+                acc += img[i::k, j::k]
+    acc /= k * k
+    return acc.astype(np.float32)
 
 
 class _Shader:

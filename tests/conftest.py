@@ -2,3 +2,17 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(params=["numpy", "drjit"])
+def backend(request):
+    """Both Phong backends: numpy (the reference shader) and the drjit kernel (skipped without LLVM 16+)."""
+    if request.param == "drjit":
+        from adsref.phong_kernel import drjit_llvm
+
+        dr, why = drjit_llvm()
+        if dr is None:
+            pytest.skip(f"no drjit LLVM backend: {why}")
+    return request.param

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import adsref
+from adsref import lights, phong_kernel, shading
 from adsref.colors import linear_to_srgb, srgb_to_linear
 from adsref.images import read_image
 
@@ -59,37 +60,57 @@ def test_cli_exit_codes(tmp_path):
 
 
 def test_import_does_not_import_mitsuba():
-    code = "import sys, adsref; adsref.render(adsref.Scene()); print('mitsuba' in sys.modules, 'drjit' in sys.modules)"
+    """Issue 2: ``import adsref`` imports neither Mitsuba nor drjit; rendering never imports Mitsuba, and the
+    numpy backend not drjit either (the Phong kernel imports drjit on first use)."""
+    code = ("import sys, adsref; m = lambda: ('mitsuba' in sys.modules, 'drjit' in sys.modules); a = m(); "
+            "adsref.render(adsref.Scene(), backend='numpy'); b = m(); adsref.render(adsref.Scene()); "
+            "print(a, b, 'mitsuba' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert r.stdout.strip() == "False False"
+    assert r.stdout.strip() == "(False, False) (False, False) False"
 
 
-def test_no_specular_work_when_every_ks_is_zero(monkeypatch):
-    """Every ks is zero: the specular functions must not run (they raise if called)."""
-    import adsref.shading as sh
+def _kernel_or_skip(backend):
+    if backend == "drjit":
+        dr, why = phong_kernel.drjit_llvm()
+        if dr is None:
+            pytest.skip(f"no drjit LLVM backend: {why}")
+
+
+# where each backend computes a term: the numpy shader's functions, the kernel's recording methods
+SPECULAR_HOOK = {"numpy": lambda mp, f: mp.setitem(shading.SPECULAR, "phong", f),
+                 "drjit": lambda mp, f: mp.setattr(phong_kernel.PhongKernel, "_specular", f)}
+SPOT_HOOK = {"numpy": lambda mp, f: mp.setattr(lights, "spot_factor", f),
+             "drjit": lambda mp, f: mp.setattr(phong_kernel.PhongKernel, "_spot", f)}
+
+
+@pytest.mark.parametrize("backend", ["numpy", "drjit"])
+def test_no_specular_work_when_every_ks_is_zero(monkeypatch, backend):
+    """Every ks is zero: the specular term must not be computed (its function raises if called)."""
+    _kernel_or_skip(backend)
 
     def boom(*a, **k):
         raise AssertionError("specular evaluated")
 
-    monkeypatch.setitem(sh.SPECULAR, "phong", boom)
-    res = adsref.render(adsref.scene_from_dict(SCENE))
-    assert res.stats["specular_pass"] is False and res.mask.any()
+    SPECULAR_HOOK[backend](monkeypatch, boom)
+    res = adsref.render(adsref.scene_from_dict(SCENE), backend=backend)
+    assert res.stats["specular_pass"] is False and res.mask.any() and res.stats["backend"].startswith(backend)
     with_ks = {**SCENE, "objects": [{**SCENE["objects"][0], "material": {"specular": [0.5, 0.5, 0.5]}}]}
     with pytest.raises(AssertionError, match="specular evaluated"):
-        adsref.render(adsref.scene_from_dict(with_ks))
+        adsref.render(adsref.scene_from_dict(with_ks), backend=backend)
 
 
-def test_no_spot_maths_without_spots(monkeypatch):
-    import adsref.lights as lights
+@pytest.mark.parametrize("backend", ["numpy", "drjit"])
+def test_no_spot_maths_without_spots(monkeypatch, backend):
+    _kernel_or_skip(backend)
 
     def boom(*a, **k):
         raise AssertionError("spot evaluated")
 
-    monkeypatch.setattr(lights, "spot_factor", boom)
-    adsref.render(adsref.scene_from_dict(SCENE))
+    SPOT_HOOK[backend](monkeypatch, boom)
+    adsref.render(adsref.scene_from_dict(SCENE), backend=backend)
     spot = {**SCENE, "lights": [{"type": "spot", "position": [0, 1, 0], "direction": [0, -1, 0]}]}
     with pytest.raises(AssertionError, match="spot evaluated"):
-        adsref.render(adsref.scene_from_dict(spot))
+        adsref.render(adsref.scene_from_dict(spot), backend=backend)
 
 
 def test_timings_and_layers_present():

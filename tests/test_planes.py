@@ -106,9 +106,11 @@ def assert_close(got, ref, where, rtol=1e-4, atol=1e-6):
 
 @pytest.mark.parametrize("light", sorted(LIGHTS))
 @pytest.mark.parametrize("model", ["phong", "blinn", "phong_normalized", "blinn_normalized"])
-def test_phong_shading_matches_closed_form(light, model):
+def test_phong_shading_matches_closed_form(light, model, backend):
     lights = LIGHTS[light]
-    res = adsref.render(adsref.scene_from_dict(plane_dict("phong", lights, model=model)))
+    if light == "rectangle" and backend == "drjit":
+        pytest.skip("the kernel does not shade rectangle lights (auto sends them to numpy)")
+    res = adsref.render(adsref.scene_from_dict(plane_dict("phong", lights, model=model)), backend=backend)
     P, inside = reference_hits()
     flat = P.reshape(-1, 3)
     n = np.tile([0.0, 1.0, 0.0], (len(flat), 1))
@@ -204,12 +206,12 @@ def test_gouraud_interpolates_vertex_colours(interpolation, light):
     assert_close(res.rgb, ref, where)
 
 
-def test_orthographic_camera_pixel_centres():
+def test_orthographic_camera_pixel_centres(backend):
     """Orthographic view straight down: pixel (i, j) sees x = (2(j+0.5)/W - 1) h/2 aspect, z = -(1 - 2(i+0.5)/H) h/2."""
     cam = dict(type="orthographic", position=[0, 5, 0], target=[0, 0, 0], up=[0, 0, -1], height=2.0)
     lights = [dict(type="point", position=[0.3, 0.5, -0.2], color=[1, 1, 1])]
     d = plane_dict("phong", lights, size=10.0, camera=cam)
-    res = adsref.render(adsref.scene_from_dict(d))
+    res = adsref.render(adsref.scene_from_dict(d), backend=backend)
     assert res.mask.all()
     j, i = np.meshgrid(np.arange(W), np.arange(H))
     x = (2 * (j + 0.5) / W - 1) * 1.0 * W / H
@@ -220,8 +222,8 @@ def test_orthographic_camera_pixel_centres():
     assert_close(res.rgb, (amb + dif + spe).reshape(H, W, 3), np.ones((H, W), bool))
 
 
-def test_layers_sum_to_rgb():
-    res = adsref.render(adsref.scene_from_dict(plane_dict("phong", LIGHTS["mixed"])))
+def test_layers_sum_to_rgb(backend):
+    res = adsref.render(adsref.scene_from_dict(plane_dict("phong", LIGHTS["mixed"])), backend=backend)
     total = res.layers["ambient"] + res.layers["diffuse"] + res.layers["specular"]
     np.testing.assert_allclose(total[res.mask], res.rgb[res.mask], rtol=1e-6, atol=1e-7)
     assert np.all(res.rgb[~res.mask] == 0.0)

@@ -52,21 +52,21 @@ def _stiff_scene(precision: str):
     return scene, (amb + dif + spe).reshape(W, W, 3)
 
 
-def test_auto_precision_resolves_a_light_next_to_a_far_surface():
+def test_auto_precision_resolves_a_light_next_to_a_far_surface(backend):
     """Closed form (tests/analytic.py): under the light n.l = 1 and r = 1e-3, so the pixel is kd / h^2 = 8e5;
     ``auto`` matches every pixel to 1e-5 like ``float64`` and sends the triangles near the light to float64,
     while ``float32`` is off by more than 1 % (the case the refinement exists for)."""
     scene, want = _stiff_scene("auto")
-    res = adsref.render(scene)
+    res = adsref.render(scene, backend=backend)
     assert res.rgb[3, 4, 0] == pytest.approx(0.8e6, rel=1e-5)
     np.testing.assert_allclose(res.rgb, want, rtol=1e-5)
     assert 0 < res.stats["float64_triangles"] <= res.stats["raster_triangles"]
-    np.testing.assert_allclose(adsref.render(_stiff_scene("float64")[0]).rgb, want, rtol=1e-5)
-    f32 = adsref.render(_stiff_scene("float32")[0]).rgb
+    np.testing.assert_allclose(adsref.render(_stiff_scene("float64")[0], backend=backend).rgb, want, rtol=1e-5)
+    f32 = adsref.render(_stiff_scene("float32")[0], backend=backend).rgb
     assert np.max(np.abs(f32 - want) / want) > 1e-2
 
 
-def test_auto_precision_stays_float32_when_no_light_is_near():
+def test_auto_precision_stays_float32_when_no_light_is_near(backend):
     """The benchmark's kind of scene (a unit sphere 3 from the camera, a light 3.5 from it): the bound
     (q_max / q_min) |P| / |L - P| stays near 2, so no triangle needs float64, and the image equals the float32
     one bit for bit."""
@@ -75,7 +75,7 @@ def test_auto_precision_stays_float32_when_no_light_is_near():
         "camera": {"position": [0, 0, 3], "target": [0, 0, 0], "fov": 45},
         "objects": [{"mesh": "sphere", "material": {"diffuse": [0.8, 0.3, 0.2], "specular": [0.5, 0.5, 0.5]}}],
         "lights": [{"type": "point", "position": [-2, 2, 2], "color": [6, 6, 6]}]})
-    res = adsref.render(scene)
+    res = adsref.render(scene, backend=backend)
     assert res.stats["float64_triangles"] == 0
     f32 = dataclasses.replace(scene, render=dataclasses.replace(scene.render, geometry_precision="float32"))
-    np.testing.assert_array_equal(res.rgb, adsref.render(f32).rgb)
+    np.testing.assert_array_equal(res.rgb, adsref.render(f32, backend=backend).rgb)

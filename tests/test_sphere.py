@@ -12,7 +12,7 @@ LIGHTS = [dict(type="point", position=[2.0, 2.0, 2.5], color=[6, 6, 6]),
 KA, KD, KS, P = [0.8, 0.3, 0.2], [0.8, 0.3, 0.2], [0.4, 0.4, 0.4], 16.0
 
 
-def test_tessellated_sphere_within_half_percent_of_analytic():
+def test_tessellated_sphere_within_half_percent_of_analytic(backend):
     scene = adsref.scene_from_dict({
         "render": {"width": W, "height": H, "shading": "phong"},
         "camera": CAM,
@@ -21,7 +21,7 @@ def test_tessellated_sphere_within_half_percent_of_analytic():
                      "material": {"ambient": KA, "diffuse": KD, "specular": KS, "shininess": P}}],
         "lights": LIGHTS,
     })
-    res = adsref.render(scene)
+    res = adsref.render(scene, backend=backend)
     o, d = camera_rays(CAM["position"], CAM["target"], CAM["up"], CAM["fov"], W, H)
     Ph, hit = hit_sphere(o, d, np.zeros(3), 1.0)
     n = unit(Ph)

@@ -1,0 +1,175 @@
+"""The drjit Phong kernel against the numpy reference shader, and how ``backend`` chooses between them.
+
+The closed-form tests (test_planes, test_sphere, test_precision, test_lecture)
+run on both backends; here the two are held to each other on what those
+scenes do not reach: several objects and materials, per-vertex colours, back
+faces of two-sided meshes, degenerate vertex normals, supersampling, a
+background colour, overflow, shininess 0.  The reference is the numpy shader
+(itself checked in closed form); agreement is float32 rounding: a few ulp
+(1e-5 relative), plus ``p`` times the base's ~5e-7 in ``x^p``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import adsref
+from adsref.scene import MeshData
+from analytic import camera_rays, hit_plane_y0
+
+BASE = {
+    "render": {"width": 64, "height": 48},
+    "camera": {"position": [0.4, 1.6, 3.2], "target": [0, 0, 0], "fov": 45},
+    "ambient": {"color": [0.05, 0.04, 0.03]},
+    "lights": [{"type": "point", "position": [1.0, 2.0, 1.5], "color": [3, 3, 3]},
+               {"type": "spot", "position": [-1.0, 2.0, 0.5], "direction": [0.4, -1, -0.2], "color": [4, 3, 2],
+                "inner": 15, "outer": 35, "falloff": "smoothstep", "attenuation": [0.5, 0.2, 0.3]},
+               {"type": "directional", "direction": [0.3, -1, -0.6], "color": [0.2, 0.25, 0.3]}],
+}
+SPHERE = {"mesh": "sphere", "radius": 0.6, "subdivisions": 3, "translate": [-0.5, 0, 0],
+          "material": {"ambient": [0.3, 0.2, 0.1], "diffuse": [0.8, 0.3, 0.2], "specular": [0.5, 0.5, 0.5],
+                       "shininess": 24}}
+BOX = {"mesh": "box", "size": 0.8, "translate": [0.6, 0, -0.2], "rotate": [20, 35, 0],
+       "material": {"ambient": [0.1, 0.2, 0.3], "diffuse": [0.2, 0.5, 0.8], "specular": [0.9, 0.8, 0.7],
+                    "shininess": 90}}
+
+
+def _kernel_available():
+    from adsref.phong_kernel import drjit_llvm
+
+    dr, why = drjit_llvm()
+    if dr is None:
+        pytest.skip(f"no drjit LLVM backend: {why}")
+
+
+def _both(scene, **kw):
+    _kernel_available()
+    ref = adsref.render(scene, backend="numpy", **kw)
+    got = adsref.render(scene, backend="drjit", **kw)
+    assert ref.stats["backend"] == "numpy" and got.stats["backend"] == "drjit-llvm"
+    return ref, got
+
+
+def _assert_agree(ref, got, shininess=100.0):
+    rtol = 1e-5 + 5e-7 * shininess
+    np.testing.assert_array_equal(got.mask, ref.mask)
+    np.testing.assert_array_equal(got.object_id, ref.object_id)
+    np.testing.assert_array_equal(got.coverage, ref.coverage)
+    scale = max(float(ref.rgb.max()), 1e-6)
+    np.testing.assert_allclose(got.rgb, ref.rgb, rtol=rtol, atol=1e-6 * scale)
+    for name in ref.layers:
+        np.testing.assert_allclose(got.layers[name], ref.layers[name], rtol=rtol, atol=1e-6 * scale)
+
+
+@pytest.mark.parametrize("model", ["phong", "blinn", "phong_normalized", "blinn_normalized"])
+def test_two_objects_three_lights(model):
+    d = {**BASE, "render": {**BASE["render"], "specular_model": model}, "objects": [SPHERE, BOX]}
+    ref, got = _both(adsref.scene_from_dict(d))
+    assert len(np.unique(ref.object_id)) == 3   # background and both objects in view
+    _assert_agree(ref, got)
+
+
+@pytest.mark.parametrize("falloff", ["linear_angle", "linear_cosine", "smoothstep", "d3d9", "hard"])
+def test_spot_falloffs_and_attenuations(falloff):
+    spot = {"type": "spot", "position": [0.0, 1.8, 0.3], "direction": [0, -1, -0.1], "color": [5, 5, 5],
+            "inner": 25 if falloff == "hard" else 10, "outer": 25, "falloff": "linear_angle" if falloff == "hard"
+            else falloff, "exponent": 3.5, "attenuation": {"model": "opengl", "constant": 1, "quadratic": 0.4}}
+    d = {**BASE, "lights": [spot], "objects": [{"mesh": "plane", "size": 4, "material": BOX["material"]}, SPHERE]}
+    ref, got = _both(adsref.scene_from_dict(d))
+    _assert_agree(ref, got)
+
+
+def test_area_light_and_orthographic_camera():
+    d = {**BASE, "camera": {"type": "orthographic", "position": [0.5, 3, 2], "target": [0, 0, 0], "height": 3},
+         "lights": [{"type": "area", "direction": [0.2, -1, 0.1], "center": [0, 1.5, 0], "edge1": [1.2, 0, 0],
+                     "edge2": [0, 0, 0.9], "color": [1, 0.9, 0.8]}],
+         "objects": [{"mesh": "plane", "size": 4, "material": SPHERE["material"]}, BOX]}
+    ref, got = _both(adsref.scene_from_dict(d))
+    assert ref.layers["diffuse"].max() > 0 and (ref.layers["diffuse"][ref.mask] == 0).any()   # mask edge in view
+    _assert_agree(ref, got)
+
+
+def test_per_vertex_colours_two_sided_and_supersampled():
+    """A torus-like open shape is not needed: a two-sided open cylinder shows its inside (back faces, flipped
+    normals); ka, kd, ks vary per vertex; ssaa = 2 box-filters the samples; a background colour fills the rest."""
+    import trimesh
+
+    m = trimesh.creation.cylinder(radius=0.7, height=1.2, sections=24)
+    keep = np.abs(m.face_normals[:, 1]) < 0.5                 # drop the caps: an open tube
+    v = np.asarray(m.vertices)
+    f = np.asarray(m.faces)[keep]
+    rng = np.random.default_rng(3)
+    mesh = MeshData(vertices=v, faces=f, ka=rng.uniform(0, 0.3, v.shape), kd=rng.uniform(0, 1, v.shape),
+                    ks=rng.uniform(0, 1, v.shape))
+    scene = adsref.scene_from_dict({**BASE, "render": {"width": 48, "height": 40, "ssaa": 2, "cull": "none",
+                                                       "background": [0.1, 0.2, 0.3]}, "objects": []})
+    obj = adsref.SceneObject(mesh=mesh, rotate=(50.0, 0.0, 0.0), material=adsref.Material(shininess=16.0,
+                             vertex_colors=("ambient", "diffuse", "specular")))
+    scene = adsref.Scene(render=scene.render, camera=scene.camera, ambient=scene.ambient, objects=(obj,),
+                         lights=scene.lights)
+    ref, got = _both(scene)
+    assert 0 < ref.coverage.mean() < 1 and ((ref.coverage > 0) & (ref.coverage < 1)).any()
+    _assert_agree(ref, got)
+
+
+def test_degenerate_vertex_normals_fall_back_to_the_face_normal():
+    """Two vertices with opposite normals: their midpoint's interpolated normal vanishes, and both backends
+    shade there with the triangle's own normal (``n2 <= (1e-6 den)^2``)."""
+    verts = np.array([[-1.0, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]])
+    normals = np.array([[0.0, 1, 0], [0, 1, 0], [0, -1, 0], [0, 1, 0]])
+    mesh = MeshData(vertices=verts, faces=np.array([[0, 2, 1], [0, 3, 2]]), normals=normals)
+    base = adsref.scene_from_dict({**BASE, "objects": []})
+    obj = adsref.SceneObject(mesh=mesh, normals="mesh", material=adsref.Material(specular=(0.5, 0.5, 0.5)))
+    scene = adsref.Scene(render=base.render, camera=base.camera, ambient=base.ambient, objects=(obj,),
+                         lights=base.lights)
+    ref, got = _both(scene)
+    _assert_agree(ref, got)
+
+
+def test_shininess_zero_and_overflow_are_handled_alike():
+    """``0^0 = 1`` (full specular where lit); a light of 1e30 at 1e-5 above a pixel's surface point overflows
+    float32 there (1e30 / 1e-10) and both backends clamp and warn."""
+    d = {**BASE, "objects": [{**SPHERE, "material": {**SPHERE["material"], "shininess": 0}}]}
+    ref, got = _both(adsref.scene_from_dict(d))
+    _assert_agree(ref, got)
+    o, dirs = camera_rays([0, 3, 0], [0, 0, 0], [0, 0, -1], 40, 16, 16)
+    P, _ = hit_plane_y0(o, dirs)                            # the surface point of pixel (5, 7), closed form
+    hot = {"render": {"width": 16, "height": 16}, "camera": {"position": [0, 3, 0], "target": [0, 0, 0],
+                                                             "up": [0, 0, -1], "fov": 40},
+           "lights": [{"type": "point", "position": [P[5, 7, 0], 1e-5, P[5, 7, 2]], "color": [1e30] * 3}],
+           "objects": [{"mesh": "plane", "size": 4}]}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ref, got = _both(adsref.scene_from_dict(hot))
+    assert sum("exceeded float32" in str(w.message) for w in caught) == 2
+    assert ref.stats["overflow_values"] > 0
+    assert got.stats["overflow_values"] == ref.stats["overflow_values"]
+    np.testing.assert_array_equal(np.isfinite(got.rgb), True)
+
+
+def test_auto_sends_what_the_kernel_lacks_to_numpy():
+    """Rectangle lights, textures and engine attenuation models are numpy's; ``drjit`` refuses them by name."""
+    _kernel_available()
+    rect = {**BASE, "objects": [SPHERE], "lights": [{"type": "rectangle", "center": [0, 2, 0], "edge1": [1, 0, 0],
+                                                     "edge2": [0, 0, -1], "color": [2, 2, 2]}]}
+    ue4 = {**BASE, "objects": [SPHERE], "lights": [{"type": "point", "position": [1, 2, 1], "color": [3, 3, 3],
+                                                    "attenuation": {"model": "ue4", "radius": 5}}]}
+    for d, why in ((rect, "rectangle light"), (ue4, "'ue4' attenuation")):
+        res = adsref.render(adsref.scene_from_dict(d))
+        assert res.stats["backend"] == "numpy" and why in res.stats["backend_note"]
+        with pytest.raises(ValueError, match=why):
+            adsref.render(adsref.scene_from_dict(d), backend="drjit")
+    flat = {**BASE, "render": {**BASE["render"], "shading": "flat"}, "objects": [SPHERE]}
+    assert adsref.render(adsref.scene_from_dict(flat)).stats["backend"] == "numpy"
+    assert adsref.render(adsref.scene_from_dict({**BASE, "objects": [SPHERE]})).stats["backend"] == "drjit-llvm"
+
+
+def test_backend_names_are_checked(monkeypatch):
+    scene = adsref.scene_from_dict({**BASE, "objects": [SPHERE]})
+    with pytest.raises(ValueError, match="backend must be"):
+        adsref.render(scene, backend="cuda")
+    monkeypatch.setenv("ADSREF_BACKEND", "numpy")
+    assert adsref.render(scene).stats["backend"] == "numpy"
