@@ -334,9 +334,11 @@ def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | 
     return rasterize_spans(tris, width, height, rows)[0]
 
 
-def rasterize_spans(tris: Triangles, width: int, height: int,
-                    rows: tuple[int, int] | None = None) -> tuple[np.ndarray, Spans]:
-    """Visibility buffer (r1 - r0, width) int32 of image rows ``rows = (r0, r1)`` and its visible :class:`Spans`.
+def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, int] | None = None,
+                    with_spans: bool = True, solver=None) -> tuple[np.ndarray, Spans]:
+    """Visibility buffer (r1 - r0, width) int32 of image rows ``rows = (r0, r1)`` and its visible :class:`Spans`
+    (empty with ``with_spans=False``, for callers that need only the buffer).  ``solver`` replaces the numpy span
+    solver :func:`_spans` (same signature and results; :class:`adsref.raster_kernel.SpanKernel`).
 
     Hidden surfaces are removed per span (a span buffer, as in the classic
     software renderers): the spans of the band are sorted by their first
@@ -363,11 +365,14 @@ def rasterize_spans(tris: Triangles, width: int, height: int,
         return nothing
     nr = nr[live]
     first_row = first_row[live]
-    parts = [_spans(live[s:e], nr[s:e], first_row[s:e], p, r0, width) for s, e in chunks(nr, PAIR_CHUNK)]
+    if solver is not None:
+        parts = [solver(live, nr, first_row, r0, width)]
+    else:
+        parts = [_spans(live[s:e], nr[s:e], first_row[s:e], p, r0, width) for s, e in chunks(nr, PAIR_CHUNK)]
     tri, begin, length = (np.concatenate(x) for x in zip(*parts)) if len(parts) > 1 else parts[0]
     if len(tri) == 0:
         return nothing
-    vis, spans = _resolve_spans(tri, begin, length, p, tris.perspective, r0, width, n_pix)
+    vis, spans = _resolve_spans(tri, begin, length, p, tris.perspective, r0, width, n_pix, with_spans)
     return vis.reshape(nrows, width), spans
 
 
@@ -401,7 +406,8 @@ def _spans(tri, counts, first_row, p: RasterPrep, r0: int, width: int):
     return t[keep], (row[keep] - r0) * width + lo[keep], length[keep]
 
 
-def _resolve_spans(tri, begin, length, p: RasterPrep, perspective: bool, r0: int, width: int, n_pix: int):
+def _resolve_spans(tri, begin, length, p: RasterPrep, perspective: bool, r0: int, width: int, n_pix: int,
+                   with_spans: bool = True):
     """Visibility of a band (flat int32, ``n_pix`` pixels) from its spans: runs for lone spans, z-buffer in clusters.
 
     Sorted by first pixel, span ``k`` starts a new cluster when it begins at or
@@ -430,11 +436,14 @@ def _resolve_spans(tri, begin, length, p: RasterPrep, perspective: bool, r0: int
     vals = np.full(len(runs), -1, dtype=np.int32)
     vals[1::2] = values
     vis = np.repeat(vals, runs)
-    lone = np.flatnonzero(~crowded)
-    spans = Spans(tri[heads[lone]].astype(np.int32), c_begin[lone], c_end[lone] - c_begin[lone])
+    spans = Spans.empty()
+    if with_spans:
+        lone = np.flatnonzero(~crowded)
+        spans = Spans(tri[heads[lone]].astype(np.int32), c_begin[lone], c_end[lone] - c_begin[lone])
     if np.any(crowded):
         won = _zbuffer_clusters(vis, tri, begin, length, new, crowded, c_begin, c_end, p, perspective, r0, width)
-        spans = Spans(*(np.concatenate([a, b]) for a, b in zip((spans.tri, spans.begin, spans.length), won)))
+        if with_spans:
+            spans = Spans(*(np.concatenate([a, b]) for a, b in zip((spans.tri, spans.begin, spans.length), won)))
     return vis, spans
 
 

@@ -21,6 +21,7 @@ from .cameras import CameraFrame, camera_frame, image_plane
 from .geometry import Geometry, cached_geometry
 from . import phong_kernel
 from .lights import extent, in_frame
+from .raster_kernel import SpanKernel
 from .rasterization import (Fragments, Triangles, attribute_planes, chunks, plane_origin, prepare_raster, rasterize_spans,
                             setup_triangles)
 from .scene import Scene
@@ -93,7 +94,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     prepare_raster(tris, W, H)
     shader = _Shader(scene, geo, frame, tris)
     tris.release_vertices()  # the raster prep and the shader's planes hold all that is needed from here on
-    kernel, backend_note = None, ""
+    kernel, backend_note, solver = None, "", None
     if shader.mode != "phong":
         backend_note = f"shading mode {shader.mode!r}: no per-sample lighting"
     elif choice != "numpy":
@@ -101,6 +102,8 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
         reason = phong_kernel.unsupported(scene, shader) if dr is not None else why
         if reason is None:
             kernel = phong_kernel.PhongKernel(shader)
+            if SpanKernel.fits(tris.prep, H):   # with the Phong kernel, drjit solves the spans too
+                solver = SpanKernel(tris.prep, dr).spans
         elif choice == "drjit":
             raise ValueError(f"backend 'drjit' cannot shade this scene: {reason}")
         else:
@@ -133,7 +136,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     def raster_band(band):
         r0, r1 = band
         t = perf_counter()
-        vis2, spans = rasterize_spans(tris, W, H, (r0, r1))
+        vis2, spans = rasterize_spans(tris, W, H, (r0, r1), with_spans=kernel is None, solver=solver)
         return vis2.ravel(), spans, perf_counter() - t
 
     def shade_spans(band, vis, spans):
@@ -173,11 +176,14 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     def resolve(band, vis, target):
         """Coverage and object ids of the band; with ssaa, its samples box-filtered into ``out``."""
         r0, r1 = band
-        covered = (vis >= 0).astype(np.float32)
         if k == 1:
-            out_cov[r0 * W:r1 * W] = covered
-            np.take(obj_of, vis, out=out_obj[r0 * W:r1 * W])
+            np.greater_equal(vis, 0, out=out_cov[r0 * W:r1 * W], casting="unsafe")
+            if len(scene.objects) == 1:   # object 0 or background -1: min(vis, 0), 4x faster than the gather
+                np.minimum(vis, 0, out=out_obj[r0 * W:r1 * W], casting="unsafe")
+            else:
+                np.take(obj_of, vis, out=out_obj[r0 * W:r1 * W])
             return
+        covered = (vis >= 0).astype(np.float32)
         obj = np.take(obj_of, vis)
         o0, o1 = r0 // k * rs.width, r1 // k * rs.width
         out_cov[o0:o1] = _box(covered.reshape(r1 - r0, W, 1), k).ravel()
@@ -403,18 +409,23 @@ class _Shader:
         balls = [b for b in (extent(light) for light in self.scene.lights) if b is not None]
         if not balls or len(tris) == 0:
             return np.zeros(len(tris), dtype=bool)
-        spread = 1.0
-        if fr.perspective:
-            q = tris.q
-            qmin = np.min(q, axis=1)
-            with np.errstate(divide="ignore"):
-                spread = np.where(qmin > 0, np.max(q, axis=1) / qmin, np.inf)
-        # first the whole scene's bounding ball: usually no triangle can come near the limit
+        # first the whole scene's bounding ball and the spread of 1/w over all triangles: usually no triangle can
+        # come near the limit
         centre, radius = g.bounds
         reach = np.linalg.norm(centre - fr.eye) + radius
         gap = min(np.linalg.norm(centre - lc) - radius - lr for lc, lr in balls)
-        if gap > 0 and np.max(spread) * reach / gap <= KAPPA_FLOAT32:
+        q = tris.q
+        spread_all = 1.0
+        if fr.perspective:
+            qmin_all = float(np.min(q))
+            spread_all = float(np.max(q)) / qmin_all if qmin_all > 0 else np.inf
+        if gap > 0 and spread_all * reach / gap <= KAPPA_FLOAT32:
             return np.zeros(len(tris), dtype=bool)
+        spread = 1.0
+        if fr.perspective:
+            qmin = np.min(q, axis=1)
+            with np.errstate(divide="ignore"):
+                spread = np.where(qmin > 0, np.max(q, axis=1) / qmin, np.inf)
         V = g.vertices[g.faces[tris.parent]] - fr.eye             # parent triangles (clipped pieces lie inside)
         c = (V[:, 0] + V[:, 1] + V[:, 2]) / 3
         rho = np.sqrt(np.max(np.sum((V - c[:, None]) ** 2, axis=2), axis=1))

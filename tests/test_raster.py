@@ -230,3 +230,39 @@ def test_visible_spans_tile_the_visibility_buffer_exactly():
         win = cov & (1.0 / tri_w[3 * j] > best_q)
         best[win], best_q[win] = j, 1.0 / tri_w[3 * j]
     np.testing.assert_array_equal(np.where(vis >= 0, tris.parent[vis], -1), best)
+
+
+@pytest.mark.parametrize("case", ["soup", "quarter_grid", "far_vertices"])
+def test_drjit_span_solver_gives_the_numpy_spans(case):
+    """The drjit span solver (float64 quotient, one exact integer correction) against the numpy solver's exact
+    integer floor division: identical spans and visibility buffers on overlapping random triangles, on vertices
+    on a quarter-pixel grid (many pixel centres exactly on edges: zero remainders) and on vertices far outside
+    the image (large edge coefficients)."""
+    from adsref.phong_kernel import drjit_llvm
+    from adsref.raster_kernel import SpanKernel
+    from adsref.rasterization import _spans, prepare_raster, rasterize_spans
+
+    dr, why = drjit_llvm()
+    if dr is None:
+        pytest.skip(f"no drjit LLVM backend: {why}")
+    rng = np.random.default_rng({"soup": 11, "quarter_grid": 12, "far_vertices": 13}[case])
+    W, H, n = 96, 64, 400
+    spread = 3000.0 if case == "far_vertices" else 10.0
+    X = rng.uniform(-spread, W + spread, 3 * n)
+    Y = rng.uniform(-spread, H + spread, 3 * n)
+    if case == "quarter_grid":
+        X, Y = np.round(X * 4) / 4, np.round(Y * 4) / 4
+    w = np.repeat(rng.uniform(1.0, 5.0, n), 3)
+    clip = np.stack([(2 * X / W - 1) * w, (1 - 2 * Y / H) * w, np.zeros_like(X), w], axis=1)
+    tris = setup_triangles(clip, w, np.arange(3 * n).reshape(n, 3), W, H, cull_back=False, perspective=True)
+    p = prepare_raster(tris, W, H)
+    assert SpanKernel.fits(p, H)
+    kernel = SpanKernel(p, dr)
+    live = np.flatnonzero(p.i1 >= p.i0)
+    nr = (p.i1 - p.i0 + 1)[live]
+    want = _spans(live, nr, p.i0[live], p, 0, W)
+    got = kernel.spans(live, nr, p.i0[live], 0, W)
+    assert len(want[0]) > 1000
+    for a, b in zip(want, got):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(rasterize_spans(tris, W, H, solver=kernel.spans)[0], rasterize(tris, W, H))
