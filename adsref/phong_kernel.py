@@ -239,6 +239,18 @@ class PhongKernel:
         s = self._power(self._dot(n, h), p, lit=ndl > 0)
         return s * ((p + 8.0) * 0.125 * dr.maximum(ndl, 0.0)) if model == "blinn_normalized" else s
 
+    def _row_col(self, idx, width: int):
+        """``(idx // width, idx % width)`` without integer division (LLVM has no vector one): the float64 quotient,
+        exact to one, then one correction by the remainder's sign and size."""
+        dr, L = self.dr, self.L
+        w = dr.opaque(L.Int32, width)
+        row = L.Int32(dr.floor(L.Float64(idx) * dr.opaque(L.Float64, 1.0 / width)))
+        col = L.Int32(idx) - row * w
+        under, over = col < 0, col >= w
+        row = dr.select(under, row - 1, dr.select(over, row + 1, row))
+        col = dr.select(under, col + w, dr.select(over, col - w, col))
+        return row, col
+
     # -- images ------------------------------------------------------------------------------------
     def images(self, count: int, layers: bool) -> list:
         """Zeroed pixel-interleaved (r, g, b) images of ``count`` samples for :meth:`shade`: rgb, then ambient,
@@ -259,10 +271,8 @@ class PhongKernel:
         if dr.width(sel) == 0:
             return
         t = L.UInt32(dr.gather(L.Int32, tri_all, sel))
-        w_ = dr.opaque(L.UInt32, width)
         idx = sel + dr.opaque(L.UInt32, first)
-        row = idx // w_
-        col = idx - row * w_
+        row, col = self._row_col(idx, width)
         x, y = F(col) + 0.5, F(row) + 0.5
 
         # attribute planes a (x - X0) + b (y - Y0) + c at the sample (renderer._Shader._interpolate)

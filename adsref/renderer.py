@@ -34,7 +34,7 @@ KAPPA_FLOAT32 = 32.0     # geometry_precision "auto": float64 positions where th
 SHADE_CHUNK = 1 << 16    # samples shaded at once by one thread (keeps temporaries in cache)
 SHADE_CHUNK_THREADED = 1 << 17   # with several threads: fewer, longer numpy calls, fewer GIL hand-offs
 BANDS_PER_WORKER = 2
-KERNEL_SAMPLES = 1 << 24  # samples recorded into one Phong kernel launch (bounds its index and id buffers)
+KERNEL_SAMPLES = 1 << 22  # samples recorded into one Phong kernel launch (bounds its index and id buffers)
 LAYER_NAMES = ("ambient", "diffuse", "specular")
 
 
@@ -102,8 +102,10 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
         reason = phong_kernel.unsupported(scene, shader) if dr is not None else why
         if reason is None:
             kernel = phong_kernel.PhongKernel(shader)
+            shader.planes = None                # uploaded: the kernel has its own copy
             if SpanKernel.fits(tris.prep, H):   # with the Phong kernel, drjit solves the spans too
                 solver = SpanKernel(tris.prep, dr).spans
+                tris.prep.A = tris.prep.B = tris.prep.C = tris.prep.T = None   # the edge functions: uploaded too
         elif choice == "drjit":
             raise ValueError(f"backend 'drjit' cannot shade this scene: {reason}")
         else:

@@ -8,10 +8,13 @@ Cases (issue 2): an icosphere of 20480 triangles, one point light, Phong
 shading with specular, at 512^2, 1024^2, 2048^2; a 1M-triangle mesh at 1024^2;
 a full-screen quad at 2048^2.  Each case is rendered by adsref and by llvmpipe
 (same camera, mesh, light and material) in the same run; the printed ratio is
-adsref time / llvmpipe time (median of the repeats; llvmpipe includes the
-read-back of the float framebuffer, as adsref returns an array).  Peak memory
+adsref time / llvmpipe time (medians of the repeats, the two renderers' frames
+alternating so both meet the same machine load; llvmpipe includes the read-back
+of the float framebuffer, as adsref returns an array).  adsref's Phong pass runs
+on the backend ``auto`` picks (the drjit kernel where LLVM 16+ is found; set
+ADSREF_BACKEND=numpy for the numpy reference).  Peak memory
 of a 4096^2 render of the 1M-triangle mesh is measured in a child process
-(``ru_maxrss``).  Also prints the cost of float64 per-sample positions (``geometry_precision``).
+(``VmHWM``, its own peak resident set).  Also prints the cost of float64 per-sample positions (``geometry_precision``).
 """
 
 from __future__ import annotations
@@ -79,17 +82,35 @@ def time_adsref(scene: Scene, repeats: int, layers: bool):
     t = time.perf_counter()
     adsref.render(scene, layers=layers)
     cold = time.perf_counter() - t
-    times, stages = [], []
+    frames = AdsrefFrames(scene, layers)
     for _ in range(repeats):
+        frames()
+    return frames.median(), frames.best_stages(), frames.last, cold
+
+
+class AdsrefFrames:
+    """Timed adsref renders of one scene, one per call (to interleave with the peer's frames)."""
+
+    def __init__(self, scene: Scene, layers: bool):
+        self.scene, self.layers = scene, layers
+        self.times: list[float] = []
+        self.stages: list[dict] = []
+        self.last = None
+
+    def __call__(self) -> None:
         t = time.perf_counter()
-        res = adsref.render(scene, layers=layers)
-        times.append(time.perf_counter() - t)
-        stages.append(res.timings)
-    best = stages[int(np.argmin(times))]
-    return statistics.median(times), best, res, cold
+        self.last = adsref.render(self.scene, layers=self.layers)
+        self.times.append(time.perf_counter() - t)
+        self.stages.append(self.last.timings)
+
+    def median(self) -> float:
+        return statistics.median(self.times)
+
+    def best_stages(self) -> dict:
+        return self.stages[int(np.argmin(self.times))]
 
 
-def time_llvmpipe(scene: Scene, repeats: int):
+def time_llvmpipe(scene: Scene, repeats: int, interleave=None):
     import llvmpipe_peer
 
     ok, why = llvmpipe_peer.available()
@@ -102,7 +123,8 @@ def time_llvmpipe(scene: Scene, repeats: int):
     img, st = llvmpipe_peer.render_llvmpipe(
         geo.vertices.astype(np.float32), geo.normals.astype(np.float32), geo.faces.astype(np.int32),
         view=frame.view, proj=frame.proj, width=rs.width, height=rs.height, light_pos=light.position,
-        light_color=light.color, ambient=scene.ambient, kd=KD, ks=KS, shininess=SHININESS, repeats=repeats)
+        light_color=light.color, ambient=scene.ambient, kd=KD, ks=KS, shininess=SHININESS, repeats=repeats,
+        interleave=interleave)
     return (img, st), st["renderer"]
 
 
@@ -118,13 +140,24 @@ def memory_child(size: int) -> None:
     t = time.perf_counter()
     res = adsref.render(scene)
     dt = time.perf_counter() - t
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    print(json.dumps({"peak_mib": peak, "seconds": dt, "covered": int(res.mask.sum())}))
+    print(json.dumps({"peak_mib": peak_rss_mib(), "seconds": dt, "covered": int(res.mask.sum())}))
+
+
+def peak_rss_mib() -> float:
+    """Peak resident memory of this process's own address space: ``VmHWM`` (Linux; it starts afresh at exec),
+    else ``ru_maxrss``, which Linux carries over from the forking parent, so a large parent inflates it."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--quick", action="store_true", help="only the 1024^2 sphere")
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
@@ -135,7 +168,8 @@ def main() -> None:
 
     tuned = adsref.tune_allocator()
     print(f"machine: {os.cpu_count()} cores; numpy {np.__version__}; adsref {adsref.__version__}; "
-          f"threads {os.environ.get('ADSREF_THREADS', 'all')}; malloc tuning {'on' if tuned else 'off'}")
+          f"threads {os.environ.get('ADSREF_THREADS', 'all')}; malloc tuning {'on' if tuned else 'off'}; "
+          f"Phong backend {adsref.render(sphere_scene(16), layers=False).stats['backend']}")
     print("rgb ms: median render without the layer images (what llvmpipe produces); +layers: with them; cold: the "
           "first render, building the geometry; ratio = rgb / llvmpipe; agree: median relative difference")
     cases = [("sphere 20480 tris", sphere_scene, 1024)]
@@ -152,9 +186,16 @@ def main() -> None:
     for name, make, size in cases:
         scene = make(size)
         gc.collect()
-        med, stages, res, cold = time_adsref(scene, args.repeats, layers=False)
+        t = time.perf_counter()
+        adsref.render(scene, layers=False)
+        cold = time.perf_counter() - t
+        frames = AdsrefFrames(scene, layers=False)   # timed alternately with llvmpipe's frames
+        peer, renderer = time_llvmpipe(scene, args.repeats, interleave=frames)
+        if peer is None:
+            for _ in range(args.repeats):
+                frames()
+        med, stages, res = frames.median(), frames.best_stages(), frames.last
         med_layers, _, _, _ = time_adsref(scene, max(3, args.repeats // 2), layers=True)
-        peer, renderer = time_llvmpipe(scene, args.repeats)
         if peer is None:
             lp, ratio, agree = float("nan"), float("nan"), float("nan")
         else:

@@ -95,7 +95,7 @@ def _vec3(x):
 
 def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
                     light_pos, light_color, ambient, kd, ks, shininess,
-                    repeats=5, read_back=True):
+                    repeats=5, read_back=True, interleave=None):
     """Render a mesh with llvmpipe and time it.
 
     positions, normals: (V,3) world-space positions and unit normals.
@@ -105,6 +105,8 @@ def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
 
     One untimed warm-up frame is drawn, then ``repeats`` timed frames, each
     clear + draw + ``ctx.finish()`` (+ framebuffer readback if ``read_back``).
+    ``interleave()``, if given, is called before each timed frame (a peer's own
+    timed frame), so both renderers meet the same machine load.
     Returns (image float32 (H,W,3), row 0 at the top, stats dict).
     """
     ok, renderer = available()
@@ -160,6 +162,8 @@ def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
         frame(True)  # warm-up: shader JIT, first-touch of buffers
         total, noread = [], []
         for _ in range(int(repeats)):
+            if interleave is not None:
+                interleave()
             t0 = time.perf_counter()
             t_draw = frame(read_back)
             total.append(time.perf_counter() - t0)
