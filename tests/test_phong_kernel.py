@@ -173,3 +173,26 @@ def test_backend_names_are_checked(monkeypatch):
         adsref.render(scene, backend="cuda")
     monkeypatch.setenv("ADSREF_BACKEND", "numpy")
     assert adsref.render(scene).stats["backend"] == "numpy"
+
+
+def test_without_llvm_auto_falls_back_to_numpy_with_one_line():
+    """No LLVM 16+ (here: DRJIT_LIBLLVM_PATH names a missing file): ``auto`` shades with numpy, says so once on
+    stderr for the whole process, and never imports drjit; ``drjit`` is refused with the reason."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys, adsref\n"
+            "s = adsref.scene_from_dict({'objects': [{'mesh': 'sphere'}], 'lights': [{'type': 'point', 'position': [1, 2, 3]}]})\n"
+            "a = adsref.render(s); b = adsref.render(s)\n"
+            "print(a.stats['backend'], b.stats['backend'], 'drjit' in sys.modules)\n"
+            "try:\n    adsref.render(s, backend='drjit')\nexcept ValueError as e:\n    print('refused:', e)\n")
+    env = {**os.environ, "DRJIT_LIBLLVM_PATH": "/nonexistent/libLLVM-19.so"}
+    env.pop("ADSREF_BACKEND", None)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("adsref:")]
+    assert lines == ["adsref: Phong shading on numpy (one core): DRJIT_LIBLLVM_PATH=/nonexistent/libLLVM-19.so "
+                     "does not exist"]
+    out = r.stdout.splitlines()
+    assert out[0] == "numpy numpy False"
+    assert out[1].startswith("refused: backend 'drjit' cannot shade this scene: DRJIT_LIBLLVM_PATH=")
