@@ -109,10 +109,10 @@ class PhongKernel:
 
         self.dr, self.L, self.sh = dr, L, shader
         tris = shader.tris
-        # attribute planes interleaved per triangle: [k][a, b, c] -> one gather stays within a cache line or two
-        a, b, c = shader.planes                                  # (K + 1, R) each
-        self.k1 = a.shape[0]
-        self.planes = L.Float(np.ascontiguousarray(np.stack([a.T, b.T, c.T], axis=2), dtype=np.float32).ravel())
+        # attribute planes interleaved per triangle, [k][a, b, c]: one triangle's gathers share a cache line or two
+        table = shader.plane_table                               # (R, K + 1, 3 [a, b, c])
+        self.k1 = table.shape[1]
+        self.planes = L.Float(np.ascontiguousarray(table, dtype=np.float32).ravel())
         self.X0, self.Y0 = L.Float(shader.X0), L.Float(shader.Y0)
         # the triangle's own normal where opposite vertex normals cancel (as the numpy shader)
         fn = shader.geo.face_normals[tris.parent] @ shader.rotation.T

@@ -8,6 +8,7 @@ bands and shading chunks, so memory is bounded by the output image.
 
 from __future__ import annotations
 
+import functools
 import os
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -102,7 +103,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
         reason = phong_kernel.unsupported(scene, shader) if dr is not None else why
         if reason is None:
             kernel = phong_kernel.PhongKernel(shader)
-            shader.planes = None                # uploaded: the kernel has its own copy
+            shader.plane_table = None           # uploaded: the kernel has its own copy
             if SpanKernel.fits(tris.prep, H):   # with the Phong kernel, drjit solves the spans too
                 solver = SpanKernel(tris.prep, dr).spans
                 tris.prep.A = tris.prep.B = tris.prep.C = tris.prep.T = None   # the edge functions: uploaded too
@@ -378,7 +379,7 @@ class _Shader:
         if self.any_texture:
             attrs.append(("uv", (geo.uv, None)))
         self.perspective = perspective
-        self.slots, self.planes = self._build_planes(attrs, perspective)
+        self.slots, self.plane_table = self._build_planes(attrs, perspective)
         if self.mode == "phong":
             self.precision = rs.geometry_precision
         if self.precision == "auto":
@@ -475,7 +476,13 @@ class _Shader:
             col += vals.shape[2]
         values = np.concatenate(blocks, axis=2) if blocks else np.zeros((len(self.tris), 3, 0))
         planes = attribute_planes(self.tris, values, perspective)          # (R, K + 1, 3 [a, b, c])
-        return slots, tuple(np.ascontiguousarray(planes[:, :, c].T) for c in range(3))   # a, b, c: (K + 1, R) each
+        return slots, planes
+
+    @functools.cached_property
+    def planes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The attribute planes' ``a``, ``b``, ``c``, each (K + 1, R): the layout :meth:`_interpolate` gathers from
+        (``plane_table`` is (R, K + 1, 3 [a, b, c]), the layout the Phong kernel uploads)."""
+        return tuple(np.ascontiguousarray(self.plane_table[:, :, c].T) for c in range(3))
 
     def _view_vectors_world(self, P: np.ndarray) -> np.ndarray:
         if self.frame.perspective:
