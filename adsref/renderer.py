@@ -4,6 +4,10 @@ Shading is deferred: after the z-buffer has picked one triangle per sample,
 each visible sample is shaded exactly once (flat: per triangle, Gouraud: per
 vertex then interpolated, Phong: per sample).  Samples are processed in image
 bands and shading chunks, so memory is bounded by the output image.
+
+The Phong pass runs on numpy (the reference, :class:`_Shader`) or as one drjit
+kernel (:mod:`adsref.phong_kernel`, with the span solver of
+:mod:`adsref.raster_kernel`); ``render(backend=...)`` chooses.
 """
 
 from __future__ import annotations

@@ -73,7 +73,8 @@ def main():
         mit = mitsuba_column(scene, args.spp, args.variant) if case.mitsuba else "not rendered (no counterpart)"
         rows.append((case.name, case.what, got, expected, f"{err:.2e}", ok, mit))
     lines = ["# Stability report", "",
-             f"Regenerate: `python comparisons/stability_report.py` (Mitsuba {args.variant}, {args.spp} spp, per-light). "
+             f"Regenerate: `python comparisons/stability_report.py` (Mitsuba {args.variant}, {args.spp} spp, per-light; "
+             f"adsref's Phong pass on {adsref.render(adsref.Scene()).stats['backend']}, the default backend). "
              "Every case is also a test (`tests/test_stability.py`). adsref's probe values are closed-form "
              "(tests/analytic.py); the Mitsuba column is Mitsuba's render of the same scene against adsref's "
              "comparable layers (RMSE over covered pixels, relative to adsref's peak).", "",

@@ -2,7 +2,9 @@
 
 - outputs are finite and non-negative, and the layers sum to rgb;
 - translating the whole scene (camera and lights included) changes nothing;
-- scaling every length by s, with inverse-square intensities times s^2, changes nothing.
+- scaling every length by s, with inverse-square intensities times s^2, changes nothing;
+- the two Phong backends (numpy and the drjit kernel) agree (smooth scenes, so that no pixel sits on a step
+  that float32 rounding could put on either side).
 
 The invariances are checked on pixels away from silhouettes, with smooth
 light falloffs (a hard spot edge or an area light's rim may move by a rounding
@@ -149,3 +151,23 @@ def test_uniform_scaling_with_inverse_square_rescaled_changes_nothing(d, s):
     a = adsref.render(adsref.scene_from_dict(d))
     b = adsref.render(adsref.scene_from_dict(_scale(d, s)))
     _assert_same(b, a)
+
+
+@SETTINGS
+@given(scenes(smooth=True))
+def test_numpy_and_drjit_backends_agree(d):
+    """The reference numpy shader against the drjit kernel on random smooth Phong scenes (both cameras' worth of
+    geometry, one or two objects, several lights, ssaa 1 or 2, both cull modes): identical coverage and ids, colours
+    equal to float32 rounding (``x^p`` multiplies the base's rounding by p <= 100)."""
+    from adsref.phong_kernel import drjit_llvm
+
+    if drjit_llvm()[0] is None:
+        return  # nothing to compare on a machine without LLVM 16+ (tests/test_phong_kernel.py says why)
+    d = {**d, "render": {**d["render"], "shading": "phong"}}
+    scene = adsref.scene_from_dict(d)
+    a = adsref.render(scene, backend="numpy")
+    b = adsref.render(scene, backend="drjit")
+    np.testing.assert_array_equal(a.coverage, b.coverage)
+    np.testing.assert_array_equal(a.object_id, b.object_id)
+    scale = max(float(a.rgb.max()), 1e-6)
+    np.testing.assert_allclose(b.rgb, a.rgb, rtol=1e-5 + 5e-7 * 100, atol=1e-6 * scale)

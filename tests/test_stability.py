@@ -21,15 +21,18 @@ def test_catalogue_has_25_cases_or_more():
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
-def test_case(case):
+def test_case(case, backend):
     if case.error is not None:
         with pytest.raises(adsref.SceneError, match=case.error.replace("+", r"\+").replace("(", r"\(")):
             build_scene(case)
         return
     scene = build_scene(case)
+    if backend == "drjit" and (scene.render.shading != "phong"
+                               or any(isinstance(light, adsref.RectangleLight) for light in scene.lights)):
+        pytest.skip("the drjit kernel does Phong shading without rectangle lights (auto sends this to numpy)")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = adsref.render(scene)
+        res = adsref.render(scene, backend=backend)
     if case.warns:
         assert any(case.warns in str(w.message) for w in caught), [str(w.message) for w in caught]
     assert np.all(np.isfinite(res.rgb)), "non-finite pixels"
