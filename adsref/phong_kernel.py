@@ -21,8 +21,8 @@ Supported: Phong shading with point, spot (all four falloffs), directional and
 the lecture's area lights, polynomial attenuation ``[a0, a1, a2]``, the four
 specular models, per-object or per-vertex ka/kd/ks, perspective and
 orthographic cameras, both cull modes, every ``geometry_precision``.  Scenes
-with a texture, a rectangle light or an engine attenuation model are shaded
-by numpy (:func:`unsupported` says why).
+with a texture, a rectangle light or an engine attenuation model, and images
+of more than 2^30 samples, are shaded by numpy (:func:`unsupported` says why).
 
 drjit's LLVM backend needs LLVM 16 or newer (:func:`adsref.mitsuba_variant.find_llvm`);
 without it the renderer uses numpy and says so once.
@@ -41,6 +41,7 @@ from .mitsuba_variant import find_llvm
 from .scene import AreaLight, DirectionalLight, RectangleLight, SpotLight, specular_color
 
 _EXP2_MIN = -126.0      # as adsref.shading.shininess_power: powers below 2^-126 flush to 0
+MAX_SAMPLES = 1 << 30   # larger images are shaded by numpy
 _state: tuple | None = None
 _told = False
 
@@ -78,6 +79,9 @@ def unsupported(scene, shader) -> str | None:
         return f"shading mode {shader.mode!r} (the kernel does Phong shading)"
     if shader.any_texture:
         return "a texture"
+    rs = scene.render
+    if rs.width * rs.height * rs.ssaa ** 2 > MAX_SAMPLES:   # its sample indices (times 3 channels) are 32-bit
+        return f"more than 2^30 samples ({rs.width} x {rs.height} at ssaa {rs.ssaa})"
     for i, light in enumerate(scene.lights):
         if isinstance(light, RectangleLight):
             return f"lights[{i}] is a rectangle light"
@@ -283,6 +287,7 @@ class PhongKernel:
         def plane(k):
             g = [dr.gather(F, self.planes, base + (3 * k + j)) for j in range(3)]
             return g[0] * dx + g[1] * dy + g[2]
+
         slots = sh.slots
         den = plane(self.k1 - 1)
         inv_den = 1.0 / den if sh.perspective else None

@@ -6,13 +6,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import pytest  # noqa: E402
 
 
+def require_drjit() -> None:
+    """Skip the calling test where drjit's LLVM backend is missing (no LLVM 16+)."""
+    from adsref.phong_kernel import drjit_llvm
+
+    dr, why = drjit_llvm()
+    if dr is None:
+        pytest.skip(f"no drjit LLVM backend: {why}")
+
+
 @pytest.fixture(params=["numpy", "drjit"])
 def backend(request):
     """Both Phong backends: numpy (the reference shader) and the drjit kernel (skipped without LLVM 16+)."""
     if request.param == "drjit":
-        from adsref.phong_kernel import drjit_llvm
-
-        dr, why = drjit_llvm()
-        if dr is None:
-            pytest.skip(f"no drjit LLVM backend: {why}")
+        require_drjit()
     return request.param

@@ -69,13 +69,6 @@ def test_import_does_not_import_mitsuba():
     assert r.stdout.strip() == "(False, False) (False, False) False"
 
 
-def _kernel_or_skip(backend):
-    if backend == "drjit":
-        dr, why = phong_kernel.drjit_llvm()
-        if dr is None:
-            pytest.skip(f"no drjit LLVM backend: {why}")
-
-
 # where each backend computes a term: the numpy shader's functions, the kernel's recording methods
 SPECULAR_HOOK = {"numpy": lambda mp, f: mp.setitem(shading.SPECULAR, "phong", f),
                  "drjit": lambda mp, f: mp.setattr(phong_kernel.PhongKernel, "_specular", f)}
@@ -83,10 +76,8 @@ SPOT_HOOK = {"numpy": lambda mp, f: mp.setattr(lights, "spot_factor", f),
              "drjit": lambda mp, f: mp.setattr(phong_kernel.PhongKernel, "_spot", f)}
 
 
-@pytest.mark.parametrize("backend", ["numpy", "drjit"])
 def test_no_specular_work_when_every_ks_is_zero(monkeypatch, backend):
     """Every ks is zero: the specular term must not be computed (its function raises if called)."""
-    _kernel_or_skip(backend)
 
     def boom(*a, **k):
         raise AssertionError("specular evaluated")
@@ -99,9 +90,7 @@ def test_no_specular_work_when_every_ks_is_zero(monkeypatch, backend):
         adsref.render(adsref.scene_from_dict(with_ks), backend=backend)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "drjit"])
 def test_no_spot_maths_without_spots(monkeypatch, backend):
-    _kernel_or_skip(backend)
 
     def boom(*a, **k):
         raise AssertionError("spot evaluated")

@@ -19,6 +19,7 @@ import pytest
 import adsref
 from adsref.scene import MeshData
 from analytic import camera_rays, hit_plane_y0
+from conftest import require_drjit
 
 BASE = {
     "render": {"width": 64, "height": 48},
@@ -37,16 +38,8 @@ BOX = {"mesh": "box", "size": 0.8, "translate": [0.6, 0, -0.2], "rotate": [20, 3
                     "shininess": 90}}
 
 
-def _kernel_available():
-    from adsref.phong_kernel import drjit_llvm
-
-    dr, why = drjit_llvm()
-    if dr is None:
-        pytest.skip(f"no drjit LLVM backend: {why}")
-
-
 def _both(scene, **kw):
-    _kernel_available()
+    require_drjit()
     ref = adsref.render(scene, backend="numpy", **kw)
     got = adsref.render(scene, backend="drjit", **kw)
     assert ref.stats["backend"] == "numpy" and got.stats["backend"] == "drjit-llvm"
@@ -152,7 +145,7 @@ def test_shininess_zero_and_overflow_are_handled_alike():
 
 def test_auto_sends_what_the_kernel_lacks_to_numpy():
     """Rectangle lights, textures and engine attenuation models are numpy's; ``drjit`` refuses them by name."""
-    _kernel_available()
+    require_drjit()
     rect = {**BASE, "objects": [SPHERE], "lights": [{"type": "rectangle", "center": [0, 2, 0], "edge1": [1, 0, 0],
                                                      "edge2": [0, 0, -1], "color": [2, 2, 2]}]}
     ue4 = {**BASE, "objects": [SPHERE], "lights": [{"type": "point", "position": [1, 2, 1], "color": [3, 3, 3],

@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 
 import adsref
 from adsref import testing
+from conftest import require_drjit
 
 unit = st.floats(0.0, 1.0)
 colour = st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3)
@@ -159,10 +160,7 @@ def test_numpy_and_drjit_backends_agree(d):
     """The reference numpy shader against the drjit kernel on random smooth Phong scenes (both cameras' worth of
     geometry, one or two objects, several lights, ssaa 1 or 2, both cull modes): identical coverage and ids, colours
     equal to float32 rounding (``x^p`` multiplies the base's rounding by p <= 100)."""
-    from adsref.phong_kernel import drjit_llvm
-
-    if drjit_llvm()[0] is None:
-        return  # nothing to compare on a machine without LLVM 16+ (tests/test_phong_kernel.py says why)
+    require_drjit()
     d = {**d, "render": {**d["render"], "shading": "phong"}}
     scene = adsref.scene_from_dict(d)
     a = adsref.render(scene, backend="numpy")

@@ -241,10 +241,10 @@ def test_drjit_span_solver_gives_the_numpy_spans(case):
     from adsref.phong_kernel import drjit_llvm
     from adsref.raster_kernel import SpanKernel
     from adsref.rasterization import _spans, prepare_raster, rasterize_spans
+    from conftest import require_drjit
 
-    dr, why = drjit_llvm()
-    if dr is None:
-        pytest.skip(f"no drjit LLVM backend: {why}")
+    require_drjit()
+    dr, _ = drjit_llvm()
     rng = np.random.default_rng({"soup": 11, "quarter_grid": 12, "far_vertices": 13}[case])
     W, H, n = 96, 64, 400
     spread = 3000.0 if case == "far_vertices" else 10.0
