@@ -191,27 +191,33 @@ class PhongKernel:
         return l, f
 
     def _spot(self, light: SpotLight, l, T):
-        """:func:`adsref.lights.spot_factor`, theta = atan2(|axis x -l|, axis . -l)."""
-        dr = self.dr
+        """:func:`adsref.lights.spot_factor`, theta = atan2(|axis x -l|, axis . -l).
+
+        As there, the angles come in the vectors' precision and the ramp is
+        taken in float64: ``cos theta - cos outer`` over ``cos inner - cos outer``
+        cancels for narrow cones (1 - cos 5 deg = 0.0038), where the float32
+        rounding of ``cos outer`` alone would cost 1e-4 of the factor.
+        """
+        dr, D = self.dr, self.L.Float64
         ax = np.asarray(light.direction, dtype=np.float64)
         axis = self._vec(ax / np.linalg.norm(ax), T)
         cos_t = -self._dot(axis, l)
         cx = [axis[1] * l[2] - axis[2] * l[1], axis[2] * l[0] - axis[0] * l[2], axis[0] * l[1] - axis[1] * l[0]]
-        theta = dr.atan2(dr.sqrt(self._dot(cx, cx)), cos_t)
+        theta = D(dr.atan2(dr.sqrt(self._dot(cx, cx)), cos_t))
         inner, outer = np.radians(light.inner), np.radians(light.outer)
-        inside = theta <= self._f(inner, T)
+        inside = theta <= self._f(inner, D)
         if light.outer == light.inner:
-            return dr.select(inside, 1.0, 0.0)
+            return dr.select(inside, T(1.0), T(0.0))
         if light.falloff == "linear_angle":
-            t = (self._f(outer, T) - theta) / self._f(outer - inner, T)
+            t = (self._f(outer, D) - theta) / self._f(outer - inner, D)
         else:
             ci, co = np.cos(inner), np.cos(outer)
-            t = dr.clip((cos_t - self._f(co, T)) / self._f(ci - co, T), 0.0, 1.0)
+            t = dr.clip((D(cos_t) - self._f(co, D)) / self._f(ci - co, D), 0.0, 1.0)
             if light.falloff == "smoothstep":
                 t = t * t * (3.0 - 2.0 * t)
             elif light.falloff == "d3d9":
-                t = self._power(t, self._f(light.exponent, T))
-        return dr.select(inside, 1.0, dr.select(theta > self._f(outer, T), 0.0, dr.clip(t, 0.0, 1.0)))
+                t = self._power(t, self._f(light.exponent, D))
+        return T(dr.select(inside, 1.0, dr.select(theta > self._f(outer, D), 0.0, dr.clip(t, 0.0, 1.0))))
 
     def _area_mask(self, light: AreaLight, P, l, T):
         """:func:`adsref.lights.area_mask`: 1 where the ray ``P + t l`` (t > 0) crosses the parallelogram."""

@@ -83,6 +83,8 @@ class SpanKernel:
         length = dr.select(empty, 0, dr.maximum(hi - lo + 1, 0))
         dr.eval(t, row, lo, length)               # one kernel computes them; the compaction below reads them
         keep = dr.compress(length > 0)
+        if dr.width(keep) == 0:                   # every row's span empty (e.g. slivers between sample centres)
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
         out_t = dr.gather(L.UInt32, t, keep)
         out_b = (dr.gather(I64, row, keep) - r0) * width + dr.gather(I64, lo, keep)
         out_n = dr.gather(I64, length, keep)

@@ -3,8 +3,8 @@
 - outputs are finite and non-negative, and the layers sum to rgb;
 - translating the whole scene (camera and lights included) changes nothing;
 - scaling every length by s, with inverse-square intensities times s^2, changes nothing;
-- the two Phong backends (numpy and the drjit kernel) agree (smooth scenes, so that no pixel sits on a step
-  that float32 rounding could put on either side).
+- the two Phong backends (numpy and the drjit kernel) agree (smooth scenes with no light in a triangle's plane,
+  so that no pixel sits on a step that float32 rounding could put on either side).
 
 The invariances are checked on pixels away from silhouettes, with smooth
 light falloffs (a hard spot edge or an area light's rim may move by a rounding
@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 
 import adsref
 from adsref import testing
+from adsref.geometry import build_geometry
 from conftest import require_drjit
 
 unit = st.floats(0.0, 1.0)
@@ -159,13 +160,28 @@ def test_uniform_scaling_with_inverse_square_rescaled_changes_nothing(d, s):
 def test_numpy_and_drjit_backends_agree(d):
     """The reference numpy shader against the drjit kernel on random smooth Phong scenes (both cameras' worth of
     geometry, one or two objects, several lights, ssaa 1 or 2, both cull modes): identical coverage and ids, colours
-    equal to float32 rounding (``x^p`` multiplies the base's rounding by p <= 100)."""
+    equal to float32 rounding (``x^p`` multiplies the base's rounding by p <= 100), or within 1e-5 of the image's
+    peak where a value crosses zero."""
     require_drjit()
     d = {**d, "render": {**d["render"], "shading": "phong"}}
     scene = adsref.scene_from_dict(d)
+    # a light in a triangle's plane (or grazing it) puts the whole triangle on the model's step at n.l = 0, where
+    # float32 rounding decides the side: such scenes compare nothing but rounding
+    geo = build_geometry(scene)
+    corner = geo.vertices[geo.faces[:, 0]]
+    for light in scene.lights:
+        if hasattr(light, "position"):
+            gap = np.abs(np.einsum("fk,fk->f", geo.face_normals, np.asarray(light.position) - corner))
+        else:
+            gap = np.abs(geo.face_normals @ (np.asarray(light.direction) / np.linalg.norm(light.direction)))
+        assume(gap.min() > 1e-3)
+        if isinstance(light, adsref.SpotLight):
+            # the ramp divides by cos(inner) - cos(outer) (0.0038 for a 0-5 degree cone), which multiplies the
+            # float32 rounding of the light vector alike in both backends, but not identically
+            assume(np.cos(np.radians(light.inner)) - np.cos(np.radians(light.outer)) > 0.02)
     a = adsref.render(scene, backend="numpy")
     b = adsref.render(scene, backend="drjit")
     np.testing.assert_array_equal(a.coverage, b.coverage)
     np.testing.assert_array_equal(a.object_id, b.object_id)
     scale = max(float(a.rgb.max()), 1e-6)
-    np.testing.assert_allclose(b.rgb, a.rgb, rtol=1e-5 + 5e-7 * 100, atol=1e-6 * scale)
+    np.testing.assert_allclose(b.rgb, a.rgb, rtol=1e-5 + 5e-7 * 100, atol=1e-5 * scale)

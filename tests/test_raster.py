@@ -266,3 +266,28 @@ def test_drjit_span_solver_gives_the_numpy_spans(case):
     for a, b in zip(want, got):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(rasterize_spans(tris, W, H, solver=kernel.spans)[0], rasterize(tris, W, H))
+
+
+def test_drjit_span_solver_with_no_span_at_all():
+    """A thin sliver from (2, 5) to (14, 6) and (14, 6.02): its bounding box holds the centre row y = 5.5, where
+    it spans x in [7.88, 8.0], between the centres 7.5 and 8.5.  One (triangle, row) pair, an empty span: both
+    solvers give no span and an empty image."""
+    from adsref.phong_kernel import drjit_llvm
+    from adsref.raster_kernel import SpanKernel
+    from adsref.rasterization import _spans, prepare_raster, rasterize_spans
+    from conftest import require_drjit
+
+    require_drjit()
+    W = H = 16
+    X = np.array([2.0, 14.0, 14.0])
+    Y = np.array([5.0, 6.0, 6.02])
+    clip = np.stack([2 * X / W - 1, 1 - 2 * Y / H, np.zeros_like(X), np.ones_like(X)], axis=1)
+    tris = setup_triangles(clip, np.ones(3), np.arange(3).reshape(1, 3), W, H, cull_back=False, perspective=False)
+    p = prepare_raster(tris, W, H)
+    assert p.i0[0] == p.i1[0] == 5                           # one row in the box
+    kernel = SpanKernel(p, drjit_llvm()[0])
+    for spans in (_spans(np.array([0]), np.array([1]), p.i0, p, 0, W), kernel.spans(np.array([0]), np.array([1]),
+                                                                                       p.i0, 0, W)):
+        assert all(len(a) == 0 for a in spans)
+    vis, _ = rasterize_spans(tris, W, H, solver=kernel.spans)
+    assert (vis == -1).all() and (rasterize(tris, W, H) == -1).all()
