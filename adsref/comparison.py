@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from . import metrics as M
-from .phong_kernel import drjit_llvm
+from .phong_kernel import backend_choice, drjit_llvm
 from .renderer import RenderResult, render
 from .scene import Scene
 
@@ -67,7 +67,8 @@ def compare(scene: Scene, spp: int = 64, variant: str | None = None, mode: str =
     from .mitsuba_bridge import render_mitsuba
 
     say = progress or (lambda msg: None)
-    drjit_llvm()  # drjit's start-up (for the Phong kernel) is untimed, like Mitsuba's import and variant choice
+    if backend_choice(None) != "numpy":
+        drjit_llvm()  # drjit's start-up (for the Phong kernel) is untimed, like Mitsuba's import and variant choice
     t = perf_counter()
     ads = render(scene)
     t_ads = perf_counter() - t

@@ -38,6 +38,7 @@ import numpy as np
 from .attenuation import AttenuationModel, is_inverse_square
 from .cameras import image_plane_maps
 from .mitsuba_variant import find_llvm
+from .raster_kernel import floor_divide
 from .scene import AreaLight, DirectionalLight, RectangleLight, SpotLight, specular_color
 
 _EXP2_MIN = -126.0      # as adsref.shading.shininess_power: powers below 2^-126 flush to 0
@@ -208,8 +209,9 @@ class PhongKernel:
         inside = theta <= self._f(inner, D)
         if light.outer == light.inner:
             return dr.select(inside, T(1.0), T(0.0))
+        outer_d = self._f(outer, D)
         if light.falloff == "linear_angle":
-            t = (self._f(outer, D) - theta) / self._f(outer - inner, D)
+            t = (outer_d - theta) / self._f(outer - inner, D)
         else:
             ci, co = np.cos(inner), np.cos(outer)
             t = dr.clip((D(cos_t) - self._f(co, D)) / self._f(ci - co, D), 0.0, 1.0)
@@ -217,7 +219,7 @@ class PhongKernel:
                 t = t * t * (3.0 - 2.0 * t)
             elif light.falloff == "d3d9":
                 t = self._power(t, self._f(light.exponent, D))
-        return T(dr.select(inside, 1.0, dr.select(theta > self._f(outer, D), 0.0, dr.clip(t, 0.0, 1.0))))
+        return T(dr.select(inside, 1.0, dr.select(theta > outer_d, 0.0, dr.clip(t, 0.0, 1.0))))
 
     def _area_mask(self, light: AreaLight, P, l, T):
         """:func:`adsref.lights.area_mask`: 1 where the ray ``P + t l`` (t > 0) crosses the parallelogram."""
@@ -250,16 +252,12 @@ class PhongKernel:
         return s * ((p + 8.0) * 0.125 * dr.maximum(ndl, 0.0)) if model == "blinn_normalized" else s
 
     def _row_col(self, idx, width: int):
-        """``(idx // width, idx % width)`` without integer division (LLVM has no vector one): the float64 quotient,
-        exact to one, then one correction by the remainder's sign and size."""
-        dr, L = self.dr, self.L
-        w = dr.opaque(L.Int32, width)
-        row = L.Int32(dr.floor(L.Float64(idx) * dr.opaque(L.Float64, 1.0 / width)))
-        col = L.Int32(idx) - row * w
-        under, over = col < 0, col >= w
-        row = dr.select(under, row - 1, dr.select(over, row + 1, row))
-        col = dr.select(under, col + w, dr.select(over, col - w, col))
-        return row, col
+        """``(idx // width, idx % width)`` by :func:`adsref.raster_kernel.floor_divide` (no vector integer
+        division in LLVM)."""
+        w = self.dr.opaque(self.L.Int32, width)
+        i = self.L.Int32(idx)
+        row = floor_divide(self.dr, i, w)
+        return row, i - row * w
 
     # -- images ------------------------------------------------------------------------------------
     def images(self, count: int, layers: bool) -> list:
@@ -334,19 +332,17 @@ class PhongKernel:
         else:
             P, T = [sx, sy, -attr("depth")[0]], F
 
+        obj = dr.gather(L.UInt32, self.tri_object, t) if self.n_obj > 1 else None   # each sample's object
+
         def material(name):
             if name in slots:
                 return [dr.maximum(c, 0.0) for c in attr(name)]
-            if self.n_obj == 1:
+            if obj is None:
                 return self._vec(sh.obj_tables[name][0])
-            o = dr.gather(L.UInt32, self.tri_object, t)
-            return [dr.gather(F, self.obj[name], o * 3 + j) for j in range(3)]
+            return [dr.gather(F, self.obj[name], obj * 3 + j) for j in range(3)]
 
         ka, kd, ks = material("ka"), material("kd"), material("ks")
-        if self.n_obj == 1:
-            p = self._f(sh.obj_shininess[0])
-        else:
-            p = dr.gather(F, self.obj["shininess"], dr.gather(L.UInt32, self.tri_object, t))
+        p = self._f(sh.obj_shininess[0]) if obj is None else dr.gather(F, self.obj["shininess"], obj)
 
         scene = sh.scene
         amb = [ka[c] * self._f(scene.ambient[c]) for c in range(3)]

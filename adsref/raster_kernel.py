@@ -23,6 +23,19 @@ import numpy as np
 from .rasterization import HALF, SUBPIXEL, RasterPrep
 
 
+def floor_divide(dr, num, den):
+    """Exact ``floor(num / den)`` of drjit integer arrays (``den != 0``): LLVM has no vector integer division, so
+    the float64 quotient (off by at most one where ``|num| < 2^52``), then one correction by the remainder."""
+    import drjit.llvm as L
+
+    q = type(num)(dr.floor(L.Float64(num) / L.Float64(den)))
+    r = num - q * den                         # floor: 0 <= r < den (den > 0), den < r <= 0 (den < 0)
+    pos = den > 0
+    low = dr.select(pos, r < 0, r > 0)
+    high = dr.select(pos, r >= den, r <= den)
+    return dr.select(low, q - 1, dr.select(high, q + 1, q))
+
+
 class SpanKernel:
     """The triangles' edge functions uploaded once; :meth:`spans` per band."""
 
@@ -45,23 +58,14 @@ class SpanKernel:
         bound = big(prep.B) * (height * SUBPIXEL + HALF) + big(prep.C) + 1 + HALF * big(prep.A)
         return bound < 2.0 ** 52
 
-    def _floor_div(self, num, den):
-        """Exact ``floor(num / den)`` of int64 arrays (``den != 0``): the float64 quotient, then one correction."""
-        dr, L = self.dr, self.L
-        q = L.Int64(dr.floor(L.Float64(num) / L.Float64(den)))
-        r = num - q * den                         # floor: 0 <= r < den (den > 0), den < r <= 0 (den < 0)
-        pos = den > 0
-        low = dr.select(pos, r < 0, r > 0)
-        high = dr.select(pos, r >= den, r <= den)
-        return dr.select(low, q - 1, dr.select(high, q + 1, q))
-
     def spans(self, tri: np.ndarray, counts: np.ndarray, first_row: np.ndarray, r0: int, width: int):
         """:func:`adsref.rasterization._spans`: the non-empty spans ``(triangle, first pixel, length)`` of triangles
         ``tri`` over ``counts`` rows from ``first_row``, pixels indexed ``(row - r0) * width + column``."""
         dr, L = self.dr, self.L
         I64 = L.Int64
-        local = dr.repeat(dr.arange(L.UInt32, len(tri)), L.UInt32(counts.astype(np.uint32)))   # pair -> its triangle
-        start = dr.prefix_sum(L.UInt32(counts.astype(np.uint32)))                              # its first pair
+        rows = L.UInt32(counts.astype(np.uint32))
+        local = dr.repeat(dr.arange(L.UInt32, len(tri)), rows)  # pair -> its triangle
+        start = dr.prefix_sum(rows)                             # the triangle's first pair
         t = dr.gather(L.UInt32, L.UInt32(tri.astype(np.uint32)), local)
         row = dr.gather(I64, I64(first_row.astype(np.int64)), local) + I64(
             dr.arange(L.UInt32, dr.width(local)) - dr.gather(L.UInt32, start, local))
@@ -76,7 +80,7 @@ class SpanKernel:
             pos, neg = a > 0, a < 0
             den = dr.select(pos | neg, a * SUBPIXEL, 1)
             # a > 0: j >= ceil(R / den) = -floor(-R / den);  a < 0: j <= floor(R / den)
-            q = self._floor_div(dr.select(pos, -R, R), den)
+            q = floor_divide(dr, dr.select(pos, -R, R), den)
             lo = dr.select(pos, dr.maximum(lo, -q), lo)
             hi = dr.select(neg, dr.minimum(hi, q), hi)
             empty |= ~(pos | neg) & (K < 0)

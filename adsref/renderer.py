@@ -265,7 +265,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
             results.append(numpy_band(b) if kernel is None else kernel_band(b, raster_band(b)))
             if progress is not None:
                 progress(len(results), len(bands))
-    if out is None:
+    if kernel is not None and k == 1:  # run what was recorded: the kernel's images are the output
         t = perf_counter()
         out, bad = kernel.finish(images)
         if bad:

@@ -79,13 +79,18 @@ def million_mesh() -> MeshData:
 def time_adsref(scene: Scene, repeats: int, layers: bool):
     """(median s, best-run stage timings, last result, first-render s): the first render also builds and caches the
     world-space geometry (like llvmpipe's untimed upload); the repeats reuse it."""
-    t = time.perf_counter()
-    adsref.render(scene, layers=layers)
-    cold = time.perf_counter() - t
+    cold = cold_render(scene, layers)
     frames = AdsrefFrames(scene, layers)
     for _ in range(repeats):
         frames()
     return frames.median(), frames.best_stages(), frames.last, cold
+
+
+def cold_render(scene: Scene, layers: bool) -> float:
+    """Seconds of the first render of ``scene``, which also builds and caches its world-space geometry."""
+    t = time.perf_counter()
+    adsref.render(scene, layers=layers)
+    return time.perf_counter() - t
 
 
 class AdsrefFrames:
@@ -186,9 +191,7 @@ def main() -> None:
     for name, make, size in cases:
         scene = make(size)
         gc.collect()
-        t = time.perf_counter()
-        adsref.render(scene, layers=False)
-        cold = time.perf_counter() - t
+        cold = cold_render(scene, layers=False)
         frames = AdsrefFrames(scene, layers=False)   # timed alternately with llvmpipe's frames
         peer, renderer = time_llvmpipe(scene, args.repeats, interleave=frames)
         if peer is None:

@@ -534,33 +534,32 @@ def _figures(spps, rows_cx, rows_co, fits, a_cx, m_cx, reg_cx, a_co, m_co, truth
         r[region] = _ratio(m, a, region)
         return r
 
+    def pictures(n, size, a, m, region, mitsuba_title, cmap, vmin, vmax):
+        """adsref, Mitsuba and their ratio in the first three of ``n`` panels (axes off); returns them and the
+        ratio's image for the colour bar."""
+        fig, ax = plt.subplots(1, n, figsize=size, constrained_layout=True)
+        ax[0].imshow(_srgb(a))
+        ax[0].set_title("adsref: ka A")
+        ax[1].imshow(_srgb(m))
+        ax[1].set_title(mitsuba_title)
+        im = ax[2].imshow(ratio_img(m, a, region), cmap=cmap, vmin=vmin, vmax=vmax)
+        ax[2].set_title("ratio Mitsuba / adsref")
+        for axis in ax:
+            axis.set_axis_off()
+        return fig, ax, im
+
     # convex pictures
-    fig, ax = plt.subplots(1, 3, figsize=(9.6, 3.0), constrained_layout=True)
-    ax[0].imshow(_srgb(a_cx))
-    ax[0].set_title("adsref: ka A")
-    ax[1].imshow(_srgb(m_cx))
-    ax[1].set_title(f"Mitsuba constant emitter, {top} spp")
-    im = ax[2].imshow(ratio_img(m_cx, a_cx, reg_cx), cmap="coolwarm", vmin=0.99, vmax=1.01)
-    ax[2].set_title("ratio Mitsuba / adsref")
+    fig, ax, im = pictures(3, (9.6, 3.0), a_cx, m_cx, reg_cx, f"Mitsuba constant emitter, {top} spp",
+                           "coolwarm", 0.99, 1.01)
     fig.colorbar(im, ax=ax[2], shrink=0.85)
-    for a in ax:
-        a.set_axis_off()
     figs["convex"] = Figure("ambient_convex.png", f"Convex sphere: adsref, Mitsuba (multijitter, {top} spp) and "
                                                   "their ratio on interior pixels (1 up to noise).", fig)
 
     # corner gap map
-    fig, ax = plt.subplots(1, 4, figsize=(13, 3.0), constrained_layout=True)
-    ax[0].imshow(_srgb(a_co))
-    ax[0].set_title("adsref: ka A")
-    ax[1].imshow(_srgb(m_co))
-    ax[1].set_title(f"Mitsuba, {top} spp")
-    im = ax[2].imshow(ratio_img(m_co, a_co, reg_co), cmap="viridis", vmin=0.4, vmax=1.0)
-    ax[2].set_title("ratio Mitsuba / adsref")
+    fig, ax, im = pictures(4, (13, 3.0), a_co, m_co, reg_co, f"Mitsuba, {top} spp", "viridis", 0.4, 1.0)
     ax[3].imshow(ratio_img(truth, a_co, reg_co), cmap="viridis", vmin=0.4, vmax=1.0)
     ax[3].set_title("analytic 1 - F")
     fig.colorbar(im, ax=list(ax[2:]), shrink=0.85, label="unoccluded fraction")
-    for a in ax:
-        a.set_axis_off()
     figs["gap"] = Figure("ambient_corner_gap.png", "The corner: adsref (constant ambient), Mitsuba (ambient "
                                                     "occlusion included), their ratio and the analytic 1 - F "
                                                     "(pixels off one plane left blank).", fig)
