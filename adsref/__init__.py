@@ -8,12 +8,12 @@
 Importing adsref never imports Mitsuba.
 """
 
-from .errors import SceneError
-from .memory import tune_allocator
-from .renderer import RenderResult, render
-from .scene import (AreaLight, Camera, DirectionalLight, Material, MeshData, PointLight, RectangleLight,
-                    RenderSettings, Scene, SceneObject, SpotLight)
-from .scenefile import load_scene, scene_from_dict
+from adsref.errors import SceneError
+from adsref.pipeline.memory import tune_allocator
+from adsref.pipeline.render import RenderResult, render
+from adsref.scene.model import (AreaLight, Camera, DirectionalLight, Material, MeshData, PointLight, RectangleLight,
+                                RenderSettings, Scene, SceneObject, SpotLight)
+from adsref.scene.load import load_scene, scene_from_dict
 
 __all__ = [
     "AreaLight", "Camera", "DirectionalLight", "Material", "MeshData", "PointLight", "RectangleLight", "RenderResult",

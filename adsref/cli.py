@@ -11,9 +11,9 @@ import sys
 import traceback
 from pathlib import Path
 
-from .errors import SceneError
-from .images import OUTPUT_SUFFIXES
-from .memory import tune_allocator
+from adsref.errors import SceneError
+from adsref.report.images import OUTPUT_SUFFIXES
+from adsref.pipeline.memory import tune_allocator
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,7 +45,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--no-curves", action="store_true", help="skip the error-against-run-time measurements")
     c.add_argument("--ref-spp", type=_positive_int, help="spp of the converged reference for the curves (4 x spp)")
 
-    from .studies import STUDIES
+    from adsref.studies import STUDIES
 
     s = sub.add_parser("study", help="a study of one classic choice against physics: write-up, plots, tables")
     s.add_argument("name", choices=STUDIES + ("all",), help="which study ('all' runs every one into OUT/NAME)")
@@ -97,8 +97,8 @@ def _progress(label: str):
 
 
 def _cmd_render(args) -> int:
-    from . import load_scene, render
-    from .images import write_image
+    from adsref import load_scene, render
+    from adsref.report.images import write_image
 
     out = _check_output(args.output)
     scene = load_scene(args.scene)
@@ -125,9 +125,9 @@ def _check_output(path: str) -> Path:
 
 
 def _cmd_mitsuba(args) -> int:
-    from . import load_scene
-    from .images import write_image
-    from .mitsuba_bridge import render_mitsuba
+    from adsref import load_scene
+    from adsref.report.images import write_image
+    from adsref.harness.mitsuba import render_mitsuba
 
     out = _check_output(args.output)
     scene = load_scene(args.scene)
@@ -142,9 +142,9 @@ def _cmd_mitsuba(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from . import load_scene
-    from .comparison import compare
-    from .reports import write_report
+    from adsref import load_scene
+    from adsref.harness.comparison import compare
+    from adsref.report.html import write_report
 
     scene = load_scene(args.scene)
     comp = compare(scene, spp=args.spp, variant=args.variant, mode=args.mode, specular=not args.no_specular,
@@ -162,7 +162,7 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_study(args) -> int:
-    from .studies import STUDIES, run_study
+    from adsref.studies import STUDIES, run_study
 
     names = STUDIES if args.name == "all" else (args.name,)
     for name in names:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics as M
+from adsref.report import metrics as M
 
 GOLDEN_DIR = Path(__file__).resolve().parent.parent / "configs" / "golden"
 CONFIG_DIR = GOLDEN_DIR.parent
@@ -62,7 +62,7 @@ def _prepare(actual, desired, mask):
 
 
 def assert_image_close(actual, desired, *, metric: str = "rmse", tol: float, mask=None, exposure: float = 1.0):
-    """Assert ``metric(actual, desired) <= tol`` over ``mask`` (``psnr >= tol``); metrics of :mod:`adsref.metrics`."""
+    """Assert ``metric(actual, desired) <= tol`` over ``mask`` (``psnr >= tol``); metrics of :mod:`adsref.report.metrics`."""
     if metric not in M.METRIC_NAMES:
         raise ValueError(f"unknown metric {metric!r}; expected one of {', '.join(M.METRIC_NAMES)}")
     actual, desired, mask = _prepare(actual, desired, mask)
@@ -97,7 +97,7 @@ def assert_relative_error(actual, desired, *, median: float | None = None, p99: 
 
 def golden_image(name: str) -> np.ndarray:
     """The golden adsref render (linear float32) of bundled scene ``name`` (``configs/NAME.toml``)."""
-    from .images import read_image
+    from adsref.report.images import read_image
 
     path = GOLDEN_DIR / f"{name}.exr"
     if not path.is_file():
@@ -112,9 +112,9 @@ def assert_matches_golden(actual, name: str, *, metric: str = "rmse", tol: float
 
 def update_golden(names=GOLDEN_SCENES) -> list[Path]:
     """Re-render the golden images (only when a change to the renderer is intended)."""
-    from .images import write_image
-    from .renderer import render
-    from .scenefile import load_scene
+    from adsref.report.images import write_image
+    from adsref.pipeline.render import render
+    from adsref.scene.load import load_scene
 
     GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     out = []

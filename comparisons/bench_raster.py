@@ -36,9 +36,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import adsref  # noqa: E402
-from adsref.cameras import camera_frame  # noqa: E402
-from adsref.geometry import build_geometry  # noqa: E402
-from adsref.scene import Camera, Material, MeshData, PointLight, RenderSettings, Scene, SceneObject  # noqa: E402
+from adsref.pipeline.cameras import camera_frame  # noqa: E402
+from adsref.geometry.world import build_geometry  # noqa: E402
+from adsref.scene.model import Camera, Material, MeshData, PointLight, RenderSettings, Scene, SceneObject  # noqa: E402
 
 KD = (0.8, 0.3, 0.2)
 KS = (0.5, 0.5, 0.5)

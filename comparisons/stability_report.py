@@ -25,7 +25,7 @@ from stability_cases import build_scene, catalogue  # noqa: E402
 
 
 def mitsuba_column(scene, spp, variant) -> str:
-    from adsref.comparison import compare
+    from adsref.harness.comparison import compare
 
     try:
         with warnings.catch_warnings():

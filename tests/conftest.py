@@ -8,7 +8,7 @@ import pytest  # noqa: E402
 
 def require_drjit() -> None:
     """Skip the calling test where drjit's LLVM backend is missing (no LLVM 16+)."""
-    from adsref.phong_kernel import drjit_llvm
+    from adsref.backends.drjit_phong import drjit_llvm
 
     dr, why = drjit_llvm()
     if dr is None:

@@ -1,4 +1,4 @@
-"""The attenuation catalogue (adsref.attenuation): each engine model at hand-computed distances, from the
+"""The attenuation catalogue (adsref.lights.attenuation): each engine model at hand-computed distances, from the
 formulas their sources give (shared/anchors.md section 1), and its use from scene files."""
 
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import adsref
-from adsref import attenuation as A
+from adsref.lights import attenuation as A
 
 R = np.array([0.5, 2.0, 9.0, 11.0])
 

@@ -10,7 +10,7 @@ import pytest
 
 import adsref
 from adsref import testing
-from adsref.comparison import compare
+from adsref.harness.comparison import compare
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 import adsref
-from adsref.shading import shade
+from adsref.shaders.ads import shade
 
 
 def _plane(light=None, ambient=(0, 0, 0), ka=(0.1, 0.3, 1.0), kd=(0.1, 0.3, 1.0), backend=None):

@@ -8,8 +8,8 @@ import trimesh
 from PIL import Image
 
 import adsref
-from adsref.colors import srgb_to_linear
-from adsref.geometry import build_geometry
+from adsref.materials.colors import srgb_to_linear
+from adsref.geometry.world import build_geometry
 
 # a unit quad on y = 0, counter-clockwise from +y: (x0,z0) (x0,z1) (x1,z0) (x1,z1)
 QUAD_V = np.array([[-1.0, 0, -1.0], [-1.0, 0, 1.0], [1.0, 0, -1.0], [1.0, 0, 1.0]])

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from adsref import metrics as M
+from adsref.report import metrics as M
 
 
 def test_rmse_relmse_maxabs_psnr_by_hand():

@@ -16,8 +16,8 @@ import pytest
 
 import adsref
 from adsref import testing
-from adsref.mitsuba_bridge import DIRECT_DELTA, DIRECT_MIS, render_mitsuba
-from adsref.mitsuba_variant import choose_variant, find_llvm
+from adsref.harness.mitsuba import DIRECT_DELTA, DIRECT_MIS, render_mitsuba
+from adsref.harness.variant import choose_variant, find_llvm
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 VARIANT = "scalar_rgb"
@@ -49,14 +49,14 @@ def test_direct_integrator_keeps_one_emitter_sample():
     assert DIRECT_DELTA["emitter_samples"] == 1 and DIRECT_MIS["emitter_samples"] == 1
     import mitsuba as mi
 
-    from adsref import mitsuba_bridge as MB
+    from adsref.harness import mitsuba as MB
 
     scene = adsref.scene_from_dict({"render": {"width": 8, "height": 6},
                                     "camera": {"position": [0, 3, 0.01], "target": [0, 0, 0]},
                                     "objects": [{"mesh": "plane", "size": 20, "material": {"diffuse": [0.5] * 3}}],
                                     "lights": [{"type": "directional", "direction": [0, -1, 0], "color": [1, 1, 1]}]})
-    adsref.mitsuba_variant.load_mitsuba(VARIANT, quiet=True)
-    b = MB._Builder(mi, scene, adsref.geometry.cached_geometry(scene), 4, False, 0)
+    adsref.harness.variant.load_mitsuba(VARIANT, quiet=True)
+    b = MB._Builder(mi, scene, adsref.geometry.world.cached_geometry(scene), 4, False, 0)
     light = {"light": b.emitter(scene.lights[0])}
     one = np.asarray(mi.render(mi.load_dict(b.scene_dict(light, DIRECT_DELTA)), spp=4))
     four = np.asarray(mi.render(mi.load_dict(b.scene_dict(light, {**DIRECT_DELTA, "emitter_samples": 4})), spp=4))
@@ -71,8 +71,8 @@ def test_joint_render_is_noisier_than_per_light():
     mask = testing.interior_mask(ads)
     per = render_mitsuba(scene, spp=16, variant=VARIANT)
     joint = render_mitsuba(scene, spp=16, variant=VARIANT, mode="joint")
-    e_per = np.median(adsref.metrics.relative_error(per.rgb, ads.rgb)[mask])
-    e_joint = np.median(adsref.metrics.relative_error(joint.rgb, ads.rgb)[mask])
+    e_per = np.median(adsref.report.metrics.relative_error(per.rgb, ads.rgb)[mask])
+    e_joint = np.median(adsref.report.metrics.relative_error(joint.rgb, ads.rgb)[mask])
     assert e_joint > 10 * e_per
 
 
@@ -159,7 +159,7 @@ def test_non_physical_choices_are_reported():
 
 def test_variant_falls_back_to_scalar_without_llvm16(monkeypatch, tmp_path):
     """No LLVM 16+: scalar_rgb with one line saying why; an LLVM 15 path is refused (it crashes drjit)."""
-    monkeypatch.setattr("adsref.mitsuba_variant._SEARCH", (str(tmp_path),))
+    monkeypatch.setattr("adsref.harness.variant._SEARCH", (str(tmp_path),))
     monkeypatch.delenv("DRJIT_LIBLLVM_PATH", raising=False)
     (tmp_path / "libLLVM-15.so.1").write_bytes(b"")
     variant, msg = choose_variant()
@@ -211,7 +211,7 @@ def test_non_finite_mitsuba_pixels_are_reported_not_propagated(monkeypatch):
     them out instead of becoming NaN."""
     import mitsuba as mi
 
-    from adsref.comparison import compare
+    from adsref.harness.comparison import compare
 
     real = mi.render
 

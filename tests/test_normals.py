@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import adsref
-from adsref.geometry import build_geometry
-from adsref.normals import face_normals, vertex_normals
+from adsref.geometry.world import build_geometry
+from adsref.geometry.normals import face_normals, vertex_normals
 
 
 def test_triangle_normal_right_hand_rule():

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 import adsref
-from adsref import lights, phong_kernel, shading
-from adsref.colors import linear_to_srgb, srgb_to_linear
-from adsref.images import read_image
+from adsref.lights import incident as lights
+from adsref.backends import drjit_phong as phong_kernel
+from adsref.shaders import ads as shading
+from adsref.materials.colors import linear_to_srgb, srgb_to_linear
+from adsref.report.images import read_image
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = {

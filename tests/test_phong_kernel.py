@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import adsref
-from adsref.scene import MeshData
+from adsref.scene.model import MeshData
 from analytic import camera_rays, hit_plane_y0
 from conftest import require_drjit
 

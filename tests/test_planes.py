@@ -151,7 +151,7 @@ GOURAUD_CAM = dict(position=[0.4, 3.0, 3.2], target=[0.0, 0.0, 0.0], up=[0, 1, 0
 
 def _plane_vertices(size):
     h = size / 2
-    # adsref.meshes.plane_mesh order for subdivisions=1: (x0,z0) (x0,z1) (x1,z0) (x1,z1); faces (0,1,2), (2,1,3)
+    # adsref.geometry.meshes.plane_mesh order for subdivisions=1: (x0,z0) (x0,z1) (x1,z0) (x1,z1); faces (0,1,2), (2,1,3)
     V = np.array([[-h, 0, -h], [-h, 0, h], [h, 0, -h], [h, 0, h]])
     return V, np.array([[0, 1, 2], [2, 1, 3]])
 

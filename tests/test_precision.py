@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import adsref
-from adsref.shading import shininess_power
+from adsref.shaders.ads import shininess_power
 from analytic import ads_reference, camera_rays, hit_plane_y0
 
 

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 import adsref
 from adsref import testing
-from adsref.geometry import build_geometry
+from adsref.geometry.world import build_geometry
 from conftest import require_drjit
 
 unit = st.floats(0.0, 1.0)

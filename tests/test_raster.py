@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import adsref
-from adsref.rasterization import rasterize, setup_triangles
+from adsref.pipeline.raster import rasterize, setup_triangles
 from analytic import ads_reference, camera_rays, hit_plane_y0
 
 
@@ -205,7 +205,7 @@ def test_visible_spans_tile_the_visibility_buffer_exactly():
     """The span buffer's visible spans, decoded, are the visibility buffer itself (every covered pixel once, with
     its triangle), on a soup of 300 random, heavily overlapping triangles (two-sided, random depths), so most
     pixels go through the clusters' z-buffer; and the z-buffer agrees with a per-pixel brute-force depth test."""
-    from adsref.rasterization import rasterize_spans
+    from adsref.pipeline.raster import rasterize_spans
 
     rng = np.random.default_rng(7)
     W, H, n = 96, 64, 300
@@ -238,9 +238,9 @@ def test_drjit_span_solver_gives_the_numpy_spans(case):
     integer floor division: identical spans and visibility buffers on overlapping random triangles, on vertices
     on a quarter-pixel grid (many pixel centres exactly on edges: zero remainders) and on vertices far outside
     the image (large edge coefficients)."""
-    from adsref.phong_kernel import drjit_llvm
-    from adsref.raster_kernel import SpanKernel
-    from adsref.rasterization import _spans, prepare_raster, rasterize_spans
+    from adsref.backends.drjit_phong import drjit_llvm
+    from adsref.backends.drjit_raster import SpanKernel
+    from adsref.pipeline.raster import _spans, prepare_raster, rasterize_spans
     from conftest import require_drjit
 
     require_drjit()
@@ -272,9 +272,9 @@ def test_drjit_span_solver_with_no_span_at_all():
     """A thin sliver from (2, 5) to (14, 6) and (14, 6.02): its bounding box holds the centre row y = 5.5, where
     it spans x in [7.88, 8.0], between the centres 7.5 and 8.5.  One (triangle, row) pair, an empty span: both
     solvers give no span and an empty image."""
-    from adsref.phong_kernel import drjit_llvm
-    from adsref.raster_kernel import SpanKernel
-    from adsref.rasterization import _spans, prepare_raster, rasterize_spans
+    from adsref.backends.drjit_phong import drjit_llvm
+    from adsref.backends.drjit_raster import SpanKernel
+    from adsref.pipeline.raster import _spans, prepare_raster, rasterize_spans
     from conftest import require_drjit
 
     require_drjit()

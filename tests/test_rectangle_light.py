@@ -14,8 +14,8 @@ import pytest
 
 import adsref
 from adsref import testing
-from adsref.lights import rectangle_form_factor
-from adsref.scene import RectangleLight
+from adsref.lights.incident import rectangle_form_factor
+from adsref.scene.model import RectangleLight
 from analytic import rectangle_quadrature, unit
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -92,7 +92,7 @@ def test_against_mitsuba_area_emitter():
     """configs/area_lambert.toml (a tilted rectangle dipping below the floor: every pixel's horizon cuts it)
     against Mitsuba's ``area`` emitter on a ``rectangle`` with MIS direct illumination (scalar_rgb, 64 spp):
     the mean over the view agrees to 1 %, and the median pixel to 2 % (Mitsuba's noise at 64 spp)."""
-    from adsref.mitsuba_bridge import render_mitsuba
+    from adsref.harness.mitsuba import render_mitsuba
 
     scene = adsref.load_scene(CONFIGS / "area_lambert.toml")
     ads = adsref.render(scene)

@@ -29,7 +29,7 @@ c = sin(psi) sin(theta).  The beta integral of max(a + c cos(beta), 0) is exact:
 
 so J(theta) = integral_0^{pi/2} cos(psi)^p sin(psi) G dpsi, a 1-D integral with one kink (c = |a|, at
 psi = pi/2 - theta), done here by Gauss-Legendre on each side of the kink.  Normalized Phong multiplies S
-by (p + 2)/2 cos(theta) (adsref.shading.phong_normalized_specular), so J_norm = (p + 2)/2 cos(theta) J.
+by (p + 2)/2 cos(theta) (adsref.shaders.ads.phong_normalized_specular), so J_norm = (p + 2)/2 cos(theta) J.
 The directional albedo of a flat surface (what it reflects of what arrives at theta) is a = J / (pi cos theta).
 
 Closed forms (derived by hand here; they are the expected values):

@@ -1,4 +1,4 @@
-"""The spot study (``adsref study spot``) and the curves of :mod:`adsref.spot_falloff`.
+"""The spot study (``adsref study spot``) and the curves of :mod:`adsref.lights.spot_falloff`.
 
 The study's headline numbers are checked against values derived here
 independently: Mitsuba's spot written out from anchors 2.1, the engines'
@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from adsref import spot_falloff as sf
+from adsref.lights import spot_falloff as sf
 
 BEAM, CUT = 20.0, 30.0  # the quick study's cone (half-angles, degrees)
 

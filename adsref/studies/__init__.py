@@ -31,7 +31,7 @@ def run_study(name: str, out, quick: bool = False, variant: str | None = None, p
     """Run study ``name`` and write it to ``out``; returns the :class:`~adsref.studies.writeup.Study`."""
     if name not in STUDIES:
         raise ValueError(f"unknown study {name!r}; choose from {', '.join(STUDIES)}")
-    from .writeup import write
+    from adsref.studies.writeup import write
 
     module = importlib.import_module(f"{__name__}.{name}")
     study = module.run(quick=quick, variant=variant, progress=progress)

@@ -26,12 +26,12 @@ Two scenes, ambient light only (no lights, ``ka = kd``):
    and symmetrically for a wall point at height y above a floor of depth D,
    ``F_wall(y) = (1/2) (1 - y / sqrt(y^2 + D^2))``.  F = 1/2 at the crease.  The study's truth image uses
    the exact finite-rectangle form factor (Lambert's polygon formula with horizon clipping,
-   :func:`adsref.lights.rectangle_form_factor`) averaged over each pixel's footprint (Mitsuba's box filter);
+   :func:`adsref.lights.incident.rectangle_form_factor`) averaged over each pixel's footprint (Mitsuba's box filter);
    the infinite-strip formula is within 1.5e-3 of it in view (the planes are 100 wide).
 
 Error measures, on pixels whose footprint lies inside one object (away from silhouettes and the crease):
 RMSE over pixels and channels; mean relative error ``sum_c |m - a| / sum_c a``
-(:func:`adsref.metrics.relative_error`); mean ratio ``sum_c m / sum_c a`` (Mitsuba over adsref); the gap
+(:func:`adsref.report.metrics.relative_error`); mean ratio ``sum_c m / sum_c a`` (Mitsuba over adsref); the gap
 ``1 - sum_c m / sum_c a`` (the measured F).
 
 ``run`` returns a :class:`~adsref.studies.writeup.Study`; the last images are also attached as
@@ -47,16 +47,16 @@ from time import perf_counter
 
 import numpy as np
 
-from .. import metrics as M
-from ..cameras import camera_frame, image_plane
-from ..geometry import cached_geometry
-from ..lights import rectangle_form_factor
-from ..renderer import render
-from ..scene import RectangleLight, Scene
-from ..scenefile import load_scene
-from ..testing import interior_mask
-from . import _configs
-from .writeup import Figure, Section, Study, Table, Timer, pyplot
+from adsref.report import metrics as M
+from adsref.pipeline.cameras import camera_frame, image_plane
+from adsref.geometry.world import cached_geometry
+from adsref.lights.incident import rectangle_form_factor
+from adsref.pipeline.render import render
+from adsref.scene.model import RectangleLight, Scene
+from adsref.scene.load import load_scene
+from adsref.testing import interior_mask
+from adsref.studies import _configs
+from adsref.studies.writeup import Figure, Section, Study, Table, Timer, pyplot
 
 CONFIGS = _configs()
 SAMPLERS = ("multijitter", "independent")
@@ -115,7 +115,7 @@ def cast(scene: Scene, quads: list[Quad], off=(0.5,)):
     """Rays through the grid ``off x off`` (fractions of a pixel, 0 = its left / top border) in every pixel,
     against the quads: ``off = (0.5,)`` the centres, ``(np.arange(k) + 0.5) / k`` a ``k x k`` midpoint grid.
 
-    Perspective camera as adsref and Mitsuba (``fov`` vertical; :func:`adsref.cameras.image_plane`).
+    Perspective camera as adsref and Mitsuba (``fov`` vertical; :func:`adsref.pipeline.cameras.image_plane`).
     Returns ``(obj, P)``: ``obj`` int (H, W, k*k), the nearest quad hit (-1: none), ``P`` (H, W, k*k, 3)."""
     rs = scene.render
     frame = camera_frame(scene.camera, rs.width, rs.height, cached_geometry(scene).bounds)
@@ -202,7 +202,7 @@ def mitsuba_ambient(scene: Scene, spp: int, variant, sampler: str = "multijitter
 
     Both go through :func:`adsref.mitsuba_bridge.render_mitsuba` (what ``adsref compare`` does), with its
     stratified ``multijitter`` sampler or Mitsuba's ``independent`` one (plain Monte Carlo)."""
-    from ..mitsuba_bridge import render_mitsuba
+    from adsref.harness.mitsuba import render_mitsuba
 
     r = render_mitsuba(scene, spp=spp, variant=variant, seed=seed, quiet=True, sampler=sampler)
     if r.passes != ["ambient (constant emitter)"]:
@@ -249,7 +249,7 @@ def _srgb(img):
 
 def run(quick: bool = False, variant: str | None = None, progress=None) -> Study:
     """The ambient study (see the module docstring).  ``quick``: 48 x 36 pixels, spp 1 .. 256."""
-    from ..mitsuba_variant import load_mitsuba
+    from adsref.harness.variant import load_mitsuba
 
     say = progress or (lambda msg: None)
     timer = Timer()
@@ -355,7 +355,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     gi_spp = 64 if quick else 1024
     say(f"corner with interreflections (path tracer, {gi_spp} spp)")
     with timer("Mitsuba corner (path tracer)"):
-        from ..mitsuba_bridge import render_mitsuba
+        from adsref.harness.mitsuba import render_mitsuba
 
         gi = render_mitsuba(corner, spp=gi_spp, variant=variant, quiet=True, integrator="path")
     m_gi = np.asarray(gi.rgb, dtype=np.float64)
@@ -467,7 +467,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         f"meeting a wall (z = 0, height h = {h:g}) at a right angle, both {100:g} wide, A = 1; errors on pixels whose "
         f"footprint lies on one plane ({int(reg_co.sum())}; the crease row and the wall's top edge are left out).  "
         f"Analytic truth: `kd A (1 - F)` with the exact finite-rectangle F (Lambert's polygon formula, "
-        f"`adsref.lights.rectangle_form_factor`) averaged over a {k_truth} x {k_truth} grid per pixel; the "
+        f"`adsref.lights.incident.rectangle_form_factor`) averaged over a {k_truth} x {k_truth} grid per pixel; the "
         f"infinite-strip formula differs from it by at most {inf_dev:.1e} in view.\n\n"
         "Error measures: RMSE over pixels and channels; mean relative error `sum_c |m - a| / sum_c a`; mean ratio "
         "`sum_c m / sum_c a` (Mitsuba over adsref); gap `1 - sum_c m / sum_c a` (the measured F).  Two samplers: "

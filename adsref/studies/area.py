@@ -3,7 +3,7 @@
 Three questions:
 
 1. Is adsref's rectangular Lambertian emitter (``type = "rectangle"``: Lambert's polygon formula with
-   horizon clipping, :func:`adsref.lights.rectangle_form_factor`) exact?  Checked against anchors
+   horizon clipping, :func:`adsref.lights.incident.rectangle_form_factor`) exact?  Checked against anchors
    section 7's value and, on configs/area_lambert.toml, against Mitsuba's ``area`` emitter on a
    ``rectangle`` (direct illumination with MIS) as its samples per pixel grow: the error must fall like
    ``1/sqrt(spp)`` towards zero, with no bias left.
@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import linregress
 
-from ..lights import rectangle_form_factor
-from ..scene import RectangleLight
-from .writeup import Figure, Section, Study, Table, Timer, pyplot
+from adsref.lights.incident import rectangle_form_factor
+from adsref.scene.model import RectangleLight
+from adsref.studies.writeup import Figure, Section, Study, Table, Timer, pyplot
 
 
 def on_axis_point_error(ratios: np.ndarray, side: float = 1.0) -> np.ndarray:
@@ -48,11 +48,11 @@ def _floor(light: RectangleLight, half: float, k: int):
 
 
 def run(quick: bool = False, variant: str | None = None, progress=None) -> Study:
-    from .. import load_scene, render
-    from ..colors import to_srgb8
-    from ..mitsuba_bridge import render_mitsuba
-    from ..testing import interior_mask
-    from . import _configs
+    from adsref import load_scene, render
+    from adsref.materials.colors import to_srgb8
+    from adsref.harness.mitsuba import render_mitsuba
+    from adsref.testing import interior_mask
+    from adsref.studies import _configs
 
     say = progress or (lambda msg: None)
     timer = Timer()

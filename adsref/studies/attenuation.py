@@ -7,7 +7,7 @@ float32 offsets stay relative), and the probe point is ``0`` or ``h/2`` off the 
 ``d`` and ``cos`` is known; with ``intensity = pi`` (ADS intensity 1, SPEC section 7) the radiance is
 ``cos / d^2``, so ``ref(d) = L / cos`` is Mitsuba's distance law.
 
-adsref side: :func:`adsref.shading.shade` (the function the renderer calls per sample) at the same points,
+adsref side: :func:`adsref.shaders.ads.shade` (the function the renderer calls per sample) at the same points,
 with each model as the light's ``attenuation``; ``att(d) = diffuse / cos``.
 
 Error measure: the relative error of the shaded value, ``e(d) = s att(d) / ref(d) - 1``, least squares
@@ -22,10 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..attenuation import AttenuationModel, factor
-from ..scene import PointLight
-from ..shading import shade
-from .writeup import Figure, Section, Study, Table, Timer, pyplot
+from adsref.lights.attenuation import AttenuationModel, factor
+from adsref.scene.model import PointLight
+from adsref.shaders.ads import shade
+from adsref.studies.writeup import Figure, Section, Study, Table, Timer, pyplot
 
 #: metres; "near" is a hand-held light, "mid" a room, "far" a street
 RANGES = {"near": (0.05, 0.5), "mid": (0.5, 5.0), "far": (5.0, 50.0)}
@@ -79,8 +79,8 @@ def mitsuba_inverse_square(distances: np.ndarray, variant: str = "scalar_rgb") -
     half the probes sit under the light (cos 1), half at ``h/2`` off (cos 0.894), so the cosine
     bookkeeping is exercised too.
     """
-    from ..mitsuba_bridge import radiance_along_rays
-    from ..mitsuba_variant import load_mitsuba
+    from adsref.harness.mitsuba import radiance_along_rays
+    from adsref.harness.variant import load_mitsuba
 
     mi = load_mitsuba(variant, quiet=True)
     scene = mi.load_dict({
@@ -101,7 +101,7 @@ def mitsuba_inverse_square(distances: np.ndarray, variant: str = "scalar_rgb") -
 
 
 def adsref_attenuation(att, distances: np.ndarray) -> np.ndarray:
-    """adsref's shaded distance law for ``att``: :func:`adsref.shading.shade` (kd = 1) at the probe points, / cos."""
+    """adsref's shaded distance law for ``att``: :func:`adsref.shaders.ads.shade` (kd = 1) at the probe points, / cos."""
     d = np.asarray(distances, dtype=np.float64)
     P = np.zeros((3, len(d)))
     n = np.zeros((3, len(d)), dtype=np.float32)
@@ -367,10 +367,10 @@ def _curve_figure(d, ref, att, fits, cands) -> Figure:
 
 def _strip_figure(quick: bool, variant: str | None, ue4_band: tuple[float, float]) -> Figure | None:
     """A floor lit by a point light 0.5 m up, rendered by adsref with four models and by Mitsuba."""
-    from .. import render
-    from ..colors import to_srgb8
-    from ..mitsuba_bridge import render_mitsuba
-    from ..scenefile import scene_from_dict
+    from adsref import render
+    from adsref.materials.colors import to_srgb8
+    from adsref.harness.mitsuba import render_mitsuba
+    from adsref.scene.load import scene_from_dict
 
     w, h = (96, 64) if quick else (240, 160)
     base = {"render": {"width": w, "height": h, "shading": "phong", "ssaa": 1 if quick else 2},

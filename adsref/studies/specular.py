@@ -30,7 +30,7 @@ Checks of the method: a Lambert sphere (``kd = rho``) has ``A = rho`` and the La
 McCall & Tatum 1979, JRASC 73, 233); the same lobe rendered by adsref and by Mitsuba's registered
 ``adsphong`` BSDF (adsref.mitsuba_bridge) must give the same ``I(alpha)``.
 
-The lobes (per unit ``ks``, adsref.shading; ``theta_i`` the angle of incidence):
+The lobes (per unit ``ks``, adsref.shaders.ads; ``theta_i`` the angle of incidence):
 
 - ADS ``phong`` ``max(r.v, 0)^p`` and ``blinn`` ``max(n.h, 0)^p``: as BRDFs ``f = spec / (pi cos theta_i)``.
   Where the lobe lies inside the hemisphere ``integral (r.v)^p (n.v) dw = 2 pi (n.r) / (p + 2)``, so ADS
@@ -137,11 +137,11 @@ from time import perf_counter
 
 import numpy as np
 
-from ..renderer import render
-from ..scene import Scene
-from ..scenefile import scene_from_dict
-from ..shading import SPECULAR
-from .writeup import Figure, Section, Study, Table, Timer, pyplot
+from adsref.pipeline.render import render
+from adsref.scene.model import Scene
+from adsref.scene.load import scene_from_dict
+from adsref.shaders.ads import SPECULAR
+from adsref.studies.writeup import Figure, Section, Study, Table, Timer, pyplot
 
 RHO = 0.8                 # the Lambert sphere's albedo (the method's check)
 IOR = 1.49                # roughplastic's int_ior (Mitsuba's default, polypropylene); ext_ior = 1
@@ -290,7 +290,7 @@ def clenshaw_curtis(N: int) -> tuple[np.ndarray, np.ndarray]:
 
 def directional_albedo(model: str, p: float, theta_i, n_psi: int = 160, n_beta: int = 160) -> np.ndarray:
     """``a(theta_i) = 1 / (pi cos theta_i) integral_{n.v > 0} S(n, l, v) (n.v) dw_v`` for the ADS lobe ``S`` of
-    adsref.shading (``ks = 1``, light of intensity 1: ``E = pi``): the fraction of the power arriving at
+    adsref.shaders.ads (``ks = 1``, light of intensity 1: ``E = pi``): the fraction of the power arriving at
     ``theta_i`` that a flat surface reflects.
 
     The view direction is parametrized about the mirror direction ``r``, ``v = cos psi r + sin psi (cos beta
@@ -423,7 +423,7 @@ def lit(scene: Scene, alpha_deg: float) -> Scene:
 
 def icosphere_cross_section(subdivisions: int) -> float:
     """``S / 4`` of the unit icosphere (Cauchy: its mean projected area), for the intercepted power."""
-    from ..meshes import builtin_mesh
+    from adsref.geometry.meshes import builtin_mesh
 
     m = builtin_mesh("sphere", {"radius": 1.0, "subdivisions": subdivisions})
     v, f = np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces)
@@ -472,7 +472,7 @@ def mi_column_scene(mi, bsdfs: list[dict], radius_px: int, spp: int, seed: int =
     (adsref.mitsuba_bridge.orthographic_to_world), box filter, ``multijitter`` sampler, ``direct`` integrator
     with one emitter sample and no BSDF sample (the delta light; anchors section 3.5), a ``directional``
     emitter of irradiance pi (ADS intensity 1).  Returns (scene, params, column)."""
-    from ..mitsuba_bridge import orthographic_to_world
+    from adsref.harness.mitsuba import orthographic_to_world
 
     T = mi.ScalarTransform4f
     col = Column(len(bsdfs), radius_px)
@@ -518,8 +518,8 @@ def render_mi(mi, scene, params, col: Column, alphas_deg, spp: int, seed: int = 
 def run(quick: bool = False, variant: str | None = None, progress=None) -> Study:
     """The specular-energy study (see the module docstring).  ``quick``: 3 shininess values, 9 phase angles,
     small images."""
-    from ..mitsuba_bridge import render_mitsuba
-    from ..mitsuba_variant import load_mitsuba
+    from adsref.harness.mitsuba import render_mitsuba
+    from adsref.harness.variant import load_mitsuba
 
     cfg = QUICK if quick else FULL
     say = progress or (lambda msg: None)
@@ -1014,7 +1014,7 @@ def _strip_figure(plt, strip: dict, col: Column, sps, h, F0):
     from matplotlib.patches import Circle
     from scipy.ndimage import gaussian_filter
 
-    from ..colors import linear_to_srgb
+    from adsref.materials.colors import linear_to_srgb
 
     rows = [("phong", "ADS Phong"), ("phong_normalized", "normalized Phong"),
             ("roughplastic", "roughplastic / F0"), ("roughconductor", "roughconductor (F = 1)")]

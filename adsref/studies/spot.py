@@ -5,7 +5,7 @@ at height ``h`` above a Lambertian plane (reflectance 1) facing it, evaluated at
 exact points by calling the ``direct`` integrator on our own rays
 (``integrator.sample``, anchors 3.7).  With ``L = (rho/pi) I f(theta) cos_i / d^2``,
 ``f(theta) = pi L d^2 / (I cos_i)`` at each hit point (geometry from Mitsuba's own
-intersection, in float64).  Every curve of :mod:`adsref.spot_falloff` is then
+intersection, in float64).  Every curve of :mod:`adsref.lights.spot_falloff` is then
 compared with that profile, with its naive parameters (the same cone) and with
 its best-fitting ones (least squares, uniform in solid angle).
 """
@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import spot_falloff as sf
-from .writeup import Figure, Section, Study, Table, Timer, pyplot
+from adsref.lights import spot_falloff as sf
+from adsref.studies.writeup import Figure, Section, Study, Table, Timer, pyplot
 
 PI = math.pi
 CONES = ((20.0, 30.0), (10.0, 45.0))  # (beam_width, cutoff_angle): half-angles in degrees
@@ -69,7 +69,7 @@ def mitsuba_scene(mi, beam: float, cutoff: float, h: float = HEIGHT):
 def trace(mi, scene, x: np.ndarray, z: np.ndarray, h: float = HEIGHT) -> tuple[np.ndarray, np.ndarray]:
     """Radiance (mean of RGB) and hit points (N, 3) of vertical rays down onto the plane at ``(x, 0, z)``
     (:func:`adsref.mitsuba_bridge.radiance_along_rays`)."""
-    from ..mitsuba_bridge import radiance_along_rays
+    from adsref.harness.mitsuba import radiance_along_rays
 
     origins = np.stack([x, np.full(len(x), 0.5 * h), z], axis=1)   # below the light; nothing else is in the scene
     L, P = radiance_along_rays(mi, scene, origins, (0.0, -1.0, 0.0))
@@ -146,7 +146,7 @@ def _flux_cos(m: int = 400_000) -> np.ndarray:
 
 def flux_ratio(curve, beam: float, cutoff: float) -> float:
     """``int f dcos`` over the sphere (midpoint rule, 400k samples) over Mitsuba's closed form
-    (:func:`adsref.spot_falloff.mitsuba_flux`): the flux ratio, ``2 pi I`` cancelling."""
+    (:func:`adsref.lights.spot_falloff.mitsuba_flux`): the flux ratio, ``2 pi I`` cancelling."""
     c = _flux_cos()
     return float(np.sum(curve(c)) * (2.0 / len(c)) / sf.mitsuba_flux(beam, cutoff))
 
@@ -237,7 +237,7 @@ def plane_images(mi, beam: float, cutoff: float, size: int):
     """adsref renders of the lit plane (top-down orthographic) with its four falloffs (same cone; d3d9 with
     exponent 2, the URP/UE4/Frostbite curve) and Mitsuba's radiance at the same pixel centres."""
     import adsref
-    from ..cameras import camera_frame, image_plane
+    from adsref.pipeline.cameras import camera_frame, image_plane
 
     half = HEIGHT * math.tan(math.radians(SPAN * cutoff))
     base = {
@@ -390,7 +390,7 @@ def _pct(x: float) -> str:
 
 
 def run(quick: bool = False, variant: str | None = None, progress=None) -> Study:
-    from ..mitsuba_variant import load_mitsuba
+    from adsref.harness.variant import load_mitsuba
 
     def say(msg):
         if progress is not None:

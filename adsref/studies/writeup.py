@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..reports import write_json
+from adsref.report.html import write_json
 
 
 @dataclass

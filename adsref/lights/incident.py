@@ -1,4 +1,4 @@
-"""Lights: light vectors, spot falloff and the area-light mask (distance attenuation: :mod:`adsref.attenuation`).
+"""Lights: light vectors, spot falloff and the area-light mask (distance attenuation: :mod:`adsref.lights.attenuation`).
 
 All functions take points as (3, N) arrays (their dtype sets the arithmetic) and return the unit vector
 ``l`` from the point to the light (3, N) and the factor ``f`` (N,) of SPEC
@@ -12,10 +12,10 @@ import dataclasses
 
 import numpy as np
 
-from .attenuation import factor as attenuation_factor
-from .attenuation import is_inverse_square
-from .scene import AreaLight, DirectionalLight, Light, PointLight, RectangleLight, SpotLight
-from .vectors import cross, dot, normalize, normalize_with_inverse
+from adsref.lights.attenuation import factor as attenuation_factor
+from adsref.lights.attenuation import is_inverse_square
+from adsref.scene.model import AreaLight, DirectionalLight, Light, PointLight, RectangleLight, SpotLight
+from adsref.geometry.vectors import cross, dot, normalize, normalize_with_inverse
 
 # Below this squared distance a point counts as lying on the light: the light
 # vector is undefined there, and the light contributes nothing.
@@ -220,7 +220,7 @@ def light_at(light: Light, P: np.ndarray, origin=(0.0, 0.0, 0.0)) -> tuple[np.nd
     if is_inverse_square(light.attenuation):
         with np.errstate(over="ignore"):
             f = np.square(inv_r, out=inv_r)                     # 1 / r^2
-    else:  # the lecture's polynomial or an engine model (adsref.attenuation)
+    else:  # the lecture's polynomial or an engine model (adsref.lights.attenuation)
         f = np.where(on_light, 0.0, attenuation_factor(light.attenuation, r2 * inv_r)).astype(dt, copy=False)
     if isinstance(light, SpotLight):
         axis = np.asarray(light.direction, dtype=np.float64)

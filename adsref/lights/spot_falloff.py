@@ -26,8 +26,8 @@ from typing import Callable
 
 import numpy as np
 
-from .lights import spot_factor
-from .scene import SpotLight
+from adsref.lights.incident import spot_factor
+from adsref.scene.model import SpotLight
 
 
 def _cos(cos_t) -> np.ndarray:
@@ -68,7 +68,7 @@ def mitsuba_flux(beam_width, cutoff_angle):
     return 1.0 - (np.sin(tc) - np.sin(tb)) / (tc - tb)
 
 
-# --- adsref's four (adsref.lights.spot_factor) ----------------------------------------------------------------
+# --- adsref's four (adsref.lights.incident.spot_factor) ----------------------------------------------------------------
 
 def _adsref(cos_t, inner, outer, falloff, exponent=1.0):
     c = _cos(cos_t)
@@ -78,24 +78,24 @@ def _adsref(cos_t, inner, outer, falloff, exponent=1.0):
 
 
 def linear_angle(cos_t, inner=20.0, outer=30.0):
-    """adsref ``linear_angle`` (adsref.lights.spot_factor): ``(outer - theta) / (outer - inner)``, Mitsuba 3's curve."""
+    """adsref ``linear_angle`` (adsref.lights.incident.spot_factor): ``(outer - theta) / (outer - inner)``, Mitsuba 3's curve."""
     return _adsref(cos_t, inner, outer, "linear_angle")
 
 
 def linear_cosine(cos_t, inner=20.0, outer=30.0):
-    """adsref ``linear_cosine`` (adsref.lights.spot_factor): ``(cos theta - cos o) / (cos i - cos o)`` clamped;
+    """adsref ``linear_cosine`` (adsref.lights.incident.spot_factor): ``(cos theta - cos o) / (cos i - cos o)`` clamped;
     Direct3D 9 with ``Falloff = 1``."""
     return _adsref(cos_t, inner, outer, "linear_cosine")
 
 
 def smoothstep(cos_t, inner=20.0, outer=30.0):
-    """adsref ``smoothstep`` (adsref.lights.spot_factor): ``s^2 (3 - 2 s)`` of the cosine ramp; three.js and
+    """adsref ``smoothstep`` (adsref.lights.incident.spot_factor): ``s^2 (3 - 2 s)`` of the cosine ramp; three.js and
     Blender's curve."""
     return _adsref(cos_t, inner, outer, "smoothstep")
 
 
 def d3d9(cos_t, inner=20.0, outer=30.0, exponent=1.0):
-    """adsref ``d3d9`` (adsref.lights.spot_factor): the cosine ramp ``^ exponent`` (Direct3D 9 ``Falloff``)."""
+    """adsref ``d3d9`` (adsref.lights.incident.spot_factor): the cosine ramp ``^ exponent`` (Direct3D 9 ``Falloff``)."""
     return _adsref(cos_t, inner, outer, "d3d9", exponent)
 
 

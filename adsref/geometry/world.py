@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from .errors import SceneError
-from .images import read_texture
-from .meshes import BUILTIN_PARAMS, normal_matrix, object_matrix, object_mesh
-from .normals import face_normals, safe_normalize, vertex_normals
-from .scene import Scene
+from adsref.errors import SceneError
+from adsref.report.images import read_texture
+from adsref.geometry.meshes import BUILTIN_PARAMS, normal_matrix, object_matrix, object_mesh
+from adsref.geometry.normals import face_normals, safe_normalize, vertex_normals
+from adsref.scene.model import Scene
 
 
 @dataclass

@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from .colors import srgb_to_linear
-from .errors import SceneError
-from .scene import MeshData, SceneObject
+from adsref.materials.colors import srgb_to_linear
+from adsref.errors import SceneError
+from adsref.scene.model import MeshData, SceneObject
 
 # name -> {param: (kind, minimum)}; float params must be > minimum, int params >= minimum
 BUILTIN_PARAMS: dict[str, dict[str, tuple[str, float]]] = {

@@ -14,11 +14,11 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from . import scene as S
-from .attenuation import MODELS as ATT_MODELS
-from .attenuation import OGRE_TABLE, AttenuationModel
-from .errors import SceneError
-from .meshes import BUILTIN_PARAMS, MESH_SUFFIXES
+from adsref.scene import model as S
+from adsref.lights.attenuation import MODELS as ATT_MODELS
+from adsref.lights.attenuation import OGRE_TABLE, AttenuationModel
+from adsref.errors import SceneError
+from adsref.geometry.meshes import BUILTIN_PARAMS, MESH_SUFFIXES
 
 
 MAX_COLOR = 1e30       # SPEC section 9: intensities from 1e-30 to 1e30
@@ -231,7 +231,7 @@ class _Validator:
         return S.Material(**kw)
 
     def attenuation_model(self, t: dict, path: str) -> AttenuationModel:
-        """``{model = "ue4", radius = 10}``: a model of :data:`adsref.attenuation.MODELS` and its parameters."""
+        """``{model = "ue4", radius = 10}``: a model of :data:`adsref.lights.attenuation.MODELS` and its parameters."""
         if "model" not in t:
             self.fail(f"{path}.model", f"missing; expected one of {', '.join(map(repr, ATT_MODELS))}")
         name = self.choice(t["model"], f"{path}.model", tuple(ATT_MODELS))

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .colors import srgb_to_linear, to_srgb8
-from .errors import SceneError
+from adsref.materials.colors import srgb_to_linear, to_srgb8
+from adsref.errors import SceneError
 
 OUTPUT_SUFFIXES = (".exr", ".png", ".npy")
 

@@ -6,8 +6,8 @@ vertex then interpolated, Phong: per sample).  Samples are processed in image
 bands and shading chunks, so memory is bounded by the output image.
 
 The Phong pass runs on numpy (the reference, :class:`_Shader`) or as one drjit
-kernel (:mod:`adsref.phong_kernel`, with the span solver of
-:mod:`adsref.raster_kernel`); ``render(backend=...)`` chooses.
+kernel (:mod:`adsref.backends.drjit_phong`, with the span solver of
+:mod:`adsref.backends.drjit_raster`); ``render(backend=...)`` chooses.
 """
 
 from __future__ import annotations
@@ -22,17 +22,17 @@ from time import perf_counter
 
 import numpy as np
 
-from .cameras import CameraFrame, camera_frame, image_plane
-from .geometry import Geometry, cached_geometry
-from . import phong_kernel
-from .lights import extent, in_frame
-from .raster_kernel import SpanKernel
-from .rasterization import (Fragments, Triangles, attribute_planes, chunks, plane_origin, prepare_raster, rasterize_spans,
+from adsref.pipeline.cameras import CameraFrame, camera_frame, image_plane
+from adsref.geometry.world import Geometry, cached_geometry
+from adsref.backends import drjit_phong as phong_kernel
+from adsref.lights.incident import extent, in_frame
+from adsref.backends.drjit_raster import SpanKernel
+from adsref.pipeline.raster import (Fragments, Triangles, attribute_planes, chunks, plane_origin, prepare_raster, rasterize_spans,
                             setup_triangles)
-from .scene import Scene
-from .shading import Layers, shade
-from .textures import sample_bilinear
-from .vectors import normalize
+from adsref.scene.model import Scene
+from adsref.shaders.ads import Layers, shade
+from adsref.materials.textures import sample_bilinear
+from adsref.geometry.vectors import normalize
 
 BAND_SAMPLES = 1 << 21   # samples rasterized at once (bounds the z-buffer and band buffers)
 KAPPA_FLOAT32 = 32.0     # geometry_precision "auto": float64 positions where the float32 error bound exceeds 32 ulp
@@ -75,7 +75,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     ``backend`` (default ``ADSREF_BACKEND``, else ``"auto"``) picks who runs the
     per-sample Phong pass: ``"numpy"``, the reference shader; ``"drjit"``, the
     same equations as one fused LLVM kernel on every core
-    (:mod:`adsref.phong_kernel`; an error where the scene needs what it lacks);
+    (:mod:`adsref.backends.drjit_phong`; an error where the scene needs what it lacks);
     ``"auto"``, the kernel where drjit's LLVM backend works and the scene is
     supported, else numpy.  ``stats["backend"]`` says which ran and
     ``stats["backend_note"]`` why ``auto`` chose numpy.
@@ -332,7 +332,7 @@ class _Shader:
     """Everything shading needs, precomputed once per render; :meth:`shade` handles one chunk of samples.
 
     Per raster triangle, the attributes a mode needs are stored as screen-space
-    planes (:func:`adsref.rasterization.attribute_planes`): with perspective,
+    planes (:func:`adsref.pipeline.raster.attribute_planes`): with perspective,
     ``attr = plane(x, y) / den(x, y)`` is perspective-correct; normals need no
     division as they are renormalized.  Back faces of two-sided scenes get
     flipped normals (or back-lit vertex colours) in their planes, and clipped

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lights import light_at, rectangle_form_factor
-from .scene import Light, RectangleLight, specular_color
-from .vectors import dot, normalize
+from adsref.lights.incident import light_at, rectangle_form_factor
+from adsref.scene.model import Light, RectangleLight, specular_color
+from adsref.geometry.vectors import dot, normalize
 
 
 def lambert(n: np.ndarray, l: np.ndarray, ndl=None) -> np.ndarray:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .clipping import PLANES, clip_triangles
+from adsref.pipeline.clipping import PLANES, clip_triangles
 
 SUBPIXEL = 256          # 8 bits of sub-pixel precision
 HALF = SUBPIXEL // 2
@@ -338,7 +338,7 @@ def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, i
                     with_spans: bool = True, solver=None) -> tuple[np.ndarray, Spans]:
     """Visibility buffer (r1 - r0, width) int32 of image rows ``rows = (r0, r1)`` and its visible :class:`Spans`
     (empty with ``with_spans=False``, for callers that need only the buffer).  ``solver`` replaces the numpy span
-    solver :func:`_spans` (same signature and results; :class:`adsref.raster_kernel.SpanKernel`).
+    solver :func:`_spans` (same signature and results; :class:`adsref.backends.drjit_raster.SpanKernel`).
 
     Hidden surfaces are removed per span (a span buffer, as in the classic
     software renderers): the spans of the band are sorted by their first

@@ -1,7 +1,7 @@
 """The per-sample Phong pass as one fused drjit kernel (LLVM JIT, on every core).
 
-The reference shader is numpy (:mod:`adsref.shading`, driven by
-:class:`adsref.renderer._Shader`): some 80 array operations per chunk of
+The reference shader is numpy (:mod:`adsref.shaders.ads`, driven by
+:class:`adsref.pipeline.render._Shader`): some 80 array operations per chunk of
 samples, each a pass over memory, and one core at a time because numpy takes
 the GIL back between calls.  drjit, the array library under Mitsuba (a
 dependency already), records the same arithmetic and compiles it with LLVM
@@ -11,7 +11,7 @@ which attributes vary); every value (positions, colours, angles, coefficients)
 is a kernel parameter, so new lights or materials reuse it (drjit caches
 kernels in memory and on disk).
 
-The equations are those of :mod:`adsref.shading` and :mod:`adsref.lights`,
+The equations are those of :mod:`adsref.shaders.ads` and :mod:`adsref.lights.incident`,
 term by term, and the kernel takes its inputs from the numpy shader's planes
 and tables, so both backends shade the same attribute planes
 (tests/test_phong_kernel.py holds them to agreement on every supported
@@ -24,7 +24,7 @@ orthographic cameras, both cull modes, every ``geometry_precision``.  Scenes
 with a texture, a rectangle light or an engine attenuation model, and images
 of more than 2^30 samples, are shaded by numpy (:func:`unsupported` says why).
 
-drjit's LLVM backend needs LLVM 16 or newer (:func:`adsref.mitsuba_variant.find_llvm`);
+drjit's LLVM backend needs LLVM 16 or newer (:func:`adsref.harness.variant.find_llvm`);
 without it the renderer uses numpy and says so once.
 """
 
@@ -35,13 +35,13 @@ import sys
 
 import numpy as np
 
-from .attenuation import AttenuationModel, is_inverse_square
-from .cameras import image_plane_maps
-from .mitsuba_variant import find_llvm
-from .raster_kernel import floor_divide
-from .scene import AreaLight, DirectionalLight, RectangleLight, SpotLight, specular_color
+from adsref.lights.attenuation import AttenuationModel, is_inverse_square
+from adsref.pipeline.cameras import image_plane_maps
+from adsref.harness.variant import find_llvm
+from adsref.backends.drjit_raster import floor_divide
+from adsref.scene.model import AreaLight, DirectionalLight, RectangleLight, SpotLight, specular_color
 
-_EXP2_MIN = -126.0      # as adsref.shading.shininess_power: powers below 2^-126 flush to 0
+_EXP2_MIN = -126.0      # as adsref.shaders.ads.shininess_power: powers below 2^-126 flush to 0
 MAX_SAMPLES = 1 << 30   # larger images are shaded by numpy
 _state: tuple | None = None
 _told = False
@@ -151,14 +151,14 @@ class PhongKernel:
         return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
     def _normalize(self, v):
-        """``(v / |v|, |v|^2, 1 / |v|)`` with zero vectors kept zero (:func:`adsref.vectors.normalize_with_inverse`)."""
+        """``(v / |v|, |v|^2, 1 / |v|)`` with zero vectors kept zero (:func:`adsref.geometry.vectors.normalize_with_inverse`)."""
         dr = self.dr
         n2 = self._dot(v, v)
         inv = dr.select(n2 > 0, 1.0 / dr.sqrt(n2), 0.0)
         return [x * inv for x in v], n2, inv
 
     def _power(self, x, p, lit=None):
-        """``x^p`` for x in [0, 1] as :func:`adsref.shading.shininess_power`: ``exp2(p log2 x)``, ``0^0 = 1``,
+        """``x^p`` for x in [0, 1] as :func:`adsref.shaders.ads.shininess_power`: ``exp2(p log2 x)``, ``0^0 = 1``,
         ``0^p = 0`` for ``p > 0``, results below 2^-126 flushed to 0; 0 where ``lit`` is False."""
         dr = self.dr
         y = dr.log2(dr.clip(x, 2.0 ** _EXP2_MIN, 1.0)) * p
@@ -167,7 +167,7 @@ class PhongKernel:
             dead |= ~lit
         return dr.select(dead, 0.0, dr.exp2(dr.maximum(y, _EXP2_MIN)))
 
-    # -- lights (adsref.lights.light_at, in the positions' precision) ----------------------------
+    # -- lights (adsref.lights.incident.light_at, in the positions' precision) ----------------------------
     def _light(self, light, P, T):
         """``(l, f)``: unit vector to the light and its factor, at camera-frame points ``P`` of float type ``T``."""
         dr = self.dr
@@ -192,7 +192,7 @@ class PhongKernel:
         return l, f
 
     def _spot(self, light: SpotLight, l, T):
-        """:func:`adsref.lights.spot_factor`, theta = atan2(|axis x -l|, axis . -l).
+        """:func:`adsref.lights.incident.spot_factor`, theta = atan2(|axis x -l|, axis . -l).
 
         As there, the angles come in the vectors' precision and the ramp is
         taken in float64: ``cos theta - cos outer`` over ``cos inner - cos outer``
@@ -222,7 +222,7 @@ class PhongKernel:
         return T(dr.select(inside, 1.0, dr.select(theta > outer_d, 0.0, dr.clip(t, 0.0, 1.0))))
 
     def _area_mask(self, light: AreaLight, P, l, T):
-        """:func:`adsref.lights.area_mask`: 1 where the ray ``P + t l`` (t > 0) crosses the parallelogram."""
+        """:func:`adsref.lights.incident.area_mask`: 1 where the ray ``P + t l`` (t > 0) crosses the parallelogram."""
         dr = self.dr
         e1 = np.asarray(light.edge1, dtype=np.float64)
         e2 = np.asarray(light.edge2, dtype=np.float64)
@@ -241,7 +241,7 @@ class PhongKernel:
         return dr.select(inside, 1.0, 0.0)
 
     def _specular(self, model: str, n, l, v, p, ndl):
-        """The specular term of :data:`adsref.shading.SPECULAR` ``model`` (0 where n.l <= 0)."""
+        """The specular term of :data:`adsref.shaders.ads.SPECULAR` ``model`` (0 where n.l <= 0)."""
         dr = self.dr
         if model in ("phong", "phong_normalized"):
             rv = self._dot(n, v) * ndl * 2.0 - self._dot(l, v)       # r.v = 2 (n.l)(n.v) - l.v
@@ -252,7 +252,7 @@ class PhongKernel:
         return s * ((p + 8.0) * 0.125 * dr.maximum(ndl, 0.0)) if model == "blinn_normalized" else s
 
     def _row_col(self, idx, width: int):
-        """``(idx // width, idx % width)`` by :func:`adsref.raster_kernel.floor_divide` (no vector integer
+        """``(idx // width, idx % width)`` by :func:`adsref.backends.drjit_raster.floor_divide` (no vector integer
         division in LLVM)."""
         w = self.dr.opaque(self.L.Int32, width)
         i = self.L.Int32(idx)

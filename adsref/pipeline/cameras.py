@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import Camera
+from adsref.scene.model import Camera
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The scene model: typed, immutable dataclasses.
 
 These are plain data.  Scene *files* are parsed and validated in
-:mod:`adsref.scenefile` (the boundary); the renderer trusts what it is given.
+:mod:`adsref.scene.load` (the boundary); the renderer trusts what it is given.
 Colours are linear RGB triples, vectors are world-space triples (right-handed).
 """
 
@@ -13,7 +13,7 @@ from typing import Literal, Union
 
 import numpy as np
 
-from .attenuation import AttenuationModel
+from adsref.lights.attenuation import AttenuationModel
 
 Vec3 = tuple[float, float, float]
 
@@ -55,7 +55,7 @@ class Camera:
     """``[camera]``: look-at camera; ``fov`` is the vertical field of view in degrees.
 
     ``near``/``far`` default to ``None``: fitted to the scene's bounding sphere
-    (see :func:`adsref.cameras.clip_range`).  ``height`` is the world height of
+    (see :func:`adsref.pipeline.cameras.clip_range`).  ``height`` is the world height of
     an orthographic view.
     """
 
@@ -144,7 +144,7 @@ class DirectionalLight:
 @dataclass(frozen=True)
 class PointLight:
     """Omnidirectional light at ``position``; ``f = att(r)``: ``[a0, a1, a2]`` or an engine
-    :class:`~adsref.attenuation.AttenuationModel`."""
+    :class:`~adsref.lights.attenuation.AttenuationModel`."""
 
     position: Vec3 = (0.0, 1.0, 0.0)
     color: Vec3 = (1.0, 1.0, 1.0)
@@ -199,7 +199,7 @@ class RectangleLight:
     ``edge1 x edge2`` only (as Mitsuba's ``area`` emitter on a ``rectangle``).
     Diffuse: ``kd * color * F`` with ``F`` the exact point-to-polygon form
     factor (Lambert's formula, clipped to the surface's horizon:
-    :func:`adsref.lights.rectangle_form_factor`).  Specular: the classic term
+    :func:`adsref.lights.incident.rectangle_form_factor`).  Specular: the classic term
     along the rectangle's irradiance vector (a representative direction).
     """
 

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .colors import to_srgb8
-from .comparison import Comparison
-from .images import write_image
-from .metrics import METRIC_NAMES, flip_map
+from adsref.materials.colors import to_srgb8
+from adsref.harness.comparison import Comparison
+from adsref.report.images import write_image
+from adsref.report.metrics import METRIC_NAMES, flip_map
 
 
 def _json_safe(x):

@@ -1,6 +1,6 @@
 """Rasterization's span solver as a drjit kernel (LLVM JIT, on every core), next to the numpy one.
 
-:func:`adsref.rasterization._spans` solves, per (triangle, row) pair, the
+:func:`adsref.pipeline.raster._spans` solves, per (triangle, row) pair, the
 exact column interval where all three integer edge functions pass the
 top-left test; it is some forty numpy operations over the pairs, about half of
 the numpy rasterizer's time.  :class:`SpanKernel` records the same integer
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rasterization import HALF, SUBPIXEL, RasterPrep
+from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep
 
 
 def floor_divide(dr, num, den):
@@ -59,7 +59,7 @@ class SpanKernel:
         return bound < 2.0 ** 52
 
     def spans(self, tri: np.ndarray, counts: np.ndarray, first_row: np.ndarray, r0: int, width: int):
-        """:func:`adsref.rasterization._spans`: the non-empty spans ``(triangle, first pixel, length)`` of triangles
+        """:func:`adsref.pipeline.raster._spans`: the non-empty spans ``(triangle, first pixel, length)`` of triangles
         ``tri`` over ``counts`` rows from ``first_row``, pixels indexed ``(row - r0) * width + column``."""
         dr, L = self.dr, self.L
         I64 = L.Int64

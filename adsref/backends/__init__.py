@@ -1,0 +1,1 @@
+"""Execution backends: the numpy reference and drjit (LLVM) kernels behind one interface."""

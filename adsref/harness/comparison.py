@@ -1,0 +1,116 @@
+"""Comparisons: the ADS rasterizer against the matched physically based Mitsuba render, with error against run time.
+
+:func:`compare` is one call (a sweep repeats it): render both, line up what is
+comparable, compute :mod:`adsref.report.metrics`.  With ``curves=True`` it also
+measures error against run time: Mitsuba at several spp (joint rendering, as
+Mitsuba renders by itself) and adsref at several ``ssaa`` levels and shading
+modes, each against a converged reference (per-light Mitsuba at ``ref_spp``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from time import perf_counter
+from typing import Callable
+
+import numpy as np
+
+from adsref.report import metrics as M
+from adsref.backends.drjit_phong import backend_choice, drjit_llvm
+from adsref.pipeline.render import RenderResult, render
+from adsref.scene.model import Scene
+
+
+@dataclass
+class Comparison:
+    """Everything a report needs; ``metrics`` is :func:`adsref.report.metrics.compute` of adsref against Mitsuba."""
+
+    scene: Scene
+    adsref: RenderResult
+    adsref_image: np.ndarray     # the comparable part of adsref's render
+    mitsuba: object              # adsref.mitsuba_bridge.MitsubaRender
+    metrics: dict
+    timings: dict
+    compared: str                # which adsref layers are compared
+    notes: list[str] = field(default_factory=list)
+    curves: list[dict] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        """The ``metrics.json`` content."""
+        cov = self.metrics["covered"]
+        return {
+            "scene": self.scene.source,
+            "metrics": {k: cov[k] for k in M.METRIC_NAMES} | {"pixels": cov["pixels"]},
+            "metrics_all_pixels": {k: self.metrics["all"][k] for k in M.METRIC_NAMES},
+            "timings": self.timings,
+            "mitsuba": {"variant": self.mitsuba.variant, "spp": self.mitsuba.spp, "mode": self.mitsuba.mode,
+                        "passes": self.mitsuba.passes},
+            "compared": self.compared,
+            "notes": self.notes,
+            "curves": self.curves,
+        }
+
+
+def comparable_image(result: RenderResult, include_ambient: bool, include_specular: bool) -> tuple[np.ndarray, str]:
+    """The part of adsref's render Mitsuba reproduces: diffuse, plus ambient and specular when it renders them."""
+    parts = ["diffuse"] + (["ambient"] if include_ambient else []) + (["specular"] if include_specular else [])
+    img = sum(result.layers[p].astype(np.float64) for p in parts)
+    return img.astype(np.float32), " + ".join(parts)
+
+
+def compare(scene: Scene, spp: int = 64, variant: str | None = None, mode: str = "per-light",
+            specular: bool = True, curves: bool = False, ref_spp: int | None = None,
+            spp_levels=(1, 4, 16), ssaa_levels=(1, 2, 4), shading_modes=("flat", "gouraud", "phong"),
+            progress: Callable[[str], None] | None = None) -> Comparison:
+    """Render ``scene`` with adsref and Mitsuba and measure their difference (and, optionally, error against time)."""
+    from adsref.harness.mitsuba import render_mitsuba
+
+    say = progress or (lambda msg: None)
+    if backend_choice(None) != "numpy":
+        drjit_llvm()  # drjit's start-up (for the Phong kernel) is untimed, like Mitsuba's import and variant choice
+    t = perf_counter()
+    ads = render(scene)
+    t_ads = perf_counter() - t
+    say(f"adsref: {t_ads * 1e3:.0f} ms")
+    mit = render_mitsuba(scene, spp=spp, variant=variant, mode=mode, specular=specular,
+                         progress=lambda k, n, label: say(f"mitsuba pass {k}/{n}: {label}"))
+    ads_img, compared = comparable_image(ads, mit.includes_ambient, mit.includes_specular)
+    met = M.compute(ads_img, mit.rgb, ads.mask, valid=mit.finite)
+    timings = {"adsref_s": t_ads, "mitsuba_s": mit.seconds}
+    comp = Comparison(scene=scene, adsref=ads, adsref_image=ads_img, mitsuba=mit, metrics=met, timings=timings,
+                      compared=compared, notes=list(mit.notes))
+    if curves:
+        comp.curves = error_curves(scene, comp, ref_spp or 4 * spp, variant, spp_levels, ssaa_levels,
+                                   shading_modes, specular, say)
+    return comp
+
+
+def error_curves(scene: Scene, comp: Comparison, ref_spp: int, variant, spp_levels, ssaa_levels, shading_modes,
+                 specular: bool, say) -> list[dict]:
+    """Error (RMSE, FLIP on covered pixels) against run time for Mitsuba spp levels and adsref settings."""
+    from adsref.harness.mitsuba import render_mitsuba
+
+    say(f"converged reference: per-light Mitsuba at {ref_spp} spp")
+    ref = render_mitsuba(scene, spp=ref_spp, variant=variant, mode="per-light", specular=specular, quiet=True)
+    rows = []
+
+    def add(kind, label, img, seconds):
+        m = M.compute(img, ref.rgb, comp.adsref.mask, valid=ref.finite)["covered"]
+        rows.append({"renderer": kind, "setting": label, "seconds": seconds, "rmse": m["rmse"],
+                     "flip_mean": m["flip_mean"], "cie2000_mean": m["cie2000_mean"]})
+
+    for s in spp_levels:
+        r = render_mitsuba(scene, spp=s, variant=variant, mode="joint", specular=specular, seed=1, quiet=True)
+        add("mitsuba", f"joint {s} spp", r.rgb, r.seconds)
+        say(f"curve: mitsuba joint {s} spp")
+    for shading in shading_modes:
+        for k in ssaa_levels:
+            sc = dataclasses.replace(scene, render=dataclasses.replace(scene.render, shading=shading, ssaa=k))
+            t = perf_counter()
+            res = render(sc)
+            seconds = perf_counter() - t
+            img, _ = comparable_image(res, ref.includes_ambient, ref.includes_specular)
+            add("adsref", f"{shading} ssaa {k}", img, seconds)
+        say(f"curve: adsref {shading}")
+    return rows

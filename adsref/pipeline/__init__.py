@@ -1,0 +1,1 @@
+"""The render pipeline: geometry -> clip -> setup -> raster -> shade -> resolve (:func:`adsref.pipeline.render.render`)."""

@@ -1,0 +1,1 @@
+"""Reports: metrics, image files and HTML pages."""
