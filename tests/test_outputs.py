@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 import adsref
-from adsref.lights import incident as lights
-from adsref.backends import drjit_phong as phong_kernel
-from adsref.shaders import ads as shading
+from adsref.lights import spot
+from adsref.shaders import ads
 from adsref.materials.colors import linear_to_srgb, srgb_to_linear
 from adsref.report.images import read_image
 
@@ -71,11 +70,10 @@ def test_import_does_not_import_mitsuba():
     assert r.stdout.strip() == "(False, False) (False, False) False"
 
 
-# where each backend computes a term: the numpy shader's functions, the kernel's recording methods
-SPECULAR_HOOK = {"numpy": lambda mp, f: mp.setitem(shading.SPECULAR, "phong", f),
-                 "drjit": lambda mp, f: mp.setattr(phong_kernel.PhongKernel, "_specular", f)}
-SPOT_HOOK = {"numpy": lambda mp, f: mp.setattr(lights, "spot_factor", f),
-             "drjit": lambda mp, f: mp.setattr(phong_kernel.PhongKernel, "_spot", f)}
+# where a term is computed: the lighting equations are written once (adsref.shaders.ads, adsref.lights.spot) and
+# run eagerly on numpy or are recorded into the drjit kernel, so one hook serves both backends
+SPECULAR_HOOK = lambda mp, f: mp.setitem(ads.SPECULAR, "phong", f)  # noqa: E731
+SPOT_HOOK = lambda mp, f: mp.setattr(spot, "factor", f)  # noqa: E731
 
 
 def test_no_specular_work_when_every_ks_is_zero(monkeypatch, backend):
@@ -84,7 +82,7 @@ def test_no_specular_work_when_every_ks_is_zero(monkeypatch, backend):
     def boom(*a, **k):
         raise AssertionError("specular evaluated")
 
-    SPECULAR_HOOK[backend](monkeypatch, boom)
+    SPECULAR_HOOK(monkeypatch, boom)
     res = adsref.render(adsref.scene_from_dict(SCENE), backend=backend)
     assert res.stats["specular_pass"] is False and res.mask.any() and res.stats["backend"].startswith(backend)
     with_ks = {**SCENE, "objects": [{**SCENE["objects"][0], "material": {"specular": [0.5, 0.5, 0.5]}}]}
@@ -97,7 +95,7 @@ def test_no_spot_maths_without_spots(monkeypatch, backend):
     def boom(*a, **k):
         raise AssertionError("spot evaluated")
 
-    SPOT_HOOK[backend](monkeypatch, boom)
+    SPOT_HOOK(monkeypatch, boom)
     adsref.render(adsref.scene_from_dict(SCENE), backend=backend)
     spot = {**SCENE, "lights": [{"type": "spot", "position": [0, 1, 0], "direction": [0, -1, 0]}]}
     with pytest.raises(AssertionError, match="spot evaluated"):

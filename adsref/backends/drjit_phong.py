@@ -35,13 +35,14 @@ import sys
 
 import numpy as np
 
-from adsref.lights.attenuation import AttenuationModel, is_inverse_square
+from adsref.lights.attenuation import polynomial_coefficients
 from adsref.pipeline.cameras import image_plane_maps
 from adsref.harness.variant import find_llvm
 from adsref.backends.drjit_raster import floor_divide
-from adsref.scene.model import AreaLight, DirectionalLight, RectangleLight, SpotLight, specular_color
+from adsref.backends.arrays import DrjitArrays, normalize
+from adsref.lights.types import in_kernel
+from adsref.shaders.ads import shade
 
-_EXP2_MIN = -126.0      # as adsref.shaders.ads.shininess_power: powers below 2^-126 flush to 0
 MAX_SAMPLES = 1 << 30   # larger images are shaded by numpy
 _state: tuple | None = None
 _told = False
@@ -84,22 +85,12 @@ def unsupported(scene, shader) -> str | None:
     if rs.width * rs.height * rs.ssaa ** 2 > MAX_SAMPLES:   # its sample indices (times 3 channels) are 32-bit
         return f"more than 2^30 samples ({rs.width} x {rs.height} at ssaa {rs.ssaa})"
     for i, light in enumerate(scene.lights):
-        if isinstance(light, RectangleLight):
-            return f"lights[{i}] is a rectangle light"
+        if not in_kernel(light):
+            return f"lights[{i}] is a {type(light).__name__.removesuffix('Light').lower()} light"
         att = getattr(light, "attenuation", None)
-        if isinstance(att, AttenuationModel) and att.model not in ("polynomial", "opengl"):
+        if att is not None and polynomial_coefficients(att) is None:
             return f"lights[{i}] has the {att.model!r} attenuation model"
     return None
-
-
-def _polynomial(att) -> tuple[float, float, float]:
-    """``(a0, a1, a2)`` of ``1 / (a0 + a1 r + a2 r^2)`` (the lecture's; OpenGL's constant, linear, quadratic)."""
-    if isinstance(att, AttenuationModel):
-        p = dict(att.params)
-        if att.model == "opengl":
-            return p.get("constant", 1.0), p.get("linear", 0.0), p.get("quadratic", 0.0)
-        return p.get("a0", 0.0), p.get("a1", 0.0), p.get("a2", 1.0)
-    return tuple(float(a) for a in att)
 
 
 class PhongKernel:
@@ -113,6 +104,7 @@ class PhongKernel:
         import drjit.llvm as L
 
         self.dr, self.L, self.sh = dr, L, shader
+        self.ops = DrjitArrays(dr, L)
         tris = shader.tris
         # attribute planes interleaved per triangle, [k][a, b, c]: one triangle's gathers share a cache line or two
         table = shader.plane_table                               # (R, K + 1, 3 [a, b, c])
@@ -149,107 +141,6 @@ class PhongKernel:
     @staticmethod
     def _dot(a, b):
         return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-    def _normalize(self, v):
-        """``(v / |v|, |v|^2, 1 / |v|)`` with zero vectors kept zero (:func:`adsref.geometry.vectors.normalize_with_inverse`)."""
-        dr = self.dr
-        n2 = self._dot(v, v)
-        inv = dr.select(n2 > 0, 1.0 / dr.sqrt(n2), 0.0)
-        return [x * inv for x in v], n2, inv
-
-    def _power(self, x, p, lit=None):
-        """``x^p`` for x in [0, 1] as :func:`adsref.shaders.ads.shininess_power`: ``exp2(p log2 x)``, ``0^0 = 1``,
-        ``0^p = 0`` for ``p > 0``, results below 2^-126 flushed to 0; 0 where ``lit`` is False."""
-        dr = self.dr
-        y = dr.log2(dr.clip(x, 2.0 ** _EXP2_MIN, 1.0)) * p
-        dead = (y < _EXP2_MIN) | ((x <= 0) & (p > 0))
-        if lit is not None:
-            dead |= ~lit
-        return dr.select(dead, 0.0, dr.exp2(dr.maximum(y, _EXP2_MIN)))
-
-    # -- lights (adsref.lights.incident.light_at, in the positions' precision) ----------------------------
-    def _light(self, light, P, T):
-        """``(l, f)``: unit vector to the light and its factor, at camera-frame points ``P`` of float type ``T``."""
-        dr = self.dr
-        if isinstance(light, (DirectionalLight, AreaLight)):
-            d = np.asarray(light.direction, dtype=np.float64)
-            l = self._vec(-d / np.linalg.norm(d), T)
-            if isinstance(light, DirectionalLight):
-                return l, T(1.0)
-            return l, self._area_mask(light, P, l, T)
-        rel = [self._f(x, T) - p for x, p in zip(light.position, P)]
-        l, r2, inv_r = self._normalize(rel)
-        on_light = r2 <= 1e-300                    # an exact hit: no light there (l = 0, f = 0)
-        l = [dr.select(on_light, 0.0, x) for x in l]
-        if is_inverse_square(light.attenuation):
-            f = dr.select(on_light, 0.0, inv_r * inv_r)
-        else:
-            a0, a1, a2 = self._vec(_polynomial(light.attenuation), T)
-            r = r2 * inv_r
-            f = dr.select(on_light, 0.0, 1.0 / (a0 + r * (a1 + r * a2)))
-        if isinstance(light, SpotLight):
-            f = f * self._spot(light, l, T)
-        return l, f
-
-    def _spot(self, light: SpotLight, l, T):
-        """:func:`adsref.lights.incident.spot_factor`, theta = atan2(|axis x -l|, axis . -l).
-
-        As there, the angles come in the vectors' precision and the ramp is
-        taken in float64: ``cos theta - cos outer`` over ``cos inner - cos outer``
-        cancels for narrow cones (1 - cos 5 deg = 0.0038), where the float32
-        rounding of ``cos outer`` alone would cost 1e-4 of the factor.
-        """
-        dr, D = self.dr, self.L.Float64
-        ax = np.asarray(light.direction, dtype=np.float64)
-        axis = self._vec(ax / np.linalg.norm(ax), T)
-        cos_t = -self._dot(axis, l)
-        cx = [axis[1] * l[2] - axis[2] * l[1], axis[2] * l[0] - axis[0] * l[2], axis[0] * l[1] - axis[1] * l[0]]
-        theta = D(dr.atan2(dr.sqrt(self._dot(cx, cx)), cos_t))
-        inner, outer = np.radians(light.inner), np.radians(light.outer)
-        inside = theta <= self._f(inner, D)
-        if light.outer == light.inner:
-            return dr.select(inside, T(1.0), T(0.0))
-        outer_d = self._f(outer, D)
-        if light.falloff == "linear_angle":
-            t = (outer_d - theta) / self._f(outer - inner, D)
-        else:
-            ci, co = np.cos(inner), np.cos(outer)
-            t = dr.clip((D(cos_t) - self._f(co, D)) / self._f(ci - co, D), 0.0, 1.0)
-            if light.falloff == "smoothstep":
-                t = t * t * (3.0 - 2.0 * t)
-            elif light.falloff == "d3d9":
-                t = self._power(t, self._f(light.exponent, D))
-        return T(dr.select(inside, 1.0, dr.select(theta > outer_d, 0.0, dr.clip(t, 0.0, 1.0))))
-
-    def _area_mask(self, light: AreaLight, P, l, T):
-        """:func:`adsref.lights.incident.area_mask`: 1 where the ray ``P + t l`` (t > 0) crosses the parallelogram."""
-        dr = self.dr
-        e1 = np.asarray(light.edge1, dtype=np.float64)
-        e2 = np.asarray(light.edge2, dtype=np.float64)
-        nrm = np.cross(e1, e2)
-        denom = float(np.dot(nrm, -np.asarray(light.direction, dtype=np.float64)
-                             / np.linalg.norm(light.direction)))
-        if denom == 0.0:
-            return T(0.0)
-        cp = [self._f(c, T) - p for c, p in zip(light.center, P)]
-        t = self._dot(self._vec(nrm / denom, T), cp)
-        Q = [t * li - ci for li, ci in zip(l, cp)]
-        gi = np.linalg.inv(np.array([[e1 @ e1, e1 @ e2], [e1 @ e2, e2 @ e2]]))
-        d1 = self._vec(gi[0, 0] * e1 + gi[0, 1] * e2, T)
-        d2 = self._vec(gi[1, 0] * e1 + gi[1, 1] * e2, T)
-        inside = (t > 0) & (dr.abs(self._dot(d1, Q)) <= 0.5) & (dr.abs(self._dot(d2, Q)) <= 0.5)
-        return dr.select(inside, 1.0, 0.0)
-
-    def _specular(self, model: str, n, l, v, p, ndl):
-        """The specular term of :data:`adsref.shaders.ads.SPECULAR` ``model`` (0 where n.l <= 0)."""
-        dr = self.dr
-        if model in ("phong", "phong_normalized"):
-            rv = self._dot(n, v) * ndl * 2.0 - self._dot(l, v)       # r.v = 2 (n.l)(n.v) - l.v
-            s = self._power(rv, p, lit=ndl > 0)
-            return s * ((p + 2.0) * 0.5 * dr.maximum(ndl, 0.0)) if model == "phong_normalized" else s
-        h, _, _ = self._normalize([a + b for a, b in zip(l, v)])
-        s = self._power(self._dot(n, h), p, lit=ndl > 0)
-        return s * ((p + 8.0) * 0.125 * dr.maximum(ndl, 0.0)) if model == "blinn_normalized" else s
 
     def _row_col(self, idx, width: int):
         """``(idx // width, idx % width)`` by :func:`adsref.backends.drjit_raster.floor_divide` (no vector integer
@@ -302,7 +193,7 @@ class PhongKernel:
             return [v * inv_den for v in vals] if sh.perspective else vals
 
         nrm = [plane(k) for k in range(slots["normal"].start, slots["normal"].stop)]
-        n, n2, _ = self._normalize(nrm)
+        n, n2, _ = normalize(self.ops, nrm)
         degenerate = n2 <= dr.square(1e-6 * den) if sh.perspective else n2 <= 1e-12
         n = [dr.select(degenerate, dr.gather(F, self.face_n, t * 3 + j, degenerate), n[j]) for j in range(3)]
 
@@ -344,25 +235,11 @@ class PhongKernel:
         ka, kd, ks = material("ka"), material("kd"), material("ks")
         p = self._f(sh.obj_shininess[0]) if obj is None else dr.gather(F, self.obj["shininess"], obj)
 
-        scene = sh.scene
-        amb = [ka[c] * self._f(scene.ambient[c]) for c in range(3)]
-        dif = [F(0.0)] * 3
-        spec = [F(0.0)] * 3
-        for light in sh.lights:  # a loop over the lights while recording: one kernel for all of them
-            l, f = self._light(light, P, T)
-            if T is not F:
-                l, f = [F(c) for c in l], F(f)
-            ndl = self._dot(n, l)
-            w = dr.maximum(ndl, 0.0) * f
-            dif = [dif[c] + self._f(light.color[c]) * w for c in range(3)]
-            if sh.with_specular:
-                s = self._specular(scene.render.specular_model, n, l, v, p, ndl) * f
-                sc = specular_color(light)
-                spec = [spec[c] + self._f(sc[c]) * s for c in range(3)]
-        dif = [dif[c] * kd[c] for c in range(3)]
-        spec = [spec[c] * ks[c] for c in range(3)]
-        total = [amb[c] + dif[c] + spec[c] for c in range(3)]
-
+        scene = sh.scene   # the lighting equations of adsref.shaders.ads, recorded into the kernel
+        out = shade(P, n, v, ka, kd, ks, p, scene.ambient, sh.lights, scene.render.specular_model,
+                    sh.with_specular, ops=self.ops)
+        amb, dif, spec = out.ambient, out.diffuse, out.specular
+        total = out.total
         values = [total, amb, dif, spec]
         target = idx - dr.opaque(L.UInt32, offset)
         for buf, img in zip(images, values):   # one (r, g, b) scatter per image: pixel-interleaved, as ``out``

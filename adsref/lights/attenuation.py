@@ -134,3 +134,29 @@ def factor(att, r: np.ndarray) -> np.ndarray:
         kw = {k: d for k, (d, _, _) in spec.items()} | dict(att.params)
         return fn(r, **kw)
     return polynomial(r, *(float(a) for a in att))
+
+
+def polynomial_coefficients(att) -> tuple[float, float, float] | None:
+    """``(a0, a1, a2)`` where ``att`` is ``1 / (a0 + a1 r + a2 r^2)``: the lecture's list, the ``polynomial`` model,
+    OpenGL's ``(constant, linear, quadratic)``; None for the other engine models."""
+    if not isinstance(att, AttenuationModel):
+        return tuple(float(a) for a in att)
+    if att.model not in ("polynomial", "opengl"):
+        return None
+    fn, spec = MODELS[att.model]
+    kw = {k: d for k, (d, _, _) in spec.items()} | dict(att.params)
+    return tuple(float(kw[k]) for k in spec)
+
+
+def evaluate(ops, att, r2, inv_r, on_light):
+    """``att(r)`` at squared distances ``r2`` (with ``inv_r = 1 / r``), 0 on the light (``on_light``), for either
+    array backend (:mod:`adsref.backends.arrays`): inverse square as ``(1 / r)^2``, the polynomial as
+    ``1 / (a0 + r (a1 + r a2))``; the other engine models on numpy only (the kernel leaves them to numpy)."""
+    if is_inverse_square(att):
+        return ops.select(on_light, 0.0, inv_r * inv_r)
+    r = r2 * inv_r
+    poly = polynomial_coefficients(att)
+    if poly is None:
+        return np.where(on_light, 0.0, factor(att, r)).astype(r.dtype, copy=False)
+    a0, a1, a2 = (ops.const(a, r) for a in poly)
+    return ops.select(on_light, 0.0, 1.0 / (a0 + r * (a1 + r * a2)))

@@ -26,7 +26,8 @@ from typing import Callable
 
 import numpy as np
 
-from adsref.lights.incident import spot_factor
+from adsref.backends.arrays import NUMPY
+from adsref.lights.spot import factor as spot_factor
 from adsref.scene.model import SpotLight
 
 
@@ -68,34 +69,34 @@ def mitsuba_flux(beam_width, cutoff_angle):
     return 1.0 - (np.sin(tc) - np.sin(tb)) / (tc - tb)
 
 
-# --- adsref's four (adsref.lights.incident.spot_factor) ----------------------------------------------------------------
+# --- adsref's four (adsref.lights.spot.factor) ----------------------------------------------------------------
 
 def _adsref(cos_t, inner, outer, falloff, exponent=1.0):
     c = _cos(cos_t)
     inner = min(float(inner), float(outer))  # an inner angle past the edge is a hard edge at ``outer``
     light = SpotLight(inner=inner, outer=float(outer), falloff=falloff, exponent=float(exponent))
-    return spot_factor(c, np.sqrt(np.maximum(0.0, 1.0 - c * c)), light)
+    return spot_factor(NUMPY, c, np.sqrt(np.maximum(0.0, 1.0 - c * c)), light)
 
 
 def linear_angle(cos_t, inner=20.0, outer=30.0):
-    """adsref ``linear_angle`` (adsref.lights.incident.spot_factor): ``(outer - theta) / (outer - inner)``, Mitsuba 3's curve."""
+    """adsref ``linear_angle`` (adsref.lights.spot.factor): ``(outer - theta) / (outer - inner)``, Mitsuba 3's curve."""
     return _adsref(cos_t, inner, outer, "linear_angle")
 
 
 def linear_cosine(cos_t, inner=20.0, outer=30.0):
-    """adsref ``linear_cosine`` (adsref.lights.incident.spot_factor): ``(cos theta - cos o) / (cos i - cos o)`` clamped;
+    """adsref ``linear_cosine`` (adsref.lights.spot.factor): ``(cos theta - cos o) / (cos i - cos o)`` clamped;
     Direct3D 9 with ``Falloff = 1``."""
     return _adsref(cos_t, inner, outer, "linear_cosine")
 
 
 def smoothstep(cos_t, inner=20.0, outer=30.0):
-    """adsref ``smoothstep`` (adsref.lights.incident.spot_factor): ``s^2 (3 - 2 s)`` of the cosine ramp; three.js and
+    """adsref ``smoothstep`` (adsref.lights.spot.factor): ``s^2 (3 - 2 s)`` of the cosine ramp; three.js and
     Blender's curve."""
     return _adsref(cos_t, inner, outer, "smoothstep")
 
 
 def d3d9(cos_t, inner=20.0, outer=30.0, exponent=1.0):
-    """adsref ``d3d9`` (adsref.lights.incident.spot_factor): the cosine ramp ``^ exponent`` (Direct3D 9 ``Falloff``)."""
+    """adsref ``d3d9`` (adsref.lights.spot.factor): the cosine ramp ``^ exponent`` (Direct3D 9 ``Falloff``)."""
     return _adsref(cos_t, inner, outer, "d3d9", exponent)
 
 

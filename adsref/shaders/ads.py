@@ -9,7 +9,9 @@
            = (p+8)/8 max(n.h_i, 0)^p max(n.l_i, 0)           (model "blinn_normalized")
     spec_i = 0 wherever n.l_i <= 0
 
-Vectors are component-major (3, N) arrays; colours broadcast as (3, N) or (3, 1).
+Written once for both backends (:mod:`adsref.backends.arrays`): every function takes an ``ops`` (numpy by
+default, or drjit while a kernel is recorded).  Vectors are indexable by component: (3, N) numpy arrays or
+tuples of three component arrays; colours broadcast as (3, N), (3, 1) or a scalar.
 ``0^0 = 1``: with shininess 0 a lit point (n.l > 0) gets the full specular
 colour whatever the view, the limit of ``x^p`` as ``p -> 0`` for ``x > 0``.
 """
@@ -20,66 +22,53 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adsref.lights.incident import light_at, rectangle_form_factor
-from adsref.scene.model import Light, RectangleLight, specular_color
-from adsref.geometry.vectors import dot, normalize
+from adsref.backends.arrays import NUMPY, dot, normalize
+from adsref.lights.incident import in_frame
+from adsref.lights.types import module_for
+from adsref.scene.model import Light, specular_color
+
+EXP2_MIN = -126.0   # exp2 below float32's normal range (2^-126): flushed to 0 (numpy takes a slow scalar path there)
 
 
-def lambert(n: np.ndarray, l: np.ndarray, ndl=None) -> np.ndarray:
+def lambert(ndl, ops=NUMPY):
     """Lambert's cosine law ``max(n.l, 0)`` (lecture: "Model oswietlenia Lamberta")."""
-    return np.maximum(dot(n, l) if ndl is None else ndl, 0)
+    return ops.maximum(ndl, 0.0)
 
 
-_EXP2_MIN = -126.0   # exp2 below float32's normal range (2^-126) takes numpy's slow scalar path
-
-
-def shininess_power(x: np.ndarray, p, lit: np.ndarray | None = None) -> np.ndarray:
+def shininess_power(x, p, lit=None, ops=NUMPY):
     """``x^p`` for ``x`` in [0, 1] and ``p >= 0`` as ``exp2(p log2 x)`` (twice as fast as ``pow`` in float32), with
     ``0^0 = 1`` and ``0^p = 0`` for ``p > 0``, as ``pow`` defines them; 0 where ``lit`` is False.
 
-    Results below 2^-126 (float32's smallest normal number) are flushed to 0,
-    inputs below it count as 2^-126, and ``log2`` never sees a zero: numpy's SIMD ``log2`` and ``exp2`` fall back
-    to a scalar path on zeros and on subnormal results (7x slower).
+    Results below 2^-126 (float32's smallest normal number) are flushed to 0, inputs below it count as 2^-126,
+    and ``log2`` never sees a zero (numpy's SIMD ``log2``/``exp2`` fall back to a scalar path on zeros and
+    subnormal results, 7x slower).
     """
-    p = np.asarray(p, dtype=x.dtype)
-    y = np.clip(x, 2.0 ** _EXP2_MIN, 1)            # x <= 1 by construction; rounding may exceed it
-    np.log2(y, out=y)
-    y *= p
-    dead = y < _EXP2_MIN                           # below 2^-126: flushed to 0
-    if np.any(p > 0):
-        dead |= (x <= 0) & (p > 0)                 # 0^p = 0 (x was clipped to 2^-126 above)
+    if ops is NUMPY:
+        p = np.asarray(p, dtype=x.dtype)
+    y = ops.log2(ops.clip(x, 2.0 ** EXP2_MIN, 1.0)) * p    # x <= 1 by construction; rounding may exceed it
+    dead = (y < EXP2_MIN) | ((x <= 0) & (p > 0))
     if lit is not None:
-        dead |= ~lit
-    np.maximum(y, _EXP2_MIN, out=y)
-    np.exp2(y, out=y)
-    y[dead] = 0
-    return y
+        dead = dead | ~lit
+    return ops.select(dead, 0.0, ops.exp2(ops.maximum(y, EXP2_MIN)))
 
 
-def phong_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
-    """Phong's specular term ``max(r.v, 0)^p`` with ``r = 2 (n.l) n - l``; 0 where ``n.l <= 0`` (lecture: "Odblaski").
-
-    ``r.v = 2 (n.l)(n.v) - l.v`` is evaluated without forming ``r``.
-    """
+def phong_specular(n, l, v, p, ndl=None, ops=NUMPY):
+    """Phong's specular term ``max(r.v, 0)^p`` with ``r = 2 (n.l) n - l``; 0 where ``n.l <= 0`` (lecture:
+    "Odblaski").  ``r.v = 2 (n.l)(n.v) - l.v`` is evaluated without forming ``r``."""
     ndl = dot(n, l) if ndl is None else ndl
-    rv = dot(n, v)
-    rv *= ndl
-    rv *= 2
-    rv -= dot(l, v)
-    return shininess_power(rv, p, lit=ndl > 0)
+    rv = dot(n, v) * ndl * 2.0 - dot(l, v)
+    return shininess_power(rv, p, ndl > 0, ops)
 
 
-def blinn_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
-    """Blinn-Phong ``max(n.h, 0)^p`` with ``h = normalize(l + v)`` (OpenGL / D3D9 fixed function); 0 where ``n.l <= 0``.
-
-    ``l = -v`` leaves ``h`` undefined; it is taken as zero (no highlight).
-    """
+def blinn_specular(n, l, v, p, ndl=None, ops=NUMPY):
+    """Blinn-Phong ``max(n.h, 0)^p`` with ``h = normalize(l + v)`` (OpenGL / D3D9 fixed function); 0 where
+    ``n.l <= 0``.  ``l = -v`` leaves ``h`` undefined; it is taken as zero (no highlight)."""
     ndl = dot(n, l) if ndl is None else ndl
-    h, _ = normalize(l + v)
-    return shininess_power(dot(n, h), p, lit=ndl > 0)
+    h, _, _ = normalize(ops, tuple(a + b for a, b in zip(l, v)))
+    return shininess_power(dot(n, h), p, ndl > 0, ops)
 
 
-def phong_normalized_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
+def phong_normalized_specular(n, l, v, p, ndl=None, ops=NUMPY):
     """Energy-conserving ("modified") Phong in ADS units: ``(p + 2)/2 max(r.v, 0)^p max(n.l, 0)``.
 
     The BRDF ``f = ks (p + 2)/(2 pi) (r.v)^p`` (Lafortune & Willems 1994, "Using the modified Phong
@@ -87,17 +76,17 @@ def phong_normalized_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, nd
     ``E = pi I`` (the ADS intensity ``I``, SPEC section 7) gives ``f E cos = ks I (p + 2)/2 (r.v)^p (n.l)``.
     """
     ndl = dot(n, l) if ndl is None else ndl
-    return phong_specular(n, l, v, p, ndl) * ((np.asarray(p) + 2) / 2 * np.maximum(ndl, 0)).astype(ndl.dtype)
+    return phong_specular(n, l, v, p, ndl, ops) * ((p + 2.0) * 0.5 * ops.maximum(ndl, 0.0))
 
 
-def blinn_normalized_specular(n: np.ndarray, l: np.ndarray, v: np.ndarray, p, ndl=None) -> np.ndarray:
+def blinn_normalized_specular(n, l, v, p, ndl=None, ops=NUMPY):
     """Normalized Blinn-Phong in ADS units: ``(p + 8)/8 max(n.h, 0)^p max(n.l, 0)``.
 
     The BRDF ``f = ks (p + 8)/(8 pi) (n.h)^p`` (Akenine-Moller, Haines & Hoffman, *Real-Time Rendering*,
     3rd ed., section 7.6, eq. 7.49) under ``E = pi I``.
     """
     ndl = dot(n, l) if ndl is None else ndl
-    return blinn_specular(n, l, v, p, ndl) * ((np.asarray(p) + 8) / 8 * np.maximum(ndl, 0)).astype(ndl.dtype)
+    return blinn_specular(n, l, v, p, ndl, ops) * ((p + 8.0) * 0.125 * ops.maximum(ndl, 0.0))
 
 
 SPECULAR = {"phong": phong_specular, "blinn": blinn_specular,
@@ -106,54 +95,76 @@ SPECULAR = {"phong": phong_specular, "blinn": blinn_specular,
 
 @dataclass
 class Layers:
-    """The three ADS parts at N points, each (3, N); ``total`` is their sum."""
+    """The three ADS parts at N points, each (3, N) (numpy) or a tuple of three components (drjit);
+    ``total`` is their sum."""
 
-    ambient: np.ndarray
-    diffuse: np.ndarray
-    specular: np.ndarray
+    ambient: object
+    diffuse: object
+    specular: object
 
     @property
-    def total(self) -> np.ndarray:
-        return self.ambient + self.diffuse + self.specular
+    def total(self):
+        if isinstance(self.ambient, np.ndarray):
+            return self.ambient + self.diffuse + self.specular
+        return tuple(a + d + s for a, d, s in zip(self.ambient, self.diffuse, self.specular))
+
+
+def _rgb(c):
+    """A colour as three components: a scalar for all three, else its rows (or tuple items)."""
+    return (c, c, c) if np.ndim(c) == 0 else (c[0], c[1], c[2])
+
+
+def _light_terms(ops, light, P, n, v, p, model: str, with_specular: bool):
+    """One light's ``(diffuse weight, specular weight)`` at the points: ``f max(n.l, 0)`` and ``f spec``.
+
+    ``l`` and ``f`` come in ``P``'s precision (float64 where ``L - P`` would cancel in float32) and are rounded to
+    the normals' precision; with float64 normals, ``n.l`` and the specular cut-off it gates are decided in
+    float64 (a light 1e-9 above a plane: ``n.l = 1e-9 / r > 0`` exactly).
+    """
+    kind = module_for(light)
+    to_n = ops.f64 if ops.is_float64(n[0]) else ops.f32
+    exact_diffuse = getattr(kind, "diffuse", None)      # the rectangle's form factor replaces max(n.l, 0) f
+    w = to_n(exact_diffuse(ops, light, P, n)) if exact_diffuse else None
+    if w is not None and not with_specular:
+        return w, None
+    l, f = kind.incident(ops, light, P)
+    l, f = tuple(to_n(c) for c in l), to_n(f)
+    ndl = dot(n, l)
+    if w is None:
+        w = lambert(ndl, ops) * f
+    s = SPECULAR[model](n, l, v, p, ndl, ops) * f if with_specular else None
+    return w, s
 
 
 def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], model: str = "phong",
-          with_specular: bool = True, origin=(0.0, 0.0, 0.0)) -> Layers:
+          with_specular: bool = True, origin=(0.0, 0.0, 0.0), ops=NUMPY) -> Layers:
     """Evaluate the ADS model at points ``P`` (relative to ``origin``) with unit normals ``n`` and view vectors ``v``.
 
-    ``ka``, ``kd``, ``ks`` broadcast against (3, N); ``shininess`` against (N,);
-    ``ambient`` is the global ambient light ``A``.  ``with_specular=False``
-    skips the specular pass (every ``ks`` is zero).  Light vectors and
-    distances are computed in ``P``'s dtype (the renderer passes float64 where
-    ``L - P`` would cancel in float32: a light close to a surface far from the
-    camera), the rest in the normals' dtype (float32 in the renderer).
+    ``colour = ka A + sum_i ( kd D_i f_i max(n.l_i, 0) + ks S_i f_i spec_i )`` (SPEC section 2, the lecture).
+    ``ka``, ``kd``, ``ks`` broadcast against (3, N); ``shininess`` against (N,); ``ambient`` is the global ambient
+    light ``A``.  ``with_specular=False`` skips the specular pass (every ``ks`` is zero).  Light vectors and
+    distances are computed in ``P``'s precision, the rest in the normals' (float32 in the renderer).
     """
-    dt = n.dtype
-    N = n.shape[1]
-    col = lambda c: np.asarray(c, dtype=np.float64).astype(dt)[:, None]  # noqa: E731
-    amb = np.empty((3, N), dtype=dt)
-    np.multiply(np.asarray(ka, dtype=dt), col(ambient), out=amb)
-    dif = np.zeros((3, N), dtype=dt)
-    spec = np.zeros((3, N), dtype=dt)
-    spec_fn = SPECULAR[model]
-    p = np.asarray(shininess, dtype=dt)
-    for light in lights:  # loop over lights, each fully vectorized over points
-        if isinstance(light, RectangleLight):  # exact diffuse: kd L F (Lambert's polygon formula)
-            dif += col(light.color) * rectangle_form_factor(light, P, n.astype(P.dtype), origin).astype(dt)
-            if not with_specular:
-                continue
-        l, f = light_at(light, P, origin)
-        with np.errstate(over="ignore"):  # a value beyond float32 becomes inf; the renderer reports it
-            l, f = l.astype(dt, copy=False), f.astype(dt, copy=False)
-        ndl = dot(n, l)
-        if not isinstance(light, RectangleLight):
-            w = lambert(n, l, ndl)
-            w *= f
-            dif += col(light.color) * w
-        if with_specular:
-            s = spec_fn(n, l, v, p, ndl)
-            s *= f
-            spec += col(specular_color(light)) * s
-    dif *= np.asarray(kd, dtype=dt)
-    spec *= np.asarray(ks, dtype=dt)
-    return Layers(ambient=amb, diffuse=dif, specular=spec)
+    if any(origin):
+        lights = tuple(in_frame(light, np.eye(3), origin) for light in lights)
+    if ops is NUMPY:
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):   # beyond float32: inf, reported
+            out = _shade(ops, P, n, v, ka, kd, ks, np.asarray(shininess, dtype=n.dtype), ambient, lights, model,
+                         with_specular)
+        return Layers(*(np.stack(np.broadcast_arrays(*part)).astype(n.dtype, copy=False) for part in out))
+    return Layers(*_shade(ops, P, n, v, ka, kd, ks, shininess, ambient, lights, model, with_specular))
+
+
+def _shade(ops, P, n, v, ka, kd, ks, p, ambient, lights, model, with_specular):
+    """The sum of :func:`shade` as three colour tuples (ambient, diffuse, specular)."""
+    zero = 0.0 * n[0]
+    amb = tuple(a * ops.const(A, n[0]) + zero for a, A in zip(_rgb(ka), ambient))
+    dif, spec = [zero] * 3, [zero] * 3
+    for light in lights:  # a loop over lights, each vectorized over the points (or recorded into one kernel)
+        w, s = _light_terms(ops, light, P, n, v, p, model, with_specular)
+        dif = [d + ops.const(c, n[0]) * w for d, c in zip(dif, light.color)]
+        if s is not None:
+            spec = [e + ops.const(c, n[0]) * s for e, c in zip(spec, specular_color(light))]
+    dif = tuple(d * k for d, k in zip(dif, _rgb(kd)))
+    spec = tuple(e * k for e, k in zip(spec, _rgb(ks)))
+    return amb, dif, spec

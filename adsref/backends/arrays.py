@@ -1,0 +1,110 @@
+"""The array operations the lighting equations are written in, once, for numpy and for drjit.
+
+The lighting equations (:mod:`adsref.lights`, :mod:`adsref.shaders.ads`) take
+an ``ops`` object of this module and never name numpy or drjit themselves, as
+Mitsuba 3 writes ``falloff_curve`` once with ``dr::select`` for every variant
+(src/emitters/spot.cpp).  With :data:`NUMPY` the equations run eagerly on numpy
+arrays (the reference); with a :class:`DrjitArrays` they are recorded into a
+drjit LLVM kernel (:mod:`adsref.backends.drjit_phong`).
+
+Vectors are tuples of three component arrays ``(x, y, z)``; a component may be
+an array or a Python float (a constant, broadcast).  Scene values enter through
+:meth:`const`: a Python float for numpy (NEP 50 keeps the array's dtype), an
+opaque kernel parameter for drjit (another value reuses the compiled kernel).
+Two precisions meet in the equations: light vectors may be computed in float64
+(``geometry_precision``) and the shading arithmetic in float32; :meth:`f32` and
+:meth:`f64` convert.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class NumpyArrays:
+    """numpy: eager arrays.  Run the equations under ``np.errstate(all="ignore")``: an overflow beyond float32
+    becomes inf, which the renderer reports and clamps (a division by a zero length is masked by ``select``)."""
+
+    name = "numpy"
+    select = staticmethod(np.where)
+    maximum = staticmethod(np.maximum)
+    minimum = staticmethod(np.minimum)
+    clip = staticmethod(np.clip)
+    sqrt = staticmethod(np.sqrt)
+    abs = staticmethod(np.abs)
+    log2 = staticmethod(np.log2)
+    exp2 = staticmethod(np.exp2)
+    atan2 = staticmethod(np.arctan2)
+    power = staticmethod(np.power)
+
+    @staticmethod
+    def const(value, like=None):
+        """A scene value as a weak Python float (keeps ``like``'s dtype under numpy's NEP 50 rules)."""
+        return float(value)
+
+    @staticmethod
+    def f32(x):
+        return x.astype(np.float32, copy=False) if isinstance(x, np.ndarray) else x
+
+    @staticmethod
+    def f64(x):
+        return x.astype(np.float64, copy=False) if isinstance(x, np.ndarray) else x
+
+    @staticmethod
+    def is_float64(x) -> bool:
+        return isinstance(x, np.ndarray) and x.dtype == np.float64
+
+
+NUMPY = NumpyArrays()
+
+
+class DrjitArrays:
+    """drjit's LLVM arrays (``drjit.llvm``): operations are recorded, then compiled into one kernel."""
+
+    name = "drjit"
+
+    def __init__(self, dr, L):
+        self.dr, self.L = dr, L
+        self.select, self.maximum, self.minimum = dr.select, dr.maximum, dr.minimum
+        self.clip, self.sqrt, self.abs = dr.clip, dr.sqrt, dr.abs
+        self.log2, self.exp2, self.atan2, self.power = dr.log2, dr.exp2, dr.atan2, dr.power
+
+    def const(self, value, like=None):
+        """An opaque scalar of ``like``'s type (float32 by default): a kernel parameter, not a literal."""
+        t = type(like) if like is not None and not isinstance(like, (int, float)) else self.L.Float
+        if t not in (self.L.Float, self.L.Float64):
+            t = self.L.Float
+        return self.dr.opaque(t, float(value))
+
+    def f32(self, x):
+        return self.L.Float(x) if not isinstance(x, self.L.Float) else x
+
+    def f64(self, x):
+        return self.L.Float64(x) if not isinstance(x, self.L.Float64) else x
+
+    def is_float64(self, x) -> bool:
+        return isinstance(x, self.L.Float64)
+
+
+# -- vector helpers on (x, y, z) tuples, for either backend ---------------------------------------------------
+
+def dot(a, b):
+    """``a . b`` of component tuples."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a, b):
+    """``a x b`` of component tuples."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def normalize(ops, v):
+    """``(v / |v|, |v|^2, 1 / |v|)``; a zero vector stays zero and gets ``1 / |v| = 0`` (no NaN)."""
+    n2 = dot(v, v)
+    inv = ops.select(n2 > 0, 1.0 / ops.sqrt(n2), 0.0)
+    return tuple(c * inv for c in v), n2, inv
+
+
+def const_vec(ops, v, like=None):
+    """A host vector (three floats) as kernel constants (or Python floats for numpy)."""
+    return tuple(ops.const(c, like) for c in v)

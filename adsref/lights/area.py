@@ -1,0 +1,44 @@
+"""The lecture's area light ("obszarowe", SPEC section 2): a directional light whose rays pass through a
+parallelogram (centre, edge vectors); ``f = 1`` where the ray from the point back towards the light crosses it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.backends.arrays import const_vec, dot
+from adsref.lights.directional import unit_to_light
+
+
+def incident(ops, light, P):
+    """``(l, f)``: the directional ``l`` and the mask of :func:`mask`."""
+    l = unit_to_light(light)
+    return const_vec(ops, l, P[0]), mask(ops, light, P, l)
+
+
+def mask(ops, light, P, l: np.ndarray):
+    """1 where the ray ``P + t l`` (``t > 0``) crosses the parallelogram, else 0.
+
+    With ``Q - c = a e1 + b e2`` on the rectangle's plane the ray hits when ``|a| <= 1/2`` and ``|b| <= 1/2``
+    (corners ``c +- e1/2 +- e2/2``): ``t = nrm.(c - P) / nrm.l``, ``Q = t l - (c - P)``, and ``a``, ``b`` by the
+    dual basis of ``(e1, e2)`` in the plane.
+    """
+    e1 = np.asarray(light.edge1, dtype=np.float64)
+    e2 = np.asarray(light.edge2, dtype=np.float64)
+    nrm = np.cross(e1, e2)
+    denom = float(np.dot(nrm, l))
+    if denom == 0.0:
+        return 0.0 * P[0]
+    cp = tuple(ops.const(c, P[0]) - p for c, p in zip(light.center, P))
+    t = dot(const_vec(ops, nrm / denom, P[0]), cp)
+    Q = tuple(t * ops.const(li, P[0]) - ci for li, ci in zip(l, cp))
+    gi = np.linalg.inv(np.array([[e1 @ e1, e1 @ e2], [e1 @ e2, e2 @ e2]]))
+    d1 = const_vec(ops, gi[0, 0] * e1 + gi[0, 1] * e2, P[0])
+    d2 = const_vec(ops, gi[1, 0] * e1 + gi[1, 1] * e2, P[0])
+    inside = (t > 0) & (ops.abs(dot(d1, Q)) <= 0.5) & (ops.abs(dot(d2, Q)) <= 0.5)
+    return ops.select(inside, 1.0, 0.0)
+
+
+def extent(light):
+    """The ball holding the parallelogram: its centre and half its longer diagonal."""
+    e1, e2 = np.asarray(light.edge1, dtype=np.float64), np.asarray(light.edge2, dtype=np.float64)
+    return np.asarray(light.center, dtype=np.float64), 0.5 * max(np.linalg.norm(e1 + e2), np.linalg.norm(e1 - e2))

@@ -1,0 +1,23 @@
+"""Directional lights (SPEC section 2): ``l = -direction / |direction|`` everywhere, ``f = 1``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.backends.arrays import const_vec
+
+
+def unit_to_light(light) -> np.ndarray:
+    """``l = -d / |d|`` (float64), the reversed direction the light travels."""
+    d = np.asarray(light.direction, dtype=np.float64)
+    return -d / np.linalg.norm(d)
+
+
+def incident(ops, light, P):
+    """``(l, f)``: the constant unit vector to the light and ``f = 1``."""
+    return const_vec(ops, unit_to_light(light), P[0]), 1.0
+
+
+def extent(light):
+    """Directional lights subtract no surface point: no ball."""
+    return None

@@ -1,0 +1,32 @@
+"""Point lights (SPEC section 2): ``l`` the unit vector to the light's position, ``f = att(r)``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.backends.arrays import normalize
+from adsref.lights import attenuation
+
+# Below this squared distance a point counts as lying on the light: the light vector is undefined there and the
+# light contributes nothing.  Below float32's range: only an exact hit (r = 0) counts.
+R2_MIN = 1e-300
+
+
+def to_position(ops, position, P):
+    """``(l, r2, inv_r, on_light)``: the unit vector from points ``P`` to ``position``, ``r^2``, ``1 / r``, and
+    where the point is on the light (``l = 0``, ``1 / r = 0`` there).  In ``P``'s precision."""
+    rel = tuple(ops.const(c, P[0]) - p for c, p in zip(position, P))
+    l, r2, inv_r = normalize(ops, rel)
+    on_light = r2 <= R2_MIN
+    return tuple(ops.select(on_light, 0.0, c) for c in l), r2, inv_r, on_light
+
+
+def incident(ops, light, P):
+    """``(l, f)`` at points ``P``: ``f = att(r)`` (:func:`adsref.lights.attenuation.evaluate`)."""
+    l, r2, inv_r, on_light = to_position(ops, light.position, P)
+    return l, attenuation.evaluate(ops, light.attenuation, r2, inv_r, on_light)
+
+
+def extent(light):
+    """The ball the shading subtracts surface points from: the position, radius 0."""
+    return np.asarray(light.position, dtype=np.float64), 0.0
