@@ -57,6 +57,11 @@ class Geometry:
         lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)
         return (lo + hi) / 2.0, float(np.linalg.norm(hi - lo) / 2.0)
 
+    @cached_property
+    def plane_offsets(self) -> np.ndarray:
+        """Each face's plane ``n . x = d``: the offsets ``d`` (F,) (computed once)."""
+        return np.einsum("ij,ij->i", self.face_normals, self.vertices[self.faces[:, 0]])
+
     @property
     def any_specular(self) -> bool:
         return bool(np.any(self.ks > 0))

@@ -1,0 +1,54 @@
+"""The numpy sample-shading backend: a shading mode's numpy shader over the visible spans of a band.
+
+The sample-shading interface, which :class:`adsref.backends.drjit_phong.PhongKernel` implements too:
+
+- ``images(count, layers)``: zeroed (count, 3) images to shade into (rgb, then ambient, diffuse, specular);
+- ``shade(vis, spans, first, width, images, offset)``: the samples ``first + i`` of a band (its visibility
+  buffer ``vis`` and span list ``spans``, rows of ``width`` samples) into ``images`` at ``first + i - offset``;
+- ``finish(images)``: the images as numpy arrays and whether (how many) colours were not finite.
+
+``needs_spans`` says whether the rasterizer must produce span lists, ``threaded`` whether ``shade`` may run on
+the band's worker thread (numpy releases the GIL in its array loops).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.pipeline.raster import Fragments, Spans, chunks
+
+SHADE_CHUNK = 1 << 16            # samples shaded at once by one thread (keeps temporaries in cache)
+SHADE_CHUNK_THREADED = 1 << 17   # with several threads: fewer, longer numpy calls, fewer GIL hand-offs
+
+
+class NumpyShading:
+    name = "numpy"
+    needs_spans = True
+    threaded = True
+
+    def __init__(self, shader, threads: int = 1):
+        self.shader = shader
+        self.chunk = SHADE_CHUNK_THREADED if threads > 1 else SHADE_CHUNK
+        self._nonfinite: list[bool] = []   # appended to by any band (thread) that produced a non-finite value
+
+    def images(self, count: int, layers: bool) -> list[np.ndarray]:
+        return [np.zeros((count, 3), dtype=np.float32) for _ in range(4 if layers else 1)]
+
+    def shade(self, vis: np.ndarray, spans: Spans, first: int, width: int, images: list, offset: int = 0) -> None:
+        r0, base = first // width, first - offset
+        for s, e in chunks(spans.length, self.chunk):
+            begin = spans.begin[s:e]
+            frag = Fragments(spans.tri[s:e], begin // width + r0, begin % width, spans.length[s:e])
+            part = self.shader.shade(frag)
+            dst = frag.per_sample(begin + base - frag.first)
+            dst += np.arange(len(frag))
+            total = part.total
+            if not np.isfinite(total).all():
+                self._nonfinite.append(True)
+            parts = (total, part.ambient, part.diffuse, part.specular)
+            for img, values in zip(images, parts):
+                for c in range(3):  # per-channel scatter through a 1-D view: the fastest numpy form for AoS images
+                    img[:, c][dst] = values[c]
+
+    def finish(self, images: list) -> tuple[list[np.ndarray], int]:
+        return images, len(self._nonfinite)

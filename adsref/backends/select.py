@@ -1,0 +1,58 @@
+"""Which backend runs each stage of a render, chosen once from what the scene needs, with the reason.
+
+Stages with two implementations: the span solver (:func:`adsref.pipeline.raster.rasterize_spans`'s numpy
+``_spans`` or :class:`adsref.backends.drjit_raster.SpanKernel`) and per-sample Phong shading
+(:class:`adsref.backends.numpy_shading.NumpyShading` over :class:`adsref.shaders.phong.PhongShader`, or the
+kernel :class:`adsref.backends.drjit_phong.PhongKernel`).  ``backend`` (``render(backend=...)``, else
+``ADSREF_BACKEND``, else ``"auto"``): ``"numpy"``, the reference; ``"drjit"``, the kernels (an error where the
+scene needs what they lack); ``"auto"``, the kernels where drjit's LLVM backend works and the scene is
+supported, else numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from adsref.backends import drjit_phong
+from adsref.backends.drjit_raster import SpanKernel
+from adsref.backends.numpy_shading import NumpyShading
+from adsref.pipeline.raster import Triangles
+from adsref.pipeline.schedule import thread_count
+from adsref.shaders.context import ShadingContext
+
+
+@dataclass
+class Backends:
+    """``shading``: the sample-shading backend; ``span_solver``: the drjit span solver, or None for numpy's;
+    ``name`` and ``note`` go to ``stats["backend"]`` and ``stats["backend_note"]`` (why not the kernel)."""
+
+    shading: object
+    span_solver: Callable | None
+    name: str
+    note: str
+
+
+def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, height: int) -> Backends:
+    """The backends of one render: ``shader`` is the numpy shader of the scene's shading mode."""
+    choice = drjit_phong.backend_choice(requested)
+    numpy = NumpyShading(shader, thread_count())
+    if ctx.scene.render.shading != "phong":
+        return Backends(numpy, None, numpy.name, f"shading mode {ctx.scene.render.shading!r}: no per-sample lighting")
+    if choice == "numpy":
+        return Backends(numpy, None, numpy.name, "")
+    dr, why = drjit_phong.drjit_llvm()
+    reason = drjit_phong.unsupported(ctx.scene, ctx) if dr is not None else why
+    if reason is not None:
+        if choice == "drjit":
+            raise ValueError(f"backend 'drjit' cannot shade this scene: {reason}")
+        if dr is None:
+            drjit_phong.tell_fallback(why)
+        return Backends(numpy, None, numpy.name, reason)
+    kernel = drjit_phong.PhongKernel(shader.inputs)
+    shader.inputs.planes.table = None          # uploaded: the kernel has its own copy
+    solver = None
+    if SpanKernel.fits(tris.prep, height):     # with the Phong kernel, drjit solves the spans too
+        solver = SpanKernel(tris.prep, dr).spans
+        tris.prep.A = tris.prep.B = tris.prep.C = tris.prep.T = None   # the edge functions: uploaded too
+    return Backends(kernel, solver, kernel.name, "")

@@ -1,0 +1,136 @@
+"""Phong shading (SPEC section 2): normals interpolated and renormalized, the ADS model evaluated per sample.
+
+Shading runs in the camera's frame: eye at the origin, x right, y up, looking down -z, so the ray through a
+sample is ``d = (sx, sy, -1)``, the position ``P = w d`` (perspective) or ``(sx, sy, -depth)`` (orthographic) and
+the view vector ``v = -d / |d|``.  :class:`PhongInputs` is what either backend needs (the numpy
+:class:`PhongShader` here, the drjit kernel :class:`adsref.backends.drjit_phong.PhongKernel`); both call the
+same equations (:func:`adsref.shaders.ads.shade`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from adsref.geometry.vectors import normalize
+from adsref.lights.incident import in_frame
+from adsref.pipeline.attributes import AttributePlanes, build_planes
+from adsref.pipeline.cameras import image_plane
+from adsref.pipeline.precision import Float64Samples, precise_triangles
+from adsref.pipeline.raster import Fragments
+from adsref.shaders.ads import Layers, shade
+from adsref.shaders.context import ShadingContext
+
+
+@dataclass
+class PhongInputs:
+    """Everything per-sample Phong shading reads, prepared once per render.
+
+    ``planes`` hold the camera-frame normals (slot ``normal``), per-vertex ``ka``/``kd``/``ks`` where they vary,
+    and the view depth (slot ``depth``, orthographic); ``face_normals`` (R, 3) are the fallback where
+    interpolated normals cancel; ``precision`` is ``"float32"``, ``"float64"`` or ``"auto"`` with ``precise``
+    the (R,) triangles shaded in float64, whose planes ``float64`` holds.
+    """
+
+    ctx: ShadingContext
+    rotation: np.ndarray
+    lights: tuple
+    planes: AttributePlanes
+    face_normals: np.ndarray
+    precision: str
+    precise: np.ndarray | None
+    float64: Float64Samples | None
+
+
+def phong_inputs(ctx: ShadingContext) -> PhongInputs:
+    """The planes, frame-rotated lights and precision of a Phong render."""
+    frame, geo, tris = ctx.frame, ctx.geo, ctx.tris
+    rotation = frame.view[:3, :3]
+    normals = geo.normals @ rotation.T
+    attrs = [("normal", normals, -normals if ctx.two_sided else None)]
+    if not frame.perspective:
+        attrs.append(("depth", None, None))
+    attrs += [(name, getattr(geo, name), None) for name in ("ka", "kd", "ks") if ctx.materials.varying(name)]
+    attrs += ctx.uv_attribute()
+    planes = build_planes(tris, geo, attrs, frame.perspective, screen_space=False)
+    fn = geo.face_normals[tris.parent] @ rotation.T
+    if ctx.two_sided:
+        fn = fn * np.where(tris.back, -1.0, 1.0)[:, None]
+    precision, precise = ctx.scene.render.geometry_precision, None
+    if precision == "auto":
+        precise = precise_triangles(ctx.scene.lights, geo, frame, tris)
+        if not np.any(precise):
+            precision, precise = "float32", None
+    f64 = Float64Samples(tris, geo, frame, rotation, ctx.two_sided, False) if precision != "float32" else None
+    lights = tuple(in_frame(light, rotation, frame.eye) for light in ctx.scene.lights)
+    return PhongInputs(ctx, rotation, lights, planes, fn.astype(np.float32), precision, precise, f64)
+
+
+class PhongShader:
+    """The numpy reference: :meth:`shade` evaluates the model at one chunk of samples."""
+
+    mode = "phong"
+
+    def __init__(self, ctx: ShadingContext):
+        self.ctx = ctx
+        self.inputs = phong_inputs(ctx)
+
+    def shade(self, frag: Fragments) -> Layers:
+        ctx, inp = self.ctx, self.inputs
+        num = inp.planes.interpolate(frag)
+        n = self._normals(frag, num)
+        v, P = self._view_and_positions(frag, num)
+        kd = ctx.kd_at(inp.planes, num, frag)
+        ka, ks = (ctx.material_at(inp.planes, num, frag, name) for name in ("ka", "ks"))
+        shin = ctx.materials.object_value("shininess", frag)
+        sel, all64 = self._float64_samples(frag)
+        if all64:
+            return self._light(inp.float64.positions(frag), inp.float64.normals(frag), v, ka, kd, ks, shin)
+        out = self._light(P, n, v, ka, kd, ks, shin)
+        if sel is not None:  # the samples float32 cannot resolve, again with float64 positions and normals
+            sub = lambda a: a[..., sel] if np.ndim(a) and np.shape(a)[-1] == len(frag) else a  # noqa: E731
+            fix = self._light(inp.float64.positions(frag, sel), inp.float64.normals(frag, sel), sub(v), sub(ka),
+                              sub(kd), sub(ks), sub(shin))
+            for name in ("ambient", "diffuse", "specular"):
+                getattr(out, name)[:, sel] = getattr(fix, name)
+        return out
+
+    def _light(self, P, n, v, ka, kd, ks, shin) -> Layers:
+        scene = self.ctx.scene
+        out = shade(P, n, v, ka, kd, ks, shin, scene.ambient, self.inputs.lights, scene.render.specular_model,
+                    self.ctx.with_specular)
+        return out if out.ambient.dtype == np.float32 else Layers(*(a.astype(np.float32) for a in
+                                                                    (out.ambient, out.diffuse, out.specular)))
+
+    def _normals(self, frag: Fragments, num: np.ndarray) -> np.ndarray:
+        """Renormalized interpolated normals (3, N) float32; the triangle's own where they cancel."""
+        inp = self.inputs
+        n, n2 = normalize(num[inp.planes.slots["normal"]])
+        degenerate = n2 <= (1e-6 * num[-1]) ** 2 if inp.planes.perspective else n2 <= 1e-12
+        if np.any(degenerate):
+            n[:, degenerate] = inp.face_normals[frag.triangles()[degenerate]].T
+        return n
+
+    def _view_and_positions(self, frag: Fragments, num: np.ndarray):
+        """``v = -d / |d|`` and ``P`` (3, N) float32 on the primary rays ``d = (sx, sy, -1)``."""
+        fr = self.ctx.frame
+        sx, sy = image_plane(fr, frag.x(), frag.y(), np.float32)
+        if not fr.perspective:
+            depth = num[self.inputs.planes.slots["depth"]][0]
+            return np.array([[0.0], [0.0], [1.0]], dtype=np.float32), np.stack([sx, sy, -depth])
+        inv = 1.0 / np.sqrt(sx * sx + sy * sy + np.float32(1))
+        w = 1.0 / num[-1]
+        return np.stack([-sx * inv, -sy * inv, inv]), np.stack([sx * w, sy * w, -w])
+
+    def _float64_samples(self, frag: Fragments) -> tuple[np.ndarray | None, bool]:
+        """``(sel, all)``: the samples of float64 triangles (None if none), or all of them."""
+        inp = self.inputs
+        if inp.precision == "float64":
+            return None, True
+        if inp.precise is None:
+            return None, False
+        precise = np.take(inp.precise, frag.tri)
+        if np.all(precise):
+            return None, True
+        return (np.flatnonzero(frag.per_sample(precise)) if np.any(precise) else None), False
