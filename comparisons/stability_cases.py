@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from analytic import ads_reference  # noqa: E402  (independent closed-form ADS, shared with the tests)
+from analytic import ads_reference, camera_rays, hit_plane_y0  # noqa: E402  (independent closed-form ADS, shared with the tests)
 
 import adsref  # noqa: E402
 from adsref import testing  # noqa: E402
@@ -156,6 +156,9 @@ def catalogue() -> list[Case]:
     add(Case("light 1e-9 above a pixel centre", "the pixel under the light: r = h, n.l = 1: kd c / h^2 = 8e17",
              lambda: top_down([plane()], [{**POINT, "position": [-0.875, 1e-9, -0.875]}]),
              probe_plane(0, 0, [{**POINT, "position": [-0.875, 1e-9, -0.875]}], 1e-5)))
+    add(Case("light 1e-9 above the surface, with specular", "oblique camera, Phong highlight of a light 1e-9 above "
+             "the plane: n.l = h / r > 0, so spec = ks max(r.v, 0)^8 / r^2 on every pixel (n.l decided in float64)",
+             _low_light_specular, _low_light_specular_check, tags=["precision"]))
     x34, z34 = pixel_xz(3, 4)
     rect_low = {"type": "rectangle", "center": [x34, 1e-9, z34], "edge1": [0.4, 0, 0], "edge2": [0, 0, 0.4],
                 "color": [2.0, 2.0, 2.0]}
@@ -295,6 +298,27 @@ def catalogue() -> list[Case]:
     add(Case("outer < inner", "refused: 'must be >= inner'",
              lambda: top_down([plane()], [_spot(20, 10)]), error="must be >= inner"))
     return c
+
+
+LOW_LIGHT = {"type": "point", "position": [0.3, 1e-9, -0.2], "color": [1, 1, 1]}
+LOW_CAMERA = {"position": [0.9, 1.1, 2.3], "target": [0, 0, 0], "up": [0, 1, 0], "fov": 40}
+
+
+def _low_light_specular() -> dict:
+    return {"render": {"width": 48, "height": 48}, "camera": LOW_CAMERA,
+            "objects": [plane(specular=[0.5, 0.5, 0.5], shininess=8)], "lights": [LOW_LIGHT]}
+
+
+def _low_light_specular_check(res):
+    """Every covered plane pixel against the closed form at the point its centre ray hits (tests/analytic.py)."""
+    o, d = camera_rays(LOW_CAMERA["position"], LOW_CAMERA["target"], LOW_CAMERA["up"], LOW_CAMERA["fov"], 48, 48)
+    P, t = hit_plane_y0(o, d)
+    m = res.mask & (t > 0) & (np.abs(P[..., 0]) < 1.99) & (np.abs(P[..., 2]) < 1.99)
+    amb, dif, spe = ads_reference(P[m], np.tile([0.0, 1.0, 0.0], (int(m.sum()), 1)), LOW_CAMERA["position"], KD, KD,
+                                  [0.5] * 3, 8.0, [0, 0, 0], [LOW_LIGHT])
+    want = amb + dif + spe
+    err = float(np.max(np.abs(res.rgb[m] - want) / np.maximum(np.abs(want), 1e-30)))
+    return f"{int(m.sum())} px, max rel {err:.3g}", "closed form within 1e-4", err, bool(m.sum() > 500 and err <= 1e-4)
 
 
 def _hard_edge_check(res):

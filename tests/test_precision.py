@@ -79,3 +79,38 @@ def test_auto_precision_stays_float32_when_no_light_is_near(backend):
     assert res.stats["float64_triangles"] == 0
     f32 = dataclasses.replace(scene, render=dataclasses.replace(scene.render, geometry_precision="float32"))
     np.testing.assert_array_equal(res.rgb, adsref.render(f32, backend=backend).rgb)
+
+
+def _grazing_directional(precision: str, deg: float):
+    """An oblique view of the plane y = 0 lit by a directional light ``deg`` from the normal, with specular."""
+    t = np.radians(deg)
+    light = {"type": "directional", "direction": [np.sin(t), -np.cos(t), 0.0], "color": [1, 1, 1]}
+    d = {"render": {"width": 24, "height": 24, "geometry_precision": precision},
+         "camera": {"position": [2.4, 0.9, 0.5], "target": [0, 0, 0], "up": [0, 1, 0], "fov": 40},
+         "objects": [{"mesh": "plane", "size": 4, "material": {"diffuse": [0.8, 0.6, 0.4],
+                                                             "specular": [0.5, 0.5, 0.5], "shininess": 4}}],
+         "lights": [light]}
+    return adsref.scene_from_dict(d), light, d["camera"]
+
+
+@pytest.mark.parametrize("deg", [90 - 1e-7, 90 + 1e-7])
+def test_grazing_light_decides_n_dot_l_in_float64(deg, backend):
+    """Issue 11: a light within 1e-7 degrees of a plane's horizon (|n.l| = 1.7e-9, below float32's error on n.l)
+    is lit exactly on the side it is on: the "auto" bound flags the plane's triangles (NDOTL_MIN = 2^-16), and
+    the specular term ks max(r.v, 0)^4, which n.l > 0 gates, matches the closed form (tests/analytic.py) on every
+    covered pixel above the horizon and is 0 below it."""
+    scene, light, cam = _grazing_directional("auto", deg)
+    res = adsref.render(scene, backend=backend)
+    assert res.stats["float64_triangles"] == res.stats["raster_triangles"] == 2
+    o, dirs = camera_rays(cam["position"], cam["target"], cam["up"], cam["fov"], 24, 24)
+    P, t = hit_plane_y0(o, dirs)
+    m = res.mask & (t > 0) & (np.abs(P[..., 0]) < 1.99) & (np.abs(P[..., 2]) < 1.99)
+    amb, dif, spe = ads_reference(P[m], np.tile([0.0, 1.0, 0.0], (int(m.sum()), 1)), cam["position"], [1] * 3,
+                                  [0.8, 0.6, 0.4], [0.5] * 3, 4.0, [0, 0, 0], [light])
+    want = amb + dif + spe
+    assert m.sum() > 300
+    if deg < 90:
+        assert want.max() > 0.01     # a visible highlight of a grazing light
+        np.testing.assert_allclose(res.rgb[m], want, rtol=1e-5, atol=1e-9)
+    else:
+        assert np.all(want == 0) and np.all(res.rgb[m] == 0)
