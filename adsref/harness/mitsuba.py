@@ -42,6 +42,7 @@ from typing import Callable
 
 import numpy as np
 
+from adsref.lights.types import module_for
 from adsref.lights.attenuation import AttenuationModel, is_inverse_square
 from adsref.pipeline.cameras import camera_frame
 from adsref.geometry.world import Geometry, cached_geometry
@@ -186,12 +187,6 @@ def radiance_along_rays(mi, scene, origins: np.ndarray, directions: np.ndarray, 
     return L, P
 
 
-def _orthonormal_up(d: np.ndarray) -> list[float]:
-    """Any unit vector not parallel to ``d`` (for look-at frames of spots)."""
-    a = np.array([0.0, 1.0, 0.0]) if abs(d[1]) < 0.9 * np.linalg.norm(d) else np.array([1.0, 0.0, 0.0])
-    return a.tolist()
-
-
 class _Builder:
     """Builds Mitsuba scene dictionaries for one adsref scene (meshes and BSDFs are shared between passes)."""
 
@@ -282,19 +277,8 @@ class _Builder:
                 if self.geo.vertex_ranges[o][1] > self.geo.vertex_ranges[o][0]}
 
     def emitter(self, light) -> dict:
-        T = self.mi.ScalarTransform4f
-        c = np.asarray(light.color, dtype=np.float64)
-        if isinstance(light, PointLight):
-            return {"type": "point", "position": list(light.position), "intensity": _rgb(PI * c)}
-        if isinstance(light, SpotLight):
-            d = np.asarray(light.direction, dtype=np.float64)
-            pos = np.asarray(light.position, dtype=np.float64)
-            return {"type": "spot", "to_world": T().look_at(origin=pos.tolist(), target=(pos + d).tolist(),
-                                                            up=_orthonormal_up(d)),
-                    "intensity": _rgb(PI * c), "beam_width": float(light.inner), "cutoff_angle": float(light.outer)}
-        if isinstance(light, DirectionalLight):
-            return {"type": "directional", "direction": list(light.direction), "irradiance": _rgb(PI * c)}
-        raise TypeError(type(light))
+        """The light's Mitsuba twin (each light type's ``mitsuba_emitter``, :mod:`adsref.lights`)."""
+        return module_for(light).mitsuba_emitter(light, self.mi.ScalarTransform4f)
 
     def rectangle_visible(self, areas) -> bool:
         """Whether any area or rectangle light's parallelogram has a corner inside the view."""
@@ -307,45 +291,6 @@ class _Builder:
             if inside.any():
                 return True
         return False
-
-    def area_shape(self, light: AreaLight) -> dict:
-        """The light's beam as a ``directionalarea`` emitter on a ``rectangle``.
-
-        Mitsuba's ``directionalarea`` emits along its shape's normal, so the
-        rectangle is the beam's cross-section: the adsref parallelogram projected
-        along ``direction`` onto the plane through ``center`` perpendicular to it
-        (the same set of rays).  ``radiance = pi c`` gives irradiance ``pi c`` on
-        a surface facing the beam (checked against the rasterizer in
-        tests/test_mitsuba.py); its particle tracer is noisy (1/sqrt(spp)).
-        """
-        T = self.mi.ScalarTransform4f
-        c = np.asarray(light.center, dtype=np.float64)
-        d = np.asarray(light.direction, dtype=np.float64)
-        d = d / np.linalg.norm(d)
-        e1 = np.asarray(light.edge1, dtype=np.float64) / 2.0
-        e2 = np.asarray(light.edge2, dtype=np.float64) / 2.0
-        e1 = e1 - np.dot(e1, d) * d
-        e2 = e2 - np.dot(e2, d) * d
-        if np.dot(np.cross(e1, e2), d) < 0:  # the rectangle's normal (+z) must point along the rays
-            e2 = -e2
-        M = np.eye(4)
-        M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = e1, e2, d, c
-        return {"type": "rectangle", "to_world": T(M.tolist()),
-                "emitter": {"type": "directionalarea",
-                            "radiance": _rgb(PI * np.asarray(light.color))}}
-
-    def rectangle_emitter(self, light: RectangleLight) -> dict:
-        """A Lambertian ``area`` emitter on a ``rectangle`` (Mitsuba's is [-1, 1]^2 in xy, normal +z,
-        src/shapes/rectangle.cpp): ``to_world`` columns ``edge1/2, edge2/2, unit normal, center``, so that +z
-        maps to ``edge1 x edge2``, the emitting side (``area`` is one-sided, src/emitters/area.cpp)."""
-        T = self.mi.ScalarTransform4f
-        e1 = np.asarray(light.edge1, dtype=np.float64)
-        e2 = np.asarray(light.edge2, dtype=np.float64)
-        nrm = np.cross(e1, e2)
-        M = np.eye(4)
-        M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = e1 / 2, e2 / 2, nrm / np.linalg.norm(nrm), light.center
-        return {"type": "rectangle", "to_world": T(M.tolist()),
-                "emitter": {"type": "area", "radiance": _rgb(light.color)}}
 
     def scene_dict(self, emitters: dict, integrator: dict, ks_scale=None) -> dict:
         sensor = self.sensor()
@@ -436,12 +381,12 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
                                     np.zeros(3) if with_spec else None)))
     for i, l in enumerate(areas):
         passes.append((f"area light {scene.lights.index(l)} (ptracer)",
-                       b.scene_dict({f"area{i}": b.area_shape(l)}, {"type": "ptracer", "max_depth": 2,
+                       b.scene_dict({f"area{i}": b.emitter(l)}, {"type": "ptracer", "max_depth": 2,
                                                                     "hide_emitters": True},
                                     np.zeros(3) if with_spec else None)))
     for i, l in enumerate(rects):
         passes.append((f"rectangle light {scene.lights.index(l)} " + ("(direct, MIS)" if integrator == "direct" else "(path)"),
-                       b.scene_dict({f"rect{i}": b.rectangle_emitter(l)}, mis_int,
+                       b.scene_dict({f"rect{i}": b.emitter(l)}, mis_int,
                                     np.zeros(3) if with_spec else None)))
     if rects and with_spec:
         notes.append("a rectangle light's specular term (adsref: along its irradiance vector) is not rendered by "

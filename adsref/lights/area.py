@@ -7,6 +7,7 @@ import numpy as np
 
 from adsref.backends.arrays import const_vec, dot
 from adsref.lights.directional import unit_to_light
+from adsref.lights.point import rgb
 
 
 def incident(ops, light, P):
@@ -42,3 +43,29 @@ def extent(light):
     """The ball holding the parallelogram: its centre and half its longer diagonal."""
     e1, e2 = np.asarray(light.edge1, dtype=np.float64), np.asarray(light.edge2, dtype=np.float64)
     return np.asarray(light.center, dtype=np.float64), 0.5 * max(np.linalg.norm(e1 + e2), np.linalg.norm(e1 - e2))
+
+
+def mitsuba_emitter(light, T) -> dict:
+    """The light's beam as a ``directionalarea`` emitter on a ``rectangle``.
+
+    Mitsuba's ``directionalarea`` emits along its shape's normal, so the
+    rectangle is the beam's cross-section: the adsref parallelogram projected
+    along ``direction`` onto the plane through ``center`` perpendicular to it
+    (the same set of rays).  ``radiance = pi c`` gives irradiance ``pi c`` on
+    a surface facing the beam (checked against the rasterizer in
+    tests/test_mitsuba.py); its particle tracer is noisy (1/sqrt(spp)).
+    """
+    c = np.asarray(light.center, dtype=np.float64)
+    d = np.asarray(light.direction, dtype=np.float64)
+    d = d / np.linalg.norm(d)
+    e1 = np.asarray(light.edge1, dtype=np.float64) / 2.0
+    e2 = np.asarray(light.edge2, dtype=np.float64) / 2.0
+    e1 = e1 - np.dot(e1, d) * d
+    e2 = e2 - np.dot(e2, d) * d
+    if np.dot(np.cross(e1, e2), d) < 0:  # the rectangle's normal (+z) must point along the rays
+        e2 = -e2
+    M = np.eye(4)
+    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = e1, e2, d, c
+    return {"type": "rectangle", "to_world": T(M.tolist()),
+            "emitter": {"type": "directionalarea",
+                        "radiance": rgb(np.pi * np.asarray(light.color))}}

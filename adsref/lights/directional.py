@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from adsref.backends.arrays import const_vec
+from adsref.lights.point import rgb
 
 
 def unit_to_light(light) -> np.ndarray:
@@ -21,3 +22,9 @@ def incident(ops, light, P):
 def extent(light):
     """Directional lights subtract no surface point: no ball."""
     return None
+
+
+def mitsuba_emitter(light, T) -> dict:
+    """Mitsuba's ``directional`` with ``irradiance = pi c`` (SPEC section 7)."""
+    return {"type": "directional", "direction": list(light.direction),
+            "irradiance": rgb(np.pi * np.asarray(light.color))}

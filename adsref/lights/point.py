@@ -30,3 +30,13 @@ def incident(ops, light, P):
 def extent(light):
     """The ball the shading subtracts surface points from: the position, radius 0."""
     return np.asarray(light.position, dtype=np.float64), 0.0
+
+
+def mitsuba_emitter(light, T) -> dict:
+    """Mitsuba's ``point`` with ``intensity = pi c``: Lambert in radiance units gives ``kd/pi E`` (SPEC 7)."""
+    return {"type": "point", "position": list(light.position), "intensity": rgb(np.pi * np.asarray(light.color))}
+
+
+def rgb(value) -> dict:
+    """A Mitsuba ``rgb`` spectrum."""
+    return {"type": "rgb", "value": [float(x) for x in value]}

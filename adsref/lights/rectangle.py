@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from adsref.geometry.vectors import cross, dot, normalize
+from adsref.lights.point import rgb
 from adsref.scene.model import RectangleLight
 
 KERNEL = False   # the Phong kernel does not shade rectangle lights
@@ -119,3 +120,16 @@ def rectangle_form_factor(light: RectangleLight, P: np.ndarray, n: np.ndarray, o
         b = poly[nxt, :, cols].T
         total += dot(n, _edge_sum(poly[e], b, (e < k).astype(dt)))
     return np.maximum(-total / (2 * np.pi), 0) * _front(light, P, origin)
+
+
+def mitsuba_emitter(light, T) -> dict:
+    """A Lambertian ``area`` emitter on a ``rectangle`` (Mitsuba's is [-1, 1]^2 in xy, normal +z,
+    src/shapes/rectangle.cpp): ``to_world`` columns ``edge1/2, edge2/2, unit normal, center``, so that +z
+    maps to ``edge1 x edge2``, the emitting side (``area`` is one-sided, src/emitters/area.cpp)."""
+    e1 = np.asarray(light.edge1, dtype=np.float64)
+    e2 = np.asarray(light.edge2, dtype=np.float64)
+    nrm = np.cross(e1, e2)
+    M = np.eye(4)
+    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = e1 / 2, e2 / 2, nrm / np.linalg.norm(nrm), light.center
+    return {"type": "rectangle", "to_world": T(M.tolist()),
+            "emitter": {"type": "area", "radiance": rgb(light.color)}}

@@ -7,7 +7,7 @@ import numpy as np
 
 from adsref.backends.arrays import const_vec, cross, dot
 from adsref.lights import attenuation
-from adsref.lights.point import extent, to_position  # noqa: F401  (a spot's extent is its position's)
+from adsref.lights.point import extent, rgb, to_position  # noqa: F401  (a spot's extent is its position's)
 
 
 def factor(ops, cos_t, sin_t, light):
@@ -50,3 +50,14 @@ def incident(ops, light, P):
     c = cross(axis, l)
     s = factor(ops, -dot(axis, l), ops.sqrt(dot(c, c)), light)
     return l, f * (ops.f32(s) if not ops.is_float64(f) else s)
+
+
+def mitsuba_emitter(light, T) -> dict:
+    """Mitsuba's ``spot`` (src/emitters/spot.cpp): ``intensity = pi c``, ``beam_width = inner``,
+    ``cutoff_angle = outer`` (its falloff is linear in angle: adsref's ``linear_angle``), looking along the axis."""
+    d = np.asarray(light.direction, dtype=np.float64)
+    pos = np.asarray(light.position, dtype=np.float64)
+    up = [0.0, 1.0, 0.0] if abs(d[1]) < 0.9 * np.linalg.norm(d) else [1.0, 0.0, 0.0]   # any axis not along d
+    return {"type": "spot", "to_world": T().look_at(origin=pos.tolist(), target=(pos + d).tolist(), up=up),
+            "intensity": rgb(np.pi * np.asarray(light.color)), "beam_width": float(light.inner),
+            "cutoff_angle": float(light.outer)}

@@ -23,7 +23,9 @@ from adsref.lights.incident import extent
 from adsref.pipeline.attributes import raster_values
 from adsref.pipeline.cameras import CameraFrame, image_plane
 from adsref.pipeline.raster import Fragments, Triangles, attribute_planes, plane_origin
-from adsref.scene.model import AreaLight, DirectionalLight, Light
+from adsref.lights import point, spot
+from adsref.lights.types import module_for
+from adsref.scene.model import Light
 
 KAPPA_FLOAT32 = 32.0     # float64 positions where the float32 error bound on L - P exceeds 32 ulp
 NDOTL_MIN = 2.0 ** -16   # float64 normals where |n.l| may fall below this: float32's error (~4e-7) is then < 3 %
@@ -52,10 +54,10 @@ def _grazing_faces(lights, geo: Geometry) -> np.ndarray | None:
     """
     fn, hit = geo.face_normals, None
     for light in lights:
-        if isinstance(light, (DirectionalLight, AreaLight)):
-            d = np.asarray(light.direction, dtype=np.float64)
-            near = np.abs(fn @ (d / np.linalg.norm(d))) < NDOTL_MIN
-        elif hasattr(light, "position"):
+        kind = module_for(light)
+        if hasattr(kind, "unit_to_light"):          # directional and the lecture's area light
+            near = np.abs(fn @ kind.unit_to_light(light)) < NDOTL_MIN
+        elif kind in (point, spot):
             L = np.asarray(light.position, dtype=np.float64)
             centre, radius = geo.bounds
             near = np.abs(fn @ L - geo.plane_offsets) < NDOTL_MIN * (np.linalg.norm(L - centre) + radius)
