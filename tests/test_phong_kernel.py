@@ -11,9 +11,11 @@ background colour, overflow, shininess 0.  The reference is the numpy shader
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
+from PIL import Image
 import pytest
 
 import adsref
@@ -155,9 +157,33 @@ def test_auto_sends_what_the_kernel_lacks_to_numpy():
         assert res.stats["backend"] == "numpy" and why in res.stats["backend_note"]
         with pytest.raises(ValueError, match=why):
             adsref.render(adsref.scene_from_dict(d), backend="drjit")
-    flat = {**BASE, "render": {**BASE["render"], "shading": "flat"}, "objects": [SPHERE]}
-    assert adsref.render(adsref.scene_from_dict(flat)).stats["backend"] == "numpy"
     assert adsref.render(adsref.scene_from_dict({**BASE, "objects": [SPHERE]})).stats["backend"] == "drjit-llvm"
+
+
+@pytest.mark.parametrize("mode", ["gouraud", "flat", "none"])
+@pytest.mark.parametrize("ssaa,cull", [(1, "back"), (2, "none")])
+def test_other_shading_modes_on_the_kernel_agree_with_numpy(mode, ssaa, cull, tmp_path):
+    """Gouraud, flat and unlit on the kernel path (lit on the host in float64, then interpolated or looked up
+    per sample): the same images as the numpy shaders, to float32 rounding, with several objects, per-vertex
+    colours, a rectangle light and an engine attenuation model (which only the Phong kernel cannot take),
+    two-sided back faces and ssaa with a background colour."""
+    V = np.array([[-1.5, -0.6, -1.0], [1.5, -0.6, -1.0], [0.0, 0.9, -1.4]])
+    tri = MeshData(vertices=V, faces=np.array([[0, 1, 2]]), kd=np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1.0]]))
+    lights = BASE["lights"] + [{"type": "rectangle", "center": [0, 2, 0], "edge1": [1, 0, 0], "edge2": [0, 0, -1],
+                                "color": [2, 2, 2]},
+                               {"type": "point", "position": [1, 2, 1], "color": [3, 3, 3],
+                                "attenuation": {"model": "ue4", "radius": 5}}]
+    d = {**BASE, "render": {**BASE["render"], "shading": mode, "ssaa": ssaa, "cull": cull,
+                            "background": [0.1, 0.2, 0.3]}, "objects": [SPHERE, BOX], "lights": lights}
+    scene = adsref.scene_from_dict(d)
+    scene = dataclasses.replace(scene, objects=tuple(scene.objects) + (adsref.SceneObject(mesh=tri),))
+    ref, got = _both(scene)
+    assert got.mask.any() and (got.object_id == 2).any()
+    _assert_agree(ref, got)
+    Image.fromarray(np.full((4, 4, 3), 200, np.uint8)).save(tmp_path / "t.png")
+    textured = adsref.render(adsref.scene_from_dict({**d, "objects": [{"mesh": "plane", "material": {
+        "texture": str(tmp_path / "t.png")}}]}))
+    assert textured.stats["backend"] == "numpy" and textured.stats["backend_note"] == "a texture"
 
 
 def test_backend_names_are_checked(monkeypatch):

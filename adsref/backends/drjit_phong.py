@@ -36,15 +36,13 @@ import sys
 import numpy as np
 
 from adsref.lights.attenuation import polynomial_coefficients
-from adsref.pipeline.cameras import image_plane_maps
 from adsref.harness.variant import find_llvm
-from adsref.backends.drjit_raster import floor_divide
-from adsref.backends.arrays import DrjitArrays, normalize
+from adsref.backends.arrays import normalize
+from adsref.backends.drjit_samples import LAUNCH_SAMPLES, SampleKernel  # noqa: F401
 from adsref.lights.types import in_kernel
 from adsref.shaders.ads import shade
 
 MAX_SAMPLES = 1 << 30   # larger images are shaded by numpy
-LAUNCH_SAMPLES = 1 << 22   # samples recorded into one launch (bounds its index and id buffers)
 _state: tuple | None = None
 _told = False
 
@@ -79,13 +77,13 @@ def tell_fallback(why: str) -> None:
 def unsupported(scene, ctx) -> str | None:
     """Why the kernel cannot shade this scene (None if it can); ``ctx`` its
     :class:`adsref.shaders.context.ShadingContext`."""
-    if scene.render.shading != "phong":
-        return f"shading mode {scene.render.shading!r} (the kernel does Phong shading)"
     if ctx.materials.any_texture:
         return "a texture"
     rs = scene.render
     if rs.width * rs.height * rs.ssaa ** 2 > MAX_SAMPLES:   # its sample indices (times 3 channels) are 32-bit
         return f"more than 2^30 samples ({rs.width} x {rs.height} at ssaa {rs.ssaa})"
+    if rs.shading != "phong":    # lit on the host (per vertex, per triangle): any light and attenuation
+        return None
     for i, light in enumerate(scene.lights):
         if not in_kernel(light):
             return f"lights[{i}] is a {type(light).__name__.removesuffix('Light').lower()} light"
@@ -95,35 +93,18 @@ def unsupported(scene, ctx) -> str | None:
     return None
 
 
-class PhongKernel:
+class PhongKernel(SampleKernel):
     """The Phong pass of one render on drjit: :class:`adsref.shaders.phong.PhongInputs` uploaded once, then
     :meth:`shade` per band of the visibility buffer (the sample-shading interface of
     :class:`adsref.backends.numpy_shading.NumpyShading`)."""
-
-    name = "drjit-llvm"
-    needs_spans = False     # reads the visibility buffer itself
-    threaded = False        # recorded on the calling thread; the kernel runs on drjit's pool of every core
 
     def __init__(self, inputs):
         dr, _ = drjit_llvm()
         if dr is None:
             raise RuntimeError("drjit's LLVM backend is not available")
-        import drjit.llvm as L
-
-        self.dr, self.L, self.inp = dr, L, inputs
-        self.ops = DrjitArrays(dr, L)
-        ctx, mats = inputs.ctx, inputs.ctx.materials
-        # attribute planes interleaved per triangle, [k][a, b, c]: one triangle's gathers share a cache line or two
-        table = inputs.planes.table                              # (R, K + 1, 3 [a, b, c])
-        self.k1 = table.shape[1]
-        self.planes = L.Float(np.ascontiguousarray(table, dtype=np.float32).ravel())
-        self.X0, self.Y0 = L.Float(inputs.planes.X0), L.Float(inputs.planes.Y0)
+        super().__init__(dr, inputs.planes, inputs.ctx.materials, inputs.ctx.frame)
+        L, self.inp = self.L, inputs
         self.face_n = L.Float(np.ascontiguousarray(inputs.face_normals, dtype=np.float32).ravel())
-        self.n_obj = len(mats.shininess)
-        if self.n_obj > 1:
-            self.tri_object = L.UInt32(mats.tri_object.astype(np.uint32))
-            self.obj = {nm: L.Float(np.ascontiguousarray(t, dtype=np.float32).ravel()) for nm, t in mats.tables.items()}
-            self.obj["shininess"] = L.Float(mats.shininess)
         f64 = inputs.float64
         self.use64 = f64 is not None
         if self.use64:   # float64 positions and normals (adsref.pipeline.precision), for every sample
@@ -131,99 +112,15 @@ class PhongKernel:
             self.normal64 = L.Float64(np.ascontiguousarray(f64.normal_table).ravel())  # (R, 3, 3 [a, b, c])
             self.face_n64 = L.Float64(np.ascontiguousarray(f64.face_normals).ravel())
             self.X0_64, self.Y0_64 = L.Float64(f64.X0), L.Float64(f64.Y0)
-        self.maps = image_plane_maps(ctx.frame)                  # sx = ax x + bx, sy = ay y + by
-        self._bad = dr.zeros(L.UInt32, 1)
-        self._pending: list = []    # bands recorded into one launch: (vis, first, width, images, offset)
 
-    # -- helpers ----------------------------------------------------------------------------------
-    def _f(self, v, t=None):
-        """An opaque scalar: a kernel parameter, so another value reuses the compiled kernel."""
-        return self.dr.opaque(t or self.L.Float, float(v))
-
-    def _vec(self, v, t=None):
-        return [self._f(x, t) for x in v]
-
-    def _row_col(self, idx, width: int):
-        """``(idx // width, idx % width)`` by :func:`adsref.backends.drjit_raster.floor_divide` (no vector integer
-        division in LLVM)."""
-        w = self.dr.opaque(self.L.Int32, width)
-        i = self.L.Int32(idx)
-        row = floor_divide(self.dr, i, w)
-        return row, i - row * w
-
-    # -- images ------------------------------------------------------------------------------------
-    def images(self, count: int, layers: bool) -> list:
-        """Zeroed pixel-interleaved (r, g, b) images of ``count`` samples for :meth:`shade`: rgb, then ambient,
-        diffuse and specular with ``layers``."""
-        return [self.dr.zeros(self.L.Float, 3 * count) for _ in range(4 if layers else 1)]
-
-    def shade(self, vis: np.ndarray, spans, first: int, width: int, images: list, offset: int = 0) -> None:
-        """Shade the samples ``first + i`` of the visibility buffer ``vis`` (n,) int32 (rows of ``width``
-        samples; -1 is background, left untouched) into ``images`` at sample ``first + i - offset``.
-
-        Consecutive bands into the same images are gathered into one launch of up to :data:`LAUNCH_SAMPLES`;
-        what is left is recorded at :meth:`finish`.  ``spans`` is unused (the kernel reads ``vis``).
-        """
-        pend = self._pending
-        if pend and (pend[-1][3] is not images or pend[-1][1] + len(pend[-1][0]) != first):
-            self._flush()
-        pend.append((vis, first, width, images, offset))
-        if sum(len(p[0]) for p in pend) >= LAUNCH_SAMPLES:
-            self._flush()
-
-    def _flush(self) -> None:
-        pend, self._pending = self._pending, []
-        if pend:
-            vis = pend[0][0] if len(pend) == 1 else np.concatenate([p[0] for p in pend])
-            _, first, width, images, offset = pend[0]
-            self._record(vis, first, width, images, offset)
-
-    def finish(self, images: list) -> tuple[list[np.ndarray], int]:
-        """Run what :meth:`shade` recorded: ``images`` as numpy (count, 3) float32 views of drjit's memory
-        (no copy) and the number of samples whose colour is not finite so far."""
-        self._flush()
-        self.dr.eval(images, self._bad)
-        return [buf.numpy().reshape(-1, 3) for buf in images], int(self._bad.numpy()[0])
-
-    def _record(self, vis: np.ndarray, first: int, width: int, images: list, offset: int) -> None:
-        """Record the shading of the covered samples of ``vis`` (``dr.compress``) and their scatter."""
-        dr, L, inp = self.dr, self.L, self.inp
-        tri_all = L.Int32(np.ascontiguousarray(vis, dtype=np.int32).ravel())
-        sel = dr.compress(tri_all >= 0)                          # the covered samples
-        if dr.width(sel) == 0:
-            return
-        t = L.UInt32(dr.gather(L.Int32, tri_all, sel))
-        idx = sel + dr.opaque(L.UInt32, first)
-        row, col = self._row_col(idx, width)
-        s = _Samples(t, row, col, L.Float(col) + 0.5, L.Float(row) + 0.5)
-        s.dx = s.x - dr.gather(L.Float, self.X0, t)
-        s.dy = s.y - dr.gather(L.Float, self.Y0, t)
-        s.den = self._plane(s, self.k1 - 1)
+    def layers(self, s):
+        """The lighting equations of :func:`adsref.shaders.ads.shade`, recorded into the kernel."""
         v, P, n = self._view(s), self._positions(s), self._normals(s)
-        ka, kd, ks, p = self._materials(s)
-        scene = inp.ctx.scene   # the lighting equations of adsref.shaders.ads, recorded into the kernel
-        out = shade(P, n, v, ka, kd, ks, p, scene.ambient, inp.lights, scene.render.specular_model,
-                    inp.ctx.with_specular, ops=self.ops)
-        values = [tuple(L.Float(c) for c in part) for part in (out.total, out.ambient, out.diffuse, out.specular)]
-        target = idx - dr.opaque(L.UInt32, offset)
-        for buf, img in zip(images, values):   # one (r, g, b) scatter per image: pixel-interleaved, as ``out``
-            dr.scatter(buf, L.Array3f(*img), target)
-        total = values[0]
-        finite = dr.isfinite(total[0]) & dr.isfinite(total[1]) & dr.isfinite(total[2])
-        dr.scatter_reduce(dr.ReduceOp.Add, self._bad, 1, 0, ~finite)
-
-    # -- the attribute stage, as adsref.pipeline.attributes and adsref.shaders.phong do it in numpy ------------
-    def _plane(self, s, k: int):
-        """Plane ``k`` ``a (x - X0) + b (y - Y0) + c`` at the samples."""
-        dr, F = self.dr, self.L.Float
-        base = s.t * (3 * self.k1) + 3 * k
-        g = [dr.gather(F, self.planes, base + j) for j in range(3)]
-        return g[0] * s.dx + g[1] * s.dy + g[2]
-
-    def _attribute(self, s, name: str) -> list:
-        """Attribute ``name``: its planes, divided by the denominator with perspective."""
-        vals = self._attribute_raw(s, name)
-        return [v / s.den for v in vals] if self.inp.planes.perspective else vals
+        ka, kd, ks = (self.material(s, name) for name in ("ka", "kd", "ks"))
+        scene = self.inp.ctx.scene
+        out = shade(P, n, v, ka, kd, ks, self.shininess(s), scene.ambient, self.inp.lights,
+                    scene.render.specular_model, self.inp.ctx.with_specular, ops=self.ops)
+        return out.ambient, out.diffuse, out.specular
 
     def _normals(self, s):
         """Renormalized interpolated normals; the triangle's own where they cancel.  In float64 from float64
@@ -246,10 +143,6 @@ class PhongKernel:
         degenerate = n2 <= dr.square(1e-6 * s.den) if self.inp.planes.perspective else n2 <= 1e-12
         return [dr.select(degenerate, dr.gather(L.Float, self.face_n, s.t * 3 + j, degenerate), n[j])
                 for j in range(3)]
-
-    def _attribute_raw(self, s, name: str) -> list:
-        sl = self.inp.planes.slots[name]
-        return [self._plane(s, k) for k in range(sl.start, sl.stop)]
 
     def _view(self, s):
         """``v = -d / |d|`` on the primary ray ``d = (sx, sy, -1)`` (orthographic: ``(0, 0, 1)``)."""
@@ -280,30 +173,6 @@ class PhongKernel:
             w = 1.0 / depth
             return [sx64 * w, sy64 * w, -w]
         return [sx64, sy64, -depth]
-
-    def _materials(self, s):
-        """``ka``, ``kd``, ``ks`` (interpolated where they vary, else the object's) and the shininess."""
-        dr, F = self.dr, self.L.Float
-        mats = self.inp.ctx.materials
-        obj = dr.gather(self.L.UInt32, self.tri_object, s.t) if self.n_obj > 1 else None   # each sample's object
-        out = []
-        for name in ("ka", "kd", "ks"):
-            if name in self.inp.planes.slots:
-                out.append([dr.maximum(c, 0.0) for c in self._attribute(s, name)])
-            elif obj is None:
-                out.append(self._vec(mats.tables[name][0]))
-            else:
-                out.append([dr.gather(F, self.obj[name], obj * 3 + j) for j in range(3)])
-        p = self._f(mats.shininess[0]) if obj is None else dr.gather(F, self.obj["shininess"], obj)
-        return (*out, p)
-
-
-class _Samples:
-    """The covered samples of one launch: raster triangle, row, column, pixel centre; filled in as recorded."""
-
-    def __init__(self, t, row, col, x, y):
-        self.t, self.row, self.col, self.x, self.y = t, row, col, x, y
-        self.dx = self.dy = self.den = self.sx = self.sy = None
 
 
 def backend_choice(requested: str | None) -> str:

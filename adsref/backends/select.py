@@ -1,9 +1,10 @@
 """Which backend runs each stage of a render, chosen once from what the scene needs, with the reason.
 
 Stages with two implementations: the span solver (:func:`adsref.pipeline.raster.rasterize_spans`'s numpy
-``_spans`` or :class:`adsref.backends.drjit_raster.SpanKernel`) and per-sample Phong shading
-(:class:`adsref.backends.numpy_shading.NumpyShading` over :class:`adsref.shaders.phong.PhongShader`, or the
-kernel :class:`adsref.backends.drjit_phong.PhongKernel`).  ``backend`` (``render(backend=...)``, else
+``_spans`` or :class:`adsref.backends.drjit_raster.SpanKernel`) and sample shading
+(:class:`adsref.backends.numpy_shading.NumpyShading` over the mode's numpy shader, or the mode's kernel:
+:class:`adsref.backends.drjit_phong.PhongKernel`, or :mod:`adsref.backends.drjit_modes` for Gouraud, flat and
+unlit).  ``backend`` (``render(backend=...)``, else
 ``ADSREF_BACKEND``, else ``"auto"``): ``"numpy"``, the reference; ``"drjit"``, the kernels (an error where the
 scene needs what they lack); ``"auto"``, the kernels where drjit's LLVM backend works and the scene is
 supported, else numpy.
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from adsref.backends import drjit_phong
+from adsref.backends.drjit_modes import FlatKernel, GouraudKernel, UnlitKernel
 from adsref.backends.drjit_raster import SpanKernel
 from adsref.backends.numpy_shading import NumpyShading
 from adsref.pipeline.raster import Triangles
@@ -37,8 +39,6 @@ def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, 
     """The backends of one render: ``shader`` is the numpy shader of the scene's shading mode."""
     choice = drjit_phong.backend_choice(requested)
     numpy = NumpyShading(shader, thread_count())
-    if ctx.scene.render.shading != "phong":
-        return Backends(numpy, None, numpy.name, f"shading mode {ctx.scene.render.shading!r}: no per-sample lighting")
     if choice == "numpy":
         return Backends(numpy, None, numpy.name, "")
     dr, why = drjit_phong.drjit_llvm()
@@ -49,10 +49,18 @@ def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, 
         if dr is None:
             drjit_phong.tell_fallback(why)
         return Backends(numpy, None, numpy.name, reason)
-    kernel = drjit_phong.PhongKernel(shader.inputs)
-    shader.inputs.planes.table = None          # uploaded: the kernel has its own copy
+    kernel = _kernel(dr, shader)
     solver = None
     if SpanKernel.fits(tris.prep, height):     # with the Phong kernel, drjit solves the spans too
         solver = SpanKernel(tris.prep, dr).spans
         tris.prep.A = tris.prep.B = tris.prep.C = tris.prep.T = None   # the edge functions: uploaded too
     return Backends(kernel, solver, kernel.name, "")
+
+
+def _kernel(dr, shader):
+    """The drjit kernel of the shader's mode, given the numpy shader's planes and tables (then released)."""
+    if shader.mode == "phong":
+        kernel = drjit_phong.PhongKernel(shader.inputs)
+        shader.inputs.planes.table = None      # uploaded: the kernel has its own copy
+        return kernel
+    return {"gouraud": GouraudKernel, "flat": FlatKernel, "none": UnlitKernel}[shader.mode](dr, shader)

@@ -1,0 +1,171 @@
+"""The drjit sample kernels' shared machinery: uploads, the band-batched ``images``/``shade``/``finish``
+interface (:mod:`adsref.backends.numpy_shading`), and the attribute planes at the samples.
+
+A subclass records what one shading mode computes at the covered samples of a launch (:meth:`SampleKernel.layers`:
+ambient, diffuse and specular as (r, g, b) drjit arrays); this class compresses the visibility buffer to its
+covered samples, finds their rows and columns, evaluates the planes there, and scatters the layers into the
+images (pixel-interleaved (r, g, b), as numpy's).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.backends.arrays import DrjitArrays
+from adsref.backends.drjit_raster import floor_divide
+from adsref.pipeline.attributes import AttributePlanes
+from adsref.pipeline.cameras import image_plane_maps
+
+LAUNCH_SAMPLES = 1 << 22   # samples recorded into one launch (bounds its index and id buffers)
+
+
+class SampleKernel:
+    """Base of the drjit shading kernels: ``planes`` uploaded once, then :meth:`shade` per band."""
+
+    name = "drjit-llvm"
+    needs_spans = False     # reads the visibility buffer itself
+    threaded = False        # recorded on the calling thread; the kernel runs on drjit's pool of every core
+
+    def __init__(self, dr, planes: AttributePlanes | None, materials, frame):
+        import drjit.llvm as L
+
+        self.dr, self.L, self.ops = dr, L, DrjitArrays(dr, L)
+        self.slots, self.perspective, self.materials = {}, False, materials
+        if planes is not None:
+            # attribute planes interleaved per triangle, [k][a, b, c]: one triangle's gathers share a cache line
+            self.k1 = planes.table.shape[1]
+            self.planes = L.Float(np.ascontiguousarray(planes.table, dtype=np.float32).ravel())
+            self.X0, self.Y0 = L.Float(planes.X0), L.Float(planes.Y0)
+            self.slots, self.perspective = planes.slots, planes.perspective
+        self.n_obj = len(materials.shininess)
+        if self.n_obj > 1:
+            self.tri_object = L.UInt32(materials.tri_object.astype(np.uint32))
+            self.obj = {nm: L.Float(np.ascontiguousarray(t, dtype=np.float32).ravel())
+                        for nm, t in materials.tables.items()}
+            self.obj["shininess"] = L.Float(materials.shininess)
+        self.frame = frame
+        self.maps = image_plane_maps(frame)                  # sx = ax x + bx, sy = ay y + by
+        self._bad = dr.zeros(L.UInt32, 1)
+        self._pending: list = []    # bands recorded into one launch: (vis, first, width, images, offset)
+
+    def layers(self, s) -> tuple:
+        """``(ambient, diffuse, specular)``, each three drjit arrays, at the launch's samples ``s``."""
+        raise TypeError(f"{type(self).__name__} records no shading")   # every kernel class defines it
+
+    def _f(self, v, t=None):
+        """An opaque scalar: a kernel parameter, so another value reuses the compiled kernel."""
+        return self.dr.opaque(t or self.L.Float, float(v))
+
+    def _vec(self, v, t=None):
+        return [self._f(x, t) for x in v]
+
+    def _row_col(self, idx, width: int):
+        """``(idx // width, idx % width)`` by :func:`adsref.backends.drjit_raster.floor_divide` (no vector integer
+        division in LLVM)."""
+        w = self.dr.opaque(self.L.Int32, width)
+        i = self.L.Int32(idx)
+        row = floor_divide(self.dr, i, w)
+        return row, i - row * w
+
+    # -- images ------------------------------------------------------------------------------------
+    def images(self, count: int, layers: bool) -> list:
+        """Zeroed pixel-interleaved (r, g, b) images of ``count`` samples for :meth:`shade`: rgb, then ambient,
+        diffuse and specular with ``layers``."""
+        return [self.dr.zeros(self.L.Float, 3 * count) for _ in range(4 if layers else 1)]
+
+    def shade(self, vis: np.ndarray, spans, first: int, width: int, images: list, offset: int = 0) -> None:
+        """Shade the samples ``first + i`` of the visibility buffer ``vis`` (n,) int32 (rows of ``width``
+        samples; -1 is background, left untouched) into ``images`` at sample ``first + i - offset``.
+
+        Consecutive bands into the same images are gathered into one launch of up to :data:`LAUNCH_SAMPLES`;
+        what is left is recorded at :meth:`finish`.  ``spans`` is unused (the kernel reads ``vis``).
+        """
+        pend = self._pending
+        if pend and (pend[-1][3] is not images or pend[-1][1] + len(pend[-1][0]) != first):
+            self._flush()
+        pend.append((vis, first, width, images, offset))
+        if sum(len(p[0]) for p in pend) >= LAUNCH_SAMPLES:
+            self._flush()
+
+    def _flush(self) -> None:
+        pend, self._pending = self._pending, []
+        if pend:
+            vis = pend[0][0] if len(pend) == 1 else np.concatenate([p[0] for p in pend])
+            _, first, width, images, offset = pend[0]
+            self._record(vis, first, width, images, offset)
+
+    def finish(self, images: list) -> tuple[list[np.ndarray], int]:
+        """Run what :meth:`shade` recorded: ``images`` as numpy (count, 3) float32 views of drjit's memory
+        (no copy) and the number of samples whose colour is not finite so far."""
+        self._flush()
+        self.dr.eval(images, self._bad)
+        return [buf.numpy().reshape(-1, 3) for buf in images], int(self._bad.numpy()[0])
+
+    def _plane(self, s, k: int):
+        """Plane ``k`` ``a (x - X0) + b (y - Y0) + c`` at the samples."""
+        dr, F = self.dr, self.L.Float
+        base = s.t * (3 * self.k1) + 3 * k
+        g = [dr.gather(F, self.planes, base + j) for j in range(3)]
+        return g[0] * s.dx + g[1] * s.dy + g[2]
+
+    def _attribute(self, s, name: str) -> list:
+        """Attribute ``name``: its planes, divided by the denominator with perspective."""
+        vals = self._attribute_raw(s, name)
+        return [v / s.den for v in vals] if self.perspective else vals
+
+    def _attribute_raw(self, s, name: str) -> list:
+        sl = self.slots[name]
+        return [self._plane(s, k) for k in range(sl.start, sl.stop)]
+
+    def _record(self, vis: np.ndarray, first: int, width: int, images: list, offset: int) -> None:
+        """Record the shading of the covered samples of ``vis`` (``dr.compress``) and their scatter."""
+        dr, L = self.dr, self.L
+        tri_all = L.Int32(np.ascontiguousarray(vis, dtype=np.int32).ravel())
+        sel = dr.compress(tri_all >= 0)                          # the covered samples
+        if dr.width(sel) == 0:
+            return
+        t = L.UInt32(dr.gather(L.Int32, tri_all, sel))
+        idx = sel + dr.opaque(L.UInt32, first)
+        row, col = self._row_col(idx, width)
+        s = _Samples(t, row, col, L.Float(col) + 0.5, L.Float(row) + 0.5)
+        if self.slots:
+            s.dx = s.x - dr.gather(L.Float, self.X0, t)
+            s.dy = s.y - dr.gather(L.Float, self.Y0, t)
+        s.den = self._plane(s, self.k1 - 1) if self.slots else None
+        amb, dif, spec = (tuple(L.Float(c) for c in part) for part in self.layers(s))
+        total = tuple(a + d + e for a, d, e in zip(amb, dif, spec))
+        values = [total, amb, dif, spec]
+        target = idx - dr.opaque(L.UInt32, offset)
+        for buf, img in zip(images, values):   # one (r, g, b) scatter per image: pixel-interleaved, as ``out``
+            dr.scatter(buf, L.Array3f(*img), target)
+        total = values[0]
+        finite = dr.isfinite(total[0]) & dr.isfinite(total[1]) & dr.isfinite(total[2])
+        dr.scatter_reduce(dr.ReduceOp.Add, self._bad, 1, 0, ~finite)
+
+    # -- the attribute stage, as adsref.pipeline.attributes and adsref.shaders.phong do it in numpy ------------
+    def material(self, s, name: str) -> list:
+        """``ka``, ``kd`` or ``ks`` at the samples: interpolated where it varies, else the object's."""
+        dr, F = self.dr, self.L.Float
+        if name in self.slots:
+            return [dr.maximum(c, 0.0) for c in self._attribute(s, name)]
+        if self.n_obj == 1:
+            return self._vec(self.materials.tables[name][0])
+        obj = dr.gather(self.L.UInt32, self.tri_object, s.t)
+        return [dr.gather(F, self.obj[name], obj * 3 + j) for j in range(3)]
+
+    def shininess(self, s):
+        """The object's shininess at the samples."""
+        if self.n_obj == 1:
+            return self._f(self.materials.shininess[0])
+        obj = self.dr.gather(self.L.UInt32, self.tri_object, s.t)
+        return self.dr.gather(self.L.Float, self.obj["shininess"], obj)
+
+
+class _Samples:
+    """The covered samples of one launch: raster triangle, row, column, pixel centre; filled in as recorded."""
+
+    def __init__(self, t, row, col, x, y):
+        self.t, self.row, self.col, self.x, self.y = t, row, col, x, y
+        self.dx = self.dy = self.den = self.sx = self.sy = None
+
+
