@@ -21,3 +21,12 @@ def backend(request):
     if request.param == "drjit":
         require_drjit()
     return request.param
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _drjit_started():
+    """Start drjit once (where it works), so that ``backend="auto"`` chooses the same whatever the test order: a
+    process that has not started drjit shades small one-shot renders with numpy (adsref.backends.select)."""
+    from adsref.backends.drjit_phong import drjit_llvm
+
+    drjit_llvm()

@@ -35,10 +35,10 @@ def test_cli_render_writes_each_format(tmp_path, suffix):
     scene = tmp_path / "s.toml"
     scene.write_text((ROOT / "configs" / "showcase.toml").read_text())
     out = tmp_path / f"img{suffix}"
-    r = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(scene), "-o", str(out)],
-                       capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(scene), "-o", str(out), "--backend",
+                        "numpy"], capture_output=True, text=True)   # one backend on both sides: files compared exactly
     assert r.returncode == 0, r.stderr
-    ref = adsref.render(adsref.load_scene(scene)).rgb
+    ref = adsref.render(adsref.load_scene(scene), backend="numpy").rgb
     img = read_image(out)
     assert img.shape == ref.shape
     if suffix == ".png":

@@ -215,3 +215,27 @@ def test_without_llvm_auto_falls_back_to_numpy_with_one_line():
     out = r.stdout.splitlines()
     assert out[0] == "numpy numpy False"
     assert out[1].startswith("refused: backend 'drjit' cannot shade this scene: DRJIT_LIBLLVM_PATH=")
+
+
+def test_auto_keeps_one_shot_renders_off_drjit_start_up():
+    """Issue 12: a process's first small render is faster on numpy than drjit's start-up, so ``auto`` shades it
+    with numpy and says why; once drjit has started (a compare, a sweep, a second large render) the kernel pays
+    and ``auto`` takes it; a large image takes it even first (its saving exceeds the start-up)."""
+    import subprocess
+    import sys
+
+    require_drjit()
+    code = ("import adsref\nfrom adsref.backends.drjit_phong import drjit_llvm\n"
+            "d = {'render': {'width': 64, 'height': 48}, 'objects': [{'mesh': 'sphere'}],"
+            " 'lights': [{'type': 'point', 'position': [1, 2, 3]}]}\n"
+            "big = {**d, 'render': {'width': 4096, 'height': 4096}}\n"
+            "from adsref.backends.select import one_shot_note\n"
+            "a = adsref.render(adsref.scene_from_dict(d))\n"
+            "print(a.stats['backend'], '|', a.stats['backend_note'])\n"
+            "print(one_shot_note(adsref.scene_from_dict(big)))\n"
+            "drjit_llvm()\n"
+            "print(adsref.render(adsref.scene_from_dict(d)).stats['backend'])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
+    assert out[0].startswith("numpy | first render of this process: numpy is faster here than starting drjit")
+    assert out[1] == "None"
+    assert out[2] == "drjit-llvm"

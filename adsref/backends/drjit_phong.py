@@ -66,6 +66,11 @@ def drjit_llvm():
     return _state
 
 
+def started() -> bool:
+    """Whether this process has already started drjit (or found it missing): its start-up is paid."""
+    return _state is not None
+
+
 def tell_fallback(why: str) -> None:
     """One line on stderr, once per process, when ``auto`` cannot use the kernel for want of LLVM."""
     global _told

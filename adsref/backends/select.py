@@ -19,9 +19,33 @@ from adsref.backends import drjit_phong
 from adsref.backends.drjit_modes import FlatKernel, GouraudKernel, UnlitKernel
 from adsref.backends.drjit_raster import SpanKernel
 from adsref.backends.numpy_shading import NumpyShading
+from adsref.harness.variant import find_llvm
 from adsref.pipeline.raster import Triangles
 from adsref.pipeline.schedule import thread_count
 from adsref.shaders.context import ShadingContext
+
+
+# A process's first kernel render pays drjit's start-up (import, LLVM, thread pool) and the kernel's compilation
+# or its load from drjit's disk cache; the kernel then saves about this much numpy time per sample (per light in
+# Phong shading), measured on 2 cores by comparisons/bench_backends.py.
+STARTUP_S = 0.25
+SAVED_S_PER_SAMPLE = 15e-9
+SAVED_S_PER_SAMPLE_LIGHT = 10e-9
+
+
+def one_shot_note(scene) -> str | None:
+    """Why ``auto`` shades this render with numpy although the kernel could (None where the kernel pays): in a
+    process that has not started drjit, an image whose kernel saving is smaller than drjit's start-up."""
+    if drjit_phong.started() or find_llvm()[0] is None:   # paid already, or no LLVM: nothing to weigh
+        return None
+    rs = scene.render
+    samples = rs.width * rs.height * rs.ssaa ** 2
+    lights = len(scene.lights) if rs.shading == "phong" else 0
+    saving = samples * (SAVED_S_PER_SAMPLE + SAVED_S_PER_SAMPLE_LIGHT * lights)
+    if saving >= STARTUP_S:
+        return None
+    return (f"first render of this process: numpy is faster here than starting drjit (the kernel would save "
+            f"about {saving * 1e3:.0f} ms against about {STARTUP_S * 1e3:.0f} ms of start-up)")
 
 
 @dataclass
@@ -41,6 +65,8 @@ def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, 
     numpy = NumpyShading(shader, thread_count())
     if choice == "numpy":
         return Backends(numpy, None, numpy.name, "")
+    if choice == "auto" and (note := one_shot_note(ctx.scene)):
+        return Backends(numpy, None, numpy.name, note)
     dr, why = drjit_phong.drjit_llvm()
     reason = drjit_phong.unsupported(ctx.scene, ctx) if dr is not None else why
     if reason is not None:
