@@ -76,6 +76,11 @@ class Study:
     arrays: dict = field(default_factory=dict)   # final images etc., written to arrays.npz beside results.json
 
 
+def docstring_setup(doc: str) -> str:
+    """A study's docstring after its title line, as write-up text (reST ````x```` to Markdown ```x```, roles dropped)."""
+    return doc.split("\n\n", 1)[1].strip().replace("``", "`").replace(":func:", "")
+
+
 def pyplot():
     """matplotlib's pyplot on the Agg backend (no display on these machines)."""
     import matplotlib

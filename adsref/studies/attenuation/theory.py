@@ -1,0 +1,164 @@
+"""The attenuation study's theory: the engine models compared, the least-squares fits and the 10 % bands.
+
+Error measure (the study's docstring): ``e(d) = s att(d) / ref(d) - 1`` over distances log-spaced within
+each range, ``s`` the best light scale (scipy ``least_squares``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from adsref.lights.attenuation import AttenuationModel
+
+#: metres; "near" is a hand-held light, "mid" a room, "far" a street
+RANGES = {"near": (0.05, 0.5), "mid": (0.5, 5.0), "far": (5.0, 50.0)}
+FULL = (0.01, 100.0)
+TOLERANCE = 0.10  # the band in which a model counts as "within 10 % of physics"
+
+
+@dataclass(frozen=True)
+class Candidate:
+    label: str
+    attenuation: object  # (a0, a1, a2) or AttenuationModel
+    family: str          # INVERSE_SQUARE | NOT_INVERSE_SQUARE
+    reach: float = float("inf")  # the radius or range where the model cuts off (m)
+
+
+INVERSE_SQUARE = "inverse square with a window or clamp"
+NOT_INVERSE_SQUARE = "not inverse square (unitless falloff)"
+WITHIN = 0.02  # "close to physics": RMS relative error under 2 % in a range
+
+
+def _m(model: str, **params) -> AttenuationModel:
+    return AttenuationModel(model, tuple(sorted((k, float(v)) for k, v in params.items())))
+
+
+def candidates(quick: bool = False) -> list[Candidate]:
+    """The engine models and parameter sets compared (scene units = metres)."""
+    radii = (10.0,) if quick else (10.0, 50.0, 200.0)
+    inv, non = INVERSE_SQUARE, NOT_INVERSE_SQUARE
+    out = [Candidate("lecture [0, 0, 1] (inverse square)", (0.0, 0.0, 1.0), inv),
+           Candidate("OpenGL (1, 0, 1)", _m("opengl", constant=1, linear=0, quadratic=1), non),
+           Candidate("three.js physical, distance 0", _m("threejs", distance=0, decay=2), inv)]
+    for r in radii:
+        out += [Candidate(f"D3D9 1/d^2, range {r:g}", _m("d3d9", att0=0, att1=0, att2=1, range=r), inv, r),
+                Candidate(f"UE4 radius {r:g}", _m("ue4", radius=r, bias=1e-4), inv, r),
+                Candidate(f"Frostbite radius {r:g}", _m("frostbite", radius=r), inv, r),
+                Candidate(f"Unity URP range {r:g}", _m("unity_urp", range=r), inv, r),
+                Candidate(f"Godot range {r:g}, decay 2", _m("godot", range=r, decay=2), inv, r),
+                Candidate(f"Godot range {r:g}, decay 1 (its default)", _m("godot", range=r, decay=1), non, r),
+                Candidate(f"three.js physical, distance {r:g}", _m("threejs", distance=r, decay=2), inv, r),
+                Candidate(f"three.js legacy, distance {r:g}", _m("threejs_legacy", distance=r, decay=1), non, r),
+                Candidate(f"EEVEE radius {r:g}", _m("eevee", radius=r), inv, r)]
+    for rng in ((7, 20, 100) if quick else (7, 13, 20, 32, 50, 65, 100, 200)):
+        out.append(Candidate(f"Ogre table, range {rng}", _m("ogre", range=rng), non, float(rng)))
+    return out
+
+
+def fit_scale(a: np.ndarray, ref: np.ndarray) -> tuple[float, np.ndarray]:
+    """Best light scale ``s`` for ``min sum (s a / ref - 1)^2`` (scipy ``least_squares``); returns ``(s, e)``."""
+    q = a / ref
+    if not np.any(q > 0):
+        return float("nan"), np.full_like(q, -1.0)
+    s0 = float(np.sum(q) / np.sum(q * q))
+    res = least_squares(lambda s: s[0] * q - 1.0, [s0], bounds=([0.0], [np.inf]), x_scale=[s0], xtol=1e-15, ftol=1e-15)
+    s = float(res.x[0])
+    return s, s * q - 1.0
+
+
+def fit_polynomial(d: np.ndarray, ref: np.ndarray, a0: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The lecture's ``1 / (a0 + a1 d + a2 d^2)`` fitted to ``ref`` by least squares in relative error, coefficients >= 0.
+
+    ``a0 = None`` fits all three (a light scale is then folded into them).  A number fixes ``a0`` and the
+    light's intensity (no scale): ``a0 = 1`` is the OpenGL / Ogre convention "full brightness at the light"
+    for a light whose colour is its physical intensity.  Returns ``(coefficients, relative error per distance)``.
+    """
+    if a0 is None:
+        fn = lambda x: 1.0 / (x[0] + x[1] * d + x[2] * d * d)  # noqa: E731
+        x0 = [0.1, 0.1, 1.0]
+    else:
+        fn = lambda x: 1.0 / (a0 + x[0] * d + x[1] * d * d)  # noqa: E731
+        x0 = [0.1, 1.0]
+    res = least_squares(lambda x: fn(x) / ref - 1.0, x0, bounds=([0.0] * len(x0), [np.inf] * len(x0)),
+                        x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=20000)
+    coef = res.x.copy() if a0 is None else np.array([a0, *res.x])
+    return coef, fn(res.x) / ref - 1.0
+
+
+def band(d: np.ndarray, e: np.ndarray, tol: float = TOLERANCE) -> tuple[float, float]:
+    """The run of distances around the best-fitting one where ``|e| <= tol`` (``nan`` if none); the ends are
+    interpolated linearly in ``log d`` between the last sample inside and the first outside."""
+    a = np.abs(e)
+    ok = a <= tol
+    if not ok.any():
+        return float("nan"), float("nan")
+    i = int(np.argmin(a))
+    lo = i
+    while lo > 0 and ok[lo - 1]:
+        lo -= 1
+    hi = i
+    while hi < len(d) - 1 and ok[hi + 1]:
+        hi += 1
+    return (_crossing(d, a, tol, lo, lo - 1) if lo > 0 else float(d[0]),
+            _crossing(d, a, tol, hi, hi + 1) if hi < len(d) - 1 else float(d[-1]))
+
+
+def _crossing(d: np.ndarray, a: np.ndarray, tol: float, j: int, k: int) -> float:
+    """Where ``|e|`` reaches ``tol`` between sample ``j`` (inside) and ``k`` (outside), linear in ``log d``:
+    ``log d = log d_j + t (log d_k - log d_j)``, ``t = (tol - a_j) / (a_k - a_j)``."""
+    if not np.isfinite(a[k]):
+        return float(d[j])
+    t = (tol - a[j]) / (a[k] - a[j])
+    return float(np.exp(np.log(d[j]) + t * (np.log(d[k]) - np.log(d[j]))))
+
+
+def exact(c: Candidate) -> bool:
+    """The pure inverse square itself (left out of the rankings: it is physics by construction)."""
+    return c.label.startswith(("lecture [0, 0, 1]", "three.js physical, distance 0"))
+
+
+
+@dataclass
+class Fits:
+    """Every fit of the study: ``per_range[(label, range)] = (scale, rms, max)``; the whole-range residual
+    ``curves[label]`` at the mid-range scale and its 10 % ``bands[label]``; the lecture polynomial per range
+    ``poly[range] = (free coefficients, rms, coefficients with a0 = 1, rms, max)`` and over all distances
+    ``poly_full``."""
+
+    per_range: dict
+    curves: dict
+    bands: dict
+    poly: dict
+    poly_full: np.ndarray
+
+
+def range_masks(d: np.ndarray) -> dict[str, np.ndarray]:
+    """The distances of each of :data:`RANGES` (ends included, to 1e-9 relative)."""
+    return {name: (d >= lo * (1 - 1e-9)) & (d <= hi * (1 + 1e-9)) for name, (lo, hi) in RANGES.items()}
+
+
+def fit_all(cands: list[Candidate], d: np.ndarray, att: dict, ref: np.ndarray) -> Fits:
+    """Each model's best scale per range, its residual over all distances at the mid-range scale and where that
+    stays within :data:`TOLERANCE`, and the lecture's polynomial fitted per range and over everything."""
+    sel = range_masks(d)
+    per_range = {}
+    for c in cands:
+        for name, m in sel.items():
+            s, e = fit_scale(att[c.label][m], ref[m])
+            per_range[c.label, name] = (s, float(np.sqrt(np.mean(e * e))), float(np.max(np.abs(e))))
+    curves, bands = {}, {}
+    for c in cands:
+        e = per_range[c.label, "mid"][0] * att[c.label] / ref - 1.0
+        curves[c.label] = e
+        bands[c.label] = band(d, e)
+    poly = {}
+    for name, m in sel.items():
+        coef, e = fit_polynomial(d[m], ref[m])
+        coef1, e1 = fit_polynomial(d[m], ref[m], a0=1.0)
+        poly[name] = (coef, float(np.sqrt(np.mean(e * e))), coef1, float(np.sqrt(np.mean(e1 * e1))),
+                      float(np.max(np.abs(e1))))
+    coef_full, _ = fit_polynomial(d, ref)
+    return Fits(per_range, curves, bands, poly, coef_full)
