@@ -87,7 +87,7 @@ import pytest
 from scipy.optimize import brentq, minimize_scalar
 
 from adsref.studies import run_study
-from adsref.studies.specular import bond_albedo, directional_albedo
+from adsref.studies.specular.theory import bond_albedo, directional_albedo
 
 RHO = 0.8
 IOR = 1.49
@@ -287,7 +287,7 @@ def test_where_ads_phong_adds_energy(study):
     exact = (np.sqrt(5) - 1) / 2                                   # p^2 + p - 1 = 0 from the closed form
     assert brentq(lambda p: sphere_albedo(p) - 1, 0.01, 1.0) == pytest.approx(exact, rel=1e-7)
     assert h["phong_p_where_albedo_is_1_closed_form"] == pytest.approx(exact, rel=1e-12)
-    assert h["phong_p_where_albedo_is_1"] == pytest.approx(exact, rel=2e-5)   # bisection of the quadrature [4.4e-6]
+    assert h["phong_p_where_albedo_is_1"] == pytest.approx(exact, rel=2e-5)   # brentq on the quadrature [4.0e-6]
     assert h["phong_albedo_p_to_0"] == pytest.approx(CLOSED["phong"](1e-6), rel=3e-5)   # [9.3e-6]
     # ADS Blinn: the closed form's root, and the half-vector quadrature's
     p_blinn = brentq(lambda p: CLOSED["blinn"](p) - 1, 1.0, 10.0, xtol=1e-13)
@@ -295,7 +295,7 @@ def test_where_ads_phong_adds_energy(study):
     assert brentq(lambda p: blinn_sphere_albedo(p) - 1, 1.0, 10.0, xtol=1e-13) == pytest.approx(p_blinn,
                                                                                                 rel=5e-8)  # [1.4e-8]
     assert h["blinn_p_where_albedo_is_1_closed_form"] == pytest.approx(p_blinn, rel=1e-10)
-    # the study's bisection of its quadrature: 20 halvings of [1, 10], a step of 4.3e-6 [5e-8]
+    # the study's root of its quick quadrature (scipy brentq): the quadrature's own error [1.4e-6]
     assert h["blinn_p_where_albedo_is_1"] == pytest.approx(p_blinn, abs=5e-6)
 
 

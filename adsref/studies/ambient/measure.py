@@ -29,14 +29,16 @@ def mitsuba_ambient(scene: Scene, spp: int, variant, sampler: str = "multijitter
 
 
 
+def _sized(scene: Scene, width: int, height: int) -> Scene:
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=width, height=height))
+
+
 def scenes(width: int, height: int) -> tuple[Scene, Scene]:
     """``configs/ambient_convex.toml`` and ``configs/ambient_corner.toml`` at ``width x height`` pixels."""
     from adsref.studies import _configs
 
-    def sized(scene):
-        return dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=width, height=height))
-
-    return sized(load_scene(_configs() / "ambient_convex.toml")), sized(load_scene(_configs() / "ambient_corner.toml"))
+    return (_sized(load_scene(_configs() / "ambient_convex.toml"), width, height),
+            _sized(load_scene(_configs() / "ambient_corner.toml"), width, height))
 
 
 @dataclasses.dataclass
