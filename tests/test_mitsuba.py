@@ -230,3 +230,20 @@ def test_non_finite_mitsuba_pixels_are_reported_not_propagated(monkeypatch):
         assert all(np.isfinite(m[k]) for k in ("rmse", "relmse", "max_abs", "cie2000_mean", "flip_mean"))
     H, W = comp.mitsuba.rgb.shape[:2]
     assert comp.metrics["all"]["pixels"] == H * W - 2 and comp.metrics["all"]["nonfinite"] == 2
+
+
+def test_missing_mitsuba_names_an_install_that_exists(monkeypatch):
+    """Without Mitsuba the error says how to install it: the pin in pyproject.toml's dependencies (there is no
+    ``[mitsuba]`` extra to name)."""
+    import sys
+    import tomllib
+
+    from adsref.harness.variant import load_mitsuba
+
+    meta = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]
+    pin = next(d for d in meta["dependencies"] if d.startswith("mitsuba"))
+    monkeypatch.setitem(sys.modules, "mitsuba", None)   # `import mitsuba` now raises ImportError
+    with pytest.raises(RuntimeError, match="not installed") as err:
+        load_mitsuba("scalar_rgb", quiet=True)
+    assert f"pip install '{pin}'" in str(err.value)
+    assert "mitsuba" not in meta.get("optional-dependencies", {}) and "[mitsuba]" not in str(err.value)

@@ -73,7 +73,8 @@ def load_mitsuba(requested: str | None = None, quiet: bool = False):
     try:
         import mitsuba as mi
     except ImportError as exc:  # the optional dependency is missing
-        raise RuntimeError("Mitsuba is not installed: pip install -e '.[mitsuba]'") from exc
+        raise RuntimeError("Mitsuba is not installed; it is one of adsref's dependencies: "
+                           "pip install 'mitsuba==3.9.1' (or reinstall adsref: pip install -e .)") from exc
     if variant not in mi.variants():
         raise ValueError(f"Mitsuba variant {variant!r} is not available; this build has {', '.join(mi.variants())}")
     mi.set_variant(variant)
