@@ -33,12 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import adsref  # noqa: E402
-from adsref.pipeline.cameras import camera_frame  # noqa: E402
-from adsref.geometry.world import build_geometry  # noqa: E402
-from adsref.scene.model import Camera, Material, MeshData, PointLight, RenderSettings, Scene, SceneObject  # noqa: E402
+import adsref
+from adsref.pipeline.cameras import camera_frame
+from adsref.geometry.world import build_geometry
+from adsref.scene.model import Camera, Material, MeshData, PointLight, RenderSettings, Scene, SceneObject
 
 KD = (0.8, 0.3, 0.2)
 KS = (0.5, 0.5, 0.5)
@@ -116,7 +114,7 @@ class AdsrefFrames:
 
 
 def time_llvmpipe(scene: Scene, repeats: int, interleave=None):
-    import llvmpipe_peer
+    import llvmpipe_peer   # the sibling module: this file runs as a script
 
     ok, why = llvmpipe_peer.available()
     if not ok:

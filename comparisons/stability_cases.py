@@ -15,18 +15,14 @@ z = -1 + 2 (i + 0.5) / W (view height 2, up = -z).
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from analytic import ads_reference, camera_rays, hit_plane_y0  # noqa: E402  (independent closed-form ADS, shared with the tests)
-
-import adsref  # noqa: E402
-from adsref import testing  # noqa: E402
+import adsref
+from adsref import testing
+from adsref.testing.analytic import ads_reference, camera_rays, hit_plane_y0  # independent closed forms
 
 W = 8
 KD = [0.8, 0.6, 0.4]

@@ -18,10 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import adsref  # noqa: E402
-from stability_cases import build_scene, catalogue  # noqa: E402
+import adsref
+from stability_cases import build_scene, catalogue  # the sibling module: this file runs as a script
 
 
 def mitsuba_column(scene, spp, variant) -> str:
@@ -76,7 +74,7 @@ def main():
              f"Regenerate: `python comparisons/stability_report.py` (Mitsuba {args.variant}, {args.spp} spp, per-light; "
              f"adsref's Phong pass on {adsref.render(adsref.Scene()).stats['backend']}, the default backend). "
              "Every case is also a test (`tests/test_stability.py`). adsref's probe values are closed-form "
-             "(tests/analytic.py); the Mitsuba column is Mitsuba's render of the same scene against adsref's "
+             "(adsref/testing/analytic.py); the Mitsuba column is Mitsuba's render of the same scene against adsref's "
              "comparable layers (RMSE over covered pixels, relative to adsref's peak).", "",
              "| case | expected behaviour | adsref | expected | error | pass | Mitsuba |",
              "|---|---|---|---|---|---|---|"]

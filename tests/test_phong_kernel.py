@@ -18,7 +18,7 @@ import pytest
 
 import adsref
 from adsref.scene.model import MeshData
-from analytic import camera_rays, hit_plane_y0
+from adsref.testing.analytic import camera_rays, hit_plane_y0
 from conftest import require_drjit
 
 BASE = {

@@ -1,6 +1,6 @@
 """Closed-form plane scenes: every light type, falloff and shading mode against the analytic answer.
 
-The reference for every pixel is computed independently (tests/analytic.py):
+The reference for every pixel is computed independently (adsref/testing/analytic.py):
 the ray through the pixel centre (SPEC section 3) hits the plane y = 0
 analytically, and the ADS formula of SPEC section 2 is evaluated there (Phong),
 at the triangle centroid (flat), or at the vertices and interpolated with
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import adsref
-from analytic import ads_reference, camera_rays, hit_plane_y0, spot_reference, unit
+from adsref.testing.analytic import ads_reference, camera_rays, hit_plane_y0, spot_reference, unit
 
 W, H = 96, 72
 CAM = dict(position=[0.3, 2.5, 4.0], target=[0.0, 0.0, 0.0], up=[0, 1, 0], fov=50)

@@ -9,7 +9,7 @@ import pytest
 
 import adsref
 from adsref.shaders.ads import shininess_power
-from analytic import ads_reference, camera_rays, hit_plane_y0
+from adsref.testing.analytic import ads_reference, camera_rays, hit_plane_y0
 
 
 @pytest.mark.parametrize("p", [0.0, 0.3, 1.0, 32.0, 1000.0])
@@ -53,7 +53,7 @@ def _stiff_scene(precision: str):
 
 
 def test_auto_precision_resolves_a_light_next_to_a_far_surface(backend):
-    """Closed form (tests/analytic.py): under the light n.l = 1 and r = 1e-3, so the pixel is kd / h^2 = 8e5;
+    """Closed form (adsref/testing/analytic.py): under the light n.l = 1 and r = 1e-3, so the pixel is kd / h^2 = 8e5;
     ``auto`` matches every pixel to 1e-5 like ``float64`` and sends the triangles near the light to float64,
     while ``float32`` is off by more than 1 % (the case the refinement exists for)."""
     scene, want = _stiff_scene("auto")

@@ -7,7 +7,7 @@ import pytest
 
 import adsref
 from adsref.pipeline.raster import rasterize, setup_triangles
-from analytic import ads_reference, camera_rays, hit_plane_y0
+from adsref.testing.analytic import ads_reference, camera_rays, hit_plane_y0
 
 
 def masks_for(triangles_px, W, H):

@@ -2,7 +2,7 @@
 
 References: shared/anchors.md section 7's numerical check (a unit-radiance square [-1, 1]^2 at height 1 gives
 E = 1.740840, from an 800^2 midpoint quadrature), the form factor's defining integral by quadrature
-(tests/analytic.py ``rectangle_quadrature``), and Mitsuba 3's ``area`` emitter on a ``rectangle``.
+(adsref/testing/analytic.py ``rectangle_quadrature``), and Mitsuba 3's ``area`` emitter on a ``rectangle``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import adsref
 from adsref import testing
 from adsref.lights.incident import rectangle_form_factor
 from adsref.scene.model import RectangleLight
-from analytic import rectangle_quadrature, unit
+from adsref.testing.analytic import rectangle_quadrature, unit
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

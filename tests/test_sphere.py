@@ -3,7 +3,7 @@
 import numpy as np
 
 import adsref
-from analytic import ads_reference, camera_rays, hit_sphere, unit
+from adsref.testing.analytic import ads_reference, camera_rays, hit_sphere, unit
 
 W = H = 128
 CAM = dict(position=[0.0, 0.4, 3.5], target=[0, 0, 0], up=[0, 1, 0], fov=40)

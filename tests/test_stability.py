@@ -1,16 +1,12 @@
 """Stiff and extreme cases (issue 4): every case of comparisons/stability_cases.py behaves as it says."""
 
-import sys
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "comparisons"))
-
-import adsref  # noqa: E402
-from stability_cases import build_scene, catalogue  # noqa: E402
+import adsref
+from comparisons.stability_cases import build_scene, catalogue
 
 CASES = catalogue()
 

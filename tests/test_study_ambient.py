@@ -2,7 +2,7 @@
 
 The expected values come from this file only: the strip form factor written out below (and checked by
 quadrature), the scene parameters read from the TOML files with ``tomllib``, and camera rays from
-``tests/analytic.py``; nothing is copied from the study's output.  Mitsuba noise sets the tolerances: the
+``adsref/testing/analytic.py``; nothing is copied from the study's output.  Mitsuba noise sets the tolerances: the
 quick study renders 48 x 36 pixels in scalar_rgb, at most 256 spp.
 
 The strip form factor.  A floor point at distance x from an infinitely long wall of height h (floor y = 0,
@@ -33,7 +33,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from analytic import camera_rays
+from adsref.testing.analytic import camera_rays
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 W, H = 48, 36  # the quick study's image size
@@ -194,7 +194,7 @@ def test_corner_gap_at_chosen_points(study):
 
 def _pixel_rays(cam, fx, fy):
     """Unit ray directions (H, W, 3) through the points (j + fx, i + fy) of every pixel (fx = fy = 0.5: centres,
-    as tests/analytic.camera_rays: x_ndc = 2 x / W - 1, y_ndc = 1 - 2 y / H, fov vertical)."""
+    as adsref.testing.analytic.camera_rays: x_ndc = 2 x / W - 1, y_ndc = 1 - 2 y / H, fov vertical)."""
     eye = np.asarray(cam["position"], float)
     f = np.asarray(cam["target"], float) - eye
     f /= np.linalg.norm(f)

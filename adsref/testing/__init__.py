@@ -9,19 +9,19 @@
 Every failure says which metric, by how much, over how many pixels, and where
 the worst pixel is with both values.  Golden images of the bundled scenes
 (adsref renders, linear EXR) live in ``configs/golden/``;
-``python -m adsref.testing --update`` rewrites them.
+``python -m adsref.testing --update`` rewrites them.  :mod:`adsref.testing.analytic` holds independent
+closed-form references (camera rays, intersections, the ADS formula) written from the equations alone.
 """
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 
 from adsref.report import metrics as M
 
-GOLDEN_DIR = Path(__file__).resolve().parent.parent / "configs" / "golden"
+GOLDEN_DIR = Path(__file__).resolve().parents[2] / "configs" / "golden"
 CONFIG_DIR = GOLDEN_DIR.parent
 GOLDEN_SCENES = ("showcase", "validation_lambert", "validation_phong", "ambient_convex", "area_plane")
 _LOWER_IS_BETTER = {"rmse", "relmse", "max_abs", "cie2000_mean", "cie2000_p99", "flip_mean"}
@@ -124,10 +124,3 @@ def update_golden(names=GOLDEN_SCENES) -> list[Path]:
         out.append(path)
     return out
 
-
-if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description="adsref golden images")
-    ap.add_argument("--update", action="store_true", help="re-render configs/golden/*.exr")
-    if ap.parse_args().update:
-        for p in update_golden():
-            print(f"wrote {p}")

@@ -1,9 +1,9 @@
-"""Independent closed-form references for the tests.
+"""Independent closed-form references for the tests and the stability catalogue.
 
 Written from the equations of SPEC sections 2 and 3 (and the lecture), in
-plain (N, 3) numpy, deliberately sharing no code with ``adsref``: camera rays
-through pixel centres, ray/plane and ray/sphere intersections, and the ADS
-formula itself.
+plain (N, 3) numpy, deliberately sharing no code with the rest of ``adsref``
+(this module imports numpy only): camera rays through pixel centres, ray/plane
+and ray/sphere intersections, and the ADS formula itself.
 """
 
 from __future__ import annotations
