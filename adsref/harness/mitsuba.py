@@ -299,10 +299,11 @@ class _Builder:
         return {"type": "scene", "integrator": integrator, "sensor": sensor, **self.meshes(ks_scale), **emitters}
 
 
+# The one place the direct integrator is spelled out; the renders here and the studies' probes use these.
 # emitter_samples stays 1: Mitsuba 3.9.1 counts delta lights emitter_samples times (upstream issue 1861).
 # hide_emitters: the constant (ambient) emitter must not show as background, where adsref has its own.
 DIRECT_DELTA = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0, "hide_emitters": True}
-DIRECT_MIS = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 1, "hide_emitters": True}
+DIRECT_MIS = {**DIRECT_DELTA, "bsdf_samples": 1}   # area and constant emitters: one BSDF sample too (MIS)
 PATH = {"type": "path", "max_depth": -1, "hide_emitters": True}   # global illumination: every bounce
 
 
