@@ -1,8 +1,11 @@
 """Studies: how far each classic real-time choice is from the physically based render.
 
-Each study is a module with ``run(quick=False, variant=None, progress=None) -> Study``
-(:mod:`adsref.studies.writeup`); ``adsref study NAME --out DIR`` runs one and
-writes its Markdown write-up, HTML page, figures and results.json.
+Each study is a folder ``adsref/studies/NAME/``: ``theory.py`` (closed forms, expected
+values, fits), ``measure.py`` (adsref renders, Mitsuba probes), ``writeup.py``
+(headline numbers, findings, tables, figures) and ``__init__.py`` with the question
+and ``run(quick=False, variant=None, progress=None) -> Study``
+(:mod:`adsref.studies.writeup`, the shared writer); ``adsref study NAME --out DIR``
+runs one and writes its Markdown write-up, HTML page, figures and results.json.
 
 - ``attenuation``: engine distance-attenuation models fitted to inverse-square physics
 - ``spot``: spot falloff curves against Mitsuba's ``spot``
