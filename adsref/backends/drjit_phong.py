@@ -36,6 +36,7 @@ import sys
 import numpy as np
 
 from adsref.lights.attenuation import polynomial_coefficients
+from adsref.lights.spot import GLTF_FALLOFFS
 from adsref.harness.variant import find_llvm
 from adsref.backends.arrays import normalize
 from adsref.backends.drjit_samples import LAUNCH_SAMPLES, SampleKernel  # noqa: F401
@@ -87,6 +88,8 @@ def unsupported(scene, ctx) -> str | None:
     for i, light in enumerate(scene.lights):
         if not in_kernel(light):
             return f"lights[{i}] is a {type(light).__name__.removesuffix('Light').lower()} light"
+        if getattr(light, "falloff", None) in GLTF_FALLOFFS:
+            return f"lights[{i}] has the glTF cone falloff {light.falloff!r}"
         att = getattr(light, "attenuation", None)
         if att is not None and polynomial_coefficients(att) is None:
             return f"lights[{i}] has the {att.model!r} attenuation model"

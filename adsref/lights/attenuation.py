@@ -105,6 +105,41 @@ def eevee(r, radius=10.0):
         return _sat(1.0 - (r * r / (radius * radius)) ** 2) ** 2 / (r * r)
 
 
+# --- glTF 2.0 KHR_lights_punctual and the engines that read it (shared/anchors.md section 9) -------------------
+
+def gltf(r, range=np.inf):  # noqa: A002 (the extension's name)
+    """KHR_lights_punctual's recommended range window (KhronosGroup/glTF extensions/2.0/Khronos/
+    KHR_lights_punctual/README.md, "Range Property"; glTF-Sample-Renderer source/Renderer/shaders/punctual.glsl
+    ``getRangeAttenuation``): ``max(min(1 - (d/range)^4, 1), 0) / d^2``; without ``range`` (infinite) ``1/d^2``."""
+    with np.errstate(divide="ignore"):
+        inv2 = 1.0 / (r * r)
+    if not np.isfinite(range):
+        return inv2
+    return np.clip(1.0 - (r / range) ** 4, 0.0, 1.0) * inv2
+
+
+def filament(r, range=np.inf):  # noqa: A002
+    """Filament (google/filament shaders/src/light_punctual.fs ``getSquareFalloffAttenuation``,
+    ``getDistanceAttenuation``; gltfio AssetLoader.cpp maps ``range`` to the falloff radius):
+    ``saturate(1 - (d^2/range^2)^2)^2 / max(d^2, 1e-4)`` (the window SQUARED, a 1 cm floor); no window without
+    ``range``."""
+    f = 1.0 / np.maximum(r * r, 1e-4)
+    if not np.isfinite(range):
+        return f
+    return _sat(1.0 - (r * r / (range * range)) ** 2) ** 2 * f
+
+
+def babylon(r, range=np.inf):  # noqa: A002
+    """Babylon.js ``FALLOFF_GLTF`` (shaders/ShadersInclude/lightsFragmentFunctions.fx
+    ``computeDistanceLightFalloff_GLTF``; loaders/src/glTF/2.0/Extensions/KHR_lights_punctual.ts sets
+    ``range``, default ``Number.MAX_VALUE``): ``saturate(1 - (d^2/range^2)^2)^2 / max(d^2, 1e-7)`` (``maxEps``,
+    helperFunctions.fx ``Epsilon``)."""
+    f = 1.0 / np.maximum(r * r, 1e-7)
+    if not np.isfinite(range):
+        return f
+    return _sat(1.0 - (r * r / (range * range)) ** 2) ** 2 * f
+
+
 # name -> (function, {parameter: (default, minimum, exclusive)})
 MODELS = {
     "polynomial": (polynomial, {"a0": (0.0, 0.0, False), "a1": (0.0, 0.0, False), "a2": (1.0, 0.0, False)}),
@@ -119,6 +154,9 @@ MODELS = {
     "threejs": (threejs, {"distance": (0.0, 0.0, False), "decay": (2.0, 0.0, False)}),
     "threejs_legacy": (threejs_legacy, {"distance": (0.0, 0.0, False), "decay": (1.0, 0.0, False)}),
     "eevee": (eevee, {"radius": (10.0, 0.0, True)}),
+    "gltf": (gltf, {"range": (np.inf, 0.0, True)}),
+    "filament": (filament, {"range": (np.inf, 0.0, True)}),
+    "babylon": (babylon, {"range": (np.inf, 0.0, True)}),
 }
 
 

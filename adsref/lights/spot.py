@@ -23,6 +23,8 @@ def factor(ops, cos_t, sin_t, light):
 
     Each is 1 for ``theta <= inner`` and 0 for ``theta > outer``; ``inner == outer`` is a hard edge.
     """
+    if light.falloff in GLTF_FALLOFFS:      # numpy only: the kernel leaves these to numpy
+        return _gltf_cone(cos_t, light)
     theta = ops.f64(ops.atan2(sin_t, cos_t))
     inner, outer = np.radians(light.inner), np.radians(light.outer)
     inside = theta <= ops.const(inner, theta)
@@ -39,6 +41,17 @@ def factor(ops, cos_t, sin_t, light):
         elif light.falloff == "d3d9":
             t = ops.power(t, ops.const(light.exponent, theta))
     return ops.select(inside, 1.0, ops.select(theta > outer_c, 0.0, ops.clip(t, 0.0, 1.0)))
+
+
+GLTF_FALLOFFS = ("gltf", "threejs", "filament", "babylon", "blender")
+
+
+def _gltf_cone(cos_t, light):
+    """A glTF cone as KHR_lights_punctual (``gltf``: ``saturate(cd scale + offset)^2``) or an engine reads it;
+    the curves and their sources are in :func:`adsref.lights.spot_falloff.gltf_cone`."""
+    from adsref.lights.spot_falloff import gltf_cone  # that module imports this one
+
+    return gltf_cone(light.falloff, cos_t, light.inner, light.outer)
 
 
 def incident(ops, light, P):

@@ -191,6 +191,57 @@ def blender_blend(beam_width, cutoff_angle):
     return float((cb - cc) / (1.0 - cc))
 
 
+# --- a glTF cone (KHR_lights_punctual inner/outer half-angles) as the extension and each engine read it --------
+
+def gltf_ramp(cos_t, inner=0.0, outer=45.0, guard=0.001):
+    """KHR_lights_punctual (KhronosGroup/glTF extensions/2.0/Khronos/KHR_lights_punctual/README.md, "Inner and
+    Outer Cone Angles"; glTF-Sample-Renderer punctual.glsl ``getSpotAttenuation``):
+    ``saturate(cd scale + offset)^2``, ``scale = 1 / max(guard, cos i - cos o)``, ``offset = -cos o scale``;
+    half-angles in degrees here (radians in the file), defaults 0 and 45 (pi/4)."""
+    c = _cos(cos_t)
+    ci, co = float(np.cos(np.radians(inner))), float(np.cos(np.radians(outer)))
+    scale = 1.0 / max(guard, ci - co)
+    t = np.clip(c * scale - co * scale, 0.0, 1.0)
+    return t * t
+
+
+def filament_cone(cos_t, inner=0.0, outer=45.0):
+    """Filament (google/filament shaders/src/light_punctual.fs ``getAngleAttenuation``; LightManager.cpp
+    ``spotLightCone``: ``scale = 1 / max(1/1024, cos inner - cos outer)``): the glTF ramp with a 1/1024 guard."""
+    return gltf_ramp(cos_t, inner, outer, guard=1.0 / 1024.0)
+
+
+def babylon_cone(cos_t, inner=0.0, outer=45.0):
+    """Babylon.js (loaders/src/glTF/2.0/Extensions/KHR_lights_punctual.ts: ``angle = 2 outer``,
+    ``innerAngle = 2 inner``, full cone angles; spotLight.ts halves them again for ``FALLOFF_GLTF``'s
+    ``lightAngleScale = 1 / max(0.001, cos(innerAngle/2) - cos(angle/2))``): the glTF ramp of the same cone."""
+    angle, inner_angle = 2.0 * outer, 2.0 * inner       # what the loader stores
+    return gltf_ramp(cos_t, inner_angle / 2.0, angle / 2.0, guard=0.001)
+
+
+def threejs_cone(cos_t, inner=0.0, outer=45.0):
+    """three.js GLTFLoader (examples/jsm/loaders/GLTFLoader.js ``_loadLight``: ``angle = outer``,
+    ``penumbra = 1 - inner/outer``), then its shader's ``smoothstep(cos angle, cos(angle (1 - penumbra)), cd)``
+    (:func:`threejs`): ``smoothstep(cos outer, cos inner, cd)``."""
+    return threejs(cos_t, angle=outer, penumbra=1.0 - inner / outer)
+
+
+def blender_cone(cos_t, inner=0.0, outer=45.0):
+    """Blender's glTF importer (KhronosGroup/glTF-Blender-IO blender/imp/light.py: ``spot_size = 2 outer``,
+    ``spot_blend = 1 - inner/outer``), then EEVEE / Cycles' smoothstep mask (:func:`blender`)."""
+    return blender(cos_t, spot_size=2.0 * outer, blend=1.0 - inner / outer)
+
+
+# adsref falloff name (a spot light's ``falloff``) -> the curve of a glTF cone, f(cos_t, inner, outer) in degrees
+GLTF_CONES: dict[str, Callable] = {"gltf": gltf_ramp, "filament": filament_cone, "babylon": babylon_cone,
+                                   "threejs": threejs_cone, "blender": blender_cone}
+
+
+def gltf_cone(name: str, cos_t, inner: float, outer: float) -> np.ndarray:
+    """The spot factor of falloff ``name`` (:data:`GLTF_CONES`) for a cone of half-angles ``inner``/``outer`` (degrees)."""
+    return GLTF_CONES[name](cos_t, inner, outer)
+
+
 # --- registry -----------------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ Nothing past this module re-checks the scene.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 import tomllib
@@ -19,17 +20,21 @@ from adsref.lights.attenuation import MODELS as ATT_MODELS
 from adsref.lights.attenuation import OGRE_TABLE, AttenuationModel
 from adsref.errors import SceneError
 from adsref.geometry.meshes import BUILTIN_PARAMS, MESH_SUFFIXES
+from adsref.scene.gltf import GLTF_SUFFIXES, LIGHT_READINGS
 
 
 MAX_COLOR = 1e30       # SPEC section 9: intensities from 1e-30 to 1e30
 MAX_SHININESS = 1e6
 
 
-def load_scene(path: str | Path) -> S.Scene:
-    """Read and validate a TOML scene file."""
+def load_scene(path: str | Path, lights: str = "gltf") -> S.Scene:
+    """Read and validate a TOML scene file, or a glTF 2.0 file (``.gltf``/``.glb``, SPEC section 12) whose
+    KHR_lights_punctual lights follow ``lights``' formulas (:data:`adsref.scene.gltf.LIGHT_READINGS`)."""
     path = Path(path)
     if not path.is_file():
         raise SceneError(str(path), "", "scene file not found")
+    if path.suffix.lower() in GLTF_SUFFIXES:
+        return scene_from_dict({"gltf": path.name}, base_dir=path.parent, source=str(path), lights=lights)
     try:
         with path.open("rb") as fh:
             data = tomllib.load(fh)
@@ -37,12 +42,15 @@ def load_scene(path: str | Path) -> S.Scene:
         raise SceneError(str(path), "", f"invalid TOML: {exc}") from None
     except UnicodeDecodeError:
         raise SceneError(str(path), "", "invalid TOML: the file is not UTF-8 text") from None
-    return scene_from_dict(data, base_dir=path.parent, source=str(path))
+    return scene_from_dict(data, base_dir=path.parent, source=str(path), lights=lights)
 
 
-def scene_from_dict(data: dict, base_dir: str | Path | None = None, source: str = "<dict>") -> S.Scene:
-    """Validate a scene given as a dict (the parsed TOML) and build the dataclasses."""
+def scene_from_dict(data: dict, base_dir: str | Path | None = None, source: str = "<dict>",
+                    lights: str = "gltf") -> S.Scene:
+    """Validate a scene given as a dict (the parsed TOML) and build the dataclasses; ``lights`` applies to the
+    lights of a wrapped glTF file (top-level ``gltf``)."""
     v = _Validator(source, Path(base_dir) if base_dir is not None else Path.cwd())
+    v.gltf_lights = lights
     return v.scene(data)
 
 
@@ -62,6 +70,7 @@ class _Validator:
     def __init__(self, source: str, base_dir: Path):
         self.source = source
         self.base_dir = base_dir
+        self.gltf_lights = "gltf"
 
     def fail(self, path: str, message: str):
         raise SceneError(self.source, path, message)
@@ -134,7 +143,9 @@ class _Validator:
 
     # -- sections -------------------------------------------------------------------
     def scene(self, data) -> S.Scene:
-        top = self.table(data, "", {"render", "camera", "ambient", "objects", "lights"})
+        top = self.table(data, "", {"render", "camera", "ambient", "objects", "lights", "gltf"})
+        if "gltf" in top:
+            return self.gltf_scene(top)
         render = self.render(top.get("render", {}))
         camera = self.camera(top.get("camera", {}))
         ambient = self.table(top.get("ambient", {}), "ambient", {"color"})
@@ -154,6 +165,26 @@ class _Validator:
             base_dir=self.base_dir,
             source=self.source,
         )
+
+    def gltf_scene(self, top: dict) -> S.Scene:
+        """A glTF file (``gltf = "file.glb"``) under the TOML's ``[render]``, ``[camera]``, ``[ambient]`` (key by key),
+        with any ``[[objects]]`` and ``[[lights]]`` of the TOML added (:mod:`adsref.scene.gltf`)."""
+        from adsref.scene.gltf import read_gltf
+
+        if self.gltf_lights not in LIGHT_READINGS:
+            self.fail("--lights", f"expected one of {', '.join(LIGHT_READINGS)}, got {self.gltf_lights!r}")
+        g = read_gltf(self.file(top["gltf"], "gltf", GLTF_SUFFIXES), lights=self.gltf_lights)
+        merged = {}
+        for k in ("render", "camera", "ambient"):
+            if not isinstance(top.get(k, {}), dict):
+                self.fail(k, f"expected a table, got {_describe(top[k])}")
+            merged[k] = {**getattr(g, k), **top.get(k, {})}
+        own = self.scene({k: v for k, v in top.items() if k != "gltf"} | merged)
+        objects = tuple(S.SceneObject(mesh=o["mesh"], name=o["name"], normals="mesh",
+                                      material=self.material(o["material"], f"{o['keypath']}.material"))
+                        for o in g.objects)
+        lights = tuple(self.light(t, key) for key, t in g.lights)
+        return dataclasses.replace(own, objects=objects + own.objects, lights=lights + own.lights)
 
     def render(self, t) -> S.RenderSettings:
         t = self.table(t, "render", {f.name for f in fields(S.RenderSettings)})

@@ -23,7 +23,8 @@ INTERPOLATIONS = ("perspective", "screen")
 CULL_MODES = ("back", "none")
 CAMERA_TYPES = ("perspective", "orthographic")
 NORMAL_MODES = ("mean", "area", "angle", "mesh")
-SPOT_FALLOFFS = ("linear_angle", "linear_cosine", "smoothstep", "d3d9")
+SPOT_FALLOFFS = ("linear_angle", "linear_cosine", "smoothstep", "d3d9",
+                 "gltf", "threejs", "filament", "babylon", "blender")  # the last five: a glTF cone as each reads it
 VERTEX_COLOR_TARGETS = ("ambient", "diffuse", "specular")
 
 
@@ -168,7 +169,8 @@ class SpotLight:
     attenuation: "Vec3 | AttenuationModel" = (0.0, 0.0, 1.0)
     inner: float = 20.0
     outer: float = 30.0
-    falloff: Literal["linear_angle", "linear_cosine", "smoothstep", "d3d9"] = "linear_angle"
+    falloff: Literal["linear_angle", "linear_cosine", "smoothstep", "d3d9",
+                     "gltf", "threejs", "filament", "babylon", "blender"] = "linear_angle"
     exponent: float = 1.0
     type: Literal["spot"] = "spot"
 

@@ -1,0 +1,405 @@
+"""glTF 2.0 scenes (``.gltf``/``.glb``) with KHR_lights_punctual lights, read into adsref's scene tables.
+
+trimesh's glTF loader decodes the meshes (accessors, buffers, textures, UVs); pygltflib reads what trimesh does
+not (the node hierarchy walked here, KHR_lights_punctual, cameras, materials' factors and ``extras``).  The result
+is a :class:`GltfScene`: the meshes as world-space :class:`~adsref.scene.model.MeshData` objects and the rest as
+scene-file tables, which :mod:`adsref.scene.load` validates like a TOML scene's (SPEC section 12).
+
+Mapping (shared/anchors.md section 9, KhronosGroup/glTF extensions/2.0/Khronos/KHR_lights_punctual/README.md):
+
+- a light's ADS colour is ``color x intensity``; its direction is the node's -Z; spot cones are the extension's
+  half-angles (radians; defaults 0 and pi/4);
+- ``lights="gltf"``: the extension's range window ``max(min(1 - (d/range)^4, 1), 0) / d^2`` (inverse square
+  without ``range``) and spot ramp ``saturate(cd scale + offset)^2``; ``threejs``, ``filament``, ``babylon``,
+  ``blender``: the same light as that engine's loader and shader read it (:data:`ENGINE_LIGHTS`);
+- materials: ``kd = baseColorFactor`` (times ``baseColorTexture``, decoded from sRGB), ``ka = kd`` (the ambient
+  term then matches a uniform sky, as Mitsuba's ``constant`` emitter); ``extras.adsref`` may give ``ambient``,
+  ``specular``, ``shininess``;
+- the scene's first camera (perspective ``yfov``/``znear``/``zfar``/``aspectRatio``, orthographic ``ymag``);
+  without one, a camera looking at the scene's bounding sphere along -Z;
+- the scene's ``extras.adsref`` (written by ``adsref export``): ``render``, ``ambient`` and the lights glTF cannot
+  express, as scene-file tables.
+
+Skins, morph targets, animations, other extensions, emission, alpha modes and lines/points give one warning each.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from adsref.errors import SceneError
+from adsref.materials.colors import srgb_to_linear
+from adsref.scene.model import MeshData
+
+GLTF_SUFFIXES = (".gltf", ".glb")
+LIGHT_READINGS = ("gltf", "threejs", "filament", "babylon", "blender")
+BLENDER_LM_PER_W = 683.0        # glTF-Blender-IO blender/com/conversion.py PBR_WATTS_TO_LUMENS
+_TRIANGLE_MODES = (4, 5)        # TRIANGLES, TRIANGLE_STRIP (trimesh decodes both)
+_TRIMESH_MODES = (0, 1, 4, 5)   # POINTS and LINES become non-mesh geometry in trimesh; other modes it skips
+_LIGHTS_EXT = "KHR_lights_punctual"
+
+
+@dataclass
+class GltfScene:
+    """What a glTF file gives: ``objects`` (dicts with ``mesh``, ``name``, ``material`` table, ``keypath``) and
+    scene-file tables ``render``, ``camera``, ``ambient`` and ``lights`` (each light with its ``keypath``)."""
+
+    objects: list[dict] = field(default_factory=list)
+    render: dict = field(default_factory=dict)
+    camera: dict = field(default_factory=dict)
+    ambient: dict = field(default_factory=dict)
+    lights: list[tuple[str, dict]] = field(default_factory=list)
+
+
+def read_gltf(path: str | Path, lights: str = "gltf") -> GltfScene:
+    """Read a ``.gltf``/``.glb`` file; ``lights`` says whose formulas its KHR_lights_punctual lights follow."""
+    path = Path(path)
+    src = str(path)
+    doc = _document(path)
+    _warn_unsupported(doc, src)
+    world = _world_matrices(doc, src)
+    out = GltfScene()
+    out.objects = _objects(doc, path, world)
+    out.lights = _lights(doc, world, lights, src)
+    extras = (doc.extras or {}).get("adsref", {}) if isinstance(doc.extras, dict) else {}
+    out.render, out.camera = _camera(doc, world, out.objects, src)
+    out.render.update(extras.get("render", {}))
+    out.camera.update(extras.get("camera", {}))
+    if "ambient" in extras:
+        out.ambient = {"color": extras["ambient"]}
+    out.lights += [(f"extras.adsref.lights[{i}]", t) for i, t in enumerate(extras.get("lights", []))]
+    return out
+
+
+def _document(path: Path):
+    import pygltflib
+
+    try:
+        doc = pygltflib.GLTF2().load(str(path))
+    except Exception as exc:  # pygltflib raises many types for corrupt files
+        raise SceneError(str(path), "", f"cannot read glTF: {type(exc).__name__}: {exc}") from None
+    if doc is None:
+        raise SceneError(str(path), "", "cannot read glTF: not a glTF 2.0 file")
+    if not str(doc.asset.version).startswith("2."):
+        raise SceneError(str(path), "asset.version", f"expected glTF 2.x, got {doc.asset.version!r}")
+    return doc
+
+
+def _warn_unsupported(doc, src: str) -> None:
+    """One warning per kind of content adsref does not render (never an error)."""
+    found = []
+    if doc.skins:
+        found.append("skins")
+    if doc.animations:
+        found.append("animations")
+    if any(p.targets for m in doc.meshes for p in m.primitives):
+        found.append("morph targets")
+    used = set(doc.extensionsUsed or []) - {_LIGHTS_EXT}
+    found += [f"extension {e}" for e in sorted(used)]
+    if any(any(m.emissiveFactor or [0.0]) for m in doc.materials):
+        found.append("emission (emissiveFactor)")
+    if any(m.alphaMode not in (None, "OPAQUE") for m in doc.materials):
+        found.append("alpha modes other than OPAQUE")
+    if any(p.mode not in _TRIANGLE_MODES and p.mode is not None for m in doc.meshes for p in m.primitives):
+        found.append("primitives that are not triangles")
+    for what in found:
+        warnings.warn(f"{src}: glTF {what} not supported: ignored", RuntimeWarning, stacklevel=4)
+
+
+# --- nodes ------------------------------------------------------------------------------------------------------
+
+def _local_matrix(node) -> np.ndarray:
+    """glTF 2.0 section 3.5.3: ``matrix`` (column-major), else ``T * R * S`` (rotation a unit quaternion x, y, z, w)."""
+    if node.matrix is not None:
+        return np.asarray(node.matrix, dtype=np.float64).reshape(4, 4).T
+    x, y, z, w = node.rotation if node.rotation is not None else (0.0, 0.0, 0.0, 1.0)
+    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    M = np.eye(4)
+    M[:3, :3] = R @ np.diag(node.scale if node.scale is not None else (1.0, 1.0, 1.0))
+    M[:3, 3] = node.translation if node.translation is not None else (0.0, 0.0, 0.0)
+    return M
+
+
+def _world_matrices(doc, src: str) -> dict[int, np.ndarray]:
+    """World matrix of every node reachable from the default scene (breadth first, each node once)."""
+    scenes = doc.scenes or []
+    index = doc.scene if doc.scene is not None else 0
+    roots = scenes[index].nodes if scenes and index < len(scenes) else list(range(len(doc.nodes)))
+    world: dict[int, np.ndarray] = {}
+    queue = [(n, np.eye(4)) for n in roots or []]
+    while queue:
+        n, parent = queue.pop(0)
+        if not isinstance(n, int) or not 0 <= n < len(doc.nodes):
+            raise SceneError(src, "nodes", f"node index {n!r} out of range (0..{len(doc.nodes) - 1})")
+        if n in world:
+            continue
+        M = parent @ _local_matrix(doc.nodes[n])
+        if not np.all(np.isfinite(M)):
+            raise SceneError(src, f"nodes[{n}]", "non-finite transform")
+        world[n] = M
+        queue += [(c, M) for c in doc.nodes[n].children or []]
+    return world
+
+
+# --- meshes and materials -----------------------------------------------------------------------------------------
+
+def _trimesh_geometry(path: Path, doc) -> dict[tuple[int, int], dict]:
+    """trimesh's decoded primitives by ``(mesh, primitive)``: its loader names them in that order."""
+    import trimesh
+    import trimesh.exchange.gltf as tg
+
+    try:
+        with path.open("rb") as fh:
+            if path.suffix.lower() == ".glb":
+                kw = tg.load_glb(fh, resolver=trimesh.resolvers.FilePathResolver(str(path)))
+            else:
+                kw = tg.load_gltf(fh, resolver=trimesh.resolvers.FilePathResolver(str(path)))
+    except Exception as exc:  # truncated files, missing buffers, accessors past their buffer
+        raise SceneError(str(path), "", f"cannot read glTF meshes: {type(exc).__name__}: {exc}") from None
+    names = iter(kw["geometry"].items())
+    out = {}
+    for i, mesh in enumerate(doc.meshes):
+        for j, prim in enumerate(mesh.primitives):
+            mode = 4 if prim.mode is None else prim.mode
+            if mode not in _TRIMESH_MODES:
+                continue
+            _, geom = next(names)
+            if mode in _TRIANGLE_MODES:
+                out[(i, j)] = geom
+    return out
+
+
+def _material_table(doc, index: int | None, geom: dict, src: str, keypath: str) -> tuple[dict, np.ndarray | None]:
+    """The scene-file material table of glTF material ``index`` and the primitive's linear kd texture (or None)."""
+    if index is None:
+        return {"ambient": [1.0, 1.0, 1.0], "diffuse": [1.0, 1.0, 1.0]}, None
+    if not 0 <= index < len(doc.materials):
+        raise SceneError(src, f"{keypath}.material", f"material index {index} out of range")
+    mat = doc.materials[index]
+    pbr = mat.pbrMetallicRoughness
+    factor = list(pbr.baseColorFactor if pbr and pbr.baseColorFactor else (1.0, 1.0, 1.0, 1.0))[:3]
+    table = {"ambient": factor, "diffuse": factor}
+    extras = mat.extras.get("adsref", {}) if isinstance(mat.extras, dict) else {}
+    if not isinstance(extras, dict):
+        raise SceneError(src, f"materials[{index}].extras.adsref", "expected an object")
+    table.update({k: v for k, v in extras.items()})
+    texture = None
+    visual = geom.get("visual")
+    image = getattr(getattr(visual, "material", None), "baseColorTexture", None) if visual is not None else None
+    if pbr and pbr.baseColorTexture is not None and image is not None and getattr(visual, "uv", None) is not None:
+        texture = srgb_to_linear(np.asarray(image.convert("RGB"), dtype=np.float64) / 255.0) * np.asarray(factor)
+        table["texture"] = "mesh"
+    return table, texture
+
+
+def _objects(doc, path: Path, world: dict[int, np.ndarray]) -> list[dict]:
+    """One object per (node, triangle primitive): vertices and normals in world space, winding kept front."""
+    src = str(path)
+    geoms = _trimesh_geometry(path, doc)
+    out = []
+    for n, M in world.items():
+        node = doc.nodes[n]
+        if node.mesh is None:
+            continue
+        if not 0 <= node.mesh < len(doc.meshes):
+            raise SceneError(src, f"nodes[{n}].mesh", f"mesh index {node.mesh} out of range")
+        for j, prim in enumerate(doc.meshes[node.mesh].primitives):
+            key = f"meshes[{node.mesh}].primitives[{j}]"
+            if (node.mesh, j) not in geoms:
+                continue
+            mesh = _world_mesh(geoms[(node.mesh, j)], M, src, key)
+            table, texture = _material_table(doc, prim.material, geoms[(node.mesh, j)], src, key)
+            if texture is not None:
+                mesh = MeshData(mesh.vertices, mesh.faces, normals=mesh.normals, uv=mesh.uv, texture=texture)
+            name = node.name or f"node{n}"
+            out.append({"mesh": mesh, "name": name if len(doc.meshes[node.mesh].primitives) == 1 else f"{name}.{j}",
+                        "material": table, "keypath": key})
+    return out
+
+
+def _world_mesh(geom: dict, M: np.ndarray, src: str, key: str) -> MeshData:
+    """A primitive in world space; without stored normals, flat ones (glTF 2.0 section 3.7.2.1)."""
+    v = np.asarray(geom["vertices"], dtype=np.float64)
+    faces = np.asarray(geom["faces"], dtype=np.int64).reshape(-1, 3)
+    if not np.all(np.isfinite(v)):
+        raise SceneError(src, f"{key}.attributes.POSITION", "non-finite vertex positions")
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(v)):
+        raise SceneError(src, f"{key}.indices", f"vertex index out of range (the primitive has {len(v)} vertices)")
+    normals = geom.get("vertex_normals")
+    visual = geom.get("visual")
+    uv = getattr(visual, "uv", None) if visual is not None else None
+    uv = None if uv is None else np.asarray(uv, dtype=np.float64)
+    if normals is None:  # split the vertices and give each its face's normal
+        v, faces = v[faces].reshape(-1, 3), np.arange(3 * len(faces)).reshape(-1, 3)
+        uv = None if uv is None else uv[np.asarray(geom["faces"]).reshape(-1)]
+        e = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
+        normals = np.repeat(e, 3, axis=0)
+    normals = np.asarray(normals, dtype=np.float64)
+    if not np.all(np.isfinite(normals)):
+        raise SceneError(src, f"{key}.attributes.NORMAL", "non-finite normals")
+    world_v = v @ M[:3, :3].T + M[:3, 3]
+    world_n = normals @ np.linalg.inv(M[:3, :3])          # (M^-1)^T applied to row vectors
+    if np.linalg.det(M[:3, :3]) < 0:
+        faces = faces[:, ::-1]      # glTF 2.0 section 3.7.4: a mirroring transform reverses the winding
+    return MeshData(world_v, faces, normals=world_n, uv=uv)
+
+
+# --- lights -----------------------------------------------------------------------------------------------------
+
+def _light_defs(doc, src: str) -> list[dict]:
+    ext = (doc.extensions or {}).get(_LIGHTS_EXT, {})
+    defs = ext.get("lights", []) if isinstance(ext, dict) else None
+    if not isinstance(defs, list):
+        raise SceneError(src, f"extensions.{_LIGHTS_EXT}.lights", "expected an array of lights")
+    return defs
+
+
+def _number(value, src, key, default, minimum=0.0, exclusive=False) -> float:
+    if value is None:
+        return default
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or (value <= minimum if exclusive else value < minimum):
+        raise SceneError(src, key, f"expected a finite number {'>' if exclusive else '>='} {minimum:g}, got {value!r}")
+    return float(value)
+
+
+def _light_table(light: dict, M: np.ndarray, reading: str, src: str, key: str) -> dict:
+    """A KHR_lights_punctual light at world matrix ``M`` as a scene-file light table read as ``reading``."""
+    if not isinstance(light, dict):
+        raise SceneError(src, key, "expected an object")
+    kind = light.get("type")
+    if kind not in ("directional", "point", "spot"):
+        raise SceneError(src, f"{key}.type", f"expected \"directional\", \"point\" or \"spot\", got {kind!r}")
+    color = light.get("color", [1.0, 1.0, 1.0])
+    if not isinstance(color, list) or len(color) != 3:
+        raise SceneError(src, f"{key}.color", f"expected an array of 3 numbers, got {color!r}")
+    color = [_number(c, src, f"{key}.color[{i}]", 1.0) for i, c in enumerate(color)]
+    intensity = _number(light.get("intensity"), src, f"{key}.intensity", 1.0)
+    scale = intensity / BLENDER_LM_PER_W if reading == "blender" else intensity
+    axis = -M[:3, 2]
+    if np.linalg.norm(axis) == 0:
+        raise SceneError(src, key, "the light's node has a singular transform (no -Z axis)")
+    table = {"type": kind, "color": [c * scale for c in color]}
+    if kind == "directional":
+        return table | {"direction": (axis / np.linalg.norm(axis)).tolist()}
+    rng = _number(light.get("range"), src, f"{key}.range", math.inf, exclusive=True)
+    table |= {"position": M[:3, 3].tolist(), "attenuation": ENGINE_LIGHTS[reading][0](rng)}
+    if kind == "point":
+        return table
+    spot = light.get("spot")
+    if not isinstance(spot, dict):
+        raise SceneError(src, f"{key}.spot", "a spot light needs a spot object")
+    inner = _number(spot.get("innerConeAngle"), src, f"{key}.spot.innerConeAngle", 0.0)
+    outer = _number(spot.get("outerConeAngle"), src, f"{key}.spot.outerConeAngle", math.pi / 4)
+    if not inner < outer <= math.pi / 2:
+        raise SceneError(src, f"{key}.spot", f"expected 0 <= innerConeAngle < outerConeAngle <= pi/2, "
+                                              f"got {inner!r} and {outer!r}")
+    return table | {"direction": (axis / np.linalg.norm(axis)).tolist(), "inner": math.degrees(inner),
+                    "outer": math.degrees(outer), "falloff": ENGINE_LIGHTS[reading][1]}
+
+
+def _gltf_att(rng: float):
+    return [0.0, 0.0, 1.0] if math.isinf(rng) else {"model": "gltf", "range": rng}
+
+
+def _threejs_att(rng: float):
+    """three.js GLTFLoader ``_loadLight``: ``distance = range ?? 0``, ``decay = 2``."""
+    return {"model": "threejs", "distance": 0.0 if math.isinf(rng) else rng, "decay": 2.0}
+
+
+def _filament_att(rng: float):
+    return {"model": "filament"} | ({} if math.isinf(rng) else {"range": rng})
+
+
+def _babylon_att(rng: float):
+    return {"model": "babylon"} | ({} if math.isinf(rng) else {"range": rng})
+
+
+def _blender_att(rng: float):
+    """glTF-Blender-IO blender/imp/light.py does not import ``range``: Blender's lights are inverse square."""
+    return [0.0, 0.0, 1.0]
+
+
+# reading -> (attenuation table from the light's range, spot falloff name); the formulas in adsref.lights
+ENGINE_LIGHTS = {"gltf": (_gltf_att, "gltf"), "threejs": (_threejs_att, "threejs"),
+                 "filament": (_filament_att, "filament"), "babylon": (_babylon_att, "babylon"),
+                 "blender": (_blender_att, "blender")}
+
+
+def _lights(doc, world: dict[int, np.ndarray], reading: str, src: str) -> list[tuple[str, dict]]:
+    defs = _light_defs(doc, src)
+    out = []
+    for n, M in world.items():
+        ext = (doc.nodes[n].extensions or {}).get(_LIGHTS_EXT)
+        if ext is None:
+            continue
+        index = ext.get("light") if isinstance(ext, dict) else None
+        if not isinstance(index, int) or not 0 <= index < len(defs):
+            raise SceneError(src, f"nodes[{n}].extensions.{_LIGHTS_EXT}.light",
+                             f"expected a light index in 0..{len(defs) - 1}, got {index!r}")
+        key = f"extensions.{_LIGHTS_EXT}.lights[{index}]"
+        table = _light_table(defs[index], M, reading, src, key)
+        extras = defs[index].get("extras", {})
+        table.update(extras.get("adsref", {}) if isinstance(extras, dict) else {})
+        out.append((key, table))
+    return out
+
+
+# --- camera ---------------------------------------------------------------------------------------------------
+
+def _camera(doc, world: dict[int, np.ndarray], objects: list[dict], src: str) -> tuple[dict, dict]:
+    """``[render]`` (the size from the aspect ratio) and ``[camera]`` tables from the scene's first camera."""
+    for n, M in world.items():
+        c = doc.nodes[n].camera
+        if c is None:
+            continue
+        if not 0 <= c < len(doc.cameras):
+            raise SceneError(src, f"nodes[{n}].camera", f"camera index {c} out of range")
+        cam = doc.cameras[c]
+        pos, fwd, up = M[:3, 3], -M[:3, 2], M[:3, 1]
+        table = {"position": pos.tolist(), "target": (pos + fwd / np.linalg.norm(fwd)).tolist(),
+                 "up": (up / np.linalg.norm(up)).tolist()}
+        key = f"cameras[{c}]"
+        if cam.type == "orthographic" and cam.orthographic is not None:
+            o = cam.orthographic
+            ymag = _number(o.ymag, src, f"{key}.orthographic.ymag", 1.0, exclusive=True)
+            xmag = _number(o.xmag, src, f"{key}.orthographic.xmag", ymag, exclusive=True)
+            table |= {"type": "orthographic", "height": 2.0 * ymag, "near": _number(o.znear, src, f"{key}.znear", 0.0),
+                      "far": _number(o.zfar, src, f"{key}.zfar", 1e30, exclusive=True)}
+            return _size(xmag / ymag), table
+        p = cam.perspective
+        if p is None:
+            raise SceneError(src, key, "expected a perspective or orthographic camera")
+        yfov = _number(p.yfov, src, f"{key}.perspective.yfov", math.radians(45.0), exclusive=True)
+        table |= {"fov": math.degrees(yfov), "near": _number(p.znear, src, f"{key}.perspective.znear", 0.0,
+                                                             exclusive=True)}
+        if p.zfar is not None:
+            table["far"] = _number(p.zfar, src, f"{key}.perspective.zfar", 0.0, exclusive=True)
+        aspect = p.aspectRatio
+        return (_size(_number(aspect, src, f"{key}.perspective.aspectRatio", 1.0, exclusive=True))
+                if aspect is not None else {}), table
+    return {}, _fit_camera(objects)
+
+
+def _size(aspect: float) -> dict:
+    """adsref's default 240 rows, and the columns the camera's aspect ratio asks for."""
+    return {"height": 240, "width": max(1, int(round(240 * aspect)))}
+
+
+def _fit_camera(objects: list[dict]) -> dict:
+    """No camera in the file: look along -Z at the bounding sphere of the meshes, which fills the 45 degree view."""
+    if not objects:
+        return {}
+    v = np.concatenate([o["mesh"].vertices for o in objects])
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    centre, radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
+    dist = radius / math.sin(math.radians(22.5))
+    return {"position": (centre + [0.0, 0.0, dist]).tolist(), "target": centre.tolist(), "up": [0.0, 1.0, 0.0],
+            "fov": 45.0}
