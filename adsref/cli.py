@@ -1,7 +1,7 @@
-"""Command line (SPEC section 6): ``adsref render``, ``adsref mitsuba``, ``adsref compare``; ``adsref study``.
+"""Command line (SPEC section 6): ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``; ``adsref study``.
 
 Exit status: 0 on success, 2 on a bad scene or argument (one line naming the
-file and key), 1 on an internal failure.
+file and key), 1 on an internal failure; ``check`` exits 1 for an image outside its tolerance.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ from pathlib import Path
 from adsref.errors import SceneError
 from adsref.report.images import OUTPUT_SUFFIXES
 from adsref.pipeline.memory import tune_allocator
+from adsref.report.check import CHECK_METRICS, CONVENTIONS, MASKS
+from adsref.scene.gltf import LIGHT_READINGS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -27,23 +29,45 @@ def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="adsref", description="Classic ADS lighting: reference rasterizer.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("render", help="render a scene with the ADS rasterizer")
-    r.add_argument("scene", help="scene file (TOML)")
+    r.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
     r.add_argument("-o", "--output", required=True, help="output image: .exr (HDR), .png (sRGB 8-bit) or .npy")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
     r.add_argument("--backend", choices=["auto", "numpy", "drjit"],
                    help="who runs the Phong pass (default ADSREF_BACKEND, else auto: the drjit kernel where it can)")
+    _lights_arg(r)
 
     m = sub.add_parser("mitsuba", help="render the matched physically based image with Mitsuba 3")
-    m.add_argument("scene", help="scene file (TOML)")
+    m.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
     m.add_argument("-o", "--output", required=True, help="output image: .exr, .png or .npy")
     _mitsuba_args(m)
+    _lights_arg(m)
 
     c = sub.add_parser("compare", help="adsref against Mitsuba: images, metrics, report")
-    c.add_argument("scene", help="scene file (TOML)")
+    c.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
     c.add_argument("--out", required=True, help="report directory (index.html, metrics.json, PNGs)")
     _mitsuba_args(c)
     c.add_argument("--no-curves", action="store_true", help="skip the error-against-run-time measurements")
     c.add_argument("--ref-spp", type=_positive_int, help="spp of the converged reference for the curves (4 x spp)")
+    _lights_arg(c)
+
+    e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual (SPEC section 12)")
+    e.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
+    e.add_argument("-o", "--output", required=True, help="output: .glb, or .gltf (the buffer embedded)")
+    _lights_arg(e)
+
+    k = sub.add_parser("check", help="any renderer's image against adsref's reference of the scene")
+    k.add_argument("image", help="the engine's image: .exr (linear), .png/.jpg (8-bit sRGB) or .npy")
+    k.add_argument("--scene", required=True, help="scene file (TOML, .gltf or .glb)")
+    k.add_argument("--metric", choices=list(CHECK_METRICS), default="rmse", help="the metric (default rmse)")
+    k.add_argument("--tol", type=float, help="its tolerance (defaults: " + ", ".join(
+        f"{n} {v[1]:g}" for n, v in CHECK_METRICS.items()) + "; psnr passes at or above it)")
+    k.add_argument("--median", type=float, help="limit on the median per-pixel relative error")
+    k.add_argument("--p99", type=float, help="limit on its 99th percentile")
+    k.add_argument("--mask", choices=list(MASKS), default="covered", help="which pixels count (default covered)")
+    k.add_argument("--convention", choices=list(CONVENTIONS), default="ads",
+                   help="ads: the image is kd x E; radiance: a physically based engine's kd/pi x E")
+    k.add_argument("--report", help="write the compare-style page (images, heat map, FLIP map, metrics) here")
+    _lights_arg(k)
 
     from adsref.studies import STUDIES
 
@@ -54,6 +78,12 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"],
                    help="Mitsuba variant (default: llvm_ad_rgb where LLVM 16+ is found, else scalar_rgb)")
     return p
+
+
+def _lights_arg(p) -> None:
+    p.add_argument("--lights", choices=list(LIGHT_READINGS), default="gltf",
+                   help="whose formulas a glTF file's KHR_lights_punctual lights follow (default gltf: the "
+                        "extension's range window and spot ramp)")
 
 
 def _positive_int(text: str) -> int:
@@ -101,7 +131,7 @@ def _cmd_render(args) -> int:
     from adsref.report.images import write_image
 
     out = _check_output(args.output)
-    scene = load_scene(args.scene)
+    scene = load_scene(args.scene, lights=args.lights)
     rs = scene.render
     if not args.quiet:
         print(f"rendering {args.scene}: {rs.width}x{rs.height}, ssaa {rs.ssaa}, shading {rs.shading}", file=sys.stderr)
@@ -130,7 +160,7 @@ def _cmd_mitsuba(args) -> int:
     from adsref.harness.mitsuba import render_mitsuba
 
     out = _check_output(args.output)
-    scene = load_scene(args.scene)
+    scene = load_scene(args.scene, lights=args.lights)
     res = render_mitsuba(scene, spp=args.spp, variant=args.variant, mode=args.mode, specular=not args.no_specular,
                          progress=lambda k, n, label: print(f"mitsuba pass {k}/{n}: {label}", file=sys.stderr))
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -146,7 +176,7 @@ def _cmd_compare(args) -> int:
     from adsref.harness.comparison import compare
     from adsref.report.html import write_report
 
-    scene = load_scene(args.scene)
+    scene = load_scene(args.scene, lights=args.lights)
     comp = compare(scene, spp=args.spp, variant=args.variant, mode=args.mode, specular=not args.no_specular,
                    curves=not args.no_curves, ref_spp=args.ref_spp,
                    progress=lambda msg: print(msg, file=sys.stderr, flush=True))
@@ -159,6 +189,37 @@ def _cmd_compare(args) -> int:
           f"FLIP {m['flip_mean'] if m['flip_mean'] is None else round(m['flip_mean'], 4)}", file=sys.stderr)
     print(f"report: {path.resolve()}", file=sys.stderr)
     return 0
+
+
+def _cmd_export(args) -> int:
+    import warnings
+
+    from adsref import load_scene
+    from adsref.scene.gltf_export import check_output, export_gltf
+
+    out = check_output(args.output)
+    scene = load_scene(args.scene, lights=args.lights)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        export_gltf(scene, out)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    print(f"wrote {out} ({len(scene.objects)} objects, {len(scene.lights)} lights)", file=sys.stderr)
+    return 0
+
+
+def _cmd_check(args) -> int:
+    from adsref import load_scene
+    from adsref.report.check import check_image, read_engine_image, write_check_report
+
+    image = read_engine_image(args.image)
+    scene = load_scene(args.scene, lights=args.lights)
+    res = check_image(image, scene, metric=args.metric, tol=args.tol, median=args.median, p99=args.p99,
+                      mask=args.mask, convention=args.convention, source=args.image)
+    print(res.summary())
+    if args.report:
+        print(f"report: {write_check_report(res, args.report, args.image).resolve()}", file=sys.stderr)
+    return 0 if res.passed else 1
 
 
 def _cmd_study(args) -> int:
@@ -180,8 +241,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     tune_allocator()
     try:
-        return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare,
-                "study": _cmd_study}[args.command](args)
+        return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare, "export": _cmd_export,
+                "check": _cmd_check, "study": _cmd_study}[args.command](args)
     except SceneError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)
         return 2
