@@ -5,6 +5,7 @@
 >>> testing.assert_matches_golden(img, "showcase", metric="rmse", tol=1e-3)
 >>> testing.assert_image_close(img, adsref.render(scene).rgb, metric="flip_mean", tol=0.05)
 >>> testing.assert_relative_error(img, reference, median=1e-4, p99=1e-3, mask=testing.interior_mask(result))
+>>> testing.assert_engine_image("engine.png", adsref.load_scene("scene.glb"), metric="flip", tol=0.05)
 
 Every failure says which metric, by how much, over how many pixels, and where
 the worst pixel is with both values.  Golden images of the bundled scenes
@@ -93,6 +94,24 @@ def assert_relative_error(actual, desired, *, median: float | None = None, p99: 
         raise AssertionError(f"relative error too large: {', '.join(fails)} over {rel.size} pixels "
                              f"({over} above the limit); {_worst(actual, desired, mask)}")
     return got
+
+
+def check_image(image, scene, **options):
+    """``adsref check`` as a function: ``image`` (linear (H, W, 3) or a path: EXR linear, PNG/JPEG 8-bit sRGB, NPY)
+    against adsref's reference of ``scene``; options ``metric``, ``tol``, ``median``, ``p99``, ``mask``,
+    ``convention`` (:func:`adsref.report.check.check_image`).  Returns the
+    :class:`~adsref.report.check.CheckResult` (``passed``, ``value``, ``worst``, ``summary()``)."""
+    from adsref.report.check import check_image as check
+
+    return check(image, scene, **options)
+
+
+def assert_engine_image(image, scene, **options):
+    """Assert an engine's image of ``scene`` is within tolerance (:func:`check_image`); the message is check's."""
+    res = check_image(image, scene, **options)
+    if not res.passed:
+        raise AssertionError(res.summary())
+    return res
 
 
 def golden_image(name: str) -> np.ndarray:

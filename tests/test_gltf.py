@@ -338,3 +338,58 @@ def test_bundled_assets_render(tmp_path):
                              str(tmp_path / f"{name}.npy"), "--quiet", "--lights", reading]) == 0
     pl = adsref.load_scene(ROOT / "configs" / "gltf" / "point_lights.glb")
     assert len(pl.lights) == 8 and sum(isinstance(l.attenuation, tuple) for l in pl.lights) == 4
+
+
+# --- the engines' formulas as named models, at hand-computed points ------------------------------------------------
+
+@pytest.mark.parametrize("model,d,params,expected", [
+    ("gltf", 1.0, {"range": 2.0}, 1 - 1 / 16),                # (1 - (1/2)^4) / 1^2, the window not squared
+    ("gltf", 2.5, {"range": 2.0}, 0.0),                       # beyond the range
+    ("gltf", 2.0, {}, 0.25),                                  # no range: inverse square
+    ("filament", 1.0, {"range": 2.0}, (15 / 16) ** 2),        # the window squared
+    ("filament", 0.005, {}, 1e4),                             # the 1 cm floor: 1 / max(2.5e-5, 1e-4)
+    ("babylon", 1.0, {"range": 2.0}, (15 / 16) ** 2),
+    ("babylon", 0.005, {}, 1 / 2.5e-5),                       # Babylon's floor is 1e-7: not reached
+    ("threejs", 1.0, {"distance": 2.0, "decay": 2.0}, (15 / 16) ** 2),
+    ("threejs", 0.05, {"distance": 0.0, "decay": 2.0}, 100.0),   # 1 / max(d^2, 0.01)
+])
+def test_engine_attenuation_closed_forms(model, d, params, expected):
+    from adsref.lights.attenuation import AttenuationModel, factor
+
+    att = AttenuationModel(model, tuple(sorted(params.items())))
+    assert float(factor(att, np.array([d]))[0]) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("falloff,inner,outer,theta,expected", [
+    ("gltf", 0.0, 60.0, 30.0, (2 * math.cos(math.radians(30)) - 1) ** 2),    # scale 2, offset -1
+    ("babylon", 0.0, 60.0, 30.0, (2 * math.cos(math.radians(30)) - 1) ** 2),
+    ("threejs", 0.0, 60.0, 30.0, None),                                      # smoothstep(0.5, 1, cos 30)
+    ("blender", 0.0, 60.0, 30.0, None),                                      # blend 1, size 120: the same
+    ("gltf", 30.0, 30.0, None, 0.25),           # inner == outer: scale 1/0.001; cd = cos 30 + 0.0005 -> t = 0.5
+    ("filament", 30.0, 30.0, None, 0.512 ** 2),  # Filament's guard 1/1024: t = 0.0005 * 1024
+    ("gltf", 10.0, 40.0, 41.0, 0.0),
+])
+def test_glTF_cone_falloffs_closed_forms(falloff, inner, outer, theta, expected):
+    from adsref.lights.incident import spot_factor
+    from adsref.scene.model import SpotLight
+
+    cd = math.cos(math.radians(30)) + 0.0005 if theta is None else math.cos(math.radians(theta))
+    if expected is None:
+        t = (cd - 0.5) / 0.5
+        expected = t * t * (3 - 2 * t)
+    light = SpotLight(inner=inner, outer=outer, falloff=falloff)
+    got = spot_factor(np.array([cd]), np.array([math.sqrt(1 - cd * cd)]), light)
+    assert float(got[0]) == pytest.approx(expected, rel=1e-9, abs=1e-15)
+
+
+def test_engine_models_in_toml_and_drjit_sends_them_to_numpy():
+    from adsref.backends.drjit_phong import unsupported
+
+    scene = adsref.scene_from_dict({"objects": [{"mesh": "plane"}], "lights": [
+        {"type": "spot", "position": [0, 1, 0], "direction": [0, -1, 0], "falloff": "threejs",
+         "attenuation": {"model": "filament", "range": 3.0}}]})
+    assert scene.lights[0].falloff == "threejs" and scene.lights[0].attenuation.model == "filament"
+
+    class Shader:
+        mode, any_texture = "phong", False
+    assert "glTF cone falloff 'threejs'" in unsupported(scene, Shader())

@@ -102,6 +102,25 @@ def worst_region(image: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> 
             f"reference {fmt(reference[i, j])}")
 
 
+def _metric(metric: str, image: np.ndarray, ref: np.ndarray, region: np.ndarray) -> float | None:
+    """Only the metric asked for (FLIP takes seconds), with :mod:`adsref.report.metrics`' definitions."""
+    if not region.any():
+        return None
+    if metric == "flip":
+        fl = M.flip_map(image, ref)
+        return None if fl is None else float(np.mean(fl[region]))
+    if metric == "cie2000":
+        return float(np.mean(M.cie2000(image, ref)[region]))
+    d = image[region] - ref[region]
+    mse = float(np.mean(d * d))
+    if metric == "rmse":
+        return math.sqrt(mse)
+    if metric == "relmse":
+        return float(np.mean(d * d / (ref[region] ** 2 + M.RELMSE_EPS)))
+    peak = float(np.max(ref[region]))          # psnr: 10 log10(peak^2 / MSE), the reference's peak
+    return math.inf if mse == 0 else (10.0 * math.log10(peak * peak / mse) if peak > 0 else None)
+
+
 def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None, median: float | None = None,
                 p99: float | None = None, mask: str = "covered", convention: str = "ads",
                 source: str = "IMAGE") -> CheckResult:
@@ -127,10 +146,9 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
     ref = result.rgb.astype(np.float64) / (math.pi if convention == "radiance" else 1.0)
     region = {"covered": result.mask, "interior": interior_mask(result),
               "all": np.ones(result.mask.shape, dtype=bool)}[mask]
-    key, default_tol, higher = CHECK_METRICS[metric]
+    _, default_tol, higher = CHECK_METRICS[metric]
     tol = default_tol if tol is None else float(tol)
-    metrics = M.compute(image, ref, region, with_flip=True)["covered"]
-    value = metrics[key]
+    value = _metric(metric, image, ref, region)
     passed = value is not None and (value >= tol if higher else value <= tol)
     limits = {k: v for k, v in (("median", median), ("p99", p99)) if v is not None}
     rel = M.relative_error(image, ref)[region]
@@ -140,8 +158,7 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
         quantiles = {k: quantiles[k] for k in limits}
         passed &= all(quantiles[k] <= limits[k] for k in limits)
     return CheckResult(passed=bool(passed), metric=metric, value=value, tol=tol, quantiles=quantiles, limits=limits,
-                       worst=worst_region(image, ref, region), image=image, reference=ref, mask=region,
-                       metrics=metrics)
+                       worst=worst_region(image, ref, region), image=image, reference=ref, mask=region)
 
 
 def _replace_into(path: Path, write) -> None:
@@ -175,6 +192,9 @@ def write_check_report(res: CheckResult, out_dir: str | Path, title: str) -> Pat
     fl = M.flip_map(res.image, res.reference)
     if fl is not None:
         _replace_into(out / "flip.png", lambda p: _heatmap(p, fl, "HDR-FLIP error map", "FLIP", "magma", vmax=1.0))
+    res.metrics = M.compute(res.image, res.reference, res.mask, with_flip=False)["covered"]
+    if fl is not None and res.mask.any():          # the map above, not a second FLIP run
+        res.metrics["flip_mean"] = float(np.mean(fl[res.mask]))
     data = {"passed": res.passed, "metric": res.metric, "value": res.value, "tol": res.tol,
             "quantiles": res.quantiles, "limits": res.limits, "worst": res.worst, "metrics": res.metrics}
     _replace_into(out / "metrics.json", lambda p: p.write_text(json.dumps(_json_safe(data), indent=2)))
