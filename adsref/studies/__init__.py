@@ -9,6 +9,7 @@ writes its Markdown write-up, HTML page, figures and results.json.
 - ``specular``: energy of the ADS Phong / Blinn lobes against energy-conserving lobes
 - ``ambient``: the ambient term against Mitsuba's ``constant`` emitter (the occlusion gap)
 - ``area``: the exact rectangular Lambertian emitter against Mitsuba's ``area`` on a ``rectangle``
+- ``gltf-lights``: one glTF file's KHR_lights_punctual lights as the extension and each engine read them
 
 ``quick=True`` runs a smaller version (fewer pixels, samples and parameter
 values) with the same headline numbers to looser precision; the tests use it.
@@ -19,7 +20,7 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
-STUDIES = ("attenuation", "spot", "specular", "ambient", "area")
+STUDIES = ("attenuation", "spot", "specular", "ambient", "area", "gltf-lights")
 
 
 def _configs() -> Path:
@@ -33,7 +34,7 @@ def run_study(name: str, out, quick: bool = False, variant: str | None = None, p
         raise ValueError(f"unknown study {name!r}; choose from {', '.join(STUDIES)}")
     from adsref.studies.writeup import write
 
-    module = importlib.import_module(f"{__name__}.{name}")
+    module = importlib.import_module(f"{__name__}.{name.replace('-', '_')}")
     study = module.run(quick=quick, variant=variant, progress=progress)
     study.command = f"adsref study {name} --out {out}" + (" --quick" if quick else "")
     write(study, Path(out))
