@@ -370,7 +370,8 @@ def test_engine_attenuation_closed_forms(model, d, params, expected):
     ("gltf", 10.0, 40.0, 41.0, 0.0),
 ])
 def test_glTF_cone_falloffs_closed_forms(falloff, inner, outer, theta, expected):
-    from adsref.lights.incident import spot_factor
+    from adsref.backends.arrays import NUMPY
+    from adsref.lights.spot import factor as spot_factor
     from adsref.scene.model import SpotLight
 
     cd = math.cos(math.radians(30)) + 0.0005 if theta is None else math.cos(math.radians(theta))
@@ -378,7 +379,7 @@ def test_glTF_cone_falloffs_closed_forms(falloff, inner, outer, theta, expected)
         t = (cd - 0.5) / 0.5
         expected = t * t * (3 - 2 * t)
     light = SpotLight(inner=inner, outer=outer, falloff=falloff)
-    got = spot_factor(np.array([cd]), np.array([math.sqrt(1 - cd * cd)]), light)
+    got = spot_factor(NUMPY, np.array([cd]), np.array([math.sqrt(1 - cd * cd)]), light)
     assert float(got[0]) == pytest.approx(expected, rel=1e-9, abs=1e-15)
 
 
@@ -390,6 +391,9 @@ def test_engine_models_in_toml_and_drjit_sends_them_to_numpy():
          "attenuation": {"model": "filament", "range": 3.0}}]})
     assert scene.lights[0].falloff == "threejs" and scene.lights[0].attenuation.model == "filament"
 
-    class Shader:
-        mode, any_texture = "phong", False
-    assert "glTF cone falloff 'threejs'" in unsupported(scene, Shader())
+    class Materials:
+        any_texture = False
+
+    class Context:
+        materials = Materials()
+    assert "glTF cone falloff 'threejs'" in unsupported(scene, Context())
