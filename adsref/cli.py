@@ -212,6 +212,8 @@ def _cmd_check(args) -> int:
     from adsref import load_scene
     from adsref.report.check import check_image, read_engine_image, write_check_report
 
+    if args.report and Path(args.report).exists() and not Path(args.report).is_dir():
+        raise SceneError(args.report, "--report", "expected a directory, found a file")
     image = read_engine_image(args.image)
     scene = load_scene(args.scene, lights=args.lights)
     res = check_image(image, scene, metric=args.metric, tol=args.tol, median=args.median, p99=args.p99,

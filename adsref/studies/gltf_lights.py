@@ -78,6 +78,35 @@ def _images(quick: bool, variant, say) -> tuple[dict, dict]:
     return out, rel
 
 
+def _sections(x, ext, sq, theta, cones, flux, rel) -> list[Section]:
+    """The figure (the window, the cone) and the two tables."""
+    plt = pyplot()
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+    ax[0].plot(x, ext, label="extension: 1 - (d/R)^4")
+    ax[0].plot(x, sq, label="three.js / Filament / Babylon: squared")
+    ax[0].axhline(1.0, color="k", lw=0.8, ls=":", label="Blender, Mitsuba: no window")
+    ax[0].set_xlabel("d / range")
+    ax[0].set_ylabel("window (times 1/d^2)")
+    ax[0].legend(fontsize=7)
+    for k in ("gltf", "threejs", "blender", "mitsuba"):
+        ax[1].plot(theta, cones[k], label={"gltf": "extension / Filament / Babylon"}.get(k, k))
+    ax[1].set_xlabel("angle from the axis (degrees)")
+    ax[1].set_ylabel("spot factor")
+    ax[1].legend(fontsize=7)
+    fig.tight_layout()
+    figure = Figure("gltf_lights_curves.png", "Left: the range window. Right: the 15/30 degree cone as each reads it.",
+                    fig)
+    img_table = Table("Relative RMSE of each reading's image against the extension's (covered pixels)",
+                      ["reading", "point_lights.glb", "spot.glb", "point lights: median rel. diff. vs Mitsuba",
+                       "point lights: light on the floor / Mitsuba's"],
+                      [[r, rel["point_lights"][r], rel["spot"][r], rel["mitsuba"][r], rel["mitsuba_power"][r]]
+                       for r in READINGS], note="Blender's images are multiplied by 683 (its lm/W conversion).")
+    cone_table = Table("The 15/30 degree cone", ["reading", "flux / extension's", "max |f - extension's|"],
+                       [[k, flux[k] / flux["gltf"], float(np.max(np.abs(cones[k] - cones["gltf"])))]
+                        for k in (*READINGS, "mitsuba")])
+    return [Section("Distance and cone", "", [cone_table], [figure]), Section("Images", "", [img_table])]
+
+
 def run(quick: bool = False, variant: str | None = None, progress=None) -> Study:
     say = progress or (lambda msg: None)
     timer = Timer()
@@ -116,30 +145,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         f"lm/W conversion) agrees to a median {rel['mitsuba']['blender']:.1e}; the extension's windows keep "
         f"{100 * rel['mitsuba_power']['gltf']:.1f} % of the light Mitsuba puts on the floor.",
     ]
-    plt = pyplot()
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
-    ax[0].plot(x, ext, label="extension: 1 - (d/R)^4")
-    ax[0].plot(x, sq, label="three.js / Filament / Babylon: squared")
-    ax[0].axhline(1.0, color="k", lw=0.8, ls=":", label="Blender, Mitsuba: no window")
-    ax[0].set_xlabel("d / range")
-    ax[0].set_ylabel("window (times 1/d^2)")
-    ax[0].legend(fontsize=7)
-    for k in ("gltf", "threejs", "blender", "mitsuba"):
-        ax[1].plot(theta, cones[k], label={"gltf": "extension / Filament / Babylon"}.get(k, k))
-    ax[1].set_xlabel("angle from the axis (degrees)")
-    ax[1].set_ylabel("spot factor")
-    ax[1].legend(fontsize=7)
-    fig.tight_layout()
-    figure = Figure("gltf_lights_curves.png", "Left: the range window. Right: the 15/30 degree cone as each reads it.",
-                    fig)
-    img_table = Table("Relative RMSE of each reading's image against the extension's (covered pixels)",
-                      ["reading", "point_lights.glb", "spot.glb", "point lights: median rel. diff. vs Mitsuba",
-                       "point lights: light on the floor / Mitsuba's"],
-                      [[r, rel["point_lights"][r], rel["spot"][r], rel["mitsuba"][r], rel["mitsuba_power"][r]]
-                       for r in READINGS], note="Blender's images are multiplied by 683 (its lm/W conversion).")
-    cone_table = Table("The 15/30 degree cone", ["reading", "flux / extension's", "max |f - extension's|"],
-                       [[k, flux[k] / flux["gltf"], float(np.max(np.abs(cones[k] - cones["gltf"])))]
-                        for k in (*READINGS, "mitsuba")])
+    sections = _sections(x, ext, sq, theta, cones, flux, rel)
     setup = ("Curves: the window over d/R in [0, 1.2]; the cone of spot.glb (inner 15, outer 30 degrees) on a "
              "0.01 degree grid, flux as the integral of f sin theta. Images: configs/gltf/point_lights.glb and "
              "spot.glb rendered by adsref with --lights READING" + (" at a quarter of their size (quick run)"
@@ -147,5 +153,4 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
              "; Mitsuba 3 renders the point lights per light (inverse square, direct illumination).")
     return Study(name="gltf-lights", title="glTF lights as the extension and the engines read them", setup=setup,
                  findings=findings, headline=headline, timings=timer.seconds,
-                 sections=[Section("Distance and cone", "", [cone_table], [figure]),
-                           Section("Images", "", [img_table])])
+                 sections=sections)
