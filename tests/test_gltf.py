@@ -397,3 +397,46 @@ def test_engine_models_in_toml_and_drjit_sends_them_to_numpy():
     class Context:
         materials = Materials()
     assert "glTF cone falloff 'threejs'" in unsupported(scene, Context())
+
+
+def test_mirroring_node_matrix_keeps_front_faces(tmp_path):
+    # a node `matrix` that mirrors x (determinant -1): glTF reverses the winding, so the plane still faces up and
+    # the directional light's closed form holds (a kept winding would be culled: a black image)
+    def mirror(b):
+        b.doc.nodes[0].matrix = [-1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.25, 0, 0, 1]   # column-major, x shifted
+    path = _plane_scene(tmp_path / "m.glb", {"type": "directional"},
+                        {"rotation": assets.look_at_rotation([0, 0, 0], [0, -1, 0])}, modify=mirror)
+    scene, img = _render(path)
+    assert np.min(scene.objects[0].mesh.vertices[:, 0]) == pytest.approx(-1.75)   # -x + 0.25 over [-2, 2]
+    np.testing.assert_allclose(img, np.broadcast_to(KD, img.shape), rtol=2e-6)
+
+
+def test_export_texture_and_orthographic_camera_round_trip(tmp_path):
+    from PIL import Image
+
+    rng = np.random.default_rng(3)
+    Image.fromarray(rng.integers(0, 256, (6, 5, 3), dtype=np.uint8)).save(tmp_path / "tex.png")
+    scene = adsref.scene_from_dict({
+        "render": {"width": 64, "height": 48},
+        "camera": {"type": "orthographic", "position": [0.3, 3, 0.2], "target": [0, 0, 0], "height": 2.5},
+        "objects": [{"mesh": "plane", "size": 2, "material": {"texture": "tex.png", "ambient": [0.5, 0.5, 0.5]}}],
+        "lights": [{"type": "directional", "direction": [-0.2, -1, 0.1]}]}, base_dir=tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = export_gltf(scene, tmp_path / "tex.glb")
+    _validate_schema(json.loads(G.GLTF2().load(str(out)).to_json()))
+    back = adsref.load_scene(out)
+    assert back.camera.type == "orthographic" and back.camera.height == pytest.approx(2.5)
+    a, b = adsref.render(scene).rgb, adsref.render(back).rgb
+    # the PNG's 8-bit sRGB texels survive exactly (decode, encode, decode); positions are exact in float32
+    assert np.max(np.abs(a - b)) < 1e-6
+
+
+def test_vertex_colours_warn(tmp_path):
+    def colours(b):
+        b.doc.meshes[0].primitives[0].attributes.COLOR_0 = b.accessor(np.ones((4, 3)) * 0.5)
+    path = _plane_scene(tmp_path / "c.glb", {"type": "point"}, {"translation": [0, 1, 0]}, modify=colours)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        adsref.load_scene(path)
+    assert [str(w.message).count("COLOR_0") for w in caught] == [1]

@@ -20,7 +20,8 @@ Mapping (shared/anchors.md section 9, KhronosGroup/glTF extensions/2.0/Khronos/K
 - the scene's ``extras.adsref`` (written by ``adsref export``): ``render``, ``ambient`` and the lights glTF cannot
   express, as scene-file tables.
 
-Skins, morph targets, animations, other extensions, emission, alpha modes and lines/points give one warning each.
+Skins, morph targets, animations, other extensions, emission, alpha modes, vertex colours (COLOR_0) and
+lines/points give one warning each.
 """
 
 from __future__ import annotations
@@ -105,6 +106,8 @@ def _warn_unsupported(doc, src: str) -> None:
         found.append("emission (emissiveFactor)")
     if any(m.alphaMode not in (None, "OPAQUE") for m in doc.materials):
         found.append("alpha modes other than OPAQUE")
+    if any(p.attributes.COLOR_0 is not None for m in doc.meshes for p in m.primitives):
+        found.append("vertex colours (COLOR_0)")
     if any(p.mode not in _TRIANGLE_MODES and p.mode is not None for m in doc.meshes for p in m.primitives):
         found.append("primitives that are not triangles")
     for what in found:

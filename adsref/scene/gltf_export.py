@@ -8,7 +8,8 @@ same surface; materials carry ``baseColorFactor = kd`` and the ADS parameters gl
 
 What glTF cannot express goes into ``extras.adsref`` with one warning each: attenuation other than inverse square
 or the extension's range window, spot falloffs other than its ramp (and cones with ``inner == outer``), a light's
-separate specular colour, ambient light, area and rectangle lights, per-vertex colours and textures.  The render
+separate specular colour, ambient light, area and rectangle lights; per-vertex colours are not exported (a
+warning).  Textures become embedded sRGB PNGs (``baseColorTexture``, ``TEXCOORD_0``).  The render
 settings (size, shading, ...) are kept in the root's ``extras.adsref.render``, so ``adsref render`` of the file
 gives the source scene's image.
 """
@@ -117,22 +118,49 @@ def _meshes(w: _Writer, scene: Scene, geo) -> list[int]:
         attrs = G.Attributes(POSITION=w.accessor(v, "POSITION"), NORMAL=w.accessor(n, "NORMAL"))
         if any(np.any(np.ptp(getattr(geo, k)[first:end], axis=0) > 0) for k in ("ka", "kd", "ks")):
             _warn(scene, f"objects[{o}]'s per-vertex colours (not exported; the material's colours are)")
-        if geo.textures[o] is not None:
-            _warn(scene, f"objects[{o}]'s texture (not exported; the material's diffuse colour is)")
         m = obj.material
         kd = [float(c) for c in m.diffuse]
+        texture = None
+        if geo.textures[o] is not None and geo.uv is not None:
+            attrs.TEXCOORD_0 = w.accessor(geo.uv[first:end] * [1.0, -1.0] + [0.0, 1.0], "TEXCOORD_0")  # v down
+            texture = G.TextureInfo(index=_texture(w, geo.textures[o]))
+            kd = [1.0, 1.0, 1.0]    # the texture replaces kd (glTF multiplies the factor in)
         extras = {"ambient": list(m.ambient), "specular": list(m.specular), "shininess": m.shininess}
         if max(kd) > 1.0:
             _warn(scene, f"objects[{o}].material.diffuse above 1 (baseColorFactor is clamped; extras keep it)")
             extras["diffuse"] = kd
         pbr = G.PbrMetallicRoughness(baseColorFactor=[min(c, 1.0) for c in kd] + [1.0], metallicFactor=0.0,
-                                     roughnessFactor=1.0)
+                                     roughnessFactor=1.0, baseColorTexture=texture)
         w.doc.materials.append(G.Material(pbrMetallicRoughness=pbr, name=obj.name or f"object{o}",
                                           doubleSided=scene.render.cull == "none", extras={"adsref": extras}))
         prim = G.Primitive(attributes=attrs, indices=w.accessor(faces, "indices"), material=len(w.doc.materials) - 1)
         w.doc.meshes.append(G.Mesh(primitives=[prim], name=obj.name or f"object{o}"))
         nodes.append(w.node(mesh=len(w.doc.meshes) - 1, name=obj.name or f"object{o}"))
     return nodes
+
+
+def _texture(w: _Writer, linear: np.ndarray) -> int:
+    """A linear kd texture as an embedded 8-bit sRGB PNG (exact for a texture read from one), sampled with repeat
+    wrapping and bilinear filtering as adsref samples it; returns the glTF texture index."""
+    import io
+
+    from PIL import Image
+
+    from adsref.materials.colors import to_srgb8
+
+    G = w.G
+    png = io.BytesIO()
+    Image.fromarray(to_srgb8(linear)).save(png, format="PNG")
+    data = png.getvalue()
+    while len(w.blob) % 4:
+        w.blob.append(0)
+    w.doc.bufferViews.append(G.BufferView(buffer=0, byteOffset=len(w.blob), byteLength=len(data)))
+    w.blob.extend(data)
+    w.doc.images.append(G.Image(bufferView=len(w.doc.bufferViews) - 1, mimeType="image/png"))
+    if not w.doc.samplers:
+        w.doc.samplers.append(G.Sampler(magFilter=G.LINEAR, minFilter=G.LINEAR, wrapS=G.REPEAT, wrapT=G.REPEAT))
+    w.doc.textures.append(G.Texture(sampler=0, source=len(w.doc.images) - 1))
+    return len(w.doc.textures) - 1
 
 
 def _camera(w: _Writer, scene: Scene, geo) -> int:
