@@ -175,6 +175,10 @@ def _trimesh_geometry(path: Path, doc) -> dict[tuple[int, int], dict]:
                 continue
             _, geom = next(names)
             if mode in _TRIANGLE_MODES:
+                expected = doc.accessors[prim.attributes.POSITION].count
+                if len(geom["vertices"]) != expected:   # trimesh's naming order changed: a bug, not the file's
+                    raise RuntimeError(f"trimesh's primitive {i}.{j} has {len(geom['vertices'])} vertices, "
+                                       f"its POSITION accessor {expected}")
                 out[(i, j)] = geom
     return out
 
