@@ -14,7 +14,7 @@ import pytest
 
 import adsref
 from adsref import testing
-from adsref.lights.incident import rectangle_form_factor
+from adsref.lights.rectangle import rectangle_form_factor
 from adsref.scene.model import RectangleLight
 from adsref.testing.analytic import rectangle_quadrature, unit
 

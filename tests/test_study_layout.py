@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.parametrize("name", STUDIES)
 def test_each_study_is_theory_measure_writeup_and_a_short_run(name):
     """Every study has the three parts, and no function in its folder is longer than 60 lines."""
+    name = name.replace("-", "_")
     pkg = importlib.import_module(f"adsref.studies.{name}")
     for part in ("theory", "measure", "writeup"):
         importlib.import_module(f"adsref.studies.{name}.{part}")

@@ -39,7 +39,7 @@ from adsref.lights.attenuation import polynomial_coefficients
 from adsref.lights.spot import GLTF_FALLOFFS
 from adsref.harness.variant import find_llvm
 from adsref.backends.arrays import normalize
-from adsref.backends.drjit_samples import LAUNCH_SAMPLES, SampleKernel  # noqa: F401
+from adsref.backends.drjit_samples import SampleKernel
 from adsref.lights.types import in_kernel
 from adsref.shaders.ads import shade
 

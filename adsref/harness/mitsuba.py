@@ -47,7 +47,7 @@ from adsref.lights.attenuation import AttenuationModel, is_inverse_square
 from adsref.pipeline.cameras import camera_frame
 from adsref.geometry.world import Geometry, cached_geometry
 from adsref.harness.variant import load_mitsuba
-from adsref.scene.model import AreaLight, DirectionalLight, PointLight, RectangleLight, Scene, SpotLight, specular_color
+from adsref.scene.model import AreaLight, DirectionalLight, RectangleLight, Scene, SpotLight, specular_color
 
 __all__ = ["DIRECT_DELTA", "DIRECT_MIS", "PATH", "MitsubaRender", "ambient_comparable", "orthographic_to_world",
            "radiance_along_rays", "render_mitsuba"]

@@ -13,7 +13,6 @@ import dataclasses
 
 import numpy as np
 
-from adsref.lights.rectangle import rectangle_corners, rectangle_form_factor, rectangle_irradiance_vector  # noqa: F401
 from adsref.lights.types import module_for
 from adsref.scene.model import Light
 

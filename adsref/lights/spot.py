@@ -7,7 +7,10 @@ import numpy as np
 
 from adsref.backends.arrays import const_vec, cross, dot
 from adsref.lights import attenuation
-from adsref.lights.point import extent, rgb, to_position  # noqa: F401  (a spot's extent is its position's)
+from adsref.lights import point
+from adsref.lights.point import rgb, to_position
+
+extent = point.extent   # a spot's extent is its position's
 
 
 def factor(ops, cos_t, sin_t, light):

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from adsref.geometry.world import cached_geometry
-from adsref.lights.incident import rectangle_form_factor
+from adsref.lights.rectangle import rectangle_form_factor
 from adsref.pipeline.cameras import camera_frame, image_plane
 from adsref.scene.model import RectangleLight, Scene
 

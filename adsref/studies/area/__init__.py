@@ -16,8 +16,6 @@ Three questions:
 
 from __future__ import annotations
 
-from __future__ import annotations
-
 from adsref.studies.area import measure, theory, writeup
 from adsref.studies.writeup import Study, Timer
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adsref.lights.incident import rectangle_form_factor
+from adsref.lights.rectangle import rectangle_form_factor
 from adsref.scene.model import RectangleLight
 
 

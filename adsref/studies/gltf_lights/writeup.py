@@ -1,84 +1,14 @@
-"""Study: one glTF file's KHR_lights_punctual lights as each engine reads them (``adsref study gltf-lights``).
-
-The same lights (the extension's ``range`` and cone) under the extension's recommended formulas and under
-three.js, Filament, Babylon.js and Blender's readings (:data:`adsref.scene.gltf.ENGINE_LIGHTS`), against the
-extension's and against physics, Mitsuba 3's inverse-square point light:
-
-1. distance: the range window ``1 - (d/R)^4`` (the extension) against its square (three.js, Filament, Babylon)
-   and against no window (Blender does not import ``range``; Mitsuba's point light is ``I / d^2``);
-2. the cone: the extension's squared cosine ramp (Filament and Babylon too) against three.js's smoothstep and
-   Blender's blend, as curves and as flux through the cone;
-3. images: ``configs/gltf/point_lights.glb`` (eight lights, four with a range) and ``spot.glb`` rendered under
-   each reading, and the point lights by Mitsuba (per light, inverse square).
-"""
+"""The glTF lights study's write-up: headline numbers, findings, the figure and the tables."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from adsref.studies.writeup import Figure, Section, Study, Table, Timer, pyplot
-
-READINGS = ("gltf", "threejs", "filament", "babylon", "blender")
-INNER, OUTER = 15.0, 30.0          # spot.glb's cone, degrees
+from adsref.studies.gltf_lights.theory import READINGS, window_fraction
+from adsref.studies.writeup import Figure, Section, Study, Table, pyplot
 
 
-def window_fraction(level: float, squared: bool) -> float:
-    """``d / R`` where the range window falls to ``level``: ``1 - x^4 = level`` or ``(1 - x^4)^2 = level``."""
-    return (1.0 - (math.sqrt(level) if squared else level)) ** 0.25
-
-
-def _cone_curves(theta: np.ndarray) -> dict[str, np.ndarray]:
-    from adsref.lights.spot_falloff import gltf_cone, mitsuba
-
-    c = np.cos(np.radians(theta))
-    out = {name: gltf_cone(name, c, INNER, OUTER) for name in READINGS}
-    out["mitsuba"] = mitsuba(c, beam_width=INNER, cutoff_angle=OUTER)   # the bridge's mapping of a spot
-    return out
-
-
-def _flux(theta: np.ndarray, f: np.ndarray) -> float:
-    """``int f(theta) sin theta dtheta`` over the cone (trapezoid on the grid): flux over ``2 pi I``."""
-    return float(np.trapezoid(f * np.sin(np.radians(theta)), np.radians(theta)))
-
-
-def _images(quick: bool, variant, say) -> tuple[dict, dict]:
-    import dataclasses
-
-    from adsref import load_scene, render
-    from adsref.harness.mitsuba import render_mitsuba
-    from adsref.studies import _configs
-
-    out, rel = {}, {}
-    for name in ("point_lights", "spot"):
-        path = _configs() / "gltf" / f"{name}.glb"
-        imgs = {}
-        for reading in READINGS:
-            scene = load_scene(path, lights=reading)
-            if quick:
-                scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=scene.render.width
-                                                                              // 4, height=scene.render.height // 4))
-            res = render(scene)
-            imgs[reading] = res.rgb.astype(np.float64) * (683.0 if reading == "blender" else 1.0)
-            if reading == "gltf":
-                mask, base = res.mask, scene
-        out[name] = imgs
-        ref = imgs["gltf"]
-        rel[name] = {r: float(np.sqrt(np.mean((imgs[r][mask] - ref[mask]) ** 2)) / np.sqrt(np.mean(ref[mask] ** 2)))
-                     for r in READINGS}
-        if name == "point_lights":
-            say("Mitsuba: the point lights, inverse square, per light")
-            mi = render_mitsuba(base, spp=4 if quick else 16, variant=variant, quiet=True).rgb.astype(np.float64)
-            lit = mask & (ref.sum(-1) > 1e-3)
-            rel["mitsuba"] = {r: float(np.median(np.abs(imgs[r] - mi).sum(-1)[lit] / mi.sum(-1)[lit]))
-                              for r in READINGS}
-            rel["mitsuba_power"] = {r: float(imgs[r][mask].sum() / mi[mask].sum()) for r in READINGS}
-            out["mitsuba"] = mi
-    return out, rel
-
-
-def _sections(x, ext, sq, theta, cones, flux, rel) -> list[Section]:
+def sections(x, ext, sq, theta, cones, flux, rel) -> list[Section]:
     """The figure (the window, the cone) and the two tables."""
     plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
@@ -107,19 +37,10 @@ def _sections(x, ext, sq, theta, cones, flux, rel) -> list[Section]:
     return [Section("Distance and cone", "", [cone_table], [figure]), Section("Images", "", [img_table])]
 
 
-def run(quick: bool = False, variant: str | None = None, progress=None) -> Study:
-    say = progress or (lambda msg: None)
-    timer = Timer()
-    with timer("curves"):
-        x = np.linspace(0.0, 1.2, 601)
-        ext = np.clip(1 - x ** 4, 0, 1)
-        sq = ext ** 2
-        theta = np.linspace(0.0, OUTER + 2.0, 3201)
-        cones = _cone_curves(theta)
-        flux = {k: _flux(theta, v) for k, v in cones.items()}
-    say("rendering the bundled files under each reading")
-    with timer("images"):
-        imgs, rel = _images(quick, variant, say)
+def study(c: dict, rel: dict, quick: bool, timings: dict) -> Study:
+    """The study from the curves ``c`` (:func:`adsref.studies.gltf_lights.theory.curves`) and the images'
+    relative differences ``rel``."""
+    x, ext, sq, theta, cones, flux = c["x"], c["ext"], c["sq"], c["theta"], c["cones"], c["flux"]
     d10_ext, d10_sq = window_fraction(0.9, False), window_fraction(0.9, True)
     threejs_diff = float(np.max(np.abs(cones["threejs"] - cones["gltf"])))
     headline = {"window_90_extension": d10_ext, "window_90_squared": d10_sq,
@@ -145,12 +66,12 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         f"lm/W conversion) agrees to a median {rel['mitsuba']['blender']:.1e}; the extension's windows keep "
         f"{100 * rel['mitsuba_power']['gltf']:.1f} % of the light Mitsuba puts on the floor.",
     ]
-    sections = _sections(x, ext, sq, theta, cones, flux, rel)
+    sections_ = sections(x, ext, sq, theta, cones, flux, rel)
     setup = ("Curves: the window over d/R in [0, 1.2]; the cone of spot.glb (inner 15, outer 30 degrees) on a "
              "0.01 degree grid, flux as the integral of f sin theta. Images: configs/gltf/point_lights.glb and "
              "spot.glb rendered by adsref with --lights READING" + (" at a quarter of their size (quick run)"
                                                                      if quick else "") +
              "; Mitsuba 3 renders the point lights per light (inverse square, direct illumination).")
     return Study(name="gltf-lights", title="glTF lights as the extension and the engines read them", setup=setup,
-                 findings=findings, headline=headline, timings=timer.seconds,
-                 sections=sections)
+                 findings=findings, headline=headline, timings=timings,
+                 sections=sections_)
