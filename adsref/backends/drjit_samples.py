@@ -9,6 +9,8 @@ images (pixel-interleaved (r, g, b), as numpy's).
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import numpy as np
 
 from adsref.backends.arrays import DrjitArrays
@@ -19,7 +21,7 @@ from adsref.pipeline.cameras import image_plane_maps
 LAUNCH_SAMPLES = 1 << 22   # samples recorded into one launch (bounds its index and id buffers)
 
 
-class SampleKernel:
+class SampleKernel(ABC):
     """Base of the drjit shading kernels: ``planes`` uploaded once, then :meth:`shade` per band."""
 
     name = "drjit-llvm"
@@ -48,9 +50,9 @@ class SampleKernel:
         self._bad = dr.zeros(L.UInt32, 1)
         self._pending: list = []    # bands recorded into one launch: (vis, first, width, images, offset)
 
+    @abstractmethod
     def layers(self, s) -> tuple:
         """``(ambient, diffuse, specular)``, each three drjit arrays, at the launch's samples ``s``."""
-        raise TypeError(f"{type(self).__name__} records no shading")   # every kernel class defines it
 
     def _f(self, v, t=None):
         """An opaque scalar: a kernel parameter, so another value reuses the compiled kernel."""
@@ -138,7 +140,6 @@ class SampleKernel:
         target = idx - dr.opaque(L.UInt32, offset)
         for buf, img in zip(images, values):   # one (r, g, b) scatter per image: pixel-interleaved, as ``out``
             dr.scatter(buf, L.Array3f(*img), target)
-        total = values[0]
         finite = dr.isfinite(total[0]) & dr.isfinite(total[1]) & dr.isfinite(total[2])
         dr.scatter_reduce(dr.ReduceOp.Add, self._bad, 1, 0, ~finite)
 
@@ -150,15 +151,19 @@ class SampleKernel:
             return [dr.maximum(c, 0.0) for c in self._attribute(s, name)]
         if self.n_obj == 1:
             return self._vec(self.materials.tables[name][0])
-        obj = dr.gather(self.L.UInt32, self.tri_object, s.t)
-        return [dr.gather(F, self.obj[name], obj * 3 + j) for j in range(3)]
+        return [dr.gather(F, self.obj[name], self._object(s) * 3 + j) for j in range(3)]
 
     def shininess(self, s):
         """The object's shininess at the samples."""
         if self.n_obj == 1:
             return self._f(self.materials.shininess[0])
-        obj = self.dr.gather(self.L.UInt32, self.tri_object, s.t)
-        return self.dr.gather(self.L.Float, self.obj["shininess"], obj)
+        return self.dr.gather(self.L.Float, self.obj["shininess"], self._object(s))
+
+    def _object(self, s):
+        """Each sample's object, gathered once per launch."""
+        if s.obj is None:
+            s.obj = self.dr.gather(self.L.UInt32, self.tri_object, s.t)
+        return s.obj
 
 
 class _Samples:
@@ -166,6 +171,6 @@ class _Samples:
 
     def __init__(self, t, row, col, x, y):
         self.t, self.row, self.col, self.x, self.y = t, row, col, x, y
-        self.dx = self.dy = self.den = self.sx = self.sy = None
+        self.dx = self.dy = self.den = self.sx = self.sy = self.obj = None
 
 
