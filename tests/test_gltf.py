@@ -130,6 +130,32 @@ def test_point_light_without_range_is_inverse_square(tmp_path):
     np.testing.assert_allclose(img, KD[None] * (2.0 * cos_i / d ** 2)[:, None], rtol=2e-5)
 
 
+# A point light without range, intensity 0.8, by hand from each engine's loader and shader: three.js (GLTFLoader
+# distance 0) 1 / max(d^2, 0.01); Babylon (range Number.MAX_VALUE, inverse square range 0) 1 / max(d^2, 1e-7);
+# Filament's gltfio gives it the falloff radius (0.8 / 0.05)^(1/4) = 16^(1/4) = 2 (AssetLoader.cpp createLight), so
+# (1 - (d/2)^4)^2 / max(d^2, 1e-4); Blender 1 / d^2 with intensity / 683
+NO_RANGE = {
+    "gltf": lambda d: 1 / d ** 2,
+    "threejs": lambda d: 1 / np.maximum(d ** 2, 0.01),
+    "filament": lambda d: _sat(1 - (d / 2.0) ** 4) ** 2 / np.maximum(d ** 2, 1e-4),
+    "babylon": lambda d: 1 / np.maximum(d ** 2, 1e-7),
+    "blender": lambda d: 1 / d ** 2,
+}
+
+
+@pytest.mark.parametrize("reading", ["gltf", "threejs", "filament", "babylon", "blender"])
+def test_point_light_without_range_each_reading(tmp_path, reading):
+    path = _plane_scene(tmp_path / "p.glb", {"type": "point", "color": COLOR.tolist(), "intensity": 0.8},
+                        {"translation": LIGHT_POS.tolist()})
+    _, img = _render(path, lights=reading)
+    _, d, cos_i = _point_geometry()
+    scale = 0.8 / 683 if reading == "blender" else 0.8
+    expected = (KD * COLOR * scale)[None, :] * (NO_RANGE[reading](d) * cos_i)[:, None]
+    np.testing.assert_allclose(img, expected, rtol=2e-5, atol=1e-7)
+    if reading == "filament":                 # the radius of 2 is in view: dark beyond it
+        assert np.any(d > 2.0) and np.all(img[d > 2.0] == 0)
+
+
 @pytest.mark.parametrize("reading", ["gltf", "threejs", "filament", "babylon", "blender"])
 def test_spot_light_cone_each_reading(tmp_path, reading):
     inner, outer = math.radians(10.0), math.radians(35.0)
@@ -141,7 +167,10 @@ def test_spot_light_cone_each_reading(tmp_path, reading):
     P, d, cos_i = _point_geometry()
     cd = -(P - LIGHT_POS)[:, 1] / d           # cosine between the axis (0, -1, 0) and light -> point
     scale = 1.3 / 683 if reading == "blender" else 1.3
-    expected = (KD * COLOR * scale)[None] * (_cone(reading, cd, inner, outer) * cos_i / d ** 2)[:, None]
+    dist = 1 / d ** 2
+    if reading == "filament":                 # no range: gltfio's radius (1.3 / 0.05)^(1/4) = 26^(1/4), by hand
+        dist = _sat(1 - (d / 26 ** 0.25) ** 4) ** 2 / np.maximum(d ** 2, 1e-4)
+    expected = (KD * COLOR * scale)[None] * (_cone(reading, cd, inner, outer) * cos_i * dist)[:, None]
     np.testing.assert_allclose(img, expected, rtol=2e-5, atol=1e-7)
     assert np.any(expected[:, 0] == 0) and np.any(expected[:, 0] > 0)    # the cone's edge is in view
 
@@ -347,7 +376,12 @@ def test_bundled_assets_render(tmp_path):
     ("gltf", 2.5, {"range": 2.0}, 0.0),                       # beyond the range
     ("gltf", 2.0, {}, 0.25),                                  # no range: inverse square
     ("filament", 1.0, {"range": 2.0}, (15 / 16) ** 2),        # the window squared
-    ("filament", 0.005, {}, 1e4),                             # the 1 cm floor: 1 / max(2.5e-5, 1e-4)
+    # by hand from LightManager.cpp (the Builder's falloff 1 m) and surface_light_punctual.fs (window squared,
+    # 1 / max(d^2, 1e-4)): at 0.005 the floor, 1e4, times (1 - 0.005^4)^2; at 0.5, (1 - 1/16)^2 / 0.25
+    ("filament", 0.005, {}, (1 - 0.005 ** 4) ** 2 * 1e4),
+    ("filament", 0.5, {}, (15 / 16) ** 2 * 4),
+    ("filament", 1.5, {}, 0.0),                               # beyond the 1 m default radius
+    ("filament", 3.0, {"range": math.inf}, 1 / 9),            # radius 0 in Filament (inf here): no window
     ("babylon", 1.0, {"range": 2.0}, (15 / 16) ** 2),
     ("babylon", 0.005, {}, 1 / 2.5e-5),                       # Babylon's floor is 1e-7: not reached
     ("threejs", 1.0, {"distance": 2.0, "decay": 2.0}, (15 / 16) ** 2),

@@ -85,8 +85,10 @@ def godot(r, range=5.0, decay=1.0):  # noqa: A002
 
 
 def threejs(r, distance=0.0, decay=2.0):
-    """three.js physical lights (lights_pars_begin ``getDistanceAttenuation``):
-    ``1 / max(d^decay, 0.01)``, times ``saturate(1 - (d/distance)^4)^2`` when ``distance > 0``."""
+    """three.js physical lights (mrdoob/three.js src/renderers/shaders/ShaderChunk/lights_pars_begin.glsl.js
+    ``getDistanceAttenuation``): ``1 / max(d^decay, 0.01)``, times the window ``saturate(1 - (d/distance)^4)^2``
+    (squared) when ``distance > 0``; GLTFLoader.js ``_loadLight`` sets ``distance = range`` (0 without one) and
+    ``decay = 2``."""
     f = 1.0 / np.maximum(r ** decay, 0.01)
     return f * _sat(1.0 - (r / distance) ** 4) ** 2 if distance > 0 else f
 
@@ -118,11 +120,20 @@ def gltf(r, range=np.inf):  # noqa: A002 (the extension's name)
     return np.clip(1.0 - (r / range) ** 4, 0.0, 1.0) * inv2
 
 
-def filament(r, range=np.inf):  # noqa: A002
-    """Filament (google/filament shaders/src/light_punctual.fs ``getSquareFalloffAttenuation``,
-    ``getDistanceAttenuation``; gltfio AssetLoader.cpp maps ``range`` to the falloff radius):
-    ``saturate(1 - (d^2/range^2)^2)^2 / max(d^2, 1e-4)`` (the window SQUARED, a 1 cm floor); no window without
-    ``range``."""
+FILAMENT_FALLOFF = 1.0   # google/filament filament/src/components/LightManager.cpp: the Builder's default falloff
+
+
+def filament(r, range=FILAMENT_FALLOFF):  # noqa: A002
+    """Filament (google/filament shaders/src/surface_light_punctual.fs ``getSquareFalloffAttenuation`` and
+    ``getDistanceAttenuation``; filament/src/components/LightManager.cpp ``setFalloff``):
+    ``saturate(1 - (d^2/range^2)^2)^2 / max(d^2, 1e-4)`` (the window SQUARED, the shader's 1 cm floor).
+
+    ``range`` is the light's falloff radius: LightManager stores ``1 / range^2`` (0 for a radius of 0, which
+    turns the window off: ``range = inf`` from Python) and its Builder defaults to 1 m, the default here.  A glTF light
+    always gets a radius from gltfio (libs/gltfio/src/AssetLoader.cpp ``createLight``): its ``range``, or
+    without one a radius from its intensity (:func:`adsref.scene.gltf.filament_gltf_falloff`).  The shader also
+    fades lights with the distance to the camera (``lightFarAttenuationParams``, a view setting): not modelled.
+    """
     f = 1.0 / np.maximum(r * r, 1e-4)
     if not np.isfinite(range):
         return f
@@ -130,10 +141,12 @@ def filament(r, range=np.inf):  # noqa: A002
 
 
 def babylon(r, range=np.inf):  # noqa: A002
-    """Babylon.js ``FALLOFF_GLTF`` (shaders/ShadersInclude/lightsFragmentFunctions.fx
-    ``computeDistanceLightFalloff_GLTF``; loaders/src/glTF/2.0/Extensions/KHR_lights_punctual.ts sets
-    ``range``, default ``Number.MAX_VALUE``): ``saturate(1 - (d^2/range^2)^2)^2 / max(d^2, 1e-7)`` (``maxEps``,
-    helperFunctions.fx ``Epsilon``)."""
+    """Babylon.js ``FALLOFF_GLTF`` (BabylonJS/Babylon.js packages/dev/core/src/Shaders/ShadersInclude/
+    pbrDirectLightingFalloffFunctions.fx ``computeDistanceLightFalloff_GLTF``):
+    ``saturate(1 - (d^2/range^2)^2)^2 / max(d^2, 1e-7)``, the floor being ``maxEps``'s ``Epsilon = 1e-7``
+    (helperFunctions.fx).  Lights/light.ts stores ``1 / range^2``; the glTF loader
+    (packages/dev/loaders/src/glTF/2.0/Extensions/KHR_lights_punctual.ts) sets ``range`` or ``Number.MAX_VALUE``,
+    whose inverse square is 0: no window without ``range``."""
     f = 1.0 / np.maximum(r * r, 1e-7)
     if not np.isfinite(range):
         return f
@@ -155,7 +168,7 @@ MODELS = {
     "threejs_legacy": (threejs_legacy, {"distance": (0.0, 0.0, False), "decay": (1.0, 0.0, False)}),
     "eevee": (eevee, {"radius": (10.0, 0.0, True)}),
     "gltf": (gltf, {"range": (np.inf, 0.0, True)}),
-    "filament": (filament, {"range": (np.inf, 0.0, True)}),
+    "filament": (filament, {"range": (FILAMENT_FALLOFF, 0.0, True)}),
     "babylon": (babylon, {"range": (np.inf, 0.0, True)}),
 }
 

@@ -131,9 +131,11 @@ def direct3d9(cos_t, inner=20.0, outer=30.0, falloff=1.0):
 
 
 def threejs(cos_t, angle=60.0, penumbra=0.0):
-    """three.js ``SpotLight`` (WebGLLights.js, lights_pars_begin.glsl.js):
-    ``smoothstep(cos(angle), cos(angle (1 - penumbra)), cos theta)``; ``angle`` is the half-angle (three.js takes
-    radians, default pi/3 = 60 degrees; here degrees), ``penumbra`` in [0, 1] (default 0: a hard edge)."""
+    """three.js ``SpotLight`` (mrdoob/three.js src/renderers/webgl/WebGLLights.js: ``coneCos = cos(angle)``,
+    ``penumbraCos = cos(angle (1 - penumbra))``; src/renderers/shaders/ShaderChunk/lights_pars_begin.glsl.js
+    ``getSpotAttenuation``): ``smoothstep(cos(angle), cos(angle (1 - penumbra)), cos theta)``; ``angle`` is the
+    half-angle (three.js takes radians, default pi/3 = 60 degrees; here degrees), ``penumbra`` in [0, 1] (default 0:
+    a hard edge)."""
     c = _cos(cos_t)
     a = np.radians(angle)
     return _smoothstep(float(np.cos(a)), float(np.cos(a * (1.0 - penumbra))), c)
@@ -206,29 +208,37 @@ def gltf_ramp(cos_t, inner=0.0, outer=45.0, guard=0.001):
 
 
 def filament_cone(cos_t, inner=0.0, outer=45.0):
-    """Filament (google/filament shaders/src/light_punctual.fs ``getAngleAttenuation``; LightManager.cpp
-    ``spotLightCone``: ``scale = 1 / max(1/1024, cos inner - cos outer)``): the glTF ramp with a 1/1024 guard."""
+    """Filament (google/filament shaders/src/surface_light_punctual.fs ``getAngleAttenuation``: the square of
+    ``saturate(cd scale + offset)``; filament/src/components/LightManager.cpp ``setSpotLightCone``:
+    ``scale = 1 / max(1/1024, cos inner - cos outer)``, ``offset = -cos outer scale``, both half-angles clamped to
+    pi/2 and ``outer`` raised to ``inner``; libs/gltfio/src/AssetLoader.cpp passes glTF's half-angles as they are):
+    the glTF ramp with a 1/1024 guard."""
     return gltf_ramp(cos_t, inner, outer, guard=1.0 / 1024.0)
 
 
 def babylon_cone(cos_t, inner=0.0, outer=45.0):
-    """Babylon.js (loaders/src/glTF/2.0/Extensions/KHR_lights_punctual.ts: ``angle = 2 outer``,
-    ``innerAngle = 2 inner``, full cone angles; spotLight.ts halves them again for ``FALLOFF_GLTF``'s
-    ``lightAngleScale = 1 / max(0.001, cos(innerAngle/2) - cos(angle/2))``): the glTF ramp of the same cone."""
+    """Babylon.js (BabylonJS/Babylon.js packages/dev/loaders/src/glTF/2.0/Extensions/KHR_lights_punctual.ts:
+    ``angle = 2 outer``, ``innerAngle = 2 inner``, full cone angles, and ``falloffType = FALLOFF_GLTF``;
+    packages/dev/core/src/Lights/spotLight.ts ``_computeAngleValues`` halves them again:
+    ``lightAngleScale = 1 / max(0.001, cos(innerAngle/2) - cos(angle/2))``, ``lightAngleOffset = -cos(angle/2)
+    lightAngleScale``; packages/dev/core/src/Shaders/ShadersInclude/pbrDirectLightingFalloffFunctions.fx
+    ``computeDirectionalLightFalloff_GLTF`` squares ``saturate(cd scale + offset)``): the glTF ramp of the same
+    cone."""
     angle, inner_angle = 2.0 * outer, 2.0 * inner       # what the loader stores
     return gltf_ramp(cos_t, inner_angle / 2.0, angle / 2.0, guard=0.001)
 
 
 def threejs_cone(cos_t, inner=0.0, outer=45.0):
-    """three.js GLTFLoader (examples/jsm/loaders/GLTFLoader.js ``_loadLight``: ``angle = outer``,
+    """three.js GLTFLoader (mrdoob/three.js examples/jsm/loaders/GLTFLoader.js ``_loadLight``: ``angle = outer``,
     ``penumbra = 1 - inner/outer``), then its shader's ``smoothstep(cos angle, cos(angle (1 - penumbra)), cd)``
     (:func:`threejs`): ``smoothstep(cos outer, cos inner, cd)``."""
     return threejs(cos_t, angle=outer, penumbra=1.0 - inner / outer)
 
 
 def blender_cone(cos_t, inner=0.0, outer=45.0):
-    """Blender's glTF importer (KhronosGroup/glTF-Blender-IO blender/imp/light.py: ``spot_size = 2 outer``,
-    ``spot_blend = 1 - inner/outer``), then EEVEE / Cycles' smoothstep mask (:func:`blender`)."""
+    """Blender's glTF importer (KhronosGroup/glTF-Blender-IO addons/io_scene_gltf2/blender/imp/light.py
+    ``calc_spot_cone_outer``: ``spot_size = 2 outer``; ``calc_spot_cone_inner``: ``spot_blend = 1 - inner/outer``),
+    then EEVEE / Cycles' smoothstep mask (:func:`blender`)."""
     return blender(cos_t, spot_size=2.0 * outer, blend=1.0 - inner / outer)
 
 

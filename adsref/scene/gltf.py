@@ -39,7 +39,7 @@ from adsref.scene.model import MeshData
 
 GLTF_SUFFIXES = (".gltf", ".glb")
 LIGHT_READINGS = ("gltf", "threejs", "filament", "babylon", "blender")
-BLENDER_LM_PER_W = 683.0        # glTF-Blender-IO blender/com/conversion.py PBR_WATTS_TO_LUMENS
+BLENDER_LM_PER_W = 683.0        # glTF-Blender-IO addons/io_scene_gltf2/blender/com/conversion.py PBR_WATTS_TO_LUMENS
 _TRIANGLE_MODES = (4, 5)        # TRIANGLES, TRIANGLE_STRIP (trimesh decodes both)
 _TRIMESH_MODES = (0, 1, 4, 5)   # POINTS and LINES become non-mesh geometry in trimesh; other modes it skips
 _LIGHTS_EXT = "KHR_lights_punctual"
@@ -289,6 +289,10 @@ def _light_table(light: dict, M: np.ndarray, reading: str, src: str, key: str) -
         raise SceneError(src, f"{key}.color", f"expected an array of 3 numbers, got {color!r}")
     color = [_number(c, src, f"{key}.color[{i}]", 1.0) for i, c in enumerate(color)]
     intensity = _number(light.get("intensity"), src, f"{key}.intensity", 1.0)
+    # Blender's importer (glTF-Blender-IO addons/io_scene_gltf2/blender/imp/light.py, lighting mode SPEC, the
+    # default): a point or spot gets W = cd * 4 pi / 683 (calc_energy_pointlike), which Blender radiates as
+    # W / (4 pi) per sr, spots too ("as if they're points", blender/exp/lights.py); a sun W/m^2 = lux / 683
+    # (calc_energy_directional): the ADS colour is intensity / 683 in each case
     scale = intensity / BLENDER_LM_PER_W if reading == "blender" else intensity
     axis = -M[:3, 2]
     if np.linalg.norm(axis) == 0:
@@ -297,7 +301,7 @@ def _light_table(light: dict, M: np.ndarray, reading: str, src: str, key: str) -
     if kind == "directional":
         return table | {"direction": (axis / np.linalg.norm(axis)).tolist()}
     rng = _number(light.get("range"), src, f"{key}.range", math.inf, exclusive=True)
-    table |= {"position": M[:3, 3].tolist(), "attenuation": ENGINE_LIGHTS[reading][0](rng)}
+    table |= {"position": M[:3, 3].tolist(), "attenuation": ENGINE_LIGHTS[reading][0](rng, intensity)}
     if kind == "point":
         return table
     spot = light.get("spot")
@@ -312,29 +316,42 @@ def _light_table(light: dict, M: np.ndarray, reading: str, src: str, key: str) -
                     "outer": math.degrees(outer), "falloff": ENGINE_LIGHTS[reading][1]}
 
 
-def _gltf_att(rng: float):
+def _gltf_att(rng: float, intensity: float):
     return [0.0, 0.0, 1.0] if math.isinf(rng) else {"model": "gltf", "range": rng}
 
 
-def _threejs_att(rng: float):
+def _threejs_att(rng: float, intensity: float):
     """three.js GLTFLoader ``_loadLight``: ``distance = range ?? 0``, ``decay = 2``."""
     return {"model": "threejs", "distance": 0.0 if math.isinf(rng) else rng, "decay": 2.0}
 
 
-def _filament_att(rng: float):
-    return {"model": "filament"} | ({} if math.isinf(rng) else {"range": rng})
+def filament_gltf_falloff(intensity: float) -> float:
+    """The falloff radius Filament's gltfio gives a point or spot light without ``range`` (google/filament
+    libs/gltfio/src/AssetLoader.cpp ``createLight``, since PR #10327): the distance where ``intensity`` (cd) falls
+    to 0.05 cd by inverse square, with a fourth root for the square root, ``(intensity / 0.05)^(1/4)``.  Releases
+    before that PR used 10 m.  (The extension asks for an infinite range; Filament's clustered lights need one.)"""
+    return (intensity / 0.05) ** 0.25
 
 
-def _babylon_att(rng: float):
+def _filament_att(rng: float, intensity: float):
+    """gltfio ``createLight``: the falloff radius is ``range``, or :func:`filament_gltf_falloff` without one (for
+    intensity 0 a radius of 0, which in Filament turns the window off; the light is black either way)."""
+    radius = filament_gltf_falloff(intensity) if math.isinf(rng) else rng
+    return [0.0, 0.0, 1.0] if radius <= 0 else {"model": "filament", "range": radius}
+
+
+def _babylon_att(rng: float, intensity: float):
     return {"model": "babylon"} | ({} if math.isinf(rng) else {"range": rng})
 
 
-def _blender_att(rng: float):
-    """glTF-Blender-IO blender/imp/light.py does not import ``range``: Blender's lights are inverse square."""
+def _blender_att(rng: float, intensity: float):
+    """glTF-Blender-IO addons/io_scene_gltf2/blender/imp/light.py does not import ``range`` (a ``TODO range``
+    there): Blender's lights are inverse square."""
     return [0.0, 0.0, 1.0]
 
 
-# reading -> (attenuation table from the light's range, spot falloff name); the formulas in adsref.lights
+# reading -> (attenuation table from the light's range and intensity, spot falloff name); the formulas in
+# adsref.lights
 ENGINE_LIGHTS = {"gltf": (_gltf_att, "gltf"), "threejs": (_threejs_att, "threejs"),
                  "filament": (_filament_att, "filament"), "babylon": (_babylon_att, "babylon"),
                  "blender": (_blender_att, "blender")}
