@@ -12,6 +12,7 @@ import traceback
 from pathlib import Path
 
 from adsref.errors import SceneError
+from adsref.report.files import OutputWriteError, check_output_dir, check_output_file
 from adsref.report.images import OUTPUT_SUFFIXES
 from adsref.pipeline.memory import tune_allocator
 from adsref.report.check import CHECK_METRICS, CONVENTIONS, MASKS
@@ -130,13 +131,12 @@ def _cmd_render(args) -> int:
     from adsref import load_scene, render
     from adsref.report.images import write_image
 
-    out = _check_output(args.output)
+    out = check_output_file(args.output, OUTPUT_SUFFIXES)
     scene = load_scene(args.scene, lights=args.lights)
     rs = scene.render
     if not args.quiet:
         print(f"rendering {args.scene}: {rs.width}x{rs.height}, ssaa {rs.ssaa}, shading {rs.shading}", file=sys.stderr)
     result = render(scene, progress=None if args.quiet else _progress("render"), backend=args.backend)
-    out.parent.mkdir(parents=True, exist_ok=True)
     write_image(out, result.rgb)
     if not args.quiet:
         t = result.timings
@@ -147,23 +147,15 @@ def _cmd_render(args) -> int:
     return 0
 
 
-def _check_output(path: str) -> Path:
-    out = Path(path)
-    if out.suffix.lower() not in OUTPUT_SUFFIXES:
-        raise SceneError(str(out), "-o", f"expected an output ending in {', '.join(OUTPUT_SUFFIXES)}, got \"{out.name}\"")
-    return out
-
-
 def _cmd_mitsuba(args) -> int:
     from adsref import load_scene
     from adsref.report.images import write_image
     from adsref.harness.mitsuba import render_mitsuba
 
-    out = _check_output(args.output)
+    out = check_output_file(args.output, OUTPUT_SUFFIXES)
     scene = load_scene(args.scene, lights=args.lights)
     res = render_mitsuba(scene, spp=args.spp, variant=args.variant, mode=args.mode, specular=not args.no_specular,
                          progress=lambda k, n, label: print(f"mitsuba pass {k}/{n}: {label}", file=sys.stderr))
-    out.parent.mkdir(parents=True, exist_ok=True)
     write_image(out, res.rgb)
     for note in res.notes:
         print(f"note: {note}", file=sys.stderr)
@@ -176,6 +168,7 @@ def _cmd_compare(args) -> int:
     from adsref.harness.comparison import compare
     from adsref.report.html import write_report
 
+    check_output_dir(args.out)
     scene = load_scene(args.scene, lights=args.lights)
     comp = compare(scene, spp=args.spp, variant=args.variant, mode=args.mode, specular=not args.no_specular,
                    curves=not args.no_curves, ref_spp=args.ref_spp,
@@ -212,8 +205,8 @@ def _cmd_check(args) -> int:
     from adsref import load_scene
     from adsref.report.check import check_image, read_engine_image, write_check_report
 
-    if args.report and Path(args.report).exists() and not Path(args.report).is_dir():
-        raise SceneError(args.report, "--report", "expected a directory, found a file")
+    if args.report:
+        check_output_dir(args.report, "--report")
     image = read_engine_image(args.image)
     scene = load_scene(args.scene, lights=args.lights)
     res = check_image(image, scene, metric=args.metric, tol=args.tol, median=args.median, p99=args.p99,
@@ -228,6 +221,8 @@ def _cmd_study(args) -> int:
     from adsref.studies import STUDIES, run_study
 
     names = STUDIES if args.name == "all" else (args.name,)
+    for name in names:
+        check_output_dir(Path(args.out) / name if args.name == "all" else args.out)
     for name in names:
         out = Path(args.out) / name if args.name == "all" else Path(args.out)
         print(f"study {name}: running{' (quick)' if args.quick else ''}", file=sys.stderr, flush=True)
@@ -248,6 +243,13 @@ def main(argv=None) -> int:
     except SceneError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)
         return 2
+    except OutputWriteError as exc:
+        print(f"adsref: error: {exc}", file=sys.stderr)
+        return 1
+    except MemoryError:
+        print("adsref: error: out of memory (the estimate of adsref.pipeline.budget was too low for this machine); "
+              "lower render.max_memory or ADSREF_MAX_MEMORY, or render smaller", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("adsref: interrupted", file=sys.stderr)
         return 130

@@ -24,10 +24,10 @@ def test_compare_cli_writes_report(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "mitsuba pass 1/3" in r.stderr and "report:" in r.stderr  # progress while Mitsuba renders
     data = json.loads((out / "metrics.json").read_text())
-    assert set(data["metrics"]) >= {"rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean"}
-    assert set(data["timings"]) == {"adsref_s", "mitsuba_s"}
+    assert set(data["covered"]) >= {"rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean", "psnr_peak"}
+    assert set(data["timings"]) == {"adsref_s", "adsref_cold_s", "mitsuba_s"}
     assert data["compared"] == "diffuse + specular"
-    assert data["metrics"]["rmse"] < 0.01          # the Phong validation scene agrees closely
+    assert data["covered"]["rmse"] < 0.01          # the Phong validation scene agrees closely
     assert len(data["curves"]) == 3 + 9            # 3 Mitsuba spp levels, 3 shading modes x 3 ssaa levels
     page = (out / "index.html").read_text()
     for png in ("adsref.png", "mitsuba.png", "diff.png", "flip.png", "curve.png"):

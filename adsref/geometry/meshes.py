@@ -8,9 +8,14 @@ Built-ins (parameters in ``BUILTIN_PARAMS``):
 - ``sphere``: icosphere of ``radius`` with ``subdivisions`` (4 -> 5120 triangles);
   stored normals are the exact sphere normals.
 - ``uv_sphere``: latitude/longitude sphere with ``rings`` x ``segments``.
-- ``box``: cube of side ``size``; ``cylinder``: ``radius``, ``height``,
-  ``sections``; ``torus``: ``major_radius``, ``minor_radius``, ``major_sections``,
-  ``minor_sections``.
+- ``box``: cube of side ``size``, each face with its own four vertices (split at the creases), so
+  vertex normals stay the face normals under every rule; ``cylinder``: ``radius``, ``height``,
+  ``sections``, its caps split from the side the same way; ``torus``: ``major_radius``,
+  ``minor_radius``, ``major_sections``, ``minor_sections``.
+
+Every built-in carries exact stored normals (``normals = "mesh"``).  Parameters
+have upper bounds (``BUILTIN_PARAMS``), and :func:`builtin_triangles` gives a
+built-in's triangle count before it is made, for the memory budget.
 """
 
 from __future__ import annotations
@@ -22,20 +27,40 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from adsref.materials.colors import srgb_to_linear
+from adsref.materials.colors import decode8
 from adsref.errors import SceneError
 from adsref.scene.model import MeshData, SceneObject
 
-# name -> {param: (kind, minimum)}; float params must be > minimum, int params >= minimum
-BUILTIN_PARAMS: dict[str, dict[str, tuple[str, float]]] = {
-    "plane": {"size": ("float", 0), "subdivisions": ("int", 1)},
-    "sphere": {"radius": ("float", 0), "subdivisions": ("int", 0)},
-    "uv_sphere": {"radius": ("float", 0), "rings": ("int", 2), "segments": ("int", 3)},
-    "box": {"size": ("float", 0)},
-    "cylinder": {"radius": ("float", 0), "height": ("float", 0), "sections": ("int", 3)},
-    "torus": {"major_radius": ("float", 0), "minor_radius": ("float", 0),
-              "major_sections": ("int", 3), "minor_sections": ("int", 3)},
+# name -> {param: (kind, minimum, maximum)}; float params must be > minimum, int params >= minimum; both <= maximum
+# (the integer maxima keep one built-in under ~2^25 triangles: sphere 10 is 20 * 4^10 = 21M, plane 4096 is 2 * 4096^2)
+BUILTIN_PARAMS: dict[str, dict[str, tuple[str, float, float]]] = {
+    "plane": {"size": ("float", 0, 1e30), "subdivisions": ("int", 1, 4096)},
+    "sphere": {"radius": ("float", 0, 1e30), "subdivisions": ("int", 0, 10)},
+    "uv_sphere": {"radius": ("float", 0, 1e30), "rings": ("int", 2, 4096), "segments": ("int", 3, 4096)},
+    "box": {"size": ("float", 0, 1e30)},
+    "cylinder": {"radius": ("float", 0, 1e30), "height": ("float", 0, 1e30), "sections": ("int", 3, 1 << 22)},
+    "torus": {"major_radius": ("float", 0, 1e30), "minor_radius": ("float", 0, 1e30),
+              "major_sections": ("int", 3, 4096), "minor_sections": ("int", 3, 4096)},
 }
+BUILTIN_DEFAULTS = {"plane": {"subdivisions": 1}, "sphere": {"subdivisions": 4}, "uv_sphere": {"rings": 32, "segments": 64},
+                    "box": {}, "cylinder": {"sections": 32}, "torus": {"major_sections": 48, "minor_sections": 24}}
+
+
+def builtin_triangles(name: str, params: dict) -> int:
+    """Triangles a built-in will have (an upper bound for ``uv_sphere``, whose pole triangles are dropped):
+    plane ``2 n^2``, icosphere ``20 * 4^s``, uv_sphere ``2 r s``, box 12, cylinder ``4 s``, torus ``2 M m``."""
+    p = {**BUILTIN_DEFAULTS[name], **params}
+    if name == "plane":
+        return 2 * p["subdivisions"] ** 2
+    if name == "sphere":
+        return 20 * 4 ** p["subdivisions"]
+    if name == "uv_sphere":
+        return 2 * p["rings"] * p["segments"]
+    if name == "cylinder":
+        return 4 * p["sections"]
+    if name == "torus":
+        return 2 * p["major_sections"] * p["minor_sections"]
+    return 12
 MESH_SUFFIXES = {".obj", ".ply", ".stl", ".glb", ".gltf", ".off"}
 
 
@@ -84,16 +109,62 @@ def _make_builtin(name: str, p: dict) -> MeshData:
         return MeshData(vertices=v, faces=np.asarray(m.faces), normals=v / np.linalg.norm(v, axis=1, keepdims=True))
     if name == "box":
         s = p.get("size", 1.0)
-        m = trimesh.creation.box(extents=(s, s, s))
-    elif name == "cylinder":
+        return _box_mesh(trimesh.creation.box(extents=(s, s, s)))
+    if name == "cylinder":
         m = trimesh.creation.cylinder(radius=p.get("radius", 0.5), height=p.get("height", 1.0),
                                       sections=p.get("sections", 32))
-    elif name == "torus":
-        m = trimesh.creation.torus(major_radius=p.get("major_radius", 1.0), minor_radius=p.get("minor_radius", 0.3),
+        return _cylinder_mesh(m)
+    if name == "torus":
+        R = p.get("major_radius", 1.0)
+        m = trimesh.creation.torus(major_radius=R, minor_radius=p.get("minor_radius", 0.3),
                                    major_sections=p.get("major_sections", 48), minor_sections=p.get("minor_sections", 24))
-    else:
-        raise KeyError(name)
-    return MeshData(vertices=np.asarray(m.vertices, dtype=np.float64), faces=np.asarray(m.faces))
+        v = np.asarray(m.vertices, dtype=np.float64)
+        return MeshData(vertices=v, faces=np.asarray(m.faces), normals=_torus_normals(v, R))
+    raise KeyError(name)
+
+
+def split_at_groups(vertices: np.ndarray, faces: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Give each face group its own copies of its vertices (a crease: groups share no vertex), keeping face order.
+
+    A vertex used by faces of ``g`` groups becomes ``g`` vertices: the key ``group * V + vertex`` is made unique.
+    """
+    keys = group[:, None].astype(np.int64) * len(vertices) + faces
+    unique, inverse = np.unique(keys.ravel(), return_inverse=True)
+    return vertices[unique % len(vertices)], inverse.reshape(faces.shape).astype(np.int64)
+
+
+def _box_mesh(m: trimesh.Trimesh) -> MeshData:
+    """The box with each of its six faces on its own vertices; stored normals: the face's normal."""
+    fn = np.asarray(m.face_normals)
+    axis = np.argmax(np.abs(fn), axis=1)
+    group = 2 * axis + (fn[np.arange(len(fn)), axis] > 0)
+    verts, faces = split_at_groups(np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces), group)
+    normals = np.zeros_like(verts)
+    normals[faces.ravel()] = np.repeat(np.round(fn), 3, axis=0)
+    return MeshData(vertices=verts, faces=faces, normals=normals)
+
+
+def _cylinder_mesh(m: trimesh.Trimesh) -> MeshData:
+    """trimesh's cylinder (axis z) with the caps split from the side; stored normals: radial on the side
+    ``(x, y, 0) / r``, ``(0, 0, +-1)`` on the caps."""
+    fn = np.asarray(m.face_normals)
+    group = np.where(fn[:, 2] > 0.5, 2, np.where(fn[:, 2] < -0.5, 1, 0))
+    verts, faces = split_at_groups(np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces), group)
+    vgroup = np.zeros(len(verts), dtype=np.int64)
+    vgroup[faces.ravel()] = np.repeat(group, 3)
+    radial = verts * [1.0, 1.0, 0.0]
+    normals = np.where((vgroup == 0)[:, None], radial / np.linalg.norm(radial, axis=1, keepdims=True).clip(1e-300),
+                       [0.0, 0.0, 1.0] * np.where(vgroup == 2, 1.0, -1.0)[:, None])
+    return MeshData(vertices=verts, faces=faces, normals=normals)
+
+
+def _torus_normals(v: np.ndarray, major_radius: float) -> np.ndarray:
+    """Exact torus normals (trimesh's torus lies about the z axis): ``n = (p - R c) / |p - R c|`` with ``c`` the
+    unit direction of ``(x, y, 0)``, the nearest point of the centre circle."""
+    c = v * [1.0, 1.0, 0.0]
+    c /= np.linalg.norm(c, axis=1, keepdims=True).clip(1e-300)
+    d = v - major_radius * c
+    return d / np.linalg.norm(d, axis=1, keepdims=True).clip(1e-300)
 
 
 def load_mesh_file(path: str, source: str, keypath: str, color_space: str = "srgb") -> MeshData:
@@ -113,18 +184,17 @@ def load_mesh_file(path: str, source: str, keypath: str, color_space: str = "srg
     cached = m._cache.cache.get("vertex_normals") if hasattr(m, "_cache") else None
     if cached is not None and np.shape(cached) == verts.shape and np.all(np.isfinite(cached)):
         normals = np.asarray(cached, dtype=np.float64)
-    decode = srgb_to_linear if color_space == "srgb" else (lambda x: x)
     colors = uv = texture = None
     visual = m.visual
     if visual is not None and visual.kind == "vertex":
-        colors = decode(np.asarray(visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0)
+        colors = decode8(np.asarray(visual.vertex_colors)[:, :3], color_space)
     elif visual is not None and visual.kind == "texture":
         if visual.uv is not None and len(visual.uv) == len(verts):
             uv = np.asarray(visual.uv, dtype=np.float64)
         mat = visual.material
         image = getattr(mat, "image", None) or getattr(mat, "baseColorTexture", None)
         if image is not None:
-            texture = decode(np.asarray(image.convert("RGB"), dtype=np.float64) / 255.0)
+            texture = decode8(np.asarray(image.convert("RGB"), dtype=np.uint8), color_space)
     if not np.all(np.isfinite(verts)):
         raise SceneError(source, keypath, f"mesh file {path} has non-finite vertex coordinates")
     return MeshData(vertices=verts, faces=faces, normals=normals, uv=uv, colors=colors, texture=texture)
@@ -153,5 +223,8 @@ def object_mesh(obj: SceneObject, base_source: str, keypath: str) -> MeshData:
     if isinstance(obj.mesh, MeshData):
         return obj.mesh
     if obj.mesh in BUILTIN_PARAMS:
+        from adsref.pipeline.budget import check_mesh_generation
+
+        check_mesh_generation(obj.mesh, obj.params, base_source, keypath)
         return builtin_mesh(obj.mesh, obj.params)
     return load_mesh_file(str(Path(obj.mesh)), base_source, f"{keypath}.mesh", obj.material.color_space)

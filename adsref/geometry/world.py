@@ -15,7 +15,7 @@ import numpy as np
 import trimesh
 
 from adsref.errors import SceneError
-from adsref.report.images import read_texture
+from adsref.materials.textures import fit_texture, read_texture, texels_needed
 from adsref.geometry.meshes import BUILTIN_PARAMS, normal_matrix, object_matrix, object_mesh
 from adsref.geometry.normals import face_normals, safe_normalize, vertex_normals
 from adsref.scene.model import Scene
@@ -67,7 +67,7 @@ class Geometry:
         return bool(np.any(self.ks > 0))
 
 
-_CACHE: list[tuple[tuple, Path | None, Geometry]] = []
+_CACHE: list[tuple[tuple, tuple, Geometry]] = []   # (objects, (base_dir, texture key), geometry)
 _CACHE_SIZE = 2
 
 
@@ -79,13 +79,22 @@ def cached_geometry(scene: Scene) -> Geometry:
     """
     if not isinstance(scene.objects, tuple):  # a list could change in place: no caching
         return build_geometry(scene)
+    key = (scene.base_dir, _texture_key(scene))
     for objects, base, geo in _CACHE:
-        if objects is scene.objects and base == scene.base_dir:
+        if objects is scene.objects and base == key:
             return geo
     geo = build_geometry(scene)
-    _CACHE.insert(0, (scene.objects, scene.base_dir, geo))
+    _CACHE.insert(0, (scene.objects, key, geo))
     del _CACHE[_CACHE_SIZE:]
     return geo
+
+
+def _texture_key(scene: Scene):
+    """What the texture levels depend on (the image's samples), where an object has a texture; else None."""
+    textured = any(o.material.texture is not None or getattr(o.mesh, "texture", None) is not None
+                   or (isinstance(o.mesh, str) and o.mesh not in BUILTIN_PARAMS) for o in scene.objects)
+    rs = scene.render
+    return max(rs.width, rs.height) * rs.ssaa if textured else None
 
 
 def _consistent_winding(vertices: np.ndarray, faces: np.ndarray, source: str, key: str) -> np.ndarray:
@@ -106,6 +115,20 @@ def _consistent_winding(vertices: np.ndarray, faces: np.ndarray, source: str, ke
     return fixed
 
 
+def world_vertices(vertices: np.ndarray, M: np.ndarray, source: str, key: str) -> np.ndarray:
+    """``v' = M v``, refused in one line where it overflows or leaves the range the renderer holds
+    (:data:`adsref.scene.load.MAX_COORD`: float32 shading squares distances)."""
+    from adsref.scene.load import MAX_COORD
+
+    with np.errstate(over="ignore", invalid="ignore"):
+        v = vertices @ M[:3, :3].T + M[:3, 3]
+        reach = float(np.abs(v).max(initial=0.0))
+    if not reach <= MAX_COORD:
+        raise SceneError(source, key, f"world coordinates (mesh x scale, rotate, translate) must lie within "
+                                      f"{MAX_COORD:g} of the origin, got {reach:.3g}")
+    return v
+
+
 def build_geometry(scene: Scene) -> Geometry:
     """Transform every object to world space and merge (normals by the object's ``normals`` mode)."""
     parts = []
@@ -114,7 +137,7 @@ def build_geometry(scene: Scene) -> Geometry:
         key = f"objects[{o}]"
         mesh = object_mesh(obj, scene.source, key)
         M = object_matrix(obj)
-        v = mesh.vertices @ M[:3, :3].T + M[:3, 3]
+        v = world_vertices(mesh.vertices, M, scene.source, key)
         faces = np.asarray(mesh.faces, dtype=np.int64)
         if len(faces) and (faces.min() < 0 or faces.max() >= len(v)):
             raise SceneError(scene.source, f"{key}.mesh", "face indices out of range")
@@ -152,11 +175,12 @@ def build_geometry(scene: Scene) -> Geometry:
                 if mesh.texture is None:
                     raise SceneError(scene.source, f"{key}.material.texture",
                                      "\"mesh\" asks for the mesh file's texture, but it has none")
-                texture = mesh.texture
+                texture = fit_texture(mesh.texture, texels_needed(scene.render, mesh.uv))
             else:
-                texture = read_texture(mat.texture, mat.color_space, scene.source, f"{key}.material.texture")
+                texture = read_texture(mat.texture, mat.color_space, scene.source, f"{key}.material.texture",
+                                       texels_needed(scene.render, mesh.uv))
         elif mesh.texture is not None and mesh.uv is not None and "diffuse" in mat.vertex_colors:
-            texture = mesh.texture
+            texture = fit_texture(mesh.texture, texels_needed(scene.render, mesh.uv))
         parts.append(dict(v=v, n=n, f=faces + offset, nf=len(faces), colours=colours, varying=varying,
                           shin=np.full(nv, mat.shininess), uv=mesh.uv, texture=texture, mat=mat, nv=nv))
         offset += nv

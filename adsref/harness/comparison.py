@@ -37,12 +37,12 @@ class Comparison:
     curves: list[dict] = field(default_factory=list)
 
     def summary(self) -> dict:
-        """The ``metrics.json`` content."""
-        cov = self.metrics["covered"]
+        """The ``metrics.json`` content; its ``covered`` and ``all`` are ``metrics["covered"]`` and
+        ``metrics["all"]`` (the same keys as :attr:`metrics`)."""
         return {
             "scene": self.scene.source,
-            "metrics": {k: cov[k] for k in M.METRIC_NAMES} | {"pixels": cov["pixels"]},
-            "metrics_all_pixels": {k: self.metrics["all"][k] for k in M.METRIC_NAMES},
+            "covered": dict(self.metrics["covered"]),
+            "all": dict(self.metrics["all"]),
             "timings": self.timings,
             "mitsuba": {"variant": self.mitsuba.variant, "spp": self.mitsuba.spp, "mode": self.mitsuba.mode,
                         "passes": self.mitsuba.passes},
@@ -70,20 +70,37 @@ def compare(scene: Scene, spp: int = 64, variant: str | None = None, mode: str =
     if backend_choice(None) != "numpy":
         drjit_llvm()  # drjit's start-up (for the Phong kernel) is untimed, like Mitsuba's import and variant choice
     t = perf_counter()
-    ads = render(scene)
+    render(scene, layers=False)   # cold: geometry, drjit's kernel compilation, allocator warm-up
+    t_cold = perf_counter() - t
+    t = perf_counter()
+    ads = render(scene)           # warm: what a render of this scene costs (the curves are warm too)
     t_ads = perf_counter() - t
-    say(f"adsref: {t_ads * 1e3:.0f} ms")
+    say(f"adsref: {t_ads * 1e3:.0f} ms warm ({t_cold * 1e3:.0f} ms cold, the first render)")
     mit = render_mitsuba(scene, spp=spp, variant=variant, mode=mode, specular=specular,
                          progress=lambda k, n, label: say(f"mitsuba pass {k}/{n}: {label}"))
     ads_img, compared = comparable_image(ads, mit.includes_ambient, mit.includes_specular)
     met = M.compute(ads_img, mit.rgb, ads.mask, valid=mit.finite)
-    timings = {"adsref_s": t_ads, "mitsuba_s": mit.seconds}
+    timings = {"adsref_s": t_ads, "adsref_cold_s": t_cold, "mitsuba_s": mit.seconds}
     comp = Comparison(scene=scene, adsref=ads, adsref_image=ads_img, mitsuba=mit, metrics=met, timings=timings,
-                      compared=compared, notes=list(mit.notes))
+                      compared=compared, notes=list(mit.notes) + shading_notes(scene))
     if curves:
         comp.curves = error_curves(scene, comp, ref_spp or 4 * spp, variant, spp_levels, ssaa_levels,
                                    shading_modes, specular, say)
     return comp
+
+
+def shading_notes(scene: Scene) -> list[str]:
+    """What the Mitsuba scene does not share with adsref's shading mode: Mitsuba always gets the smooth vertex
+    normals (:mod:`adsref.harness.mitsuba`) and evaluates its BSDF per sample."""
+    mode = scene.render.shading
+    if mode == "flat":
+        return ["shading = \"flat\": Mitsuba is given the smooth vertex normals and shades per sample; adsref "
+                "lights each triangle once at its centroid with the face normal, so the faceting is part of the "
+                "measured difference"]
+    if mode == "gouraud":
+        return ["shading = \"gouraud\": Mitsuba shades per sample with interpolated normals; adsref interpolates "
+                "vertex colours, so the difference includes Gouraud's interpolation error"]
+    return []
 
 
 def error_curves(scene: Scene, comp: Comparison, ref_spp: int, variant, spp_levels, ssaa_levels, shading_modes,

@@ -21,3 +21,15 @@ def to_srgb8(rgb: np.ndarray) -> np.ndarray:
     """Linear RGB -> 8-bit sRGB: clamp to [0, 1] (the only place clamping happens), encode, round."""
     c = np.clip(np.nan_to_num(rgb, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
     return np.round(linear_to_srgb(c) * 255.0).astype(np.uint8)
+
+
+# every 8-bit code decoded once: a 256-entry table (an 8K texture is one gather, not 200M powers)
+SRGB8_TO_LINEAR = srgb_to_linear(np.arange(256) / 255.0)
+LINEAR8 = np.arange(256) / 255.0
+
+
+def decode8(codes: np.ndarray, color_space: str = "srgb") -> np.ndarray:
+    """8-bit colour codes to linear float64 through a 256-entry table: ``srgb_to_linear(c / 255)`` for sRGB
+    (IEC 61966-2-1), ``c / 255`` for ``color_space = "linear"``."""
+    table = SRGB8_TO_LINEAR if color_space == "srgb" else LINEAR8
+    return table[np.asarray(codes, dtype=np.uint8)]

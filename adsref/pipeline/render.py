@@ -25,6 +25,8 @@ from adsref.pipeline.cameras import CameraFrame, camera_frame
 from adsref.pipeline.film import Film
 from adsref.pipeline.raster import Triangles, prepare_raster, setup_triangles
 from adsref.scene.model import Scene
+from adsref.scene.validate import validate
+from adsref.pipeline import budget
 from adsref.shaders.context import ShadingContext
 from adsref.shaders.modes import shader_for
 
@@ -60,6 +62,8 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     add up the threads' times (``ADSREF_THREADS``, default one per CPU), ``total`` is wall-clock.
     ``progress(done, total)`` is called as image bands complete.
     """
+    validate(scene)                          # the loader's checks, for scenes built in Python too
+    budget.check_render(scene, backend)      # refuse before allocating: the estimate over the memory budget
     timings: dict[str, float] = {}
     t_start = perf_counter()
     geo = cached_geometry(scene)

@@ -17,7 +17,8 @@ import numpy as np
 
 from adsref.materials.colors import to_srgb8
 from adsref.harness.comparison import Comparison
-from adsref.report.images import write_image
+from adsref.report.files import atomic_path, check_output_dir, write_text
+from adsref.report.images import save_png, write_image
 from adsref.report.metrics import METRIC_NAMES, flip_map
 
 
@@ -34,7 +35,14 @@ def _json_safe(x):
 
 
 def write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(_json_safe(data), indent=2, allow_nan=False))
+    """``data`` as JSON (infinities as strings, NaN as null), written atomically."""
+    write_text(path, json.dumps(_json_safe(data), indent=2, allow_nan=False))
+
+
+def save_figure(fig, path: Path, **kw) -> None:
+    """A matplotlib figure as PNG, written atomically."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", **kw)
 
 
 def _heatmap(path: Path, values: np.ndarray, title: str, label: str, cmap: str, vmax: float | None = None):
@@ -53,7 +61,7 @@ def _heatmap(path: Path, values: np.ndarray, title: str, label: str, cmap: str, 
     cb.set_label(label, fontsize=8)
     cb.ax.tick_params(labelsize=7)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -77,7 +85,9 @@ def _curve_plot(path: Path, rows: list[dict]):
         ys = [max(r["rmse"], 1e-9) for r in rs]
         ax.loglog(xs, ys, "o-" if key == "mitsuba" else "s--", label=key)
         for r, x, y in zip(rs, xs, ys):
-            ax.annotate(r["setting"].replace("joint ", ""), (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
+            ax.annotate(r["setting"].replace("joint ", "").replace(r["setting"].split()[0] + " ssaa", "ssaa")
+                        if key != "mitsuba" else r["setting"].replace("joint ", ""), (x, y), fontsize=6,
+                        xytext=(3, 3), textcoords="offset points")
     ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("run time [s]")
     ax.set_ylabel("RMSE vs converged reference (covered pixels)")
@@ -85,8 +95,29 @@ def _curve_plot(path: Path, rows: list[dict]):
     ax.legend(fontsize=8)
     ax.set_title("error against run time", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
+    separate_labels(fig, ax)
+    save_figure(fig, path)
     plt.close(fig)
+    return fig
+
+
+def separate_labels(fig, ax, gap: float = 1.0, rounds: int = 50) -> None:
+    """Move overlapping point labels apart: each label that overlaps an earlier one (in display pixels) is pushed
+    up past it, until none overlap (a few labels: a loop over labels, not pixels)."""
+    texts = [t for t in ax.texts]
+    renderer = fig.canvas.get_renderer()
+    for _ in range(rounds):
+        moved = False
+        boxes = [t.get_window_extent(renderer) for t in texts]
+        for i in range(len(texts)):
+            for j in range(i):
+                if boxes[i].overlaps(boxes[j]):
+                    x, y = texts[i].get_position()
+                    texts[i].set_position((x, y + (boxes[j].y1 - boxes[i].y0 + gap) * 72.0 / fig.dpi))
+                    boxes[i] = texts[i].get_window_extent(renderer)
+                    moved = True
+        if not moved:
+            return
 
 
 def _fmt(v) -> str:
@@ -99,22 +130,28 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def difference_map(a: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """The heat map's value per pixel: ``max_c |a_c - m_c|``, the largest channel, so its maximum is the
+    metrics' ``max_abs`` (:func:`adsref.report.metrics.compute`)."""
+    return np.abs(a.astype(np.float64) - m).max(-1)
+
+
 def write_report(comp: Comparison, out_dir: str | Path) -> Path:
     """Write ``index.html``, its PNGs and ``metrics.json`` into ``out_dir``; returns the HTML path."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_dir(out_dir)
     a, m = comp.adsref_image, comp.mitsuba.rgb
     # one exposure for both, so that they can be compared by eye
     scale = 1.0 / max(float(np.percentile(np.concatenate([a.ravel(), m.ravel()]), 99.5)), 1e-6)
-    from PIL import Image
-
-    Image.fromarray(to_srgb8(a * scale)).save(out / "adsref.png")
-    Image.fromarray(to_srgb8(m * scale)).save(out / "mitsuba.png")
-    Image.fromarray(to_srgb8(comp.adsref.rgb * scale)).save(out / "adsref_full.png")
+    save_png(out / "adsref.png", to_srgb8(a * scale))
+    save_png(out / "mitsuba.png", to_srgb8(m * scale))
+    full = comp.compared != "diffuse + ambient + specular"   # else adsref.png is already the full image
+    if full:
+        save_png(out / "adsref_full.png", to_srgb8(comp.adsref.rgb * scale))
     write_image(out / "adsref.exr", a)
     write_image(out / "mitsuba.exr", m)
-    diff = np.abs(a.astype(np.float64) - m).sum(-1)
-    _heatmap(out / "diff.png", diff, "|adsref - Mitsuba| (sum over RGB)", "absolute difference", "inferno")
+    diff = difference_map(a, m)
+    _heatmap(out / "diff.png", diff, "|adsref - Mitsuba|, largest channel (as max_abs)", "absolute difference",
+             "inferno")
     fl = flip_map(a, m)
     if fl is not None:
         _heatmap(out / "flip.png", fl, "HDR-FLIP error map", "FLIP", "magma", vmax=1.0)
@@ -124,10 +161,11 @@ def write_report(comp: Comparison, out_dir: str | Path) -> Path:
     write_json(out / "metrics.json", summary)
 
     rows = "".join(
-        f"<tr><td>{k}</td><td>{_fmt(comp.metrics['covered'][k])}</td><td>{_fmt(comp.metrics['all'][k])}</td></tr>"
-        for k in METRIC_NAMES)
+        f"<tr><td>{_metric_label(k, comp.metrics)}</td><td>{_fmt(comp.metrics['covered'][k])}</td>"
+        f"<td>{_fmt(comp.metrics['all'][k])}</td></tr>" for k in METRIC_NAMES)
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in comp.notes) or "<li>none: every term is comparable</li>"
     t = comp.timings
+    n_pass = len(comp.mitsuba.passes)
     curve_rows = "".join(
         f"<tr><td>{html.escape(r['renderer'])}</td><td>{html.escape(r['setting'])}</td><td>{r['seconds'] * 1e3:.1f}</td>"
         f"<td>{_fmt(r['rmse'])}</td><td>{_fmt(r['flip_mean'])}</td><td>{_fmt(r['cie2000_mean'])}</td></tr>"
@@ -146,28 +184,48 @@ th {{ background: #f3f3f3; }} td:first-child {{ text-align: left; }}
 <h1>adsref against Mitsuba 3</h1>
 <p>Scene <code>{html.escape(comp.scene.source)}</code>: {rs.width} x {rs.height}, shading <b>{rs.shading}</b>,
 specular model {rs.specular_model}, ssaa {rs.ssaa}. Mitsuba {html.escape(comp.mitsuba.variant)}, {comp.mitsuba.spp} spp,
-{html.escape(comp.mitsuba.mode)} ({len(comp.mitsuba.passes)} passes: {html.escape(', '.join(comp.mitsuba.passes))}).
+{html.escape(comp.mitsuba.mode)} ({n_pass} pass{'' if n_pass == 1 else 'es'}: {html.escape(', '.join(comp.mitsuba.passes))}).
 Compared: adsref <b>{html.escape(comp.compared)}</b> against Mitsuba's radiance (direct illumination; Mitsuba has shadows
 and ambient occlusion, adsref has neither).</p>
 <div class="row">
 <figure><img src="adsref.png" alt="adsref"><figcaption>adsref ({html.escape(comp.compared)})</figcaption></figure>
 <figure><img src="mitsuba.png" alt="Mitsuba"><figcaption>Mitsuba 3 (same exposure)</figcaption></figure>
-<figure><img src="adsref_full.png" alt="adsref full"><figcaption>adsref, full A + D + S</figcaption></figure>
+{'<figure><img src="adsref_full.png" alt="adsref full"><figcaption>adsref, full A + D + S</figcaption></figure>' if full else ''}
 </div>
 <div class="row">
-<figure><img src="diff.png" alt="difference"><figcaption>absolute difference</figcaption></figure>
+<figure><img src="diff.png" alt="difference"><figcaption>absolute difference, largest of the three channels
+(its maximum is max_abs)</figcaption></figure>
 {'<figure><img src="flip.png" alt="FLIP"><figcaption>FLIP error map</figcaption></figure>' if fl is not None else ''}
 </div>
 <h2>Metrics</h2>
 <table><tr><th>metric</th><th>covered pixels ({comp.metrics['covered']['pixels']})</th><th>all pixels ({comp.metrics['all']['pixels']})</th></tr>{rows}</table>
 <h2>Run time</h2>
 <table><tr><th>renderer</th><th>seconds</th></tr>
-<tr><td>adsref (rasterizer)</td><td>{t['adsref_s']:.4f}</td></tr><tr><td>Mitsuba 3</td><td>{t['mitsuba_s']:.4f}</td></tr></table>
+<tr><td>adsref (rasterizer), warm: the second render</td><td>{t['adsref_s']:.4f}</td></tr>
+<tr><td>adsref, first render of the process (cold: geometry, kernel compilation)</td><td>{t['adsref_cold_s']:.4f}</td></tr>
+<tr><td>Mitsuba 3</td><td>{t['mitsuba_s']:.4f}</td></tr></table>
 <h2>Not comparable, or measured on purpose</h2><ul>{notes}</ul>
-{'<h2>Error against run time</h2><img src="curve.png" alt="error against run time"><table><tr><th>renderer</th><th>setting</th><th>ms</th><th>RMSE</th><th>FLIP</th><th>CIEDE2000</th></tr>' + curve_rows + '</table>' if comp.curves else ''}
+{'<h2>Error against run time</h2><img src="curve.png" alt="error against run time"><p>' + html.escape(CURVE_NOTE) + '</p><table><tr><th>renderer</th><th>setting</th><th>ms</th><th>RMSE</th><th>FLIP</th><th>CIEDE2000</th></tr>' + curve_rows + '</table>' if comp.curves else ''}
 <p><small>metrics.json holds these numbers; adsref.exr and mitsuba.exr the linear images.</small></p>
 </body></html>
 """
     path = out / "index.html"
-    path.write_text(page)
+    write_text(path, page)
     return path
+
+
+CURVE_NOTE = ("Times are warm (each adsref setting after a first render of the scene). Mitsuba's curve renders "
+              "all emitters jointly (it then picks one emitter per sample) with its multijitter sampler, whose "
+              "stratification depends on how the spp factors into its jitter grid, the emitter choice included: "
+              "an spp that stratifies that choice poorly can give more error than a smaller one, so the joint "
+              "curve need not fall monotonically from one spp to the next (seen at 1, 2, 3, 4 spp). The levels "
+              "are powers of four, and the converged reference is per-light, free of that choice.")
+
+
+def _metric_label(name: str, metrics: dict) -> str:
+    """A metric's row label; PSNR states its peak (the reference's maximum over the region)."""
+    if name != "psnr":
+        return name
+    peaks = [metrics[r].get("psnr_peak") for r in ("covered", "all")]
+    shown = ", ".join(_fmt(p) for p in peaks)
+    return f"psnr [dB], peak = the reference's maximum ({shown})"

@@ -1,4 +1,4 @@
-"""Image files: writing renders (.exr HDR float, .png 8-bit sRGB, .npy) and reading textures."""
+"""Image files: writing renders (.exr HDR float, .png 8-bit sRGB, .npy), atomically, and reading them."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from adsref.materials.colors import srgb_to_linear, to_srgb8
-from adsref.errors import SceneError
+from adsref.materials.colors import to_srgb8
+from adsref.report.files import atomic_path
 
 OUTPUT_SUFFIXES = (".exr", ".png", ".npy")
 
@@ -17,21 +17,34 @@ def write_image(path: str | Path, rgb: np.ndarray) -> None:
     ``.npy`` stores the array as is."""
     path = Path(path)
     suffix = path.suffix.lower()
-    rgb = np.ascontiguousarray(rgb, dtype=np.float32)
-    if suffix == ".npy":
-        np.save(path, rgb)
-    elif suffix == ".png":
-        from PIL import Image
-
-        Image.fromarray(to_srgb8(rgb), mode="RGB").save(path)
-    elif suffix == ".exr":
-        import OpenEXR
-
-        header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-        with OpenEXR.File(header, {"RGB": rgb}) as f:
-            f.write(str(path))
-    else:
+    if suffix not in OUTPUT_SUFFIXES:
         raise ValueError(f"unsupported output format {suffix!r}; expected one of {', '.join(OUTPUT_SUFFIXES)}")
+    rgb = np.ascontiguousarray(rgb, dtype=np.float32)
+    with atomic_path(path) as tmp:   # a full disk or a kill leaves no truncated image
+        if suffix == ".npy":
+            with open(tmp, "wb") as fh:   # np.save(name) would append ".npy" to the temporary name
+                np.save(fh, rgb)
+        elif suffix == ".png":
+            write_png(tmp, to_srgb8(rgb))
+        else:
+            import OpenEXR
+
+            header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+            with OpenEXR.File(header, {"RGB": rgb}) as f:
+                f.write(str(tmp))
+
+
+def write_png(path: str | Path, srgb8: np.ndarray) -> None:
+    """An 8-bit (H, W, 3) image as PNG (the format named explicitly: ``path`` may be a temporary name)."""
+    from PIL import Image
+
+    Image.fromarray(srgb8, mode="RGB").save(path, format="PNG")
+
+
+def save_png(path: str | Path, srgb8: np.ndarray) -> None:
+    """:func:`write_png`, atomically (temporary name, then rename)."""
+    with atomic_path(path) as tmp:
+        write_png(tmp, srgb8)
 
 
 def read_image(path: str | Path) -> np.ndarray:
@@ -51,16 +64,3 @@ def read_image(path: str | Path) -> np.ndarray:
 
     with Image.open(path) as im:
         return np.asarray(im.convert("RGB"), dtype=np.float64) / 255.0
-
-
-def read_texture(path: str, color_space: str, source: str, keypath: str) -> np.ndarray:
-    """A kd texture as linear float64 (h, w, 3); 8-bit files are sRGB-decoded unless ``color_space = "linear"``."""
-    try:
-        img = read_image(path)
-    except Exception as exc:
-        raise SceneError(source, keypath, f"cannot read texture {path}: {exc}") from None
-    if not np.all(np.isfinite(img)) or img.min(initial=0.0) < 0:
-        raise SceneError(source, keypath, f"texture {path} has negative or non-finite texels")
-    if Path(path).suffix.lower() != ".exr" and color_space == "srgb":
-        img = srgb_to_linear(img)
-    return img

@@ -4,7 +4,7 @@
 - ``relmse``: mean (x - y)^2 / (y^2 + 0.01) (Monte-Carlo denoising convention,
   eps = 1e-2, without the extra 1/2 of Gharbi et al. 2019).
 - ``max_abs``: max |x - y|.
-- ``psnr``: 10 log10(peak^2 / MSE) with ``peak`` the reference's maximum over the region.
+- ``psnr``: 10 log10(peak^2 / MSE) with ``peak`` the reference's maximum over the region (``psnr_peak``).
 - ``cie2000_mean`` / ``cie2000_p99``: CIEDE2000 (colour-science) between the two
   images as colours: linear sRGB times ``exposure`` (default 1), clipped to
   [0, 1], to XYZ (D65) and CIE Lab with white = (1, 1, 1).  The clip is the
@@ -85,7 +85,7 @@ def compute(test: np.ndarray, ref: np.ndarray, mask: np.ndarray | None = None, e
 def _region_metrics(test, ref, region, de, fl) -> dict:
     n = int(region.sum())
     if n == 0:
-        return {k: None for k in METRIC_NAMES} | {"pixels": 0}
+        return {k: None for k in METRIC_NAMES} | {"psnr_peak": None, "pixels": 0}
     x, y = test[region], ref[region]
     d = x - y
     mse = float(np.mean(d * d))
@@ -99,6 +99,7 @@ def _region_metrics(test, ref, region, de, fl) -> dict:
         "cie2000_mean": float(np.mean(de[region])),
         "cie2000_p99": float(np.percentile(de[region], 99)),
         "flip_mean": float(np.mean(fl[region])) if fl is not None else None,
+        "psnr_peak": peak,
         "pixels": n,
     }
 

@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import errno
 import math
+import os
+import stat
 import tomllib
 from dataclasses import fields
 from pathlib import Path
@@ -25,14 +28,17 @@ from adsref.scene.gltf import GLTF_SUFFIXES, LIGHT_READINGS
 
 MAX_COLOR = 1e30       # SPEC section 9: intensities from 1e-30 to 1e30
 MAX_SHININESS = 1e6
+MAX_COORD = 1e18       # positions and vectors: float32 shading squares distances (1e19^2 overflows float32)
+MAX_DECAY = 75.0       # Godot's max(d, 1e-4)^-decay stays below float64's 1.8e308 up to decay 77
 
 
 def load_scene(path: str | Path, lights: str = "gltf") -> S.Scene:
     """Read and validate a TOML scene file, or a glTF 2.0 file (``.gltf``/``.glb``, SPEC section 12) whose
     KHR_lights_punctual lights follow ``lights``' formulas (:data:`adsref.scene.gltf.LIGHT_READINGS`)."""
     path = Path(path)
-    if not path.is_file():
-        raise SceneError(str(path), "", "scene file not found")
+    problem = path_problem(path)
+    if problem:
+        raise SceneError(str(path), "", f"scene {problem}")
     if path.suffix.lower() in GLTF_SUFFIXES:
         return scene_from_dict({"gltf": path.name}, base_dir=path.parent, source=str(path), lights=lights)
     try:
@@ -52,6 +58,28 @@ def scene_from_dict(data: dict, base_dir: str | Path | None = None, source: str 
     v = _Validator(source, Path(base_dir) if base_dir is not None else Path.cwd())
     v.gltf_lights = lights
     return v.scene(data)
+
+
+def path_problem(path: Path) -> str | None:
+    """Why ``path`` cannot be read as a file ("file not found", "is a directory", a FIFO, a symbolic-link loop), or
+    None.  FIFOs and devices are refused: reading one blocks or never ends."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return f"file not found: {path}"
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return f"path is a symbolic-link loop: {path}"
+        return f"path cannot be read ({exc.strerror}): {path}"
+    if stat.S_ISDIR(st.st_mode):
+        return f"path is a directory, not a file: {path}"
+    if stat.S_ISFIFO(st.st_mode):
+        return f"path is a FIFO (named pipe), not a file: {path}"
+    if not stat.S_ISREG(st.st_mode):
+        return f"path is not a regular file (a device or socket): {path}"
+    if not os.access(path, os.R_OK):
+        return f"file is not readable (permission denied): {path}"
+    return None
 
 
 def _describe(value: Any) -> str:
@@ -109,6 +137,9 @@ class _Validator:
         if not isinstance(value, list) or len(value) != 3:
             self.fail(path, f"expected an array of 3 numbers, got {_describe(value)}")
         out = tuple(self.number(x, f"{path}[{i}]") for i, x in enumerate(value))
+        if not nonnegative and max(map(abs, out)) > MAX_COORD:
+            self.fail(path, f"components must lie in [-{MAX_COORD:g}, {MAX_COORD:g}] (float32 shading squares "
+                            f"distances), got {list(value)}")
         if nonnegative and min(out) < 0:
             self.fail(path, f"colour components must be >= 0, got {list(value)}")
         if nonnegative and max(out) > MAX_COLOR:
@@ -137,8 +168,9 @@ class _Validator:
         full = (self.base_dir / name)
         if full.suffix.lower() not in suffixes:
             self.fail(path, f"expected a file ending in {', '.join(sorted(suffixes))}, got \"{name}\"")
-        if not full.is_file():
-            self.fail(path, f"file not found: {full}")
+        problem = path_problem(full)
+        if problem:
+            self.fail(path, problem)
         return str(full.resolve())
 
     # -- sections -------------------------------------------------------------------
@@ -193,6 +225,13 @@ class _Validator:
         for key in ("width", "height"):
             if key in t:
                 kw[key] = self.number(t[key], f"render.{key}", minimum=1, integer=True, maximum=65536)
+        if t.get("max_memory") is not None:
+            from adsref.pipeline.budget import parse_bytes
+
+            try:
+                kw["max_memory"] = parse_bytes(t["max_memory"])
+            except ValueError as exc:
+                self.fail("render.max_memory", str(exc))
         if "ssaa" in t:
             kw["ssaa"] = self.number(t["ssaa"], "render.ssaa", minimum=1, maximum=64, integer=True)
         for key, opts in (("shading", S.SHADING_MODES), ("specular_model", S.SPECULAR_MODELS),
@@ -272,26 +311,50 @@ class _Validator:
         for key, (_, minimum, exclusive) in spec.items():
             if key in t:
                 params.append((key, self.number(t[key], f"{path}.{key}", minimum=minimum, exclusive=exclusive)))
+        self.finite_factor(name, dict(params), spec, path)
         if name == "ogre" and "range" in t and int(t["range"]) not in OGRE_TABLE:
             self.fail(f"{path}.range", f"expected one of the Ogre table's ranges {sorted(OGRE_TABLE)}, "
                                        f"got {t['range']!r}")
         return AttenuationModel(model=name, params=tuple(sorted(params)))
 
+    def finite_factor(self, name: str, given: dict, spec: dict, path: str) -> None:
+        """Refuse engine parameters that make the attenuation factor infinite or overflow, as the polynomial's
+        ``[0, 0, 0]`` is refused: a polynomial model with every coefficient 0 is ``1/0`` everywhere; non-zero
+        coefficients outside [1e-30, 1e30] overflow ``1/(a0 + a1 r + a2 r^2)``; Godot's ``max(d, 1e-4)^-decay``
+        overflows float64 beyond decay 77."""
+        coeffs = {"polynomial": ("a0", "a1", "a2"), "opengl": ("constant", "linear", "quadratic"),
+                  "d3d9": ("att0", "att1", "att2")}.get(name)
+        if coeffs:
+            values = [given.get(k, spec[k][0]) for k in coeffs]
+            if max(values) == 0:
+                self.fail(path, f"coefficients {', '.join(coeffs)} must not all be 0 (the factor 1/0 is infinite)")
+            for k, v in zip(coeffs, values):
+                if 0 < v < 1e-30 or v > 1e30:
+                    self.fail(f"{path}.{k}", f"non-zero coefficients must lie in [1e-30, 1e30], got {v!r}")
+        if name == "godot" and given.get("decay", 0.0) > MAX_DECAY:
+            self.fail(f"{path}.decay", f"must be <= {MAX_DECAY:g} (max(d, 1e-4)^-decay overflows), "
+                                       f"got {given['decay']!r}")
+
     def obj(self, t, path: str) -> S.SceneObject:
         if not isinstance(t, dict):
             self.fail(path, f"expected a table, got {_describe(t)}")
         base = {"mesh", "translate", "rotate", "scale", "material", "normals", "name"}
-        mesh = self.string(t.get("mesh", "plane"), f"{path}.mesh")
+        if "mesh" not in t:
+            self.fail(f"{path}.mesh", f"missing; expected a built-in mesh ({', '.join(BUILTIN_PARAMS)}) "
+                                      f"or a mesh file ({', '.join(sorted(MESH_SUFFIXES))})")
+        mesh = self.string(t["mesh"], f"{path}.mesh")
         builtin = mesh in BUILTIN_PARAMS
         if builtin:
             self.table(t, path, base | set(BUILTIN_PARAMS[mesh]))
             params = {}
-            for key, (kind, minimum) in BUILTIN_PARAMS[mesh].items():
+            for key, (kind, minimum, maximum) in BUILTIN_PARAMS[mesh].items():
                 if key in t:
                     if kind == "int":
-                        params[key] = self.number(t[key], f"{path}.{key}", minimum=minimum, integer=True)
+                        params[key] = self.number(t[key], f"{path}.{key}", minimum=minimum, integer=True,
+                                                  maximum=maximum)
                     else:
-                        params[key] = self.number(t[key], f"{path}.{key}", minimum=minimum, exclusive=True)
+                        params[key] = self.number(t[key], f"{path}.{key}", minimum=minimum, exclusive=True,
+                                                  maximum=maximum)
         else:
             if not Path(mesh).suffix:
                 self.fail(f"{path}.mesh", f"expected a built-in mesh ({', '.join(BUILTIN_PARAMS)}) "

@@ -1,7 +1,8 @@
 """The scene model: typed, immutable dataclasses.
 
 These are plain data.  Scene *files* are parsed and validated in
-:mod:`adsref.scene.load` (the boundary); the renderer trusts what it is given.
+:mod:`adsref.scene.load` (the boundary); scenes built here in Python get the same
+checks from :func:`adsref.scene.validate.validate`, which ``render`` calls first.
 Colours are linear RGB triples, vectors are world-space triples (right-handed).
 """
 
@@ -38,6 +39,10 @@ class RenderSettings:
     light close to a surface far from the camera, or a light touching a
     triangle's bounding ball); ``float64``: everywhere; ``float32``: nowhere
     (fastest, with ~1e-7 x distance position error).
+
+    ``max_memory``: the memory budget in bytes (TOML also takes ``"4 GiB"``); ``None``
+    uses ``ADSREF_MAX_MEMORY``, else a share of the memory available
+    (:mod:`adsref.pipeline.budget`).
     """
 
     width: int = 320
@@ -49,6 +54,7 @@ class RenderSettings:
     cull: Literal["back", "none"] = "back"
     interpolation: Literal["perspective", "screen"] = "perspective"
     geometry_precision: Literal["auto", "float64", "float32"] = "auto"
+    max_memory: int | None = None
 
 
 @dataclass(frozen=True)

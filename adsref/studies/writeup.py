@@ -22,7 +22,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from adsref.report.html import write_json
+from adsref.report.files import atomic_path, write_text
+from adsref.report.html import save_figure, write_json
 
 
 @dataclass
@@ -150,7 +151,7 @@ def write(study: Study, out: Path) -> Path:
     for s in study.sections:
         for f in s.figures:
             if f.figure is not None:
-                f.figure.savefig(out / f.filename, dpi=110)
+                save_figure(f.figure, out / f.filename, dpi=110)
                 plt.close(f.figure)
                 f.figure = None
 
@@ -168,7 +169,7 @@ def write(study: Study, out: Path) -> Path:
         md.append(_md_table(Table("Wall time per stage", ["stage", "seconds"],
                                   [[k, float(v)] for k, v in study.timings.items()], fmt="{:.2f}")))
     readme = out / "README.md"
-    readme.write_text("\n".join(md) + "\n")
+    write_text(readme, "\n".join(md) + "\n")
 
     body = [f"<h1>{_inline_html(study.title)}</h1>"]
     if study.command:
@@ -183,14 +184,15 @@ def write(study: Study, out: Path) -> Path:
     if study.timings:
         body.append(_html_table(Table("Run time (seconds)", ["stage", "seconds"],
                                       [[k, float(v)] for k, v in study.timings.items()], fmt="{:.2f}")))
-    (out / "index.html").write_text(
+    write_text(out / "index.html",
         f"<!doctype html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(study.title)}</title>"
         f"<style>{_CSS}</style></head><body>{''.join(body)}</body></html>\n")
 
     if study.arrays:
         import numpy as np
 
-        np.savez_compressed(out / "arrays.npz", **study.arrays)
+        with atomic_path(out / "arrays.npz") as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **study.arrays)
     write_json(out / "results.json", {
         "study": study.name, "title": study.title, "headline": study.headline, "timings": study.timings,
         "findings": study.findings,

@@ -1,0 +1,226 @@
+"""The memory budget: a render's (and a built-in mesh's) peak memory, estimated before anything is allocated.
+
+``render`` calls :func:`check_render` first; a scene whose estimate exceeds the
+budget is refused with :class:`MemoryBudgetError` (a ``SceneError``: the CLI's
+one line and exit 2) naming the estimate, its largest part and the budget,
+instead of a ``MemoryError`` traceback or, under an address-space cap, a
+segfault in a kernel.  Built-in meshes are checked the same way before they are
+generated (:func:`check_mesh_generation`).
+
+The estimate is linear in what a render holds:
+
+- per output pixel: ``rgb`` and three layers (float32 RGB), coverage and object
+  ids, and the resolve's temporaries;
+- per sample of the image bands in flight (bands bound the visibility buffer,
+  spans and shading temporaries; numpy runs a band per thread; with ``ssaa``
+  each band also holds its own images until they are box-filtered);
+- per triangle: world geometry, triangle setup, edge functions, attribute planes;
+- textures: the decoded linear texture at the size the image can show
+  (:func:`adsref.materials.textures.texture_level`).
+
+The bytes per pixel, band sample and triangle are least-squares fits of the
+measured peak (``VmHWM``) of today's renderer, both backends
+(``python comparisons/bench_memory.py --fit``), rounded up.
+
+The budget: ``render.max_memory`` (bytes), else ``ADSREF_MAX_MEMORY`` (``"8G"``,
+``"512 MiB"``, ``3e9``), else :data:`SHARE` of the memory available now: the
+smallest of ``MemAvailable``, the cgroup's ``memory.max - memory.current`` and
+the address-space limit (``RLIMIT_AS``) less what the process has mapped.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import resource
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from adsref.errors import SceneError
+
+SHARE = 0.8
+MIB = 1 << 20
+# fitted bytes (comparisons/bench_memory.py --fit, 2 cores) times 1.3, the largest measured / fit ratio (1.26)
+# numpy fit: 17.7 MiB + 54.8 B/pixel + 21.5 B/sample in flight + 45.6 B/ssaa sample + 460 B/triangle
+# drjit fit:  1.4 MiB + 80.6 B/pixel -  9.4 B/sample in flight + 57.1 B/ssaa sample + 496 B/triangle
+BASE = {"numpy": 32 * MIB, "drjit": 64 * MIB}     # drjit: its LLVM start-up is outside the fit
+PER_PIXEL = {"numpy": 80.0, "drjit": 105.0}
+PER_BAND_SAMPLE = {"numpy": 28.0, "drjit": 16.0}
+PER_SSAA_SAMPLE = {"numpy": 60.0, "drjit": 75.0}      # with ssaa, a band's own images before the box filter
+PER_TRIANGLE = {"numpy": 600.0, "drjit": 650.0}
+# generation peak per triangle (VmHWM of trimesh.creation / numpy for 1-2M triangles, rounded up)
+GENERATION_PER_TRIANGLE = {"plane": 100, "sphere": 160, "uv_sphere": 600, "box": 0, "cylinder": 400, "torus": 200}
+# bytes per triangle in a mesh file, for the estimate before it is read (text formats hold ~30-40 per triangle)
+FILE_BYTES_PER_TRIANGLE = {".stl": 50}
+FILE_BYTES_PER_TRIANGLE_DEFAULT = 24
+
+_UNITS = {"": 1, "b": 1, "k": 1e3, "kb": 1e3, "kib": 1 << 10, "m": 1e6, "mb": 1e6, "mib": 1 << 20,
+          "g": 1e9, "gb": 1e9, "gib": 1 << 30, "t": 1e12, "tb": 1e12, "tib": 1 << 40}
+
+
+class MemoryBudgetError(SceneError):
+    """A render or mesh whose estimated peak memory exceeds the budget (exit 2: the scene asks for too much)."""
+
+
+@dataclass
+class Estimate:
+    """Estimated peak bytes of a render, by part."""
+
+    parts: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def total(self) -> int:
+        return int(sum(self.parts.values()))
+
+    def largest(self) -> str:
+        name = max(self.parts, key=self.parts.get)
+        return f"{name} {human(self.parts[name])}"
+
+
+def human(n: float) -> str:
+    """Bytes in binary units: ``1.5 GiB``."""
+    for unit, size in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if abs(n) >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{int(n)} B"
+
+
+def parse_bytes(value) -> int:
+    """A byte count: a positive number, or a string such as ``"8G"``, ``"512 MiB"``, ``"3e9"`` (k/M/G/T decimal,
+    KiB/MiB/GiB/TiB binary)."""
+    if isinstance(value, bool):
+        raise ValueError(f"expected a byte count (a number or a string such as \"8 GiB\"), got {value!r}")
+    if isinstance(value, (int, float)):
+        number, unit = float(value), ""
+    elif isinstance(value, str):
+        m = re.fullmatch(r"\s*([0-9.]+(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]*)\s*", value)
+        if not m or m.group(2).lower() not in _UNITS:
+            raise ValueError(f"expected a byte count such as \"8 GiB\", \"512M\" or 3e9, got \"{value}\"")
+        number, unit = float(m.group(1)), m.group(2).lower()
+    else:
+        raise ValueError(f"expected a byte count (a number or a string such as \"8 GiB\"), got {type(value).__name__}")
+    n = number * _UNITS[unit]
+    if not (n >= 1 and n < 2 ** 63):
+        raise ValueError(f"expected a byte count between 1 and 2^63, got {value!r}")
+    return int(n)
+
+
+def available_memory() -> int:
+    """Bytes this process can still get: min(MemAvailable, cgroup memory.max - memory.current, RLIMIT_AS - VmSize)."""
+    limits = []
+    meminfo = _read_kib("/proc/meminfo", "MemAvailable:")
+    if meminfo is not None:
+        limits.append(meminfo)
+    try:
+        cg_max = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if cg_max != "max":
+            limits.append(int(cg_max) - int(Path("/sys/fs/cgroup/memory.current").read_text()))
+    except (OSError, ValueError):
+        pass
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    vm_size = _read_kib("/proc/self/status", "VmSize:")
+    if soft != resource.RLIM_INFINITY and vm_size is not None:
+        limits.append(soft - vm_size)
+    if not limits:   # not Linux: the physical memory
+        limits.append(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    return max(0, min(limits))
+
+
+def _read_kib(path: str, key: str) -> int | None:
+    try:
+        with open(path) as fh:
+            for line in fh:
+                if line.startswith(key):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def budget(max_memory: int | None = None) -> tuple[int, str]:
+    """The budget in bytes and where it comes from: ``max_memory``, else ``ADSREF_MAX_MEMORY``, else SHARE of
+    :func:`available_memory`."""
+    if max_memory is not None:
+        return int(max_memory), "render.max_memory"
+    env = os.environ.get("ADSREF_MAX_MEMORY")
+    if env:
+        try:
+            return parse_bytes(env), "ADSREF_MAX_MEMORY"
+        except ValueError as exc:
+            raise SceneError("ADSREF_MAX_MEMORY", "", str(exc)) from None
+    return int(SHARE * available_memory()), f"{SHARE:.0%} of the memory available"
+
+
+def band_samples(render, backend: str, workers: int | None = None) -> int:
+    """Samples in flight at once, by the banding the renderer will use (:func:`adsref.pipeline.schedule.plan_bands`:
+    bands of at most ``BAND_SAMPLES``; numpy shades a few bands per worker thread, the drjit kernel one band at a
+    time while workers rasterize)."""
+    from adsref.pipeline import schedule
+
+    k = render.ssaa
+    W, H = render.width * k, render.height * k
+    bands, workers = schedule.plan_bands(W, H, k, workers or schedule.thread_count(), threaded=backend == "numpy")
+    r0, r1 = bands[0]
+    return min(workers, len(bands)) * (r1 - r0) * W
+
+
+def scene_triangles(scene) -> int:
+    """Triangles of the scene before any mesh is made: built-ins by formula, MeshData by its faces, mesh files
+    from their size (:data:`FILE_BYTES_PER_TRIANGLE`)."""
+    from adsref.geometry.meshes import BUILTIN_PARAMS, builtin_triangles
+    from adsref.scene.model import MeshData
+
+    total = 0
+    for obj in scene.objects:
+        if isinstance(obj.mesh, MeshData):
+            total += len(obj.mesh.faces)
+        elif obj.mesh in BUILTIN_PARAMS:
+            total += builtin_triangles(obj.mesh, obj.params)
+        else:
+            try:
+                size = os.stat(obj.mesh).st_size
+            except OSError:
+                size = 0
+            suffix = Path(obj.mesh).suffix.lower()
+            total += size // FILE_BYTES_PER_TRIANGLE.get(suffix, FILE_BYTES_PER_TRIANGLE_DEFAULT)
+    return total
+
+
+def render_estimate(scene, backend: str | None = None) -> Estimate:
+    """Estimated peak bytes of ``render(scene)``: base + pixels + band samples + triangles + textures."""
+    from adsref.backends.drjit_phong import backend_choice
+    from adsref.materials.textures import texture_bytes
+
+    b = "drjit" if (backend or backend_choice(None)) != "numpy" else "numpy"
+    rs = scene.render
+    pixels = rs.width * rs.height
+    in_flight = band_samples(rs, b)
+    return Estimate({"base": BASE[b], "image": PER_PIXEL[b] * pixels,
+                     "samples": (PER_BAND_SAMPLE[b] + (PER_SSAA_SAMPLE[b] if rs.ssaa > 1 else 0.0)) * in_flight,
+                     "triangles": PER_TRIANGLE[b] * scene_triangles(scene),
+                     "textures": sum(texture_bytes(obj, rs) for obj in scene.objects)})
+
+
+def check_render(scene, backend: str | None = None) -> Estimate:
+    """Refuse (``MemoryBudgetError``) a render whose estimated peak exceeds the budget; returns the estimate."""
+    est = render_estimate(scene, backend)
+    limit, where = budget(scene.render.max_memory)
+    if est.total > limit:
+        rs = scene.render
+        raise MemoryBudgetError(scene.source, "render", f"{rs.width}x{rs.height} at ssaa {rs.ssaa} with "
+                                f"{scene_triangles(scene)} triangles needs about {human(est.total)} (largest part: "
+                                f"{est.largest()}), over the memory budget of {human(limit)} ({where}); "
+                                "render smaller, or raise render.max_memory / ADSREF_MAX_MEMORY")
+    return est
+
+
+def check_mesh_generation(name: str, params: dict, source: str, keypath: str, max_memory: int | None = None) -> None:
+    """Refuse a built-in whose generation would exceed the budget, before it is generated."""
+    from adsref.geometry.meshes import builtin_triangles
+
+    tris = builtin_triangles(name, params)
+    need = GENERATION_PER_TRIANGLE[name] * tris
+    limit, where = budget(max_memory)
+    if need > limit:
+        raise MemoryBudgetError(source, keypath, f"built-in {name} {params} has {tris} triangles; making it needs "
+                                f"about {human(need)}, over the memory budget of {human(limit)} ({where})")
