@@ -110,7 +110,9 @@ def _disk_full(path: Path) -> bool:
 def write_error(path: Path, exc: OSError) -> Exception:
     """The one-line error for a failed write: device errors are exit 1, path errors exit 2."""
     reason = exc.strerror or str(exc)
-    if exc.errno in _DEVICE_ERRORS:
+    if exc.errno is None and _disk_full(path):   # numpy's short write: "N requested and M written"
+        reason = f"no space left on device ({reason})"
+    if exc.errno in _DEVICE_ERRORS or (exc.errno is None and _disk_full(path)):
         return OutputWriteError(f"{path}: writing failed: {reason} (nothing was left at that path)")
     return OutputError(path, f"cannot write: {reason}")
 

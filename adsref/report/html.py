@@ -165,7 +165,6 @@ def write_report(comp: Comparison, out_dir: str | Path) -> Path:
         f"<td>{_fmt(comp.metrics['all'][k])}</td></tr>" for k in METRIC_NAMES)
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in comp.notes) or "<li>none: every term is comparable</li>"
     t = comp.timings
-    n_pass = len(comp.mitsuba.passes)
     curve_rows = "".join(
         f"<tr><td>{html.escape(r['renderer'])}</td><td>{html.escape(r['setting'])}</td><td>{r['seconds'] * 1e3:.1f}</td>"
         f"<td>{_fmt(r['rmse'])}</td><td>{_fmt(r['flip_mean'])}</td><td>{_fmt(r['cie2000_mean'])}</td></tr>"
@@ -184,7 +183,7 @@ th {{ background: #f3f3f3; }} td:first-child {{ text-align: left; }}
 <h1>adsref against Mitsuba 3</h1>
 <p>Scene <code>{html.escape(comp.scene.source)}</code>: {rs.width} x {rs.height}, shading <b>{rs.shading}</b>,
 specular model {rs.specular_model}, ssaa {rs.ssaa}. Mitsuba {html.escape(comp.mitsuba.variant)}, {comp.mitsuba.spp} spp,
-{html.escape(comp.mitsuba.mode)} ({n_pass} pass{'' if n_pass == 1 else 'es'}: {html.escape(', '.join(comp.mitsuba.passes))}).
+{html.escape(comp.mitsuba.mode)} ({html.escape(passes_text(comp.mitsuba.passes))}).
 Compared: adsref <b>{html.escape(comp.compared)}</b> against Mitsuba's radiance (direct illumination; Mitsuba has shadows
 and ambient occlusion, adsref has neither).</p>
 <div class="row">
@@ -220,6 +219,11 @@ CURVE_NOTE = ("Times are warm (each adsref setting after a first render of the s
               "an spp that stratifies that choice poorly can give more error than a smaller one, so the joint "
               "curve need not fall monotonically from one spp to the next (seen at 1, 2, 3, 4 spp). The levels "
               "are powers of four, and the converged reference is per-light, free of that choice.")
+
+
+def passes_text(passes: list[str]) -> str:
+    """``1 pass: light 0`` / ``3 passes: ...``."""
+    return f"{len(passes)} pass{'' if len(passes) == 1 else 'es'}: {', '.join(passes)}"
 
 
 def _metric_label(name: str, metrics: dict) -> str:
