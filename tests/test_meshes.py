@@ -158,3 +158,71 @@ def test_stored_normals_from_obj_are_used(tmp_path):
     np.testing.assert_allclose(geo.normals, np.tile([0.6, 0, 0.8], (3, 1)), atol=1e-12)
     mean = build_geometry(adsref.scene_from_dict({"objects": [{"mesh": "tri.obj"}]}, base_dir=tmp_path))
     np.testing.assert_allclose(mean.normals, np.tile([0, 0, 1.0], (3, 1)), atol=1e-12)
+
+
+BUILTINS = [("plane", {"subdivisions": 3}), ("sphere", {"subdivisions": 2}), ("uv_sphere", {"rings": 8, "segments": 12}),
+            ("box", {}), ("cylinder", {"sections": 12}), ("torus", {"major_sections": 12, "minor_sections": 8})]
+
+
+@pytest.mark.parametrize("name,params", BUILTINS)
+def test_builtin_triangle_count_is_known_before_generation(name, params):
+    from adsref.geometry.meshes import builtin_mesh, builtin_triangles
+
+    # the formula of the budget against the generated mesh (uv_sphere: an upper bound, pole triangles dropped)
+    assert len(builtin_mesh(name, params).faces) == builtin_triangles(name, params)
+
+
+@pytest.mark.parametrize("name,params", BUILTINS)
+def test_mesh_normals_work_on_every_builtin(name, params):
+    """normals = "mesh" on each built-in: unit normals that point away from the solid (for the closed ones, the
+    normal at a vertex has a positive dot product with every adjacent face's normal)."""
+    geo = build_geometry(adsref.Scene(objects=(adsref.SceneObject(mesh=name, params=params, normals="mesh"),)))
+    np.testing.assert_allclose(np.linalg.norm(geo.normals, axis=1), 1.0, atol=1e-12)
+    dots = np.einsum("fk,fk->f", geo.normals[geo.faces[:, 0]], geo.face_normals)
+    assert dots.min() > 0.5
+
+
+@pytest.mark.parametrize("mode", ["mean", "area", "angle", "mesh"])
+def test_box_has_face_normals_under_every_rule(mode):
+    # a cube's faces are the six axis planes: every vertex normal must be the unit axis of its face (by hand)
+    geo = build_geometry(adsref.Scene(objects=(adsref.SceneObject(mesh="box", normals=mode),)))
+    per_corner = geo.normals[geo.faces]                      # (F, 3 corners, 3)
+    np.testing.assert_allclose(per_corner, np.repeat(geo.face_normals[:, None, :], 3, axis=1), atol=1e-12)
+    np.testing.assert_allclose(np.abs(geo.face_normals).max(axis=1), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("shading", ["gouraud", "phong"])
+def test_box_front_face_is_uniform_like_a_box(shading):
+    """The box's +z face seen head-on and lit along -z: n.l = 1 everywhere on it, so every covered pixel is
+    kd * 1 = 1 (with shared corner vertices the mean normals bent to (1,1,1)/sqrt(3): 0.577 at the corners)."""
+    cam = adsref.Camera(type="orthographic", position=(0, 0, 5), target=(0, 0, 0), height=2.0)
+    scene = adsref.Scene(render=adsref.RenderSettings(width=24, height=24, shading=shading), camera=cam,
+                         objects=(adsref.SceneObject(mesh="box"),),
+                         lights=(adsref.DirectionalLight(direction=(0, 0, -1)),))
+    res = adsref.render(scene, backend="numpy")
+    assert res.mask.sum() == 12 * 12      # the unit face covers half the 2-unit view: 12 x 12 pixels
+    np.testing.assert_allclose(res.rgb[res.mask], 1.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("mode", ["mean", "mesh"])
+def test_cylinder_caps_are_flat_and_the_side_radial(mode):
+    """Split caps: cap normals exactly (0, 0, +-1) and side normals horizontal under any rule (no bend round the
+    rim); the stored ("mesh") side normals are exactly radial, (x, y, 0) / r (trimesh's cylinder lies along z)."""
+    geo = build_geometry(adsref.Scene(objects=(adsref.SceneObject(mesh="cylinder", params={"sections": 16},
+                                                                  normals=mode),)))
+    v, n = geo.vertices, geo.normals
+    cap = np.abs(n[:, 2]) > 0.5
+    np.testing.assert_allclose(np.abs(n[cap, 2]), 1.0, atol=1e-12)
+    np.testing.assert_allclose(n[~cap, 2], 0.0, atol=1e-12)
+    if mode == "mesh":
+        radial = v[~cap] * [1, 1, 0]
+        np.testing.assert_allclose(n[~cap], radial / np.linalg.norm(radial, axis=1, keepdims=True), atol=1e-12)
+
+
+def test_torus_mesh_normals_match_the_fine_mesh_normals():
+    """The exact torus normals against an independent estimate: trimesh's area-weighted vertex normals of a
+    fine torus (96 x 48) agree to within 2e-3 (the discrete normals' error at that resolution)."""
+    geo = build_geometry(adsref.Scene(objects=(adsref.SceneObject(
+        mesh="torus", params={"major_sections": 96, "minor_sections": 48}, normals="mesh"),)))
+    tm = trimesh.Trimesh(geo.vertices, geo.faces, process=False)
+    assert np.abs(geo.normals - tm.vertex_normals).max() < 2e-3

@@ -36,7 +36,7 @@ from adsref.scene.model import MeshData, SceneObject
 BUILTIN_PARAMS: dict[str, dict[str, tuple[str, float, float]]] = {
     "plane": {"size": ("float", 0, 1e30), "subdivisions": ("int", 1, 4096)},
     "sphere": {"radius": ("float", 0, 1e30), "subdivisions": ("int", 0, 10)},
-    "uv_sphere": {"radius": ("float", 0, 1e30), "rings": ("int", 2, 4096), "segments": ("int", 3, 4096)},
+    "uv_sphere": {"radius": ("float", 0, 1e30), "rings": ("int", 2, 2048), "segments": ("int", 3, 2048)},
     "box": {"size": ("float", 0, 1e30)},
     "cylinder": {"radius": ("float", 0, 1e30), "height": ("float", 0, 1e30), "sections": ("int", 3, 1 << 22)},
     "torus": {"major_radius": ("float", 0, 1e30), "minor_radius": ("float", 0, 1e30),
@@ -47,15 +47,17 @@ BUILTIN_DEFAULTS = {"plane": {"subdivisions": 1}, "sphere": {"subdivisions": 4},
 
 
 def builtin_triangles(name: str, params: dict) -> int:
-    """Triangles a built-in will have (an upper bound for ``uv_sphere``, whose pole triangles are dropped):
-    plane ``2 n^2``, icosphere ``20 * 4^s``, uv_sphere ``2 r s``, box 12, cylinder ``4 s``, torus ``2 M m``."""
+    """Triangles a built-in will have: plane ``2 n^2``, icosphere ``20 * 4^s``, uv_sphere ``2 s' (r' - 2)`` (trimesh's
+    counts: ``r' = r`` rounded up to even, ``s' = 2 s`` rounded up to a multiple of 4), box 12, cylinder ``4 s``,
+    torus ``2 M m``."""
     p = {**BUILTIN_DEFAULTS[name], **params}
     if name == "plane":
         return 2 * p["subdivisions"] ** 2
     if name == "sphere":
         return 20 * 4 ** p["subdivisions"]
-    if name == "uv_sphere":
-        return 2 * p["rings"] * p["segments"]
+    if name == "uv_sphere":   # trimesh rounds both counts up to even and doubles the segments; poles drop 2 s'
+        rings, sections = p["rings"] + p["rings"] % 2, 2 * (p["segments"] + p["segments"] % 2)
+        return 2 * sections * (rings - 2)
     if name == "cylinder":
         return 4 * p["sections"]
     if name == "torus":
