@@ -56,6 +56,8 @@ def test_inverse_transpose_under_non_uniform_scale(scale):
 
 
 def test_mesh_normals_require_stored_normals():
-    obj = adsref.SceneObject(mesh="box", normals="mesh")
+    # every built-in stores normals now (the box its face normals); a MeshData without them has none
+    tri = adsref.MeshData(vertices=np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), faces=np.array([[0, 1, 2]]))
+    obj = adsref.SceneObject(mesh=tri, normals="mesh")
     with pytest.raises(adsref.SceneError, match="has none"):
         build_geometry(adsref.Scene(objects=(obj,)))
