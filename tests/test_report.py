@@ -125,4 +125,8 @@ def test_object_id_dtype_is_what_the_docs_say():
     # README and RenderResult: int16 below 32767 objects, int32 from there (the doc is the rule, checked here)
     res = adsref.render(_scene(), backend="numpy")
     assert res.object_id.dtype == np.int16
-    assert "int16 below 32767 objects" in adsref.RenderResult.__doc__
+    assert "int16 below 32767 objects, else int32" in " ".join(adsref.RenderResult.__doc__.split())
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert "result.object_id # int16 (H, W) (int32 from 32767 objects)" in readme
