@@ -50,7 +50,8 @@ def test_compare_is_one_call_with_metrics_and_timings():
     scene = adsref.load_scene(CONFIGS / "validation_lambert.toml")
     comp = compare(scene, spp=16, variant="scalar_rgb")
     assert comp.compared == "diffuse"
-    assert comp.timings["adsref_s"] > 0 and comp.timings["mitsuba_s"] > 0
+    assert comp.timings["adsref_s"] > 0 and comp.timings["mitsuba_s"] > 0 and comp.timings["adsref_cold_s"] > 0
+    assert comp.summary()["covered"] == comp.metrics["covered"] and comp.summary()["all"] == comp.metrics["all"]
     assert comp.metrics["covered"]["psnr"] > 40
     assert comp.summary()["mitsuba"]["passes"] == ["light 0 (point)", "light 1 (spot)", "light 2 (directional)"]
 
