@@ -23,13 +23,20 @@ def test_byte_counts():
             budget.parse_bytes(bad)
 
 
+def test_available_memory_is_at_most_memavailable():
+    # /proc/meminfo read here independently; the budget's figure may only be smaller (cgroup, RLIMIT_AS)
+    meminfo = int([l for l in open("/proc/meminfo") if l.startswith("MemAvailable:")][0].split()[1]) * 1024
+    assert 0 < budget.available_memory() <= meminfo * 1.1   # 10 %: other processes between the two reads
+
+
 def test_budget_precedence(monkeypatch):
     monkeypatch.setenv("ADSREF_MAX_MEMORY", "2 GiB")
     assert budget.budget(123456) == (123456, "render.max_memory")
     assert budget.budget(None) == (2 * 2 ** 30, "ADSREF_MAX_MEMORY")
     monkeypatch.delenv("ADSREF_MAX_MEMORY")
-    limit, where = budget.budget(None)
-    assert where.startswith("80%") and 0 < limit <= budget.available_memory()
+    monkeypatch.setattr(budget, "available_memory", lambda: 10 * 2 ** 30)   # fixed, as other processes come and go
+    assert budget.budget(None) == (8 * 2 ** 30, "80% of the memory available")
+
 
 
 def test_estimate_holds_at_least_the_returned_images():

@@ -40,14 +40,16 @@ from adsref.errors import SceneError
 
 SHARE = 0.8
 MIB = 1 << 20
-# fitted bytes (comparisons/bench_memory.py --fit, 2 cores) times 1.3, the largest measured / fit ratio (1.26)
-# numpy fit: 17.7 MiB + 54.8 B/pixel + 21.5 B/sample in flight + 45.6 B/ssaa sample + 460 B/triangle
-# drjit fit:  1.4 MiB + 80.6 B/pixel -  9.4 B/sample in flight + 57.1 B/ssaa sample + 496 B/triangle
+# fitted bytes (comparisons/bench_memory.py --fit, 2 cores) times 1.3, the largest measured / fit ratio (1.25)
+# numpy fit: 25.7 MiB + 44.6 B/pixel + 44.6 B/sample in flight + 25.6 B/ssaa sample + 485 B/triangle
+# drjit fit: 10.6 MiB + 109 B/pixel - 4.8 B/sample in flight + 62.7 B/ssaa sample + 482 B/triangle
+# (the fits trade pixels against samples in flight, which grow together: each constant is rounded up from the
+# larger of two runs' fits, so that no measured case exceeds its estimate)
 BASE = {"numpy": 32 * MIB, "drjit": 64 * MIB}     # drjit: its LLVM start-up is outside the fit
-PER_PIXEL = {"numpy": 80.0, "drjit": 105.0}
-PER_BAND_SAMPLE = {"numpy": 28.0, "drjit": 16.0}
-PER_SSAA_SAMPLE = {"numpy": 60.0, "drjit": 75.0}      # with ssaa, a band's own images before the box filter
-PER_TRIANGLE = {"numpy": 600.0, "drjit": 650.0}
+PER_PIXEL = {"numpy": 80.0, "drjit": 142.0}
+PER_BAND_SAMPLE = {"numpy": 58.0, "drjit": 16.0}
+PER_SSAA_SAMPLE = {"numpy": 60.0, "drjit": 82.0}      # with ssaa, a band's own images before the box filter
+PER_TRIANGLE = {"numpy": 630.0, "drjit": 650.0}
 # generation peak per triangle (VmHWM of trimesh.creation / numpy for 1-2M triangles, rounded up)
 GENERATION_PER_TRIANGLE = {"plane": 100, "sphere": 160, "uv_sphere": 600, "box": 0, "cylinder": 400, "torus": 200}
 # bytes per triangle in a mesh file, for the estimate before it is read (text formats hold ~30-40 per triangle)
