@@ -278,3 +278,11 @@ def test_atomic_write_keeps_the_old_file_when_a_write_fails(tmp_path):
     assert target.read_text() == "old" and os.listdir(tmp_path) == ["report.json"]
     files.write_text(target, "new")
     assert target.read_text() == "new" and os.listdir(tmp_path) == ["report.json"]
+
+
+def test_mitsuba_bridge_validates_dataclass_scenes_too():
+    # the same check as render's, before Mitsuba is imported or a scene built
+    from adsref.harness.mitsuba import render_mitsuba
+
+    with pytest.raises(SceneError, match="render.width: must be >= 1, got 0"):
+        render_mitsuba(adsref.Scene(render=adsref.RenderSettings(width=0)), spp=1, variant="scalar_rgb")

@@ -325,6 +325,9 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
     counts) or ``"path"`` (Mitsuba's path tracer with every bounce: interreflections too, for measuring what
     direct lighting leaves out); area lights (particle tracer) stay direct.
     """
+    from adsref.scene.validate import validate
+
+    validate(scene)   # the loader's checks for scenes built in Python, as render() does
     if mode not in ("per-light", "joint"):
         raise ValueError(f"mode must be 'per-light' or 'joint', got {mode!r}")
     if sampler not in ("multijitter", "independent"):

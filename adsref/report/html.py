@@ -85,9 +85,9 @@ def _curve_plot(path: Path, rows: list[dict]):
         ys = [max(r["rmse"], 1e-9) for r in rs]
         ax.loglog(xs, ys, "o-" if key == "mitsuba" else "s--", label=key)
         for r, x, y in zip(rs, xs, ys):
-            ax.annotate(r["setting"].replace("joint ", "").replace(r["setting"].split()[0] + " ssaa", "ssaa")
-                        if key != "mitsuba" else r["setting"].replace("joint ", ""), (x, y), fontsize=6,
-                        xytext=(3, 3), textcoords="offset points")
+            # "16 spp" for Mitsuba, "ssaa 2" for adsref (the legend names the shading mode)
+            label = r["setting"].replace("joint ", "") if key == "mitsuba" else r["setting"].split(" ", 1)[-1]
+            ax.annotate(label, (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
     ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("run time [s]")
     ax.set_ylabel("RMSE vs converged reference (covered pixels)")
