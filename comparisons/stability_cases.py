@@ -284,6 +284,29 @@ def catalogue() -> list[Case]:
              image_property(lambda r: (bool(np.all(np.isfinite(r.rgb)) and r.stats["clamped_vertices"] > 0),
                                        f"max {r.rgb.max():.3g}, {r.stats['clamped_vertices']} vertices clamped"),
                             "finite, clamped"), warns="clamped"))
+    # -- shadows (issue 14): exact shadow rays on stiff geometry ------------------------------------
+    add(Case("shadow: light 1e-6 above the plane, occluder between",
+             "a wall at x = 0.5 standing on the plane: x < 0.495 gets c h / r^3 kd, x > 0.505 exactly 0",
+             lambda: _shadowed([plane(), _wall()], [{"type": "point", "position": [0, 1e-6, 0], "color": [1] * 3}]),
+             shadow_image(_behind_wall, 1e-4), tags=["shadows"]))
+    add(Case("shadow: occluder touching the receiver", "a box standing on the plane, light at 45 deg: the plane "
+             "beside its base is dark up to the contact (no leak) and lit on the other side (no false shadow)",
+             lambda: _box_on_plane(1.0, 0.0), shadow_image(_box_shadow, 1e-5), tags=["shadows"]))
+    add(Case("shadow: grazing light 89.9 deg", "a 0.002-high ledge casts a 1.146-long shadow; elsewhere "
+             "kd c cos(89.9 deg), no acne on the flat plane (the origin offset shortens the shadow by ~0.03)",
+             lambda: _shadowed([plane(), _ledge()], [_grazing(89.9)]), shadow_image(_ledge_shadow, 1e-4),
+             tags=["shadows"]))
+    add(Case("shadow: scene 1e6 from the origin", "the box on the plane translated by 1e6 (camera and light too): "
+             "the same image", lambda: _box_on_plane(1.0, 1e6), same_as(lambda: _box_on_plane(1.0, 0.0), 1e-5),
+             tags=["shadows"]))
+    add(Case("shadow: scene at 1e-6 scale", "the box on the plane with every length x 1e-6: the same image",
+             lambda: _box_on_plane(1e-6, 0.0), same_as(lambda: _box_on_plane(1.0, 0.0), 1e-5), tags=["shadows"]))
+    add(Case("shadow: degenerate occluder triangle", "three collinear vertices between the light and the plane: "
+             "no area, no shadow: the unoccluded image",
+             lambda: _shadowed([plane(), {"mesh_data": ([[-0.5, 0.3, 0], [0, 0.3, 0], [0.5, 0.3, 0]], [[0, 1, 2]])}],
+                               [POINT]),
+             same_as(lambda: top_down([plane()], [POINT], size=SHADOW_SIZE), 1e-6, interior=False),
+             tags=["shadows"]))
     # -- refused at the boundary ----------------------------------------------------------------
     add(Case("NaN in a scene file", "refused: 'expected a finite number'",
              lambda: top_down([plane()], [{**POINT, "position": [float("nan"), 1, 0]}]), error="finite"))
@@ -315,6 +338,75 @@ def _low_light_specular_check(res):
     want = amb + dif + spe
     err = float(np.max(np.abs(res.rgb[m] - want) / np.maximum(np.abs(want), 1e-30)))
     return f"{int(m.sum())} px, max rel {err:.3g}", "closed form within 1e-4", err, bool(m.sum() > 500 and err <= 1e-4)
+
+
+SHADOW_SIZE = 64   # shadow cases: 64 x 64 pixels over [-1, 1]^2
+
+
+def _shadowed(objects, lights) -> dict:
+    return top_down(objects, lights, size=SHADOW_SIZE, shadows="exact")
+
+
+def shadow_image(expect: Callable, rtol: float):
+    """check(): every plane pixel the closed form is sure of: exactly 0 in the shadow, ``want kd`` within ``rtol``
+    outside; ``expect(x, z) -> (want, sure)`` on the pixels' plane points."""
+    def check(res):
+        n = SHADOW_SIZE
+        j, i = np.meshgrid(np.arange(n), np.arange(n))
+        want, sure = expect(-1 + 2 * (j + 0.5) / n, -1 + 2 * (i + 0.5) / n)
+        got = res.rgb.astype(np.float64)
+        dark, lit = sure & (want == 0), sure & (want > 0)
+        expected = want[..., None] * np.asarray(KD)
+        leak = float(np.max(got[dark])) if dark.any() else 0.0
+        rel = float(np.max(np.abs(got[lit] / expected[lit] - 1))) if lit.any() else 0.0
+        ok = bool(dark.sum() > 20 and lit.sum() > 20 and leak == 0.0 and rel <= rtol)
+        return f"{lit.sum()} lit px, {dark.sum()} dark px, max in shadow {leak:.3g}", "closed form", \
+            max(rel, leak), ok
+    return check
+
+
+def _wall() -> dict:
+    """A thin wall (0.01 x 1 x 4) standing on the plane at x = 0.5."""
+    return {"mesh": "box", "size": 1, "scale": [0.01, 1, 4], "translate": [0.5, 0.5, 0],
+            "material": {"ambient": KD, "diffuse": KD}}
+
+
+def _behind_wall(x, z):
+    h = 1e-6
+    r = np.sqrt(x * x + z * z + h * h)
+    return np.where(x < 0.5, h / r ** 3, 0.0), np.abs(x - 0.5) > 0.03
+
+
+def _box_on_plane(s: float, t: float) -> dict:
+    """A box of size 0.5 standing on the plane, a directional light at 45 degrees from +x; lengths x s, moved by t."""
+    d = _shadowed([{**plane(4.0 * s), "translate": [t, t, t]},
+                   {"mesh": "box", "size": 0.5 * s, "translate": [t, 0.25 * s + t, t],
+                    "material": {"ambient": KD, "diffuse": KD}}],
+                  [{"type": "directional", "direction": [1, -1, 0], "color": [1, 1, 1]}])
+    d["camera"].update(position=[t, 5 * s + t, t], target=[t, t, t], height=2 * s)
+    return d
+
+
+def _box_shadow(x, z):
+    """Plane points are dark where the ray towards (-1, 1, 0) meets the box: 0.25 < x <= 0.75, |z| < 0.25
+    (contact at x = 0.25: no margin there, so a leak at the base would fail)."""
+    dark = (x > 0.25) & (x <= 0.75) & (np.abs(z) < 0.25)
+    on_box = (np.abs(x) <= 0.25) & (np.abs(z) <= 0.25)
+    sure = ~on_box & (np.abs(np.abs(z) - 0.25) > 0.02) & (np.abs(x - 0.75) > 0.02)
+    return np.where(dark, 0.0, math.cos(math.radians(45))), sure
+
+
+def _ledge() -> dict:
+    """A 0.002 x 0.002 x 4 bar lying on the plane at x = -0.9."""
+    return {"mesh": "box", "size": 1, "scale": [0.002, 0.002, 4], "translate": [-0.9, 0.001, 0],
+            "material": {"ambient": KD, "diffuse": KD}}
+
+
+def _ledge_shadow(x, z):
+    end = -0.899 + 0.002 * math.tan(math.radians(89.9))
+    dark = (x > -0.899) & (x < end)
+    sure = (np.abs(x - end) > 0.06) & (np.abs(x + 0.9) > 0.03)
+    return np.where(dark, 0.0, math.cos(math.radians(89.9))), sure
 
 
 def _hard_edge_check(res):

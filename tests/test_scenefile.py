@@ -88,7 +88,22 @@ def test_defaults():
 
 BAD = [
     # (what, replace-this, with-this, expected key path, expected words)
-    ("unknown key", 'shading = "phong"', 'shading = "phong"\nshadows = true', "render.shadows", "unknown key"),
+    ("unknown key", 'shading = "phong"', 'shading = "phong"\nshadow = "exact"', "render.shadow",
+     "did you mean 'shadows'"),
+    ("shadows as a boolean", 'shading = "phong"', 'shading = "phong"\nshadows = true', "render.shadows",
+     "expected one of 'none', 'exact', 'map', got boolean true"),
+    ("a light's shadows as a string", "color = [1.0, 0.9, 0.7]", 'color = [1.0, 0.9, 0.7]\nshadows = "no"',
+     "lights[0].shadows", 'expected true or false, got string "no"'),
+    ("pcf of 2", "background = [0.1, 0.2, 0.3]", "background = [0.1, 0.2, 0.3]\n[render.shadow_map]\npcf = 2",
+     "render.shadow_map.pcf",
+     "expected one of 1, 3, 5 (the k x k kernel), got 2"),
+    ("shadow map too small", "background = [0.1, 0.2, 0.3]", "background = [0.1, 0.2, 0.3]\n[render.shadow_map]\nsize = 8",
+     "render.shadow_map.size", "must be >= 16, got 8"),
+    ("unknown shadow map key", "background = [0.1, 0.2, 0.3]",
+     "background = [0.1, 0.2, 0.3]\n[render.shadow_map]\nnormal_ofset = 1", "render.shadow_map.normal_ofset",
+     "did you mean 'normal_offset'"),
+    ("shadow_samples on a point light", "color = [1.0, 0.9, 0.7]", "color = [1.0, 0.9, 0.7]\nshadow_samples = 4",
+     "lights[0].shadow_samples", "unknown key"),
     ("typo in a key with a hint", "fov = 45", "fvo = 45", "camera.fvo", "did you mean 'fov'"),
     ("wrong type", "width = 64", 'width = "64"', "render.width", 'expected an integer, got string "64"'),
     ("negative colour", "color = [1.0, 0.9, 0.7]", "color = [1.0, -0.9, 0.7]", "lights[0].color", "must be >= 0"),

@@ -307,6 +307,40 @@ DIRECT_MIS = {**DIRECT_DELTA, "bsdf_samples": 1}   # area and constant emitters:
 PATH = {"type": "path", "max_depth": -1, "hide_emitters": True}   # global illumination: every bounce
 
 
+def shadow_notes(scene: Scene, ambient_compared: bool) -> list[str]:
+    """What the report says about shadows: Mitsuba's ``direct`` integrator and particle tracer always trace
+    them; adsref does with ``[render] shadows = "exact"`` (SPEC section 11), so only then do they stop being a
+    difference, and what remains is named."""
+    if not scene.lights or not scene.objects:
+        return []
+    rs = scene.render
+    if rs.shadows == "none":
+        return ["shadows: Mitsuba traces them, adsref has none (render.shadows = \"none\", the lecture's model): "
+                "every occluded pixel is a measured difference"]
+    if rs.shadows == "exact":
+        notes = ["shadows: traced by both (render.shadows = \"exact\"); what remains is the pixel filter at shadow "
+                 "edges"]
+    else:
+        sm = rs.shadow_map
+        notes = [f"shadows: shadow maps in adsref ({sm.size}^2, bias {sm.bias:g}, slope bias {sm.slope_bias:g}, "
+                 f"pcf {sm.pcf}), rays in Mitsuba: acne, peter-panning and aliasing are measured differences"]
+    if rs.shading != "phong":
+        notes.append(f"shadows in {rs.shading} shading are evaluated per "
+                     f"{'vertex and interpolated' if rs.shading == 'gouraud' else 'triangle centroid'}: their edges "
+                     "follow the mesh, not the occluder")
+    off = [i for i, light in enumerate(scene.lights) if not light.shadows]
+    if off:
+        notes.append(f"lights {off} have shadows = false: Mitsuba shadows them anyway, so their shadows are a "
+                     "measured difference")
+    if ambient_compared:
+        notes.append("ambient occlusion: Mitsuba's constant emitter is occluded, the ADS ambient term is not")
+    for i, light in enumerate(scene.lights):
+        if isinstance(light, RectangleLight) and light.shadows:
+            notes.append(f"light {i}: the rectangle's visible share is estimated from {light.shadow_samples} "
+                         "stratified shadow rays per point (noise in penumbrae)")
+    return notes
+
+
 def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode: str = "per-light",
                    specular: bool = True, seed: int = 0,
                    progress: Callable[[int, int, str], None] | None = None, quiet: bool = False,
@@ -399,6 +433,7 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
                      "BSDF's roles): the difference includes it")
     if areas and b.rectangle_visible(areas):
         notes.append("an area light's rectangle is in view: in Mitsuba it is a surface that hides what lies behind it")
+    notes.extend(shadow_notes(scene, want_amb and amb))
     if scene.render.shading == "none":
         notes.append("shading = \"none\" shows unlit kd: it is compared with Mitsuba's light transport only for "
                      "reference")

@@ -106,4 +106,5 @@ def _stats(scene, geo, frame, tris, ctx, shader, chosen, overflow: int) -> dict:
     return {"triangles": len(geo.faces), "raster_triangles": len(tris), "clipped_pieces": len(tris) - tris.n_direct,
             "specular_pass": ctx.with_specular, "near": frame.near, "far": frame.far, "overflow_values": overflow,
             "clamped_vertices": getattr(shader, "clamped_vertices", 0), "backend": chosen.name,
-            "backend_note": chosen.note, "float64_triangles": float64}
+            "backend_note": chosen.note, "float64_triangles": float64,
+            "shadow_rays": ctx.shadows.rays if ctx.shadows is not None else 0}

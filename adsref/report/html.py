@@ -148,7 +148,7 @@ th {{ background: #f3f3f3; }} td:first-child {{ text-align: left; }}
 specular model {rs.specular_model}, ssaa {rs.ssaa}. Mitsuba {html.escape(comp.mitsuba.variant)}, {comp.mitsuba.spp} spp,
 {html.escape(comp.mitsuba.mode)} ({len(comp.mitsuba.passes)} passes: {html.escape(', '.join(comp.mitsuba.passes))}).
 Compared: adsref <b>{html.escape(comp.compared)}</b> against Mitsuba's radiance (direct illumination; Mitsuba has shadows
-and ambient occlusion, adsref has neither).</p>
+and ambient occlusion; adsref {'traces shadows (' + html.escape(rs.shadows) + '), has no ambient occlusion' if rs.shadows != 'none' else 'has neither'}).</p>
 <div class="row">
 <figure><img src="adsref.png" alt="adsref"><figcaption>adsref ({html.escape(comp.compared)})</figcaption></figure>
 <figure><img src="mitsuba.png" alt="Mitsuba"><figcaption>Mitsuba 3 (same exposure)</figcaption></figure>

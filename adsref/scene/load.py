@@ -25,6 +25,7 @@ from adsref.scene.gltf import GLTF_SUFFIXES, LIGHT_READINGS
 
 MAX_COLOR = 1e30       # SPEC section 9: intensities from 1e-30 to 1e30
 MAX_SHININESS = 1e6
+MAX_SHADOW_SAMPLES = 4096   # a rectangle light's shadow rays per shaded point
 
 
 def load_scene(path: str | Path, lights: str = "gltf") -> S.Scene:
@@ -127,6 +128,11 @@ class _Validator:
             self.fail(path, f"expected one of {', '.join(map(repr, options))}, got {_describe(value)}")
         return value
 
+    def boolean(self, value, path: str) -> bool:
+        if not isinstance(value, bool):
+            self.fail(path, f"expected true or false, got {_describe(value)}")
+        return value
+
     def string(self, value, path: str) -> str:
         if not isinstance(value, str):
             self.fail(path, f"expected a string, got {_describe(value)}")
@@ -197,12 +203,29 @@ class _Validator:
             kw["ssaa"] = self.number(t["ssaa"], "render.ssaa", minimum=1, maximum=64, integer=True)
         for key, opts in (("shading", S.SHADING_MODES), ("specular_model", S.SPECULAR_MODELS),
                           ("cull", S.CULL_MODES), ("interpolation", S.INTERPOLATIONS),
-                          ("geometry_precision", ("auto", "float64", "float32"))):
+                          ("geometry_precision", ("auto", "float64", "float32")), ("shadows", S.SHADOW_MODES)):
             if key in t:
                 kw[key] = self.choice(t[key], f"render.{key}", opts)
         if "background" in t:
             kw["background"] = self.color(t["background"], "render.background")
+        if "shadow_map" in t:
+            kw["shadow_map"] = self.shadow_map(t["shadow_map"], "render.shadow_map")
         return S.RenderSettings(**{**d.__dict__, **kw})
+
+    def shadow_map(self, t, path: str) -> S.ShadowMapSettings:
+        t = self.table(t, path, {f.name for f in fields(S.ShadowMapSettings)})
+        kw = {}
+        if "size" in t:
+            kw["size"] = self.number(t["size"], f"{path}.size", minimum=16, maximum=16384, integer=True)
+        for key in ("bias", "slope_bias", "normal_offset"):
+            if key in t:
+                kw[key] = self.number(t[key], f"{path}.{key}", minimum=0, maximum=1e6)
+        if "pcf" in t:
+            pcf = self.number(t["pcf"], f"{path}.pcf", integer=True)
+            if pcf not in S.PCF_KERNELS:
+                self.fail(f"{path}.pcf", f"expected one of 1, 3, 5 (the k x k kernel), got {pcf}")
+            kw["pcf"] = pcf
+        return S.ShadowMapSettings(**kw)
 
     def camera(self, t) -> S.Camera:
         t = self.table(t, "camera", {f.name for f in fields(S.Camera)})
@@ -336,6 +359,11 @@ class _Validator:
         for key in ("color", "specular"):
             if key in t:
                 kw[key] = self.color(t[key], f"{path}.{key}")
+        if "shadows" in t:
+            kw["shadows"] = self.boolean(t["shadows"], f"{path}.shadows")
+        if "shadow_samples" in t:
+            kw["shadow_samples"] = self.number(t["shadow_samples"], f"{path}.shadow_samples", minimum=1,
+                                               maximum=MAX_SHADOW_SAMPLES, integer=True)
         for key in ("position", "center"):
             if key in t:
                 kw[key] = self.vec3(t[key], f"{path}.{key}")

@@ -26,6 +26,25 @@ NORMAL_MODES = ("mean", "area", "angle", "mesh")
 SPOT_FALLOFFS = ("linear_angle", "linear_cosine", "smoothstep", "d3d9",
                  "gltf", "threejs", "filament", "babylon", "blender")  # the last five: a glTF cone as each reads it
 VERTEX_COLOR_TARGETS = ("ambient", "diffuse", "specular")
+SHADOW_MODES = ("none", "exact", "map")
+PCF_KERNELS = (1, 3, 5)
+
+
+@dataclass(frozen=True)
+class ShadowMapSettings:
+    """``[render.shadow_map]`` (used with ``shadows = "map"``, :mod:`adsref.shadows.maps`).
+
+    ``size``: texels per side of each map (a cube face for point lights); ``bias``, ``slope_bias`` and
+    ``normal_offset`` are in texels (the world size of one texel at the shaded point), so they do not depend on
+    the scene's scale: a point is lit where its depth ``<= D + tau (bias + slope_bias tan theta)``; ``pcf``: the
+    k x k percentage-closer kernel (1, 3 or 5).
+    """
+
+    size: int = 2048
+    bias: float = 1.0
+    slope_bias: float = 1.0
+    pcf: int = 1
+    normal_offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -38,6 +57,10 @@ class RenderSettings:
     light close to a surface far from the camera, or a light touching a
     triangle's bounding ball); ``float64``: everywhere; ``float32``: nowhere
     (fastest, with ~1e-7 x distance position error).
+
+    ``shadows`` (SPEC section 11): ``none`` (the lecture's model, no occlusion), ``exact`` (a shadow ray from
+    every shaded point to every light that can light it, :mod:`adsref.shadows`) or ``map`` (classic shadow maps,
+    ``shadow_map``).
     """
 
     width: int = 320
@@ -49,6 +72,8 @@ class RenderSettings:
     cull: Literal["back", "none"] = "back"
     interpolation: Literal["perspective", "screen"] = "perspective"
     geometry_precision: Literal["auto", "float64", "float32"] = "auto"
+    shadows: Literal["none", "exact", "map"] = "none"
+    shadow_map: ShadowMapSettings = field(default_factory=ShadowMapSettings)
 
 
 @dataclass(frozen=True)
@@ -139,6 +164,7 @@ class DirectionalLight:
     direction: Vec3 = (0.0, -1.0, 0.0)
     color: Vec3 = (1.0, 1.0, 1.0)
     specular: Vec3 | None = None
+    shadows: bool = True
     type: Literal["directional"] = "directional"
 
 
@@ -151,6 +177,7 @@ class PointLight:
     color: Vec3 = (1.0, 1.0, 1.0)
     specular: Vec3 | None = None
     attenuation: "Vec3 | AttenuationModel" = (0.0, 0.0, 1.0)
+    shadows: bool = True
     type: Literal["point"] = "point"
 
 
@@ -172,6 +199,7 @@ class SpotLight:
     falloff: Literal["linear_angle", "linear_cosine", "smoothstep", "d3d9",
                      "gltf", "threejs", "filament", "babylon", "blender"] = "linear_angle"
     exponent: float = 1.0
+    shadows: bool = True
     type: Literal["spot"] = "spot"
 
 
@@ -190,6 +218,7 @@ class AreaLight:
     edge2: Vec3 = (0.0, 0.0, 1.0)
     color: Vec3 = (1.0, 1.0, 1.0)
     specular: Vec3 | None = None
+    shadows: bool = True
     type: Literal["area"] = "area"
 
 
@@ -202,7 +231,8 @@ class RectangleLight:
     Diffuse: ``kd * color * F`` with ``F`` the exact point-to-polygon form
     factor (Lambert's formula, clipped to the surface's horizon:
     :func:`adsref.lights.incident.rectangle_form_factor`).  Specular: the classic term
-    along the rectangle's irradiance vector (a representative direction).
+    along the rectangle's irradiance vector (a representative direction).  With ``[render] shadows = "exact"``
+    both are scaled by the visible share of the rectangle, estimated from ``shadow_samples`` stratified points.
     """
 
     center: Vec3 = (0.0, 2.0, 0.0)
@@ -210,9 +240,13 @@ class RectangleLight:
     edge2: Vec3 = (0.0, 0.0, -1.0)
     color: Vec3 = (1.0, 1.0, 1.0)
     specular: Vec3 | None = None
+    shadows: bool = True
+    shadow_samples: int = 16
     type: Literal["rectangle"] = "rectangle"
 
 
+# Every light type carries ``shadows`` (default True): with ``[render] shadows`` on, ``shadows = false`` makes that
+# light cast none (SPEC section 11).
 Light = Union[DirectionalLight, PointLight, SpotLight, AreaLight, RectangleLight]
 
 

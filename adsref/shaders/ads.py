@@ -137,31 +137,38 @@ def _light_terms(ops, light, P, n, v, p, model: str, with_specular: bool):
 
 
 def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], model: str = "phong",
-          with_specular: bool = True, origin=(0.0, 0.0, 0.0), ops=NUMPY) -> Layers:
+          with_specular: bool = True, origin=(0.0, 0.0, 0.0), ops=NUMPY, visibility=None) -> Layers:
     """Evaluate the ADS model at points ``P`` (relative to ``origin``) with unit normals ``n`` and view vectors ``v``.
 
     ``colour = ka A + sum_i ( kd D_i f_i max(n.l_i, 0) + ks S_i f_i spec_i )`` (SPEC section 2, the lecture).
     ``ka``, ``kd``, ``ks`` broadcast against (3, N); ``shininess`` against (N,); ``ambient`` is the global ambient
     light ``A``.  ``with_specular=False`` skips the specular pass (every ``ks`` is zero).  Light vectors and
     distances are computed in ``P``'s precision, the rest in the normals' (float32 in the renderer).
+
+    ``visibility`` (shadows, :mod:`adsref.shadows`): None, or per light None or ``V_i`` (N,) in [0, 1], multiplied
+    into ``f_i`` (the rectangle light's form factor too): ``sum_i V_i f_i (...)``.
     """
     if any(origin):
         lights = tuple(in_frame(light, np.eye(3), origin) for light in lights)
     if ops is NUMPY:
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):   # beyond float32: inf, reported
             out = _shade(ops, P, n, v, ka, kd, ks, np.asarray(shininess, dtype=n.dtype), ambient, lights, model,
-                         with_specular)
+                         with_specular, visibility)
         return Layers(*(np.stack(np.broadcast_arrays(*part)).astype(n.dtype, copy=False) for part in out))
-    return Layers(*_shade(ops, P, n, v, ka, kd, ks, shininess, ambient, lights, model, with_specular))
+    return Layers(*_shade(ops, P, n, v, ka, kd, ks, shininess, ambient, lights, model, with_specular, visibility))
 
 
-def _shade(ops, P, n, v, ka, kd, ks, p, ambient, lights, model, with_specular):
+def _shade(ops, P, n, v, ka, kd, ks, p, ambient, lights, model, with_specular, visibility=None):
     """The sum of :func:`shade` as three colour tuples (ambient, diffuse, specular)."""
     zero = 0.0 * n[0]
     amb = tuple(a * ops.const(A, n[0]) + zero for a, A in zip(_rgb(ka), ambient))
     dif, spec = [zero] * 3, [zero] * 3
-    for light in lights:  # a loop over lights, each vectorized over the points (or recorded into one kernel)
+    for i, light in enumerate(lights):  # a loop over lights, each vectorized over the points (or one kernel)
         w, s = _light_terms(ops, light, P, n, v, p, model, with_specular)
+        vis = None if visibility is None else visibility[i]   # shadows: the light's visibility V_i, or None
+        if vis is not None:
+            w = w * vis
+            s = None if s is None else s * vis
         dif = [d + ops.const(c, n[0]) * w for d, c in zip(dif, light.color)]
         if s is not None:
             spec = [e + ops.const(c, n[0]) * s for e, c in zip(spec, specular_color(light))]

@@ -13,6 +13,7 @@ from adsref.pipeline.attributes import AttributePlanes
 from adsref.pipeline.cameras import CameraFrame
 from adsref.pipeline.raster import Fragments, Triangles
 from adsref.scene.model import Scene
+from adsref.shadows import caster_for_render
 
 
 @dataclass
@@ -27,12 +28,14 @@ class ShadingContext:
     materials: Materials
     two_sided: bool
     with_specular: bool
+    shadows: object = None      # adsref.shadows.ShadowCaster where the scene has shadows (else None)
 
     @classmethod
     def of(cls, scene: Scene, geo: Geometry, frame: CameraFrame, tris: Triangles) -> "ShadingContext":
         mode = scene.render.shading
+        shadows = caster_for_render(scene, geo, frame) if mode != "none" else None
         return cls(scene, geo, frame, tris, Materials(geo, tris), scene.render.cull == "none",
-                   mode != "none" and bool(scene.lights) and geo.any_specular)
+                   mode != "none" and bool(scene.lights) and geo.any_specular, shadows)
 
     def view_vectors_world(self, P: np.ndarray) -> np.ndarray:
         """Unit vectors (3, N) from world points to the viewer (the camera's -forward for orthographic)."""

@@ -7,6 +7,7 @@ import numpy as np
 from adsref.pipeline.raster import Fragments
 from adsref.shaders.ads import Layers, shade
 from adsref.shaders.context import ShadingContext
+from adsref.shadows import world_visibility
 
 
 class FlatShader:
@@ -34,7 +35,8 @@ class FlatShader:
             for side in range(table.shape[1]):
                 n = (g.face_normals[faces] * (1 - 2 * side)).T
                 L = shade(P, n, ctx.view_vectors_world(P), ka, kd, ks, shin, ctx.scene.ambient, ctx.scene.lights,
-                          ctx.scene.render.specular_model, ctx.with_specular)
+                          ctx.scene.render.specular_model, ctx.with_specular,
+                          visibility=world_visibility(ctx.shadows, P, n))   # shadows at the centroids, or None
                 table[faces, side] = np.concatenate([L.ambient, L.diffuse, L.specular]).T
         side = ctx.tris.back.astype(np.int64) if ctx.two_sided else np.zeros(len(ctx.tris), np.int64)
         return table[ctx.tris.parent, side]

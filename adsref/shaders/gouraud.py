@@ -10,6 +10,7 @@ from adsref.pipeline.attributes import build_planes
 from adsref.pipeline.raster import Fragments
 from adsref.shaders.ads import Layers, shade
 from adsref.shaders.context import ShadingContext
+from adsref.shadows import world_visibility
 
 VERTEX_MAX = 1e37   # vertex values beyond this are clamped, keeping the float32 planes finite once interpolated
 
@@ -37,7 +38,8 @@ class GouraudShader:
             textured_v[g.faces[ctx.materials.textured[g.face_object]].ravel()] = True
             kd = np.where(textured_v[None, :], 1.0, kd)
         L = shade(P, n, ctx.view_vectors_world(P), g.ka.T, kd, g.ks.T, g.shininess, ctx.scene.ambient,
-                  ctx.scene.lights, ctx.scene.render.specular_model, ctx.with_specular)
+                  ctx.scene.lights, ctx.scene.render.specular_model, ctx.with_specular,
+                  visibility=world_visibility(ctx.shadows, P, n))   # shadows at the vertices, or None
         layers = np.concatenate([L.ambient, L.diffuse, L.specular]).T
         big = ~(layers <= VERTEX_MAX)
         self.clamped_vertices += int(np.count_nonzero(big.any(axis=1)))

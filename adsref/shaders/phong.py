@@ -21,6 +21,7 @@ from adsref.pipeline.precision import Float64Samples, precise_triangles
 from adsref.pipeline.raster import Fragments
 from adsref.shaders.ads import Layers, shade
 from adsref.shaders.context import ShadingContext
+from adsref.shadows import SampleShadows
 
 
 @dataclass
@@ -75,6 +76,7 @@ class PhongShader:
     def __init__(self, ctx: ShadingContext):
         self.ctx = ctx
         self.inputs = phong_inputs(ctx)
+        self.shadows = SampleShadows.of(ctx, self.inputs.rotation)   # adsref.shadows at the samples, or None
 
     def shade(self, frag: Fragments) -> Layers:
         ctx, inp = self.ctx, self.inputs
@@ -85,21 +87,23 @@ class PhongShader:
         ka, ks = (ctx.material_at(inp.planes, num, frag, name) for name in ("ka", "ks"))
         shin = ctx.materials.object_value("shininess", frag)
         sel, all64 = self._float64_samples(frag)
+        vis = self.shadows.visibility(frag, P, n) if self.shadows is not None else None   # shadows: per light V
         if all64:
-            return self._light(inp.float64.positions(frag), inp.float64.normals(frag), v, ka, kd, ks, shin)
-        out = self._light(P, n, v, ka, kd, ks, shin)
+            return self._light(inp.float64.positions(frag), inp.float64.normals(frag), v, ka, kd, ks, shin, vis)
+        out = self._light(P, n, v, ka, kd, ks, shin, vis)
         if sel is not None:  # the samples float32 cannot resolve, again with float64 positions and normals
             sub = lambda a: a[..., sel] if np.ndim(a) and np.shape(a)[-1] == len(frag) else a  # noqa: E731
+            vis_sel = None if vis is None else tuple(None if x is None else x[sel] for x in vis)
             fix = self._light(inp.float64.positions(frag, sel), inp.float64.normals(frag, sel), sub(v), sub(ka),
-                              sub(kd), sub(ks), sub(shin))
+                              sub(kd), sub(ks), sub(shin), vis_sel)
             for name in ("ambient", "diffuse", "specular"):
                 getattr(out, name)[:, sel] = getattr(fix, name)
         return out
 
-    def _light(self, P, n, v, ka, kd, ks, shin) -> Layers:
+    def _light(self, P, n, v, ka, kd, ks, shin, visibility=None) -> Layers:
         scene = self.ctx.scene
         out = shade(P, n, v, ka, kd, ks, shin, scene.ambient, self.inputs.lights, scene.render.specular_model,
-                    self.ctx.with_specular)
+                    self.ctx.with_specular, visibility=visibility)
         return out if out.ambient.dtype == np.float32 else Layers(*(a.astype(np.float32) for a in
                                                                     (out.ambient, out.diffuse, out.specular)))
 

@@ -13,6 +13,7 @@ runs one and writes its Markdown write-up, HTML page, figures and results.json.
 - ``ambient``: the ambient term against Mitsuba's ``constant`` emitter (the occlusion gap)
 - ``area``: the exact rectangular Lambertian emitter against Mitsuba's ``area`` on a ``rectangle``
 - ``gltf-lights``: one glTF file's KHR_lights_punctual lights as the extension and each engine read them
+- ``shadows``: shadow-map size x bias x PCF against exact shadow rays and Mitsuba
 
 ``quick=True`` runs a smaller version (fewer pixels, samples and parameter
 values) with the same headline numbers to looser precision; the tests use it.
@@ -23,7 +24,7 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
-STUDIES = ("attenuation", "spot", "specular", "ambient", "area", "gltf-lights")
+STUDIES = ("attenuation", "spot", "specular", "ambient", "area", "gltf-lights", "shadows")
 
 
 def _configs() -> Path:

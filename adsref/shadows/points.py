@@ -1,0 +1,82 @@
+"""The points a shadow query is about: the renderer's shaded points (Phong samples, Gouraud vertices, flat
+centroids) with their normals, in the :class:`~adsref.shadows.visibility.ShadowCaster`'s frame."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from adsref.geometry.vectors import dot
+from adsref.pipeline.precision import Float64Samples
+
+
+@dataclass
+class ShadedPoints:
+    """The points a visibility query is about, in the caster's frame: positions ``P`` (3, N) (any float dtype; they
+    decide which points need a ray), shading normals ``n`` (3, N), and, gathered only for the points that need a
+    ray, their unit geometric normals ``ng_table[:, ng_index]`` (``ng_index`` None: ``ng_table`` is (3, N)) and,
+    where ``precise`` is given, float64 positions ``precise(indices)`` for the ray origins."""
+
+    P: np.ndarray
+    n: np.ndarray
+    ng_table: np.ndarray
+    ng_index: np.ndarray | None = None
+    precise: Callable[[np.ndarray], np.ndarray] | None = None
+    plane_d: np.ndarray | None = None     # per ng_table column: ng . V0 of the triangle (rasterized points only)
+
+    def __len__(self) -> int:
+        return self.P.shape[1]
+
+    def geometric_normals(self, idx: np.ndarray) -> np.ndarray:
+        """(3, M) float64 unit geometric normals of the points ``idx``."""
+        cols = idx if self.ng_index is None else self.ng_index[idx]
+        return np.take(self.ng_table, cols, axis=1).astype(np.float64)
+
+    def positions(self, idx: np.ndarray, ng: np.ndarray) -> np.ndarray:
+        """(3, M) float64 positions of the points ``idx`` (the precise ones where given), moved along their
+        geometric normals ``ng`` onto their triangle's exact plane where ``plane_d`` is given: a rasterized
+        sample lies on the plane of the *snapped* triangle (vertices at 1/256 pixel), up to ~1e-3 pixel
+        footprints off the true one, which the ray origin's offset must not have to cover."""
+        P = self.precise(idx) if self.precise is not None else self.P[:, idx].astype(np.float64)
+        if self.plane_d is not None:
+            cols = idx if self.ng_index is None else self.ng_index[idx]
+            P = P - ng * (dot(ng, P) - np.take(self.plane_d, cols))
+        return P
+
+
+
+
+def world_visibility(caster, P: np.ndarray, n: np.ndarray):
+    """Shadows at world points ``P`` (3, N) with normals ``n`` (flat: centroids and face normals; Gouraud: vertices
+    and vertex normals, which also orient the ray origins): per light ``V`` or None; None without shadows."""
+    if caster is None:
+        return None
+    nf = caster.to_frame(n, vectors=True)
+    return caster.visibility(ShadedPoints(caster.to_frame(P), nf, nf))
+
+
+class SampleShadows:
+    """Shadows at Phong samples (the camera's frame): each raster triangle's plane (geometric normal ``n_g`` and
+    ``n_g . V0``) and, unless ``geometry_precision = "float32"``, float64 positions for the ray origins."""
+
+    def __init__(self, ctx, rotation: np.ndarray):
+        geo, tris, frame = ctx.geo, ctx.tris, ctx.frame
+        self.caster = ctx.shadows
+        self.ng = np.ascontiguousarray((geo.face_normals[tris.parent] @ rotation.T).T)          # (3, R)
+        V0 = (geo.vertices[geo.faces[tris.parent, 0]] - frame.eye) @ rotation.T
+        self.plane_d = np.einsum("cr,rc->r", self.ng, V0)
+        self.float64 = None
+        if ctx.scene.render.geometry_precision != "float32":
+            self.float64 = Float64Samples(tris, geo, frame, rotation, ctx.two_sided, False)
+
+    @classmethod
+    def of(cls, ctx, rotation: np.ndarray) -> "SampleShadows | None":
+        return cls(ctx, rotation) if ctx.shadows is not None else None
+
+    def visibility(self, frag, P: np.ndarray, n: np.ndarray):
+        """Per light ``V`` (N,) or None at the samples of ``frag`` (positions ``P``, shading normals ``n``)."""
+        precise = functools.partial(self.float64.positions, frag) if self.float64 is not None else None
+        return self.caster.visibility(ShadedPoints(P, n, self.ng, frag.triangles(), precise, self.plane_d))

@@ -1,0 +1,225 @@
+"""Which light/point pairs need a shadow ray, and the visibility factor ``V`` the ADS equations multiply into ``f``.
+
+With ``[render] shadows = "exact"`` the model becomes
+``colour = ka A + sum_i V_i f_i (kd D_i max(n.l_i, 0) + ks S_i spec_i)`` with
+``V_i`` in [0, 1] the light's visibility from the shaded point (Mitsuba's
+``direct`` integrator traces the same rays: src/integrators/direct.cpp, the
+emitter sample's ``scene->ray_test``).  A ray is traced only where the term can
+be non-zero (``n.l > 0``, ``f > 0``: inside the spot cone, attenuation above 0,
+inside the area light's beam), per light type:
+
+- point and spot: to the light's position (the ray ends just before it);
+- directional: along ``-direction``, unbounded;
+- the lecture's area light: along ``-direction`` up to the window's plane;
+- rectangle light: to ``shadow_samples`` stratified points of the rectangle;
+  ``V = sum_j w_j v_j / sum_j w_j`` with the point-to-point form factor weights
+  ``w_j = cos theta_r cos theta_e / r^2`` (the integrand of the form factor,
+  anchors section 7), so that ``V F`` converges to the visible form factor
+  and is exact where the rectangle is all visible or all hidden.
+
+Points, normals and lights are given in one frame (the renderer's camera frame,
+eye at the origin); the BVH is built in it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.geometry.vectors import dot, normalize
+from adsref.backends.arrays import NUMPY
+from adsref.lights.incident import in_frame, rectangle_corners
+from adsref.lights.types import module_for
+from adsref.scene.model import AreaLight, DirectionalLight, Light, RectangleLight, Scene, ShadowMapSettings
+from adsref.shadows.maps import LightMaps
+from adsref.shadows.points import ShadedPoints
+from adsref.shadows.rays import OcclusionScene, offset_origins
+
+SHADOW_EPSILON = 1e-5     # a ray towards a point ends at (1 - 1e-5) of the way (the light is not geometry)
+SAMPLE_SEED = 0x5AD0      # the rectangle's stratified jitter: a fixed seed, so renders are repeatable
+
+
+def light_at(light: Light, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(l, f)`` of ``light`` at points ``P`` (3, N): the light type's own ``incident`` (SPEC section 2), as a
+    (3, N) array and an (N,) array."""
+    N = P.shape[1]
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        l, f = module_for(light).incident(NUMPY, light, P)
+    return np.stack([np.broadcast_to(np.asarray(c), (N,)) for c in l]), np.broadcast_to(np.asarray(f), (N,))
+
+
+class ShadowCaster:
+    """Shadows for one render, in the frame ``x' = rotation (x - origin)`` (the scene's lights already in it:
+    ``lights``): ``mode = "exact"`` traces rays in a BVH of ``vertices[faces]`` (world, float64); ``"map"`` looks up
+    the lights' shadow maps (:mod:`adsref.shadows.maps`, ``settings``)."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, scale: float, rotation: np.ndarray, origin,
+                 lights: tuple[Light, ...], mode: str = "exact", settings: ShadowMapSettings | None = None):
+        self.rotation = np.asarray(rotation, dtype=np.float64)
+        self.origin = np.asarray(origin, dtype=np.float64)
+        self.lights = lights
+        self.mode = mode
+        self.rays = 0              # rays traced (or map lookups made) so far (stats)
+        self.maps: dict[int, LightMaps] = {}
+        if mode == "exact":
+            self.tracer = _occlusion_scene(vertices, faces, scale, self.rotation, self.origin)
+        else:
+            framed = (np.asarray(vertices, dtype=np.float64) - self.origin) @ self.rotation.T
+            bounds = ((framed.min(axis=0) + framed.max(axis=0)) / 2, float(scale))
+            self.settings = settings = settings or ShadowMapSettings()
+            self.maps = {i: _light_maps(light, framed, faces, bounds, settings, (vertices, self.rotation, self.origin))
+                         for i, light in enumerate(lights) if light.shadows}
+
+    @staticmethod
+    def wanted(scene: Scene) -> bool:
+        """Whether ``scene`` asks for shadows: ``shadows`` not "none" and a light with ``shadows = true``."""
+        return scene.render.shadows != "none" and any(light.shadows for light in scene.lights)
+
+    def to_frame(self, P: np.ndarray, vectors: bool = False) -> np.ndarray:
+        """World points (or, with ``vectors``, directions) (3, N) in the caster's frame, float64."""
+        P = np.asarray(P, dtype=np.float64)
+        return self.rotation @ (P if vectors else P - self.origin[:, None])
+
+    def visibility(self, pts: ShadedPoints) -> tuple[np.ndarray | None, ...]:
+        """Per light, ``V`` (N,) float32 at the points ``pts``; None for a light that casts no shadow."""
+        out = []
+        for i, light in enumerate(self.lights):
+            if not light.shadows:
+                out.append(None)
+            elif isinstance(light, RectangleLight) and self.mode == "exact":
+                out.append(self._rectangle(light, pts))
+            else:
+                out.append(self._delta(i, light, pts))
+        return tuple(out)
+
+    def _delta(self, index: int, light: Light, pts: ShadedPoints) -> np.ndarray:
+        """``V`` of a point, spot, directional or the lecture's area light (and, with maps, a rectangle light from
+        its centre): one ray or one map lookup per point that it lights."""
+        l, f = light_at(light, pts.P)
+        vis = np.ones(len(pts), dtype=np.float32)
+        need = np.flatnonzero((f > 0) & (dot(pts.n, l.astype(pts.n.dtype, copy=False)) > 0))
+        if len(need) == 0:
+            return vis
+        g = pts.geometric_normals(need)
+        Pn = pts.positions(need, g)
+        if isinstance(light, (DirectionalLight, AreaLight)):
+            ln = l[:, need].astype(np.float64)
+        else:
+            at = light.center if isinstance(light, RectangleLight) else light.position
+            ln, _ = normalize(np.asarray(at, np.float64)[:, None] - Pn)
+        self.rays += len(need)
+        if self.mode == "map":
+            vis[need] = self.maps[index].visibility(Pn, pts.n[:, need].astype(np.float64), ln, self.settings)
+            return vis
+        side = np.where(dot(g, ln) < 0, -1.0, 1.0)          # the geometric normal on the ray's side
+        O = offset_origins(Pn, g * side, self.tracer.scale)
+        if isinstance(light, (DirectionalLight, AreaLight)):
+            d = np.ascontiguousarray(np.broadcast_to(ln.T, O.shape), dtype=np.float32)
+            tfar = np.full(len(need), np.inf)
+            if isinstance(light, AreaLight):               # up to the window's plane: t = m.(c - P) / m.l
+                m = np.cross(np.asarray(light.edge1, np.float64), np.asarray(light.edge2, np.float64))
+                c = np.asarray(light.center, np.float64)
+                tfar = (m @ (c[:, None] - O.T.astype(np.float64))) / float(m @ ln[:, 0])
+        else:                                               # to the light's position, from the moved origin
+            to_light = np.asarray(light.position, np.float64)[:, None] - O.T.astype(np.float64)
+            d64, r2 = normalize(to_light)
+            d = np.ascontiguousarray(d64.T, dtype=np.float32)
+            tfar = np.sqrt(r2) * (1.0 - SHADOW_EPSILON)
+        hidden = self.tracer.occluded(O, d, tfar)
+        vis[need[hidden]] = 0
+        return vis
+
+    def _rectangle(self, light: RectangleLight, pts: ShadedPoints) -> np.ndarray:
+        """``V`` of a rectangle light: stratified samples on the rectangle, weighted by the form-factor integrand."""
+        P = pts.P.astype(np.float64)
+        n64 = pts.n.astype(np.float64)
+        corners = rectangle_corners(light)                                 # (4, 3)
+        e1, e2 = np.asarray(light.edge1, np.float64), np.asarray(light.edge2, np.float64)
+        m, _ = normalize(np.cross(e1, e2)[:, None])
+        c = np.asarray(light.center, np.float64)
+        heights = np.einsum("kc,cn->kn", corners, n64) - dot(n64, P)       # corners above the tangent plane
+        front = dot(m, P - c[:, None]) > 0
+        vis = np.ones(P.shape[1], dtype=np.float32)
+        need = np.flatnonzero(front & (heights.max(axis=0) > 0))
+        S = light.shadow_samples
+        step = max(1, (1 << 20) // S)                                      # points per batch: <= 1M rays
+        rng = np.random.default_rng(SAMPLE_SEED)
+        for s in range(0, len(need), step):
+            idx = need[s:s + step]
+            g = pts.geometric_normals(idx)
+            vis[idx] = self._rectangle_batch(pts.positions(idx, g), n64[:, idx], g, c, e1, e2, m[:, 0], S, rng)
+        return vis
+
+    def _rectangle_batch(self, P, n, ng, c, e1, e2, m, S: int, rng) -> np.ndarray:
+        """``sum w v / sum w`` over ``S`` samples for each of M points (3, M); Latin-hypercube strata in (u, v)."""
+        M = P.shape[1]
+        u = (np.arange(S)[None, :] + rng.random((M, S))) / S
+        v = (np.argsort(rng.random((M, S)), axis=1) + rng.random((M, S))) / S      # one stratum per row and column
+        Y = c + (u - 0.5)[..., None] * e1 + (v - 0.5)[..., None] * e2     # (M, S, 3) sample points
+        to_y = Y - P.T[:, None, :]
+        r2 = np.einsum("msc,msc->ms", to_y, to_y)
+        r = np.sqrt(r2)
+        d = to_y / r[..., None]
+        w = np.maximum(np.einsum("msc,cm->ms", d, n), 0) * np.maximum(-(d @ m), 0) / r2
+        side = np.where(np.einsum("msc,cm->ms", d, ng) < 0, -1.0, 1.0)
+        g = ng.T[:, None, :] * side[..., None]                            # (M, S, 3)
+        Pr = np.broadcast_to(P.T[:, None, :], (M, S, 3)).reshape(-1, 3).T
+        O = offset_origins(Pr, g.reshape(-1, 3).T, self.tracer.scale)
+        d_o, r2_o = normalize((Y.reshape(-1, 3) - O.astype(np.float64)).T)
+        live = w.ravel() > 0                                              # no ray for a sample below the horizon
+        hidden = np.zeros(M * S, dtype=bool)
+        hidden[live] = self.tracer.occluded(O[live], np.ascontiguousarray(d_o.T[live], dtype=np.float32),
+                                            np.sqrt(r2_o[live]) * (1.0 - SHADOW_EPSILON))
+        self.rays += int(np.count_nonzero(live))
+        wsum = w.sum(axis=1)
+        seen = np.where(hidden.reshape(M, S), 0.0, w).sum(axis=1)
+        return np.where(wsum > 0, seen / np.where(wsum > 0, wsum, 1), 1.0).astype(np.float32)
+
+
+_BVH_CACHE: list[tuple[tuple, OcclusionScene]] = []
+_BVH_CACHE_SIZE = 2
+
+
+def _occlusion_scene(vertices, faces, scale, rotation, origin) -> OcclusionScene:
+    """The BVH of the triangles in the frame ``rotation (x - origin)``, reused for the same vertex and face arrays
+    (by identity, as :func:`adsref.geometry.world.cached_geometry` reuses them) and the same frame."""
+    key = (id(vertices), id(faces), rotation.tobytes(), origin.tobytes(), float(scale))
+    for k, occ in _BVH_CACHE:
+        if k == key and occ.source[0] is vertices and occ.source[1] is faces:
+            return occ
+    framed = (np.asarray(vertices, dtype=np.float64) - origin) @ rotation.T
+    occ = OcclusionScene(framed, faces, scale)
+    occ.source = (vertices, faces)      # keeps the arrays alive, so their ids stay theirs while cached
+    _BVH_CACHE.insert(0, (key, occ))
+    del _BVH_CACHE[_BVH_CACHE_SIZE:]
+    return occ
+
+
+_MAP_CACHE: list[tuple[tuple, LightMaps]] = []
+_MAP_CACHE_SIZE = 8
+
+
+def _light_maps(light, framed, faces, bounds, settings: ShadowMapSettings, source) -> LightMaps:
+    """A light's :class:`~adsref.shadows.maps.LightMaps`, reused while the geometry (``source``: the world vertex
+    array, by identity, and the frame), the light and the map size stay the same (bias and PCF are lookup
+    settings: a sweep over them draws each map once)."""
+    vertices, rotation, origin = source
+    key = (id(vertices), id(faces), rotation.tobytes(), origin.tobytes(), light, settings.size)
+    for k, maps in _MAP_CACHE:
+        if k == key and maps.source is vertices:
+            return maps
+    maps = LightMaps(light, framed, faces, bounds, settings.size)
+    maps.source = vertices                # keeps the array alive, so its id stays its own while cached
+    _MAP_CACHE.insert(0, (key, maps))
+    del _MAP_CACHE[_MAP_CACHE_SIZE:]
+    return maps
+
+
+def caster_for_render(scene: Scene, geo, frame) -> ShadowCaster | None:
+    """The :class:`ShadowCaster` of a render (None when the scene traces no shadow ray): every triangle of ``geo``
+    and the lights in the camera's frame of ``frame`` (eye at the origin), where the Phong pass shades."""
+    if not ShadowCaster.wanted(scene) or geo.bounds is None:
+        return None
+    rotation = frame.view[:3, :3]
+    lights = tuple(in_frame(light, rotation, frame.eye) for light in scene.lights)
+    return ShadowCaster(geo.vertices, geo.faces, geo.bounds[1], rotation, frame.eye, lights, scene.render.shadows,
+                        scene.render.shadow_map)

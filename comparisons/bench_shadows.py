@@ -1,0 +1,110 @@
+"""Speed of exact shadows: the 20480-triangle sphere on a plane, one point light, Phong shading, 1024^2.
+
+Run:  python comparisons/bench_shadows.py [--size 1024] [--repeats 5]
+
+Prints (issue 14, item 7) the median render time of the scene without shadows on the numpy backend and on the
+backend ``auto`` picks (the drjit kernel where LLVM 16+ is found), with ``shadows = "exact"`` and with
+``shadows = "map"`` (a 2048^2 cube map: six faces; the kernel leaves shadowed scenes to numpy), their frames
+alternating so all meet the same machine load, and the ratios; the cold shadow-map render (the maps drawn)
+and the warm one (maps reused from the cache, as in a sweep over bias and PCF); then Embree's raw
+occlusion-ray rate (1M rays against the same 20480 + 2 triangles, one call).
+No llvmpipe peer: a shadow-mapped GLSL peer is not written (see comparisons/README.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import adsref  # noqa: E402
+from adsref.geometry.world import build_geometry  # noqa: E402
+from adsref.scene.model import (Camera, Material, PointLight, RenderSettings, Scene, SceneObject,  # noqa: E402
+                                ShadowMapSettings)
+from adsref.shadows.rays import OcclusionScene  # noqa: E402
+
+
+def sphere_on_plane(size: int, shadows: str, map_size: int = 2048) -> Scene:
+    ball = SceneObject(mesh="sphere", params={"radius": 1.0, "subdivisions": 5}, translate=(0.0, 1.0, 0.0),
+                       material=Material(ambient=(0.8, 0.3, 0.2), diffuse=(0.8, 0.3, 0.2), specular=(0.5,) * 3))
+    floor = SceneObject(mesh="plane", params={"size": 8.0}, material=Material(diffuse=(0.7,) * 3))
+    return Scene(render=RenderSettings(width=size, height=size, shading="phong", shadows=shadows,
+                                       shadow_map=ShadowMapSettings(size=map_size)),
+                 camera=Camera(position=(0.0, 2.5, 4.5), target=(0.0, 0.6, 0.0), fov=45.0),
+                 ambient=(0.05, 0.05, 0.05), objects=(floor, ball),
+                 lights=(PointLight(position=(-2.0, 4.0, 2.0), color=(20.0,) * 3),))
+
+
+def run(cases: dict, repeats: int) -> dict:
+    """Median seconds per case, the cases' frames alternating; a first untimed render of each warms caches."""
+    times = {name: [] for name in cases}
+    last = {}
+    for name, (scene, backend) in cases.items():
+        last[name] = adsref.render(scene, backend=backend, layers=False)
+    for _ in range(repeats):
+        for name, (scene, backend) in cases.items():
+            t = time.perf_counter()
+            last[name] = adsref.render(scene, backend=backend, layers=False)
+            times[name].append(time.perf_counter() - t)
+    return {name: (statistics.median(ts), last[name]) for name, ts in times.items()}
+
+
+def ray_rate(scene: Scene, n: int = 1 << 20) -> float:
+    """Seconds for ``n`` occlusion rays (random points on the floor towards the light) in one Embree call."""
+    geo = build_geometry(scene)
+    occ = OcclusionScene(geo.vertices, geo.faces, geo.bounds[1])
+    rng = np.random.default_rng(1)
+    P = np.stack([rng.uniform(-4, 4, n), np.full(n, 1e-4), rng.uniform(-4, 4, n)], axis=1)
+    d = np.asarray(scene.lights[0].position) - P
+    dist = np.linalg.norm(d, axis=1)
+    d = (d / dist[:, None]).astype(np.float32)
+    P = P.astype(np.float32)
+    occ.occluded(P[:1000], d[:1000], dist[:1000])
+    t = time.perf_counter()
+    hit = occ.occluded(P, d, dist)
+    seconds = time.perf_counter() - t
+    print(f"Embree: {n} occlusion rays against {len(geo.faces)} triangles in {seconds * 1e3:.1f} ms "
+          f"({n / seconds / 1e6:.1f} M rays/s, {hit.mean() * 100:.1f} % occluded)")
+    return seconds
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", type=int, default=1024)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--map-size", type=int, default=2048)
+    args = ap.parse_args()
+    adsref.tune_allocator()
+    plain = sphere_on_plane(args.size, "none", args.map_size)
+    exact, smap = (dataclasses.replace(plain, render=dataclasses.replace(plain.render, shadows=mode))
+                   for mode in ("exact", "map"))   # one objects tuple: one cached geometry, BVH and map set
+    t = time.perf_counter()
+    adsref.render(smap, layers=False)
+    cold = time.perf_counter() - t
+    res = run({"none, numpy": (plain, "numpy"), "none, auto": (plain, "auto"), "exact": (exact, "auto"),
+               "map (warm)": (smap, "auto")}, args.repeats)
+    base_np, base_auto = res["none, numpy"][0], res["none, auto"][0]
+    print(f"sphere (20480 triangles) on a plane, one point light, Phong, {args.size}^2, median of {args.repeats}")
+    for name, (seconds, r) in res.items():
+        extra = f"  {r.stats['shadow_rays']} shadow rays" if r.stats["shadow_rays"] else ""
+        print(f"  shadows {name:12} {seconds * 1e3:7.1f} ms  backend {r.stats['backend']}{extra}")
+    t_exact = res["exact"][0]
+    print(f"  exact / none (numpy): {t_exact / base_np:.2f}x   exact / none (auto, {res['none, auto'][1].stats['backend']}): "
+          f"{t_exact / base_auto:.2f}x   (target <= 2x)")
+    t_map = res["map (warm)"][0]
+    print(f"  map {args.map_size}^2 cube: cold (maps drawn) {cold * 1e3:.0f} ms = {cold / base_np:.2f}x numpy, "
+          f"{cold / base_auto:.2f}x auto; warm (maps cached) {t_map / base_np:.2f}x numpy, {t_map / base_auto:.2f}x auto")
+    shade = res["exact"][1].timings["shade"] - res["none, numpy"][1].timings["shade"]
+    print(f"  shadow rays' share of the shade stage (thread-summed): {shade * 1e3:.1f} ms")
+    ray_rate(plain)
+
+
+if __name__ == "__main__":
+    main()

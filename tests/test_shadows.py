@@ -1,0 +1,330 @@
+"""Exact shadows (``[render] shadows = "exact"``) against closed forms and Mitsuba.
+
+The closed form: a square occluder held over a plane casts, from a point or spot
+light at ``L``, the shadow of its central projection (a plane point ``P`` is dark
+where ``P + (h / L_y)(L - P)`` lies in the square at height ``h``); from a
+directional light or the lecture's area light, its parallel projection along
+the light's direction.  Outside the shadow the plane gets the unoccluded ADS
+value ``kd c f max(n.l, 0)``.  The expected images are built in plain numpy from
+those equations (tests/analytic.py's conventions), sharing no code with adsref.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import adsref
+from adsref.scene.model import MeshData
+
+HALF = 3.0         # the receiver spans [-3, 3]^2 at y = 0, and so does the orthographic view
+CELLS = 24         # grid cells per side of the receiver (cell 0.25)
+PIX = 96           # image size: pixel 1/16
+SQ, H_OCC = 0.55, 1.0   # the occluder: [-0.55, 0.55]^2 at height 1, facing down (culled, still occluding)
+KD = 0.7
+
+LIGHTS = {
+    "point": {"type": "point", "position": [0.3, 3.0, 0.2], "color": [9.0, 9.0, 9.0]},
+    "spot": {"type": "spot", "position": [-0.2, 3.0, 0.1], "direction": [0, -1, 0], "inner": 50, "outer": 60,
+             "color": [9.0, 9.0, 9.0]},
+    "directional": {"type": "directional", "direction": [0.3, -1.0, 0.2], "color": [1.0, 1.0, 1.0]},
+    "area": {"type": "area", "direction": [0.0, -1.0, 0.0], "center": [0.0, 3.0, 0.0], "edge1": [5.0, 0, 0],
+             "edge2": [0, 0, 5.0], "color": [1.0, 1.0, 1.0]},
+}
+
+
+def grid_plane():
+    """The receiver: a CELLS x CELLS grid on y = 0; cell (i along x, j along z) split into
+    (v00, v01, v11) and (v00, v11, v10), counter-clockwise seen from +y."""
+    t = np.linspace(-HALF, HALF, CELLS + 1)
+    X, Z = np.meshgrid(t, t, indexing="ij")
+    V = np.stack([X.ravel(), np.zeros(X.size), Z.ravel()], axis=1)
+    idx = lambda i, j: i * (CELLS + 1) + j  # noqa: E731
+    i, j = np.meshgrid(np.arange(CELLS), np.arange(CELLS), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    F = np.concatenate([np.stack([idx(i, j), idx(i, j + 1), idx(i + 1, j + 1)], 1),
+                        np.stack([idx(i, j), idx(i + 1, j + 1), idx(i + 1, j)], 1)])
+    return MeshData(vertices=V, faces=F)
+
+
+def occluder():
+    V = np.array([[-SQ, H_OCC, -SQ], [SQ, H_OCC, -SQ], [SQ, H_OCC, SQ], [-SQ, H_OCC, SQ]], float)
+    return MeshData(vertices=V, faces=np.array([[0, 1, 2], [0, 2, 3]]))   # normal -y: faces the receiver
+
+
+def with_meshes(sc):
+    """The scene's two objects given as the receiver grid and the occluder (the loader takes file or built-in names)."""
+    objs = (dataclasses.replace(sc.objects[0], mesh=grid_plane()), dataclasses.replace(sc.objects[1], mesh=occluder()))
+    return dataclasses.replace(sc, objects=objs)
+
+
+def scene_dict(lights, shading="phong", shadows="exact", **render):
+    return {"render": {"width": PIX, "height": PIX, "shading": shading, "shadows": shadows, **render},
+            "camera": {"type": "orthographic", "position": [0, 5, 0], "target": [0, 0, 0], "up": [0, 0, -1],
+                       "height": 2 * HALF},
+            "objects": [{"mesh": "plane", "material": {"diffuse": [KD] * 3}},
+                        {"mesh": "plane", "material": {"diffuse": [0.5] * 3}}],
+            "lights": lights}
+
+
+def scene(light: str, shading: str, mode: str = "exact", **light_keys):
+    return with_meshes(adsref.scene_from_dict(scene_dict([{**LIGHTS[light], **light_keys}], shading, mode)))
+
+
+def closed_form(light: str, P: np.ndarray):
+    """(value (N,), shadowed (N,), distance of the projection to the square's edge (N,)) at plane points P (N, 3)."""
+    spec = LIGHTS[light]
+    c = spec["color"][0]
+    if light in ("point", "spot"):
+        L = np.asarray(spec["position"], float)
+        d = L - P
+        r = np.linalg.norm(d, axis=1)
+        cos = d[:, 1] / r
+        value = KD * c * cos / r ** 2
+        if light == "spot":  # inside the inner cone only (the tests keep to it): factor 1
+            theta = np.degrees(np.arccos(np.clip(-(-d[:, 1]) / r, -1, 1)))
+            value = np.where(theta <= spec["inner"], value, np.nan)
+        X = P + (H_OCC / d[:, 1])[:, None] * d
+    else:
+        w = -np.asarray(spec["direction"], float)
+        w /= np.linalg.norm(w)
+        value = np.full(len(P), KD * c * w[1])
+        X = P + (H_OCC / w[1]) * w
+    edge = SQ - np.max(np.abs(X[:, [0, 2]]), axis=1)            # > 0 inside the square's projection
+    dist = np.abs(edge)
+    if light == "area":                                            # the lecture's beam: f = 0 outside the window
+        beam = spec["edge1"][0] / 2 - np.max(np.abs(P[:, [0, 2]]), axis=1)
+        value = np.where(beam > 0, value, 0.0)
+        dist = np.minimum(dist, np.abs(beam))
+    return value, edge > 0, dist
+
+
+def pixel_points():
+    t = -HALF + (np.arange(PIX) + 0.5) * (2 * HALF / PIX)
+    Z, X = np.meshgrid(t, t, indexing="ij")                        # row i: z, column j: x (up = -z)
+    return np.stack([X.ravel(), np.zeros(X.size), Z.ravel()], axis=1)
+
+
+def expected(light: str, shading: str):
+    """The expected image (PIX * PIX,) and the pixels it is sure about (away from shadow edges)."""
+    P = pixel_points()
+    cell = 2 * HALF / CELLS
+    u = (P[:, [0, 2]] + HALF) / cell
+    ij = np.floor(u).astype(int)
+    dx, dz = (u - ij).T
+    lower = dz >= dx                                               # triangle (v00, v01, v11)
+    corner = lambda a, b: np.stack([-HALF + (ij[:, 0] + a) * cell, np.zeros(len(P)),  # noqa: E731
+                                    -HALF + (ij[:, 1] + b) * cell], axis=1)
+    v00, v01, v11, v10 = corner(0, 0), corner(0, 1), corner(1, 1), corner(1, 0)
+    third = np.where(lower[:, None], v01, v10)
+    if shading == "phong":
+        val, dark, dist = closed_form(light, P)
+        return np.where(dark, 0.0, val), dist > 0.1                  # 0.1: 1.6 pixels of the projection
+    if shading == "flat":
+        val, dark, dist = closed_form(light, (v00 + v11 + third) / 3)
+        return np.where(dark, 0.0, val), (dist > 1e-3) & (np.abs(dx - dz) > 1e-9)
+    w = [np.where(lower, 1 - dz, 1 - dx), np.where(lower, dx, dz), np.where(lower, dz - dx, dx - dz)]
+    total, sure = np.zeros(len(P)), np.ones(len(P), bool)
+    for wi, V in zip(w, (v00, v11, third)):
+        val, dark, dist = closed_form(light, V)
+        total += wi * np.where(dark, 0.0, val)
+        sure &= dist > 1e-3
+    return total, sure
+
+
+@pytest.mark.parametrize("shading", ["phong", "gouraud", "flat"])
+@pytest.mark.parametrize("light", list(LIGHTS))
+def test_square_shadow_is_its_projection(light, shading, backend):
+    """Every delta light type and shading mode: within 1e-3 relative of the closed form away from shadow edges
+    (Phong: per sample; Gouraud: the vertices' visibility interpolated; flat: the centroid's).  The drjit
+    kernels of Gouraud and flat shading take the host's vertex and triangle tables, shadows included; the Phong
+    kernel has no per-sample shadows and refuses (``auto`` sends the scene to numpy)."""
+    if backend == "drjit" and shading == "phong":
+        with pytest.raises(ValueError, match="render.shadows"):
+            adsref.render(scene(light, shading), backend=backend)
+        return
+    res = adsref.render(scene(light, shading), backend=backend)
+    got = res.rgb[..., 0].astype(np.float64).ravel()
+    want, sure = expected(light, shading)
+    sure &= np.isfinite(want)
+    assert sure.sum() > 0.5 * PIX * PIX
+    lit = sure & (want > 0)
+    dark = sure & (want == 0) & (np.max(np.abs(pixel_points()[:, [0, 2]]), axis=1) < 2)   # the shadow, not the dark rim
+    assert dark.sum() > 100 and lit.sum() > 1000          # both a shadow and lit plane are tested
+    assert np.max(np.abs(got[dark])) == 0.0
+    assert np.max(np.abs(got[lit] / want[lit] - 1)) < 1e-3
+    assert res.stats["backend"] == ("numpy" if backend == "numpy" else "drjit-llvm")
+
+
+def test_no_shadows_without_the_key_or_with_light_shadows_false():
+    """shadows = "none" (default) and a light with shadows = false: the lecture's unoccluded model, no rays."""
+    P = pixel_points()
+    val, dark, _ = closed_form("point", P)
+    for sc in (scene("point", "phong", mode="none"), scene("point", "phong", "exact", shadows=False)):
+        res = adsref.render(sc)
+        assert res.stats["shadow_rays"] == 0
+        got = res.rgb[..., 0].astype(np.float64).ravel()
+        assert np.max(np.abs(got[dark] / val[dark] - 1)) < 1e-4
+
+
+def test_rays_only_where_the_term_needs_one():
+    """No ray for n.l <= 0 or outside a spot's cone: a spot of half-angle 10 degrees at height 3 lights a disc of
+    radius 3 tan 10 = 0.529 on the plane, about pi 0.529^2 / (1/16)^2 = 56 x 16 = 900 samples."""
+    res = adsref.render(scene("spot", "phong", inner=10, outer=10))
+    r = 3 * math.tan(math.radians(10))
+    P = pixel_points()
+    inside = np.hypot(P[:, 0] + 0.2, P[:, 2] - 0.1) <= r
+    assert res.stats["shadow_rays"] == int(inside.sum())
+
+
+def test_drjit_backend_refuses_shadows_and_auto_uses_numpy():
+    with pytest.raises(ValueError, match="render.shadows"):
+        adsref.render(scene("point", "phong"), backend="drjit")
+    res = adsref.render(scene("point", "phong"), backend="auto")
+    assert res.stats["backend"] == "numpy"
+
+
+def visible_form_factor(P, center, half, height):
+    """Form factor of the part of a downward-facing square light (centre, half-size ``half``, at ``height``) that
+    the occluder leaves visible from plane point ``P``: F(light) - F(light and the occluder's central projection),
+    both axis-aligned rectangles in the light's plane, each by Gauss quadrature of the defining integral."""
+    from analytic import rectangle_quadrature
+
+    n = np.array([[0.0, 1.0, 0.0]])
+    F_all, _ = rectangle_quadrature(P[None], n, center, [2 * half, 0, 0], [0, 0, 2 * half], nodes=48)
+    k = height / H_OCC
+    lo = np.maximum(P[[0, 2]] + k * (-SQ - P[[0, 2]]), np.asarray(center)[[0, 2]] - half)
+    hi = np.minimum(P[[0, 2]] + k * (SQ - P[[0, 2]]), np.asarray(center)[[0, 2]] + half)
+    if np.any(hi <= lo):
+        return F_all[0], F_all[0]
+    mid = (lo + hi) / 2
+    F_hid, _ = rectangle_quadrature(P[None], n, [mid[0], height, mid[1]], [hi[0] - lo[0], 0, 0],
+                                    [0, 0, hi[1] - lo[1]], nodes=48)
+    return F_all[0] - F_hid[0], F_all[0]
+
+
+def test_rectangle_light_visible_share_converges():
+    """A square rectangle light over the occluder: plane points in its penumbra see part of it.  adsref's
+    ``V F`` (stratified samples, form-factor weights) against the visible form factor by quadrature: the RMS
+    relative error over a row of penumbra pixels falls with ``shadow_samples`` faster than 1/sqrt(samples), as
+    stratification promises (under 12 % at 16, under 1.5 % at 256; measured 8.3 % and 0.9 %)."""
+    light = {"type": "rectangle", "center": [0.0, 3.0, 0.0], "edge1": [2.0, 0, 0], "edge2": [0, 0, 2.0],
+             "color": [1.0, 1.0, 1.0]}
+    i = 53                                              # one image row; pixel centres -3 + (k + 0.5) / 16
+    cols = np.arange(48, 80)
+    want, share = [], []
+    for j in cols:
+        P = np.array([-HALF + (j + 0.5) / 16, 0.0, -HALF + (i + 0.5) / 16])
+        vis, full = visible_form_factor(P, light["center"], 1.0, 3.0)
+        want.append(KD * vis)
+        share.append(vis / full)
+    want, share = np.array(want), np.array(share)
+    pen = (share > 0.05) & (share < 0.95)
+    assert pen.sum() >= 8                               # a real penumbra
+    errors = {}
+    for samples in (16, 256):
+        sc = with_meshes(adsref.scene_from_dict(scene_dict([{**light, "shadow_samples": samples}])))
+        got = adsref.render(sc).rgb[i, cols, 0].astype(np.float64)
+        errors[samples] = float(np.sqrt(np.mean((got[pen] / want[pen] - 1) ** 2)))
+    assert errors[16] < 0.12 and errors[256] < 0.015 and errors[256] < errors[16] / 4, errors
+
+
+# -- shadow maps (shadows = "map") ----------------------------------------------------------------------------
+
+def map_scene(light: str, shading: str = "phong", **shadow_map):
+    sc = scene(light, shading, "map")
+    sm = dataclasses.replace(sc.render.shadow_map, **{"size": 512, **shadow_map})
+    return dataclasses.replace(sc, render=dataclasses.replace(sc.render, shadow_map=sm))
+
+
+@pytest.mark.parametrize("shading", ["phong", "gouraud", "flat"])
+@pytest.mark.parametrize("light", list(LIGHTS))
+def test_shadow_map_square_shadow_is_its_projection(light, shading):
+    """Shadow maps (cube map for the point light, perspective for the spot, fitted orthographic for the
+    directional and area lights), 512^2, default bias, in every shading mode: the same closed form as the exact
+    rays away from the shadow's edges (1.6 pixels = 4 texels of the map here; Gouraud and flat: the vertices' and
+    centroids' visibility)."""
+    res = adsref.render(map_scene(light, shading))
+    got = res.rgb[..., 0].astype(np.float64).ravel()
+    want, sure = expected(light, shading)
+    sure &= np.isfinite(want)
+    dark = sure & (want == 0) & (np.max(np.abs(pixel_points()[:, [0, 2]]), axis=1) < 2)
+    lit = sure & (want > 0)
+    assert dark.sum() > 100 and lit.sum() > 1000
+    assert np.max(got[dark]) == 0.0
+    assert np.max(np.abs(got[lit] / want[lit] - 1)) < 1e-3
+
+
+def grazing_plane(**shadow_map):
+    """The receiver alone under a directional light 60 degrees from its normal: nothing can shadow it, so every
+    shadowed pixel is acne."""
+    d = scene_dict([{"type": "directional", "direction": [math.sin(math.radians(60)), -0.5, 0.0],
+                     "color": [1, 1, 1]}], shadows="map")
+    d["objects"] = d["objects"][:1]
+    sc = adsref.scene_from_dict(d)
+    sc = dataclasses.replace(sc, objects=(dataclasses.replace(sc.objects[0], mesh=grid_plane()),))
+    sm = dataclasses.replace(sc.render.shadow_map, **{"size": 256, **shadow_map})
+    return dataclasses.replace(sc, render=dataclasses.replace(sc.render, shadow_map=sm))
+
+
+def test_shadow_map_acne_without_bias():
+    """With no bias the receiver's depth at a shaded point is compared with its own depth at the texel centre:
+    points on the far half of each texel's slope shadow themselves (acne; about half of them on a plane at 60
+    degrees).  One texel of constant and one of slope-scaled bias (the defaults) remove it; exact rays have none."""
+    want = KD * 0.5                                        # kd c cos 60
+    acne = {}
+    for name, sm in (("none", {"bias": 0.0, "slope_bias": 0.0}), ("default", {})):
+        res = adsref.render(grazing_plane(**sm))
+        acne[name] = float(np.mean(res.rgb[..., 0][res.mask] < want * 0.999))
+    exact = adsref.render(dataclasses.replace(grazing_plane(), render=dataclasses.replace(
+        grazing_plane().render, shadows="exact")))
+    assert 0.2 < acne["none"] < 0.8 and acne["default"] == 0.0
+    assert np.all(np.abs(exact.rgb[..., 0][exact.mask] / want - 1) < 1e-5)
+
+
+def test_shadow_map_peter_panning_with_a_large_bias():
+    """Peter-panning: a bias larger than the occluder's depth gap lets light through its shadow.  Along the
+    directional light (0.3, -1, 0.2) the square at height 1 lies 1 / cos = 1.044 depth units before the plane
+    it shadows; the map's texels are ~6 / 512 = 0.0117 world units (the fitted window, a little wider than
+    the 6-unit receiver), so a bias of 40 texels (0.47) keeps the shadow and one of 100 (1.17) loses all of it."""
+    want, sure = expected("directional", "phong")
+    dark = sure & (want == 0)
+    lost = {}
+    for bias in (1.0, 40.0, 100.0):
+        got = adsref.render(map_scene("directional", bias=bias)).rgb[..., 0].ravel()
+        lost[bias] = float(np.mean(got[dark] > 0))
+    assert lost[1.0] == 0.0 and lost[100.0] == 1.0 and lost[40.0] == 0.0   # 0.47 < 1: still held at 40
+    assert lost[100.0] > lost[40.0]
+
+
+def test_pcf_softens_the_edge_in_steps_of_its_kernel():
+    """pcf = 1: visibility is 0 or 1; pcf = 3 and 5: the k x k mean, multiples of 1/9 and 1/25 at the edge."""
+    want, sure = expected("directional", "phong")
+    val = KD * 1.0 / np.linalg.norm([0.3, -1.0, 0.2])
+    for k in (1, 3, 5):
+        got = adsref.render(map_scene("directional", pcf=k)).rgb[..., 0].ravel() / val
+        frac = got[(got > 1e-6) & (got < 1 - 1e-6)]
+        if k == 1:
+            assert len(frac) == 0
+        else:
+            assert len(frac) > 20
+            np.testing.assert_allclose(frac * k * k, np.round(frac * k * k), atol=1e-3)
+
+
+def test_convex_sphere_never_shadows_its_lit_side():
+    """A sphere's lit side cannot be occluded (it is convex and the floor lies below it): no sample with
+    n.l > 0.3 may be dark.  A rasterized sample lies on the plane of its *snapped* triangle, up to ~1e-4 of the
+    scene off the true one at this 96 x 72 size; without projecting the ray origin back onto the true plane,
+    Wachter & Binder's 256-ulp offset fell short and 15 lit pixels went black."""
+    from adsref.studies.shadows import scene as sphere_scene, with_shadows
+
+    sc = sphere_scene(96, 72)
+    exact = adsref.render(sc)
+    none = adsref.render(with_shadows(sc, "none"))
+    sphere = exact.object_id == 1
+    lit = sphere & (none.rgb.sum(-1) > 0.3 * none.rgb.sum(-1)[sphere].max())
+    assert lit.sum() > 200
+    np.testing.assert_allclose(exact.rgb.sum(-1)[lit], none.rgb.sum(-1)[lit], rtol=1e-5)   # numpy vs the kernel
