@@ -97,3 +97,8 @@ def test_report_lists_shadows_only_when_adsref_has_none():
     assert any(n.startswith("shadows: Mitsuba traces them") for n in none.notes)
     assert not any(n.startswith("shadows: Mitsuba traces them") for n in exact.notes)
     assert any(n.startswith("shadows: traced by both") for n in exact.notes)
+    # a single convex object cannot shadow itself: no note either way (configs/area_lambert.toml: one plane)
+    plane = adsref.load_scene(CONFIGS / "area_lambert.toml")
+    alone = render_mitsuba(dataclasses.replace(plane, render=dataclasses.replace(plane.render, width=8, height=8,
+                                                                                 ssaa=1)), spp=1, variant=VARIANT)
+    assert not any(n.startswith("shadows") for n in alone.notes)

@@ -307,11 +307,19 @@ DIRECT_MIS = {**DIRECT_DELTA, "bsdf_samples": 1}   # area and constant emitters:
 PATH = {"type": "path", "max_depth": -1, "hide_emitters": True}   # global illumination: every bounce
 
 
+CONVEX_BUILTINS = ("plane", "sphere", "uv_sphere", "box", "cylinder")
+
+
+def _can_occlude(scene: Scene) -> bool:
+    """Whether the scene's geometry can shadow itself: several objects, or one that is not a convex built-in."""
+    return len(scene.objects) > 1 or (len(scene.objects) == 1 and scene.objects[0].mesh not in CONVEX_BUILTINS)
+
+
 def shadow_notes(scene: Scene, ambient_compared: bool) -> list[str]:
     """What the report says about shadows: Mitsuba's ``direct`` integrator and particle tracer always trace
     them; adsref does with ``[render] shadows = "exact"`` (SPEC section 11), so only then do they stop being a
     difference, and what remains is named."""
-    if not scene.lights or not scene.objects:
+    if not scene.lights or not _can_occlude(scene):
         return []
     rs = scene.render
     if rs.shadows == "none":

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adsref.geometry.vectors import cross, dot
-from adsref.pipeline.cameras import CameraFrame, camera_frame, image_plane, image_plane_maps
+from adsref.geometry.vectors import dot
+from adsref.pipeline.cameras import CameraFrame, camera_frame, image_plane_maps
 from adsref.pipeline.raster import prepare_raster, rasterize_spans, setup_triangles
 from adsref.scene.model import AreaLight, Camera, DirectionalLight, Light, RectangleLight, ShadowMapSettings, SpotLight
 

@@ -69,10 +69,30 @@ def pareto(points: list[tuple[float, float]]) -> list[int]:
     return front
 
 
+def sweep(base, refs, sizes, biases, kernels, say) -> list[dict]:
+    """Every map setting rendered (its map drawn afresh: the cache is cleared) and measured against ``refs``
+    (exact, unshadowed and Mitsuba images, the pixel mask, the floor)."""
+    from adsref import render
+    from adsref.shadows import visibility
+
+    results = []
+    for size in sizes:
+        for bias in biases:
+            for k in kernels:
+                visibility._MAP_CACHE.clear()          # every setting pays for drawing its map
+                sc = with_shadows(base, "map", size=size, bias=bias, slope_bias=bias, pcf=k)
+                t = perf_counter()
+                res = render(sc)
+                seconds = perf_counter() - t
+                results.append({"size": size, "bias": bias, "pcf": k, "seconds": seconds,
+                                **measures(res.rgb, *refs)})
+        say(f"maps of {size}^2 done")
+    return results
+
+
 def run(quick: bool = False, variant: str | None = None, progress=None) -> Study:
     from adsref import render
     from adsref.harness.mitsuba import render_mitsuba
-    from adsref.shadows import visibility
     from adsref.testing import interior_mask
 
     say = progress or (lambda msg: None)
@@ -94,20 +114,9 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     floor = exact.object_id == 0
     ref = measures(exact.rgb, exact.rgb, none.rgb, mit.rgb, mask, floor)
     unshadowed = measures(none.rgb, exact.rgb, none.rgb, mit.rgb, mask, floor)
-    rows, results = [], []
-    for size in sizes:
-        for bias in biases:
-            for k in kernels:
-                visibility._MAP_CACHE.clear()          # every setting pays for drawing its map
-                sc = with_shadows(base, "map", size=size, bias=bias, slope_bias=bias, pcf=k)
-                t = perf_counter()
-                res = render(sc)
-                seconds = perf_counter() - t
-                m = measures(res.rgb, exact.rgb, none.rgb, mit.rgb, mask, floor)
-                results.append({"size": size, "bias": bias, "pcf": k, "seconds": seconds, **m})
-                rows.append([size, bias, k, seconds * 1e3, m["rmse_exact"], m["rmse_mitsuba"], m["wrong"] * 100,
-                             m["acne"] * 100, m["peter_panning"] * 100])
-        say(f"maps of {size}^2 done")
+    results = sweep(base, (exact.rgb, none.rgb, mit.rgb, mask, floor), sizes, biases, kernels, say)
+    rows = [[r["size"], r["bias"], r["pcf"], r["seconds"] * 1e3, r["rmse_exact"], r["rmse_mitsuba"],
+             r["wrong"] * 100, r["acne"] * 100, r["peter_panning"] * 100] for r in results]
     front = pareto([(r["rmse_exact"], r["seconds"]) for r in results])
     by = {(r["size"], r["bias"], r["pcf"]): r for r in results}
     big, small = sizes[-1], sizes[0]
@@ -122,22 +131,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         "pareto": [[r["size"], r["bias"], r["pcf"]] for r in (results[i] for i in front)],
     }
     best = results[int(np.argmin([r["rmse_exact"] for r in results]))]
-    findings = [
-        f"Exact shadow rays reproduce Mitsuba: RMSE {ref['rmse_mitsuba']:.4f} on covered pixels (the pixel filter "
-        f"and Mitsuba's {mit.spp} spp at shadow edges), against {unshadowed['rmse_mitsuba']:.4f} without shadows, "
-        f"in {t_exact * 1e3:.0f} ms.",
-        f"Without bias a shadow map shadows its own receiver: {by[(big, 0.0, 1)]['acne'] * 100:.0f} % of the lit "
-        f"floor turns dark at {big}^2 (acne; half the points of each texel lie behind its centre's depth, so the "
-        f"expectation is 50 %); one texel of constant and one of slope-scaled bias remove it "
-        f"({by[(big, 1.0, 1)]['acne'] * 100:.2g} %).",
-        f"Too much bias loses the shadow where the sphere meets the floor: {by[(big, 64.0, 1)]['peter_panning'] * 100:.1f} "
-        f"% of the floor's exactly shadowed pixels are lit at 64 texels against "
-        f"{by[(big, 1.0, 1)]['peter_panning'] * 100:.1f} % at 1 (peter-panning).",
-        f"Resolution sets the aliasing: with bias 1 the share of pixels wrongly in or out of shadow falls from "
-        f"{by[(small, 1.0, 1)]['wrong'] * 100:.2f} % at {small}^2 to {by[(big, 1.0, 1)]['wrong'] * 100:.2f} % at "
-        f"{big}^2; the best setting ({best['size']}^2, bias {best['bias']:g}, PCF {best['pcf']}) is "
-        f"RMSE {best['rmse_exact']:.4f} from exact shadows.",
-    ]
+    findings = _findings(by, ref, unshadowed, t_exact, mit.spp, big, small, best)
     table = Table("Shadow maps against exact shadows and Mitsuba (bias b: constant and slope-scaled, in texels)",
                   ["size", "bias (texels)", "PCF", "ms", "RMSE vs exact", "RMSE vs Mitsuba", "wrong %", "acne %",
                    "peter-panning %"], rows,
@@ -153,6 +147,27 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
                  findings=findings, headline=headline, timings=timer.seconds,
                  sections=[Section("Every setting", "", [table]), Section("Error against run time", "",
                                                                           [front_table], figures)])
+
+
+def _findings(by, ref, unshadowed, t_exact, spp, big, small, best) -> list[str]:
+    """The write-up's findings from the measures of the settings ``by[(size, bias, pcf)]``."""
+    return [
+        f"Exact shadow rays reproduce Mitsuba: RMSE {ref['rmse_mitsuba']:.4f} on covered pixels (the pixel filter "
+        f"and Mitsuba's {spp} spp at shadow edges), against {unshadowed['rmse_mitsuba']:.4f} without shadows, "
+        f"in {t_exact * 1e3:.0f} ms.",
+        f"Without bias a shadow map shadows its own receiver: {by[(big, 0.0, 1)]['acne'] * 100:.0f} % of the lit "
+        f"floor turns dark at {big}^2 (acne; half the points of each texel lie behind its centre's depth, so the "
+        f"expectation is 50 %); one texel of constant and one of slope-scaled bias remove it "
+        f"({by[(big, 1.0, 1)]['acne'] * 100:.2g} %).",
+        f"Too much bias loses the shadow where the sphere meets the floor: "
+        f"{by[(big, 64.0, 1)]['peter_panning'] * 100:.1f} % of the floor's exactly shadowed pixels are lit at "
+        f"64 texels against "
+        f"{by[(big, 1.0, 1)]['peter_panning'] * 100:.1f} % at 1 (peter-panning).",
+        f"Resolution sets the aliasing: with bias 1 the share of pixels wrongly in or out of shadow falls from "
+        f"{by[(small, 1.0, 1)]['wrong'] * 100:.2f} % at {small}^2 to {by[(big, 1.0, 1)]['wrong'] * 100:.2f} % at "
+        f"{big}^2; the best setting ({best['size']}^2, bias {best['bias']:g}, PCF {best['pcf']}) is "
+        f"RMSE {best['rmse_exact']:.4f} from exact shadows.",
+    ]
 
 
 def _pareto_figure(results, front, t_exact, ref) -> Figure:
