@@ -61,21 +61,20 @@ def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int
     if len(tris) == 0:
         return DepthMap(frame, depth)
     prepare_raster(tris, size, size)
-    k, a, b, c = _depth_coefficients(frame, vertices, faces)
-    k, a, b, c = (np.append(x[tris.parent], np.nan) for x in (k, a, b, c))    # per raster triangle; -1: none
+    table = np.stack(_depth_coefficients(frame, vertices, faces), axis=1)[tris.parent]   # (R, 4) per raster tri
     (ax, bx), (ay, by) = image_plane_maps(frame)
-    sx = (np.arange(size) + 0.5) * ax + bx
     rows = max(1, BAND_TEXELS // size)
     for r0 in range(0, size, rows):
         r1 = min(size, r0 + rows)
         vis, _ = rasterize_spans(tris, size, size, (r0, r1), with_spans=False)
-        sy = ((np.arange(r0, r1) + 0.5) * ay + by)[:, None]
-        den = np.take(a, vis) * sx + np.take(b, vis) * sy + np.take(c, vis)
+        hit = np.flatnonzero(vis >= 0)                        # only covered texels get a depth
+        k, a, b, c = table[vis.ravel()[hit]].T
+        sx = (hit % size + 0.5) * ax + bx
+        sy = (hit // size + r0 + 0.5) * ay + by
+        den = a * sx + b * sy + c
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.take(k, vis) / den if frame.perspective else np.take(k, vis) + den
-            if frame.perspective:
-                t *= np.sqrt(sx * sx + sy * sy + 1.0)        # radial distance: t |d|, d = (sx, sy, 1)
-        depth[r0:r1] = np.where(np.isfinite(t) & (t >= 0), t, np.inf)
+            t = k / den * np.sqrt(sx * sx + sy * sy + 1.0) if frame.perspective else k + den   # radial: t |d|
+        depth[r0:r1].ravel()[hit] = np.where(np.isfinite(t) & (t >= 0), t, np.inf)
     return DepthMap(frame, depth)
 
 
