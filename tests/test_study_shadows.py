@@ -34,6 +34,14 @@ def test_acne(study):
     assert h["acne_bias1"] == 0.0
 
 
+def test_pcf_needs_more_bias(study):
+    """PCF 3 reads texels one step away, whose receiver depth lies up to tau tan(theta) (|cos phi| + |sin phi|)
+    >= tau tan(theta) further along the light (the floor at 60 degrees: tan = 1.73), more than the one-texel
+    bias's excess tau (1 + tan theta) - tau tan(theta) / 2 leaves on part of the floor; 64 texels cover it."""
+    h = study[0].headline
+    assert h["acne_pcf3_bias1"] > 0.01 and h["acne_pcf3_bias64"] == 0.0
+
+
 def test_aliasing_falls_with_resolution_and_peter_panning_grows_with_bias(study):
     h = study[0].headline
     assert h["wrong_big_bias1"] < h["wrong_small_bias1"] / 2

@@ -5,7 +5,8 @@ map; the grazing floor is where shadow maps struggle), rendered with ``shadows =
 bias x PCF kernel (a bias of b texels: ``bias = slope_bias = b``), against ``shadows = "exact"`` (Embree rays)
 and against Mitsuba's ``direct`` integrator.  Per setting: the RMSE against exact shadows and against Mitsuba on
 covered pixels; the share of covered pixels wrongly in or out of shadow (classified at half the unshadowed
-value); **acne**, the share of the floor's lit pixels that the map darkens (self-shadowing); **peter-panning**,
+value); **acne**, the share of the floor's lit pixels (4 pixels or more from an exact shadow) that the map
+darkens (self-shadowing); **peter-panning**,
 the share of the floor's exactly shadowed pixels that the map lights (the shadow lost near the contact); the
 render time with the map drawn; and the Pareto front of error against time.  Covered pixels away from
 silhouettes (one pixel) are measured.
@@ -18,10 +19,12 @@ import math
 from time import perf_counter
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 
 from adsref.studies.writeup import Figure, Section, Study, Table, Timer, pyplot
 
 LIGHT_TILT = 60.0   # degrees from the vertical
+ACNE_MARGIN = 4     # pixels: lit pixels this close to an exact shadow are left out of the acne measure
 
 
 def scene(width: int, height: int):
@@ -50,7 +53,8 @@ def measures(img, exact, none, mit, mask, floor) -> dict:
     lit_u = u > 1e-9
     in_exact = (e < 0.5 * u) & lit_u
     in_map = (a < 0.5 * u) & lit_u
-    lit_exact = mask & lit_u & (np.abs(e - u) <= 1e-6 * u)
+    near_shadow = binary_dilation(in_exact, iterations=ACNE_MARGIN)     # PCF softens real edges: not acne
+    lit_exact = mask & lit_u & (np.abs(e - u) <= 1e-6 * u) & ~near_shadow
     rmse = lambda x, y: float(np.sqrt(np.mean((x[mask] - y[mask]) ** 2)))  # noqa: E731
     return {"rmse_exact": rmse(img, exact), "rmse_mitsuba": rmse(img, mit),
             "wrong": float(np.mean(in_exact[mask] != in_map[mask])),
@@ -127,6 +131,7 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
         "wrong_small_bias1": by[(small, 1.0, 1)]["wrong"], "wrong_big_bias1": by[(big, 1.0, 1)]["wrong"],
         "peter_panning_bias1": by[(big, 1.0, 1)]["peter_panning"],
         "peter_panning_bias64": by[(big, 64.0, 1)]["peter_panning"],
+        "acne_pcf3_bias1": by[(big, 1.0, 3)]["acne"], "acne_pcf3_bias64": by[(big, 64.0, 3)]["acne"],
         "best_rmse_exact": min(r["rmse_exact"] for r in results),
         "pareto": [[r["size"], r["bias"], r["pcf"]] for r in (results[i] for i in front)],
     }
@@ -163,6 +168,10 @@ def _findings(by, ref, unshadowed, t_exact, spp, big, small, best) -> list[str]:
         f"{by[(big, 64.0, 1)]['peter_panning'] * 100:.1f} % of the floor's exactly shadowed pixels are lit at "
         f"64 texels against "
         f"{by[(big, 1.0, 1)]['peter_panning'] * 100:.1f} % at 1 (peter-panning).",
+        f"PCF compares the point with its neighbours' depths too, which on a sloped receiver lie up to r texels "
+        f"of slope away (r the kernel's radius): with 1 texel of bias, PCF 3 darkens "
+        f"{by[(big, 1.0, 3)]['acne'] * 100:.1f} % of the lit floor at {big}^2, a PCF kernel needs its radius in "
+        f"extra slope bias (as receiver-plane depth bias provides in engines).",
         f"Resolution sets the aliasing: with bias 1 the share of pixels wrongly in or out of shadow falls from "
         f"{by[(small, 1.0, 1)]['wrong'] * 100:.2f} % at {small}^2 to {by[(big, 1.0, 1)]['wrong'] * 100:.2f} % at "
         f"{big}^2; the best setting ({best['size']}^2, bias {best['bias']:g}, PCF {best['pcf']}) is "
