@@ -16,19 +16,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import adsref  # noqa: E402
-from adsref.geometry.world import build_geometry  # noqa: E402
-from adsref.scene.model import (Camera, Material, PointLight, RenderSettings, Scene, SceneObject,  # noqa: E402
+import adsref
+from adsref.geometry.world import build_geometry
+from adsref.scene.model import (Camera, Material, PointLight, RenderSettings, Scene, SceneObject,
                                 ShadowMapSettings)
-from adsref.shadows.rays import OcclusionScene  # noqa: E402
+from adsref.shadows.rays import OcclusionScene
 
 
 def sphere_on_plane(size: int, shadows: str, map_size: int = 2048) -> Scene:

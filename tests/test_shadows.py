@@ -6,7 +6,7 @@ where ``P + (h / L_y)(L - P)`` lies in the square at height ``h``); from a
 directional light or the lecture's area light, its parallel projection along
 the light's direction.  Outside the shadow the plane gets the unoccluded ADS
 value ``kd c f max(n.l, 0)``.  The expected images are built in plain numpy from
-those equations (tests/analytic.py's conventions), sharing no code with adsref.
+those equations (adsref.testing.analytic's conventions), sharing no code with the renderer.
 """
 
 from __future__ import annotations
@@ -191,7 +191,7 @@ def visible_form_factor(P, center, half, height):
     """Form factor of the part of a downward-facing square light (centre, half-size ``half``, at ``height``) that
     the occluder leaves visible from plane point ``P``: F(light) - F(light and the occluder's central projection),
     both axis-aligned rectangles in the light's plane, each by Gauss quadrature of the defining integral."""
-    from analytic import rectangle_quadrature
+    from adsref.testing.analytic import rectangle_quadrature
 
     n = np.array([[0.0, 1.0, 0.0]])
     F_all, _ = rectangle_quadrature(P[None], n, center, [2 * half, 0, 0], [0, 0, 2 * half], nodes=48)
@@ -319,7 +319,7 @@ def test_convex_sphere_never_shadows_its_lit_side():
     n.l > 0.3 may be dark.  A rasterized sample lies on the plane of its *snapped* triangle, up to ~1e-4 of the
     scene off the true one at this 96 x 72 size; without projecting the ray origin back onto the true plane,
     Wachter & Binder's 256-ulp offset fell short and 15 lit pixels went black."""
-    from adsref.studies.shadows import scene as sphere_scene, with_shadows
+    from adsref.studies.shadows.measure import scene as sphere_scene, with_shadows
 
     sc = sphere_scene(96, 72)
     exact = adsref.render(sc)

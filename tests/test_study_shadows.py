@@ -19,7 +19,7 @@ import json
 import pytest
 
 from adsref.studies import run_study
-from adsref.studies.shadows import pareto
+from adsref.studies.shadows.theory import acne_without_bias, pareto, pcf_slope_excess
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,7 @@ def study(tmp_path_factory):
 
 def test_acne(study):
     h = study[0].headline
-    assert h["acne_bias0"] == pytest.approx(0.5, abs=0.05)
+    assert h["acne_bias0"] == pytest.approx(acne_without_bias(), abs=0.05)
     assert h["acne_bias1"] == 0.0
 
 
@@ -39,6 +39,9 @@ def test_pcf_needs_more_bias(study):
     >= tau tan(theta) further along the light (the floor at 60 degrees: tan = 1.73), more than the one-texel
     bias's excess tau (1 + tan theta) - tau tan(theta) / 2 leaves on part of the floor; 64 texels cover it."""
     h = study[0].headline
+    tan = 3 ** 0.5                                         # the floor at 60 degrees from the light
+    assert pcf_slope_excess(60.0, 1) > 1 + tan > pcf_slope_excess(60.0, 0)   # radius 1 exceeds one texel's bias
+    assert pcf_slope_excess(60.0, 1) < 64 * (1 + tan)
     assert h["acne_pcf3_bias1"] > 0.01 and h["acne_pcf3_bias64"] == 0.0
 
 

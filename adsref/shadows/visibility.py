@@ -27,7 +27,8 @@ import numpy as np
 
 from adsref.geometry.vectors import dot, normalize
 from adsref.backends.arrays import NUMPY
-from adsref.lights.incident import in_frame, rectangle_corners
+from adsref.lights.incident import in_frame
+from adsref.lights.rectangle import rectangle_corners
 from adsref.lights.types import module_for
 from adsref.scene.model import AreaLight, DirectionalLight, Light, RectangleLight, Scene, ShadowMapSettings
 from adsref.shadows.maps import LightMaps
