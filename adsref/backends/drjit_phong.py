@@ -90,7 +90,7 @@ def unsupported(scene, ctx) -> str | None:
         return f"more than 2^30 samples ({rs.width} x {rs.height} at ssaa {rs.ssaa})"
     if rs.shading != "phong":    # lit on the host (per vertex, per triangle): any light and attenuation
         return None
-    if ctx.shadows is not None:  # per-sample shadows are evaluated by the numpy Phong shader (adsref.shadows)
+    if rs.shadows != "none" and any(light.shadows for light in scene.lights):   # adsref.shadows, numpy only
         return f'render.shadows = "{rs.shadows}" (per-sample shadows are evaluated by the numpy shader)'
     for i, light in enumerate(scene.lights):
         if not in_kernel(light):
