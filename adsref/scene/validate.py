@@ -71,6 +71,8 @@ def _fields(obj) -> dict:
 def _plain(value):
     if isinstance(value, AttenuationModel):
         return {"model": value.model, **dict(value.params)}
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):   # a nested table (render.shadow_map)
+        return _fields(value)
     if isinstance(value, (tuple, list)):
         return [_plain(v) for v in value]
     if isinstance(value, dict):
