@@ -370,26 +370,45 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
     from adsref.scene.validate import validate
 
     validate(scene)   # the loader's checks for scenes built in Python, as render() does
+    _check_options(mode, sampler, integrator)
+    mi = load_mitsuba(variant, quiet=quiet)
+    geo = cached_geometry(scene)
+    with_spec = specular and geo.any_specular
+    b = _Builder(mi, scene, geo, spp, with_spec, seed, sampler)
+    delta = [l for l in scene.lights if not isinstance(l, (AreaLight, RectangleLight))]
+    areas = [l for l in scene.lights if isinstance(l, AreaLight)]
+    rects = [l for l in scene.lights if isinstance(l, RectangleLight)]
+    want_amb = any(a > 0 for a in scene.ambient)
+    with_amb = want_amb and ambient_comparable(geo)
+    notes = _model_notes(scene, delta, with_spec, mode, want_amb and not with_amb)
+    passes = _delta_passes(b, scene, delta, mode, integrator, with_spec, notes)
+    passes += _other_passes(b, scene, areas, rects, integrator, with_spec, with_amb)
+    notes += _scene_notes(scene, geo, b, areas, rects, with_spec, with_amb)
+    total, seconds = _render_passes(mi, passes, spp, seed, progress, (scene.render.height, scene.render.width, 3))
+    bad = ~np.isfinite(total)
+    if bad.any():
+        notes.append(f"Mitsuba produced {int(bad.any(axis=-1).sum())} non-finite pixels; they are set to 0 and "
+                     "excluded from the metrics")
+        total[bad] = 0.0
+    return MitsubaRender(finite=~bad.any(axis=-1), rgb=total.astype(np.float32), seconds=seconds,
+                         variant=mi.variant(), spp=spp, mode=mode, passes=[p[0] for p in passes], notes=notes,
+                         includes_ambient=with_amb, includes_specular=with_spec)
+
+
+def _check_options(mode: str, sampler: str, integrator: str) -> None:
     if mode not in ("per-light", "joint"):
         raise ValueError(f"mode must be 'per-light' or 'joint', got {mode!r}")
     if sampler not in ("multijitter", "independent"):
         raise ValueError(f"sampler must be 'multijitter' or 'independent', got {sampler!r}")
     if integrator not in ("direct", "path"):
         raise ValueError(f"integrator must be 'direct' or 'path', got {integrator!r}")
-    delta_int, mis_int = (DIRECT_DELTA, DIRECT_MIS) if integrator == "direct" else (PATH, PATH)
-    mi = load_mitsuba(variant, quiet=quiet)
-    geo = cached_geometry(scene)
-    rs = scene.render
-    with_spec = specular and geo.any_specular
-    b = _Builder(mi, scene, geo, spp, with_spec, seed, sampler)
+
+
+def _model_notes(scene: Scene, delta: list, with_spec: bool, mode: str, ambient_left_out: bool) -> list[str]:
+    """What of the classic model Mitsuba cannot reproduce: ambient with ``ka != kd``, attenuation other than
+    inverse square, spot falloffs other than Mitsuba's, a specular colour in a joint render."""
     notes = []
-    lights = [l for l in scene.lights]
-    delta = [l for l in lights if not isinstance(l, (AreaLight, RectangleLight))]
-    areas = [l for l in lights if isinstance(l, AreaLight)]
-    rects = [l for l in lights if isinstance(l, RectangleLight)]
-    amb = ambient_comparable(geo)
-    want_amb = any(a > 0 for a in scene.ambient)
-    if want_amb and not amb:
+    if ambient_left_out:
         notes.append("ambient not comparable: ka != kd (or kd is textured), so Mitsuba's constant emitter cannot "
                      "reproduce ka * A; the comparison leaves ambient out")
     for l in delta:
@@ -400,40 +419,60 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
                          "the difference measures")
         if isinstance(l, SpotLight) and l.falloff != "linear_angle":
             notes.append(f"spot falloff {l.falloff!r} differs from Mitsuba's linear_angle: measured, not hidden")
-    if with_spec and any(np.any(np.asarray(specular_color(l)) != np.asarray(l.color)) for l in lights):
-        if mode == "joint":
-            notes.append("a light's specular colour differs from its colour: the joint render uses the colour")
-    passes = []  # (label, scene dict)
-    if mode == "per-light":
-        for i, l in enumerate(delta):
-            scale = None
-            if with_spec:
-                c = np.asarray(l.color, dtype=np.float64)
-                sc = np.asarray(specular_color(l), dtype=np.float64)
-                scale = np.divide(sc, c, out=np.zeros(3), where=c > 0)
-                if np.any((c == 0) & (sc > 0)):
-                    notes.append(f"light {scene.lights.index(l)}: colour 0 with a specular colour: Mitsuba's emitter "
-                                 "carries the colour, so that specular light is missing there")
-            passes.append((f"light {scene.lights.index(l)} ({l.type})",
-                           b.scene_dict({"light": b.emitter(l)}, delta_int, scale)))
-    else:
+    if with_spec and mode == "joint" and any(np.any(np.asarray(specular_color(l)) != np.asarray(l.color))
+                                             for l in scene.lights):
+        notes.append("a light's specular colour differs from its colour: the joint render uses the colour")
+    return notes
+
+
+def _delta_passes(b, scene: Scene, delta: list, mode: str, integrator: str, with_spec: bool,
+                  notes: list) -> list[tuple[str, dict]]:
+    """The delta lights' passes: one per light (``per-light``; the specular lobe scaled by the light's specular
+    colour over its colour) or all together (``joint``)."""
+    delta_int = DIRECT_DELTA if integrator == "direct" else PATH
+    if mode != "per-light":
         em = {f"light{i}": b.emitter(l) for i, l in enumerate(delta)}
-        if em:
-            passes.append(("all lights", b.scene_dict(em, delta_int)))
-    if want_amb and amb:
-        # the ADS ambient term has no specular part: the constant emitter sees diffuse-only BSDFs (ks scaled by 0)
+        return [("all lights", b.scene_dict(em, delta_int))] if em else []
+    passes = []
+    for l in delta:
+        scale = None
+        if with_spec:
+            c = np.asarray(l.color, dtype=np.float64)
+            sc = np.asarray(specular_color(l), dtype=np.float64)
+            scale = np.divide(sc, c, out=np.zeros(3), where=c > 0)
+            if np.any((c == 0) & (sc > 0)):
+                notes.append(f"light {scene.lights.index(l)}: colour 0 with a specular colour: Mitsuba's emitter "
+                             "carries the colour, so that specular light is missing there")
+        passes.append((f"light {scene.lights.index(l)} ({l.type})",
+                       b.scene_dict({"light": b.emitter(l)}, delta_int, scale)))
+    return passes
+
+
+def _other_passes(b, scene: Scene, areas: list, rects: list, integrator: str, with_spec: bool,
+                  with_amb: bool) -> list[tuple[str, dict]]:
+    """Passes of their own: the ambient constant emitter, each area light (particle tracer), each rectangle."""
+    mis_int = DIRECT_MIS if integrator == "direct" else PATH
+    diffuse_only = np.zeros(3) if with_spec else None   # these lights have no specular part in the ADS model
+    passes = []
+    if with_amb:
         passes.append(("ambient (constant emitter)",
                        b.scene_dict({"ambient": {"type": "constant", "radiance": _rgb(scene.ambient)}}, mis_int,
-                                    np.zeros(3) if with_spec else None)))
+                                    diffuse_only)))
     for i, l in enumerate(areas):
         passes.append((f"area light {scene.lights.index(l)} (ptracer)",
                        b.scene_dict({f"area{i}": b.emitter(l)}, {"type": "ptracer", "max_depth": 2,
-                                                                    "hide_emitters": True},
-                                    np.zeros(3) if with_spec else None)))
+                                                                    "hide_emitters": True}, diffuse_only)))
     for i, l in enumerate(rects):
-        passes.append((f"rectangle light {scene.lights.index(l)} " + ("(direct, MIS)" if integrator == "direct" else "(path)"),
-                       b.scene_dict({f"rect{i}": b.emitter(l)}, mis_int,
-                                    np.zeros(3) if with_spec else None)))
+        how = "(direct, MIS)" if integrator == "direct" else "(path)"
+        passes.append((f"rectangle light {scene.lights.index(l)} {how}",
+                       b.scene_dict({f"rect{i}": b.emitter(l)}, mis_int, diffuse_only)))
+    return passes
+
+
+def _scene_notes(scene: Scene, geo, b, areas: list, rects: list, with_spec: bool, with_amb: bool) -> list[str]:
+    """What else differs: area and rectangle lights' specular and visibility, shadows, unlit shading,
+    per-vertex ks."""
+    notes = []
     if rects and with_spec:
         notes.append("a rectangle light's specular term (adsref: along its irradiance vector) is not rendered by "
                      "Mitsuba: the difference includes it")
@@ -444,7 +483,7 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
                      "BSDF's roles): the difference includes it")
     if areas and b.rectangle_visible(areas):
         notes.append("an area light's rectangle is in view: in Mitsuba it is a surface that hides what lies behind it")
-    notes.extend(shadow_notes(scene, want_amb and amb))
+    notes.extend(shadow_notes(scene, with_amb))
     if scene.render.shading == "none":
         notes.append("shading = \"none\" shows unlit kd: it is compared with Mitsuba's light transport only for "
                      "reference")
@@ -452,20 +491,15 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
         lo, hi = geo.vertex_ranges[o]
         if with_spec and hi > lo and not np.allclose(geo.ks[lo:hi], geo.ks[lo]):
             notes.append(f"objects[{o}]: per-vertex ks is not carried over; Mitsuba uses its first vertex's ks")
-    total = np.zeros((rs.height, rs.width, 3), dtype=np.float64)
+    return notes
+
+
+def _render_passes(mi, passes: list, spp: int, seed: int, progress, shape) -> tuple[np.ndarray, float]:
+    """The sum of the passes' images (float64, ``shape``) and the seconds Mitsuba took."""
+    total = np.zeros(shape, dtype=np.float64)
     t0 = perf_counter()
     for k, (label, d) in enumerate(passes):
-        msc = mi.load_dict(d)
-        img = np.asarray(mi.render(msc, spp=spp, seed=seed), dtype=np.float64)[..., :3]
-        total += img
+        total += np.asarray(mi.render(mi.load_dict(d), spp=spp, seed=seed), dtype=np.float64)[..., :3]
         if progress is not None:
             progress(k + 1, len(passes), label)
-    seconds = perf_counter() - t0
-    bad = ~np.isfinite(total)
-    if bad.any():
-        notes.append(f"Mitsuba produced {int(bad.any(axis=-1).sum())} non-finite pixels; they are set to 0 and "
-                     "excluded from the metrics")
-        total[bad] = 0.0
-    return MitsubaRender(finite=~bad.any(axis=-1), rgb=total.astype(np.float32), seconds=seconds, variant=mi.variant(), spp=spp, mode=mode,
-                         passes=[p[0] for p in passes], notes=notes, includes_ambient=want_amb and amb,
-                         includes_specular=with_spec)
+    return total, perf_counter() - t0
