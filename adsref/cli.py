@@ -1,7 +1,9 @@
-"""Command line (SPEC section 6): ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``; ``adsref study``.
+"""Command line (SPEC section 6): ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``sweep``;
+``adsref study``.
 
 Exit status: 0 on success, 2 on a bad scene or argument (one line naming the
-file and key), 1 on an internal failure; ``check`` exits 1 for an image outside its tolerance.
+file and key), 1 on an internal failure; ``check`` exits 1 for an image outside its tolerance, ``sweep`` when
+any point failed.
 """
 
 from __future__ import annotations
@@ -70,6 +72,16 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("--report", help="write the compare-style page (images, heat map, FLIP map, metrics) here")
     _lights_arg(k)
 
+    w = sub.add_parser("sweep", help="a parameter sweep: many compare() points, crash-safe Parquet results, report")
+    w.add_argument("sweep", help="sweep file (TOML, SPEC section 10)")
+    w.add_argument("--out", required=True, help="results directory (results.parquet, references/, index.html)")
+    w.add_argument("--workers", type=_positive_int, help="worker processes of the pool or LocalCluster (default: one per core)")
+    w.add_argument("--scheduler", help="'local' (a Dask LocalCluster) or a Dask scheduler address tcp://HOST:PORT "
+                                       "(default: a local process pool)")
+    w.add_argument("--retries", type=_nonnegative_int, default=2, help="reruns of a failing point (default 2)")
+    w.add_argument("--dry-run", action="store_true", help="print the points and the Mitsuba renders they need")
+    w.add_argument("--compact", action="store_true", help="only merge DIR's finished rows into fewer files")
+
     from adsref.studies import STUDIES
 
     s = sub.add_parser("study", help="a study of one classic choice against physics: write-up, plots, tables")
@@ -94,6 +106,16 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
     return v
 
 
@@ -217,6 +239,26 @@ def _cmd_check(args) -> int:
     return 0 if res.passed else 1
 
 
+def _cmd_sweep(args) -> int:
+    from adsref.sweep import run as sweep_run
+
+    if args.scheduler is not None and args.scheduler != "local" and "://" not in args.scheduler:
+        raise SceneError(args.scheduler, "--scheduler", "expected 'local' or an address such as tcp://HOST:8786")
+    if args.dry_run:
+        sweep_run.dry_run(args.sweep, args.out, sys.stdout)
+        return 0
+    if args.compact:
+        merged = sweep_run.compact(args.out)
+        print(f"compacted {merged} files in {Path(args.out) / 'results.parquet'}", file=sys.stderr)
+        return 0
+    _, run = sweep_run.execute(args.sweep, args.out, args.workers, args.scheduler, args.retries, progress=True)
+    out = Path(args.out)
+    print(f"sweep: {run.points} points, {run.computed} computed now and {run.reused} already done; Mitsuba renders: "
+          f"{run.rendered} made, {run.references - run.rendered} reused; results {out / 'results.parquet'}, report "
+          f"{(out / 'index.html').resolve()}; {run.failed} failed", file=sys.stderr)
+    return 1 if run.failed else 0
+
+
 def _cmd_study(args) -> int:
     from adsref.studies import STUDIES, run_study
 
@@ -239,7 +281,7 @@ def main(argv=None) -> int:
     tune_allocator()
     try:
         return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare, "export": _cmd_export,
-                "check": _cmd_check, "study": _cmd_study}[args.command](args)
+                "check": _cmd_check, "sweep": _cmd_sweep, "study": _cmd_study}[args.command](args)
     except SceneError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)
         return 2

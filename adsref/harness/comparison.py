@@ -62,8 +62,12 @@ def comparable_image(result: RenderResult, include_ambient: bool, include_specul
 def compare(scene: Scene, spp: int = 64, variant: str | None = None, mode: str = "per-light",
             specular: bool = True, curves: bool = False, ref_spp: int | None = None,
             spp_levels=(1, 4, 16), ssaa_levels=(1, 2, 4), shading_modes=("flat", "gouraud", "phong"),
-            progress: Callable[[str], None] | None = None) -> Comparison:
-    """Render ``scene`` with adsref and Mitsuba and measure their difference (and, optionally, error against time)."""
+            progress: Callable[[str], None] | None = None, reference=None) -> Comparison:
+    """Render ``scene`` with adsref and Mitsuba and measure their difference (and, optionally, error against time).
+
+    ``reference``: a Mitsuba render of this scene's translation with the same settings, made earlier
+    (:mod:`adsref.harness.reference`; a sweep shares one among points Mitsuba sees alike): used instead of
+    rendering; ``timings["mitsuba_s"]`` is then its render time."""
     from adsref.harness.mitsuba import render_mitsuba
 
     say = progress or (lambda msg: None)
@@ -76,8 +80,9 @@ def compare(scene: Scene, spp: int = 64, variant: str | None = None, mode: str =
     ads = render(scene)           # warm: what a render of this scene costs (the curves are warm too)
     t_ads = perf_counter() - t
     say(f"adsref: {t_ads * 1e3:.0f} ms warm ({t_cold * 1e3:.0f} ms cold, the first render)")
-    mit = render_mitsuba(scene, spp=spp, variant=variant, mode=mode, specular=specular,
-                         progress=lambda k, n, label: say(f"mitsuba pass {k}/{n}: {label}"))
+    mit = reference if reference is not None else render_mitsuba(
+        scene, spp=spp, variant=variant, mode=mode, specular=specular,
+        progress=lambda k, n, label: say(f"mitsuba pass {k}/{n}: {label}"))
     ads_img, compared = comparable_image(ads, mit.includes_ambient, mit.includes_specular)
     met = M.compute(ads_img, mit.rgb, ads.mask, valid=mit.finite)
     timings = {"adsref_s": t_ads, "adsref_cold_s": t_cold, "mitsuba_s": mit.seconds}

@@ -1,0 +1,182 @@
+"""Where a sweep's tasks run: a local process pool (the default) or a Dask cluster.
+
+Both take tasks (a tag, a module function and its arguments) and yield each as
+it finishes: ``(tag, True, result)`` or, once its retries are spent,
+``(tag, False, message)``.  The sweep's driver (:mod:`adsref.sweep.run`) keeps
+only a bounded window in flight, so memory does not grow with the sweep.
+
+- :class:`PoolExecutor`: ``concurrent.futures.ProcessPoolExecutor`` with the
+  ``spawn`` start method (forking a process that holds drjit's LLVM threads is
+  unsafe).  A task that raises runs again up to ``retries`` times.  A worker
+  that dies breaks the pool (``BrokenProcessPool``): a fresh pool takes every
+  task that was in flight, each charged one attempt (the pool cannot say which
+  task its dead worker held; the window is ``workers + 1`` tasks).
+- :class:`DaskExecutor`: ``dask.distributed`` futures on a ``LocalCluster``
+  (``--scheduler local``) or a running cluster (``tcp://HOST:PORT``):
+  ``Client.submit(..., retries=N)``, ``as_completed``; Dask itself reruns the
+  task of a worker that died (``distributed.scheduler.allowed-failures``, 3 by
+  default, then ``KilledWorker``).  A reference rendered on a worker comes back
+  to the client (which keeps it in ``DIR/references``) and is scattered to every
+  worker; a point task takes that future, so any worker with adsref installed
+  can take any point.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from multiprocessing import get_context
+
+from adsref.errors import SceneError
+
+
+# One thread per worker for the OpenMP and BLAS libraries inside (flip-evaluator's libgomp: on 2 busy cores its
+# threads cost 0.4 s of a 1 ms FLIP on a small image): the workers are the parallelism.  Dask's nannies set the
+# same variables (distributed.nanny.pre-spawn-environ).
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+def _init_worker() -> None:
+    """A pool worker's start: the thread limits above, before anything loads those libraries, and a watch on
+    the sweep process: a pool's workers hold both ends of its task queue, so after ``kill -9`` of the sweep
+    they would wait for work forever; they exit within a second of being orphaned instead."""
+    os.environ.update(WORKER_ENV)
+    threading.Thread(target=_exit_when_orphaned, args=(os.getppid(),), daemon=True).start()
+
+
+def _exit_when_orphaned(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(1)
+
+
+def describe(exc: BaseException) -> str:
+    """An exception as one line for the ``error`` column."""
+    text = " ".join(str(exc).split()) or "(no message)"
+    return f"{type(exc).__name__}: {text}"[:500]
+
+
+class PoolExecutor:
+    """A local process pool; ``workers`` defaults to one per core."""
+
+    def __init__(self, workers: int | None = None, retries: int = 2):
+        self.workers = workers or os.cpu_count() or 1
+        self.retries = retries
+        self.capacity = self.workers + 1
+        self.pool = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"), initializer=_init_worker)
+        self.tasks: dict = {}   # future -> (tag, fn, args, attempts)
+        self.restarts = 0
+
+    def describe(self) -> str:
+        return f"process pool of {self.workers} workers"
+
+    def submit(self, tag, fn, *args, attempts: int = 0) -> None:
+        self.tasks[self.pool.submit(fn, *args)] = (tag, fn, args, attempts)
+
+    def reference_handle(self, key: str, result, path) -> str:
+        """What a point task takes for its reference: the saved file (workers share this machine's disk)."""
+        return str(path)
+
+    def release(self, key: str) -> None:
+        pass
+
+    def completed(self):
+        """Yield ``(tag, ok, result or message)`` as tasks finish, including tasks submitted meanwhile."""
+        while self.tasks:
+            done, _ = wait(list(self.tasks), return_when=FIRST_COMPLETED)
+            finished = [(fut, self.tasks.pop(fut)) for fut in done]
+            lost = [task for fut, task in finished if isinstance(fut.exception(), BrokenProcessPool)]
+            if lost:  # every task still in the broken pool is lost too: a new pool takes them all
+                lost += list(self.tasks.values())
+                self.tasks = {}
+                self.pool.shutdown(wait=False, cancel_futures=True)
+                self.pool = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"), initializer=_init_worker)
+                self.restarts += 1
+            for fut, (tag, fn, args, attempts) in finished:
+                exc = fut.exception()
+                if exc is None:
+                    yield tag, True, fut.result()
+                elif not isinstance(exc, BrokenProcessPool):
+                    yield from self._again(tag, fn, args, attempts, describe(exc))
+            for tag, fn, args, attempts in lost:
+                yield from self._again(tag, fn, args, attempts, "a worker process died (killed, or out of memory)")
+
+    def _again(self, tag, fn, args, attempts: int, message: str):
+        if attempts < self.retries:
+            self.submit(tag, fn, *args, attempts=attempts + 1)
+        else:
+            yield tag, False, f"{message} (after {attempts + 1} attempts)"
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskExecutor:
+    """``dask.distributed``: ``scheduler = "local"`` starts a LocalCluster of ``workers`` single-threaded worker
+    processes; ``tcp://HOST:PORT`` connects to a running scheduler."""
+
+    def __init__(self, scheduler: str, workers: int | None = None, retries: int = 2):
+        from dask.distributed import Client, LocalCluster, as_completed
+
+        self.retries = retries
+        self.cluster = None
+        if scheduler == "local":
+            self.cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                        processes=True, dashboard_address=None)
+            self.client = Client(self.cluster)
+        else:
+            try:
+                self.client = Client(scheduler, timeout="30s")
+            except (OSError, TimeoutError) as exc:
+                raise SceneError(scheduler, "--scheduler", f"cannot reach the Dask scheduler: {exc}") from None
+        threads = sum(w["nthreads"] for w in self.client.scheduler_info()["workers"].values()) or 1
+        self.capacity = 4 * threads
+        self.scheduler = scheduler
+        self.queue = as_completed([], with_results=False)
+        self.tags: dict = {}
+        self.refs: dict = {}
+
+    def describe(self) -> str:
+        where = "a LocalCluster" if self.cluster is not None else f"the Dask cluster at {self.scheduler}"
+        return f"{where} ({len(self.client.scheduler_info()['workers'])} workers)"
+
+    def submit(self, tag, fn, *args) -> None:
+        kind, name = tag
+        fut = self.client.submit(fn, *args, key=f"adsref-{kind}-{name}-{os.urandom(4).hex()}", pure=False,
+                                 retries=self.retries)
+        self.tags[fut.key] = (tag, fut)
+        self.queue.add(fut)
+
+    def reference_handle(self, key: str, result, path):
+        """The reference as a future, scattered to every worker (``broadcast=True``): a point then runs on
+        whichever worker is free, instead of being drawn to the one that rendered its reference."""
+        if key not in self.refs:
+            if result is None:
+                from adsref.harness.reference import load_reference
+
+                result = load_reference(path)
+            self.refs[key] = self.client.scatter(result, broadcast=True)
+        return self.refs[key]
+
+    def release(self, key: str) -> None:
+        self.refs.pop(key, None)
+
+    def completed(self):
+        """Futures as they finish; ``result()`` waits out a rerun if the worker holding a result died before
+        the client fetched it."""
+        for fut in self.queue:
+            tag, _ = self.tags.pop(fut.key)
+            if fut.status == "finished":
+                yield tag, True, fut.result()
+            else:
+                exc = fut.exception()
+                yield tag, False, describe(exc) + ("" if "KilledWorker" in type(exc).__name__ else
+                                                    f" (after {self.retries + 1} attempts)")
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()

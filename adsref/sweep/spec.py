@@ -1,0 +1,396 @@
+"""Sweep files (SPEC section 10): the TOML format, its validation, and the points it describes.
+
+A sweep file names a base scene, optional ``[harness]`` settings (``compare()``'s
+``spp``, ``mode``, ``variant``, ``specular``) and ``[[axes]]``.  An axis has a
+``key`` (a scene key path in the syntax of the loader's messages,
+``objects[0].material.shininess``, or ``harness.NAME``) and ``values = [...]`` or
+``range = {start, stop, num, log}``.  Points are the Cartesian product of the
+axes; axes sharing ``zip = "label"`` step together; a top-level ``random = {n,
+seed}`` draws ``n`` points instead (uniform, or log-uniform on log ranges).
+
+Everything is checked here, before anything renders: every point's scene goes
+through the scene loader, and a problem is one :class:`~adsref.errors.SceneError`
+naming the sweep file, ``axes[i]`` and the key path (with the loader's own
+message where the scene is what is wrong).
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from adsref.errors import SceneError
+from adsref.scene.load import load_scene, scene_from_dict
+from adsref.scene.model import Scene
+
+HARNESS_DEFAULTS = {"spp": 64, "mode": "per-light", "variant": None, "specular": True}   # compare()'s defaults
+MODES = ("per-light", "joint")
+VARIANTS = ("scalar_rgb", "llvm_ad_rgb")
+_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
+_KEY = re.compile(r"[A-Za-z_]\w*(\[\d+\])*(\.[A-Za-z_]\w*(\[\d+\])*)*")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One ``[[axes]]`` entry: its key path (``tokens``: names and list indices) and its resolved values."""
+
+    index: int
+    key: str
+    tokens: tuple
+    values: tuple
+    zip: str | None = None
+    log: bool = False
+    range: tuple | None = None    # (start, stop, integer) for random draws on a range axis
+
+    @property
+    def harness(self) -> bool:
+        return self.tokens[0] == "harness"
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep file: the base scene as parsed TOML, the harness settings and the axes."""
+
+    source: str
+    scene: dict
+    scene_dir: Path
+    scene_source: str
+    harness: dict
+    axes: tuple[Axis, ...]
+    random: tuple[int, int] | None = None
+    title: str = ""
+
+
+def load_sweep(path_or_dict: str | Path | dict, base_dir: str | Path | None = None) -> Sweep:
+    """Read and validate a sweep file (or its parsed dict; ``scene`` is then relative to ``base_dir`` or the cwd)."""
+    if isinstance(path_or_dict, dict):
+        data, source = path_or_dict, "<sweep>"
+        here = Path(base_dir) if base_dir is not None else Path.cwd()
+    else:
+        path = Path(path_or_dict)
+        source, here = str(path), path.parent
+        if not path.is_file():
+            raise SceneError(source, "", "sweep file not found")
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise SceneError(source, "", f"invalid TOML: {exc}") from None
+    return _parse(data, source, here)
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"boolean {str(value).lower()}"
+    if isinstance(value, str):
+        return f'string "{value}"'
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"an array of {len(value)}"
+    return repr(value)
+
+
+def _parse(data: dict, source: str, here: Path) -> Sweep:
+    def fail(key: str, msg: str):
+        raise SceneError(source, key, msg)
+
+    allowed = {"scene", "harness", "axes", "random", "title"}
+    for key in data:
+        if key not in allowed:
+            fail(key, f"unknown key; expected one of: {', '.join(sorted(allowed))}")
+    scene, scene_dir, scene_source = _base_scene(data.get("scene"), source, here)
+    harness = dict(HARNESS_DEFAULTS)
+    h = data.get("harness", {})
+    if not isinstance(h, dict):
+        fail("harness", f"expected a table, got {_describe(h)}")
+    for key, value in h.items():
+        harness[key] = check_harness(key, value, source, f"harness.{key}")
+    axes = data.get("axes")
+    if not isinstance(axes, list) or not axes or not all(isinstance(a, dict) for a in axes):
+        fail("axes", f"expected an array of tables ([[axes]]) with at least one axis, got {_describe(axes)}")
+    parsed = tuple(_axis(a, i, source) for i, a in enumerate(axes))
+    seen: dict[str, int] = {}
+    for ax in parsed:
+        if ax.key in seen:
+            fail(f"axes[{ax.index}].key", f"{ax.key} is already swept by axes[{seen[ax.key]}]")
+        seen[ax.key] = ax.index
+    _check_zips(parsed, source)
+    rnd = data.get("random")
+    if rnd is not None:
+        rnd = _random(rnd, source)
+    title = data.get("title", "")
+    if not isinstance(title, str):
+        fail("title", f"expected a string, got {_describe(title)}")
+    return Sweep(source=source, scene=scene, scene_dir=scene_dir, scene_source=scene_source, harness=harness,
+                 axes=parsed, random=rnd, title=title or Path(source).stem)
+
+
+def _base_scene(value, source: str, here: Path) -> tuple[dict, Path, str]:
+    """The base scene as a dict: ``scene = "file.toml"`` (relative to the sweep file) or an inline table."""
+    if isinstance(value, dict):
+        return value, here, f"{source} [scene]"
+    if not isinstance(value, str):
+        raise SceneError(source, "scene", f"expected a scene file name or a table, got {_describe(value)}")
+    path = (here / value)
+    if not path.is_file():
+        raise SceneError(source, "scene", f"scene file not found: {path}")
+    load_scene(path)  # the base scene must be valid by itself: the loader's own message if not
+    with path.open("rb") as fh:
+        return tomllib.load(fh), path.parent, str(path)
+
+
+def check_harness(name: str, value, source: str, where: str):
+    """A ``compare()`` setting: ``spp`` (integer >= 1), ``mode``, ``variant``, ``specular`` (boolean)."""
+    if name == "spp":
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise SceneError(source, where, f"expected an integer >= 1, got {_describe(value)}")
+        return value
+    if name in ("mode", "variant"):
+        options = MODES if name == "mode" else VARIANTS
+        if value not in options:
+            raise SceneError(source, where, f"expected one of {', '.join(map(repr, options))}, got {_describe(value)}")
+        return value
+    if name == "specular":
+        if not isinstance(value, bool):
+            raise SceneError(source, where, f"expected a boolean, got {_describe(value)}")
+        return value
+    raise SceneError(source, where, f"unknown harness setting; expected one of: {', '.join(HARNESS_DEFAULTS)}")
+
+
+def parse_key(key: str) -> tuple | None:
+    """``objects[0].material.shininess`` -> ``("objects", 0, "material", "shininess")``; None if malformed."""
+    if not _KEY.fullmatch(key):
+        return None
+    return tuple(m.group(1) if m.group(1) else int(m.group(2)) for m in _TOKEN.finditer(key))
+
+
+def _axis(t: dict, i: int, source: str) -> Axis:
+    where = f"axes[{i}]"
+    for key in t:
+        if key not in {"key", "values", "range", "zip", "log"}:
+            raise SceneError(source, f"{where}.{key}", "unknown key; expected one of: key, log, range, values, zip")
+    key = t.get("key")
+    if not isinstance(key, str):
+        raise SceneError(source, f"{where}.key", f"expected a key path such as \"render.ssaa\", got {_describe(key)}")
+    tokens = parse_key(key)
+    if tokens is None:
+        raise SceneError(source, f"{where}.key", f"not a key path (name.name[index]...), got \"{key}\"")
+    if tokens[0] == "harness" and (len(tokens) != 2 or tokens[1] not in HARNESS_DEFAULTS):
+        raise SceneError(source, f"{where}.key", f"{key}: unknown harness setting; expected one of: "
+                                                 f"{', '.join('harness.' + k for k in HARNESS_DEFAULTS)}")
+    if ("values" in t) == ("range" in t):
+        raise SceneError(source, where, "expected exactly one of 'values' or 'range'")
+    log = t.get("log", False)
+    if not isinstance(log, bool):
+        raise SceneError(source, f"{where}.log", f"expected a boolean, got {_describe(log)}")
+    rng = None
+    if "values" in t:
+        values = t["values"]
+        if not isinstance(values, list) or not values:
+            raise SceneError(source, f"{where}.values", f"expected a non-empty array, got {_describe(values)}")
+        values = tuple(values)
+    else:
+        values, log, rng = _range(t["range"], f"{where}.range", source)
+    z = t.get("zip")
+    if z is not None and not isinstance(z, str):
+        raise SceneError(source, f"{where}.zip", f"expected a label (a string), got {_describe(z)}")
+    return Axis(index=i, key=key, tokens=tokens, values=values, zip=z, log=log, range=rng)
+
+
+def _range(r, where: str, source: str) -> tuple[tuple, bool, tuple]:
+    """``{start, stop, num, log}``: ``num`` values from start to stop inclusive, evenly spaced (in log if ``log``).
+
+    Integer ``start`` and ``stop`` give integers (rounded), for keys such as ``render.ssaa`` or ``harness.spp``."""
+    if not isinstance(r, dict):
+        raise SceneError(source, where, f"expected a table {{start, stop, num, log}}, got {_describe(r)}")
+    for key in r:
+        if key not in {"start", "stop", "num", "log"}:
+            raise SceneError(source, f"{where}.{key}", "unknown key; expected one of: log, num, start, stop")
+    for key in ("start", "stop"):
+        v = r.get(key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise SceneError(source, f"{where}.{key}", f"expected a finite number, got {_describe(v)}")
+    num = r.get("num")
+    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+        raise SceneError(source, f"{where}.num", f"expected an integer >= 1, got {_describe(num)}")
+    log = r.get("log", False)
+    if not isinstance(log, bool):
+        raise SceneError(source, f"{where}.log", f"expected a boolean, got {_describe(log)}")
+    start, stop = r["start"], r["stop"]
+    if log and (start <= 0 or stop <= 0):
+        raise SceneError(source, where, f"a log range needs start and stop > 0, got {start} and {stop}")
+    vals = np.geomspace(start, stop, num) if log else np.linspace(start, stop, num)
+    integer = isinstance(start, int) and isinstance(stop, int)
+    out = tuple(int(round(v)) for v in vals) if integer else tuple(float(v) for v in vals)
+    if integer and len(set(out)) < len(out):
+        raise SceneError(source, f"{where}.num", f"{num} integers from {start} to {stop} repeat after rounding: "
+                                                 f"{list(out)}")
+    return out, log, (start, stop, integer)
+
+
+def _check_zips(axes: tuple[Axis, ...], source: str) -> None:
+    first: dict[str, Axis] = {}
+    for ax in axes:
+        if ax.zip is None:
+            continue
+        f = first.setdefault(ax.zip, ax)
+        if len(ax.values) != len(f.values):
+            raise SceneError(source, f"axes[{ax.index}].zip", f"zip \"{ax.zip}\": axes[{f.index}] ({f.key}) has "
+                                                              f"{len(f.values)} values, axes[{ax.index}] ({ax.key}) "
+                                                              f"has {len(ax.values)}")
+
+
+def _random(r, source: str) -> tuple[int, int]:
+    if not isinstance(r, dict):
+        raise SceneError(source, "random", f"expected a table {{n, seed}}, got {_describe(r)}")
+    for key in r:
+        if key not in {"n", "seed"}:
+            raise SceneError(source, f"random.{key}", "unknown key; expected one of: n, seed")
+    n, seed = r.get("n"), r.get("seed", 0)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise SceneError(source, "random.n", f"expected an integer >= 1, got {_describe(n)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SceneError(source, "random.seed", f"expected an integer >= 0, got {_describe(seed)}")
+    return n, seed
+
+
+def _groups(sweep: Sweep) -> list[list[Axis]]:
+    """Axes that step together: each unzipped axis alone, each zip label's axes as one group (in file order)."""
+    groups: dict = {}
+    for ax in sweep.axes:
+        groups.setdefault(ax.zip if ax.zip is not None else ("axis", ax.index), []).append(ax)
+    return list(groups.values())
+
+
+def point_values(sweep: Sweep) -> list[tuple]:
+    """The points: one tuple of values per point, in axis order.
+
+    Grid: the product of the groups, the last axis fastest.  Random (``random = {n, seed}``): per group, one
+    uniform draw ``u`` in [0, 1) per point (numpy ``default_rng(seed)``): a values axis takes value
+    ``floor(u * len)``; a range axis ``start + u (stop - start)``, or ``start (stop/start)^u`` on a log range."""
+    groups = _groups(sweep)
+    if sweep.random is None:
+        out = []
+        for idx in itertools.product(*(range(len(g[0].values)) for g in groups)):
+            vals = {}
+            for g, k in zip(groups, idx):
+                vals.update({ax.index: ax.values[k] for ax in g})
+            out.append(tuple(vals[ax.index] for ax in sweep.axes))
+        return out
+    n, seed = sweep.random
+    u = np.random.default_rng(seed).random((n, len(groups)))
+    out = []
+    for row in u:
+        vals = {}
+        for g, ug in zip(groups, row):
+            vals.update({ax.index: _draw(ax, ug) for ax in g})
+        out.append(tuple(vals[ax.index] for ax in sweep.axes))
+    return out
+
+
+def _draw(ax: Axis, u: float):
+    if ax.range is None:
+        return ax.values[min(int(u * len(ax.values)), len(ax.values) - 1)]
+    start, stop, integer = ax.range
+    v = start * (stop / start) ** u if ax.log else start + u * (stop - start)
+    return int(round(v)) if integer else float(v)
+
+
+def _set(data: dict, tokens: tuple, value, scene_source: str) -> None:
+    """Put ``value`` at the key path in the scene dict, creating missing tables; lists must hold the index."""
+    node, path = data, ""
+    for tok, nxt in zip(tokens, tokens[1:] + (None,)):
+        here = f"{path}[{tok}]" if isinstance(tok, int) else (f"{path}.{tok}" if path else tok)
+        if isinstance(tok, int):
+            if not isinstance(node, list):
+                raise _PathError(f"{path} is {_describe(node)} in {scene_source}, not an array: [{tok}] has no meaning")
+            if tok >= len(node):
+                raise _PathError(f"index {tok} out of range: {path} has {len(node)} entries in {scene_source}")
+        elif not isinstance(node, dict):
+            raise _PathError(f"{path} is {_describe(node)} in {scene_source}, not a table: .{tok} has no meaning")
+        if nxt is None:
+            node[tok] = copy.deepcopy(value)
+            return
+        if isinstance(tok, str) and tok not in node:
+            if isinstance(nxt, int):
+                raise _PathError(f"{here} is not in {scene_source}: index {nxt} out of range (0 entries)")
+            node[tok] = {}
+        node, path = node[tok], here
+
+
+class _PathError(Exception):
+    pass
+
+
+def resolve(sweep: Sweep, values: tuple) -> tuple[dict, dict]:
+    """A point's scene dict (the base scene with its axis values put in) and harness settings."""
+    data = copy.deepcopy(sweep.scene)
+    harness = dict(sweep.harness)
+    for ax, v in zip(sweep.axes, values):
+        if ax.harness:
+            harness[ax.tokens[1]] = v
+        else:
+            _set(data, ax.tokens, v, sweep.scene_source)
+    return data, harness
+
+
+def point_scene(sweep: Sweep, data: dict) -> Scene:
+    """The validated scene of a point's resolved dict (the scene loader, the boundary)."""
+    return scene_from_dict(data, base_dir=sweep.scene_dir, source=sweep.scene_source)
+
+
+def validate_point(sweep: Sweep, values: tuple) -> tuple[dict, dict, Scene]:
+    """Resolve and validate one point; a problem is a SceneError naming the sweep file, ``axes[i]`` and the key."""
+    for ax, v in zip(sweep.axes, values):
+        if ax.harness:
+            check_harness(ax.tokens[1], v, sweep.source, f"axes[{ax.index}] ({ax.key} = {_show(v)})")
+    try:
+        data, harness = resolve(sweep, values)
+    except _PathError as exc:
+        ax = next(a for a, v in zip(sweep.axes, values) if not a.harness and _fails(sweep, a, v))
+        raise SceneError(sweep.source, f"axes[{ax.index}].key", f"{ax.key}: {exc}") from None
+    try:
+        scene = point_scene(sweep, data)
+    except SceneError as exc:
+        raise blame(sweep, values, exc) from None
+    return data, harness, scene
+
+
+def blame(sweep: Sweep, values: tuple, exc: SceneError) -> SceneError:
+    """The scene loader's error for a point, prefixed with the sweep file and the axes (and values) to blame."""
+    culprits = [(a, v) for a, v in zip(sweep.axes, values) if not a.harness and _blames(a, exc.keypath)]
+    if not culprits:
+        culprits = [(a, v) for a, v in zip(sweep.axes, values) if not a.harness]
+    where = ", ".join(f"axes[{a.index}] ({a.key} = {_show(v)})" for a, v in culprits)
+    return SceneError(sweep.source, where, str(exc))
+
+
+def _fails(sweep: Sweep, ax: Axis, v) -> bool:
+    try:
+        _set(copy.deepcopy(sweep.scene), ax.tokens, v, sweep.scene_source)
+    except _PathError:
+        return True
+    return False
+
+
+def _blames(ax: Axis, keypath: str) -> bool:
+    """The loader's key path lies at or below the axis key (``lights[0].attenuation.radius`` blames
+    ``lights[0].attenuation``), or the axis key below the loader's (a light's ``type`` changed)."""
+    return keypath == ax.key or keypath.startswith(ax.key + ".") or keypath.startswith(ax.key + "[") or \
+        ax.key.startswith(keypath + ".") or (keypath.rsplit(".", 1)[0] == ax.key.rsplit(".", 1)[0] and "." in keypath)
+
+
+def _show(v) -> str:
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, str):
+        return f'"{v}"'
+    return repr(v)

@@ -1,0 +1,276 @@
+"""Running sweeps: metrics equal to compare(), shared references, resume after kill -9, Dask (a real
+``dask scheduler`` + ``dask worker`` pair, a LocalCluster), a worker killed mid-point, the report in Chromium."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from adsref.comparison import compare
+from adsref.sweep import load_results, run_sweep
+from adsref.sweep.plan import make_plan
+from adsref.sweep.run import execute
+from adsref.sweep.spec import load_sweep, point_scene, resolve
+from sweep_scenes import GRID, write
+
+KEYS = ["point", "rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean", "reference", "mitsuba_cached"]
+# 12 points at 64 x 48, for the runs that are killed part-way
+LONG = GRID.replace("values = [1, 2]", "values = [1, 2, 3]")
+N_LONG = 12
+
+
+def _long(tmp: Path, name="long.toml") -> Path:
+    path = write(tmp, LONG, name=name)
+    (tmp / "scene.toml").write_text((tmp / "scene.toml").read_text().replace("width = 24", "width = 64")
+                                    .replace("height = 18", "height = 48"))
+    return path
+
+
+@pytest.fixture(scope="module")
+def baseline(tmp_path_factory):
+    """The 8-point grid on the default process pool (2 workers)."""
+    tmp = tmp_path_factory.mktemp("sweep")
+    path = write(tmp, GRID)
+    df, run = execute(path, tmp / "out", workers=2, progress=False)
+    return path, tmp / "out", df, run
+
+
+def _same_rows(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    a = a.sort_values("point").reset_index(drop=True)[KEYS]
+    b = b.sort_values("point").reset_index(drop=True)[KEYS]
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_point_metrics_equal_compare(baseline):
+    path, out, df, _ = baseline
+    plan = make_plan(load_sweep(path))
+    for point in (plan.points[0], plan.points[-1]):
+        scene = point_scene(plan.sweep, resolve(plan.sweep, point.values)[0])
+        # what `adsref compare` computes for the point's scene with the sweep's settings (spp 2, scalar_rgb)
+        m = compare(scene, spp=2, variant="scalar_rgb").metrics["covered"]
+        row = df[df["point"] == point.id].iloc[0]
+        for k in ("rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean"):
+            assert row[k] == m[k], k
+
+
+def test_shared_references_resume_and_edits(baseline, tmp_path):
+    path, out, df, run = baseline
+    # 8 points, 2 light positions: Mitsuba renders twice (ssaa and shading are adsref-only); one point per
+    # render carries its cost (mitsuba_cached False), the other 3 share it
+    assert run.rendered == 2 and len(list((out / "references").glob("*.npz"))) == 2
+    assert len(df) == 8 and (df["status"] == "ok").all() and (~df["mitsuba_cached"]).sum() == 2
+    assert df.groupby("reference")["mitsuba_s"].nunique().eq(1).all()
+    assert [p.name.startswith("part-") for p in (out / "results.parquet").glob("*.parquet")] == [True]  # compacted
+    # the same file again into the same DIR: nothing computed, nothing rendered, the same rows
+    work = tmp_path / "out"
+    shutil.copytree(out, work)
+    df2, run2 = execute(path, work, workers=1, progress=False, report=False)
+    assert run2.computed == 0 and run2.rendered == 0
+    pd.testing.assert_frame_equal(df2, df)
+    # a new axis that leaves every scene as it was (the base scene's width): the same 8 points under a new
+    # schema, restated in place, nothing computed
+    widened = write(path.parent, GRID + '[[axes]]\nkey = "render.width"\nvalues = [24]\n', name="widened.toml")
+    dfw, runw = execute(widened, work, workers=1, progress=False, report=False)
+    assert runw.computed == 0 and len(dfw) == 8 and (dfw["render.width"] == 24).all()
+    assert set(dfw["point"]) == set(df["point"]) and len(pd.read_parquet(work / "results.parquet")) == 8
+    # an edited file (ssaa 4 added, the light's second position dropped): only the 2 new points run, on the
+    # cached reference; the dropped points' rows move to retired/
+    edited = write(path.parent, GRID.replace("values = [1, 2]", "values = [1, 2, 4]")
+                   .replace("values = [[1, 2.5, 2], [0.5, 3, 2]]", "values = [[1, 2.5, 2]]"), name="edited.toml")
+    df3, run3 = execute(edited, work, workers=1, progress=False, report=False)
+    assert run3.points == 6 and run3.computed == 2 and run3.rendered == 0
+    assert len(df3) == 6 and df3["point"].is_unique and (df3["status"] == "ok").all()
+    kept = df3[df3["point"].isin(df["point"])]
+    assert len(kept) == 4 and (kept.set_index("point")["finished"] == df.set_index("point").loc[kept["point"],
+                                                                                               "finished"]).all()
+    assert len(pd.read_parquet(work / "retired")) == 4
+    # and back to the original file: the retired rows return, nothing is computed
+    df4, run4 = execute(path, work, workers=1, progress=False, report=False)
+    assert run4.computed == 0 and len(df4) == 8 and df4["point"].is_unique
+
+
+def _spawned(pids) -> list[int]:
+    """Those of the pids that are live multiprocessing (spawn) workers."""
+    out = []
+    for w in pids:
+        try:
+            if b"spawn_main" in Path(f"/proc/{w}/cmdline").read_bytes():
+                out.append(w)
+        except OSError:
+            pass
+    return out
+
+
+def test_kill_9_mid_sweep_then_resume_with_a_worker_killed(tmp_path):
+    path = _long(tmp_path)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "adsref.cli", "sweep", str(path), "--out", str(out),
+                             "--workers", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list((out / "results.parquet").glob("point-*.parquet"))) < 3:
+        time.sleep(0.02)
+    workers = [int(x) for t in Path(f"/proc/{proc.pid}/task").iterdir() for x in (t / "children").read_text().split()]
+    os.kill(proc.pid, signal.SIGKILL)   # kill -9 of the sweep: its pool workers notice and exit within ~1 s
+    proc.wait()
+    deadline = time.time() + 20
+    while time.time() < deadline and _spawned(workers):
+        time.sleep(0.1)
+    assert not _spawned(workers)
+    for w in workers:   # anything else left of the job (the resource tracker)
+        if Path(f"/proc/{w}").exists():
+            os.kill(w, signal.SIGKILL)
+    files = list((out / "results.parquet").glob("point-*.parquet"))
+    first = pd.read_parquet(out / "results.parquet")        # readable right after kill -9
+    assert 3 <= len(first) < N_LONG and first["point"].is_unique and (first["status"] == "ok").all()
+    assert all(pq.ParquetFile(f).num_row_groups == 1 for f in files)
+    # resume, and SIGKILL one of the resumed sweep's pool workers mid-point: its points run again, none lost
+    killed = []
+    t = threading.Thread(target=_kill_a_pool_worker, args=(out, len(files), killed))
+    t.start()
+    df = run_sweep(path, out, workers=2, progress=False, report=False)
+    t.join()
+    assert killed and len(df) == N_LONG and df["point"].is_unique and (df["status"] == "ok").all()
+    again = df.set_index("point").loc[first["point"], "finished"]
+    assert (again.to_numpy() == first.set_index("point")["finished"].to_numpy()).all()   # not rendered again
+
+
+def _dask_pair(tmp: Path, workers: int):
+    """A real `dask scheduler` and `dask worker` (with its nanny) on 127.0.0.1, as subprocesses."""
+    dask = str(Path(sys.executable).parent / "dask")
+    info = tmp / "scheduler.json"
+    env = dict(os.environ)
+    sched = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                              "--scheduler-file", str(info)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             start_new_session=True, env=env)
+    deadline = time.time() + 60
+    while not info.exists() and time.time() < deadline:
+        time.sleep(0.1)
+    worker = subprocess.Popen([dask, "worker", "--scheduler-file", str(info), "--nworkers", str(workers),
+                               "--nthreads", "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True, env=env)
+    from dask.distributed import Client
+
+    client = Client(scheduler_file=str(info), timeout="60s")
+    client.wait_for_workers(workers, timeout=60)
+    return sched, worker, client
+
+
+def test_dask_cluster_and_worker_killed_mid_point(baseline, tmp_path):
+    path, _, df, _ = baseline
+    sched, worker, client = _dask_pair(tmp_path, workers=2)
+    try:
+        address = client.scheduler.address
+        # the same rows as the process pool
+        _same_rows(run_sweep(path, tmp_path / "dask", scheduler=address, progress=False, report=False), df)
+        # a worker process killed (SIGKILL) while points run: Dask reruns its task; nothing is lost
+        long_path, out = _long(tmp_path), tmp_path / "killed"
+        pids = client.run(os.getpid)
+        killed = []
+
+        def killer():
+            deadline = time.time() + 60
+            while time.time() < deadline and not list((out / "results.parquet").glob("point-*.parquet")):
+                time.sleep(0.01)
+            victim = next(iter(pids.values()))
+            os.kill(victim, signal.SIGKILL)
+            killed.append(victim)
+
+        t = threading.Thread(target=killer)
+        t.start()
+        got = run_sweep(long_path, out, scheduler=address, progress=False, report=False)
+        t.join()
+        assert killed and len(got) == N_LONG and got["point"].is_unique
+        assert (got["status"] == "ok").all(), got.loc[got["status"] != "ok", "error"].tolist()
+        assert len(set(client.run(os.getpid).values()) & set(killed)) == 0   # the nanny started a fresh one
+    finally:
+        client.close()
+        for p in (worker, sched):
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def test_local_cluster_gives_the_pool_rows(baseline, tmp_path):
+    path, _, df, _ = baseline
+    _same_rows(run_sweep(path, tmp_path / "local", scheduler="local", workers=2, progress=False, report=False), df)
+
+
+def _kill_a_pool_worker(out: Path, before: int, killed: list) -> None:
+    """Once a new row lands in ``out``, SIGKILL one of this process's pool workers (it is mid-point: the pool
+    always has the next point queued)."""
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list((out / "results.parquet").glob("point-*.parquet"))) <= before:
+        time.sleep(0.01)
+    workers = _pool_workers()
+    if workers:
+        os.kill(workers[0], signal.SIGKILL)
+        killed.append(workers[0])
+
+
+def _pool_workers() -> list[int]:
+    """This process's multiprocessing (spawn) children, from /proc."""
+    me = os.getpid()
+    kids = []
+    for task in Path(f"/proc/{me}/task").iterdir():
+        kids += [int(x) for x in (task / "children").read_text().split()]
+    return _spawned(kids)
+
+
+def test_failed_points_are_error_rows_then_rerun(tmp_path, capsys):
+    from adsref.cli import main
+
+    # one of the two cached Mitsuba references is unreadable: its 4 points fail in the workers (retried once),
+    # become error rows with the message, and the sweep finishes the other 4
+    path = write(tmp_path, GRID)
+    plan = make_plan(load_sweep(path))
+    bad_key = plan.points[0].reference
+    (tmp_path / "out" / "references").mkdir(parents=True)
+    (tmp_path / "out" / "references" / f"{bad_key}.npz").write_bytes(b"not an npz file")
+    code = main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--retries", "1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    last = err[-1]
+    # not a terminal: one progress line per finished point
+    assert sum(line.startswith("point ") and "/8 " in line for line in err) == 8
+    df = load_results(tmp_path / "out")
+    bad = df[df["status"] == "error"]
+    assert code == 1 and last.endswith("; 4 failed") and len(df) == 8 and len(bad) == 4
+    assert (bad["reference"] == bad_key).all() and bad["rmse"].isna().all()
+    assert bad["error"].str.contains("after 2 attempts").all()
+    # the file removed, a rerun computes the 4 failed points only and replaces their rows
+    (tmp_path / "out" / "references" / f"{bad_key}.npz").unlink()
+    df2, run = execute(path, tmp_path / "out", workers=1, progress=False, report=False)
+    assert run.computed == 4 and run.rendered == 1 and len(df2) == 8 and (df2["status"] == "ok").all()
+    assert df2["point"].is_unique
+
+
+def test_report_opens_in_chromium_without_console_errors(baseline):
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    if not Path("/usr/bin/chromium").exists():
+        pytest.skip("no Chromium at /usr/bin/chromium")
+    _, out, df, _ = baseline
+    problems = []
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=["--no-sandbox"])
+        page = browser.new_page()
+        page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: problems.append(str(e)))
+        page.on("requestfailed", lambda r: problems.append(f"failed: {r.url}"))
+        page.goto((out / "index.html").resolve().as_uri())
+        page.wait_for_load_state("load")
+        images = page.evaluate("Array.from(document.images).map(i => [i.getAttribute('src'), i.naturalWidth])")
+        rows = page.evaluate("document.querySelectorAll('tbody tr').length")
+        browser.close()
+    assert problems == []
+    srcs = [s for s, _ in images]
+    assert "pareto.png" in srcs and "axes.png" in srcs and any(s.startswith("images/pareto0") for s in srcs)
+    assert all(w > 0 for _, w in images) and rows == len(df) == 8
