@@ -55,16 +55,18 @@ def test_ranges_and_key_paths():
 
 def test_ids_and_shared_references(tmp_path):
     axes = GRID + '[[axes]]\nkey = "lights[1].falloff"\nvalues = ["linear_angle", "smoothstep"]\n' \
-                  '[[axes]]\nkey = "harness.spp"\nvalues = [2, 4]\n'
+                  '[[axes]]\nkey = "harness.spp"\nvalues = [2, 4]\n' \
+                  '[[axes]]\nkey = "render.shadows"\nvalues = ["none", "exact"]\n'
     plan = make_plan(load_sweep(write(tmp_path, axes)))
-    assert len(plan.points) == 32 and len({p.id for p in plan.points}) == 32
-    # Mitsuba sees the light position and spp, not ssaa, shading or the spot's falloff curve: 2 x 2 references
-    assert len(plan.references) == 4 and all(len(v) == 8 for v in plan.references.values())
+    assert len(plan.points) == 64 and len({p.id for p in plan.points}) == 64
+    # Mitsuba sees the light position and spp, not ssaa, shading, the spot's falloff curve or adsref's
+    # shadow setting (it always traces shadows): 2 x 2 references of 16 points each
+    assert len(plan.references) == 4 and all(len(v) == 16 for v in plan.references.values())
     # the same point in an edited sweep file keeps its id (it is the resolved scene's content)
     again = make_plan(load_sweep(write(tmp_path, GRID, name="other.toml")))
     first = {(p.values[0], p.values[1], tuple(p.values[2])): p.id for p in plan.points
-             if p.values[3] == "linear_angle" and p.values[4] == 2}
-    # axes 3 and 4 absent from GRID: the base scene's falloff is linear_angle (the default), spp 2 is the harness's;
+             if p.values[3] == "linear_angle" and p.values[4] == 2 and p.values[5] == "none"}
+    # axes 3 to 5 absent from GRID: the base scene's falloff is linear_angle (the default), spp 2 is the harness's;
     # an explicit default value is a different scene dict, hence a different id
     assert set(first.values()).isdisjoint({p.id for p in again.points})
     assert len({p.id for p in again.points}) == 8

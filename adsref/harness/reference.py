@@ -7,7 +7,9 @@ or spot falloff curve) give the same Mitsuba render at the same ``spp``,
 ``mode``, ``variant`` and ``specular``: a sweep renders it once.  The adsref-only
 settings are those the bridge never reads: ``render.ssaa``, ``shading``,
 ``interpolation``, ``geometry_precision``, ``background`` (Mitsuba hides its
-emitters and the metrics cover covered pixels), and a point or spot light's
+emitters and the metrics cover covered pixels), ``max_memory``, ``shadows`` and
+``shadow_map`` (Mitsuba always traces shadows; adsref's choice is a note and a
+measured difference), a light's ``shadows``, and a point or spot light's
 ``attenuation``, ``falloff`` and ``exponent`` (Mitsuba's emitters are inverse
 square and ``linear_angle``: the difference is the measurement).
 """
@@ -25,8 +27,10 @@ import numpy as np
 from adsref.geometry.world import cached_geometry
 from adsref.scene.model import MeshData, Scene
 
-ADSREF_ONLY_RENDER = ("ssaa", "shading", "interpolation", "geometry_precision", "background")
-ADSREF_ONLY_LIGHT = ("attenuation", "falloff", "exponent")
+ADSREF_ONLY_RENDER = ("ssaa", "shading", "interpolation", "geometry_precision", "background", "max_memory",
+                      "shadows", "shadow_map")
+ADSREF_ONLY_LIGHT = ("attenuation", "falloff", "exponent")   # of point and spot lights
+ADSREF_ONLY_ANY_LIGHT = ("shadows",)                          # Mitsuba shadows every light
 _GEOMETRY_DIGESTS: dict[str, str] = {}
 
 
@@ -56,7 +60,7 @@ def mitsuba_view(scene: Scene) -> dict:
     lights = []
     for light in scene.lights:
         d = {k: v for k, v in dataclasses.asdict(light).items()
-             if not (k in ADSREF_ONLY_LIGHT and light.type in ("point", "spot"))}
+             if not (k in ADSREF_ONLY_LIGHT and light.type in ("point", "spot")) and k not in ADSREF_ONLY_ANY_LIGHT}
         lights.append(d)
     return {"render": render, "camera": dataclasses.asdict(scene.camera), "ambient": list(scene.ambient),
             "lights": lights, "geometry": geometry_digest(scene)}
