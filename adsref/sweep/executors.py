@@ -66,9 +66,12 @@ class PoolExecutor:
         self.workers = workers or os.cpu_count() or 1
         self.retries = retries
         self.capacity = self.workers + 1
-        self.pool = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"), initializer=_init_worker)
+        self.pool = self._new_pool()
         self.tasks: dict = {}   # future -> (tag, fn, args, attempts)
         self.restarts = 0
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"), initializer=_init_worker)
 
     def describe(self) -> str:
         return f"process pool of {self.workers} workers"
@@ -93,7 +96,7 @@ class PoolExecutor:
                 lost += list(self.tasks.values())
                 self.tasks = {}
                 self.pool.shutdown(wait=False, cancel_futures=True)
-                self.pool = ProcessPoolExecutor(self.workers, mp_context=get_context("spawn"), initializer=_init_worker)
+                self.pool = self._new_pool()
                 self.restarts += 1
             for fut, (tag, fn, args, attempts) in finished:
                 exc = fut.exception()
