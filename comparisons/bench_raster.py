@@ -4,9 +4,14 @@ Run:  python comparisons/bench_raster.py [--quick] [--skip-memory] [--repeats N]
 
 Run with ADSREF_THREADS=1 to measure one thread.
 
-Cases (issue 2): an icosphere of 20480 triangles, one point light, Phong
-shading with specular, at 512^2, 1024^2, 2048^2; a 1M-triangle mesh at 1024^2;
-a full-screen quad at 2048^2.  Each case is rendered by adsref and by llvmpipe
+Cases (issues 2 and 11): an icosphere of 20480 triangles, one point light, Phong
+shading with specular, at 512^2, 1024^2, 2048^2, and at 1024^2 with ssaa 4
+(against llvmpipe at 2048^2, the same samples); bumpy icospheres of 1.3M and
+5.2M triangles at 1024^2; a full-screen quad at 2048^2.  Then the scaling
+sweep: icospheres of 5120 to 5.2M triangles at 1024^2 and the 20480- and
+1.3M-triangle meshes at 512^2 to 4096^2, with adsref's and llvmpipe's cost per
+triangle and per pixel.  ``--quick``: the 1024^2 sphere and the 1.3M mesh only.
+Each case is rendered by adsref and by llvmpipe
 (same camera, mesh, light and material) in the same run; the printed ratio is
 adsref time / llvmpipe time (medians of the repeats, the two renderers' frames
 alternating so both meet the same machine load; llvmpipe includes the read-back
@@ -14,7 +19,9 @@ of the float framebuffer, as adsref returns an array).  adsref's Phong pass runs
 on the backend ``auto`` picks (the drjit kernel where LLVM 16+ is found; set
 ADSREF_BACKEND=numpy for the numpy reference).  Peak memory
 of a 4096^2 render of the 1M-triangle mesh is measured in a child process
-(``VmHWM``, its own peak resident set).  Also prints the cost of float64 per-sample positions (``geometry_precision``).
+(``VmHWM``, its own peak resident set).  Also prints the cost of float64 per-sample positions (``geometry_precision``),
+the first render of the process (drjit's start-up and the loading of its cached kernels), and the shading modes
+(flat, Gouraud, none against Phong).
 """
 
 from __future__ import annotations
@@ -45,10 +52,11 @@ AMBIENT = (0.05, 0.05, 0.05)
 LIGHT = PointLight(position=(-2.0, 2.0, 2.0), color=(6.0, 6.0, 6.0))
 
 
-def sphere_scene(size: int, subdivisions: int = 5, mesh: MeshData | None = None) -> Scene:
+def sphere_scene(size: int, subdivisions: int = 5, mesh: MeshData | None = None, ssaa: int = 1,
+                 shading: str = "phong") -> Scene:
     obj = SceneObject(mesh=mesh if mesh is not None else "sphere", params={"radius": 1.0, "subdivisions": subdivisions},
                       material=Material(ambient=KD, diffuse=KD, specular=KS, shininess=SHININESS))
-    return Scene(render=RenderSettings(width=size, height=size, shading="phong"),
+    return Scene(render=RenderSettings(width=size, height=size, shading=shading, ssaa=ssaa),
                  camera=Camera(position=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=45.0,
                                near=0.1, far=20.0),  # explicit: OpenGL's depth buffer needs a sane near/far ratio
                  ambient=AMBIENT, objects=(obj,), lights=(LIGHT,))
@@ -64,14 +72,21 @@ def quad_scene(size: int) -> Scene:
                  ambient=AMBIENT, objects=(obj,), lights=(PointLight(position=(0.3, 0.4, 1.0), color=(1, 1, 1)),))
 
 
-def million_mesh() -> MeshData:
-    """A 1,310,720-triangle icosphere (subdivision 8) with a bumpy radius, so it is not a trivial sphere."""
+_MESHES: dict = {}
+
+
+def million_mesh(subdivisions: int = 8) -> MeshData:
+    """A 1,310,720-triangle icosphere (subdivision 8; 9: 5,242,880) with a bumpy radius, so it is not a trivial
+    sphere (built once per process)."""
     import trimesh
 
-    m = trimesh.creation.icosphere(subdivisions=8)
+    if subdivisions in _MESHES:
+        return _MESHES[subdivisions]
+    m = trimesh.creation.icosphere(subdivisions=subdivisions)
     v = np.asarray(m.vertices)
     r = 1.0 + 0.05 * np.sin(7 * v[:, 0]) * np.sin(5 * v[:, 1]) * np.sin(6 * v[:, 2])
-    return MeshData(vertices=v * r[:, None], faces=np.asarray(m.faces))
+    _MESHES[subdivisions] = MeshData(vertices=v * r[:, None], faces=np.asarray(m.faces))
+    return _MESHES[subdivisions]
 
 
 def time_adsref(scene: Scene, repeats: int, layers: bool):
@@ -113,7 +128,9 @@ class AdsrefFrames:
         return self.stages[int(np.argmin(self.times))]
 
 
-def time_llvmpipe(scene: Scene, repeats: int, interleave=None):
+def time_llvmpipe(scene: Scene, repeats: int, interleave=None, size: int | None = None):
+    """llvmpipe's frames of ``scene`` (at ``size`` x ``size`` if given: the ssaa case's samples), alternating with
+    ``interleave()``: ``((image, stats), renderer)``, or ``(None, why)`` where llvmpipe is missing."""
     import llvmpipe_peer   # the sibling module: this file runs as a script
 
     ok, why = llvmpipe_peer.available()
@@ -121,6 +138,8 @@ def time_llvmpipe(scene: Scene, repeats: int, interleave=None):
         return None, why
     geo = build_geometry(scene)
     rs = scene.render
+    if size is not None:
+        rs = dataclasses.replace(rs, width=size, height=size)
     frame = camera_frame(scene.camera, rs.width, rs.height, geo.bounds)
     light = scene.lights[0]
     img, st = llvmpipe_peer.render_llvmpipe(
@@ -158,11 +177,94 @@ def peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _first_backend(scene: Scene) -> str:
+    """``"drjit"`` where the kernels can shade ``scene``, else ``"auto"`` (which then says why not)."""
+    try:
+        adsref.render(scene, layers=False, backend="drjit")
+    except ValueError:
+        return "auto"
+    return "drjit"
+
+
+def run_case(scene: Scene, repeats: int, peer_size: int | None = None, layers_too: bool = True) -> dict:
+    """One case: adsref's cold render, then its frames alternating with llvmpipe's; medians in seconds."""
+    gc.collect()
+    cold = cold_render(scene, layers=False)
+    frames = AdsrefFrames(scene, layers=False)   # timed alternately with llvmpipe's frames
+    peer, renderer = time_llvmpipe(scene, repeats, interleave=frames, size=peer_size)
+    if peer is None:
+        for _ in range(repeats):
+            frames()
+    row = {"cold": cold, "adsref": frames.median(), "stages": frames.best_stages(), "renderer": renderer,
+           "llvmpipe": float("nan"), "agree": float("nan"), "layers": float("nan")}
+    if layers_too:
+        row["layers"] = time_adsref(scene, max(3, repeats // 2), layers=True)[0]
+    if peer is not None:
+        img, st = peer
+        row["llvmpipe"] = st["median_s"]
+        if peer_size is None:
+            row["agree"] = agreement(frames.last.rgb, img, frames.last.mask)
+    row["ratio"] = row["adsref"] / row["llvmpipe"]
+    return row
+
+
+def print_cases(cases, repeats: int) -> str:
+    print(f"{'case':<28}{'size':>7}{'rgb ms':>9}{'+layers':>9}{'cold':>8}{'llvmpipe':>10}{'ratio':>7}"
+          f"{'agree':>9}   adsref rgb-only stages (ms)")
+    renderer = None
+    for name, scene, peer_size in cases:
+        row = run_case(scene, repeats, peer_size)
+        renderer = row["renderer"]
+        st_txt = " ".join(f"{k}={v * 1e3:.1f}" for k, v in row["stages"].items() if k != "total")
+        size = scene.render.width
+        print(f"{name:<28}{size:>5}^2{row['adsref'] * 1e3:>9.1f}{row['layers'] * 1e3:>9.1f}{row['cold'] * 1e3:>8.0f}"
+              f"{row['llvmpipe'] * 1e3:>10.1f}{row['ratio']:>7.2f}{row['agree']:>9.1e}   {st_txt}", flush=True)
+    return renderer
+
+
+def scaling(repeats: int) -> None:
+    """Time against triangles (1024^2) and against pixels (20480 and 1.3M triangles): each renderer's cost per
+    triangle and per pixel, and the slope between neighbouring rows (the marginal cost)."""
+    print("scaling: ns/tri = time / triangles, ns/px = time / pixels; marginal = the slope from the row above")
+    print(f"{'triangles':>10}{'size':>7}{'adsref ms':>11}{'llvmpipe ms':>13}{'ratio':>7}{'adsref ns/tri':>15}"
+          f"{'marginal':>10}{'llvmpipe ns/tri':>17}{'marginal':>10}{'adsref ns/px':>14}{'llvmpipe ns/px':>16}")
+    series = [[(4, 1024), (5, 1024), (6, 1024), (7, 1024), (8, 1024), (9, 1024)],
+              [(5, 512), (5, 1024), (5, 2048), (5, 4096)], [(8, 512), (8, 1024), (8, 2048), (8, 4096)]]
+    for rows in series:
+        prev = None
+        for sub, size in rows:
+            mesh = million_mesh(sub) if sub >= 8 else None
+            scene = sphere_scene(size, subdivisions=sub, mesh=mesh)
+            row = run_case(scene, repeats, layers_too=False)
+            n = 20 * 4 ** sub
+            px = size * size
+            marg = ["", ""]
+            if prev is not None and prev[0] != n:
+                marg = [f"{(row[k] - prev[2][k]) / (n - prev[0]) * 1e9:.1f}" for k in ("adsref", "llvmpipe")]
+            print(f"{n:>10}{size:>5}^2{row['adsref'] * 1e3:>11.1f}{row['llvmpipe'] * 1e3:>13.1f}{row['ratio']:>7.2f}"
+                  f"{row['adsref'] / n * 1e9:>15.1f}{marg[0]:>10}{row['llvmpipe'] / n * 1e9:>17.1f}{marg[1]:>10}"
+                  f"{row['adsref'] / px * 1e9:>14.2f}{row['llvmpipe'] / px * 1e9:>16.2f}", flush=True)
+            prev = (n, px, row)
+        print()
+
+
+def shading_modes(repeats: int) -> None:
+    """adsref alone on the 1024^2 sphere and the 1.3M mesh in each shading mode (medians, ms, with stages)."""
+    for label, mesh in (("sphere 20480 tris", None), ("mesh 1310720 tris", million_mesh())):
+        parts = []
+        for mode in ("phong", "gouraud", "flat", "none"):
+            scene = sphere_scene(1024, mesh=mesh, shading=mode)
+            med, stages, res, _ = time_adsref(scene, repeats, layers=False)
+            parts.append(f"{mode} {med * 1e3:.1f} (setup {stages['setup'] * 1e3:.1f}, {res.stats['backend']})")
+        print(f"shading modes, {label} 1024^2: " + "; ".join(parts))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=15)
-    ap.add_argument("--quick", action="store_true", help="only the 1024^2 sphere")
+    ap.add_argument("--quick", action="store_true", help="only the 1024^2 sphere and the 1.3M-triangle mesh")
     ap.add_argument("--skip-memory", action="store_true")
+    ap.add_argument("--skip-scaling", action="store_true")
     ap.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.memory_child:
@@ -170,44 +272,35 @@ def main() -> None:
         return
 
     tuned = adsref.tune_allocator()
+    tiny = sphere_scene(16)
+    t = time.perf_counter()   # the first render starts the kernels ("auto" would keep numpy for small images)
+    first = adsref.render(tiny, layers=False, backend=os.environ.get("ADSREF_BACKEND") or _first_backend(tiny))
+    first_s = time.perf_counter() - t
+    t = time.perf_counter()
+    adsref.render(tiny, layers=False)
     print(f"machine: {os.cpu_count()} cores; numpy {np.__version__}; adsref {adsref.__version__}; "
           f"threads {os.environ.get('ADSREF_THREADS', 'all')}; malloc tuning {'on' if tuned else 'off'}; "
-          f"Phong backend {adsref.render(sphere_scene(16), layers=False).stats['backend']}")
+          f"Phong backend {first.stats['backend']}")
+    print(f"first render of the process (16^2 sphere: drjit start-up, cached kernels loaded, the geometry built): "
+          f"{first_s * 1e3:.0f} ms; the same again: {(time.perf_counter() - t) * 1e3:.1f} ms")
     print("rgb ms: median render without the layer images (what llvmpipe produces); +layers: with them; cold: the "
-          "first render, building the geometry; ratio = rgb / llvmpipe; agree: median relative difference")
-    cases = [("sphere 20480 tris", sphere_scene, 1024)]
+          "first render of the case, building the geometry; ratio = rgb / llvmpipe; agree: median relative difference")
+    big = million_mesh()
+    cases = [("sphere 20480 tris", sphere_scene(1024), None), (f"mesh {len(big.faces)} tris", sphere_scene(1024, mesh=big), None)]
     if not args.quick:
-        big = million_mesh()
-        cases = [("sphere 20480 tris", sphere_scene, 512), ("sphere 20480 tris", sphere_scene, 1024),
-                 ("sphere 20480 tris", sphere_scene, 2048),
-                 (f"mesh {len(big.faces)} tris", lambda s: sphere_scene(s, mesh=big), 1024),
-                 ("full-screen quad", quad_scene, 2048)]
-    header = (f"{'case':<24}{'size':>7}{'rgb ms':>9}{'+layers':>9}{'cold':>8}{'llvmpipe':>10}{'ratio':>7}"
-              f"{'agree':>9}   adsref rgb-only stages (ms)")
-    print(header)
-    renderer = None
-    for name, make, size in cases:
-        scene = make(size)
-        gc.collect()
-        cold = cold_render(scene, layers=False)
-        frames = AdsrefFrames(scene, layers=False)   # timed alternately with llvmpipe's frames
-        peer, renderer = time_llvmpipe(scene, args.repeats, interleave=frames)
-        if peer is None:
-            for _ in range(args.repeats):
-                frames()
-        med, stages, res = frames.median(), frames.best_stages(), frames.last
-        med_layers, _, _, _ = time_adsref(scene, max(3, args.repeats // 2), layers=True)
-        if peer is None:
-            lp, ratio, agree = float("nan"), float("nan"), float("nan")
-        else:
-            img, st = peer
-            lp = st["median_s"]
-            ratio = med / lp
-            agree = agreement(res.rgb, img, res.mask)
-        st_txt = " ".join(f"{k}={v * 1e3:.1f}" for k, v in stages.items() if k != "total")
-        print(f"{name:<24}{size:>5}^2{med * 1e3:>9.1f}{med_layers * 1e3:>9.1f}{cold * 1e3:>8.0f}{lp * 1e3:>10.1f}"
-              f"{ratio:>7.2f}{agree:>9.1e}   {st_txt}", flush=True)
+        huge = million_mesh(9)
+        cases = [("sphere 20480 tris", sphere_scene(512), None), cases[0],
+                 ("sphere 20480 tris", sphere_scene(2048), None),
+                 ("sphere ssaa 4 (peer 2048^2)", sphere_scene(1024, ssaa=4), 2048), cases[1],
+                 (f"mesh {len(huge.faces)} tris", sphere_scene(1024, mesh=huge), None),
+                 ("full-screen quad", quad_scene(2048), None)]
+    renderer = print_cases(cases, args.repeats if not args.quick else min(args.repeats, 9))
     print(f"peer: {renderer}")
+    if args.quick:
+        return
+    if not args.skip_scaling:
+        scaling(max(3, args.repeats // 3))
+    shading_modes(max(3, args.repeats // 3))
     # per-sample position precision: auto (the default: float64 only where float32 cannot resolve L - P) against
     # float64 and float32 everywhere
     base = sphere_scene(1024)
@@ -217,7 +310,7 @@ def main() -> None:
         times[prec] = time_adsref(sc, args.repeats, layers=False)[0]
     print("geometry precision, sphere 1024^2 rgb: " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in times.items())
           + f" (float64 everywhere costs {100 * (times['float64'] / times['float32'] - 1):+.0f} %)")
-    if not args.skip_memory and not args.quick:
+    if not args.skip_memory:
         out = subprocess.run([sys.executable, __file__, "--memory-child", "4096"], capture_output=True, text=True)
         if out.returncode != 0:
             print("memory run failed:", out.stderr[-2000:])

@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep
+from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep, _resolve_spans
+
+RUN_LENGTH = 4   # mean span length above which a band's spans are resolved as runs (numpy), not per pixel
 
 
 def floor_divide(dr, num, den):
@@ -36,8 +38,30 @@ def floor_divide(dr, num, den):
     return dr.select(low, q - 1, dr.select(high, q + 1, q))
 
 
+def expand(dr, L, counts):
+    """``(owner, start)`` for items with ``counts`` (UInt32) sub-items: each sub-item's item (in order, item ``i``
+    ``counts[i]`` times) and each item's first sub-item (the exclusive prefix sum).
+
+    ``dr.repeat(arange, counts)`` does the same by a binary search per
+    sub-item; here a 1 is written at each non-empty item's start, and the
+    running sum of those marks numbers the sub-items by their item: linear
+    work, four passes.
+    """
+    start = dr.prefix_sum(counts)
+    n = dr.width(counts)
+    total = int(start[n - 1]) + int(counts[n - 1]) if n else 0
+    if total == 0:
+        return L.UInt32(), start
+    filled = dr.compress(counts > 0)                      # the items that have sub-items, in order
+    marks = dr.zeros(L.UInt32, total)
+    dr.scatter(marks, 1, dr.gather(L.UInt32, start, filled), mode=dr.ReduceMode.Permute)
+    rank = dr.cumsum(marks) - 1                           # inclusive
+    return dr.gather(L.UInt32, filled, rank), start
+
+
 class SpanKernel:
-    """The triangles' edge functions uploaded once; :meth:`spans` per band."""
+    """The triangles' edge functions uploaded once; :meth:`spans` per band, or with :meth:`visibility` the band's
+    whole visibility buffer (spans, fragments and z-test in drjit)."""
 
     def __init__(self, prep: RasterPrep, dr):
         import drjit.llvm as L
@@ -45,15 +69,27 @@ class SpanKernel:
         self.dr, self.L = dr, L
         self.R = len(prep.j0)
         self.j = (L.Int64(prep.j0), L.Int64(prep.j1))
+        self.i = (L.Int64(prep.i0), L.Int64(prep.i1))
         # per triangle the three edges' (A, B, C, T) side by side: one triangle's gathers share cache lines
-        self.edges = L.Int64(np.ascontiguousarray(np.stack([prep.A, prep.B, prep.C, prep.T]).transpose(2, 1, 0))
-                             .ravel())
+        self.edges = L.Int64(prep.edge_table().ravel())
+        self.dplane = L.Float64(np.ascontiguousarray(prep.dplane).ravel())   # (3 [a, b, c], R)
+        self.prep = prep                          # the depth planes, for the span buffer of long spans
 
     @staticmethod
-    def fits(prep: RasterPrep, height: int) -> bool:
-        """Whether every ``R = -(B py + C - T) - 128 A`` of the image is below 2^52 (exact in float64)."""
+    def fits(prep: RasterPrep, height: int, width: int | None = None) -> bool:
+        """Whether every ``R = -(B py + C - T) - 128 A`` of the image is below 2^52 (exact in float64).
+
+        Given the ``width``, first from the guard band alone: clipping keeps
+        every vertex within ``|X - W/2| <= 8 W`` (``|x| <= 16 w``), so
+        ``|A| <= 17 H 256``, ``|B| <= 17 W 256``, ``|C| <= 2 (8.5 W 256)(8.5 H 256)``
+        (doubled for rounding); only if that bound is too large are the coefficients read.
+        """
         if len(prep.j0) == 0:
             return True
+        if width is not None:
+            gx, gy = 2 * 8.5 * width * SUBPIXEL, 2 * 8.5 * height * SUBPIXEL   # twice the guard band's extent
+            if 2 * gx * (height * SUBPIXEL + HALF) + 2 * gx * gy + 1 + HALF * 2 * gy < 2.0 ** 52:
+                return True
         big = lambda x: float(np.max(np.abs(x)))  # noqa: E731
         bound = big(prep.B) * (height * SUBPIXEL + HALF) + big(prep.C) + 1 + HALF * big(prep.A)
         return bound < 2.0 ** 52
@@ -63,11 +99,26 @@ class SpanKernel:
         ``tri`` over ``counts`` rows from ``first_row``, pixels indexed ``(row - r0) * width + column``."""
         dr, L = self.dr, self.L
         I64 = L.Int64
-        rows = L.UInt32(counts.astype(np.uint32))
-        local = dr.repeat(dr.arange(L.UInt32, len(tri)), rows)  # pair -> its triangle
-        start = dr.prefix_sum(rows)                             # the triangle's first pair
-        t = dr.gather(L.UInt32, L.UInt32(tri.astype(np.uint32)), local)
-        row = dr.gather(I64, I64(first_row.astype(np.int64)), local) + I64(
+        t, row, lo, length = self._pairs(L.UInt32(tri.astype(np.uint32)), L.UInt32(counts.astype(np.uint32)),
+                                         I64(first_row.astype(np.int64)))
+        dr.eval(t, row, lo, length)               # one kernel computes them; the compaction below reads them
+        keep = dr.compress(length > 0)
+        if dr.width(keep) == 0:                   # every row's span empty (e.g. slivers between sample centres)
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+        out_t = dr.gather(L.UInt32, t, keep)
+        out_b = (dr.gather(I64, row, keep) - r0) * width + dr.gather(I64, lo, keep)
+        out_n = dr.gather(I64, length, keep)
+        dr.eval(out_t, out_b, out_n)
+        return out_t.numpy().astype(np.int64), out_b.numpy(), out_n.numpy()
+
+    def _pairs(self, tri, rows, first_row):
+        """Per (triangle, row) pair of triangles ``tri`` (UInt32) over ``rows`` (UInt32) rows from ``first_row``
+        (Int64, per triangle): ``(triangle, row, first column, length)``, the exact span (lazy drjit arrays)."""
+        dr, L = self.dr, self.L
+        I64 = L.Int64
+        local, start = expand(dr, L, rows)                  # pair -> its triangle, the triangle's first pair
+        t = dr.gather(L.UInt32, tri, local)
+        row = dr.gather(I64, first_row, local) + I64(
             dr.arange(L.UInt32, dr.width(local)) - dr.gather(L.UInt32, start, local))
         py = row * SUBPIXEL + HALF
         lo = dr.gather(I64, self.j[0], t)
@@ -84,13 +135,59 @@ class SpanKernel:
             lo = dr.select(pos, dr.maximum(lo, -q), lo)
             hi = dr.select(neg, dr.minimum(hi, q), hi)
             empty |= ~(pos | neg) & (K < 0)
-        length = dr.select(empty, 0, dr.maximum(hi - lo + 1, 0))
-        dr.eval(t, row, lo, length)               # one kernel computes them; the compaction below reads them
-        keep = dr.compress(length > 0)
-        if dr.width(keep) == 0:                   # every row's span empty (e.g. slivers between sample centres)
-            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
-        out_t = dr.gather(L.UInt32, t, keep)
-        out_b = (dr.gather(I64, row, keep) - r0) * width + dr.gather(I64, lo, keep)
-        out_n = dr.gather(I64, length, keep)
-        dr.eval(out_t, out_b, out_n)
-        return out_t.numpy().astype(np.int64), out_b.numpy(), out_n.numpy()
+        return t, row, lo, dr.select(empty, 0, dr.maximum(hi - lo + 1, 0))
+
+    def visibility(self, r0: int, r1: int, width: int, perspective: bool) -> np.ndarray:
+        """The visibility buffer of image rows ``r0..r1`` (flat int32, triangle or -1): the numpy span buffer's
+        (:func:`adsref.pipeline.raster.rasterize_spans`), as a per-pixel z-test where the spans are short.
+
+        Every triangle's rows in the band give its spans (:meth:`_pairs`), the
+        spans their fragments, and each fragment the z-buffer key
+        ``depth bits << 32 | triangle`` of :func:`adsref.pipeline.raster._zbuffer_clusters`,
+        with the depth formed as there (at the span's first sample, stepped by
+        the plane's ``a``); the nearest key wins by an atomic minimum.  A pixel
+        covered once gets its one triangle, as in the span buffer, and overlaps
+        are decided by the same keys, so both buffers are the same.  Where the
+        spans average more than :data:`RUN_LENGTH` pixels (large triangles),
+        the spans go to numpy's span buffer instead, which writes a lone span
+        as one run rather than pixel by pixel.
+        """
+        dr, L = self.dr, self.L
+        I64, F64, U64 = L.Int64, L.Float64, L.UInt64
+        first = dr.maximum(self.i[0], dr.opaque(I64, r0))
+        rows = dr.select(self.j[1] >= self.j[0],
+                         dr.maximum(dr.minimum(self.i[1], dr.opaque(I64, r1 - 1)) - first + 1, 0), 0)
+        t, row, lo, length = self._pairs(dr.arange(L.UInt32, self.R), L.UInt32(rows), first)
+        n = L.UInt32(length)
+        dr.eval(t, row, lo, n)
+        spans, fragments = dr.count(n > 0)[0], dr.sum(L.UInt64(n))[0]
+        if fragments > RUN_LENGTH * spans:        # long spans: runs in numpy's span buffer beat a z-test per pixel
+            keep = dr.compress(n > 0)
+            tri = dr.gather(L.UInt32, t, keep).numpy().astype(np.int64)
+            begin = ((dr.gather(I64, row, keep) - r0) * width + dr.gather(I64, lo, keep)).numpy()
+            vis, _ = _resolve_spans(tri, begin, dr.gather(I64, length, keep).numpy(), self.prep, perspective, r0,
+                                    width, (r1 - r0) * width, with_spans=False)
+            return vis
+        span, first = expand(dr, L, n)                                # fragment -> its span, the span's first
+        zbuf = dr.full(U64, np.iinfo(np.int64).max, (r1 - r0) * width)
+        dr.eval(zbuf)
+        if dr.width(span):
+            offs = dr.arange(L.UInt32, dr.width(span)) - dr.gather(L.UInt32, first, span)
+            tf, rf, lf = dr.gather(L.UInt32, t, span), dr.gather(I64, row, span), dr.gather(I64, lo, span)
+            a, b, c = (dr.gather(F64, self.dplane, tf + dr.opaque(L.UInt32, k * self.R)) for k in range(3))
+            start = a * (F64(lf) + 0.5) + b * (F64(rf) + 0.5) + c
+            key = U64(_depth_bits(dr, L, start + a * F64(offs), perspective)) << 32 | U64(tf)
+            pixel = L.UInt32((rf - dr.opaque(I64, r0)) * dr.opaque(I64, width) + lf) + offs
+            dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pixel)
+        vis = dr.select(zbuf == np.iinfo(np.int64).max, -1, L.Int32(zbuf & 0xFFFFFFFF))
+        dr.eval(vis)
+        return vis.numpy()
+
+
+def _depth_bits(dr, L, value, perspective: bool):
+    """:func:`adsref.pipeline.raster._depth_key`: the float32 bit pattern of ``max(value, 0)`` (Int64), reversed
+    for perspective (larger ``1/w`` is nearer): smaller is nearer."""
+    bits = L.Int64(dr.reinterpret_array(L.Int32, L.Float(dr.maximum(value, 0.0))))
+    if perspective:
+        bits = dr.maximum(0x7F800000 - bits, 0)
+    return bits

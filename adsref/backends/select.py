@@ -1,6 +1,7 @@
 """Which backend runs each stage of a render, chosen once from what the scene needs, with the reason.
 
-Stages with two implementations: the span solver (:func:`adsref.pipeline.raster.rasterize_spans`'s numpy
+Stages with two implementations: triangle setup (:mod:`adsref.pipeline.raster` or
+:mod:`adsref.backends.drjit_setup`, :func:`setup_backend`), the span solver (:func:`adsref.pipeline.raster.rasterize_spans`'s numpy
 ``_spans`` or :class:`adsref.backends.drjit_raster.SpanKernel`) and sample shading
 (:class:`adsref.backends.numpy_shading.NumpyShading` over the mode's numpy shader, or the mode's kernel:
 :class:`adsref.backends.drjit_phong.PhongKernel`, or :mod:`adsref.backends.drjit_modes` for Gouraud, flat and
@@ -17,9 +18,11 @@ from typing import Callable
 
 from adsref.backends import drjit_phong
 from adsref.backends.drjit_modes import FlatKernel, GouraudKernel, UnlitKernel
+from adsref.backends import drjit_setup
 from adsref.backends.drjit_raster import SpanKernel
 from adsref.backends.numpy_shading import NumpyShading
 from adsref.harness.variant import find_llvm
+from adsref.pipeline import raster
 from adsref.pipeline.raster import Triangles
 from adsref.pipeline.schedule import thread_count
 from adsref.shaders.context import ShadingContext
@@ -77,10 +80,21 @@ def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, 
         return Backends(numpy, None, numpy.name, reason)
     kernel = _kernel(dr, shader)
     solver = None
-    if SpanKernel.fits(tris.prep, height):     # with the Phong kernel, drjit solves the spans too
-        solver = SpanKernel(tris.prep, dr).spans
-        tris.prep.A = tris.prep.B = tris.prep.C = tris.prep.T = None   # the edge functions: uploaded too
+    if SpanKernel.fits(tris.prep, height, ctx.frame.width):   # with the kernels, drjit rasterizes too
+        solver = SpanKernel(tris.prep, dr)     # its visibility() makes the bands' buffers
+        tris.prep.A = tris.prep.B = tris.prep.C = tris.prep.T = tris.prep.table = None   # uploaded too
     return Backends(kernel, solver, kernel.name, "")
+
+
+def setup_backend(requested: str | None, scene):
+    """The module that sets the triangles up (``transform`` and ``setup``): :mod:`adsref.backends.drjit_setup` where
+    drjit's LLVM backend works and ``backend`` is not ``"numpy"`` (nor ``"auto"`` on a first render that
+    :func:`one_shot_note` gives numpy), else the numpy reference :mod:`adsref.pipeline.raster`.  Both give the
+    same numbers, whichever backend then shades."""
+    choice = drjit_phong.backend_choice(requested)
+    if choice == "numpy" or (choice == "auto" and one_shot_note(scene)):
+        return raster
+    return drjit_setup if drjit_phong.drjit_llvm()[0] is not None else raster
 
 
 def _kernel(dr, shader):

@@ -18,22 +18,70 @@ from adsref.geometry.world import Geometry
 from adsref.pipeline.raster import Fragments, Triangles, attribute_planes, plane_origin
 
 
-def raster_values(tris: Triangles, geo: Geometry, per_vertex: np.ndarray, screen_space: bool) -> np.ndarray:
-    """Per raster-triangle vertex values (R, 3, K) of a per-vertex attribute (V, K).
+@dataclass(frozen=True)
+class Rotated:
+    """Per-vertex vectors ``values`` (V, 3) turned by ``matrix`` (3, 3), ``matrix @ v`` (normals into the camera's
+    frame), as a :func:`vertex_planes` block: the setup backend turns them as it builds the planes."""
 
-    Clipped pieces interpolate the parent's values at their barycentrics; for screen-space interpolation of a
-    perspective image, a clip-space point with barycentrics ``b`` projects to screen barycentrics
-    ``b_i w_i / sum_j b_j w_j``.
+    values: np.ndarray
+    matrix: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.values.shape
+
+    def apply(self) -> np.ndarray:
+        """``M v`` per vertex, ``v_0 M_k0 + v_1 M_k1 + v_2 M_k2`` (no BLAS, see :func:`transform`)."""
+        v, M = self.values, self.matrix
+        out = np.empty(v.shape)
+        for k in range(3):
+            out[:, k] = v[:, 0] * M[k, 0] + v[:, 1] * M[k, 1] + v[:, 2] * M[k, 2]
+        return out
+
+
+def piece_weights(tris: Triangles, screen_space: bool) -> np.ndarray:
+    """The barycentrics (P, 3, 3) of clipped pieces' vertices in their parent by which attributes are carried over:
+    clip-space ones, or for screen-space interpolation of a perspective image the screen-space ones
+    ``b_i w_i / sum_j b_j w_j`` (a clip-space point with barycentrics ``b`` projects there)."""
+    bary = tris.piece_bary
+    if screen_space and len(bary) and np.all(tris.piece_w > 0):
+        bw = bary * tris.piece_w[:, None, :]
+        bary = bw / bw.sum(axis=2, keepdims=True)
+    return bary
+
+
+def raster_values(tris: Triangles, geo: Geometry, per_vertex, screen_space: bool) -> np.ndarray:
+    """Per raster-triangle vertex values (R, 3, K) of a per-vertex attribute (V, K) (or :class:`Rotated`).
+
+    Clipped pieces interpolate the parent's values at their barycentrics (:func:`piece_weights`),
+    ``sum_j b_ij v_j`` summed in vertex order, as the drjit setup sums them.
     """
+    if isinstance(per_vertex, Rotated):
+        per_vertex = per_vertex.apply()
     vals = per_vertex[geo.faces[tris.parent]]
     nd = tris.n_direct
     if nd < len(tris):
-        bary = tris.piece_bary
-        if screen_space and np.all(tris.piece_w > 0):
-            bw = bary * tris.piece_w[:, None, :]
-            bary = bw / bw.sum(axis=2, keepdims=True)
-        vals[nd:] = np.einsum("pij,pjk->pik", bary, vals[nd:])
+        b = piece_weights(tris, screen_space)[:, :, :, None]
+        v = vals[nd:]
+        vals[nd:] = b[:, :, 0] * v[:, None, 0] + b[:, :, 1] * v[:, None, 1] + b[:, :, 2] * v[:, None, 2]
     return vals
+
+
+def vertex_planes(tris: Triangles, geo: Geometry, blocks: list, perspective: bool, screen_space: bool) -> np.ndarray:
+    """The numpy reference of the planes' table (R, K + 1, 3) float32 (:func:`adsref.pipeline.raster.attribute_planes`)
+    of per-vertex ``blocks``: ``(front (V, K_b), back or None)``, back faces taking ``back``; ``(None, None)`` is the
+    view depth ``tris.z``.  :func:`adsref.backends.drjit_setup.vertex_planes` computes the same floats."""
+    parts = []
+    for front, back in blocks:
+        if front is None:
+            parts.append(tris.z[:, :, None])
+            continue
+        vals = raster_values(tris, geo, front, screen_space)
+        if back is not None:
+            vals[tris.back] = raster_values(tris, geo, back, screen_space)[tris.back]
+        parts.append(vals)
+    values = np.concatenate(parts, axis=2) if parts else np.zeros((len(tris), 3, 0))
+    return attribute_planes(tris, values, perspective)
 
 
 @dataclass
@@ -82,15 +130,11 @@ def build_planes(tris: Triangles, geo: Geometry, attrs: list[tuple[str, np.ndarr
     values (flipped normals, back-lit colours)."""
     blocks, slots, col = [], {}, 0
     for name, front, back in attrs:
-        if name == "depth":
-            vals = tris.z[:, :, None]
-        else:
-            vals = raster_values(tris, geo, front, screen_space)
-            if back is not None and np.any(tris.back):
-                vals[tris.back] = raster_values(tris, geo, back, screen_space)[tris.back]
-        blocks.append(vals)
-        slots[name] = slice(col, col + vals.shape[2])
-        col += vals.shape[2]
-    values = np.concatenate(blocks, axis=2) if blocks else np.zeros((len(tris), 3, 0))
+        blocks.append((None, None) if name == "depth" else (front, back if back is not None and np.any(tris.back)
+                                                            else None))
+        width = 1 if name == "depth" else front.shape[1]
+        slots[name] = slice(col, col + width)
+        col += width
+    build = tris.plane_builder or vertex_planes           # the setup's backend builds them (the same floats)
     X0, Y0 = (a.astype(np.float32) for a in plane_origin(tris))
-    return AttributePlanes(attribute_planes(tris, values, perspective), slots, perspective, X0, Y0)
+    return AttributePlanes(build(tris, geo, blocks, perspective, screen_space), slots, perspective, X0, Y0)

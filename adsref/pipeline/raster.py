@@ -24,10 +24,11 @@ Work is chunked so memory stays bounded for any image or mesh size.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from adsref.pipeline.clipping import PLANES, clip_triangles
+from adsref.pipeline.clipping import GUARD, clip_triangles
 
 SUBPIXEL = 256          # 8 bits of sub-pixel precision
 HALF = SUBPIXEL // 2
@@ -64,6 +65,8 @@ class Triangles:
     piece_w: np.ndarray | None = None
     prep: "RasterPrep | None" = None
     _lam: np.ndarray | None = None
+    plane_builder: Callable | None = None   # the vertex_planes of the setup that built them (None: numpy's)
+    origin: tuple | None = None             # (X0, Y0) of plane_origin, where the setup computed them
 
     def __len__(self) -> int:
         return len(self.parent)
@@ -89,6 +92,48 @@ def _to_screen(clip: np.ndarray, width: int, height: int):
     return X, Y, inv_w
 
 
+def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
+    """Clip coordinates (V, 4) ``clip = proj view (x, y, z, 1)`` and view depths (V,) ``-(view (x, y, z, 1))_z`` of
+    world-space vertices (camera matrices: :mod:`adsref.pipeline.cameras`).
+
+    Written as sums of products in column order rather than a matrix
+    product: BLAS's threads fight drjit's pool for the cores (a 3-column
+    product took 3 to 500 ms here), and the drjit setup's
+    :func:`adsref.backends.drjit_setup.transform` repeats these operations exactly.
+    """
+    M, v = frame.view_proj, frame.view[2]
+    x, y, z = vertices[:, 0], vertices[:, 1], vertices[:, 2]
+    clip = np.empty((len(vertices), 4))
+    for i in range(4):
+        clip[:, i] = x * M[i, 0] + y * M[i, 1] + z * M[i, 2] + M[i, 3]
+    return clip, -(x * v[0] + y * v[1] + z * v[2] + v[3])
+
+
+def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, height: int, cull_back: bool,
+          perspective: bool) -> Triangles:
+    """Triangle setup, the numpy reference: :func:`setup_triangles` (cull, clip, snap) then :func:`prepare_raster`
+    (bounding boxes, edge functions, depth planes).  :func:`adsref.backends.drjit_setup.setup` takes the same
+    arguments and returns the same integers and floats, computed by drjit kernels."""
+    tris = setup_triangles(clip, view_z, faces, width, height, cull_back, perspective)
+    prepare_raster(tris, width, height)
+    return tris
+
+
+def outcodes(clip: np.ndarray) -> np.ndarray:
+    """Outcodes (V,) uint8 of clip-space vertices: bit k set where the vertex is outside ``PLANES[k]``.
+
+    ``plane . (x, y, z, w) < 0``, written out as the one addition each plane
+    needs (``z + w``, ``w - z``, ``16 w -+ x``, ``16 w -+ y``; the products by 0,
+    1 and 16 are exact), so the drjit kernel decides every vertex the same way.
+    """
+    x, y, z, w = clip[:, 0], clip[:, 1], clip[:, 2], clip[:, 3]
+    gw = GUARD * w
+    code = np.zeros(len(clip), dtype=np.uint8)
+    for bit, d in enumerate((z + w, w - z, gw - x, x + gw, gw - y, y + gw)):   # the order of PLANES
+        code |= (d < 0.0).astype(np.uint8) << bit
+    return code
+
+
 def setup_triangles(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, height: int,
                     cull_back: bool, perspective: bool) -> Triangles:
     """Cull, clip and snap triangles given vertex clip coordinates ``clip`` (V, 4) and view depths ``view_z`` (V,).
@@ -97,9 +142,7 @@ def setup_triangles(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, wid
     the triangles that survive culling are gathered, so a million-triangle
     mesh seen from one side costs half.
     """
-    code = np.zeros(len(clip), dtype=np.uint8)                 # outcodes: bit k set if outside plane k
-    for bit, plane in enumerate(PLANES):                       # six planes, each vectorized over vertices
-        code |= ((clip @ plane) < 0.0).astype(np.uint8) << bit
+    code = outcodes(clip)
     c0, c1, c2 = code[faces[:, 0]], code[faces[:, 1]], code[faces[:, 2]]
     rejected = (c0 & c1 & c2) != 0                             # wholly outside one plane
     touched = (c0 | c1 | c2) != 0
@@ -124,31 +167,47 @@ def setup_triangles(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, wid
     piece_w = np.zeros((0, 3))
     n_direct = len(direct)
     if len(cidx):
-        pieces, pb, pp = clip_triangles(clip[faces[cidx]])
-        Xp, Yp, qp = _to_screen(pieces, width, height)
-        Xfp = np.rint(Xp * SUBPIXEL).astype(np.int64)
-        Yfp = np.rint(Yp * SUBPIXEL).astype(np.int64)
-        ap = _area2(Xfp, Yfp)
-        bp = ap > 0
-        kp = (ap != 0) & ~(bp & cull_back)
-        zp = np.einsum("pij,pj->pi", pb[kp], view_z[faces[cidx[pp[kp]]]])
-        X, Y, q, Xf, Yf = (np.concatenate([a, b[kp]]) for a, b in ((X, Xp), (Y, Yp), (q, qp), (Xf, Xfp), (Yf, Yfp)))
-        z = np.concatenate([z, zp])
-        parent = np.concatenate([parent, cidx[pp[kp]]])
-        back = np.concatenate([back, bp[kp]])
-        piece_bary = pb[kp]
-        piece_w = clip[faces[cidx[pp[kp]]], 3]                  # the parents' clip w, for screen-space barycentrics
-    # Interpolation uses the exact (unsnapped) triangle, except where snapping changed it materially
-    # (slivers, near-degenerate triangles): there the snapped triangle, the one coverage tested, keeps every
-    # covered sample's barycentrics in [0, 1] and its area non-zero.
+        pc = clip_pieces(clip, view_z, faces, cidx, width, height, cull_back)
+        X, Y, q, Xf, Yf, z = (np.concatenate([a, b]) for a, b in ((X, pc.X), (Y, pc.Y), (q, pc.q), (Xf, pc.Xf),
+                                                                 (Yf, pc.Yf), (z, pc.z)))
+        parent = np.concatenate([parent, pc.parent])
+        back = np.concatenate([back, pc.back])
+        piece_bary, piece_w = pc.piece_bary, pc.piece_w
+    X, Y = snapped_where_sliver(X, Y, Xf, Yf)
+    return Triangles(X=X, Y=Y, Xf=Xf, Yf=Yf, q=q, z=z, parent=parent, back=back, n_direct=n_direct,
+                     piece_bary=piece_bary, perspective=perspective, piece_w=piece_w)
+
+
+def clip_pieces(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, cidx: np.ndarray, width: int, height: int,
+                cull_back: bool) -> Triangles:
+    """The kept pieces of triangles ``cidx`` clipped by :func:`clip_triangles`, snapped and culled as whole
+    triangles are (``n_direct = 0``; ``X``, ``Y`` not yet replaced for slivers; ``clip`` holds their clip
+    coordinates (P, 3, 4), for the drjit setup, which computes their screen coordinates itself)."""
+    pieces, pb, pp = clip_triangles(clip[faces[cidx]])
+    Xp, Yp, qp = _to_screen(pieces, width, height)
+    Xfp = np.rint(Xp * SUBPIXEL).astype(np.int64)
+    Yfp = np.rint(Yp * SUBPIXEL).astype(np.int64)
+    ap = _area2(Xfp, Yfp)
+    bp = ap > 0
+    kp = (ap != 0) & ~(bp & cull_back)
+    pb, parent = pb[kp], cidx[pp[kp]]
+    zv = view_z[faces[parent]]
+    zp = pb[:, :, 0] * zv[:, None, 0] + pb[:, :, 1] * zv[:, None, 1] + pb[:, :, 2] * zv[:, None, 2]
+    pc = Triangles(X=Xp[kp], Y=Yp[kp], Xf=Xfp[kp], Yf=Yfp[kp], q=qp[kp], z=zp, parent=parent, back=bp[kp], n_direct=0,
+                   piece_bary=pb, perspective=True, piece_w=clip[faces[parent], 3])  # the parents' clip w
+    pc.clip = pieces[kp]
+    return pc
+
+
+def snapped_where_sliver(X: np.ndarray, Y: np.ndarray, Xf: np.ndarray, Yf: np.ndarray):
+    """Interpolation uses the exact (unsnapped) triangle, except where snapping changed it materially (slivers,
+    near-degenerate triangles: ``|area - snapped area| > 1e-3 |snapped area|``): there the snapped triangle, the
+    one coverage tested, keeps every covered sample's barycentrics in [0, 1] and its area non-zero."""
     Xs, Ys = Xf / SUBPIXEL, Yf / SUBPIXEL
     a_exact = _area2(X, Y)
     a_snap = _area2(Xs, Ys)
     sliver = ~(np.abs(a_exact - a_snap) <= 1e-3 * np.abs(a_snap))
-    X = np.where(sliver[:, None], Xs, X)
-    Y = np.where(sliver[:, None], Ys, Y)
-    return Triangles(X=X, Y=Y, Xf=Xf, Yf=Yf, q=q, z=z, parent=parent, back=back, n_direct=n_direct,
-                     piece_bary=piece_bary, perspective=perspective, piece_w=piece_w)
+    return np.where(sliver[:, None], Xs, X), np.where(sliver[:, None], Ys, Y)
 
 
 def _area2(Xf: np.ndarray, Yf: np.ndarray) -> np.ndarray:
@@ -205,16 +264,17 @@ def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool, dty
     w = tris.q if perspective else np.ones_like(tris.q)      # (R, 3)
     wv = np.concatenate([values * w[:, :, None], w[:, :, None]], axis=2)   # (R, 3, K + 1)
     out = np.empty((len(tris), wv.shape[2], 3), dtype=dtype)
-    out[:, :, 0] = np.einsum("ri,rik->rk", lam[:, :, 0], wv)
-    out[:, :, 1] = np.einsum("ri,rik->rk", lam[:, :, 1], wv)
     X0, Y0 = plane_origin(tris)
     lam0 = lam[:, :, 0] * X0[:, None] + lam[:, :, 1] * Y0[:, None] + lam[:, :, 2]   # barycentrics at (X0, Y0)
-    out[:, :, 2] = np.einsum("ri,rik->rk", lam0, wv)
+    for c, weights in enumerate((lam[:, :, 0], lam[:, :, 1], lam0)):   # sums in vertex order, as the drjit setup
+        out[:, :, c] = weights[:, 0:1] * wv[:, 0] + weights[:, 1:2] * wv[:, 1] + weights[:, 2:3] * wv[:, 2]
     return out
 
 
 def plane_origin(tris: Triangles) -> tuple[np.ndarray, np.ndarray]:
     """Reference point of each triangle's attribute planes: its first vertex, rounded to float32 (float64 arrays)."""
+    if tris.origin is not None:
+        return tris.origin
     return tris.X[:, 0].astype(np.float32).astype(np.float64), tris.Y[:, 0].astype(np.float32).astype(np.float64)
 
 
@@ -237,6 +297,8 @@ class RasterPrep:
     ``i0..i1`` / ``j0..j1``: rows and columns whose sample centres fall in the
     snapped bounding box (clipped to the image); ``A, B, C, T``: (3, R)
     integer edge functions and top-left biases; ``dplane``: (3, R) depth plane.
+    ``table``: the edge functions interleaved per triangle, (R, 3 [edge], 4 [A, B, C, T]), where the setup
+    built them so (the drjit setup; ``A..T`` are then views of it), else None.
     """
 
     i0: np.ndarray
@@ -248,6 +310,14 @@ class RasterPrep:
     C: np.ndarray
     T: np.ndarray
     dplane: np.ndarray
+    table: np.ndarray | None = None
+
+    def edge_table(self) -> np.ndarray:
+        """The edge functions interleaved per triangle, (R, 3, 4) int64 contiguous: one triangle's in a cache line
+        or two."""
+        if self.table is not None:
+            return self.table
+        return np.ascontiguousarray(np.stack([self.A, self.B, self.C, self.T]).transpose(2, 1, 0))
 
 
 def prepare_raster(tris: Triangles, width: int, height: int) -> RasterPrep:
@@ -338,7 +408,9 @@ def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, i
                     with_spans: bool = True, solver=None) -> tuple[np.ndarray, Spans]:
     """Visibility buffer (r1 - r0, width) int32 of image rows ``rows = (r0, r1)`` and its visible :class:`Spans`
     (empty with ``with_spans=False``, for callers that need only the buffer).  ``solver`` replaces the numpy span
-    solver :func:`_spans` (same signature and results; :class:`adsref.backends.drjit_raster.SpanKernel`).
+    solver :func:`_spans`: a function of the same signature and results, or a
+    :class:`adsref.backends.drjit_raster.SpanKernel`, which with ``with_spans=False`` makes the whole buffer
+    (the same one, by a per-pixel z-test in drjit).
 
     Hidden surfaces are removed per span (a span buffer, as in the classic
     software renderers): the spans of the band are sorted by their first
@@ -358,6 +430,9 @@ def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, i
     if len(tris) == 0:
         return nothing
     p = tris.prep if tris.prep is not None else prepare_raster(tris, width, height)
+    if hasattr(solver, "visibility") and not with_spans:
+        return solver.visibility(r0, r1, width, tris.perspective).reshape(nrows, width), Spans.empty()
+    solver = getattr(solver, "spans", solver)
     first_row = np.maximum(p.i0, r0)
     nr = np.where(p.j1 >= p.j0, np.maximum(np.minimum(p.i1, r1 - 1) - first_row + 1, 0), 0)
     live = np.flatnonzero(nr)
@@ -505,6 +580,6 @@ def depth_planes(tris: Triangles) -> np.ndarray:
     ``1/w`` for perspective (affine in screen space, larger is nearer) and the
     view depth for orthographic cameras (affine, smaller is nearer).
     """
-    values = tris.q if tris.perspective else tris.z
+    v = tris.q if tris.perspective else tris.z
     lam = tris.barycentrics()
-    return np.einsum("rkc,rk->rc", lam, values)
+    return lam[:, 0] * v[:, 0:1] + lam[:, 1] * v[:, 1:2] + lam[:, 2] * v[:, 2:3]   # vertex order, as the drjit setup

@@ -18,12 +18,12 @@ from typing import Callable
 
 import numpy as np
 
-from adsref.backends.select import select
+from adsref.backends.select import select, setup_backend
 from adsref.geometry.world import Geometry, cached_geometry
 from adsref.pipeline import schedule
 from adsref.pipeline.cameras import CameraFrame, camera_frame
 from adsref.pipeline.film import Film
-from adsref.pipeline.raster import Triangles, prepare_raster, setup_triangles
+from adsref.pipeline.raster import Triangles
 from adsref.scene.model import Scene
 from adsref.scene.validate import validate
 from adsref.pipeline import budget
@@ -69,7 +69,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     geo = cached_geometry(scene)
     timings["geometry"] = perf_counter() - t_start
     t = perf_counter()
-    frame, tris = setup(scene, geo)
+    frame, tris = setup(scene, geo, backend)
     ctx = ShadingContext.of(scene, geo, frame, tris)
     shader = shader_for(ctx)
     rs = scene.render
@@ -87,16 +87,15 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
                         stats=_stats(scene, geo, frame, tris, ctx, shader, chosen, overflow))
 
 
-def setup(scene: Scene, geo: Geometry) -> tuple[CameraFrame, Triangles]:
-    """Transform to clip space, clip, cull, snap to the sub-pixel grid and set up the edge functions."""
+def setup(scene: Scene, geo: Geometry, backend: str | None = None) -> tuple[CameraFrame, Triangles]:
+    """Transform to clip space, clip, cull, snap to the sub-pixel grid and set up the edge functions, on the setup
+    backend :func:`adsref.backends.select.setup_backend` picks (numpy, or the drjit kernels: the same numbers)."""
     rs = scene.render
     W, H = rs.width * rs.ssaa, rs.height * rs.ssaa
     frame = camera_frame(scene.camera, W, H, geo.bounds)
-    hom = np.concatenate([geo.vertices, np.ones((len(geo.vertices), 1))], axis=1)
-    clip = hom @ frame.view_proj.T
-    view_z = -(hom @ frame.view[2])
-    tris = setup_triangles(clip, view_z, geo.faces, W, H, cull_back=rs.cull == "back", perspective=frame.perspective)
-    prepare_raster(tris, W, H)
+    impl = setup_backend(backend, scene)
+    clip, view_z = impl.transform(geo.vertices, frame)
+    tris = impl.setup(clip, view_z, geo.faces, W, H, cull_back=rs.cull == "back", perspective=frame.perspective)
     return frame, tris
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from adsref.geometry.vectors import normalize
 from adsref.lights.incident import in_frame
-from adsref.pipeline.attributes import AttributePlanes, build_planes
+from adsref.pipeline.attributes import AttributePlanes, Rotated, build_planes
 from adsref.pipeline.cameras import image_plane
 from adsref.pipeline.precision import Float64Samples, precise_triangles
 from adsref.pipeline.raster import Fragments
@@ -48,14 +48,14 @@ def phong_inputs(ctx: ShadingContext) -> PhongInputs:
     """The planes, frame-rotated lights and precision of a Phong render."""
     frame, geo, tris = ctx.frame, ctx.geo, ctx.tris
     rotation = frame.view[:3, :3]
-    normals = geo.normals @ rotation.T
-    attrs = [("normal", normals, -normals if ctx.two_sided else None)]
+    normals = Rotated(geo.normals, rotation)                  # turned by the setup backend as it builds the planes
+    attrs = [("normal", normals, Rotated(geo.normals, -rotation) if ctx.two_sided else None)]
     if not frame.perspective:
         attrs.append(("depth", None, None))
     attrs += [(name, getattr(geo, name), None) for name in ("ka", "kd", "ks") if ctx.materials.varying(name)]
     attrs += ctx.uv_attribute()
     planes = build_planes(tris, geo, attrs, frame.perspective, screen_space=False)
-    fn = geo.face_normals[tris.parent] @ rotation.T
+    fn = Rotated(geo.face_normals[tris.parent], rotation).apply()   # no BLAS: see raster.transform
     if ctx.two_sided:
         fn = fn * np.where(tris.back, -1.0, 1.0)[:, None]
     precision, precise = ctx.scene.render.geometry_precision, None

@@ -1,0 +1,392 @@
+"""Triangle setup as drjit kernels (LLVM JIT, on every core), next to the numpy reference.
+
+:func:`adsref.pipeline.raster.setup` (outcodes, culling, snapping, edge
+functions, bounding boxes, depth planes) and
+:func:`adsref.pipeline.attributes.vertex_planes` (the attribute planes) are some
+two hundred numpy passes over (R, 3) float64 and int64 arrays; for a
+million triangles most of their time is the first touch of those
+temporaries' pages.  Here the same arithmetic is recorded with drjit and runs
+as a few fused kernels: the temporaries are registers, only the outputs touch
+memory (drjit's allocator reuses it from one render to the next), and the
+outputs reach numpy as views of drjit's buffers (no copy).
+
+Every operation is the numpy reference's, in the same order (no fused
+multiply-add: LLVM does not contract drjit's separate products and sums), so
+the results are the same, bit for bit: the snapped coordinates, edge
+functions, top-left biases and bounding boxes (int64, exact), and the float64
+screen coordinates, depth and attribute planes (tests/test_setup.py).  The
+integer floor divisions are by 256, an arithmetic shift.  Clipping stays in
+numpy (:func:`adsref.pipeline.raster.clip_pieces`): only triangles that cross
+the near or far plane or the guard band are clipped, usually none or a few;
+their pieces are appended to the vertex pool and set up by the same kernel.
+Work runs in chunks of :data:`CHUNK` triangles, so that the index arrays of
+the compaction stay bounded for any mesh size.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.pipeline.clipping import GUARD
+from adsref.pipeline.attributes import Rotated, piece_weights
+from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep, Triangles, clip_pieces
+
+CHUNK = 1 << 22          # triangles per culling pass (bounds the compaction's index arrays)
+_faces_cache: list = []  # (faces array, its uint32 drjit copy): a mesh's faces are uploaded once
+
+
+def _drjit():
+    from adsref.backends.drjit_phong import drjit_llvm
+
+    dr, why = drjit_llvm()
+    if dr is None:
+        raise RuntimeError(f"drjit's LLVM backend is not available: {why}")
+    import drjit.llvm as L
+    return dr, L
+
+
+def _faces_u32(dr, L, faces: np.ndarray):
+    """``faces`` (F, 3) as a flat drjit UInt32 array, kept for the last mesh (faces are not changed in place: the
+    README's rule for arrays handed to adsref)."""
+    for f, up in _faces_cache:
+        if f is faces:
+            return up
+    up = L.UInt32(np.ascontiguousarray(faces, dtype=np.uint32).ravel())
+    _faces_cache[:] = [(faces, up)]
+    return up
+
+
+def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`adsref.pipeline.raster.transform` as one kernel: clip coordinates (V, 4) and view depths (V,), the same
+    sums of products (the matrices are kernel parameters: another camera reuses the kernel)."""
+    dr, L = _drjit()
+    F64 = L.Float64
+    V = len(vertices)
+    flat = F64(np.ascontiguousarray(vertices, dtype=np.float64).ravel())
+    i = dr.arange(L.UInt32, V)
+    x, y, z = (dr.gather(F64, flat, i * 3 + c) for c in range(3))
+    M, v = _opaque(dr, F64, frame.view_proj), _opaque(dr, F64, frame.view[2:3])[0]
+    clip = dr.empty(F64, 4 * V)
+    dr.eval(clip)
+    for k in range(4):
+        dr.scatter(clip, x * M[k][0] + y * M[k][1] + z * M[k][2] + M[k][3], i * 4 + k, mode=dr.ReduceMode.Permute)
+    view_z = -(x * v[0] + y * v[1] + z * v[2] + v[3])
+    dr.eval(clip, view_z)
+    return clip.numpy().reshape(V, 4), view_z.numpy()
+
+
+def _opaque(dr, T, matrix: np.ndarray):
+    """The entries of ``matrix`` as opaque drjit scalars of type ``T``: kernel parameters, not compiled-in constants."""
+    return [[dr.opaque(T, float(a)) for a in row] for row in np.asarray(matrix, dtype=np.float64)]
+
+
+def _outcode(dr, L, x, y, z, w):
+    """:func:`adsref.pipeline.raster.outcodes` of one vertex: bit k where ``PLANES[k] . (x, y, z, w) < 0``."""
+    gw = w * GUARD
+    code = L.UInt32(0)
+    for bit, d in enumerate((z + w, w - z, gw - x, x + gw, gw - y, y + gw)):
+        code |= dr.select(d < 0.0, L.UInt32(1 << bit), L.UInt32(0))
+    return code
+
+
+def _screen(L, x, y, w, width: int, height: int):
+    """:func:`adsref.pipeline.raster._to_screen`: ``X = (x/w + 1) W/2``, ``Y = (1 - y/w) H/2``, ``q = 1/w``; and
+    the snapped ``rint(256 X)``, ``rint(256 Y)`` (int64; ties to even, as numpy's ``rint``)."""
+    import drjit as dr
+
+    q = 1.0 / w
+    X = (x * q + 1.0) * dr.opaque(L.Float64, 0.5 * width)     # image sizes as kernel parameters: one kernel for all
+    Y = (1.0 - y * q) * dr.opaque(L.Float64, 0.5 * height)
+    return X, Y, q, L.Int64(dr.round(X * SUBPIXEL)), L.Int64(dr.round(Y * SUBPIXEL))
+
+
+def _area2(P, Q):
+    """Twice the signed area ``(P1 - P0)(Q2 - Q0) - (P2 - P0)(Q1 - Q0)`` (:func:`adsref.pipeline.raster._area2`)."""
+    return (P[1] - P[0]) * (Q[2] - Q[0]) - (P[2] - P[0]) * (Q[1] - Q[0])
+
+
+def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, height: int, cull_back: bool,
+          perspective: bool) -> Triangles:
+    """:func:`adsref.pipeline.raster.setup` on drjit: the same :class:`Triangles` (with ``prep``), the same numbers.
+
+    Pass 1 (per face, in chunks): outcodes of the three vertices, the
+    snapped area and the culling decision, compacted to the surviving
+    unclipped faces and the faces to clip.  The faces to clip go through
+    numpy's clipper.  Pass 2 (per surviving triangle): screen coordinates,
+    snapping, slivers, edge functions, bounding boxes and the depth plane,
+    scattered into the output arrays.
+    """
+    dr, L = _drjit()
+    pool = L.Float64(np.ascontiguousarray(clip, dtype=np.float64).ravel())   # (V, 4) clip coordinates
+    depth = L.Float64(np.ascontiguousarray(view_z, dtype=np.float64))
+    fidx = _faces_u32(dr, L, faces)
+    direct, cidx = [], []
+    for s in range(0, len(faces), CHUNK):
+        d, c = _cull(dr, L, pool, fidx, s, min(len(faces), s + CHUNK), width, height, cull_back)
+        direct.append(d)
+        cidx.append(c)
+    direct = np.concatenate(direct) if len(direct) > 1 else (direct[0] if direct else np.zeros(0, np.int64))
+    cidx = np.concatenate(cidx) if len(cidx) > 1 else (cidx[0] if cidx else np.zeros(0, np.int64))
+    if len(cidx) or len(direct) == 0:
+        vids = L.UInt32(np.ascontiguousarray(faces[direct], dtype=np.uint32).ravel())
+    else:
+        corner = dr.tile(dr.arange(L.UInt32, 3), len(direct))   # (triangle, vertex) -> its face's vertex id
+        vids = dr.gather(L.UInt32, fidx, dr.repeat(L.UInt32(direct.astype(np.uint32)) * 3, 3) + corner)
+    parent, back_p, piece_bary, piece_w = direct, np.zeros(0, bool), np.zeros((0, 3, 3)), np.zeros((0, 3))
+    if len(cidx):  # the pieces join the vertex pool: three vertices of their own each
+        pc = clip_pieces(clip, view_z, faces, cidx, width, height, cull_back)
+        pool = L.Float64(np.concatenate([clip.ravel(), pc.clip.ravel()]))
+        depth = L.Float64(np.concatenate([view_z, pc.z.ravel()]))
+        vids = L.UInt32(np.concatenate([vids.numpy(), len(clip) + np.arange(3 * len(pc), dtype=np.uint32)]))
+        parent = np.concatenate([direct, pc.parent])
+        piece_bary, piece_w = pc.piece_bary, pc.piece_w
+    tris = _triangles(dr, L, pool, depth, vids, len(parent), width, height, perspective)
+    tris.parent, tris.n_direct, tris.piece_bary, tris.piece_w = parent, len(direct), piece_bary, piece_w
+    tris.plane_builder = vertex_planes
+    return tris
+
+
+def _cull(dr, L, pool, fidx, start: int, stop: int, width: int, height: int, cull_back: bool):
+    """Faces ``start..stop``: ``(unclipped faces that survive culling, faces to clip)``, int64 numpy index arrays,
+    exactly as :func:`adsref.pipeline.raster.setup_triangles` decides them."""
+    f = dr.arange(L.UInt32, start, stop)
+    codes, Xf, Yf = [], [], []
+    for i in range(3):
+        v = dr.gather(L.UInt32, fidx, f * 3 + i) * 4
+        x, y, z, w = (dr.gather(L.Float64, pool, v + c) for c in range(4))
+        code = _outcode(dr, L, x, y, z, w)
+        inside = code == 0                        # screen coordinates only where w > 0 is guaranteed, as numpy
+        x, y, w = dr.select(inside, x, 0.0), dr.select(inside, y, 0.0), dr.select(inside, w, 1.0)
+        _, _, _, xf, yf = _screen(L, x, y, w, width, height)
+        codes.append(code)
+        Xf.append(xf)
+        Yf.append(yf)
+    touched = (codes[0] | codes[1] | codes[2]) != 0
+    rejected = (codes[0] & codes[1] & codes[2]) != 0
+    area2 = _area2(Xf, Yf)
+    keep = ~touched & (area2 != 0)
+    if cull_back:
+        keep &= area2 <= 0                        # back faces (clockwise on screen: area2 > 0) culled
+    to_clip = touched & ~rejected
+    dr.eval(keep, to_clip)
+    out = []
+    for mask in (keep, to_clip):
+        idx = dr.compress(mask)
+        out.append(idx.numpy().astype(np.int64) + start if dr.width(idx) else np.zeros(0, np.int64))
+    return out
+
+
+def _triangles(dr, L, pool, depth, vids, R: int, width: int, height: int, perspective: bool) -> Triangles:
+    """Pass 2: the raster triangles whose vertices are pool entries ``vids`` (3R,): screen data and raster prep,
+    the arithmetic of :func:`adsref.pipeline.raster.setup_triangles` and :func:`adsref.pipeline.raster.prepare_raster`."""
+    F64, I64 = L.Float64, L.Int64
+    if R == 0:
+        e = np.zeros((0, 3))
+        tris = Triangles(X=e, Y=e, Xf=e.astype(np.int64), Yf=e.astype(np.int64), q=e, z=e, parent=None,
+                         back=np.zeros(0, bool), n_direct=0, piece_bary=None, perspective=perspective)
+        z0, table = np.zeros(0, np.int64), np.zeros((0, 3, 4), np.int64)
+        tris.prep = RasterPrep(z0, z0, z0, z0, *(table[:, :, m].T for m in range(4)), dplane=np.zeros((3, 0)),
+                               table=table)
+        return tris
+    r = dr.arange(L.UInt32, R)
+    X, Y, q, z, Xf, Yf = [], [], [], [], [], []
+    for i in range(3):
+        v = dr.gather(L.UInt32, vids, r * 3 + i)
+        x, y, w = (dr.gather(F64, pool, v * 4 + c) for c in (0, 1, 3))
+        for lst, value in zip((X, Y, q, Xf, Yf), _screen(L, x, y, w, width, height)):
+            lst.append(value)
+        z.append(dr.gather(F64, depth, v))
+    # slivers interpolate on the snapped triangle (raster.snapped_where_sliver)
+    Xs, Ys = [F64(a) / SUBPIXEL for a in Xf], [F64(a) / SUBPIXEL for a in Yf]
+    a_snap = _area2(Xs, Ys)
+    sliver = ~(dr.abs(_area2(X, Y) - a_snap) <= 1e-3 * dr.abs(a_snap))
+    X = [dr.select(sliver, a, b) for a, b in zip(Xs, X)]
+    Y = [dr.select(sliver, a, b) for a, b in zip(Ys, Y)]
+    back = _area2(Xf, Yf) > 0
+    out = {name: dr.empty(F64, 3 * R) for name in ("X", "Y", "q", "z", "dplane")}
+    out.update({name: dr.empty(I64, 3 * R) for name in ("Xf", "Yf")})
+    table = dr.empty(I64, 12 * R)
+    dr.eval(table, *out.values())             # allocated first, and every write a permutation: one kernel
+    _PERMUTE = dr.ReduceMode.Permute          # (without it drjit runs a kernel per repeated write to a target)
+    for i in range(3):
+        for name, vals in (("X", X), ("Y", Y), ("q", q), ("z", z), ("Xf", Xf), ("Yf", Yf)):
+            dr.scatter(out[name], vals[i], r * 3 + i, mode=_PERMUTE)
+    for e, coeffs in enumerate(_edges(dr, Xf, Yf)):
+        for m, value in enumerate(coeffs):
+            dr.scatter(table, value, r * 12 + (4 * e + m), mode=_PERMUTE)
+    for c, value in enumerate(_depth_plane(dr, X, Y, q if perspective else z)):
+        dr.scatter(out["dplane"], value, r + c * dr.opaque(L.UInt32, R), mode=_PERMUTE)
+    box = _bounding_box(dr, Xf, Yf, width, height)
+    origin = [F64(L.Float(X[0])), F64(L.Float(Y[0]))]   # raster.plane_origin: the first vertex, rounded to float32
+    dr.eval(back, *box, *origin, table, *out.values())
+    n = {k: v.numpy() for k, v in out.items()}
+    tab = table.numpy().reshape(R, 3, 4)
+    prep = RasterPrep(*(b.numpy() for b in box), *(tab[:, :, m].T for m in range(4)), dplane=n["dplane"].reshape(3, R),
+                      table=tab)
+    tris = Triangles(X=n["X"].reshape(R, 3), Y=n["Y"].reshape(R, 3), Xf=n["Xf"].reshape(R, 3),
+                     Yf=n["Yf"].reshape(R, 3), q=n["q"].reshape(R, 3), z=n["z"].reshape(R, 3), parent=None,
+                     back=back.numpy(), n_direct=0, piece_bary=None, perspective=perspective,
+                     origin=tuple(o.numpy() for o in origin))
+    tris.prep = prep
+    return tris
+
+
+def _edges(dr, Xf, Yf):
+    """:func:`adsref.pipeline.raster._edges`: per edge i (opposite vertex i) the integers ``(A, B, C, T)``,
+    ``E_i = A x + B y + C`` positive inside, ``T`` 0 on top and left edges, else 1."""
+    raw = []
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        raw.append((-(Yf[k] - Yf[j]), Xf[k] - Xf[j], Xf[j] * Yf[k] - Xf[k] * Yf[j]))
+    A0, B0, C0 = raw[0]
+    area2 = A0 * Xf[0] + B0 * Yf[0] + C0
+    sgn = dr.select(area2 > 0, type(area2)(1), type(area2)(-1))
+    out = []
+    for A, B, C in raw:
+        A, B, C = A * sgn, B * sgn, C * sgn
+        top_left = (A > 0) | ((A == 0) & (B > 0))
+        out.append((A, B, C, dr.select(top_left, type(A)(0), type(A)(1))))
+    return out
+
+
+def _bounding_box(dr, Xf, Yf, width: int, height: int):
+    """Rows and columns whose sample centres lie in the snapped extent: ``ceil((min - 128)/256) ..
+    floor((max - 128)/256)``, clipped to the image (:func:`adsref.pipeline.raster.prepare_raster`); ``>> 8`` is
+    the floor division by 256 of the two's-complement integers."""
+    ymin = dr.minimum(dr.minimum(Yf[0], Yf[1]), Yf[2])
+    ymax = dr.maximum(dr.maximum(Yf[0], Yf[1]), Yf[2])
+    xmin = dr.minimum(dr.minimum(Xf[0], Xf[1]), Xf[2])
+    xmax = dr.maximum(dr.maximum(Xf[0], Xf[1]), Xf[2])
+    last_row, last_col = (dr.opaque(type(ymin), n - 1) for n in (height, width))
+    i0 = dr.maximum(-((HALF - ymin) >> 8), 0)
+    i1 = dr.minimum((ymax - HALF) >> 8, last_row)
+    j0 = dr.maximum(-((HALF - xmin) >> 8), 0)
+    j1 = dr.minimum((xmax - HALF) >> 8, last_col)
+    return i0, i1, j0, j1
+
+
+def _barycentric_planes(dr, X, Y):
+    """:func:`adsref.pipeline.raster.barycentric_planes`: ``lambda_i = a_i x + b_i y + c_i`` as ``[(a, b, c)]_i``."""
+    area2 = _area2(X, Y)
+    inv = dr.select(area2 != 0, 1.0 / area2, 0.0)
+    lam = []
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        lam.append((-(Y[k] - Y[j]) * inv, (X[k] - X[j]) * inv, (X[j] * Y[k] - X[k] * Y[j]) * inv))
+    return lam
+
+
+def _depth_plane(dr, X, Y, v):
+    """:func:`adsref.pipeline.raster.depth_planes`: ``(a, b, c) = sum_k lambda_k v_k``, in vertex order."""
+    lam = _barycentric_planes(dr, X, Y)
+    return [lam[0][c] * v[0] + lam[1][c] * v[1] + lam[2][c] * v[2] for c in range(3)]
+
+
+def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space: bool) -> np.ndarray:
+    """:func:`adsref.pipeline.attributes.vertex_planes` on drjit: (R, K + 1, 3) float32 attribute planes of the per-vertex
+    ``blocks`` (``(front, back or None)``; ``(None, None)``: the view depth), the same floats.
+
+    One kernel per block gathers the three vertices' values through the parent face (a clipped piece: the
+    parent's three, weighted by :func:`adsref.pipeline.attributes.piece_weights`), weighs them by ``1/w`` and
+    forms the planes ``(a, b, c)`` against the plane origin (:func:`adsref.pipeline.raster.plane_origin`).
+    """
+    dr, L = _drjit()
+    F64, U32 = L.Float64, L.UInt32
+    R = len(tris)
+    K = sum(1 if front is None else front.shape[1] for front, _ in blocks)
+    if R == 0:
+        return np.zeros((0, K + 1, 3), np.float32)
+    out = dr.empty(L.Float, R * (K + 1) * 3)
+    dr.eval(out)                                  # allocated first, writes declared permutations: a kernel a block
+    r = dr.arange(U32, R)
+    X = [dr.gather(F64, F64(np.ascontiguousarray(tris.X).ravel()), r * 3 + i) for i in range(3)]
+    Y = [dr.gather(F64, F64(np.ascontiguousarray(tris.Y).ravel()), r * 3 + i) for i in range(3)]
+    qs = F64(np.ascontiguousarray(tris.q).ravel())
+    w = [dr.gather(F64, qs, r * 3 + i) if perspective else F64(1.0) for i in range(3)]
+    lam = _barycentric_planes(dr, X, Y)
+    X0, Y0 = F64(L.Float(X[0])), F64(L.Float(Y[0]))      # the plane origin, rounded to float32
+    weights = [[lam[i][0] for i in range(3)], [lam[i][1] for i in range(3)],
+               [lam[i][0] * X0 + lam[i][1] * Y0 + lam[i][2] for i in range(3)]]
+    gather = _VertexValues(dr, L, tris, geo.faces, screen_space)
+    base = r * ((K + 1) * 3)
+    col = 0
+    for front, bk in blocks:
+        width = 1 if front is None else front.shape[1]
+        for k in range(width):
+            v = gather.depth() if front is None else gather.values(front, bk, k)
+            _store_plane(dr, out, base + 3 * (col + k), weights, [v[i] * w[i] for i in range(3)])
+        col += width
+        dr.eval(out)                              # one kernel per block: few registers per kernel
+    _store_plane(dr, out, base + 3 * K, weights, w)
+    dr.eval(out)
+    return out.numpy().reshape(R, K + 1, 3)
+
+
+def _store_plane(dr, out, at, weights, wv) -> None:
+    """Scatter the plane ``(a, b, c)_c = sum_i weights[c][i] wv_i`` (in vertex order, as numpy) at ``at + c``."""
+    import drjit.llvm as L
+
+    for c in range(3):
+        value = weights[c][0] * wv[0] + weights[c][1] * wv[1] + weights[c][2] * wv[2]
+        dr.scatter(out, L.Float(value), at + c, mode=dr.ReduceMode.Permute)
+
+
+class _VertexValues:
+    """The values at a raster triangle's three vertices of per-vertex attributes, gathered in the kernel:
+    :func:`adsref.pipeline.attributes.raster_values` (and the back-face choice of :func:`vertex_planes`)."""
+
+    def __init__(self, dr, L, tris: Triangles, faces: np.ndarray, screen_space: bool):
+        self.dr, self.L = dr, L
+        R, nd = len(tris), tris.n_direct
+        self.r = dr.arange(L.UInt32, R)
+        fidx = _faces_u32(dr, L, faces)
+        parent = L.UInt32(np.asarray(tris.parent, dtype=np.uint32))
+        self.vid = [dr.gather(L.UInt32, fidx, parent * 3 + i) for i in range(3)]
+        self.back = L.Bool(np.asarray(tris.back, dtype=bool)) if np.any(tris.back) else None
+        self.piece = None
+        if nd < R:                                 # pieces: their barycentrics in the parent, (P, 3, 3)
+            self.piece = self.r >= dr.opaque(L.UInt32, nd)
+            self.bary = L.Float64(np.ascontiguousarray(piece_weights(tris, screen_space)).ravel())
+            self.p = dr.select(self.piece, self.r - dr.opaque(L.UInt32, nd), 0)
+        self.z = L.Float64(np.ascontiguousarray(tris.z).ravel())
+        self.uploads: dict = {}
+
+    def depth(self):
+        return [self.dr.gather(self.L.Float64, self.z, self.r * 3 + i) for i in range(3)]
+
+    def values(self, front, bk, k: int):
+        """Column ``k`` of a per-vertex attribute (an array or :class:`adsref.pipeline.attributes.Rotated`) at the three
+        vertices (float64), back faces taking ``bk``'s."""
+        dr, L = self.dr, self.L
+        per_vertex = []
+        for v in self.vid:
+            val = self._column(front, k, v, None)
+            if bk is not None and self.back is not None:
+                val = dr.select(self.back, self._column(bk, k, v, self.back), val)
+            per_vertex.append(val)
+        if self.piece is None:
+            return per_vertex
+        F64 = L.Float64
+        b = [[dr.gather(F64, self.bary, self.p * 9 + (3 * i + j), self.piece) for j in range(3)] for i in range(3)]
+        return [dr.select(self.piece, b[i][0] * per_vertex[0] + b[i][1] * per_vertex[1] + b[i][2] * per_vertex[2],
+                          per_vertex[i]) for i in range(3)]
+
+    def _column(self, attr, k: int, v, active):
+        """Column ``k`` of ``attr`` at vertices ``v`` (lanes ``active``); a :class:`Rotated` is turned here,
+        ``v_0 M_k0 + v_1 M_k1 + v_2 M_k2`` as :meth:`adsref.pipeline.attributes.Rotated.apply`."""
+        dr, F64 = self.dr, self.L.Float64
+        active = True if active is None else active
+        if isinstance(attr, Rotated):
+            src, width = self._upload(attr.values), 3
+            M = _opaque(dr, F64, attr.matrix)[k]
+            c = [dr.gather(F64, src, v * width + j, active) for j in range(3)]
+            return c[0] * M[0] + c[1] * M[1] + c[2] * M[2]
+        return dr.gather(F64, self._upload(attr), v * attr.shape[1] + k, active)
+
+    def _upload(self, values: np.ndarray):
+        """A per-vertex array as a flat float64 drjit array, uploaded once per plane build."""
+        key = id(values)
+        if key not in self.uploads:
+            self.uploads[key] = (values, self.L.Float64(np.ascontiguousarray(values, dtype=np.float64).ravel()))
+        return self.uploads[key][1]
+
