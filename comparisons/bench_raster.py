@@ -286,7 +286,8 @@ def main() -> None:
     print("rgb ms: median render without the layer images (what llvmpipe produces); +layers: with them; cold: the "
           "first render of the case, building the geometry; ratio = rgb / llvmpipe; agree: median relative difference")
     big = million_mesh()
-    cases = [("sphere 20480 tris", sphere_scene(1024), None), (f"mesh {len(big.faces)} tris", sphere_scene(1024, mesh=big), None)]
+    cases = [("sphere 20480 tris", sphere_scene(1024), None),
+             (f"mesh {len(big.faces)} tris", sphere_scene(1024, mesh=big), None)]
     if not args.quick:
         huge = million_mesh(9)
         cases = [("sphere 20480 tris", sphere_scene(512), None), cases[0],

@@ -103,7 +103,8 @@ def test_empty_and_all_culled():
     from adsref.backends import drjit_setup
 
     require_drjit()
-    clip = np.array([[0.0, 0.0, 0.0, 1.0], [0.5, 0.0, 0.0, 1.0], [0.0, 0.5, 0.0, 1.0]]) + [40.0, 0, 0, 0]   # beyond the guard band (x <= 16 w): rejected
+    # beyond the guard band (x <= 16 w): rejected without clipping
+    clip = np.array([[0.0, 0.0, 0.0, 1.0], [0.5, 0.0, 0.0, 1.0], [0.0, 0.5, 0.0, 1.0]]) + [40.0, 0, 0, 0]
     faces = np.array([[0, 1, 2]])
     for f in (faces, faces[:0]):
         a = raster.setup(clip, np.ones(3), f, W, H, False, True)
@@ -111,6 +112,8 @@ def test_empty_and_all_culled():
         assert len(a) == len(b) == 0
         assert b.prep.edge_table().shape == (0, 3, 4)
         assert (raster.rasterize(b, W, H) == -1).all()
+    clip, depth = drjit_setup.transform(np.zeros((0, 3)), None)   # no vertices: no kernel at all
+    assert clip.shape == (0, 4) and depth.shape == (0,)
 
 
 def test_drjit_transform_is_the_numpy_transform():

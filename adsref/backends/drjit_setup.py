@@ -62,6 +62,8 @@ def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
     dr, L = _drjit()
     F64 = L.Float64
     V = len(vertices)
+    if V == 0:
+        return np.zeros((0, 4)), np.zeros(0)
     flat = F64(np.ascontiguousarray(vertices, dtype=np.float64).ravel())
     i = dr.arange(L.UInt32, V)
     x, y, z = (dr.gather(F64, flat, i * 3 + c) for c in range(3))
@@ -178,7 +180,8 @@ def _cull(dr, L, pool, fidx, start: int, stop: int, width: int, height: int, cul
 
 def _triangles(dr, L, pool, depth, vids, R: int, width: int, height: int, perspective: bool) -> Triangles:
     """Pass 2: the raster triangles whose vertices are pool entries ``vids`` (3R,): screen data and raster prep,
-    the arithmetic of :func:`adsref.pipeline.raster.setup_triangles` and :func:`adsref.pipeline.raster.prepare_raster`."""
+    the arithmetic of :func:`adsref.pipeline.raster.setup_triangles` and
+    :func:`adsref.pipeline.raster.prepare_raster`."""
     F64, I64 = L.Float64, L.Int64
     if R == 0:
         e = np.zeros((0, 3))
@@ -283,8 +286,8 @@ def _depth_plane(dr, X, Y, v):
 
 
 def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space: bool) -> np.ndarray:
-    """:func:`adsref.pipeline.attributes.vertex_planes` on drjit: (R, K + 1, 3) float32 attribute planes of the per-vertex
-    ``blocks`` (``(front, back or None)``; ``(None, None)``: the view depth), the same floats.
+    """:func:`adsref.pipeline.attributes.vertex_planes` on drjit: (R, K + 1, 3) float32 attribute planes of the
+    per-vertex ``blocks`` (``(front, back or None)``; ``(None, None)``: the view depth), the same floats.
 
     One kernel per block gathers the three vertices' values through the parent face (a clipped piece: the
     parent's three, weighted by :func:`adsref.pipeline.attributes.piece_weights`), weighs them by ``1/w`` and

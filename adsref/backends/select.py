@@ -1,7 +1,8 @@
 """Which backend runs each stage of a render, chosen once from what the scene needs, with the reason.
 
 Stages with two implementations: triangle setup (:mod:`adsref.pipeline.raster` or
-:mod:`adsref.backends.drjit_setup`, :func:`setup_backend`), the span solver (:func:`adsref.pipeline.raster.rasterize_spans`'s numpy
+:mod:`adsref.backends.drjit_setup`, :func:`setup_backend`),
+the span solver (:func:`adsref.pipeline.raster.rasterize_spans`'s numpy
 ``_spans`` or :class:`adsref.backends.drjit_raster.SpanKernel`) and sample shading
 (:class:`adsref.backends.numpy_shading.NumpyShading` over the mode's numpy shader, or the mode's kernel:
 :class:`adsref.backends.drjit_phong.PhongKernel`, or :mod:`adsref.backends.drjit_modes` for Gouraud, flat and
