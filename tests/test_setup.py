@@ -88,6 +88,11 @@ def test_drjit_attribute_planes_are_the_numpy_planes(case, perspective, screen_s
     b = drjit_setup.vertex_planes(got, geo, blocks, perspective, screen_space)
     assert a.shape == (len(want), 3 + 1 + 2 + 3 + 1, 3) and b.dtype == np.float32
     np.testing.assert_array_equal(b, a)
+    for dtype in (np.float64,):   # the float64 planes of the precise samples (pipeline/precision.py)
+        a = attributes.vertex_planes(want, geo, blocks, perspective, screen_space, dtype)
+        b = drjit_setup.vertex_planes(got, geo, blocks, perspective, screen_space, dtype)
+        assert b.dtype == np.float64
+        np.testing.assert_array_equal(b, a)
 
 
 def test_rasterized_images_agree():

@@ -285,8 +285,9 @@ def _depth_plane(dr, X, Y, v):
     return [lam[0][c] * v[0] + lam[1][c] * v[1] + lam[2][c] * v[2] for c in range(3)]
 
 
-def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space: bool) -> np.ndarray:
-    """:func:`adsref.pipeline.attributes.vertex_planes` on drjit: (R, K + 1, 3) float32 attribute planes of the
+def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space: bool,
+                  dtype=np.float32) -> np.ndarray:
+    """:func:`adsref.pipeline.attributes.vertex_planes` on drjit: (R, K + 1, 3) ``dtype`` attribute planes of the
     per-vertex ``blocks`` (``(front, back or None)``; ``(None, None)``: the view depth), the same floats.
 
     One kernel per block gathers the three vertices' values through the parent face (a clipped piece: the
@@ -298,8 +299,9 @@ def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space:
     R = len(tris)
     K = sum(1 if front is None else front.shape[1] for front, _ in blocks)
     if R == 0:
-        return np.zeros((0, K + 1, 3), np.float32)
-    out = dr.empty(L.Float, R * (K + 1) * 3)
+        return np.zeros((0, K + 1, 3), dtype)
+    T = L.Float64 if np.dtype(dtype) == np.float64 else L.Float
+    out = dr.empty(T, R * (K + 1) * 3)
     dr.eval(out)                                  # allocated first, writes declared permutations: a kernel a block
     r = dr.arange(U32, R)
     X = [dr.gather(F64, F64(np.ascontiguousarray(tris.X).ravel()), r * 3 + i) for i in range(3)]
@@ -317,21 +319,20 @@ def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space:
         width = 1 if front is None else front.shape[1]
         for k in range(width):
             v = gather.depth() if front is None else gather.values(front, bk, k)
-            _store_plane(dr, out, base + 3 * (col + k), weights, [v[i] * w[i] for i in range(3)])
+            _store_plane(dr, T, out, base + 3 * (col + k), weights, [v[i] * w[i] for i in range(3)])
         col += width
         dr.eval(out)                              # one kernel per block: few registers per kernel
-    _store_plane(dr, out, base + 3 * K, weights, w)
+    _store_plane(dr, T, out, base + 3 * K, weights, w)
     dr.eval(out)
     return out.numpy().reshape(R, K + 1, 3)
 
 
-def _store_plane(dr, out, at, weights, wv) -> None:
-    """Scatter the plane ``(a, b, c)_c = sum_i weights[c][i] wv_i`` (in vertex order, as numpy) at ``at + c``."""
-    import drjit.llvm as L
-
+def _store_plane(dr, T, out, at, weights, wv) -> None:
+    """Scatter the plane ``(a, b, c)_c = sum_i weights[c][i] wv_i`` (in vertex order, as numpy), as type ``T``,
+    at ``at + c``."""
     for c in range(3):
         value = weights[c][0] * wv[0] + weights[c][1] * wv[1] + weights[c][2] * wv[2]
-        dr.scatter(out, L.Float(value), at + c, mode=dr.ReduceMode.Permute)
+        dr.scatter(out, T(value), at + c, mode=dr.ReduceMode.Permute)
 
 
 class _VertexValues:

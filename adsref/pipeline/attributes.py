@@ -67,8 +67,9 @@ def raster_values(tris: Triangles, geo: Geometry, per_vertex, screen_space: bool
     return vals
 
 
-def vertex_planes(tris: Triangles, geo: Geometry, blocks: list, perspective: bool, screen_space: bool) -> np.ndarray:
-    """The numpy reference of the planes' table (R, K + 1, 3) float32 (:func:`adsref.pipeline.raster.attribute_planes`)
+def vertex_planes(tris: Triangles, geo: Geometry, blocks: list, perspective: bool, screen_space: bool,
+                  dtype=np.float32) -> np.ndarray:
+    """The numpy reference of the planes' table (R, K + 1, 3) ``dtype`` (:func:`adsref.pipeline.raster.attribute_planes`)
     of per-vertex ``blocks``: ``(front (V, K_b), back or None)``, back faces taking ``back``; ``(None, None)`` is the
     view depth ``tris.z``.  :func:`adsref.backends.drjit_setup.vertex_planes` computes the same floats."""
     parts = []
@@ -81,7 +82,7 @@ def vertex_planes(tris: Triangles, geo: Geometry, blocks: list, perspective: boo
             vals[tris.back] = raster_values(tris, geo, back, screen_space)[tris.back]
         parts.append(vals)
     values = np.concatenate(parts, axis=2) if parts else np.zeros((len(tris), 3, 0))
-    return attribute_planes(tris, values, perspective)
+    return attribute_planes(tris, values, perspective, dtype)
 
 
 @dataclass

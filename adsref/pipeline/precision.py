@@ -20,9 +20,9 @@ import numpy as np
 
 from adsref.geometry.world import Geometry
 from adsref.lights.incident import extent
-from adsref.pipeline.attributes import raster_values
+from adsref.pipeline.attributes import Rotated, vertex_planes
 from adsref.pipeline.cameras import CameraFrame, image_plane
-from adsref.pipeline.raster import Fragments, Triangles, attribute_planes, plane_origin
+from adsref.pipeline.raster import Fragments, Triangles, plane_origin
 from adsref.lights import point, spot
 from adsref.lights.types import module_for
 from adsref.scene.model import Light
@@ -116,16 +116,16 @@ class Float64Samples:
     def __init__(self, tris: Triangles, geo: Geometry, frame: CameraFrame, rotation: np.ndarray, two_sided: bool,
                  screen_space: bool):
         self.frame = frame
-        depth = tris.z[:, :, None] if not frame.perspective else np.zeros((len(tris), 3, 0))
-        planes = attribute_planes(tris, depth, frame.perspective, dtype=np.float64)
-        self.depth = np.ascontiguousarray(planes[:, 0 if not frame.perspective else -1, :].T)   # (3, R)
+        build = tris.plane_builder or vertex_planes             # the setup's backend (numpy or drjit: the same floats)
+        depth = [] if frame.perspective else [(None, None)]
+        planes = build(tris, geo, depth, frame.perspective, screen_space, dtype=np.float64)
+        self.depth = np.ascontiguousarray(planes[:, 0, :].T)   # (3, R): 1/w (the denominator) or the view depth
         self.X0, self.Y0 = plane_origin(tris)
-        normals = geo.normals @ rotation.T                       # world-space vertex normals, rotated in float64
-        vals = raster_values(tris, geo, normals, screen_space)
-        if two_sided and np.any(tris.back):
-            vals[tris.back] *= -1
-        self.normal_table = attribute_planes(tris, vals, frame.perspective, dtype=np.float64)[:, :3, :]  # (R, 3, 3)
-        self.face_normals = geo.face_normals[tris.parent] @ rotation.T
+        flip = Rotated(geo.normals, -rotation) if two_sided and np.any(tris.back) else None
+        normals = [(Rotated(geo.normals, rotation), flip)]      # world-space vertex normals, rotated in float64
+        self.normal_table = np.ascontiguousarray(build(tris, geo, normals, frame.perspective, screen_space,
+                                                       dtype=np.float64)[:, :3, :])   # (R, 3, 3)
+        self.face_normals = Rotated(geo.face_normals[tris.parent], rotation).apply()   # no BLAS: raster.transform
         if two_sided:
             self.face_normals = self.face_normals * np.where(tris.back, -1.0, 1.0)[:, None]
 
