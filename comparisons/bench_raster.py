@@ -177,15 +177,6 @@ def peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _first_backend(scene: Scene) -> str:
-    """``"drjit"`` where the kernels can shade ``scene``, else ``"auto"`` (which then says why not)."""
-    try:
-        adsref.render(scene, layers=False, backend="drjit")
-    except ValueError:
-        return "auto"
-    return "drjit"
-
-
 def run_case(scene: Scene, repeats: int, peer_size: int | None = None, layers_too: bool = True) -> dict:
     """One case: adsref's cold render, then its frames alternating with llvmpipe's; medians in seconds."""
     gc.collect()
@@ -274,7 +265,10 @@ def main() -> None:
     tuned = adsref.tune_allocator()
     tiny = sphere_scene(16)
     t = time.perf_counter()   # the first render starts the kernels ("auto" would keep numpy for small images)
-    first = adsref.render(tiny, layers=False, backend=os.environ.get("ADSREF_BACKEND") or _first_backend(tiny))
+    try:
+        first = adsref.render(tiny, layers=False, backend=os.environ.get("ADSREF_BACKEND") or "drjit")
+    except ValueError:        # no kernels here: "auto" says why
+        first = adsref.render(tiny, layers=False)
     first_s = time.perf_counter() - t
     t = time.perf_counter()
     adsref.render(tiny, layers=False)
