@@ -162,3 +162,20 @@ def test_drjit_visibility_buffer_is_the_span_buffer(case, perspective, monkeypat
         for rows in ((0, 17), (17, 40), (40, H)):
             np.testing.assert_array_equal(kernel.visibility(*rows, W, perspective).reshape(-1, W),
                                           full[rows[0]:rows[1]])
+
+
+def test_auto_first_render_of_a_large_mesh_starts_the_kernels():
+    """In a fresh process, ``auto`` weighs drjit's start-up (0.25 s) against what the kernels save: a 64 x 48
+    image of a 20-triangle mesh saves far less (numpy setup and shading), but 2M triangles save
+    2M x 200 ns = 0.4 s of setup (the constant measured by comparisons/bench_raster.py), so the setup and the
+    shading both go to drjit even for a small image."""
+    import subprocess
+    import sys
+
+    require_drjit()
+    code = ("import adsref\nfrom adsref.backends.select import one_shot_note, setup_backend\n"
+            "s = adsref.scene_from_dict({'render': {'width': 64, 'height': 48}, 'objects': [{'mesh': 'sphere'}]})\n"
+            "print(one_shot_note(s, 20) is None, one_shot_note(s, 2_000_000) is None)\n"
+            "print(setup_backend(None, s, 20).__name__, setup_backend(None, s, 2_000_000).__name__)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
+    assert out == ["False True", "adsref.pipeline.raster adsref.backends.drjit_setup"]

@@ -35,17 +35,21 @@ from adsref.shaders.context import ShadingContext
 STARTUP_S = 0.25
 SAVED_S_PER_SAMPLE = 15e-9
 SAVED_S_PER_SAMPLE_LIGHT = 10e-9
+# triangle setup on the kernels (adsref.backends.drjit_setup) against numpy's: the 1.3M-triangle mesh of
+# comparisons/bench_raster.py set up in 400-1000 ms by numpy and 100-250 ms by drjit, about 300-600 ns a face
+SAVED_S_PER_TRIANGLE = 200e-9
 
 
-def one_shot_note(scene) -> str | None:
+def one_shot_note(scene, triangles: int = 0) -> str | None:
     """Why ``auto`` shades this render with numpy although the kernel could (None where the kernel pays): in a
-    process that has not started drjit, an image whose kernel saving is smaller than drjit's start-up."""
+    process that has not started drjit, an image whose kernel saving is smaller than drjit's start-up (with
+    ``triangles``, the setup's saving counts too)."""
     if drjit_phong.started() or find_llvm()[0] is None:   # paid already, or no LLVM: nothing to weigh
         return None
     rs = scene.render
     samples = rs.width * rs.height * rs.ssaa ** 2
     lights = len(scene.lights) if rs.shading == "phong" else 0
-    saving = samples * (SAVED_S_PER_SAMPLE + SAVED_S_PER_SAMPLE_LIGHT * lights)
+    saving = samples * (SAVED_S_PER_SAMPLE + SAVED_S_PER_SAMPLE_LIGHT * lights) + triangles * SAVED_S_PER_TRIANGLE
     if saving >= STARTUP_S:
         return None
     return (f"first render of this process: numpy is faster here than starting drjit (the kernel would save "
@@ -87,13 +91,13 @@ def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, 
     return Backends(kernel, solver, kernel.name, "")
 
 
-def setup_backend(requested: str | None, scene):
+def setup_backend(requested: str | None, scene, triangles: int = 0):
     """The module that sets the triangles up (``transform`` and ``setup``): :mod:`adsref.backends.drjit_setup` where
     drjit's LLVM backend works and ``backend`` is not ``"numpy"`` (nor ``"auto"`` on a first render that
     :func:`one_shot_note` gives numpy), else the numpy reference :mod:`adsref.pipeline.raster`.  Both give the
     same numbers, whichever backend then shades."""
     choice = drjit_phong.backend_choice(requested)
-    if choice == "numpy" or (choice == "auto" and one_shot_note(scene)):
+    if choice == "numpy" or (choice == "auto" and one_shot_note(scene, triangles)):
         return raster
     return drjit_setup if drjit_phong.drjit_llvm()[0] is not None else raster
 

@@ -93,7 +93,7 @@ def setup(scene: Scene, geo: Geometry, backend: str | None = None) -> tuple[Came
     rs = scene.render
     W, H = rs.width * rs.ssaa, rs.height * rs.ssaa
     frame = camera_frame(scene.camera, W, H, geo.bounds)
-    impl = setup_backend(backend, scene)
+    impl = setup_backend(backend, scene, len(geo.faces))
     clip, view_z = impl.transform(geo.vertices, frame)
     tris = impl.setup(clip, view_z, geo.faces, W, H, cull_back=rs.cull == "back", perspective=frame.perspective)
     return frame, tris
