@@ -114,3 +114,17 @@ def test_grazing_light_decides_n_dot_l_in_float64(deg, backend):
         np.testing.assert_allclose(res.rgb[m], want, rtol=1e-5, atol=1e-9)
     else:
         assert np.all(want == 0) and np.all(res.rgb[m] == 0)
+
+
+def test_curved_terminators_stay_float32():
+    """The n.l bound flags flat faces only: on a finely tessellated sphere some triangle planes pass within
+    2^-16 of the light (the terminator), but their vertex normals sweep n.l through 0 across them, so float32
+    shades them (no float64 planes for a plain lit sphere); a plane with a light 1e-9 above it is flagged."""
+    sphere = {"render": {"width": 64, "height": 64}, "camera": {"position": [0, 0, 3.2], "fov": 40},
+              "objects": [{"mesh": "sphere", "subdivisions": 6, "material": {"specular": [0.4] * 3}}],
+              "lights": [{"type": "point", "position": [2, 2, 3], "color": [3, 3, 3]},
+                         {"type": "directional", "direction": [-1, -0.3, 0.2]}]}
+    assert adsref.render(adsref.scene_from_dict(sphere)).stats["float64_triangles"] == 0
+    low = {**sphere, "objects": [{"mesh": "plane", "size": 2}], "camera": {"position": [0.9, 1.1, 2.3]},
+           "lights": [{"type": "point", "position": [0.3, 1e-9, -0.2]}]}
+    assert adsref.render(adsref.scene_from_dict(low)).stats["float64_triangles"] == 2

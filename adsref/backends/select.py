@@ -33,6 +33,7 @@ from adsref.shaders.context import ShadingContext
 # or its load from drjit's disk cache; the kernel then saves about this much numpy time per sample (per light in
 # Phong shading), measured on 2 cores by comparisons/bench_backends.py.
 STARTUP_S = 0.25
+_forgone = [0.0]   # the kernels' savings this process forwent by keeping first renders on numpy
 SAVED_S_PER_SAMPLE = 15e-9
 SAVED_S_PER_SAMPLE_LIGHT = 10e-9
 # triangle setup on the kernels (adsref.backends.drjit_setup) against numpy's: the 1.3M-triangle mesh of
@@ -42,18 +43,34 @@ SAVED_S_PER_TRIANGLE = 200e-9
 
 def one_shot_note(scene, triangles: int = 0) -> str | None:
     """Why ``auto`` shades this render with numpy although the kernel could (None where the kernel pays): in a
-    process that has not started drjit, an image whose kernel saving is smaller than drjit's start-up (with
-    ``triangles``, the setup's saving counts too)."""
+    process that has not started drjit, an image whose kernel saving (with ``triangles``, the setup's saving
+    too), added to the savings earlier renders of the process forwent, is still below drjit's start-up."""
     if drjit_phong.started() or find_llvm()[0] is None:   # paid already, or no LLVM: nothing to weigh
         return None
+    saving = _saving(scene, triangles)
+    if saving + _forgone[0] >= STARTUP_S:
+        return None
+    return (f"first renders of this process: numpy is faster here than starting drjit (the kernel would save "
+            f"about {saving * 1e3:.0f} ms against about {STARTUP_S * 1e3:.0f} ms of start-up)")
+
+
+def first_render(requested: str | None, scene, triangles: int = 0) -> str | None:
+    """``auto``'s one-shot decision for a render, made once (:func:`one_shot_note`) and recorded: a process that
+    keeps rendering small images adds up the savings it forwent, and starts drjit once they pay its start-up."""
+    if drjit_phong.backend_choice(requested) != "auto":
+        return None
+    note = one_shot_note(scene, triangles)
+    if note:
+        _forgone[0] += _saving(scene, triangles)
+    return note
+
+
+def _saving(scene, triangles: int) -> float:
+    """The kernels' estimated saving on a render, in seconds."""
     rs = scene.render
     samples = rs.width * rs.height * rs.ssaa ** 2
     lights = len(scene.lights) if rs.shading == "phong" else 0
-    saving = samples * (SAVED_S_PER_SAMPLE + SAVED_S_PER_SAMPLE_LIGHT * lights) + triangles * SAVED_S_PER_TRIANGLE
-    if saving >= STARTUP_S:
-        return None
-    return (f"first render of this process: numpy is faster here than starting drjit (the kernel would save "
-            f"about {saving * 1e3:.0f} ms against about {STARTUP_S * 1e3:.0f} ms of start-up)")
+    return samples * (SAVED_S_PER_SAMPLE + SAVED_S_PER_SAMPLE_LIGHT * lights) + triangles * SAVED_S_PER_TRIANGLE
 
 
 @dataclass
@@ -67,14 +84,16 @@ class Backends:
     note: str
 
 
-def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, height: int) -> Backends:
-    """The backends of one render: ``shader`` is the numpy shader of the scene's shading mode."""
+def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, height: int,
+           deferred: str | None = None) -> Backends:
+    """The backends of one render: ``shader`` is the numpy shader of the scene's shading mode; ``deferred`` the
+    note of :func:`first_render` where ``auto`` keeps this render on numpy."""
     choice = drjit_phong.backend_choice(requested)
     numpy = NumpyShading(shader, thread_count())
     if choice == "numpy":
         return Backends(numpy, None, numpy.name, "")
-    if choice == "auto" and (note := one_shot_note(ctx.scene)):
-        return Backends(numpy, None, numpy.name, note)
+    if choice == "auto" and deferred:
+        return Backends(numpy, None, numpy.name, deferred)
     dr, why = drjit_phong.drjit_llvm()
     reason = drjit_phong.unsupported(ctx.scene, ctx) if dr is not None else why
     if reason is not None:
@@ -91,13 +110,13 @@ def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, 
     return Backends(kernel, solver, kernel.name, "")
 
 
-def setup_backend(requested: str | None, scene, triangles: int = 0):
+def setup_backend(requested: str | None, deferred: str | None = None):
     """The module that sets the triangles up (``transform`` and ``setup``): :mod:`adsref.backends.drjit_setup` where
     drjit's LLVM backend works and ``backend`` is not ``"numpy"`` (nor ``"auto"`` on a first render that
     :func:`one_shot_note` gives numpy), else the numpy reference :mod:`adsref.pipeline.raster`.  Both give the
     same numbers, whichever backend then shades."""
     choice = drjit_phong.backend_choice(requested)
-    if choice == "numpy" or (choice == "auto" and one_shot_note(scene, triangles)):
+    if choice == "numpy" or (choice == "auto" and deferred):
         return raster
     return drjit_setup if drjit_phong.drjit_llvm()[0] is not None else raster
 

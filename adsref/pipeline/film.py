@@ -73,12 +73,15 @@ class Film:
         for img, band_img in zip(self.images, samples):
             img[o0:o1] = box_filter(band_img.reshape(r1 - r0, W, 3), k).reshape(-1, 3)
 
-    def finish(self, shading, clamped_vertices: int = 0) -> int:
-        """Run what the backend still holds, clamp values beyond float32 (with a warning) and fill the
-        background; returns how many pixels were clamped."""
+    def collect(self, shading) -> None:
+        """Run what the backend still holds of the images (k = 1: the kernel's launches) and take them as numpy."""
         if self.k == 1:
             self.images, bad = shading.finish(self.images)
             self.nonfinite = max(self.nonfinite, bad)
+
+    def finish(self, clamped_vertices: int = 0) -> int:
+        """Clamp values beyond float32 (with a warning) and fill the background; returns how many pixels were
+        clamped."""
         if clamped_vertices:
             warnings.warn(f"adsref: {clamped_vertices} vertex colours exceeded 1e37 (beyond float32 range once "
                           "interpolated) and were clamped", RuntimeWarning, stacklevel=3)

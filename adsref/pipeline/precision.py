@@ -51,6 +51,10 @@ def _grazing_faces(lights, geo: Geometry) -> np.ndarray | None:
     face is at least ``h / far``, ``h = |n_f . L - d_f|`` the light's distance to the face's plane and ``far``
     bounded by the scene's bounding ball (``|L - centre| + radius``).  The rectangle light's direction is its
     irradiance vector, which no plane through its receiver contains.
+
+    Only flat faces count: where a face's vertex normals depart from its plane's normal by more than
+    :data:`NDOTL_MIN`, the interpolated ``n.l`` sweeps through 0 across the face (a curved surface's terminator),
+    the band where float32 could misjudge it is a thin line, and the truth itself changes sign there.
     """
     fn, hit = geo.face_normals, None
     for light in lights:
@@ -64,8 +68,21 @@ def _grazing_faces(lights, geo: Geometry) -> np.ndarray | None:
         else:
             continue
         if np.any(near):
+            near = _flat(geo, near)
             hit = near if hit is None else hit | near
-    return hit
+    return hit if hit is not None and np.any(hit) else None
+
+
+def _flat(geo: Geometry, faces: np.ndarray) -> np.ndarray:
+    """``faces`` (F,) bool, kept only where every vertex normal lies within :data:`NDOTL_MIN` of the face's
+    normal."""
+    idx = np.flatnonzero(faces)
+    vn = geo.normals[geo.faces[idx]]                           # (n, 3 vertices, 3)
+    fn = geo.face_normals[idx][:, None, :]
+    spread = np.abs(vn - fn).max(axis=(1, 2))
+    out = np.zeros_like(faces)
+    out[idx[spread <= NDOTL_MIN]] = True
+    return out
 
 
 def _positions_safe(lights, geo: Geometry, frame: CameraFrame, tris: Triangles) -> bool:

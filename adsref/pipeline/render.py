@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from adsref.backends.select import select, setup_backend
+from adsref.backends.select import first_render, select, setup_backend
 from adsref.geometry.world import Geometry, cached_geometry
 from adsref.pipeline import schedule
 from adsref.pipeline.cameras import CameraFrame, camera_frame
@@ -69,31 +69,36 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     geo = cached_geometry(scene)
     timings["geometry"] = perf_counter() - t_start
     t = perf_counter()
-    frame, tris = setup(scene, geo, backend)
+    deferred = first_render(backend, scene, len(geo.faces))   # auto: numpy while drjit's start-up would not pay
+    frame, tris = setup(scene, geo, backend, deferred)
     ctx = ShadingContext.of(scene, geo, frame, tris)
     shader = shader_for(ctx)
     rs = scene.render
     W, H = rs.width * rs.ssaa, rs.height * rs.ssaa
-    chosen = select(backend, ctx, shader, tris, H)
+    chosen = select(backend, ctx, shader, tris, H, deferred)
     tris.release_vertices()  # the raster prep and the shader's planes hold all that is needed from here on
     timings["setup"] = perf_counter() - t
     film = Film(rs, layers, ctx.materials.tri_object, len(scene.objects), chosen.shading)
     timings.update(schedule.run(schedule.BandWorker(tris, W, H, film, chosen.shading, chosen.span_solver), progress))
     t = perf_counter()
-    overflow = film.finish(chosen.shading, getattr(shader, "clamped_vertices", 0))
+    film.collect(chosen.shading)             # what the backend still holds (the kernel's launches) runs now
+    timings["shade"] += perf_counter() - t
+    t = perf_counter()
+    overflow = film.finish(getattr(shader, "clamped_vertices", 0))
     timings["resolve"] += perf_counter() - t
     timings["total"] = perf_counter() - t_start
     return RenderResult(**film.outputs(), timings=timings,
                         stats=_stats(scene, geo, frame, tris, ctx, shader, chosen, overflow))
 
 
-def setup(scene: Scene, geo: Geometry, backend: str | None = None) -> tuple[CameraFrame, Triangles]:
+def setup(scene: Scene, geo: Geometry, backend: str | None = None,
+          deferred: str | None = None) -> tuple[CameraFrame, Triangles]:
     """Transform to clip space, clip, cull, snap to the sub-pixel grid and set up the edge functions, on the setup
     backend :func:`adsref.backends.select.setup_backend` picks (numpy, or the drjit kernels: the same numbers)."""
     rs = scene.render
     W, H = rs.width * rs.ssaa, rs.height * rs.ssaa
     frame = camera_frame(scene.camera, W, H, geo.bounds)
-    impl = setup_backend(backend, scene, len(geo.faces))
+    impl = setup_backend(backend, deferred)
     clip, view_z = impl.transform(geo.vertices, frame)
     tris = impl.setup(clip, view_z, geo.faces, W, H, cull_back=rs.cull == "back", perspective=frame.perspective)
     return frame, tris
