@@ -53,6 +53,33 @@ def _exit_when_orphaned(parent: int) -> None:
     os._exit(1)
 
 
+POINTS_PER_TASK = 8   # points in one Dask task (a point takes 0.1-1 s here; Dask's per-task cost is milliseconds)
+
+
+def warm_worker() -> None:
+    """Load what a point needs (adsref's compare, Mitsuba's bridge, drjit's kernels) on a Dask worker before
+    its first point, as a pool worker's first task does, so no worker starts its first point a second late."""
+    import importlib
+
+    from adsref.backends.drjit_phong import drjit_llvm
+    from adsref.pipeline.memory import tune_allocator
+
+    importlib.import_module("adsref.harness.comparison")
+    tune_allocator()
+    drjit_llvm()
+
+
+def run_batch(items: list) -> list:
+    """Run ``fn(*args)`` for each ``(fn, args)`` on this worker: ``(True, result)`` or ``(False, message)``."""
+    out = []
+    for fn, args in items:
+        try:
+            out.append((True, fn(*args)))
+        except Exception as exc:   # the point's error becomes its row (after its retries), the batch goes on
+            out.append((False, describe(exc)))
+    return out
+
+
 def describe(exc: BaseException) -> str:
     """An exception as one line for the ``error`` column."""
     text = " ".join(str(exc).split()) or "(no message)"
@@ -119,7 +146,13 @@ class PoolExecutor:
 
 class DaskExecutor:
     """``dask.distributed``: ``scheduler = "local"`` starts a LocalCluster of ``workers`` single-threaded worker
-    processes; ``tcp://HOST:PORT`` connects to a running scheduler."""
+    processes; ``tcp://HOST:PORT`` connects to a running scheduler.
+
+    Points go to Dask in batches of up to :data:`POINTS_PER_TASK` (Dask's advice for tasks shorter than about a
+    second: each task costs the scheduler and the client a round trip of milliseconds); a batch returns one
+    ``(ok, result or message)`` per point, and a point that raised is submitted again alone, up to ``retries``
+    times.  A batch whose worker died is rerun by Dask (``retries``), then each of its points is an error.
+    References are tasks of their own."""
 
     def __init__(self, scheduler: str, workers: int | None = None, retries: int = 2):
         from dask.distributed import Client, LocalCluster, as_completed
@@ -136,21 +169,37 @@ class DaskExecutor:
             except (OSError, TimeoutError) as exc:
                 raise SceneError(scheduler, "--scheduler", f"cannot reach the Dask scheduler: {exc}") from None
         threads = sum(w["nthreads"] for w in self.client.scheduler_info()["workers"].values()) or 1
-        self.capacity = 4 * threads
+        self.client.run(warm_worker)
+        self.capacity = 4 * threads * POINTS_PER_TASK
         self.scheduler = scheduler
         self.queue = as_completed([], with_results=False)
         self.tags: dict = {}
         self.refs: dict = {}
+        self.batch: list = []      # point submissions not yet sent: (tag, fn, args, attempts)
 
     def describe(self) -> str:
         where = "a LocalCluster" if self.cluster is not None else f"the Dask cluster at {self.scheduler}"
         return f"{where} ({len(self.client.scheduler_info()['workers'])} workers)"
 
-    def submit(self, tag, fn, *args) -> None:
-        kind, name = tag
-        fut = self.client.submit(fn, *args, key=f"adsref-{kind}-{name}-{os.urandom(4).hex()}", pure=False,
-                                 retries=self.retries)
-        self.tags[fut.key] = (tag, fut)
+    def submit(self, tag, fn, *args, attempts: int = 0) -> None:
+        if tag[0] != "point":
+            self._send([(tag, fn, args, attempts)])
+            return
+        self.batch.append((tag, fn, args, attempts))
+        if len(self.batch) >= POINTS_PER_TASK:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Send the waiting points (the last batch short: the driver is about to wait for results)."""
+        while self.batch:
+            items, self.batch = self.batch[:POINTS_PER_TASK], self.batch[POINTS_PER_TASK:]
+            self._send(items)
+
+    def _send(self, items: list) -> None:
+        kind, name = items[0][0]
+        fut = self.client.submit(run_batch, [(fn, args) for _, fn, args, _ in items],
+                                 key=f"adsref-{kind}-{name}-{os.urandom(4).hex()}", pure=False, retries=self.retries)
+        self.tags[fut.key] = items
         self.queue.add(fut)
 
     def reference_handle(self, key: str, result, path):
@@ -168,16 +217,25 @@ class DaskExecutor:
         self.refs.pop(key, None)
 
     def completed(self):
-        """Futures as they finish; ``result()`` waits out a rerun if the worker holding a result died before
-        the client fetched it."""
+        """Points and references as their tasks finish; ``result()`` waits out a rerun if the worker holding a
+        result died before the client fetched it.  Points submitted meanwhile are sent before each wait."""
+        self._flush()
         for fut in self.queue:
-            tag, _ = self.tags.pop(fut.key)
+            items = self.tags.pop(fut.key)
             if fut.status == "finished":
-                yield tag, True, fut.result()
+                for (tag, fn, args, attempts), (ok, value) in zip(items, fut.result()):
+                    if ok:
+                        yield tag, True, value
+                    elif attempts < self.retries:
+                        self.submit(tag, fn, *args, attempts=attempts + 1)
+                    else:
+                        yield tag, False, value + f" (after {self.retries + 1} attempts)"
             else:
                 exc = fut.exception()
-                yield tag, False, describe(exc) + ("" if "KilledWorker" in type(exc).__name__ else
-                                                    f" (after {self.retries + 1} attempts)")
+                for tag, *_ in items:
+                    yield tag, False, describe(exc) + ("" if "KilledWorker" in type(exc).__name__ else
+                                                        f" (after {self.retries + 1} attempts)")
+            self._flush()
 
     def close(self) -> None:
         self.client.close()

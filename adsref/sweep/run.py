@@ -150,7 +150,9 @@ def make_row(point: PlannedPoint, columns, result: dict, error: str | None, cach
             "worker_s": result.get("worker_s"),
             "reference": point.reference, "variant": result.get("variant", h["variant"]), "spp": h["spp"],
             "mode": h["mode"], "adsref_version": adsref.__version__, "mitsuba_version": _mitsuba_version(),
-            "host": result.get("host", socket.gethostname()), "finished": datetime.now(timezone.utc)}
+            "host": result.get("host", socket.gethostname()),
+            "finished": datetime.fromtimestamp(result["finished"], timezone.utc) if "finished" in result else
+            datetime.now(timezone.utc)}   # on the worker (rows of a batch land together), else now
 
 
 def make_executor(workers: int | None, scheduler: str | None, retries: int):

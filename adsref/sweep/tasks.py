@@ -12,6 +12,7 @@ equal ``adsref compare`` of the point's scene with the same settings.
 from __future__ import annotations
 
 import socket
+import time
 from dataclasses import dataclass
 from time import perf_counter
 from pathlib import Path
@@ -65,7 +66,7 @@ def run_point(task: PointTask, reference) -> dict:
     """``compare()`` of the task's scene against ``reference`` (a MitsubaRender, or the path of a saved one):
     the covered-pixel metrics, the two run times (``adsref_s``: compare's warm render, after its cold first
     one) and ``worker_s``, the worker's whole time on the point (reference and scene loaded, both renders,
-    metrics)."""
+    metrics) and ``finished``, when the worker finished it (seconds since the epoch)."""
     from adsref.harness.comparison import compare
     from adsref.harness.reference import load_reference
 
@@ -79,4 +80,5 @@ def run_point(task: PointTask, reference) -> dict:
     m = comp.metrics["covered"]
     return {**{k: (None if m[k] is None else float(m[k])) for k in METRICS},
             "adsref_s": float(comp.timings["adsref_s"]), "mitsuba_s": float(comp.timings["mitsuba_s"]),
-            "variant": reference.variant, "host": socket.gethostname(), "worker_s": perf_counter() - t0}
+            "variant": reference.variant, "host": socket.gethostname(), "worker_s": perf_counter() - t0,
+            "finished": time.time()}
