@@ -176,12 +176,15 @@ class DaskExecutor:
         self.tags: dict = {}
         self.refs: dict = {}
         self.batch: list = []      # point submissions not yet sent: (tag, fn, args, attempts)
+        self.ref_of: dict = {}     # scattered reference's future key -> reference key
+        self.sources: dict = {}    # reference key -> its file in DIR/references
 
     def describe(self) -> str:
         where = "a LocalCluster" if self.cluster is not None else f"the Dask cluster at {self.scheduler}"
         return f"{where} ({len(self.client.scheduler_info()['workers'])} workers)"
 
     def submit(self, tag, fn, *args, attempts: int = 0) -> None:
+        args = tuple(self._current(a) for a in args)
         if tag[0] != "point":
             self._send([(tag, fn, args, attempts)])
             return
@@ -199,42 +202,60 @@ class DaskExecutor:
         kind, name = items[0][0]
         fut = self.client.submit(run_batch, [(fn, args) for _, fn, args, _ in items],
                                  key=f"adsref-{kind}-{name}-{os.urandom(4).hex()}", pure=False, retries=self.retries)
-        self.tags[fut.key] = items
-        self.queue.add(fut)
+        self.tags[fut.key] = (items, fut)   # the client holds every future until it is consumed (Dask keeps and,
+        self.queue.add(fut)                 # if its worker dies, recomputes only what a client holds)
 
     def reference_handle(self, key: str, result, path):
         """The reference as a future, scattered to every worker (``broadcast=True``): a point then runs on
         whichever worker is free, instead of being drawn to the one that rendered its reference."""
         if key not in self.refs:
+            self.sources[key] = path
             if result is None:
                 from adsref.harness.reference import load_reference
 
                 result = load_reference(path)
-            self.refs[key] = self.client.scatter(result, broadcast=True)
+            fut = self.client.scatter(result, broadcast=True)
+            self.refs[key], self.ref_of[fut.key] = fut, key
         return self.refs[key]
 
     def release(self, key: str) -> None:
         self.refs.pop(key, None)
+
+    def _current(self, arg):
+        """``arg``, or the live scatter of the reference it stood for (a scattered reference whose every copy
+        died with its workers is scattered again from ``DIR/references``)."""
+        key = self.ref_of.get(getattr(arg, "key", None))
+        if key is None:
+            return arg
+        if key not in self.refs or self.refs[key].status != "finished":
+            self.refs.pop(key, None)
+            return self.reference_handle(key, None, self.sources[key])
+        return self.refs[key]
 
     def completed(self):
         """Points and references as their tasks finish; ``result()`` waits out a rerun if the worker holding a
         result died before the client fetched it.  Points submitted meanwhile are sent before each wait."""
         self._flush()
         for fut in self.queue:
-            items = self.tags.pop(fut.key)
-            if fut.status == "finished":
-                for (tag, fn, args, attempts), (ok, value) in zip(items, fut.result()):
-                    if ok:
-                        yield tag, True, value
-                    elif attempts < self.retries:
+            items, _ = self.tags.pop(fut.key)
+            try:   # a result lost with the worker that held it is recomputed: result() waits for it
+                results = fut.result()
+            except Exception as exc:   # the task's error, KilledWorker once Dask's reruns are spent, or a
+                for tag, fn, args, attempts in items:   # reference lost with every worker that held it
+                    if attempts < self.retries and "KilledWorker" not in type(exc).__name__:
                         self.submit(tag, fn, *args, attempts=attempts + 1)
                     else:
-                        yield tag, False, value + f" (after {self.retries + 1} attempts)"
-            else:
-                exc = fut.exception()
-                for tag, *_ in items:
-                    yield tag, False, describe(exc) + ("" if "KilledWorker" in type(exc).__name__ else
-                                                        f" (after {self.retries + 1} attempts)")
+                        yield tag, False, describe(exc) + ("" if "KilledWorker" in type(exc).__name__ else
+                                                            f" (after {self.retries + 1} attempts)")
+                self._flush()
+                continue
+            for (tag, fn, args, attempts), (ok, value) in zip(items, results):
+                if ok:
+                    yield tag, True, value
+                elif attempts < self.retries:
+                    self.submit(tag, fn, *args, attempts=attempts + 1)
+                else:
+                    yield tag, False, value + f" (after {self.retries + 1} attempts)"
             self._flush()
 
     def close(self) -> None:
