@@ -83,7 +83,8 @@ def path_problem(path: Path) -> str | None:
     return None
 
 
-def _describe(value: Any) -> str:
+def describe_value(value: Any) -> str:
+    """A found value as the one-line errors name it: ``boolean true``, ``string "x"``, ``a table``, ..."""
     if isinstance(value, bool):
         return f"boolean {str(value).lower()}"
     if isinstance(value, str):
@@ -93,6 +94,9 @@ def _describe(value: Any) -> str:
     if isinstance(value, list):
         return f"an array of {len(value)}"
     return repr(value)
+
+
+_describe = describe_value
 
 
 class _Validator:

@@ -23,11 +23,11 @@ import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from adsref.errors import SceneError
+from adsref.scene.load import describe_value as _describe
 from adsref.scene.load import load_scene, scene_from_dict
 from adsref.scene.model import Scene
 
@@ -84,18 +84,6 @@ def load_sweep(path_or_dict: str | Path | dict, base_dir: str | Path | None = No
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise SceneError(source, "", f"invalid TOML: {exc}") from None
     return _parse(data, source, here)
-
-
-def _describe(value: Any) -> str:
-    if isinstance(value, bool):
-        return f"boolean {str(value).lower()}"
-    if isinstance(value, str):
-        return f'string "{value}"'
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, list):
-        return f"an array of {len(value)}"
-    return repr(value)
 
 
 def _parse(data: dict, source: str, here: Path) -> Sweep:
