@@ -14,6 +14,7 @@ supported, else numpy.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Callable
 
@@ -33,25 +34,31 @@ from adsref.shaders.context import ShadingContext
 # or its load from drjit's disk cache; the kernel then saves about this much numpy time per sample (per light in
 # Phong shading), measured on 2 cores by comparisons/bench_backends.py.
 STARTUP_S = 0.25
-_forgone = [0.0]   # the kernels' savings this process forwent by keeping first renders on numpy
 SAVED_S_PER_SAMPLE = 15e-9
 SAVED_S_PER_SAMPLE_LIGHT = 10e-9
 # triangle setup on the kernels (adsref.backends.drjit_setup) against numpy's: the 1.3M-triangle mesh of
 # comparisons/bench_raster.py set up in 400-1000 ms by numpy and 100-250 ms by drjit, about 300-600 ns a face
 SAVED_S_PER_TRIANGLE = 200e-9
+_forgone = [0.0]   # the kernels' savings this process forwent by keeping first renders on numpy
 
 
 def one_shot_note(scene, triangles: int = 0) -> str | None:
     """Why ``auto`` shades this render with numpy although the kernel could (None where the kernel pays): in a
     process that has not started drjit, an image whose kernel saving (with ``triangles``, the setup's saving
     too), added to the savings earlier renders of the process forwent, is still below drjit's start-up."""
-    if drjit_phong.started() or find_llvm()[0] is None:   # paid already, or no LLVM: nothing to weigh
+    if drjit_phong.started() or not _llvm_found():   # paid already, or no LLVM: nothing to weigh
         return None
     saving = _saving(scene, triangles)
     if saving + _forgone[0] >= STARTUP_S:
         return None
     return (f"first renders of this process: numpy is faster here than starting drjit (the kernel would save "
             f"about {saving * 1e3:.0f} ms against about {STARTUP_S * 1e3:.0f} ms of start-up)")
+
+
+@functools.cache
+def _llvm_found() -> bool:
+    """Whether an LLVM 16+ library is there (looked up once per process: the search reads the file system)."""
+    return find_llvm()[0] is not None
 
 
 def first_render(requested: str | None, scene, triangles: int = 0) -> str | None:

@@ -130,8 +130,10 @@ def _positions_unresolved(lights, geo: Geometry, frame: CameraFrame, tris: Trian
 class Float64Samples:
     """Float64 depth and normal planes of every raster triangle, and the positions and normals they give."""
 
-    def __init__(self, tris: Triangles, geo: Geometry, frame: CameraFrame, rotation: np.ndarray, two_sided: bool,
-                 screen_space: bool):
+    def __init__(self, tris: Triangles, geo: Geometry, frame: CameraFrame, rotation: np.ndarray,
+                 face_normals: np.ndarray, two_sided: bool, screen_space: bool):
+        """``face_normals`` (R, 3) float64: each raster triangle's own normal in the camera's frame (flipped on
+        the back faces of two-sided scenes), the fallback where interpolated normals cancel."""
         self.frame = frame
         build = tris.plane_builder or vertex_planes             # the setup's backend (numpy or drjit: the same floats)
         depth = [] if frame.perspective else [(None, None)]
@@ -142,9 +144,7 @@ class Float64Samples:
         normals = [(Rotated(geo.normals, rotation), flip)]      # world-space vertex normals, rotated in float64
         self.normal_table = np.ascontiguousarray(build(tris, geo, normals, frame.perspective, screen_space,
                                                        dtype=np.float64)[:, :3, :])   # (R, 3, 3)
-        self.face_normals = Rotated(geo.face_normals[tris.parent], rotation).apply()   # no BLAS: raster.transform
-        if two_sided:
-            self.face_normals = self.face_normals * np.where(tris.back, -1.0, 1.0)[:, None]
+        self.face_normals = face_normals
 
     def _sample_xy(self, frag: Fragments, sel: np.ndarray | None):
         span = np.repeat(np.arange(len(frag.tri)), frag.length)

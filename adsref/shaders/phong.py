@@ -63,7 +63,7 @@ def phong_inputs(ctx: ShadingContext) -> PhongInputs:
         precise = precise_triangles(ctx.scene.lights, geo, frame, tris)
         if not np.any(precise):
             precision, precise = "float32", None
-    f64 = Float64Samples(tris, geo, frame, rotation, ctx.two_sided, False) if precision != "float32" else None
+    f64 = Float64Samples(tris, geo, frame, rotation, fn, ctx.two_sided, False) if precision != "float32" else None
     lights = tuple(in_frame(light, rotation, frame.eye) for light in ctx.scene.lights)
     return PhongInputs(ctx, rotation, lights, planes, fn.astype(np.float32), precision, precise, f64)
 
@@ -76,7 +76,7 @@ class PhongShader:
     def __init__(self, ctx: ShadingContext):
         self.ctx = ctx
         self.inputs = phong_inputs(ctx)
-        self.shadows = SampleShadows.of(ctx, self.inputs.rotation)   # adsref.shadows at the samples, or None
+        self.shadows = SampleShadows.of(ctx, self.inputs)   # adsref.shadows at the samples, or None
 
     def shade(self, frag: Fragments) -> Layers:
         ctx, inp = self.ctx, self.inputs

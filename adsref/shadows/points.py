@@ -62,19 +62,21 @@ class SampleShadows:
     """Shadows at Phong samples (the camera's frame): each raster triangle's plane (geometric normal ``n_g`` and
     ``n_g . V0``) and, unless ``geometry_precision = "float32"``, float64 positions for the ray origins."""
 
-    def __init__(self, ctx, rotation: np.ndarray):
-        geo, tris, frame = ctx.geo, ctx.tris, ctx.frame
+    def __init__(self, ctx, inputs):
+        geo, tris, frame, rotation = ctx.geo, ctx.tris, ctx.frame, inputs.rotation
         self.caster = ctx.shadows
         self.ng = np.ascontiguousarray((geo.face_normals[tris.parent] @ rotation.T).T)          # (3, R)
         V0 = (geo.vertices[geo.faces[tris.parent, 0]] - frame.eye) @ rotation.T
         self.plane_d = np.einsum("cr,rc->r", self.ng, V0)
-        self.float64 = None
-        if ctx.scene.render.geometry_precision != "float32":
-            self.float64 = Float64Samples(tris, geo, frame, rotation, ctx.two_sided, False)
+        self.float64 = inputs.float64      # the Phong shader's float64 planes where it has them, else their own
+        if self.float64 is None and ctx.scene.render.geometry_precision != "float32":
+            self.float64 = Float64Samples(tris, geo, frame, rotation, self.ng.T, ctx.two_sided, False)
 
     @classmethod
-    def of(cls, ctx, rotation: np.ndarray) -> "SampleShadows | None":
-        return cls(ctx, rotation) if ctx.shadows is not None else None
+    def of(cls, ctx, inputs) -> "SampleShadows | None":
+        """Shadows at the samples of a Phong render (``inputs``: its :class:`adsref.shaders.phong.PhongInputs`),
+        or None without shadows."""
+        return cls(ctx, inputs) if ctx.shadows is not None else None
 
     def visibility(self, frag, P: np.ndarray, n: np.ndarray):
         """Per light ``V`` (N,) or None at the samples of ``frag`` (positions ``P``, shading normals ``n``)."""
