@@ -134,7 +134,7 @@ def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, h
     else:
         corner = dr.tile(dr.arange(L.UInt32, 3), len(direct))   # (triangle, vertex) -> its face's vertex id
         vids = dr.gather(L.UInt32, fidx, dr.repeat(L.UInt32(direct.astype(np.uint32)) * 3, 3) + corner)
-    parent, back_p, piece_bary, piece_w = direct, np.zeros(0, bool), np.zeros((0, 3, 3)), np.zeros((0, 3))
+    parent, piece_bary, piece_w = direct, np.zeros((0, 3, 3)), np.zeros((0, 3))
     if len(cidx):  # the pieces join the vertex pool: three vertices of their own each
         pc = clip_pieces(clip, view_z, faces, cidx, width, height, cull_back)
         pool = L.Float64(np.concatenate([clip.ravel(), pc.clip.ravel()]))
