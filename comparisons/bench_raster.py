@@ -5,12 +5,15 @@ Run:  python comparisons/bench_raster.py [--quick] [--skip-memory] [--repeats N]
 Run with ADSREF_THREADS=1 to measure one thread.
 
 Cases (issues 2 and 11): an icosphere of 20480 triangles, one point light, Phong
-shading with specular, at 512^2, 1024^2, 2048^2, and at 1024^2 with ssaa 4
-(against llvmpipe at 2048^2, the same samples); bumpy icospheres of 1.3M and
+shading with specular, at 512^2, 1024^2, 2048^2, and supersampled at 1024^2
+(``ssaa = k`` is a k x k grid, SPEC section 3): ssaa 2 against llvmpipe at 2048^2
+(the same 4.2M samples), ssaa 4 against llvmpipe at 2048^2 (issue 11's target:
+16.8M samples against 4.2M) and at 4096^2 (the same 16.8M); bumpy icospheres of 1.3M and
 5.2M triangles at 1024^2; a full-screen quad at 2048^2.  Then the scaling
 sweep: icospheres of 5120 to 5.2M triangles at 1024^2 and the 20480- and
 1.3M-triangle meshes at 512^2 to 4096^2, with adsref's and llvmpipe's cost per
-triangle and per pixel.  ``--quick``: the 1024^2 sphere and the 1.3M mesh only.
+triangle and per pixel.  ``--quick``: the 1024^2 sphere and the 1.3M mesh only; ``--ssaa``: the
+supersampled cases and the 2048^2 sphere only.
 Each case is rendered by adsref and by llvmpipe
 (same camera, mesh, light and material) in the same run; the printed ratio is
 adsref time / llvmpipe time (medians of the repeats, the two renderers' frames
@@ -73,6 +76,9 @@ def quad_scene(size: int) -> Scene:
 
 
 _MESHES: dict = {}
+SSAA_CASES = [("ssaa 2 (peer 2048^2, =samples)", sphere_scene(1024, ssaa=2), 2048),
+              ("ssaa 4 (peer 2048^2, target)", sphere_scene(1024, ssaa=4), 2048),
+              ("ssaa 4 (peer 4096^2, =samples)", sphere_scene(1024, ssaa=4), 4096)]
 
 
 def million_mesh(subdivisions: int = 8) -> MeshData:
@@ -200,7 +206,7 @@ def run_case(scene: Scene, repeats: int, peer_size: int | None = None, layers_to
 
 
 def print_cases(cases, repeats: int) -> str:
-    print(f"{'case':<28}{'size':>7}{'rgb ms':>9}{'+layers':>9}{'cold':>8}{'llvmpipe':>10}{'ratio':>7}"
+    print(f"{'case':<32}{'size':>7}{'rgb ms':>9}{'+layers':>9}{'cold':>8}{'llvmpipe':>10}{'ratio':>7}"
           f"{'agree':>9}   adsref rgb-only stages (ms)")
     renderer = None
     for name, scene, peer_size in cases:
@@ -208,7 +214,7 @@ def print_cases(cases, repeats: int) -> str:
         renderer = row["renderer"]
         st_txt = " ".join(f"{k}={v * 1e3:.1f}" for k, v in row["stages"].items() if k != "total")
         size = scene.render.width
-        print(f"{name:<28}{size:>5}^2{row['adsref'] * 1e3:>9.1f}{row['layers'] * 1e3:>9.1f}{row['cold'] * 1e3:>8.0f}"
+        print(f"{name:<32}{size:>5}^2{row['adsref'] * 1e3:>9.1f}{row['layers'] * 1e3:>9.1f}{row['cold'] * 1e3:>8.0f}"
               f"{row['llvmpipe'] * 1e3:>10.1f}{row['ratio']:>7.2f}{row['agree']:>9.1e}   {st_txt}", flush=True)
     return renderer
 
@@ -254,6 +260,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--quick", action="store_true", help="only the 1024^2 sphere and the 1.3M-triangle mesh")
+    ap.add_argument("--ssaa", action="store_true", help="only the supersampled cases and the 2048^2 sphere")
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--skip-scaling", action="store_true")
     ap.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
@@ -286,10 +293,14 @@ def main() -> None:
         huge = million_mesh(9)
         cases = [("sphere 20480 tris", sphere_scene(512), None), cases[0],
                  ("sphere 20480 tris", sphere_scene(2048), None),
-                 ("sphere ssaa 4 (peer 2048^2)", sphere_scene(1024, ssaa=4), 2048), cases[1],
+                 *SSAA_CASES, cases[1],
                  (f"mesh {len(huge.faces)} tris", sphere_scene(1024, mesh=huge), None),
                  ("full-screen quad", quad_scene(2048), None)]
+    if args.ssaa:
+        cases = [("sphere 20480 tris", sphere_scene(2048), None), *SSAA_CASES]
     renderer = print_cases(cases, args.repeats if not args.quick else min(args.repeats, 9))
+    if args.ssaa:
+        return
     print(f"peer: {renderer}")
     if args.quick:
         return

@@ -70,6 +70,13 @@ class SampleKernel(ABC):
         return row, i - row * w
 
     # -- images ------------------------------------------------------------------------------------
+    def resolver(self, rs, layers: bool, tri_object: np.ndarray):
+        """The film's resolve of supersampled bands on drjit (:class:`adsref.backends.drjit_resolve.KernelResolve`),
+        for ``ssaa > 1``: the samples stay in drjit's memory."""
+        from adsref.backends.drjit_resolve import KernelResolve
+
+        return KernelResolve(self, rs, layers, tri_object)
+
     def images(self, count: int, layers: bool) -> list:
         """Zeroed pixel-interleaved (r, g, b) images of ``count`` samples for :meth:`shade`: rgb, then ambient,
         diffuse and specular with ``layers``."""
@@ -84,12 +91,13 @@ class SampleKernel(ABC):
         """
         pend = self._pending
         if pend and (pend[-1][3] is not images or pend[-1][1] + len(pend[-1][0]) != first):
-            self._flush()
+            self.flush()
         pend.append((vis, first, width, images, offset))
         if sum(len(p[0]) for p in pend) >= LAUNCH_SAMPLES:
-            self._flush()
+            self.flush()
 
-    def _flush(self) -> None:
+    def flush(self) -> None:
+        """Record the bands gathered for one launch (:meth:`shade`)."""
         pend, self._pending = self._pending, []
         if pend:
             vis = pend[0][0] if len(pend) == 1 else np.concatenate([p[0] for p in pend])
@@ -99,7 +107,7 @@ class SampleKernel(ABC):
     def finish(self, images: list) -> tuple[list[np.ndarray], int]:
         """Run what :meth:`shade` recorded: ``images`` as numpy (count, 3) float32 views of drjit's memory
         (no copy) and the number of samples whose colour is not finite so far."""
-        self._flush()
+        self.flush()
         self.dr.eval(images, self._bad)
         return [buf.numpy().reshape(-1, 3) for buf in images], int(self._bad.numpy()[0])
 

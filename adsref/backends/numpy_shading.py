@@ -5,7 +5,9 @@ The sample-shading interface, which :class:`adsref.backends.drjit_phong.PhongKer
 - ``images(count, layers)``: zeroed (count, 3) images to shade into (rgb, then ambient, diffuse, specular);
 - ``shade(vis, spans, first, width, images, offset)``: the samples ``first + i`` of a band (its visibility
   buffer ``vis`` and span list ``spans``, rows of ``width`` samples) into ``images`` at ``first + i - offset``;
-- ``finish(images)``: the images as numpy arrays and whether (how many) colours were not finite.
+- ``finish(images)``: the images as numpy arrays and whether (how many) colours were not finite;
+- ``resolver(rs, layers, tri_object)``: for ``ssaa > 1``, the backend's own resolve of a band's samples into the
+  film (:class:`adsref.backends.drjit_resolve.KernelResolve`), or None for the film's numpy box filter.
 
 ``needs_spans`` says whether the rasterizer must produce span lists, ``threaded`` whether ``shade`` may run on
 the band's worker thread (numpy releases the GIL in its array loops).
@@ -52,3 +54,6 @@ class NumpyShading:
 
     def finish(self, images: list) -> tuple[list[np.ndarray], int]:
         return images, len(self._nonfinite)
+
+    def resolver(self, rs, layers: bool, tri_object: np.ndarray) -> None:
+        return None   # the film box-filters numpy samples itself

@@ -2,7 +2,9 @@
 
 ``ssaa = k`` samples a k x k grid in each pixel and averages it with a box filter (SPEC section 3, as Mitsuba's
 ``box`` rfilter).  ``rgb`` averages background samples in; the layers average zeros there, so they sum to ``rgb``
-on fully covered pixels.  With ``k = 1`` the shading backend writes straight into the output images.
+on fully covered pixels.  With ``k = 1`` the shading backend writes straight into the output images; with
+``k > 1`` a backend that keeps its samples (the drjit kernels) resolves them itself, with the same arithmetic
+(:class:`adsref.backends.drjit_resolve.KernelResolve`), else the film box-filters numpy samples here.
 """
 
 from __future__ import annotations
@@ -40,9 +42,22 @@ class Film:
         self.single_object = n_objects == 1
         self.obj_of = np.append(tri_object, -1).astype(self.object_id.dtype)   # vis = -1 takes the last: -1
         n_out = 4 if layers else 1
+        # k > 1: the backend's own resolve (its samples stay where it shaded them), or None: numpy's, here
+        self.device = shading.resolver(rs, layers, tri_object) if self.k > 1 else None
         # k = 1: the backend's own images (the kernel's are returned without a copy); else numpy, filtered into
-        self.images = shading.images(n, layers) if self.k == 1 else [np.zeros((n, 3), np.float32) for _ in range(n_out)]
+        # (the device resolve's are its own, taken at collect)
+        self.images = (shading.images(n, layers) if self.k == 1 else [] if self.device is not None else
+                       [np.zeros((n, 3), np.float32) for _ in range(n_out)])
         self.nonfinite = 0
+
+    def shaded(self, shading, samples: list) -> list:
+        """A supersampled band's ``samples``, shaded now: as numpy for the film's box filter, or run where they
+        are for the backend's own resolve."""
+        if self.device is not None:
+            return self.device.shaded(samples)
+        samples, bad = shading.finish(samples)
+        self.nonfinite = max(self.nonfinite, bad)
+        return samples
 
     def targets(self, shading, band: tuple[int, int]) -> list:
         """The images a band is shaded into: the output itself (k = 1), else the band's own samples."""
@@ -50,6 +65,9 @@ class Film:
 
     def resolve(self, band: tuple[int, int], vis: np.ndarray, samples: list | None = None) -> None:
         """Coverage and object ids of the band; with ssaa, its shaded ``samples`` box-filtered into the images."""
+        if self.device is not None:
+            self.device.resolve(band, vis, samples)
+            return
         r0, r1 = band
         W, k = self.W, self.k
         if k == 1:
@@ -77,6 +95,11 @@ class Film:
         """Run what the backend still holds of the images (k = 1: the kernel's launches) and take them as numpy."""
         if self.k == 1:
             self.images, bad = shading.finish(self.images)
+            self.nonfinite = max(self.nonfinite, bad)
+        elif self.device is not None:
+            self.images, coverage, object_id, bad = self.device.collect()
+            self.coverage[:] = coverage
+            self.object_id[:] = object_id
             self.nonfinite = max(self.nonfinite, bad)
 
     def finish(self, clamped_vertices: int = 0) -> int:

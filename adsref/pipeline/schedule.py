@@ -72,10 +72,7 @@ class BandWorker:
         targets = film.targets(self.shading, r.band)
         offset = 0 if film.k == 1 else r.band[0] * W
         self.shading.shade(r.vis, r.spans, r.band[0] * W, W, targets, offset)
-        samples = None
-        if film.k > 1:   # the band's samples are needed now, for the box filter
-            samples, bad = self.shading.finish(targets)
-            film.nonfinite = max(film.nonfinite, bad)
+        samples = film.shaded(self.shading, targets) if film.k > 1 else None   # the band's samples, for the filter
         t_shade = perf_counter() - t
         t = perf_counter()
         film.resolve(r.band, r.vis, samples)
