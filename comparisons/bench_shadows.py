@@ -5,8 +5,9 @@ Run:  python comparisons/bench_shadows.py [--size 1024] [--repeats 5]
 Prints (issue 14, item 7) the median render time of the scene without shadows on the numpy backend and on the
 backend ``auto`` picks (the drjit kernel where LLVM 16+ is found), with ``shadows = "exact"`` and with
 ``shadows = "map"`` (a 2048^2 cube map: six faces; the kernel leaves shadowed scenes to numpy), their frames
-alternating so all meet the same machine load, and the ratios; the cold shadow-map render (the maps drawn)
-and the warm one (maps reused from the cache, as in a sweep over bias and PCF); then Embree's raw
+alternating so all meet the same machine load, and the ratios: the cold shadow-map render (the map cache
+emptied before each of its frames: the maps drawn) and the warm one (maps reused from the cache, as in a
+sweep over bias and PCF); the process's first map render (drjit's kernels compiled); then Embree's raw
 occlusion-ray rate (1M rays against the same 20480 + 2 triangles, one call).
 No llvmpipe peer: a shadow-mapped GLSL peer is not written (see comparisons/README.md).
 """
@@ -25,6 +26,7 @@ from adsref.geometry.world import build_geometry
 from adsref.scene.model import (Camera, Material, PointLight, RenderSettings, Scene, SceneObject,
                                 ShadowMapSettings)
 from adsref.shadows.rays import OcclusionScene
+from adsref.shadows.visibility import _MAP_CACHE
 
 
 def sphere_on_plane(size: int, shadows: str, map_size: int = 2048) -> Scene:
@@ -38,14 +40,17 @@ def sphere_on_plane(size: int, shadows: str, map_size: int = 2048) -> Scene:
                  lights=(PointLight(position=(-2.0, 4.0, 2.0), color=(20.0,) * 3),))
 
 
-def run(cases: dict, repeats: int) -> dict:
-    """Median seconds per case, the cases' frames alternating; a first untimed render of each warms caches."""
+def run(cases: dict, repeats: int, cold: tuple = ()) -> dict:
+    """Median seconds per case, the cases' frames alternating; a first untimed render of each warms caches.  The
+    cases named in ``cold`` render with the shadow-map cache emptied first (their maps drawn in the timed render)."""
     times = {name: [] for name in cases}
     last = {}
     for name, (scene, backend) in cases.items():
         last[name] = adsref.render(scene, backend=backend, layers=False)
     for _ in range(repeats):
         for name, (scene, backend) in cases.items():
+            if name in cold:
+                _MAP_CACHE.clear()
             t = time.perf_counter()
             last[name] = adsref.render(scene, backend=backend, layers=False)
             times[name].append(time.perf_counter() - t)
@@ -83,9 +88,9 @@ def main() -> None:
                    for mode in ("exact", "map"))   # one objects tuple: one cached geometry, BVH and map set
     t = time.perf_counter()
     adsref.render(smap, layers=False)
-    cold = time.perf_counter() - t
+    first = time.perf_counter() - t
     res = run({"none, numpy": (plain, "numpy"), "none, auto": (plain, "auto"), "exact": (exact, "auto"),
-               "map (warm)": (smap, "auto")}, args.repeats)
+               "map (cold)": (smap, "auto"), "map (warm)": (smap, "auto")}, args.repeats, cold=("map (cold)",))
     base_np, base_auto = res["none, numpy"][0], res["none, auto"][0]
     print(f"sphere (20480 triangles) on a plane, one point light, Phong, {args.size}^2, median of {args.repeats}")
     for name, (seconds, r) in res.items():
@@ -94,9 +99,10 @@ def main() -> None:
     t_exact = res["exact"][0]
     print(f"  exact / none (numpy): {t_exact / base_np:.2f}x   exact / none (auto, {res['none, auto'][1].stats['backend']}): "
           f"{t_exact / base_auto:.2f}x   (target <= 2x)")
-    t_map = res["map (warm)"][0]
-    print(f"  map {args.map_size}^2 cube: cold (maps drawn) {cold * 1e3:.0f} ms = {cold / base_np:.2f}x numpy, "
-          f"{cold / base_auto:.2f}x auto; warm (maps cached) {t_map / base_np:.2f}x numpy, {t_map / base_auto:.2f}x auto")
+    t_map, cold = res["map (warm)"][0], res["map (cold)"][0]
+    print(f"  map {args.map_size}^2 cube: cold (maps drawn) {cold / base_np:.2f}x numpy, {cold / base_auto:.2f}x auto; "
+          f"warm (maps cached) {t_map / base_np:.2f}x numpy, {t_map / base_auto:.2f}x auto   (target <= 2x)")
+    print(f"  the process's first map render (maps drawn, drjit's kernels compiled or loaded): {first * 1e3:.0f} ms")
     shade = res["exact"][1].timings["shade"] - res["none, numpy"][1].timings["shade"]
     print(f"  shadow rays' share of the shade stage (thread-summed): {shade * 1e3:.1f} ms")
     ray_rate(plain)

@@ -20,17 +20,27 @@ normal and the light (the slope-scaled bias of ``glPolygonOffset``).  With
 (Holbert, "Normal offset shadows", 2011).  ``pcf = k`` averages the k x k
 nearest texels' comparisons (percentage-closer filtering, Reeves, Salesin &
 Cook, SIGGRAPH 1987); cube faces clamp at their edges.
+
+Drawing a map keeps, per texel, only the covering triangle (on drjit's kernel
+where it works, :mod:`adsref.backends.drjit_depth`, else numpy's
+rasterizer; the same texels); a texel's depth is evaluated, by the same
+float64 formula, where a lookup first asks for it and kept as float32, so a
+render pays for the texels its points project to, and a sweep over bias and
+PCF reads them back.  A cube map's lookup takes every point at once, each
+with its face's axes (the faces share eye, window and projection).
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from adsref.geometry.vectors import dot
 from adsref.pipeline.cameras import CameraFrame, camera_frame, image_plane_maps
-from adsref.pipeline.raster import prepare_raster, rasterize_spans, setup_triangles
+from adsref.backends import drjit_depth, drjit_setup
+from adsref.backends.drjit_phong import backend_choice, drjit_llvm
+from adsref.backends.drjit_raster import SpanKernel
+from adsref.pipeline import raster
+from adsref.pipeline.raster import Triangles, rasterize_spans
 from adsref.scene.model import AreaLight, Camera, DirectionalLight, Light, RectangleLight, ShadowMapSettings, SpotLight
 
 BAND_TEXELS = 1 << 21          # texels rasterized at once
@@ -38,100 +48,181 @@ CUBE_AXES = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)
 CUBE_UPS = ((0, -1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (0, -1, 0), (0, -1, 0))   # OpenGL's cube-face bases
 
 
-@dataclass
 class DepthMap:
-    """One depth image from a light: ``depth`` (size, size) float32 (``inf`` where nothing was drawn; float32's
-    relative 6e-8 is far below the one-texel default bias)."""
+    """One depth image from a light, ``size`` x ``size`` texels: ``winner`` (size, size) int32, the raster triangle
+    that covers each texel centre (-1: none), and ``table`` (R, 4) float64, each raster triangle's depth
+    coefficients ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A texel's depth is evaluated where a lookup first
+    asks for it and kept, as float32 (``inf`` where nothing was drawn; float32's relative 6e-8 is far below the
+    one-texel default bias): a lookup needs the texels its points project to, not the whole map."""
 
-    frame: CameraFrame
-    depth: np.ndarray
+    def __init__(self, frame: CameraFrame, winner: np.ndarray | None, table: np.ndarray | None, size: int,
+                 known: np.ndarray | None = None):
+        self.frame, self.winner, self.table, self.size = frame, winner, table, size
+        # the evaluated depths as float32 bit patterns + 1 (uint32; 0: not yet evaluated, so that a fresh cache
+        # is calloc's untouched zero pages); ``known`` a (size * size,) view of a larger cache, or None
+        self.known = known if known is not None else np.zeros(size * size, dtype=np.uint32)
 
     @property
-    def size(self) -> int:
-        return self.depth.shape[0]
+    def depth(self) -> np.ndarray:
+        """The whole depth image (size, size) float32 (every texel evaluated)."""
+        return self.depths(np.arange(self.size * self.size)).reshape(self.size, self.size)
+
+    def depths(self, texels: np.ndarray) -> np.ndarray:
+        """Depths (float32) of flat texel indices ``texels`` (``row * size + column``)."""
+        return known_depths(self.known, texels, self.evaluate)
+
+    def evaluate(self, texels: np.ndarray) -> np.ndarray:
+        """The depths (float32) at texel centres ``texels``, evaluated: :meth:`_evaluate`, ``inf`` in an empty map."""
+        if self.winner is None:
+            return np.full(len(texels), np.inf, dtype=np.float32)
+        return self._evaluate(texels)
+
+    def _evaluate(self, texels: np.ndarray) -> np.ndarray:
+        """The depth at texel centres ``texels`` along their rays to their triangles' planes (float32)."""
+        (ax, bx), (ay, by) = image_plane_maps(self.frame)
+        w = np.take(self.winner.ravel(), texels)
+        hit = np.flatnonzero(w >= 0)
+        out = np.full(len(texels), np.inf, dtype=np.float32)
+        k, a, b, c = np.take(self.table, w[hit], axis=0).T
+        row, col = np.divmod(texels[hit], self.size)
+        sx = (col + 0.5) * ax + bx
+        sy = (row + 0.5) * ay + by
+        den = a * sx + b * sy + c
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            t = k / den * np.sqrt(sx * sx + sy * sy + 1.0) if self.frame.perspective else k + den   # radial: t |d|
+            out[hit] = np.where(np.isfinite(t) & (t >= 0), t, np.inf)
+        return out
 
 
-def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int, bounds) -> DepthMap:
-    """The depth map of triangles ``vertices[faces]`` (float64) seen by ``cam`` at ``size`` x ``size`` texels."""
+def known_depths(known: np.ndarray, texels: np.ndarray, evaluate) -> np.ndarray:
+    """The depths (float32) at flat indices ``texels`` of the cache ``known`` (float32 bits + 1, 0: unknown), the
+    unknown ones computed by ``evaluate`` and kept (threads racing on a texel write the same value)."""
+    v = np.take(known, texels)
+    miss = np.flatnonzero(v == 0)
+    if len(miss):
+        at = texels[miss]
+        v[miss] = known[at] = evaluate(at).view(np.uint32) + np.uint32(1)
+    v -= np.uint32(1)
+    return v.view(np.float32)
+
+
+def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int, bounds, planes=None) -> DepthMap:
+    """The depth map of triangles ``vertices[faces]`` (float64) seen by ``cam`` at ``size`` x ``size`` texels
+    (``planes``: their :func:`face_planes`, where the caller has them): the coverage drawn by the drjit kernel
+    (:mod:`adsref.backends.drjit_depth`) where drjit's LLVM backend works, else by numpy; the same texels."""
     frame = camera_frame(cam, size, size, bounds)
-    hom = np.concatenate([vertices, np.ones((len(vertices), 1))], axis=1)
-    tris = setup_triangles(hom @ frame.view_proj.T, -(hom @ frame.view[2]), faces, size, size, cull_back=False,
-                           perspective=frame.perspective)
-    depth = np.full((size, size), np.inf, dtype=np.float32)
+    dr = _depth_kernel()
+    stage = drjit_setup if dr is not None else raster
+    clip, view_z = stage.transform(vertices, frame)
+    tris = stage.setup(clip, view_z, faces, size, size, cull_back=False, perspective=frame.perspective)
     if len(tris) == 0:
-        return DepthMap(frame, depth)
-    prepare_raster(tris, size, size)
-    table = np.stack(_depth_coefficients(frame, vertices, faces), axis=1)[tris.parent]   # (R, 4) per raster tri
-    (ax, bx), (ay, by) = image_plane_maps(frame)
+        return DepthMap(frame, None, None, size)
+    p0, m = planes if planes is not None else face_planes(vertices, faces)
+    table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
+    if dr is not None and SpanKernel.fits(tris.prep, size, size):
+        return DepthMap(frame, drjit_depth.coverage(dr, tris, size), table, size)
+    return DepthMap(frame, coverage(tris, size), table, size)
+
+
+def coverage(tris: Triangles, size: int) -> np.ndarray:
+    """The numpy reference of :func:`adsref.backends.drjit_depth.coverage`: the visibility buffer (size, size)
+    int32 of set-up triangles ``tris`` (raster triangle or -1), band by band (:func:`rasterize_spans`)."""
+    out = np.empty((size, size), dtype=np.int32)
     rows = max(1, BAND_TEXELS // size)
     for r0 in range(0, size, rows):
         r1 = min(size, r0 + rows)
-        vis, _ = rasterize_spans(tris, size, size, (r0, r1), with_spans=False)
-        hit = np.flatnonzero(vis >= 0)                        # only covered texels get a depth
-        k, a, b, c = table[vis.ravel()[hit]].T
-        sx = (hit % size + 0.5) * ax + bx
-        sy = (hit // size + r0 + 0.5) * ay + by
-        den = a * sx + b * sy + c
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = k / den * np.sqrt(sx * sx + sy * sy + 1.0) if frame.perspective else k + den   # radial: t |d|
-        depth[r0:r1].ravel()[hit] = np.where(np.isfinite(t) & (t >= 0), t, np.inf)
-    return DepthMap(frame, depth)
+        out[r0:r1] = rasterize_spans(tris, size, size, (r0, r1), with_spans=False)[0]
+    return out
 
 
-def _depth_coefficients(frame: CameraFrame, vertices: np.ndarray, faces: np.ndarray):
-    """Per triangle, the depth of its plane along a texel's ray, as ``(k, a, b, c)`` (F,) each.
+def _depth_kernel():
+    """drjit, where its LLVM backend works and ``ADSREF_BACKEND`` is not ``numpy`` (else None: numpy draws)."""
+    if backend_choice(None) == "numpy":
+        return None
+    return drjit_llvm()[0]
 
-    The ray through image-plane point ``(sx, sy)`` meets the plane ``m.(x - p0) = 0`` at
+
+def face_planes(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each triangle's plane ``m.(x - p0) = 0``: its first vertex ``p0`` (F, 3) and ``m = (v1 - v0) x (v2 - v0)``
+    (F, 3; unnormalized is enough), the same for every map of a light."""
+    V = vertices[faces]
+    return V[:, 0], np.cross(V[:, 1] - V[:, 0], V[:, 2] - V[:, 0])
+
+
+def _depth_coefficients(frame: CameraFrame, p0: np.ndarray, m: np.ndarray):
+    """Per triangle, the depth of its plane ``m.(x - p0) = 0`` along a texel's ray, as ``(k, a, b, c)`` (F,) each.
+
+    The ray through image-plane point ``(sx, sy)`` meets the plane at
     perspective: ``t = m.(p0 - eye) / m.(sx right + sy up + forward) = k / (a sx + b sy + c)``;
     orthographic (from ``eye + sx right + sy up`` along ``forward``): ``t = k + a sx + b sy`` with
     ``k = m.(p0 - eye) / m.f``, ``a = -m.right / m.f``, ``b = -m.up / m.f`` (``c = 0``).
     """
-    V = vertices[faces]
-    m = np.cross(V[:, 1] - V[:, 0], V[:, 2] - V[:, 0])               # (F, 3), unnormalized is enough
-    mp = np.einsum("fc,fc->f", m, V[:, 0] - frame.eye)
+    mp = np.einsum("fc,fc->f", m, p0 - frame.eye)
     mr, mu, mf = m @ frame.right, m @ frame.up, m @ frame.forward
     if frame.perspective:
         return mp, mr, mu, mf
     with np.errstate(divide="ignore", invalid="ignore"):
-        return mp / mf, -mr / mf, -mu / mf, np.zeros(len(faces))
+        return mp / mf, -mr / mf, -mu / mf, np.zeros(len(m))
+
+
+def _along(v: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``v . q`` of a (3,) vector and (3, N) points, as sums of products (no BLAS call: its threads fight the
+    shading threads for the cores)."""
+    return v[0] * q[0] + v[1] * q[1] + v[2] * q[2]
 
 
 def lookup(m: DepthMap, P: np.ndarray, n: np.ndarray, l: np.ndarray, settings: ShadowMapSettings) -> np.ndarray:
     """Visibility (N,) in [0, 1] of points ``P`` (3, N, float64) with normals ``n`` and unit light vectors ``l``."""
     fr = m.frame
+    axes = (fr.right, fr.up, fr.forward)
+    sel, d, bias, I, J = project(fr, lambda q: tuple(_along(v, q) for v in axes), m.size, P, n, l, settings)
+    vis = np.ones(P.shape[1])
+    vis[sel] = percentage_closer(d, bias, I, J, m.size, settings.pcf, m.depths)
+    return vis
+
+
+def project(fr: CameraFrame, coordinates, size: int, P: np.ndarray, n: np.ndarray, l: np.ndarray,
+            settings: ShadowMapSettings):
+    """Points ``P`` (3, N) in a map of ``size`` texels seen from ``fr`` (its eye, window and projection), with
+    ``coordinates(q)`` the components ``(x, y, z)`` of ``q = P - eye`` along the map's right, up and forward axes:
+    ``(sel, d, bias, I, J)``, the points inside the map (an index array; outside: lit), their depths, biases and
+    texel rows and columns."""
     (ax, bx), (ay, by) = image_plane_maps(fr)
-    texel = 2.0 * fr.half_h / m.size                       # perspective: per unit forward distance
+    texel = 2.0 * fr.half_h / size                         # perspective: per unit forward distance
     q = P - fr.eye[:, None]
-    z = fr.forward @ q
+    x, y, z = coordinates(q)
     tau = texel * np.abs(z) if fr.perspective else np.full(P.shape[1], texel)
     if settings.normal_offset > 0:
         P = P + n * (settings.normal_offset * tau)
         q = P - fr.eye[:, None]
-        z = fr.forward @ q
-    cos = np.clip(dot(n, l), 1e-6, 1.0)
-    bias = tau * (settings.bias + settings.slope_bias * np.sqrt(1 - cos * cos) / cos)
-    x, y = fr.right @ q, fr.up @ q
+        x, y, z = coordinates(q)
     if fr.perspective:
         with np.errstate(divide="ignore", invalid="ignore"):
-            x, y = x / z, y / z
-        d = np.sqrt(dot(q, q))
-    else:
-        d = z
+            x = x / z
+            y = y / z
     X, Y = (x - bx) / ax, (y - by) / ay                    # pixel coordinates: texel j covers [j, j + 1)
-    r = (settings.pcf - 1) // 2
-    lit = np.zeros(P.shape[1])
-    ok = np.isfinite(X) & np.isfinite(Y)
-    Xc, Yc = np.where(ok, X, 0), np.where(ok, Y, 0)
-    for di in range(-r, r + 1):                            # the k x k kernel: loop over offsets, not points
-        for dj in range(-r, r + 1):
-            j = np.clip(np.floor(Xc).astype(np.int64) + dj, 0, m.size - 1)
-            i = np.clip(np.floor(Yc).astype(np.int64) + di, 0, m.size - 1)
-            lit += d <= m.depth[i, j] + bias
-    vis = lit / (2 * r + 1) ** 2
-    inside = ok & (X >= 0) & (X < m.size) & (Y >= 0) & (Y < m.size)
+    inside = (X >= 0) & (X < size) & (Y >= 0) & (Y < size)         # False for NaN
     if fr.perspective:
         inside &= z > 0
-    return np.where(inside, vis, 1.0)                       # outside the map: nothing was drawn, lit
+    sel = np.flatnonzero(inside)
+    q, n, l, tau = q[:, sel], n[:, sel], l[:, sel], tau[sel]
+    cos = np.clip(dot(n, l), 1e-6, 1.0)
+    bias = tau * (settings.bias + settings.slope_bias * np.sqrt(1 - cos * cos) / cos)
+    d = np.sqrt(dot(q, q)) if fr.perspective else z[sel]
+    return sel, d, bias, np.floor(Y[sel]).astype(np.int64), np.floor(X[sel]).astype(np.int64)
+
+
+def percentage_closer(d, bias, I, J, size: int, pcf: int, depths) -> np.ndarray:
+    """The share of the ``pcf`` x ``pcf`` texels around texel ``(I, J)`` (clamped at the map's edges) whose depth
+    ``D`` (``depths`` of flat indices ``row * size + column``) lights a point of depth ``d``: ``d <= D + bias``."""
+    r = (pcf - 1) // 2
+    lit = np.zeros(len(d))
+    for di in range(-r, r + 1):                            # the k x k kernel: loop over offsets, not points
+        i = np.clip(I + di, 0, size - 1) if di else I
+        for dj in range(-r, r + 1):
+            j = np.clip(J + dj, 0, size - 1) if dj else J
+            lit += d <= depths(i * size + j) + bias
+    return lit / (2 * r + 1) ** 2
 
 
 class LightMaps:
@@ -144,9 +235,18 @@ class LightMaps:
         if self.cube:
             pos = np.asarray(light.center if isinstance(light, RectangleLight) else light.position, np.float64)
             self.position = pos
+            planes = face_planes(vertices, faces)
+            self.known = np.zeros(6 * size * size, dtype=np.uint32)    # the six faces' depth caches, end to end
             self.maps = [render_depth(vertices, faces, Camera(position=tuple(pos), target=tuple(pos + a), up=u,
-                                                              fov=90.0), size, bounds)
+                                                              fov=90.0), size, bounds, planes)
                          for a, u in zip(CUBE_AXES, CUBE_UPS)]
+            for k, m in enumerate(self.maps):
+                m.known = self.known[k * size * size:(k + 1) * size * size]
+            axes = np.stack([np.stack([m.frame.right, m.frame.up, m.frame.forward]) for m in self.maps])
+            assert np.array_equal(np.abs(axes).sum(axis=2), np.ones((6, 3)))     # signed unit axis vectors
+            # a face axis v = s e_c: v.q = v0 q0 + v1 q1 + v2 q2 = s q_c exactly (the other products are zeros)
+            c = np.argmax(np.abs(axes), axis=2)                                 # (6 faces, 3 axes)
+            self._components = (c.T, np.take_along_axis(axes, c[..., None], 2)[..., 0].T)   # c and s: (3, 6)
         elif isinstance(light, SpotLight):
             pos = np.asarray(light.position, np.float64)
             axis = np.asarray(light.direction, np.float64)
@@ -165,12 +265,25 @@ class LightMaps:
         q = P - self.position[:, None]
         axis = np.argmax(np.abs(q), axis=0)
         face = 2 * axis + (np.take_along_axis(q, axis[None], 0)[0] < 0)
+        fr, size = self.maps[0].frame, self.maps[0].size   # the faces share eye, window and projection
+        comp, sign = self._components[0][:, face], self._components[1][:, face]   # (3 [right, up, forward], N)
+        sel, d, bias, I, J = project(fr, lambda q: tuple(sign[a] * np.take_along_axis(q, comp[a][None], 0)[0]
+                                                         for a in range(3)), size, P, n, l, settings)
+        base = face[sel] * (size * size)
         vis = np.ones(P.shape[1])
-        for k in range(6):                                 # six faces: a loop over maps, not points
-            sel = np.flatnonzero(face == k)
-            if len(sel):
-                vis[sel] = lookup(self.maps[k], P[:, sel], n[:, sel], l[:, sel], settings)
+        vis[sel] = percentage_closer(d, bias, I, J, size, settings.pcf,
+                                     lambda texels: known_depths(self.known, base + texels, self._evaluate))
         return vis
+
+    def _evaluate(self, texels: np.ndarray) -> np.ndarray:
+        """Depths (float32) at indices ``texels`` of the six faces end to end (face ``texel // size^2``)."""
+        per = self.maps[0].size ** 2
+        face, at = np.divmod(texels, per)
+        out = np.empty(len(texels), dtype=np.float32)
+        for k in np.unique(face):                          # the faces: a loop over maps, not points
+            sel = np.flatnonzero(face == k)
+            out[sel] = self.maps[k].evaluate(at[sel])
+        return out
 
 
 def _perpendicular(axis: np.ndarray) -> tuple[float, float, float]:

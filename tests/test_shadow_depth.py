@@ -1,0 +1,186 @@
+"""Shadow maps' depth images: the drjit coverage kernel against numpy's rasterizer, the depths evaluated on demand
+against closed forms, and the cube map's one-pass lookup against a lookup per face.
+
+- Coverage: :func:`adsref.backends.drjit_depth.coverage` and :func:`adsref.shadows.maps.coverage` must give the
+  same visibility buffer (raster triangle per texel), bit for bit, on overlapping random triangles and on an
+  icosphere over a plane (front and back faces overlapping: every overlap z-tested).
+- Depth: a light at height ``h`` over the plane ``y = 0`` sees it, in the cube's -y face, at the radial distance
+  ``h / cos(angle)`` along each texel centre's ray ``(sx, sy, 1)`` in the face's basis: ``h sqrt(sx^2 + sy^2 + 1)``;
+  a directional light straight down, at the distance along its axis from the map's eye plane to ``y = 0``.
+- Lookups: the depth cache (evaluated where a lookup asks, kept) must give the same visibility as the whole
+  image evaluated first; the cube's lookup of all points at once (each point's face axes gathered) the same as
+  :func:`adsref.shadows.maps.lookup` of each face's map on the points that fall in it (the per-face reference).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from adsref.pipeline.cameras import image_plane_maps
+from adsref.scene.model import Camera, DirectionalLight, PointLight, ShadowMapSettings, SpotLight
+from adsref.shadows import maps as M
+
+
+def sphere_over_plane(subdivisions: int = 3):
+    """An icosphere of radius 1 at (0, 1.2, 0) over the two-triangle square [-4, 4]^2 at y = 0 (float64)."""
+    import trimesh
+
+    s = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+    V = np.concatenate([np.array([[-4, 0, -4], [4, 0, -4], [4, 0, 4], [-4, 0, 4]], float),
+                        np.asarray(s.vertices) + [0.0, 1.2, 0.0]])
+    F = np.concatenate([np.array([[0, 2, 1], [0, 3, 2]]), np.asarray(s.faces) + 4])
+    return V, F
+
+
+def bounds_of(V):
+    return (V.min(0) + V.max(0)) / 2, float(np.linalg.norm(V.max(0) - V.min(0)) / 2)
+
+
+def drjit_or_skip():
+    from conftest import require_drjit
+    from adsref.backends.drjit_phong import drjit_llvm
+
+    require_drjit()
+    return drjit_llvm()[0]
+
+
+@pytest.mark.parametrize("light", ["point", "spot", "directional"])
+def test_drjit_coverage_is_numpy_coverage(light, monkeypatch):
+    """Every face of a point light's cube (three hold geometry), a spot light's and a directional light's map of
+    the sphere over the plane at 300 texels (not a power of two; two bands with BAND_TEXELS lowered): the drjit
+    kernel's visibility buffer is numpy's."""
+    from adsref.backends import drjit_depth
+    from adsref.backends import drjit_setup
+    from adsref.pipeline import raster
+    from adsref.pipeline.cameras import camera_frame
+
+    dr = drjit_or_skip()
+    monkeypatch.setattr(drjit_depth, "BAND_TEXELS", 300 * 170)
+    monkeypatch.setattr(M, "BAND_TEXELS", 300 * 130)
+    V, F = sphere_over_plane()
+    bounds = bounds_of(V)
+    pos = np.array([-1.5, 3.5, 1.0])
+    cams = {"point": [Camera(position=tuple(pos), target=tuple(pos + a), up=u, fov=90.0)
+                      for a, u in zip(M.CUBE_AXES, M.CUBE_UPS)],
+            "spot": [Camera(position=tuple(pos), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=70.0)],
+            "directional": [M._fitted_orthographic((0.3, -1.0, -0.2), V)]}[light]
+    drawn = 0
+    for cam in cams:
+        frame = camera_frame(cam, 300, 300, bounds)
+        clip, view_z = raster.transform(V, frame)
+        tris = raster.setup(clip, view_z, F, 300, 300, cull_back=False, perspective=frame.perspective)
+        if len(tris) == 0:
+            continue
+        want = M.coverage(tris, 300)
+        d_clip, d_view_z = drjit_setup.transform(V, frame)
+        np.testing.assert_array_equal(d_clip, clip)
+        d_tris = drjit_setup.setup(d_clip, d_view_z, F, 300, 300, cull_back=False, perspective=frame.perspective)
+        np.testing.assert_array_equal(d_tris.parent, tris.parent)
+        got = drjit_depth.coverage(dr, d_tris, 300)
+        np.testing.assert_array_equal(got, want)
+        drawn += int((want >= 0).sum())
+    assert drawn > 300 * 300 // 4
+
+
+def test_drjit_coverage_of_overlapping_triangles():
+    """400 random triangles at random depths, overlapping many times over a 97 x 97 map: the same buffer."""
+    from adsref.backends import drjit_depth
+    from adsref.pipeline import raster
+
+    dr = drjit_or_skip()
+    rng = np.random.default_rng(7)
+    n, S = 400, 97
+    X, Y = rng.uniform(-10, S + 10, 3 * n), rng.uniform(-10, S + 10, 3 * n)
+    w = np.repeat(rng.uniform(1.0, 5.0, n), 3)
+    clip = np.stack([(2 * X / S - 1) * w, (1 - 2 * Y / S) * w, np.zeros_like(X), w], axis=1)
+    tris = raster.setup(clip, w, np.arange(3 * n).reshape(n, 3), S, S, cull_back=False, perspective=True)
+    want = M.coverage(tris, S)
+    assert len(np.unique(want)) > 50                       # many triangles win somewhere: overlaps decided by depth
+    np.testing.assert_array_equal(drjit_depth.coverage(dr, tris, S), want)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "auto"])
+def test_depth_of_a_plane_below_a_point_light(backend, monkeypatch):
+    """A point light at height 2.5 over the plane y = 0 (no sphere): in the -y face, the radial depth of texel
+    centre (sx, sy) of the image plane is 2.5 sqrt(sx^2 + sy^2 + 1); the other faces see nothing but their edge
+    rows (the plane at 90 degrees), and +y nothing at all (inf)."""
+    monkeypatch.setenv("ADSREF_BACKEND", backend)
+    V = np.array([[-40, 0, -40], [40, 0, -40], [40, 0, 40], [-40, 0, 40]], float)
+    F = np.array([[0, 2, 1], [0, 3, 2]])
+    lm = M.LightMaps(PointLight(position=(0.3, 2.5, -0.2), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 64)
+    down = lm.maps[3]
+    assert np.allclose(down.frame.forward, [0, -1, 0])
+    (ax, bx), (ay, by) = image_plane_maps(down.frame)
+    sx = (np.arange(64) + 0.5) * ax + bx
+    sy = (np.arange(64) + 0.5) * ay + by
+    want = 2.5 * np.sqrt(sx[None, :] ** 2 + sy[:, None] ** 2 + 1)
+    np.testing.assert_allclose(down.depth, want, rtol=1e-6)
+    assert np.isinf(lm.maps[2].depth).all()
+
+
+def test_depth_of_a_plane_under_a_directional_light(monkeypatch):
+    """A directional light straight down on the plane y = 0 with a 1 x 1 x 1 box corner at y = 1 in view: the
+    fitted orthographic map's eye plane is at height e (its eye's y), so the plane's depth is e and the box
+    top's e - 1 (along the axis)."""
+    V = np.array([[-4, 0, -4], [4, 0, -4], [4, 0, 4], [-4, 0, 4], [0, 1, 0], [1, 1, 0], [1, 1, 1], [0, 1, 1]],
+                 float)
+    F = np.array([[0, 2, 1], [0, 3, 2], [4, 6, 5], [4, 7, 6]])
+    lm = M.LightMaps(DirectionalLight(direction=(0.0, -1.0, 0.0), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 80)
+    m = lm.maps[0]
+    e = m.frame.eye[1]
+    d = m.depth
+    assert np.isclose(d.max(), e, rtol=1e-6) and np.isclose(d.min(), e - 1, rtol=1e-6)
+    assert 0.01 < np.mean(np.isclose(d, e - 1, rtol=1e-6)) < 0.03     # the box top: 1/64 of the 8 x 8 window
+
+
+@pytest.mark.parametrize("pcf,normal_offset", [(1, 0.0), (3, 0.5), (5, 0.0)])
+def test_cube_lookup_is_the_per_face_lookup(pcf, normal_offset):
+    """Points on the plane and on the sphere around a point light: the cube's all-points lookup (a fresh cache,
+    filled by the lookup) against each face's own ``lookup`` on the points whose largest light-vector component
+    picks that face, after the whole images were evaluated (OpenGL's cube-face selection)."""
+    V, F = sphere_over_plane()
+    rng = np.random.default_rng(3)
+    n = 20000
+    P = np.stack([rng.uniform(-4, 4, n), np.zeros(n), rng.uniform(-4, 4, n)])
+    nrm = np.zeros_like(P)
+    nrm[1] = 1
+    s = rng.normal(size=(3, n // 4))
+    s /= np.linalg.norm(s, axis=0)
+    P[:, :n // 4], nrm[:, :n // 4] = s + [[0.0], [1.2], [0.0]], s
+    light = PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0))
+    l = np.asarray(light.position)[:, None] - P
+    l /= np.linalg.norm(l, axis=0)
+    st = ShadowMapSettings(size=128, pcf=pcf, bias=0.7, slope_bias=0.7, normal_offset=normal_offset)
+    fresh = M.LightMaps(light, V, F, bounds_of(V), 128)
+    got = fresh.visibility(P, nrm, l, st)
+    ref = M.LightMaps(light, V, F, bounds_of(V), 128)
+    for m in ref.maps:
+        m.depth                                            # every texel evaluated before the lookups
+    q = P - np.asarray(light.position)[:, None]
+    axis = np.argmax(np.abs(q), axis=0)
+    face = 2 * axis + (q[axis, np.arange(n)] < 0)
+    want = np.ones(n)
+    for k in range(6):
+        sel = face == k
+        want[sel] = M.lookup(ref.maps[k], P[:, sel], nrm[:, sel], l[:, sel], st)
+    np.testing.assert_array_equal(got, want)
+    assert 0.05 < np.mean(got < 1) < 0.8                   # the sphere's own dark side, its shadow, PCF edges
+    again = fresh.visibility(P, nrm, l, st)                # from the cache
+    np.testing.assert_array_equal(again, got)
+
+
+def test_cached_depths_are_the_evaluated_ones():
+    """A spot light's map: depths read through the cache after a partial lookup equal a fresh evaluation of
+    every texel."""
+    V, F = sphere_over_plane()
+    light = SpotLight(position=(-1.5, 3.5, 1.0), direction=(0.4, -1.0, -0.3), color=(1.0, 1.0, 1.0), inner=30,
+                      outer=40)
+    lm = M.LightMaps(light, V, F, bounds_of(V), 96)
+    m = lm.maps[0]
+    some = np.arange(0, 96 * 96, 7)
+    first = m.depths(some)
+    whole = m.depth.ravel()
+    np.testing.assert_array_equal(whole[some], first)
+    np.testing.assert_array_equal(whole, m.evaluate(np.arange(96 * 96)))
+    assert np.isfinite(whole).mean() > 0.5
