@@ -196,20 +196,33 @@ def project(fr: CameraFrame, coordinates, size: int, P: np.ndarray, n: np.ndarra
         P = P + n * (settings.normal_offset * tau)
         q = P - fr.eye[:, None]
         x, y, z = coordinates(q)
+    X, Y = x, y                                            # (fresh arrays: worked on in place)
     if fr.perspective:
         with np.errstate(divide="ignore", invalid="ignore"):
-            x = x / z
-            y = y / z
-    X, Y = (x - bx) / ax, (y - by) / ay                    # pixel coordinates: texel j covers [j, j + 1)
-    inside = (X >= 0) & (X < size) & (Y >= 0) & (Y < size)         # False for NaN
+            X /= z
+            Y /= z
+    X -= bx
+    X /= ax                                                # pixel coordinates (x - bx) / ax: texel j covers [j, j + 1)
+    Y -= by
+    Y /= ay
+    inside = X >= 0                                        # False for NaN
+    inside &= X < size
+    inside &= Y >= 0
+    inside &= Y < size
     if fr.perspective:
         inside &= z > 0
     sel = np.flatnonzero(inside)
-    q, n, l, tau = q[:, sel], n[:, sel], l[:, sel], tau[sel]
-    cos = np.clip(dot(n, l), 1e-6, 1.0)
-    bias = tau * (settings.bias + settings.slope_bias * np.sqrt(1 - cos * cos) / cos)
-    d = np.sqrt(dot(q, q)) if fr.perspective else z[sel]
-    return sel, d, bias, np.floor(Y[sel]).astype(np.int64), np.floor(X[sel]).astype(np.int64)
+    # per point inside: b = tau (bias + slope_bias sqrt(1 - cos^2) / cos), each operation in this order
+    cos = np.clip(np.take(dot(n, l), sel), 1e-6, 1.0)
+    bias = cos * cos
+    np.subtract(1.0, bias, out=bias)
+    np.sqrt(bias, out=bias)
+    bias *= settings.slope_bias
+    bias /= cos
+    bias += settings.bias
+    bias *= np.take(tau, sel)
+    d = np.sqrt(np.take(dot(q, q), sel)) if fr.perspective else np.take(z, sel)
+    return sel, d, bias, np.floor(np.take(Y, sel)).astype(np.int64), np.floor(np.take(X, sel)).astype(np.int64)
 
 
 def percentage_closer(d, bias, I, J, size: int, pcf: int, depths) -> np.ndarray:
@@ -263,12 +276,18 @@ class LightMaps:
         if not self.cube:
             return lookup(self.maps[0], P, n, l, settings)
         q = P - self.position[:, None]
+        N = q.shape[1]
         axis = np.argmax(np.abs(q), axis=0)
-        face = 2 * axis + (np.take_along_axis(q, axis[None], 0)[0] < 0)
+        face = 2 * axis + (q.ravel()[axis * N + np.arange(N)] < 0)
         fr, size = self.maps[0].frame, self.maps[0].size   # the faces share eye, window and projection
-        comp, sign = self._components[0][:, face], self._components[1][:, face]   # (3 [right, up, forward], N)
-        sel, d, bias, I, J = project(fr, lambda q: tuple(sign[a] * np.take_along_axis(q, comp[a][None], 0)[0]
-                                                         for a in range(3)), size, P, n, l, settings)
+        at = [np.take(self._components[0][a], face) * N + np.arange(N) for a in range(3)]   # flat (3, N) indices
+        sign = [np.take(self._components[1][a], face) for a in range(3)]
+
+        def coordinates(q):                                # each point's face's (right, up, forward) . q
+            q = np.ascontiguousarray(q).ravel()
+            return tuple(sign[a] * np.take(q, at[a]) for a in range(3))
+
+        sel, d, bias, I, J = project(fr, coordinates, size, P, n, l, settings)
         base = face[sel] * (size * size)
         vis = np.ones(P.shape[1])
         vis[sel] = percentage_closer(d, bias, I, J, size, settings.pcf,
