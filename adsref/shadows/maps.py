@@ -37,13 +37,17 @@ import numpy as np
 from adsref.geometry.vectors import dot
 from adsref.pipeline.cameras import CameraFrame, camera_frame, image_plane_maps
 from adsref.backends import drjit_depth, drjit_setup
-from adsref.backends.drjit_phong import backend_choice, drjit_llvm
+from adsref.backends.drjit_phong import backend_choice, drjit_llvm, started
 from adsref.backends.drjit_raster import SpanKernel
 from adsref.pipeline import raster
 from adsref.pipeline.raster import Triangles, rasterize_spans
 from adsref.scene.model import AreaLight, Camera, DirectionalLight, Light, RectangleLight, ShadowMapSettings, SpotLight
 
 BAND_TEXELS = 1 << 21          # texels rasterized at once
+# a map of this many texels draws on the drjit kernel even in a process that has not started drjit: numpy's
+# rasterizer takes ~100 ms a 1024^2 face of a 20k-triangle scene here, more than drjit's ~0.25 s start-up spread
+# over a cube's faces
+KERNEL_TEXELS = 1 << 20
 CUBE_AXES = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
 CUBE_UPS = ((0, -1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (0, -1, 0), (0, -1, 0))   # OpenGL's cube-face bases
 
@@ -111,7 +115,7 @@ def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int
     (``planes``: their :func:`face_planes`, where the caller has them): the coverage drawn by the drjit kernel
     (:mod:`adsref.backends.drjit_depth`) where drjit's LLVM backend works, else by numpy; the same texels."""
     frame = camera_frame(cam, size, size, bounds)
-    dr = _depth_kernel()
+    dr = _depth_kernel(size)
     stage = drjit_setup if dr is not None else raster
     clip, view_z = stage.transform(vertices, frame)
     tris = stage.setup(clip, view_z, faces, size, size, cull_back=False, perspective=frame.perspective)
@@ -135,9 +139,10 @@ def coverage(tris: Triangles, size: int) -> np.ndarray:
     return out
 
 
-def _depth_kernel():
-    """drjit, where its LLVM backend works and ``ADSREF_BACKEND`` is not ``numpy`` (else None: numpy draws)."""
-    if backend_choice(None) == "numpy":
+def _depth_kernel(size: int):
+    """drjit, where its LLVM backend works, ``ADSREF_BACKEND`` is not ``numpy`` and the process has started drjit
+    already or the map is large enough to pay its start-up (else None: numpy draws)."""
+    if backend_choice(None) == "numpy" or not (started() or size * size >= KERNEL_TEXELS):
         return None
     return drjit_llvm()[0]
 
