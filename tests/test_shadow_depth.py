@@ -184,3 +184,42 @@ def test_cached_depths_are_the_evaluated_ones():
     np.testing.assert_array_equal(whole[some], first)
     np.testing.assert_array_equal(whole, m.evaluate(np.arange(96 * 96)))
     assert np.isfinite(whole).mean() > 0.5
+
+
+@pytest.mark.parametrize("backend", ["numpy", "auto"])
+def test_bands_are_drawn_where_lookups_need_them(backend, monkeypatch):
+    """Points on a patch of the floor under a point light: the -y face draws only the bands of rows their texels
+    fall in (the rest stay undrawn), and those bands' coverage is the whole face's; lookups from four threads at
+    once (the shading threads) on a fresh map give the one-thread visibility."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from adsref.pipeline import raster
+    from adsref.pipeline.cameras import camera_frame
+
+    monkeypatch.setenv("ADSREF_BACKEND", backend)
+    V, F = sphere_over_plane()
+    light = PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0))
+    rng = np.random.default_rng(5)
+    n = 8000
+    P = np.stack([rng.uniform(-1.4, -1.0, n), np.zeros(n), rng.uniform(0.2, 0.5, n)])    # right under the light
+    nrm = np.zeros_like(P)
+    nrm[1] = 1
+    l = np.asarray(light.position)[:, None] - P
+    l /= np.linalg.norm(l, axis=0)
+    st = ShadowMapSettings(size=512, pcf=3)
+    lm = M.LightMaps(light, V, F, bounds_of(V), 512)
+    want = lm.visibility(P, nrm, l, st)
+    down = lm.maps[3]
+    assert 0 < down.drawn.sum() <= 2 and not any(m.drawn.any() for k, m in enumerate(lm.maps) if k != 3)
+    frame = camera_frame(Camera(position=light.position, target=tuple(np.add(light.position, M.CUBE_AXES[3])),
+                                up=M.CUBE_UPS[3], fov=90.0), 512, 512, bounds_of(V))
+    clip, view_z = raster.transform(V, frame)
+    full = M.coverage(raster.setup(clip, view_z, F, 512, 512, cull_back=False, perspective=True), 512)
+    for b in np.flatnonzero(down.drawn):
+        rows = slice(b * M.LAZY_BAND_ROWS, (b + 1) * M.LAZY_BAND_ROWS)
+        np.testing.assert_array_equal(down.winner.reshape(512, 512)[rows], full[rows])
+    fresh = M.LightMaps(light, V, F, bounds_of(V), 512)
+    parts = np.array_split(np.arange(n), 4)
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda s: fresh.visibility(P[:, s], nrm[:, s], l[:, s], st), parts))
+    np.testing.assert_array_equal(np.concatenate(got), want)

@@ -31,17 +31,20 @@ BAND_TEXELS = 1 << 21     # texels per band: bounds the z-buffer (8 bytes a texe
 _EMPTY = np.iinfo(np.int64).max
 
 
-def coverage(dr, tris: Triangles, size: int) -> np.ndarray:
-    """The visibility buffer (size, size) int32 (raster triangle, or -1 where no triangle covers the texel
-    centre) of set-up triangles ``tris`` (with ``prep``), band by band."""
+def coverage(dr, tris: Triangles, size: int, rows: tuple[int, int] | None = None,
+             kernel: SpanKernel | None = None) -> np.ndarray:
+    """The visibility buffer (r1 - r0, size) int32 of rows ``rows = (r0, r1)`` (all by default; raster triangle,
+    or -1 where no triangle covers the texel centre) of set-up triangles ``tris`` (with ``prep``; ``kernel``:
+    their :class:`SpanKernel`, where the caller keeps one), band by band."""
     import drjit.llvm as L
 
-    kernel = SpanKernel(tris.prep, dr)
-    out = np.empty((size, size), dtype=np.int32)
-    rows = max(1, BAND_TEXELS // size)
-    for r0 in range(0, size, rows):
-        r1 = min(size, r0 + rows)
-        out[r0:r1] = _band(dr, L, kernel, r0, r1, size, tris.perspective).reshape(r1 - r0, size)
+    kernel = kernel if kernel is not None else SpanKernel(tris.prep, dr)
+    r0, r1 = rows if rows is not None else (0, size)
+    out = np.empty((r1 - r0, size), dtype=np.int32)
+    step = max(1, BAND_TEXELS // size)
+    for b0 in range(r0, r1, step):
+        b1 = min(r1, b0 + step)
+        out[b0 - r0:b1 - r0] = _band(dr, L, kernel, b0, b1, size, tris.perspective).reshape(b1 - b0, size)
     return out
 
 

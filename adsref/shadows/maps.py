@@ -32,6 +32,8 @@ with its face's axes (the faces share eye, window and projection).
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from adsref.geometry.vectors import dot
@@ -44,6 +46,7 @@ from adsref.pipeline.raster import Triangles, rasterize_spans
 from adsref.scene.model import AreaLight, Camera, DirectionalLight, Light, RectangleLight, ShadowMapSettings, SpotLight
 
 BAND_TEXELS = 1 << 21          # texels rasterized at once
+LAZY_BAND_ROWS = 64            # rows of a map drawn at once where a lookup first needs them
 # a map of this many texels draws on the drjit kernel even in a process that has not started drjit: numpy's
 # rasterizer takes ~100 ms a 1024^2 face of a 20k-triangle scene here, more than drjit's ~0.25 s start-up spread
 # over a cube's faces
@@ -53,15 +56,21 @@ CUBE_UPS = ((0, -1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (0, -1, 0), (0, -1, 0
 
 
 class DepthMap:
-    """One depth image from a light, ``size`` x ``size`` texels: ``winner`` (size, size) int32, the raster triangle
-    that covers each texel centre (-1: none), and ``table`` (R, 4) float64, each raster triangle's depth
-    coefficients ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A texel's depth is evaluated where a lookup first
-    asks for it and kept, as float32 (``inf`` where nothing was drawn; float32's relative 6e-8 is far below the
-    one-texel default bias): a lookup needs the texels its points project to, not the whole map."""
+    """One depth image from a light, ``size`` x ``size`` texels, drawn band by band where lookups need it.
 
-    def __init__(self, frame: CameraFrame, winner: np.ndarray | None, table: np.ndarray | None, size: int,
+    ``winner`` (size * size,) int32: the raster triangle that covers each texel centre (-1: none), valid in the
+    bands of :data:`LAZY_BAND_ROWS` rows already drawn (``draw(r0, r1)`` draws rows ``r0..r1``); ``table``
+    (R, 4) float64, each raster triangle's depth coefficients ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A
+    texel's depth is evaluated where a lookup first asks for it and kept, as float32 (``inf`` where nothing was
+    drawn; float32's relative 6e-8 is far below the one-texel default bias): a render pays for the bands and
+    texels its points project to, not the whole map (a view of a floor touches a third of a cube face's rows)."""
+
+    def __init__(self, frame: CameraFrame, size: int, table: np.ndarray | None = None, draw=None,
                  known: np.ndarray | None = None):
-        self.frame, self.winner, self.table, self.size = frame, winner, table, size
+        self.frame, self.size, self.table, self.draw = frame, size, table, draw
+        self.winner = np.empty(size * size, dtype=np.int32) if draw is not None else None
+        self.drawn = np.zeros(-(-size // LAZY_BAND_ROWS), dtype=bool)
+        self._lock = threading.Lock()         # lookups run on the shading threads: one draws a band, once
         # the evaluated depths as float32 bit patterns + 1 (uint32; 0: not yet evaluated, so that a fresh cache
         # is calloc's untouched zero pages); ``known`` a (size * size,) view of a larger cache, or None
         self.known = known if known is not None else np.zeros(size * size, dtype=np.uint32)
@@ -79,12 +88,30 @@ class DepthMap:
         """The depths (float32) at texel centres ``texels``, evaluated: :meth:`_evaluate`, ``inf`` in an empty map."""
         if self.winner is None:
             return np.full(len(texels), np.inf, dtype=np.float32)
+        self._draw_bands(np.unique(texels // (self.size * LAZY_BAND_ROWS)))
         return self._evaluate(texels)
 
+    def _draw_bands(self, bands: np.ndarray) -> None:
+        """Draw the bands ``bands`` (sorted band indices) not drawn yet, runs of consecutive ones at once (up to
+        :data:`BAND_TEXELS` texels)."""
+        if self.drawn[bands].all():
+            return
+        with self._lock:
+            todo = bands[~self.drawn[bands]]
+            if len(todo) == 0:
+                return
+            most = max(1, BAND_TEXELS // (self.size * LAZY_BAND_ROWS))
+            cut = np.flatnonzero((np.diff(todo) != 1) | (np.arange(1, len(todo)) % most == 0)) + 1
+            for run in np.split(todo, cut):
+                r0, r1 = int(run[0]) * LAZY_BAND_ROWS, min(self.size, (int(run[-1]) + 1) * LAZY_BAND_ROWS)
+                self.winner[r0 * self.size:r1 * self.size] = self.draw(r0, r1).ravel()
+            self.drawn[todo] = True
+
     def _evaluate(self, texels: np.ndarray) -> np.ndarray:
-        """The depth at texel centres ``texels`` along their rays to their triangles' planes (float32)."""
+        """The depth at texel centres ``texels`` (their bands drawn) along their rays to their triangles' planes
+        (float32)."""
         (ax, bx), (ay, by) = image_plane_maps(self.frame)
-        w = np.take(self.winner.ravel(), texels)
+        w = np.take(self.winner, texels)
         hit = np.flatnonzero(w >= 0)
         out = np.full(len(texels), np.inf, dtype=np.float32)
         k, a, b, c = np.take(self.table, w[hit], axis=0).T
@@ -96,7 +123,6 @@ class DepthMap:
             t = k / den * np.sqrt(sx * sx + sy * sy + 1.0) if self.frame.perspective else k + den   # radial: t |d|
             out[hit] = np.where(np.isfinite(t) & (t >= 0), t, np.inf)
         return out
-
 
 def known_depths(known: np.ndarray, texels: np.ndarray, evaluate) -> np.ndarray:
     """The depths (float32) at flat indices ``texels`` of the cache ``known`` (float32 bits + 1, 0: unknown), the
@@ -120,22 +146,25 @@ def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int
     clip, view_z = stage.transform(vertices, frame)
     tris = stage.setup(clip, view_z, faces, size, size, cull_back=False, perspective=frame.perspective)
     if len(tris) == 0:
-        return DepthMap(frame, None, None, size)
+        return DepthMap(frame, size)
     p0, m = planes if planes is not None else face_planes(vertices, faces)
     table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
     if dr is not None and SpanKernel.fits(tris.prep, size, size):
-        return DepthMap(frame, drjit_depth.coverage(dr, tris, size), table, size)
-    return DepthMap(frame, coverage(tris, size), table, size)
+        kernel = SpanKernel(tris.prep, dr)                 # uploaded once, for every band
+        return DepthMap(frame, size, table, lambda r0, r1: drjit_depth.coverage(dr, tris, size, (r0, r1), kernel))
+    return DepthMap(frame, size, table, lambda r0, r1: coverage(tris, size, (r0, r1)))
 
 
-def coverage(tris: Triangles, size: int) -> np.ndarray:
-    """The numpy reference of :func:`adsref.backends.drjit_depth.coverage`: the visibility buffer (size, size)
-    int32 of set-up triangles ``tris`` (raster triangle or -1), band by band (:func:`rasterize_spans`)."""
-    out = np.empty((size, size), dtype=np.int32)
-    rows = max(1, BAND_TEXELS // size)
-    for r0 in range(0, size, rows):
-        r1 = min(size, r0 + rows)
-        out[r0:r1] = rasterize_spans(tris, size, size, (r0, r1), with_spans=False)[0]
+def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None) -> np.ndarray:
+    """The numpy reference of :func:`adsref.backends.drjit_depth.coverage`: the visibility buffer (r1 - r0, size)
+    int32 of rows ``rows = (r0, r1)`` (all by default) of set-up triangles ``tris`` (raster triangle or -1), band
+    by band (:func:`rasterize_spans`)."""
+    r0, r1 = rows if rows is not None else (0, size)
+    out = np.empty((r1 - r0, size), dtype=np.int32)
+    step = max(1, BAND_TEXELS // size)
+    for b0 in range(r0, r1, step):
+        b1 = min(r1, b0 + step)
+        out[b0 - r0:b1 - r0] = rasterize_spans(tris, size, size, (b0, b1), with_spans=False)[0]
     return out
 
 
