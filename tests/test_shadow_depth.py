@@ -188,15 +188,17 @@ def test_cached_depths_are_the_evaluated_ones():
 
 @pytest.mark.parametrize("backend", ["numpy", "auto"])
 def test_bands_are_drawn_where_lookups_need_them(backend, monkeypatch):
-    """Points on a patch of the floor under a point light: the -y face draws only the bands of rows their texels
-    fall in (the rest stay undrawn), and those bands' coverage is the whole face's; lookups from four threads at
-    once (the shading threads) on a fresh map give the one-thread visibility."""
+    """Points on a patch of the floor under a point light, bands of 64 rows: the -y face draws only the bands of
+    rows their texels fall in (the rest, and the other faces, stay undrawn), and those bands' coverage is the
+    whole face's; lookups from four threads at once (the shading threads) on a fresh map give the one-thread
+    visibility."""
     from concurrent.futures import ThreadPoolExecutor
 
     from adsref.pipeline import raster
     from adsref.pipeline.cameras import camera_frame
 
     monkeypatch.setenv("ADSREF_BACKEND", backend)
+    monkeypatch.setattr(M, "LAZY_BAND_TEXELS", 512 * 64)          # bands of 64 rows
     V, F = sphere_over_plane()
     light = PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0))
     rng = np.random.default_rng(5)
@@ -216,7 +218,7 @@ def test_bands_are_drawn_where_lookups_need_them(backend, monkeypatch):
     clip, view_z = raster.transform(V, frame)
     full = M.coverage(raster.setup(clip, view_z, F, 512, 512, cull_back=False, perspective=True), 512)
     for b in np.flatnonzero(down.drawn):
-        rows = slice(b * M.LAZY_BAND_ROWS, (b + 1) * M.LAZY_BAND_ROWS)
+        rows = slice(b * 64, (b + 1) * 64)
         np.testing.assert_array_equal(down.winner.reshape(512, 512)[rows], full[rows])
     fresh = M.LightMaps(light, V, F, bounds_of(V), 512)
     parts = np.array_split(np.arange(n), 4)

@@ -23,11 +23,12 @@ Cook, SIGGRAPH 1987); cube faces clamp at their edges.
 
 Drawing a map keeps, per texel, only the covering triangle (on drjit's kernel
 where it works, :mod:`adsref.backends.drjit_depth`, else numpy's
-rasterizer; the same texels); a texel's depth is evaluated, by the same
-float64 formula, where a lookup first asks for it and kept as float32, so a
-render pays for the texels its points project to, and a sweep over bias and
-PCF reads them back.  A cube map's lookup takes every point at once, each
-with its face's axes (the faces share eye, window and projection).
+rasterizer; the same texels), and happens where a lookup first needs it (a
+cube face no point projects to is never drawn); a texel's depth is evaluated,
+by the same float64 formula, where a lookup first asks for it and kept as
+float32, so a render pays for the texels its points project to, and a sweep
+over bias and PCF reads them back.  A cube map's lookup takes every point at
+once, each with its face's axes (the faces share eye, window and projection).
 """
 
 from __future__ import annotations
@@ -46,7 +47,10 @@ from adsref.pipeline.raster import Triangles, rasterize_spans
 from adsref.scene.model import AreaLight, Camera, DirectionalLight, Light, RectangleLight, ShadowMapSettings, SpotLight
 
 BAND_TEXELS = 1 << 21          # texels rasterized at once
-LAZY_BAND_ROWS = 64            # rows of a map drawn at once where a lookup first needs them
+# texels of a map drawn at once where a lookup first needs them: a whole 2048^2 face.  Bands of 64 rows draw a
+# third of the rows for comparisons/bench_shadows.py's view, but each drjit call's fixed cost (its syncs, ~4 ms on
+# 2 loaded cores) ate the saving: the cold render took 740 ms with them, 618 ms with whole faces (none: 131 ms)
+LAZY_BAND_TEXELS = 1 << 22
 # a map of this many texels draws on the drjit kernel even in a process that has not started drjit: numpy's
 # rasterizer takes ~100 ms a 1024^2 face of a 20k-triangle scene here, more than drjit's ~0.25 s start-up spread
 # over a cube's faces
@@ -59,17 +63,19 @@ class DepthMap:
     """One depth image from a light, ``size`` x ``size`` texels, drawn band by band where lookups need it.
 
     ``winner`` (size * size,) int32: the raster triangle that covers each texel centre (-1: none), valid in the
-    bands of :data:`LAZY_BAND_ROWS` rows already drawn (``draw(r0, r1)`` draws rows ``r0..r1``); ``table``
+    bands of ``band_rows`` rows (:data:`LAZY_BAND_TEXELS`) already drawn (``draw(r0, r1)`` draws rows ``r0..r1``),
+    so that a map no point projects to is never drawn; ``table``
     (R, 4) float64, each raster triangle's depth coefficients ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A
     texel's depth is evaluated where a lookup first asks for it and kept, as float32 (``inf`` where nothing was
     drawn; float32's relative 6e-8 is far below the one-texel default bias): a render pays for the bands and
-    texels its points project to, not the whole map (a view of a floor touches a third of a cube face's rows)."""
+    texels its points project to."""
 
     def __init__(self, frame: CameraFrame, size: int, table: np.ndarray | None = None, draw=None,
                  known: np.ndarray | None = None):
         self.frame, self.size, self.table, self.draw = frame, size, table, draw
         self.winner = np.empty(size * size, dtype=np.int32) if draw is not None else None
-        self.drawn = np.zeros(-(-size // LAZY_BAND_ROWS), dtype=bool)
+        self.band_rows = max(1, LAZY_BAND_TEXELS // size)
+        self.drawn = np.zeros(-(-size // self.band_rows), dtype=bool)
         self._lock = threading.Lock()         # lookups run on the shading threads: one draws a band, once
         # the evaluated depths as float32 bit patterns + 1 (uint32; 0: not yet evaluated, so that a fresh cache
         # is calloc's untouched zero pages); ``known`` a (size * size,) view of a larger cache, or None
@@ -88,22 +94,20 @@ class DepthMap:
         """The depths (float32) at texel centres ``texels``, evaluated: :meth:`_evaluate`, ``inf`` in an empty map."""
         if self.winner is None:
             return np.full(len(texels), np.inf, dtype=np.float32)
-        self._draw_bands(np.unique(texels // (self.size * LAZY_BAND_ROWS)))
+        self._draw_bands(np.unique(texels // (self.size * self.band_rows)))
         return self._evaluate(texels)
 
     def _draw_bands(self, bands: np.ndarray) -> None:
-        """Draw the bands ``bands`` (sorted band indices) not drawn yet, runs of consecutive ones at once (up to
-        :data:`BAND_TEXELS` texels)."""
+        """Draw the bands ``bands`` (sorted band indices) not drawn yet, runs of consecutive ones at once."""
         if self.drawn[bands].all():
             return
         with self._lock:
             todo = bands[~self.drawn[bands]]
             if len(todo) == 0:
                 return
-            most = max(1, BAND_TEXELS // (self.size * LAZY_BAND_ROWS))
-            cut = np.flatnonzero((np.diff(todo) != 1) | (np.arange(1, len(todo)) % most == 0)) + 1
-            for run in np.split(todo, cut):
-                r0, r1 = int(run[0]) * LAZY_BAND_ROWS, min(self.size, (int(run[-1]) + 1) * LAZY_BAND_ROWS)
+            cut = np.flatnonzero(np.diff(todo) != 1) + 1
+            for run in np.split(todo, cut):                # the coverage functions band it by BAND_TEXELS
+                r0, r1 = int(run[0]) * self.band_rows, min(self.size, (int(run[-1]) + 1) * self.band_rows)
                 self.winner[r0 * self.size:r1 * self.size] = self.draw(r0, r1).ravel()
             self.drawn[todo] = True
 
