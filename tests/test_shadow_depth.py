@@ -102,10 +102,11 @@ def test_drjit_coverage_of_overlapping_triangles():
 
 @pytest.mark.parametrize("backend", ["numpy", "auto"])
 def test_depth_of_a_plane_below_a_point_light(backend, monkeypatch):
-    """A point light at height 2.5 over the plane y = 0 (no sphere): in the -y face, the radial depth of texel
+    """(``auto``: drawn by the drjit kernel.)  A point light at height 2.5 over the plane y = 0 (no sphere): in the -y face, the radial depth of texel
     centre (sx, sy) of the image plane is 2.5 sqrt(sx^2 + sy^2 + 1); the other faces see nothing but their edge
     rows (the plane at 90 degrees), and +y nothing at all (inf)."""
     monkeypatch.setenv("ADSREF_BACKEND", backend)
+    monkeypatch.setattr(M, "KERNEL_TEXELS", 0)
     V = np.array([[-40, 0, -40], [40, 0, -40], [40, 0, 40], [-40, 0, 40]], float)
     F = np.array([[0, 2, 1], [0, 3, 2]])
     lm = M.LightMaps(PointLight(position=(0.3, 2.5, -0.2), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 64)
@@ -199,6 +200,7 @@ def test_bands_are_drawn_where_lookups_need_them(backend, monkeypatch):
 
     monkeypatch.setenv("ADSREF_BACKEND", backend)
     monkeypatch.setattr(M, "LAZY_BAND_TEXELS", 512 * 64)          # bands of 64 rows
+    monkeypatch.setattr(M, "KERNEL_TEXELS", 0)                     # auto: the drjit kernel, drawing on the threads
     V, F = sphere_over_plane()
     light = PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0))
     rng = np.random.default_rng(5)

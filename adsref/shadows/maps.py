@@ -94,7 +94,8 @@ class DepthMap:
         """The depths (float32) at texel centres ``texels``, evaluated: :meth:`_evaluate`, ``inf`` in an empty map."""
         if self.winner is None:
             return np.full(len(texels), np.inf, dtype=np.float32)
-        self._draw_bands(np.unique(texels // (self.size * self.band_rows)))
+        self._draw_bands(np.flatnonzero(np.bincount(texels // (self.size * self.band_rows),
+                                                    minlength=len(self.drawn))))
         return self._evaluate(texels)
 
     def _draw_bands(self, bands: np.ndarray) -> None:
@@ -337,7 +338,7 @@ class LightMaps:
         per = self.maps[0].size ** 2
         face, at = np.divmod(texels, per)
         out = np.empty(len(texels), dtype=np.float32)
-        for k in np.unique(face):                          # the faces: a loop over maps, not points
+        for k in np.flatnonzero(np.bincount(face, minlength=6)):   # the faces: a loop over maps, not points
             sel = np.flatnonzero(face == k)
             out[sel] = self.maps[k].evaluate(at[sel])
         return out
