@@ -63,10 +63,9 @@ class DepthMap:
     """One depth image from a light, ``size`` x ``size`` texels, drawn band by band where lookups need it.
 
     ``winner`` (size * size,) int32: the raster triangle that covers each texel centre (-1: none), valid in the
-    bands of ``band_rows`` rows (:data:`LAZY_BAND_TEXELS`) already drawn (``draw(r0, r1)`` draws rows ``r0..r1``),
-    so that a map no point projects to is never drawn; ``table``
-    (R, 4) float64, each raster triangle's depth coefficients ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A
-    texel's depth is evaluated where a lookup first asks for it and kept, as float32 (``inf`` where nothing was
+    bands of ``band_rows`` rows (:data:`LAZY_BAND_TEXELS`) already drawn (``draw(r0, r1)`` draws rows
+    ``r0..r1``), so that a map no point projects to is never drawn; ``table`` (R, 4) float64, each raster
+    triangle's depth coefficients ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A texel's depth is evaluated where a lookup first asks for it and kept, as float32 (``inf`` where nothing was
     drawn; float32's relative 6e-8 is far below the one-texel default bias): a render pays for the bands and
     texels its points project to."""
 
@@ -128,6 +127,7 @@ class DepthMap:
             t = k / den * np.sqrt(sx * sx + sy * sy + 1.0) if self.frame.perspective else k + den   # radial: t |d|
             out[hit] = np.where(np.isfinite(t) & (t >= 0), t, np.inf)
         return out
+
 
 def known_depths(known: np.ndarray, texels: np.ndarray, evaluate) -> np.ndarray:
     """The depths (float32) at flat indices ``texels`` of the cache ``known`` (float32 bits + 1, 0: unknown), the
