@@ -18,6 +18,7 @@ import pytest
 
 from adsref.comparison import compare
 from adsref.sweep import load_results, run_sweep
+from adsref.sweep.executors import POINTS_PER_TASK, guided_batch
 from adsref.sweep.plan import make_plan
 from adsref.sweep.run import execute
 from adsref.sweep.spec import load_sweep, point_scene, resolve
@@ -203,6 +204,17 @@ def test_dask_cluster_and_worker_killed_mid_point(baseline, tmp_path):
 def test_local_cluster_gives_the_pool_rows(baseline, tmp_path):
     path, _, df, _ = baseline
     _same_rows(run_sweep(path, tmp_path / "local", scheduler="local", workers=2, progress=False, report=False), df)
+
+
+def test_dask_batches_shrink_to_single_points():
+    # 100 points on 2 threads, ceil(left / 4) capped at 8, worked by hand: nine tasks of 8 (left 100 down to 36),
+    # then left 28 -> 7, 21 -> 6, 15 -> 4, 11 -> 3, 8 -> 2, 6 -> 2, and 4, 3, 2, 1 -> 1 each
+    sizes, left = [], 100
+    while left:
+        sizes.append(guided_batch(left, 2))
+        left -= sizes[-1]
+    assert sizes == [8] * 9 + [7, 6, 4, 3, 2, 2, 1, 1, 1, 1]
+    assert guided_batch(5, 64) == 1 and guided_batch(10**6, 1) == POINTS_PER_TASK == 8
 
 
 def _kill_a_pool_worker(out: Path, before: int, killed: list) -> None:

@@ -15,10 +15,12 @@ only a bounded window in flight, so memory does not grow with the sweep.
   (``--scheduler local``) or a running cluster (``tcp://HOST:PORT``):
   ``Client.submit(..., retries=N)``, ``as_completed``; Dask itself reruns the
   task of a worker that died (``distributed.scheduler.allowed-failures``, 3 by
-  default, then ``KilledWorker``).  A reference rendered on a worker comes back
-  to the client (which keeps it in ``DIR/references``) and is scattered to every
-  worker; a point task takes that future, so any worker with adsref installed
-  can take any point.
+  default, then ``KilledWorker``).  Points go in batches that shrink as the
+  sweep ends (guided self-scheduling), at most two tasks per worker thread in
+  Dask, each new one to the worker that just finished one.  A reference rendered
+  on a worker comes back to the client (which keeps it in ``DIR/references``)
+  and is scattered to every worker; a point task takes that future, so any
+  worker with adsref installed can take any point.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
@@ -53,7 +56,17 @@ def _exit_when_orphaned(parent: int) -> None:
     os._exit(1)
 
 
-POINTS_PER_TASK = 8   # points in one Dask task (a point takes 0.1-1 s here; Dask's per-task cost is milliseconds)
+POINTS_PER_TASK = 8   # points in one Dask task at most (a point takes 0.1-1 s here; Dask's per-task cost is ms)
+TASKS_PER_THREAD = 2  # Dask tasks of a sweep in Dask at once per worker thread: one running, the next queued
+
+
+def guided_batch(left: int, threads: int) -> int:
+    """Points in the next Dask task: ``size = ceil(left / (2 threads))`` clamped to ``[1, POINTS_PER_TASK]``,
+    ``left`` the points not yet sent; guided self-scheduling (Polychronopoulos & Kuck, IEEE Trans. Computers
+    36(12), 1987: ``ceil(left / P)`` per chunk) with factoring's share of half the work left per round of P
+    chunks (Hummel, Schonberg & Flynn, CACM 35(8), 1992).  Tasks shrink as the sweep ends, so its last ones are
+    single points and the workers finish within about one point of each other."""
+    return max(1, min(POINTS_PER_TASK, -(-left // (2 * threads))))
 
 
 def warm_worker() -> None:
@@ -69,15 +82,18 @@ def warm_worker() -> None:
     drjit_llvm()
 
 
-def run_batch(items: list) -> list:
-    """Run ``fn(*args)`` for each ``(fn, args)`` on this worker: ``(True, result)`` or ``(False, message)``."""
+def run_batch(items: list) -> tuple[str, list]:
+    """Run ``fn(*args)`` for each ``(fn, args)`` on this Dask worker: its address and, per item, ``(True, result)``
+    or ``(False, message)``."""
+    from distributed import get_worker
+
     out = []
     for fn, args in items:
         try:
             out.append((True, fn(*args)))
         except Exception as exc:   # the point's error becomes its row (after its retries), the batch goes on
             out.append((False, describe(exc)))
-    return out
+    return get_worker().address, out
 
 
 def describe(exc: BaseException) -> str:
@@ -102,6 +118,9 @@ class PoolExecutor:
 
     def describe(self) -> str:
         return f"process pool of {self.workers} workers"
+
+    def expect(self, points: int) -> None:
+        """The driver's count of points still to submit: unused (a pool's worker takes one point when free)."""
 
     def submit(self, tag, fn, *args, attempts: int = 0) -> None:
         self.tasks[self.pool.submit(fn, *args)] = (tag, fn, args, attempts)
@@ -148,11 +167,23 @@ class DaskExecutor:
     """``dask.distributed``: ``scheduler = "local"`` starts a LocalCluster of ``workers`` single-threaded worker
     processes; ``tcp://HOST:PORT`` connects to a running scheduler.
 
-    Points go to Dask in batches of up to :data:`POINTS_PER_TASK` (Dask's advice for tasks shorter than about a
-    second: each task costs the scheduler and the client a round trip of milliseconds); a batch returns one
-    ``(ok, result or message)`` per point, and a point that raised is submitted again alone, up to ``retries``
-    times.  A batch whose worker died is rerun by Dask (``retries``), then each of its points is an error.
-    References are tasks of their own."""
+    Points go to Dask in batches (Dask's advice for tasks shorter than about a second: each task costs the
+    scheduler and the client a round trip of milliseconds), sized by :func:`guided_batch`:
+    ``ceil(points left / (2 x threads))``, clamped to ``[1, POINTS_PER_TASK]``, where the points left are those
+    the driver has still to submit (:meth:`expect`) plus those waiting here; so the last tasks of a sweep are
+    single points and no worker ends idle while another still has a batch.  The client holds the tasks and
+    keeps at most ``TASKS_PER_THREAD`` of them per worker thread in Dask (one running, the next waiting on the
+    worker, so a worker never waits for a round trip): the batch is formed when a slot frees, with the count
+    left then, and goes to the worker whose task just finished (``workers=[it], allow_other_workers=True``:
+    elsewhere only if that worker is gone).  That pin is needed because Dask sends a task to a worker that holds
+    its dependencies, and its Active Memory Manager (``ReduceReplicas``, on by default) drops the broadcast
+    copies of a reference from the workers with no task needing it: unpinned, every batch followed the one
+    remaining copy and the other worker idled until work stealing (seconds, or never) moved one.  Dask's queuing
+    of root-ish tasks (``distributed.scheduler.worker-saturation``) plays no part: a task with worker
+    restrictions is never root-ish, and a sweep has at most ``TASKS_PER_THREAD x threads`` tasks in Dask, the
+    size of group below which none is.  A batch returns one ``(ok, result or message)`` per point, and a point
+    that raised is submitted again (in a later batch), up to ``retries`` times.  A batch whose worker died is rerun by Dask (``retries``), then each of its points is an error.
+    References are tasks of their own, sent before waiting points."""
 
     def __init__(self, scheduler: str, workers: int | None = None, retries: int = 2):
         from dask.distributed import Client, LocalCluster, as_completed
@@ -168,14 +199,17 @@ class DaskExecutor:
                 self.client = Client(scheduler, timeout="30s")
             except (OSError, TimeoutError) as exc:
                 raise SceneError(scheduler, "--scheduler", f"cannot reach the Dask scheduler: {exc}") from None
-        threads = sum(w["nthreads"] for w in self.client.scheduler_info()["workers"].values()) or 1
+        self.threads = sum(w["nthreads"] for w in self.client.scheduler_info()["workers"].values()) or 1
         self.client.run(warm_worker)
-        self.capacity = 4 * threads * POINTS_PER_TASK
+        self.capacity = 4 * self.threads * POINTS_PER_TASK
         self.scheduler = scheduler
         self.queue = as_completed([], with_results=False)
         self.tags: dict = {}
         self.refs: dict = {}
+        self.waiting: deque = deque()   # reference submissions not yet sent: (tag, fn, args, attempts)
         self.batch: list = []      # point submissions not yet sent: (tag, fn, args, attempts)
+        self.expected = 0          # first-attempt points the driver has still to submit (expect())
+        self.freed: deque = deque()   # workers whose task just finished: the next tasks go there
         self.ref_of: dict = {}     # scattered reference's future key -> reference key
         self.sources: dict = {}    # reference key -> its file in DIR/references
 
@@ -183,31 +217,46 @@ class DaskExecutor:
         where = "a LocalCluster" if self.cluster is not None else f"the Dask cluster at {self.scheduler}"
         return f"{where} ({len(self.client.scheduler_info()['workers'])} workers)"
 
+    def expect(self, points: int) -> None:
+        """The driver's hint: ``points`` more points (first attempts) will be submitted; each such submission
+        counts one down.  Only the batch sizes depend on it."""
+        self.expected = points
+
     def submit(self, tag, fn, *args, attempts: int = 0) -> None:
-        args = tuple(self._current(a) for a in args)
         if tag[0] != "point":
-            self._send([(tag, fn, args, attempts)])
-            return
-        self.batch.append((tag, fn, args, attempts))
-        if len(self.batch) >= POINTS_PER_TASK:
-            self._flush()
+            self.waiting.append((tag, fn, args, attempts))
+        else:
+            self.batch.append((tag, fn, args, attempts))
+            if attempts == 0:
+                self.expected = max(0, self.expected - 1)
+        self._send_ready(final=False)
 
-    def _flush(self) -> None:
-        """Send the waiting points (the last batch short: the driver is about to wait for results)."""
-        while self.batch:
-            items, self.batch = self.batch[:POINTS_PER_TASK], self.batch[POINTS_PER_TASK:]
-            self._send(items)
+    def _send_ready(self, final: bool) -> None:
+        """Send references, then batches, while Dask has fewer than ``TASKS_PER_THREAD x threads`` of ours.
+        A short batch goes only when ``final`` (the driver is about to wait: no more points come until a
+        result does)."""
+        while len(self.tags) < TASKS_PER_THREAD * self.threads:
+            if self.waiting:
+                items = [self.waiting.popleft()]
+            else:
+                size = guided_batch(len(self.batch) + self.expected, self.threads)
+                if not self.batch or (len(self.batch) < size and not final):
+                    return
+                items, self.batch = self.batch[:size], self.batch[size:]
+            self._send(items, self.freed.popleft() if self.freed else None)
 
-    def _send(self, items: list) -> None:
+    def _send(self, items: list, worker: str | None) -> None:
         kind, name = items[0][0]
-        fut = self.client.submit(run_batch, [(fn, args) for _, fn, args, _ in items],
-                                 key=f"adsref-{kind}-{name}-{os.urandom(4).hex()}", pure=False, retries=self.retries)
+        batch = [(fn, tuple(self._current(a) for a in args)) for _, fn, args, _ in items]
+        where = {} if worker is None else {"workers": [worker], "allow_other_workers": True}
+        fut = self.client.submit(run_batch, batch, key=f"adsref-{kind}-{name}-{os.urandom(4).hex()}", pure=False,
+                                 retries=self.retries, **where)
         self.tags[fut.key] = (items, fut)   # the client holds every future until it is consumed (Dask keeps and,
         self.queue.add(fut)                 # if its worker dies, recomputes only what a client holds)
 
     def reference_handle(self, key: str, result, path):
-        """The reference as a future, scattered to every worker (``broadcast=True``): a point then runs on
-        whichever worker is free, instead of being drawn to the one that rendered its reference."""
+        """The reference as a future, scattered to every worker (``broadcast=True``), so a worker seldom waits to
+        fetch it (Dask's Active Memory Manager may drop copies later; a worker given a point then fetches one)."""
         if key not in self.refs:
             self.sources[key] = path
             if result is None:
@@ -234,12 +283,12 @@ class DaskExecutor:
 
     def completed(self):
         """Points and references as their tasks finish; ``result()`` waits out a rerun if the worker holding a
-        result died before the client fetched it.  Points submitted meanwhile are sent before each wait."""
-        self._flush()
+        result died before the client fetched it.  Tasks submitted meanwhile are sent before each wait."""
+        self._send_ready(final=True)
         for fut in self.queue:
             items, _ = self.tags.pop(fut.key)
             try:   # a result lost with the worker that held it is recomputed: result() waits for it
-                results = fut.result()
+                worker, results = fut.result()
             except Exception as exc:   # the task's error, KilledWorker once Dask's reruns are spent, or a
                 for tag, fn, args, attempts in items:   # reference lost with every worker that held it
                     if attempts < self.retries and "KilledWorker" not in type(exc).__name__:
@@ -247,8 +296,9 @@ class DaskExecutor:
                     else:
                         yield tag, False, describe(exc) + ("" if "KilledWorker" in type(exc).__name__ else
                                                             f" (after {self.retries + 1} attempts)")
-                self._flush()
+                self._send_ready(final=True)
                 continue
+            self.freed.append(worker)
             for (tag, fn, args, attempts), (ok, value) in zip(items, results):
                 if ok:
                     yield tag, True, value
@@ -256,7 +306,7 @@ class DaskExecutor:
                     self.submit(tag, fn, *args, attempts=attempts + 1)
                 else:
                     yield tag, False, value + f" (after {self.retries + 1} attempts)"
-            self._flush()
+            self._send_ready(final=True)
 
     def close(self) -> None:
         self.client.close()

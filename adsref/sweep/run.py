@@ -89,16 +89,19 @@ class _Driver:
         self.ready = deque(k for k in self.pending if k not in self.to_render)
         self.handles = {k: executor.reference_handle(k, None, reference_path(out, k)) for k in self.ready}
         self.first: dict[str, int] = {}
+        self.unsent = len(todo)   # points not yet submitted (the executor's expect() hint: its batch sizes)
         self.inflight = 0
         self.failed = 0
 
     def feed(self) -> None:
+        self.ex.expect(self.unsent)
         while self.inflight < self.ex.capacity and (self.ready or self.to_render):
             if self.ready:
                 key = self.ready[0]
                 i = self.pending[key].popleft()
                 if not self.pending[key]:
                     self.ready.popleft()
+                self.unsent -= 1
                 self.ex.submit(("point", i), run_point, point_task(self.plan, self.plan.points[i]), self.handles[key])
             else:
                 key = self.to_render.popleft()
@@ -120,6 +123,7 @@ class _Driver:
         self.progress.reference(ok)
         if not ok:
             while self.pending[key]:
+                self.unsent -= 1
                 self.on_point(self.pending[key].popleft(), False, f"the Mitsuba reference failed: {value}")
             return
         path = reference_path(self.out, key)
