@@ -145,6 +145,34 @@ def test_shininess_zero_and_overflow_are_handled_alike():
     np.testing.assert_array_equal(np.isfinite(got.rgb), True)
 
 
+FLOOR = {"mesh": "plane", "size": 4, "translate": [0, -0.62, 0], "material": {"diffuse": [0.7, 0.7, 0.7],
+                                                                          "specular": [0.3, 0.3, 0.3]}}
+AREA = {"type": "area", "direction": [0.2, -1, 0.1], "center": [0, 1.5, 0], "edge1": [1.6, 0, 0],
+        "edge2": [0, 0, 1.4], "color": [0.4, 0.35, 0.3]}
+
+
+@pytest.mark.parametrize("precision", ["float32", "auto", "float64"])
+@pytest.mark.parametrize("camera,ssaa,cull", [("perspective", 1, "back"), ("orthographic", 2, "none")])
+def test_exact_shadows_agree_with_numpy(precision, camera, ssaa, cull):
+    """Exact shadows on the kernel (rays generated on drjit, adsref.backends.drjit_shadows) against the numpy
+    shader's: the sphere and box shadow the floor and each other under a point, a spot (smoothstep, attenuated),
+    a directional and the lecture's area light, one light without shadows; the same rays are traced (their
+    count) and the images agree to float32 rounding, so no sample's visibility differs (a flipped ``V`` is a
+    whole light's term, far above the tolerance)."""
+    lights = [*BASE["lights"], AREA]
+    lights[2] = {**lights[2], "shadows": False}
+    cam = BASE["camera"] if camera == "perspective" else {"type": "orthographic", "position": [0.5, 3, 2],
+                                                          "target": [0, 0, 0], "height": 3.2}
+    d = {**BASE, "render": {**BASE["render"], "shadows": "exact", "geometry_precision": precision, "ssaa": ssaa,
+                            "cull": cull}, "camera": cam, "lights": lights, "objects": [FLOOR, SPHERE, BOX]}
+    ref, got = _both(adsref.scene_from_dict(d))
+    plain = adsref.render(adsref.scene_from_dict({**d, "render": {**d["render"], "shadows": "none"}}),
+                          backend="numpy")
+    assert (ref.rgb.sum(-1) < plain.rgb.sum(-1) * 0.9).mean() > 0.05          # shadows are in view
+    assert got.stats["shadow_rays"] == ref.stats["shadow_rays"] > 0
+    _assert_agree(ref, got)
+
+
 def test_auto_sends_what_the_kernel_lacks_to_numpy():
     """Rectangle lights, textures and engine attenuation models are numpy's; ``drjit`` refuses them by name."""
     require_drjit()

@@ -19,6 +19,7 @@ import pytest
 
 import adsref
 from adsref.scene.model import MeshData
+from conftest import require_drjit
 
 HALF = 3.0         # the receiver spans [-3, 3]^2 at y = 0, and so does the orthographic view
 CELLS = 24         # grid cells per side of the receiver (cell 0.25)
@@ -141,11 +142,7 @@ def test_square_shadow_is_its_projection(light, shading, backend):
     """Every delta light type and shading mode: within 1e-3 relative of the closed form away from shadow edges
     (Phong: per sample; Gouraud: the vertices' visibility interpolated; flat: the centroid's).  The drjit
     kernels of Gouraud and flat shading take the host's vertex and triangle tables, shadows included; the Phong
-    kernel has no per-sample shadows and refuses (``auto`` sends the scene to numpy)."""
-    if backend == "drjit" and shading == "phong":
-        with pytest.raises(ValueError, match="render.shadows"):
-            adsref.render(scene(light, shading), backend=backend)
-        return
+    kernel generates the shadow rays itself (adsref.backends.drjit_shadows) and Embree traces them."""
     res = adsref.render(scene(light, shading), backend=backend)
     got = res.rgb[..., 0].astype(np.float64).ravel()
     want, sure = expected(light, shading)
@@ -180,11 +177,14 @@ def test_rays_only_where_the_term_needs_one():
     assert res.stats["shadow_rays"] == int(inside.sum())
 
 
-def test_drjit_backend_refuses_shadows_and_auto_uses_numpy():
-    with pytest.raises(ValueError, match="render.shadows"):
-        adsref.render(scene("point", "phong"), backend="drjit")
-    res = adsref.render(scene("point", "phong"), backend="auto")
-    assert res.stats["backend"] == "numpy"
+def test_drjit_phong_kernel_shades_exact_shadows_and_refuses_maps():
+    """Exact shadows run on the Phong kernel (``auto`` picks it); shadow maps are looked up by the numpy shader
+    only, so ``drjit`` refuses them and ``auto`` sends them to numpy."""
+    require_drjit()
+    assert adsref.render(scene("point", "phong"), backend="auto").stats["backend"] == "drjit-llvm"
+    with pytest.raises(ValueError, match='render.shadows = "map"'):
+        adsref.render(map_scene("point"), backend="drjit")
+    assert adsref.render(map_scene("point"), backend="auto").stats["backend"] == "numpy"
 
 
 def visible_form_factor(P, center, half, height):

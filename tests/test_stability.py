@@ -24,8 +24,8 @@ def test_case(case, backend):
         return
     scene = build_scene(case)
     if backend == "drjit" and scene.render.shading == "phong" and (
-            scene.render.shadows != "none" or any(isinstance(light, adsref.RectangleLight) for light in scene.lights)):
-        pytest.skip("the drjit Phong kernel does not shade rectangle lights or shadows (auto sends this to numpy)")
+            scene.render.shadows == "map" or any(isinstance(light, adsref.RectangleLight) for light in scene.lights)):
+        pytest.skip("the drjit Phong kernel does not shade rectangle lights or shadow maps (auto sends this to numpy)")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = adsref.render(scene, backend=backend)

@@ -90,8 +90,8 @@ def unsupported(scene, ctx) -> str | None:
         return f"more than 2^30 samples ({rs.width} x {rs.height} at ssaa {rs.ssaa})"
     if rs.shading != "phong":    # lit on the host (per vertex, per triangle): any light and attenuation
         return None
-    if rs.shadows != "none" and any(light.shadows for light in scene.lights):   # adsref.shadows, numpy only
-        return f'render.shadows = "{rs.shadows}" (per-sample shadows are evaluated by the numpy shader)'
+    if rs.shadows == "map" and any(light.shadows for light in scene.lights):   # exact shadows: drjit_shadows
+        return 'render.shadows = "map" (per-sample shadow-map lookups are evaluated by the numpy shader)'
     for i, light in enumerate(scene.lights):
         if not in_kernel(light):
             return f"lights[{i}] is a {type(light).__name__.removesuffix('Light').lower()} light"
@@ -108,7 +108,8 @@ class PhongKernel(SampleKernel):
     :meth:`shade` per band of the visibility buffer (the sample-shading interface of
     :class:`adsref.backends.numpy_shading.NumpyShading`)."""
 
-    def __init__(self, inputs):
+    def __init__(self, inputs, shadows=None):
+        """``shadows``: the numpy shader's :class:`adsref.shadows.SampleShadows` (exact shadows), or None."""
         dr, _ = drjit_llvm()
         if dr is None:
             raise RuntimeError("drjit's LLVM backend is not available")
@@ -122,21 +123,30 @@ class PhongKernel(SampleKernel):
             self.normal64 = L.Float64(np.ascontiguousarray(f64.normal_table).ravel())  # (R, 3, 3 [a, b, c])
             self.face_n64 = L.Float64(np.ascontiguousarray(f64.face_normals).ravel())
             self.X0_64, self.Y0_64 = L.Float64(f64.X0), L.Float64(f64.Y0)
+        self.shadows = None
+        if shadows is not None:   # shadow rays generated here, traced by Embree (adsref.backends.drjit_shadows)
+            from adsref.backends.drjit_shadows import KernelShadows
+            from adsref.pipeline.schedule import thread_count
+            self.shadows = KernelShadows(self, shadows, thread_count())
 
     def layers(self, s):
         """The lighting equations of :func:`adsref.shaders.ads.shade`, recorded into the kernel."""
         v, P, n = self._view(s), self._positions(s), self._normals(s)
+        vis = None
+        if self.shadows is not None:   # decided on float32 positions and normals, as the numpy shader does
+            P32, n32 = (self._positions(s, False), self._normals(s, False)) if self.use64 else (P, n)
+            vis = self.shadows.visibility(s, P32, n32, like=n[0])
         ka, kd, ks = (self.material(s, name) for name in ("ka", "kd", "ks"))
         scene = self.inp.ctx.scene
         out = shade(P, n, v, ka, kd, ks, self.shininess(s), scene.ambient, self.inp.lights,
-                    scene.render.specular_model, self.inp.ctx.with_specular, ops=self.ops)
+                    scene.render.specular_model, self.inp.ctx.with_specular, ops=self.ops, visibility=vis)
         return out.ambient, out.diffuse, out.specular
 
-    def _normals(self, s):
+    def _normals(self, s, use64=None):
         """Renormalized interpolated normals; the triangle's own where they cancel.  In float64 from float64
-        planes where the precision policy asks (``n.l`` then decided in float64)."""
+        planes where the precision policy asks (``n.l`` then decided in float64; ``use64`` False: float32)."""
         dr, L = self.dr, self.L
-        if self.use64:
+        if self.use64 if use64 is None else use64:
             D = L.Float64
             x64, y64 = D(s.col) + 0.5, D(s.row) + 0.5
             dx, dy = x64 - dr.gather(D, self.X0_64, s.t), y64 - dr.gather(D, self.Y0_64, s.t)
@@ -164,11 +174,11 @@ class PhongKernel(SampleKernel):
         inv = 1.0 / dr.sqrt(s.sx * s.sx + s.sy * s.sy + 1.0)
         return [-s.sx * inv, -s.sy * inv, inv]
 
-    def _positions(self, s):
+    def _positions(self, s, use64=None):
         """Camera-frame positions ``P = w d`` (perspective) or ``(sx, sy, -depth)``, float64 where asked."""
         dr, L = self.dr, self.L
         persp = self.inp.ctx.frame.perspective
-        if not self.use64:
+        if not (self.use64 if use64 is None else use64):
             if persp:
                 w = 1.0 / s.den
                 return [s.sx * w, s.sy * w, -w]

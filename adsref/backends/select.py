@@ -131,7 +131,7 @@ def setup_backend(requested: str | None, deferred: str | None = None):
 def _kernel(dr, shader):
     """The drjit kernel of the shader's mode, given the numpy shader's planes and tables (then released)."""
     if shader.mode == "phong":
-        kernel = drjit_phong.PhongKernel(shader.inputs)
+        kernel = drjit_phong.PhongKernel(shader.inputs, shader.shadows)
         shader.inputs.planes.table = None      # uploaded: the kernel has its own copy
         return kernel
     return {"gouraud": GouraudKernel, "flat": FlatKernel, "none": UnlitKernel}[shader.mode](dr, shader)

@@ -10,6 +10,8 @@ from both sides).
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
@@ -22,6 +24,7 @@ INT_SCALE = 256.0
 FLOAT_SCALE = 1.0 / 65536.0
 ORIGIN = 1.0 / 32.0
 RAY_CHUNK = 1 << 20      # rays per Embree call (bounds the float32 ray buffers)
+PARALLEL_RAYS = 1 << 15  # fewer rays are traced in one call (a thread hand-off costs more than they do)
 
 
 class OcclusionScene:
@@ -36,24 +39,45 @@ class OcclusionScene:
             tri = np.ascontiguousarray(vertices[faces], dtype=np.float32)
             self.mesh = TriangleMesh(self.scene, tri)   # kept alive with the scene
 
-    def occluded(self, origins: np.ndarray, directions: np.ndarray, tfar: np.ndarray) -> np.ndarray:
+    def occluded(self, origins: np.ndarray, directions: np.ndarray, tfar: np.ndarray, threads: int = 1) -> np.ndarray:
         """Bool (N,): True where a triangle lies on ``origin + t direction`` for ``0 < t < tfar``.
 
         ``origins``, ``directions`` (N, 3) float32, ``directions`` unit length, ``tfar`` (N,) (``inf``: no end).
+        ``threads > 1`` splits the rays into that many calls on as many threads (Embree's ``run`` releases the
+        GIL); for callers on one thread (the drjit kernel), not for the numpy shader's band threads.
         """
         n = len(origins)
         out = np.zeros(n, dtype=bool)
         if self.empty or n == 0:
             return out
-        big = np.float32(np.finfo(np.float32).max)
-        for s in range(0, n, RAY_CHUNK):
-            e = min(n, s + RAY_CHUNK)
-            dist = np.minimum(np.asarray(tfar[s:e], dtype=np.float64), big).astype(np.float32)
-            hit = self.scene.run(np.ascontiguousarray(origins[s:e], dtype=np.float32),
-                                 np.ascontiguousarray(directions[s:e], dtype=np.float32),
-                                 dists=dist, query="OCCLUDED")
-            out[s:e] = hit != -1
+        step = RAY_CHUNK if threads <= 1 or n < PARALLEL_RAYS else min(RAY_CHUNK, -(-n // threads))
+        pieces = [(s, min(n, s + step)) for s in range(0, n, step)]
+        trace = lambda se: self._trace(origins, directions, tfar, out, *se)  # noqa: E731
+        if len(pieces) == 1:
+            trace(pieces[0])
+        else:
+            list(_pool(threads).map(trace, pieces))
         return out
+
+    def _trace(self, origins, directions, tfar, out, s: int, e: int) -> None:
+        big = np.float32(np.finfo(np.float32).max)
+        dist = tfar[s:e]
+        if dist.dtype != np.float32 or not np.all(dist <= big):
+            dist = np.minimum(np.asarray(dist, dtype=np.float64), big).astype(np.float32)
+        hit = self.scene.run(np.ascontiguousarray(origins[s:e], dtype=np.float32),
+                             np.ascontiguousarray(directions[s:e], dtype=np.float32),
+                             dists=np.ascontiguousarray(dist), query="OCCLUDED")
+        out[s:e] = hit != -1
+
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """One long-lived pool per thread count (starting threads per call would cost more than small traces)."""
+    if threads not in _POOLS:
+        _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="adsref-rays")
+    return _POOLS[threads]
 
 
 def offset_origins(P: np.ndarray, ng: np.ndarray, scale: float) -> np.ndarray:
@@ -67,9 +91,15 @@ def offset_origins(P: np.ndarray, ng: np.ndarray, scale: float) -> np.ndarray:
     (half an ulp) before the 256-ulp step, so the step dominates the rounding.
     """
     p = np.ascontiguousarray(P.T, dtype=np.float32)
-    n = ng.T.astype(np.float32)
-    of_i = (INT_SCALE * n).astype(np.int32)
+    n = np.ascontiguousarray(ng.T, dtype=np.float32)
     bits = p.view(np.int32)
-    stepped = (bits + np.where(p < 0, -of_i, of_i)).view(np.float32)
+    step = (n * np.float32(INT_SCALE)).astype(np.int32)
+    sign = bits >> 31                                   # -1 where p's sign bit is set (p < 0; -0 is near zero)
+    step ^= sign
+    step -= sign                                        # +-int(256 n): towards larger |p| along n
+    step += bits
+    out = step.view(np.float32)
     near_zero = np.abs(p) < np.float32(ORIGIN * scale)
-    return np.where(near_zero, p + np.float32(FLOAT_SCALE * scale) * n, stepped)
+    if near_zero.any():
+        out[near_zero] = p[near_zero] + np.float32(FLOAT_SCALE * scale) * n[near_zero]
+    return out

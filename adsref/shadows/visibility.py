@@ -102,18 +102,22 @@ class ShadowCaster:
             return vis
         g = pts.geometric_normals(need)
         Pn = pts.positions(need, g)
-        if isinstance(light, (DirectionalLight, AreaLight)):
-            ln = l[:, need].astype(np.float64)
+        parallel = isinstance(light, (DirectionalLight, AreaLight))
+        if parallel:                                        # one unit vector to the light for every point
+            ln = l[:, need[:1]].astype(np.float64)
+            towards = ln
         else:
-            at = light.center if isinstance(light, RectangleLight) else light.position
-            ln, _ = normalize(np.asarray(at, np.float64)[:, None] - Pn)
+            at = np.asarray(light.center if isinstance(light, RectangleLight) else light.position, np.float64)
+            towards = at[:, None] - Pn                      # unnormalized: only its side of the plane is used
         self.rays += len(need)
         if self.mode == "map":
-            vis[need] = self.maps[index].visibility(Pn, pts.n[:, need].astype(np.float64), ln, self.settings)
+            ln = ln if parallel else normalize(towards)[0]
+            vis[need] = self.maps[index].visibility(Pn, pts.n[:, need].astype(np.float64),
+                                                    np.broadcast_to(ln, Pn.shape), self.settings)
             return vis
-        side = np.where(dot(g, ln) < 0, -1.0, 1.0)          # the geometric normal on the ray's side
-        O = offset_origins(Pn, g * side, self.tracer.scale)
-        if isinstance(light, (DirectionalLight, AreaLight)):
+        g *= np.where(dot(g, towards) < 0, -1.0, 1.0)      # the geometric normal on the ray's side
+        O = offset_origins(Pn, g, self.tracer.scale)        # (M, 3) float32
+        if parallel:
             d = np.ascontiguousarray(np.broadcast_to(ln.T, O.shape), dtype=np.float32)
             tfar = np.full(len(need), np.inf)
             if isinstance(light, AreaLight):               # up to the window's plane: t = m.(c - P) / m.l
@@ -121,10 +125,15 @@ class ShadowCaster:
                 c = np.asarray(light.center, np.float64)
                 tfar = (m @ (c[:, None] - O.T.astype(np.float64))) / float(m @ ln[:, 0])
         else:                                               # to the light's position, from the moved origin
-            to_light = np.asarray(light.position, np.float64)[:, None] - O.T.astype(np.float64)
-            d64, r2 = normalize(to_light)
-            d = np.ascontiguousarray(d64.T, dtype=np.float32)
-            tfar = np.sqrt(r2) * (1.0 - SHADOW_EPSILON)
+            to_light = at - O                               # (M, 3) float64
+            r2 = np.einsum("mc,mc->m", to_light, to_light)
+            inv = np.sqrt(r2)
+            tfar = inv * (1.0 - SHADOW_EPSILON)
+            with np.errstate(divide="ignore"):
+                np.reciprocal(inv, out=inv)
+            inv[~(r2 > 0)] = 0
+            to_light *= inv[:, None]
+            d = to_light.astype(np.float32)
         hidden = self.tracer.occluded(O, d, tfar)
         vis[need[hidden]] = 0
         return vis

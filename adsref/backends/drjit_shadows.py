@@ -1,0 +1,154 @@
+"""Exact shadows on the drjit Phong kernel: the shadow rays generated on drjit, traced by Embree, ``V`` uploaded.
+
+The numpy reference is :meth:`adsref.shadows.visibility.ShadowCaster.visibility` at the samples
+(:class:`adsref.shadows.points.SampleShadows`); this module computes the same rays from the same tables, in
+one drjit pass per light over the launch's covered samples:
+
+1. which samples need a ray: ``f > 0`` and ``n.l > 0`` from the float32 positions and shading normals (as the
+   numpy shader decides it), compressed to their indices;
+2. at those samples only: the float64 position (the float64 depth planes of
+   :class:`adsref.pipeline.precision.Float64Samples`, unless ``geometry_precision = "float32"``), moved onto its
+   triangle's exact plane ``P - n_g (n_g . P - n_g . V0)``, the geometric normal turned to the ray's side,
+   Wachter & Binder's origin offset (:func:`adsref.shadows.rays.offset_origins`, here on the float32 bit
+   pattern with ``reinterpret_array``), the unit direction and ``tfar`` (to the light, ``1 - SHADOW_EPSILON``
+   of the way; along ``-direction``, unbounded or up to the area light's window);
+3. the rays come to the host as one (M, 3) float32 buffer each, Embree traces them (on several threads: it
+   releases the GIL), and ``V`` (1 lit, 0 hidden) goes back up, to be multiplied into the light's term by
+   :func:`adsref.shaders.ads.shade` as the kernel records it.
+
+:meth:`KernelShadows.visibility` is the kernel's one hook: per light a drjit ``V`` or None.  What a light's
+visibility is computed from (the compressed samples, their float64 positions on the plane, normals) is shared;
+only :meth:`KernelShadows._exact` is specific to rays, so a shadow-map lookup can take its place.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.backends.arrays import dot
+from adsref.lights.types import module_for
+from adsref.scene.model import AreaLight, DirectionalLight
+from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN
+from adsref.shadows.visibility import SHADOW_EPSILON, light_at
+
+
+class KernelShadows:
+    """The exact shadows of one Phong kernel: the :class:`~adsref.shadows.points.SampleShadows` tables uploaded
+    (geometric normals, plane offsets, the float64 depth planes), the caster's BVH used for the rays."""
+
+    def __init__(self, kernel, shadows, threads: int = 1):
+        L = kernel.L
+        self.k, self.caster, self.threads = kernel, shadows.caster, threads
+        self.ng = L.Float64(np.ascontiguousarray(shadows.ng.T).ravel())            # (R, 3)
+        self.plane_d = L.Float64(np.asarray(shadows.plane_d, np.float64))
+        f64 = shadows.float64
+        self.float64 = f64 is not None
+        if self.float64:
+            if f64 is kernel.inp.float64 and kernel.use64:          # the kernel's own float64 planes
+                self.depth64, self.X0_64, self.Y0_64 = kernel.depth64, kernel.X0_64, kernel.Y0_64
+            else:
+                self.depth64 = L.Float64(np.ascontiguousarray(f64.depth.T).ravel())
+                self.X0_64, self.Y0_64 = L.Float64(f64.X0), L.Float64(f64.Y0)
+
+    def visibility(self, s, P, n, like) -> tuple | None:
+        """Per light of the kernel's scene, ``V`` at the launch's samples ``s`` (drjit, the type of ``like``) or None
+        (no shadow, or nothing hidden); ``P``, ``n``: the float32 positions and shading normals."""
+        out = []
+        for index, light in enumerate(self.k.inp.lights):
+            V = None
+            if light.shadows:
+                V = self._light(s, light, P, n, like)
+            out.append(V)
+        return tuple(out) if any(v is not None for v in out) else None
+
+    def _light(self, s, light, P, n, like):
+        dr, L = self.k.dr, self.k.L
+        l, f = module_for(light).incident(self.k.ops, light, P)
+        need = (f > 0) & (dot(n, [L.Float(c) for c in l]) > 0)
+        dr.eval(need, s.t, s.row, s.col)               # one pass over the samples (the rays gather from them)
+        idx = dr.compress(need)
+        m = dr.width(idx)
+        if m == 0:
+            return None
+        self.caster.rays += m
+        t = dr.gather(L.UInt32, s.t, idx)
+        row, col = dr.gather(L.Int32, s.row, idx), dr.gather(L.Int32, s.col, idx)
+        P32 = None if self.float64 else [dr.gather(L.Float, c, idx) for c in P]
+        hidden = self._exact(light, t, row, col, m, P32)
+        if not hidden.any():
+            return None
+        V = dr.full(type(like), 1.0, dr.width(s.t))
+        dr.scatter(V, type(like)(0.0), idx, L.Bool(hidden))
+        return V
+
+    def _positions(self, t, row, col, P32):
+        """Float64 camera-frame positions of the samples (as :meth:`Float64Samples.positions`; with
+        ``geometry_precision = "float32"`` the float32 ones), moved onto their triangle's exact plane."""
+        dr, L, k = self.k.dr, self.k.L, self.k
+        D = L.Float64
+        if self.float64:
+            (ax, bx), (ay, by) = k.maps
+            x64, y64 = D(col) + 0.5, D(row) + 0.5
+            g = [dr.gather(D, self.depth64, t * 3 + j) for j in range(3)]
+            depth = g[0] * (x64 - dr.gather(D, self.X0_64, t)) + g[1] * (y64 - dr.gather(D, self.Y0_64, t)) + g[2]
+            sx, sy = x64 * k._f(ax, D) + k._f(bx, D), y64 * k._f(ay, D) + k._f(by, D)
+            if k.inp.ctx.frame.perspective:
+                w = 1.0 / depth
+                P = [sx * w, sy * w, -w]
+            else:
+                P = [sx, sy, -depth]
+        else:
+            P = [D(c) for c in P32]
+        ng = [dr.gather(D, self.ng, t * 3 + j) for j in range(3)]
+        h = dot(ng, P) - dr.gather(D, self.plane_d, t)
+        return [p - g * h for p, g in zip(P, ng)], ng
+
+    def _exact(self, light, t, row, col, m: int, P32) -> np.ndarray:
+        """Bool (m,): the samples' shadow rays (origins offset off the surface) that Embree finds blocked."""
+        dr, L, k = self.k.dr, self.k.L, self.k
+        D, F = L.Float64, L.Float
+        Pn, ng = self._positions(t, row, col, P32)
+        parallel = isinstance(light, (DirectionalLight, AreaLight))
+        if parallel:           # the unit vector to the light, as numpy computes it (one constant)
+            l0, _ = light_at(light, np.zeros((3, 1), np.float32))
+            ln = [k._f(float(c[0]), D) for c in l0.astype(np.float64)]
+        else:
+            Lp = [k._f(c, D) for c in light.position]
+            ln = [a - p for a, p in zip(Lp, Pn)]      # unnormalized: only its side of the plane is used
+        side = dr.select(dot(ng, ln) < 0, -1.0, 1.0)
+        O = _offset(dr, L, [F(p) for p in Pn], [F(g * side) for g in ng], self.caster.tracer.scale, k)
+        if parallel:
+            d = [F(c) for c in ln]
+            if isinstance(light, AreaLight):      # up to the window's plane: t = mw.(c - O) / mw.l
+                mw = np.cross(np.asarray(light.edge1, np.float64), np.asarray(light.edge2, np.float64))
+                c = np.asarray(light.center, np.float64)
+                den = float(mw @ l0[:, 0].astype(np.float64))
+                tfar = sum((k._f(float(mw[j]), D) * (k._f(float(c[j]), D) - D(O[j]))) for j in range(3)) / den
+            else:
+                tfar = dr.full(D, np.inf, m)
+        else:
+            to = [a - D(o) for a, o in zip(Lp, O)]
+            r2 = dot(to, to)
+            inv = 1.0 / dr.sqrt(r2)
+            d = [F(c * inv) for c in to]
+            tfar = dr.sqrt(r2) * (1.0 - SHADOW_EPSILON)
+        tfar = F(dr.minimum(tfar, float(np.finfo(np.float32).max)))
+        dr.eval(O, d, tfar)                            # one kernel: every ray's seven floats
+        origins, directions = (np.stack([c.numpy() for c in v], axis=1) for v in (O, d))   # (m, 3) each
+        return self.caster.tracer.occluded(origins, directions, tfar.numpy(), threads=self.threads)
+
+
+def _offset(dr, L, p, n, scale: float, k):
+    """Wachter & Binder's ``offset_ray`` on float32 ``p``, unit ``n`` (component lists): as
+    :func:`adsref.shadows.rays.offset_origins`, per component ``int_as_float(float_as_int(p) +- int(256 n))``,
+    or ``p + n / 65536`` where ``|p| < 1/32`` (lengths times ``scale``)."""
+    I, F = L.Int32, L.Float
+    near = k._f(float(np.float32(ORIGIN * scale)))
+    step = k._f(float(np.float32(FLOAT_SCALE * scale)))
+    out = []
+    for pc, nc in zip(p, n):
+        of_i = I(nc * float(np.float32(INT_SCALE)))
+        bits = dr.reinterpret_array(I, pc)
+        stepped = dr.reinterpret_array(F, bits + dr.select(pc < 0, -of_i, of_i))
+        out.append(dr.select(dr.abs(pc) < near, pc + step * nc, stepped))
+    return out
