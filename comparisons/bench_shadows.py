@@ -2,10 +2,11 @@
 
 Run:  python comparisons/bench_shadows.py [--size 1024] [--repeats 5]
 
-Prints (issue 14, item 7) the median render time of the scene without shadows on the numpy backend and on the
-backend ``auto`` picks (the drjit kernel where LLVM 16+ is found), with ``shadows = "exact"`` and with
-``shadows = "map"`` (a 2048^2 cube map: six faces; the kernel leaves shadowed scenes to numpy), their frames
-alternating so all meet the same machine load, and the ratios; the cold shadow-map render (the maps drawn)
+Prints (issue 14, item 7) the median render time of the scene without shadows and with ``shadows = "exact"``,
+each on the numpy backend and on the backend ``auto`` picks (the drjit kernel where LLVM 16+ is found: it
+generates the shadow rays itself, adsref.backends.drjit_shadows), and with ``shadows = "map"`` (a 2048^2 cube
+map: six faces; the kernel leaves shadow maps to numpy), their frames alternating so all meet the same machine
+load, and the ratios exact / none on each backend (target <= 2x); the cold shadow-map render (the maps drawn)
 and the warm one (maps reused from the cache, as in a sweep over bias and PCF); then Embree's raw
 occlusion-ray rate (1M rays against the same 20480 + 2 triangles, one call).
 No llvmpipe peer: a shadow-mapped GLSL peer is not written (see comparisons/README.md).
@@ -84,21 +85,22 @@ def main() -> None:
     t = time.perf_counter()
     adsref.render(smap, layers=False)
     cold = time.perf_counter() - t
-    res = run({"none, numpy": (plain, "numpy"), "none, auto": (plain, "auto"), "exact": (exact, "auto"),
-               "map (warm)": (smap, "auto")}, args.repeats)
+    res = run({"none, numpy": (plain, "numpy"), "none, auto": (plain, "auto"), "exact, numpy": (exact, "numpy"),
+               "exact, auto": (exact, "auto"), "map (warm)": (smap, "auto")}, args.repeats)
     base_np, base_auto = res["none, numpy"][0], res["none, auto"][0]
     print(f"sphere (20480 triangles) on a plane, one point light, Phong, {args.size}^2, median of {args.repeats}")
     for name, (seconds, r) in res.items():
         extra = f"  {r.stats['shadow_rays']} shadow rays" if r.stats["shadow_rays"] else ""
         print(f"  shadows {name:12} {seconds * 1e3:7.1f} ms  backend {r.stats['backend']}{extra}")
-    t_exact = res["exact"][0]
-    print(f"  exact / none (numpy): {t_exact / base_np:.2f}x   exact / none (auto, {res['none, auto'][1].stats['backend']}): "
-          f"{t_exact / base_auto:.2f}x   (target <= 2x)")
+    auto = res["exact, auto"][1].stats["backend"]
+    print(f"  exact / none, auto ({auto}): {res['exact, auto'][0] / base_auto:.2f}x   "
+          f"exact / none, numpy: {res['exact, numpy'][0] / base_np:.2f}x   (target <= 2x)")
     t_map = res["map (warm)"][0]
     print(f"  map {args.map_size}^2 cube: cold (maps drawn) {cold * 1e3:.0f} ms = {cold / base_np:.2f}x numpy, "
           f"{cold / base_auto:.2f}x auto; warm (maps cached) {t_map / base_np:.2f}x numpy, {t_map / base_auto:.2f}x auto")
-    shade = res["exact"][1].timings["shade"] - res["none, numpy"][1].timings["shade"]
-    print(f"  shadow rays' share of the shade stage (thread-summed): {shade * 1e3:.1f} ms")
+    for name in ("numpy", "auto"):
+        shade = res[f"exact, {name}"][1].timings["shade"] - res[f"none, {name}"][1].timings["shade"]
+        print(f"  shadows' share of the shade stage, {name} (thread-summed): {shade * 1e3:.1f} ms")
     ray_rate(plain)
 
 

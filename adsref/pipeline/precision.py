@@ -147,10 +147,10 @@ class Float64Samples:
         self.face_normals = face_normals
 
     def _sample_xy(self, frag: Fragments, sel: np.ndarray | None):
-        span = np.repeat(np.arange(len(frag.tri)), frag.length)
-        off = frag.offset.astype(np.float64)
+        span, off = np.repeat(np.arange(len(frag.tri)), frag.length), frag.offset
         if sel is not None:
             span, off = span[sel], off[sel]
+        off = off.astype(np.float64)       # after the selection: one pass over the selected samples only
         t = frag.tri[span]
         return t, frag.col[span] + 0.5 + off, frag.row[span] + 0.5
 

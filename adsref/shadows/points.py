@@ -32,8 +32,16 @@ class ShadedPoints:
 
     def geometric_normals(self, idx: np.ndarray) -> np.ndarray:
         """(3, M) float64 unit geometric normals of the points ``idx``."""
-        cols = idx if self.ng_index is None else self.ng_index[idx]
-        return np.take(self.ng_table, cols, axis=1).astype(np.float64)
+        return np.take(self.ng_table, self._columns(idx), axis=1).astype(np.float64, copy=False)
+
+    def _columns(self, idx: np.ndarray) -> np.ndarray:
+        """The ``ng_table`` (and ``plane_d``) columns of the points ``idx`` (the last lookup is reused)."""
+        if self.ng_index is None:
+            return idx
+        cached = getattr(self, "_cols", None)
+        if cached is None or cached[0] is not idx:
+            self._cols = cached = (idx, self.ng_index[idx])
+        return cached[1]
 
     def positions(self, idx: np.ndarray, ng: np.ndarray) -> np.ndarray:
         """(3, M) float64 positions of the points ``idx`` (the precise ones where given), moved along their
@@ -42,8 +50,7 @@ class ShadedPoints:
         footprints off the true one, which the ray origin's offset must not have to cover."""
         P = self.precise(idx) if self.precise is not None else self.P[:, idx].astype(np.float64)
         if self.plane_d is not None:
-            cols = idx if self.ng_index is None else self.ng_index[idx]
-            P = P - ng * (dot(ng, P) - np.take(self.plane_d, cols))
+            P -= ng * (dot(ng, P) - np.take(self.plane_d, self._columns(idx)))
         return P
 
 

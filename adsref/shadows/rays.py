@@ -90,8 +90,8 @@ def offset_origins(P: np.ndarray, ng: np.ndarray, scale: float) -> np.ndarray:
     (here the scene's radius).  ``P`` may be float64: it is rounded to float32
     (half an ulp) before the 256-ulp step, so the step dominates the rounding.
     """
-    p = np.ascontiguousarray(P.T, dtype=np.float32)
-    n = np.ascontiguousarray(ng.T, dtype=np.float32)
+    p = np.asarray(P, dtype=np.float32)               # (3, N): component rows, the fast layout for numpy
+    n = np.asarray(ng, dtype=np.float32)
     bits = p.view(np.int32)
     step = (n * np.float32(INT_SCALE)).astype(np.int32)
     sign = bits >> 31                                   # -1 where p's sign bit is set (p < 0; -0 is near zero)
@@ -102,4 +102,4 @@ def offset_origins(P: np.ndarray, ng: np.ndarray, scale: float) -> np.ndarray:
     near_zero = np.abs(p) < np.float32(ORIGIN * scale)
     if near_zero.any():
         out[near_zero] = p[near_zero] + np.float32(FLOAT_SCALE * scale) * n[near_zero]
-    return out
+    return np.ascontiguousarray(out.T)

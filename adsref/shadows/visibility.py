@@ -95,16 +95,19 @@ class ShadowCaster:
     def _delta(self, index: int, light: Light, pts: ShadedPoints) -> np.ndarray:
         """``V`` of a point, spot, directional or the lecture's area light (and, with maps, a rectangle light from
         its centre): one ray or one map lookup per point that it lights."""
-        l, f = light_at(light, pts.P)
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            l, f = module_for(light).incident(NUMPY, light, pts.P)     # as the shader computes them
+        n = pts.n
+        ndl = sum(n[j] * np.asarray(l[j], dtype=n.dtype) for j in range(3))
         vis = np.ones(len(pts), dtype=np.float32)
-        need = np.flatnonzero((f > 0) & (dot(pts.n, l.astype(pts.n.dtype, copy=False)) > 0))
+        need = np.flatnonzero((np.asarray(f) > 0) & (ndl > 0))
         if len(need) == 0:
             return vis
         g = pts.geometric_normals(need)
         Pn = pts.positions(need, g)
         parallel = isinstance(light, (DirectionalLight, AreaLight))
         if parallel:                                        # one unit vector to the light for every point
-            ln = l[:, need[:1]].astype(np.float64)
+            ln = light_at(light, pts.P[:, need[:1]])[0].astype(np.float64)
             towards = ln
         else:
             at = np.asarray(light.center if isinstance(light, RectangleLight) else light.position, np.float64)
