@@ -155,12 +155,12 @@ AREA = {"type": "area", "direction": [0.2, -1, 0.1], "center": [0, 1.5, 0], "edg
 @pytest.mark.parametrize("camera,ssaa,cull", [("perspective", 1, "back"), ("orthographic", 2, "none")])
 def test_exact_shadows_agree_with_numpy(precision, camera, ssaa, cull):
     """Exact shadows on the kernel (rays generated on drjit, adsref.backends.drjit_shadows) against the numpy
-    shader's: the sphere and box shadow the floor and each other under a point, a spot (smoothstep, attenuated),
-    a directional and the lecture's area light, one light without shadows; the same rays are traced (their
+    shader's: the sphere and box shadow the floor and each other under a spot (smoothstep, attenuated),
+    a directional and the lecture's area light (the point light without shadows); the same rays are traced (their
     count) and the images agree to float32 rounding, so no sample's visibility differs (a flipped ``V`` is a
     whole light's term, far above the tolerance)."""
     lights = [*BASE["lights"], AREA]
-    lights[2] = {**lights[2], "shadows": False}
+    lights[0] = {**lights[0], "shadows": False}
     cam = BASE["camera"] if camera == "perspective" else {"type": "orthographic", "position": [0.5, 3, 2],
                                                           "target": [0, 0, 0], "height": 3.2}
     d = {**BASE, "render": {**BASE["render"], "shadows": "exact", "geometry_precision": precision, "ssaa": ssaa,

@@ -328,3 +328,16 @@ def test_convex_sphere_never_shadows_its_lit_side():
     lit = sphere & (none.rgb.sum(-1) > 0.3 * none.rgb.sum(-1)[sphere].max())
     assert lit.sum() > 200
     np.testing.assert_allclose(exact.rgb.sum(-1)[lit], none.rgb.sum(-1)[lit], rtol=1e-5)   # numpy vs the kernel
+
+
+def test_occlusion_rays_must_come_in_matching_shapes():
+    """Embree reads N origins, directions and tfar: a (1, 3) direction for N rays would read past its end, so
+    ``occluded`` refuses it (a ray generator that forgot to broadcast a directional light's one direction)."""
+    from adsref.shadows.rays import OcclusionScene
+
+    occ = OcclusionScene(np.array([[0.0, 1, 0], [1, 1, 0], [0, 1, 1]]), np.array([[0, 1, 2]]), 1.0)
+    O = np.array([[0.2, 0.0, 0.2], [5.0, 0.0, 5.0]], np.float32)
+    up = np.array([[0.0, 1, 0], [0, 1, 0]], np.float32)
+    np.testing.assert_array_equal(occ.occluded(O, up, np.array([2.0, 2.0]), threads=2), [True, False])
+    with pytest.raises(ValueError, match="directions"):
+        occ.occluded(O, up[:1], np.array([2.0, 2.0]))

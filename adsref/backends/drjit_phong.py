@@ -20,9 +20,11 @@ shader reads, held to it by tests/test_phong_kernel.py.
 Supported: Phong shading with point, spot (all four falloffs), directional and
 the lecture's area lights, polynomial attenuation ``[a0, a1, a2]``, the four
 specular models, per-object or per-vertex ka/kd/ks, perspective and
-orthographic cameras, both cull modes, every ``geometry_precision``.  Scenes
-with a texture, a rectangle light or an engine attenuation model, and images
-of more than 2^30 samples, are shaded by numpy (:func:`unsupported` says why).
+orthographic cameras, both cull modes, every ``geometry_precision``, exact
+shadows (the shadow rays generated on drjit, traced by Embree:
+:mod:`adsref.backends.drjit_shadows`).  Scenes with a texture, a rectangle
+light, an engine attenuation model or shadow maps, and images of more than
+2^30 samples, are shaded by numpy (:func:`unsupported` says why).
 
 drjit's LLVM backend needs LLVM 16 or newer (:func:`adsref.harness.variant.find_llvm`);
 without it the renderer uses numpy and says so once.

@@ -118,7 +118,7 @@ class KernelShadows:
         side = dr.select(dot(ng, ln) < 0, -1.0, 1.0)
         O = _offset(dr, L, [F(p) for p in Pn], [F(g * side) for g in ng], self.caster.tracer.scale, k)
         if parallel:
-            d = [F(c) for c in ln]
+            d = [F(c) + dr.zeros(F, m) for c in ln]      # the one direction, for every ray
             if isinstance(light, AreaLight):      # up to the window's plane: t = mw.(c - O) / mw.l
                 mw = np.cross(np.asarray(light.edge1, np.float64), np.asarray(light.edge2, np.float64))
                 c = np.asarray(light.center, np.float64)

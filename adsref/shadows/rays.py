@@ -47,6 +47,9 @@ class OcclusionScene:
         GIL); for callers on one thread (the drjit kernel), not for the numpy shader's band threads.
         """
         n = len(origins)
+        if np.shape(directions) != (n, 3) or np.shape(origins) != (n, 3) or np.shape(tfar) != (n,):
+            raise ValueError(f"rays: origins {np.shape(origins)}, directions {np.shape(directions)} and tfar "
+                             f"{np.shape(tfar)} must be (N, 3), (N, 3) and (N,)")   # Embree reads N of each
         out = np.zeros(n, dtype=bool)
         if self.empty or n == 0:
             return out
