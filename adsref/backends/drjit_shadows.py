@@ -53,15 +53,12 @@ class KernelShadows:
     def visibility(self, s, P, n, like) -> tuple | None:
         """Per light of the kernel's scene, ``V`` at the launch's samples ``s`` (drjit, the type of ``like``) or None
         (no shadow, or nothing hidden); ``P``, ``n``: the float32 positions and shading normals."""
-        out = []
-        for index, light in enumerate(self.k.inp.lights):
-            V = None
-            if light.shadows:
-                V = self._light(s, light, P, n, like)
-            out.append(V)
+        out = [self._light(s, light, P, n, like) if light.shadows else None for light in self.k.inp.lights]
         return tuple(out) if any(v is not None for v in out) else None
 
     def _light(self, s, light, P, n, like):
+        """One light's ``V``: its rays only where ``f > 0`` and ``n.l > 0`` (compressed), traced; None if none is
+        hidden."""
         dr, L = self.k.dr, self.k.L
         l, f = module_for(light).incident(self.k.ops, light, P)
         need = (f > 0) & (dot(n, [L.Float(c) for c in l]) > 0)
