@@ -341,3 +341,40 @@ def test_occlusion_rays_must_come_in_matching_shapes():
     np.testing.assert_array_equal(occ.occluded(O, up, np.array([2.0, 2.0]), threads=2), [True, False])
     with pytest.raises(ValueError, match="directions"):
         occ.occluded(O, up[:1], np.array([2.0, 2.0]))
+
+
+def test_bounds_cull_only_rays_that_hit_nothing():
+    """Rays answered by the objects' bounds (adsref.shadows.bounds) get Embree's own answer: 200k rays from a
+    floor (flat: its own rays are culled by its plane) and from random points, towards random points, many of
+    them grazing the ball's bounding sphere or the floor, against Embree asked about every ray; and most rays that
+    miss everything are culled."""
+    from adsref.shadows.rays import OcclusionScene
+    import trimesh
+
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.5)
+    floor_v = np.array([[-2.0, 0, -2], [2, 0, -2], [2, 0, 2], [-2, 0, 2]])
+    V = np.concatenate([floor_v, np.asarray(ball.vertices) + [0.3, 0.8, -0.1]])
+    F = np.concatenate([[[0, 2, 1], [0, 3, 2]], np.asarray(ball.faces) + 4])
+    obj = np.r_[0, 0, np.ones(len(ball.faces), int)]
+    occ = OcclusionScene(V, F, 3.0, obj)
+    assert occ.bounds is not None and occ.bounds.objects[0][2] is not None     # the floor is flat
+    rng = np.random.default_rng(7)
+    n = 200_000
+    start = np.where(rng.random((n, 1)) < 0.5,
+                     np.c_[rng.uniform(-2, 2, n), np.full(n, 2e-5), rng.uniform(-2, 2, n)],   # just above the floor
+                     rng.uniform(-2.5, 2.5, (n, 3)))
+    c = np.array([0.3, 0.8, -0.1])
+    aim = c + rng.normal(size=(n, 3)) * rng.choice([0.3, 0.5, 0.52, 2.0], (n, 1))   # near the bound's rim too
+    d = aim - start
+    L = np.linalg.norm(d, axis=1)
+    d /= L[:, None]
+    tfar = np.where(rng.random(n) < 0.2, np.inf, L * rng.uniform(0.5, 2.0, n))
+    O, D = start.astype(np.float32), d.astype(np.float32)
+    full = occ.occluded(O, D, tfar)
+    culled = occ.occluded_culled(O, D, tfar)
+    np.testing.assert_array_equal(culled, full)
+    from adsref.backends.arrays import NUMPY
+
+    with np.errstate(invalid="ignore", over="ignore"):
+        may = occ.bounds.may_hit(O.T.astype(np.float64), D.T.astype(np.float64), tfar, NUMPY)
+    assert 0.3 < full.mean() < 0.7 and (~may).sum() > 0.5 * (~full).sum()      # both kinds, and culling pays

@@ -130,9 +130,25 @@ class KernelShadows:
             d = [F(c * inv) for c in to]
             tfar = dr.sqrt(r2) * (1.0 - SHADOW_EPSILON)
         tfar = F(dr.minimum(tfar, float(np.finfo(np.float32).max)))
-        dr.eval(O, d, tfar)                            # one kernel: every ray's seven floats
-        origins, directions = (np.stack([c.numpy() for c in v], axis=1) for v in (O, d))   # (m, 3) each
-        return self.caster.tracer.occluded(origins, directions, tfar.numpy(), threads=self.threads)
+        tracer = self.caster.tracer
+        bounds = tracer.bounds if tracer.bounds is not None and tracer.bounds.objects else None
+        if bounds is None:
+            dr.eval(O, d, tfar)                        # one kernel: every ray's seven floats
+            return tracer.occluded(*self._host(O, d, tfar), threads=self.threads)
+        may = bounds.may_hit([D(c) for c in O], [D(c) for c in d], D(tfar), k.ops)   # adsref.shadows.bounds
+        dr.eval(O, d, tfar, may)                       # one kernel: the rays and which may hit something
+        sel = dr.compress(may)
+        hidden = np.zeros(m, dtype=bool)
+        if dr.width(sel):
+            rays = [dr.gather(F, c, sel) for c in (*O, *d, tfar)]
+            dr.eval(rays)
+            hidden[sel.numpy()] = tracer.occluded(*self._host(rays[:3], rays[3:6], rays[6]), threads=self.threads)
+        return hidden
+
+    @staticmethod
+    def _host(O, d, tfar):
+        """The rays as Embree takes them: (m, 3) float32 origins and directions, (m,) tfar."""
+        return (*(np.stack([c.numpy() for c in v], axis=1) for v in (O, d)), tfar.numpy())
 
 
 def _offset(dr, L, p, n, scale: float, k):

@@ -16,6 +16,9 @@ import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
+from adsref.backends.arrays import NUMPY
+from adsref.shadows.bounds import ObjectBounds
+
 # Wachter & Binder, "A Fast and Robust Method for Avoiding Self-Intersection", Ray Tracing Gems (2019), ch. 6:
 # the origin moves int_scale() = 256 float32 ulps along the geometric normal; near zero, where ulps vanish, by
 # float_scale() = 1/65536 (below origin() = 1/32).  Those two are lengths for a scene of size ~1; here they are
@@ -30,10 +33,13 @@ PARALLEL_RAYS = 1 << 15  # fewer rays are traced in one call (a thread hand-off 
 class OcclusionScene:
     """The BVH of triangles ``vertices[faces]`` (float64 (V, 3), (F, 3)), in the frame the rays are given in."""
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, scale: float):
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, scale: float, face_object: np.ndarray | None = None):
         self.scale = float(scale) if scale > 0 else 1.0   # the scene's bounding radius: the offsets' length unit
         self.empty = len(faces) == 0
         self.source: tuple = ()                            # what the BVH was built from (set by its cache)
+        # per-object bounds: rays that provably hit nothing are answered without Embree (adsref.shadows.bounds)
+        self.bounds = ObjectBounds(np.asarray(vertices, np.float64), faces, face_object) \
+            if face_object is not None and not self.empty else None
         if not self.empty:
             self.scene = rtcore_scene.EmbreeScene()
             tri = np.ascontiguousarray(vertices[faces], dtype=np.float32)
@@ -60,6 +66,19 @@ class OcclusionScene:
             trace(pieces[0])
         else:
             list(_pool(threads).map(trace, pieces))
+        return out
+
+    def occluded_culled(self, origins: np.ndarray, directions: np.ndarray, tfar: np.ndarray,
+                        threads: int = 1) -> np.ndarray:
+        """:meth:`occluded`, Embree asked only about the rays that :attr:`bounds` says may hit something."""
+        if self.bounds is None or not self.bounds.objects or self.empty or len(origins) == 0:
+            return self.occluded(origins, directions, tfar, threads)
+        with np.errstate(invalid="ignore", over="ignore"):
+            may = self.bounds.may_hit(origins.T.astype(np.float64), directions.T.astype(np.float64),
+                                      np.asarray(tfar, np.float64), NUMPY)
+        sel = np.flatnonzero(may)
+        out = np.zeros(len(origins), dtype=bool)
+        out[sel] = self.occluded(origins[sel], directions[sel], np.asarray(tfar)[sel], threads)
         return out
 
     def _trace(self, origins, directions, tfar, out, s: int, e: int) -> None:

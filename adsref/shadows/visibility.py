@@ -54,7 +54,8 @@ class ShadowCaster:
     the lights' shadow maps (:mod:`adsref.shadows.maps`, ``settings``)."""
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, scale: float, rotation: np.ndarray, origin,
-                 lights: tuple[Light, ...], mode: str = "exact", settings: ShadowMapSettings | None = None):
+                 lights: tuple[Light, ...], mode: str = "exact", settings: ShadowMapSettings | None = None,
+                 face_object: np.ndarray | None = None):
         self.rotation = np.asarray(rotation, dtype=np.float64)
         self.origin = np.asarray(origin, dtype=np.float64)
         self.lights = lights
@@ -62,7 +63,7 @@ class ShadowCaster:
         self.rays = 0              # rays traced (or map lookups made) so far (stats)
         self.maps: dict[int, LightMaps] = {}
         if mode == "exact":
-            self.tracer = _occlusion_scene(vertices, faces, scale, self.rotation, self.origin)
+            self.tracer = _occlusion_scene(vertices, faces, scale, self.rotation, self.origin, face_object)
         else:
             framed = (np.asarray(vertices, dtype=np.float64) - self.origin) @ self.rotation.T
             bounds = ((framed.min(axis=0) + framed.max(axis=0)) / 2, float(scale))
@@ -137,7 +138,7 @@ class ShadowCaster:
             inv[~(r2 > 0)] = 0
             to_light *= inv[:, None]
             d = to_light.astype(np.float32)
-        hidden = self.tracer.occluded(O, d, tfar)
+        hidden = self.tracer.occluded_culled(O, d, tfar)
         vis[need[hidden]] = 0
         return vis
 
@@ -180,7 +181,7 @@ class ShadowCaster:
         d_o, r2_o = normalize((Y.reshape(-1, 3) - O.astype(np.float64)).T)
         live = w.ravel() > 0                                              # no ray for a sample below the horizon
         hidden = np.zeros(M * S, dtype=bool)
-        hidden[live] = self.tracer.occluded(O[live], np.ascontiguousarray(d_o.T[live], dtype=np.float32),
+        hidden[live] = self.tracer.occluded_culled(O[live], np.ascontiguousarray(d_o.T[live], dtype=np.float32),
                                             np.sqrt(r2_o[live]) * (1.0 - SHADOW_EPSILON))
         self.rays += int(np.count_nonzero(live))
         wsum = w.sum(axis=1)
@@ -192,16 +193,17 @@ _BVH_CACHE: list[tuple[tuple, OcclusionScene]] = []
 _BVH_CACHE_SIZE = 2
 
 
-def _occlusion_scene(vertices, faces, scale, rotation, origin) -> OcclusionScene:
-    """The BVH of the triangles in the frame ``rotation (x - origin)``, reused for the same vertex and face arrays
-    (by identity, as :func:`adsref.geometry.world.cached_geometry` reuses them) and the same frame."""
-    key = (id(vertices), id(faces), rotation.tobytes(), origin.tobytes(), float(scale))
+def _occlusion_scene(vertices, faces, scale, rotation, origin, face_object=None) -> OcclusionScene:
+    """The BVH of the triangles in the frame ``rotation (x - origin)`` (and the objects' bounds, ``face_object``
+    given), reused for the same vertex, face and object arrays (by identity, as
+    :func:`adsref.geometry.world.cached_geometry` reuses them) and the same frame."""
+    key = (id(vertices), id(faces), id(face_object), rotation.tobytes(), origin.tobytes(), float(scale))
     for k, occ in _BVH_CACHE:
-        if k == key and occ.source[0] is vertices and occ.source[1] is faces:
+        if k == key and occ.source[0] is vertices and occ.source[1] is faces and occ.source[2] is face_object:
             return occ
     framed = (np.asarray(vertices, dtype=np.float64) - origin) @ rotation.T
-    occ = OcclusionScene(framed, faces, scale)
-    occ.source = (vertices, faces)      # keeps the arrays alive, so their ids stay theirs while cached
+    occ = OcclusionScene(framed, faces, scale, face_object)
+    occ.source = (vertices, faces, face_object)   # keeps the arrays alive, so their ids stay theirs while cached
     _BVH_CACHE.insert(0, (key, occ))
     del _BVH_CACHE[_BVH_CACHE_SIZE:]
     return occ
@@ -235,4 +237,4 @@ def caster_for_render(scene: Scene, geo, frame) -> ShadowCaster | None:
     rotation = frame.view[:3, :3]
     lights = tuple(in_frame(light, rotation, frame.eye) for light in scene.lights)
     return ShadowCaster(geo.vertices, geo.faces, geo.bounds[1], rotation, frame.eye, lights, scene.render.shadows,
-                        scene.render.shadow_map)
+                        scene.render.shadow_map, geo.face_object)

@@ -1,0 +1,85 @@
+"""Shadow rays that provably hit nothing, by per-object bounds: answered without Embree.
+
+A shadow ray is the segment ``O + t d``, ``0 <= t <= tfar``.  It cannot hit an object
+
+- whose bounding sphere (centre ``c``, radius ``r``) it misses: the segment's closest point to ``c``, at
+  ``t* = clamp((c - O).d, 0, tfar)``, lies farther than ``r + margin`` from it (Ericson, *Real-Time Collision
+  Detection*, 2005, section 5.1.2, closest point on a segment); or
+- that is flat (all its triangles in one plane ``m.x = e``) while the whole segment stays strictly on one side
+  of that plane: ``s_O = m.O - e`` beyond ``tol`` and ``s_O + tfar m.d`` beyond it on the same side (a floor's
+  own rays: their origin is moved off it by :func:`adsref.shadows.rays.offset_origins`, 256 ulps, far above
+  ``tol``).
+
+A ray that no object may hit is unoccluded, which Embree would answer too: the margins cover float32's
+rounding of the triangles Embree holds (half an ulp, 6e-8 relative) and of its arithmetic many times over
+(:data:`CULL_MARGIN` = 1e-5 of the distances involved; ``tol`` 16 float32 ulps of the plane's coordinates), so
+culling changes no answer, only who gives it.  Written once for numpy (3, N) rows and drjit component lists
+(``ops``, :mod:`adsref.backends.arrays`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.backends.arrays import dot
+
+CULL_OBJECTS = 16        # with more objects the per-ray test would cost more than it saves: every ray is traced
+CULL_MARGIN = 1e-5       # spheres grow by this fraction of r + |c| + t*, far above float32's rounding (6e-8)
+FLAT_COS = 1.0 - 1e-12   # an object is flat when every face normal is within 1.4e-6 rad of one normal
+PLANE_ULPS = 16.0        # a flat object's plane tolerance: 16 float32 ulps of its largest coordinate
+
+
+class ObjectBounds:
+    """Per object (``face_object``), in the rays' frame (``vertices`` float64): its bounding sphere and, if flat,
+    its plane ``m.x = e`` with tolerance ``tol``."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, face_object: np.ndarray):
+        self.objects = []
+        ids = np.unique(face_object)
+        if len(ids) > CULL_OBJECTS:
+            return
+        for k in ids:
+            V = vertices[faces[face_object == k]]                       # (n, 3 corners, 3)
+            pts = V.reshape(-1, 3)
+            c = (pts.min(axis=0) + pts.max(axis=0)) / 2
+            r = float(np.sqrt(np.max(np.sum((pts - c) ** 2, axis=1))))
+            self.objects.append((c, r, *_plane(V, pts)))
+
+    def may_hit(self, O, d, tfar, ops):
+        """Bool per ray: True where some object may lie on the segment (it must be traced); ``O``, ``d`` float64
+        components (rows), ``tfar`` float64 (``inf``: unbounded)."""
+        may = None
+        k = lambda v: ops.const(v, O[0])  # noqa: E731  (drjit: a kernel parameter, so new bounds reuse the kernel)
+        for c, r, m, e, tol in self.objects:
+            oc = [k(c[j]) - O[j] for j in range(3)]
+            t = ops.minimum(ops.maximum(dot(oc, d), 0.0), tfar)
+            q = [oc[j] - t * d[j] for j in range(3)]
+            reach = k(r) + (k(r + float(np.linalg.norm(c))) + t) * CULL_MARGIN
+            hit = dot(q, q) <= reach * reach
+            if m is not None:
+                mv = [k(x) for x in m]
+                s = dot(mv, O) - k(e)
+                md = dot(mv, d)
+                end = s + ops.select(md == 0, 0.0, tfar * md * (1.0 + CULL_MARGIN))   # m.d = 0: stays at s
+                above = (s > k(tol)) & (end > k(tol))
+                below = (s < -k(tol)) & (end < -k(tol))
+                hit = hit & ~(above | below)
+            may = hit if may is None else may | hit
+        return may
+
+
+def _plane(V: np.ndarray, pts: np.ndarray):
+    """``(m, e, tol)`` of a flat object's plane, or ``(None, None, None)``."""
+    n = np.cross(V[:, 1] - V[:, 0], V[:, 2] - V[:, 0])
+    length = np.linalg.norm(n, axis=1)
+    ok = length > 0
+    if not np.any(ok):
+        return None, None, None
+    n = n[ok] / length[ok][:, None]
+    m = n[np.argmax(length[ok])]
+    if np.min(np.abs(n @ m)) < FLAT_COS:
+        return None, None, None
+    h = pts @ m
+    e = float((h.min() + h.max()) / 2)
+    tol = float((h.max() - h.min()) / 2 + PLANE_ULPS * np.finfo(np.float32).eps * np.max(np.abs(pts)))
+    return m, e, tol
