@@ -173,6 +173,18 @@ def test_exact_shadows_agree_with_numpy(precision, camera, ssaa, cull):
     _assert_agree(ref, got)
 
 
+def test_exact_shadows_agree_with_numpy_where_auto_mixes_precisions():
+    """A point light 1e-4 above the floor: ``geometry_precision = "auto"`` shades the floor's triangles in float64
+    (``|n.l|`` below the precision module's 2^-16 there) and the sphere and box in float32, and the shadow rays'
+    origins follow, triangle by triangle, on both backends."""
+    lights = [{"type": "point", "position": [0.9, -0.62 + 1e-4, 0.4], "color": [0.3, 0.3, 0.3]}, *BASE["lights"][1:]]
+    d = {**BASE, "render": {**BASE["render"], "shadows": "exact", "geometry_precision": "auto"}, "lights": lights,
+         "objects": [FLOOR, SPHERE, BOX]}
+    ref, got = _both(adsref.scene_from_dict(d))
+    assert got.stats["shadow_rays"] == ref.stats["shadow_rays"] > 0
+    _assert_agree(ref, got)
+
+
 def test_auto_sends_what_the_kernel_lacks_to_numpy():
     """Rectangle lights, textures and engine attenuation models are numpy's; ``drjit`` refuses them by name."""
     require_drjit()

@@ -49,6 +49,7 @@ class KernelShadows:
             else:
                 self.depth64 = L.Float64(np.ascontiguousarray(f64.depth.T).ravel())
                 self.X0_64, self.Y0_64 = L.Float64(f64.X0), L.Float64(f64.Y0)
+        self.precise = None if shadows.precise is None else L.UInt32(np.asarray(shadows.precise, np.uint32))
 
     def visibility(self, s, P, n, like) -> tuple | None:
         """Per light of the kernel's scene, ``V`` at the launch's samples ``s`` (drjit, the type of ``like``) or None
@@ -70,7 +71,7 @@ class KernelShadows:
         self.caster.rays += m
         t = dr.gather(L.UInt32, s.t, idx)
         row, col = dr.gather(L.Int32, s.row, idx), dr.gather(L.Int32, s.col, idx)
-        P32 = None if self.float64 else [dr.gather(L.Float, c, idx) for c in P]
+        P32 = None if self.float64 and self.precise is None else [dr.gather(L.Float, c, idx) for c in P]
         hidden = self._exact(light, t, row, col, m, P32)
         if not hidden.any():
             return None
@@ -79,10 +80,12 @@ class KernelShadows:
         return V
 
     def _positions(self, t, row, col, P32):
-        """Float64 camera-frame positions of the samples (as :meth:`Float64Samples.positions`; with
-        ``geometry_precision = "float32"`` the float32 ones), moved onto their triangle's exact plane."""
+        """Camera-frame positions of the samples in the shading's precision (float64 as
+        :meth:`Float64Samples.positions` where the shader shades in float64, else the float32 ones ``P32``, as
+        :class:`adsref.shadows.points.SampleShadows`), moved onto their triangle's exact plane in float64."""
         dr, L, k = self.k.dr, self.k.L, self.k
         D = L.Float64
+        P = None
         if self.float64:
             (ax, bx), (ay, by) = k.maps
             x64, y64 = D(col) + 0.5, D(row) + 0.5
@@ -94,8 +97,12 @@ class KernelShadows:
                 P = [sx * w, sy * w, -w]
             else:
                 P = [sx, sy, -depth]
-        else:
-            P = [D(c) for c in P32]
+        if P32 is not None:
+            if P is None:
+                P = [D(c) for c in P32]
+            else:                                     # float64 on the precise triangles only
+                fine = dr.gather(L.UInt32, self.precise, t) != 0
+                P = [dr.select(fine, a, D(b)) for a, b in zip(P, P32)]
         ng = [dr.gather(D, self.ng, t * 3 + j) for j in range(3)]
         h = dot(ng, P) - dr.gather(D, self.plane_d, t)
         return [p - g * h for p, g in zip(P, ng)], ng

@@ -10,7 +10,6 @@ from typing import Callable
 import numpy as np
 
 from adsref.geometry.vectors import dot
-from adsref.pipeline.precision import Float64Samples
 
 
 @dataclass
@@ -67,7 +66,12 @@ def world_visibility(caster, P: np.ndarray, n: np.ndarray):
 
 class SampleShadows:
     """Shadows at Phong samples (the camera's frame): each raster triangle's plane (geometric normal ``n_g`` and
-    ``n_g . V0``) and, unless ``geometry_precision = "float32"``, float64 positions for the ray origins."""
+    ``n_g . V0``) and the ray origins' positions in the shading's precision (``geometry_precision``,
+    :mod:`adsref.pipeline.precision`): float64 where the Phong shader shades a triangle in float64, else the
+    float32 ones.  Either is moved onto the triangle's exact plane in float64 (:meth:`ShadedPoints.positions`),
+    so what float32 leaves is tangential, a few ulps of ``|P|`` times the spread ``kappa <= 32`` the policy
+    allows, a sub-pixel shift of the sample, while the origin's distance from the plane is the 256-ulp offset
+    alone."""
 
     def __init__(self, ctx, inputs):
         geo, tris, frame, rotation = ctx.geo, ctx.tris, ctx.frame, inputs.rotation
@@ -75,9 +79,8 @@ class SampleShadows:
         self.ng = np.ascontiguousarray((geo.face_normals[tris.parent] @ rotation.T).T)          # (3, R)
         V0 = (geo.vertices[geo.faces[tris.parent, 0]] - frame.eye) @ rotation.T
         self.plane_d = np.einsum("cr,rc->r", self.ng, V0)
-        self.float64 = inputs.float64      # the Phong shader's float64 planes where it has them, else their own
-        if self.float64 is None and ctx.scene.render.geometry_precision != "float32":
-            self.float64 = Float64Samples(tris, geo, frame, rotation, self.ng.T, ctx.two_sided, False)
+        self.float64 = inputs.float64            # the Phong shader's float64 planes (None: all float32)
+        self.precise = inputs.precise if inputs.precision == "auto" else None   # (R,) triangles in float64
 
     @classmethod
     def of(cls, ctx, inputs) -> "SampleShadows | None":
@@ -87,5 +90,17 @@ class SampleShadows:
 
     def visibility(self, frag, P: np.ndarray, n: np.ndarray):
         """Per light ``V`` (N,) or None at the samples of ``frag`` (positions ``P``, shading normals ``n``)."""
-        precise = functools.partial(self.float64.positions, frag) if self.float64 is not None else None
-        return self.caster.visibility(ShadedPoints(P, n, self.ng, frag.triangles(), precise, self.plane_d))
+        tri = frag.triangles()
+        precise = None
+        if self.float64 is not None:
+            precise = functools.partial(self.float64.positions, frag) if self.precise is None else \
+                functools.partial(self._positions, frag, P, tri)
+        return self.caster.visibility(ShadedPoints(P, n, self.ng, tri, precise, self.plane_d))
+
+    def _positions(self, frag, P: np.ndarray, tri: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """(3, M) float64 positions of the samples ``idx``: float64 on the precise triangles, float32 elsewhere."""
+        out = P[:, idx].astype(np.float64)
+        sel = np.flatnonzero(np.take(self.precise, tri[idx]))
+        if len(sel):
+            out[:, sel] = self.float64.positions(frag, idx[sel])
+        return out
