@@ -63,7 +63,8 @@ class KernelShadows:
         dr, L = self.k.dr, self.k.L
         l, f = module_for(light).incident(self.k.ops, light, P)
         need = (f > 0) & (dot(n, [L.Float(c) for c in l]) > 0)
-        dr.eval(need, s.t, s.row, s.col)               # one pass over the samples (the rays gather from them)
+        mixed = not self.float64 or self.precise is not None     # the rays start from the float32 positions
+        dr.eval(need, s.t, s.row, s.col, *(P if mixed else ()))  # one pass over the samples (rays gather from it)
         idx = dr.compress(need)
         m = dr.width(idx)
         if m == 0:
@@ -71,7 +72,7 @@ class KernelShadows:
         self.caster.rays += m
         t = dr.gather(L.UInt32, s.t, idx)
         row, col = dr.gather(L.Int32, s.row, idx), dr.gather(L.Int32, s.col, idx)
-        P32 = None if self.float64 and self.precise is None else [dr.gather(L.Float, c, idx) for c in P]
+        P32 = [dr.gather(L.Float, c, idx) for c in P] if mixed else None
         hidden = self._exact(light, t, row, col, m, P32)
         if not hidden.any():
             return None
@@ -132,10 +133,10 @@ class KernelShadows:
                 tfar = dr.full(D, np.inf, m)
         else:
             to = [a - D(o) for a, o in zip(Lp, O)]
-            r2 = dot(to, to)
-            inv = 1.0 / dr.sqrt(r2)
+            length = dr.sqrt(dot(to, to))
+            inv = 1.0 / length
             d = [F(c * inv) for c in to]
-            tfar = dr.sqrt(r2) * (1.0 - SHADOW_EPSILON)
+            tfar = length * (1.0 - SHADOW_EPSILON)
         tfar = F(dr.minimum(tfar, float(np.finfo(np.float32).max)))
         tracer = self.caster.tracer
         bounds = tracer.bounds if tracer.bounds is not None and tracer.bounds.objects else None
