@@ -74,8 +74,8 @@ class OcclusionScene:
         if self.bounds is None or not self.bounds.objects or self.empty or len(origins) == 0:
             return self.occluded(origins, directions, tfar, threads)
         with np.errstate(invalid="ignore", over="ignore"):
-            may = self.bounds.may_hit(origins.T.astype(np.float64), directions.T.astype(np.float64),
-                                      np.asarray(tfar, np.float64), NUMPY)
+            rows = [np.ascontiguousarray(a.T, dtype=np.float64) for a in (origins, directions)]   # (3, N) rows
+            may = self.bounds.may_hit(*rows, np.asarray(tfar, np.float64), NUMPY)
         sel = np.flatnonzero(may)
         out = np.zeros(len(origins), dtype=bool)
         out[sel] = self.occluded(origins[sel], directions[sel], np.asarray(tfar)[sel], threads)
