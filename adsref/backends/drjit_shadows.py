@@ -6,14 +6,16 @@ one drjit pass per light over the launch's covered samples:
 
 1. which samples need a ray: ``f > 0`` and ``n.l > 0`` from the float32 positions and shading normals (as the
    numpy shader decides it), compressed to their indices;
-2. at those samples only: the float64 position (the float64 depth planes of
-   :class:`adsref.pipeline.precision.Float64Samples`, unless ``geometry_precision = "float32"``), moved onto its
-   triangle's exact plane ``P - n_g (n_g . P - n_g . V0)``, the geometric normal turned to the ray's side,
+2. at those samples only: the position in the shading's precision (the float64 depth planes of
+   :class:`adsref.pipeline.precision.Float64Samples` on the triangles shaded in float64, else the float32
+   position), moved in float64 onto its triangle's exact plane ``P - n_g (n_g . P - n_g . V0)``, the geometric normal turned to the ray's side,
    Wachter & Binder's origin offset (:func:`adsref.shadows.rays.offset_origins`, here on the float32 bit
    pattern with ``reinterpret_array``), the unit direction and ``tfar`` (to the light, ``1 - SHADOW_EPSILON``
    of the way; along ``-direction``, unbounded or up to the area light's window);
-3. the rays come to the host as one (M, 3) float32 buffer each, Embree traces them (on several threads: it
-   releases the GIL), and ``V`` (1 lit, 0 hidden) goes back up, to be multiplied into the light's term by
+3. in the same pass, which rays may hit anything at all (:mod:`adsref.shadows.bounds`: the objects'
+   bounding spheres and flat objects' planes); only those are compressed again and come to the host, as
+   (M, 3) float32 origins and directions, Embree traces them (on several threads: it releases the GIL), and
+   ``V`` (1 lit, 0 hidden) goes back up, to be multiplied into the light's term by
    :func:`adsref.shaders.ads.shade` as the kernel records it.
 
 :meth:`KernelShadows.visibility` is the kernel's one hook: per light a drjit ``V`` or None.  What a light's
@@ -128,13 +130,13 @@ class KernelShadows:
                 mw = np.cross(np.asarray(light.edge1, np.float64), np.asarray(light.edge2, np.float64))
                 c = np.asarray(light.center, np.float64)
                 den = float(mw @ l0[:, 0].astype(np.float64))
-                tfar = sum((k._f(float(mw[j]), D) * (k._f(float(c[j]), D) - D(O[j]))) for j in range(3)) / den
+                tfar = sum((k._f(float(mw[j]), D) * (k._f(float(c[j]), D) - D(O[j]))) for j in range(3)) / k._f(den, D)
             else:
                 tfar = dr.full(D, np.inf, m)
         else:
             to = [a - D(o) for a, o in zip(Lp, O)]
             length = dr.sqrt(dot(to, to))
-            inv = 1.0 / length
+            inv = dr.select(length > 0, 1.0 / length, 0.0)    # as numpy's normalize: a zero vector stays zero
             d = [F(c * inv) for c in to]
             tfar = length * (1.0 - SHADOW_EPSILON)
         tfar = F(dr.minimum(tfar, float(np.finfo(np.float32).max)))
