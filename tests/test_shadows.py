@@ -19,6 +19,7 @@ import pytest
 
 import adsref
 from adsref.scene.model import MeshData
+from conftest import require_drjit
 
 HALF = 3.0         # the receiver spans [-3, 3]^2 at y = 0, and so does the orthographic view
 CELLS = 24         # grid cells per side of the receiver (cell 0.25)
@@ -141,11 +142,7 @@ def test_square_shadow_is_its_projection(light, shading, backend):
     """Every delta light type and shading mode: within 1e-3 relative of the closed form away from shadow edges
     (Phong: per sample; Gouraud: the vertices' visibility interpolated; flat: the centroid's).  The drjit
     kernels of Gouraud and flat shading take the host's vertex and triangle tables, shadows included; the Phong
-    kernel has no per-sample shadows and refuses (``auto`` sends the scene to numpy)."""
-    if backend == "drjit" and shading == "phong":
-        with pytest.raises(ValueError, match="render.shadows"):
-            adsref.render(scene(light, shading), backend=backend)
-        return
+    kernel generates the shadow rays itself (adsref.backends.drjit_shadows) and Embree traces them."""
     res = adsref.render(scene(light, shading), backend=backend)
     got = res.rgb[..., 0].astype(np.float64).ravel()
     want, sure = expected(light, shading)
@@ -180,11 +177,14 @@ def test_rays_only_where_the_term_needs_one():
     assert res.stats["shadow_rays"] == int(inside.sum())
 
 
-def test_drjit_backend_refuses_shadows_and_auto_uses_numpy():
-    with pytest.raises(ValueError, match="render.shadows"):
-        adsref.render(scene("point", "phong"), backend="drjit")
-    res = adsref.render(scene("point", "phong"), backend="auto")
-    assert res.stats["backend"] == "numpy"
+def test_drjit_phong_kernel_shades_exact_shadows_and_refuses_maps():
+    """Exact shadows run on the Phong kernel (``auto`` picks it); shadow maps are looked up by the numpy shader
+    only, so ``drjit`` refuses them and ``auto`` sends them to numpy."""
+    require_drjit()
+    assert adsref.render(scene("point", "phong"), backend="auto").stats["backend"] == "drjit-llvm"
+    with pytest.raises(ValueError, match='render.shadows = "map"'):
+        adsref.render(map_scene("point"), backend="drjit")
+    assert adsref.render(map_scene("point"), backend="auto").stats["backend"] == "numpy"
 
 
 def visible_form_factor(P, center, half, height):
@@ -328,3 +328,53 @@ def test_convex_sphere_never_shadows_its_lit_side():
     lit = sphere & (none.rgb.sum(-1) > 0.3 * none.rgb.sum(-1)[sphere].max())
     assert lit.sum() > 200
     np.testing.assert_allclose(exact.rgb.sum(-1)[lit], none.rgb.sum(-1)[lit], rtol=1e-5)   # numpy vs the kernel
+
+
+def test_occlusion_rays_must_come_in_matching_shapes():
+    """Embree reads N origins, directions and tfar: a (1, 3) direction for N rays would read past its end, so
+    ``occluded`` refuses it (a ray generator that forgot to broadcast a directional light's one direction)."""
+    from adsref.shadows.rays import OcclusionScene
+
+    occ = OcclusionScene(np.array([[0.0, 1, 0], [1, 1, 0], [0, 1, 1]]), np.array([[0, 1, 2]]), 1.0)
+    O = np.array([[0.2, 0.0, 0.2], [5.0, 0.0, 5.0]], np.float32)
+    up = np.array([[0.0, 1, 0], [0, 1, 0]], np.float32)
+    np.testing.assert_array_equal(occ.occluded(O, up, np.array([2.0, 2.0]), threads=2), [True, False])
+    with pytest.raises(ValueError, match="directions"):
+        occ.occluded(O, up[:1], np.array([2.0, 2.0]))
+
+
+def test_bounds_cull_only_rays_that_hit_nothing():
+    """Rays answered by the objects' bounds (adsref.shadows.bounds) get Embree's own answer: 200k rays from a
+    floor (flat: its own rays are culled by its plane) and from random points, towards random points, many of
+    them grazing the ball's bounding sphere or the floor, against Embree asked about every ray; and most rays that
+    miss everything are culled."""
+    from adsref.shadows.rays import OcclusionScene
+    import trimesh
+
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.5)
+    floor_v = np.array([[-2.0, 0, -2], [2, 0, -2], [2, 0, 2], [-2, 0, 2]])
+    V = np.concatenate([floor_v, np.asarray(ball.vertices) + [0.3, 0.8, -0.1]])
+    F = np.concatenate([[[0, 2, 1], [0, 3, 2]], np.asarray(ball.faces) + 4])
+    obj = np.r_[0, 0, np.ones(len(ball.faces), int)]
+    occ = OcclusionScene(V, F, 3.0, obj)
+    assert occ.bounds is not None and occ.bounds.objects[0][2] is not None     # the floor is flat
+    rng = np.random.default_rng(7)
+    n = 200_000
+    start = np.where(rng.random((n, 1)) < 0.5,
+                     np.c_[rng.uniform(-2, 2, n), np.full(n, 2e-5), rng.uniform(-2, 2, n)],   # just above the floor
+                     rng.uniform(-2.5, 2.5, (n, 3)))
+    c = np.array([0.3, 0.8, -0.1])
+    aim = c + rng.normal(size=(n, 3)) * rng.choice([0.3, 0.5, 0.52, 2.0], (n, 1))   # near the bound's rim too
+    d = aim - start
+    L = np.linalg.norm(d, axis=1)
+    d /= L[:, None]
+    tfar = np.where(rng.random(n) < 0.2, np.inf, L * rng.uniform(0.5, 2.0, n))
+    O, D = start.astype(np.float32), d.astype(np.float32)
+    full = occ.occluded(O, D, tfar)
+    culled = occ.occluded_culled(O, D, tfar)
+    np.testing.assert_array_equal(culled, full)
+    from adsref.backends.arrays import NUMPY
+
+    with np.errstate(invalid="ignore", over="ignore"):
+        may = occ.bounds.may_hit(O.T.astype(np.float64), D.T.astype(np.float64), tfar, NUMPY)
+    assert 0.3 < full.mean() < 0.7 and (~may).sum() > 0.5 * (~full).sum()      # both kinds, and culling pays

@@ -10,7 +10,6 @@ from typing import Callable
 import numpy as np
 
 from adsref.geometry.vectors import dot
-from adsref.pipeline.precision import Float64Samples
 
 
 @dataclass
@@ -32,8 +31,16 @@ class ShadedPoints:
 
     def geometric_normals(self, idx: np.ndarray) -> np.ndarray:
         """(3, M) float64 unit geometric normals of the points ``idx``."""
-        cols = idx if self.ng_index is None else self.ng_index[idx]
-        return np.take(self.ng_table, cols, axis=1).astype(np.float64)
+        return np.take(self.ng_table, self._columns(idx), axis=1).astype(np.float64, copy=False)
+
+    def _columns(self, idx: np.ndarray) -> np.ndarray:
+        """The ``ng_table`` (and ``plane_d``) columns of the points ``idx`` (the last lookup is reused)."""
+        if self.ng_index is None:
+            return idx
+        cached = getattr(self, "_cols", None)
+        if cached is None or cached[0] is not idx:
+            self._cols = cached = (idx, self.ng_index[idx])
+        return cached[1]
 
     def positions(self, idx: np.ndarray, ng: np.ndarray) -> np.ndarray:
         """(3, M) float64 positions of the points ``idx`` (the precise ones where given), moved along their
@@ -42,8 +49,7 @@ class ShadedPoints:
         footprints off the true one, which the ray origin's offset must not have to cover."""
         P = self.precise(idx) if self.precise is not None else self.P[:, idx].astype(np.float64)
         if self.plane_d is not None:
-            cols = idx if self.ng_index is None else self.ng_index[idx]
-            P = P - ng * (dot(ng, P) - np.take(self.plane_d, cols))
+            P -= ng * (dot(ng, P) - np.take(self.plane_d, self._columns(idx)))
         return P
 
 
@@ -60,7 +66,12 @@ def world_visibility(caster, P: np.ndarray, n: np.ndarray):
 
 class SampleShadows:
     """Shadows at Phong samples (the camera's frame): each raster triangle's plane (geometric normal ``n_g`` and
-    ``n_g . V0``) and, unless ``geometry_precision = "float32"``, float64 positions for the ray origins."""
+    ``n_g . V0``) and the ray origins' positions in the shading's precision (``geometry_precision``,
+    :mod:`adsref.pipeline.precision`): float64 where the Phong shader shades a triangle in float64, else the
+    float32 ones.  Either is moved onto the triangle's exact plane in float64 (:meth:`ShadedPoints.positions`),
+    so what float32 leaves is tangential, a few ulps of ``|P|`` times the spread ``kappa <= 32`` the policy
+    allows, a sub-pixel shift of the sample, while the origin's distance from the plane is the 256-ulp offset
+    alone."""
 
     def __init__(self, ctx, inputs):
         geo, tris, frame, rotation = ctx.geo, ctx.tris, ctx.frame, inputs.rotation
@@ -68,9 +79,8 @@ class SampleShadows:
         self.ng = np.ascontiguousarray((geo.face_normals[tris.parent] @ rotation.T).T)          # (3, R)
         V0 = (geo.vertices[geo.faces[tris.parent, 0]] - frame.eye) @ rotation.T
         self.plane_d = np.einsum("cr,rc->r", self.ng, V0)
-        self.float64 = inputs.float64      # the Phong shader's float64 planes where it has them, else their own
-        if self.float64 is None and ctx.scene.render.geometry_precision != "float32":
-            self.float64 = Float64Samples(tris, geo, frame, rotation, self.ng.T, ctx.two_sided, False)
+        self.float64 = inputs.float64            # the Phong shader's float64 planes (None: all float32)
+        self.precise = inputs.precise if inputs.precision == "auto" else None   # (R,) triangles in float64
 
     @classmethod
     def of(cls, ctx, inputs) -> "SampleShadows | None":
@@ -80,5 +90,17 @@ class SampleShadows:
 
     def visibility(self, frag, P: np.ndarray, n: np.ndarray):
         """Per light ``V`` (N,) or None at the samples of ``frag`` (positions ``P``, shading normals ``n``)."""
-        precise = functools.partial(self.float64.positions, frag) if self.float64 is not None else None
-        return self.caster.visibility(ShadedPoints(P, n, self.ng, frag.triangles(), precise, self.plane_d))
+        tri = frag.triangles()
+        precise = None
+        if self.float64 is not None:
+            precise = functools.partial(self.float64.positions, frag) if self.precise is None else \
+                functools.partial(self._positions, frag, P, tri)
+        return self.caster.visibility(ShadedPoints(P, n, self.ng, tri, precise, self.plane_d))
+
+    def _positions(self, frag, P: np.ndarray, tri: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """(3, M) float64 positions of the samples ``idx``: float64 on the precise triangles, float32 elsewhere."""
+        out = P[:, idx].astype(np.float64)
+        sel = np.flatnonzero(np.take(self.precise, tri[idx]))
+        if len(sel):
+            out[:, sel] = self.float64.positions(frag, idx[sel])
+        return out

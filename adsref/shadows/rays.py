@@ -10,9 +10,14 @@ from both sides).
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
+
+from adsref.backends.arrays import NUMPY
+from adsref.shadows.bounds import ObjectBounds
 
 # Wachter & Binder, "A Fast and Robust Method for Avoiding Self-Intersection", Ray Tracing Gems (2019), ch. 6:
 # the origin moves int_scale() = 256 float32 ulps along the geometric normal; near zero, where ulps vanish, by
@@ -22,38 +27,79 @@ INT_SCALE = 256.0
 FLOAT_SCALE = 1.0 / 65536.0
 ORIGIN = 1.0 / 32.0
 RAY_CHUNK = 1 << 20      # rays per Embree call (bounds the float32 ray buffers)
+PARALLEL_RAYS = 1 << 15  # fewer rays are traced in one call (a thread hand-off costs more than they do)
 
 
 class OcclusionScene:
     """The BVH of triangles ``vertices[faces]`` (float64 (V, 3), (F, 3)), in the frame the rays are given in."""
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, scale: float):
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, scale: float, face_object: np.ndarray | None = None):
         self.scale = float(scale) if scale > 0 else 1.0   # the scene's bounding radius: the offsets' length unit
         self.empty = len(faces) == 0
         self.source: tuple = ()                            # what the BVH was built from (set by its cache)
+        # per-object bounds: rays that provably hit nothing are answered without Embree (adsref.shadows.bounds)
+        self.bounds = ObjectBounds(np.asarray(vertices, np.float64), faces, face_object) \
+            if face_object is not None and not self.empty else None
         if not self.empty:
             self.scene = rtcore_scene.EmbreeScene()
             tri = np.ascontiguousarray(vertices[faces], dtype=np.float32)
             self.mesh = TriangleMesh(self.scene, tri)   # kept alive with the scene
 
-    def occluded(self, origins: np.ndarray, directions: np.ndarray, tfar: np.ndarray) -> np.ndarray:
+    def occluded(self, origins: np.ndarray, directions: np.ndarray, tfar: np.ndarray, threads: int = 1) -> np.ndarray:
         """Bool (N,): True where a triangle lies on ``origin + t direction`` for ``0 < t < tfar``.
 
         ``origins``, ``directions`` (N, 3) float32, ``directions`` unit length, ``tfar`` (N,) (``inf``: no end).
+        ``threads > 1`` splits the rays into that many calls on as many threads (Embree's ``run`` releases the
+        GIL); for callers on one thread (the drjit kernel), not for the numpy shader's band threads.
         """
         n = len(origins)
+        if np.shape(directions) != (n, 3) or np.shape(origins) != (n, 3) or np.shape(tfar) != (n,):
+            raise ValueError(f"rays: origins {np.shape(origins)}, directions {np.shape(directions)} and tfar "
+                             f"{np.shape(tfar)} must be (N, 3), (N, 3) and (N,)")   # Embree reads N of each
         out = np.zeros(n, dtype=bool)
         if self.empty or n == 0:
             return out
-        big = np.float32(np.finfo(np.float32).max)
-        for s in range(0, n, RAY_CHUNK):
-            e = min(n, s + RAY_CHUNK)
-            dist = np.minimum(np.asarray(tfar[s:e], dtype=np.float64), big).astype(np.float32)
-            hit = self.scene.run(np.ascontiguousarray(origins[s:e], dtype=np.float32),
-                                 np.ascontiguousarray(directions[s:e], dtype=np.float32),
-                                 dists=dist, query="OCCLUDED")
-            out[s:e] = hit != -1
+        step = RAY_CHUNK if threads <= 1 or n < PARALLEL_RAYS else min(RAY_CHUNK, -(-n // threads))
+        pieces = [(s, min(n, s + step)) for s in range(0, n, step)]
+        trace = lambda se: self._trace(origins, directions, tfar, out, *se)  # noqa: E731
+        if len(pieces) == 1:
+            trace(pieces[0])
+        else:
+            list(_pool(threads).map(trace, pieces))
         return out
+
+    def occluded_culled(self, origins: np.ndarray, directions: np.ndarray, tfar: np.ndarray,
+                        threads: int = 1) -> np.ndarray:
+        """:meth:`occluded`, Embree asked only about the rays that :attr:`bounds` says may hit something."""
+        if self.bounds is None or not self.bounds.objects or self.empty or len(origins) == 0:
+            return self.occluded(origins, directions, tfar, threads)
+        with np.errstate(invalid="ignore", over="ignore"):
+            rows = [np.ascontiguousarray(a.T, dtype=np.float64) for a in (origins, directions)]   # (3, N) rows
+            may = self.bounds.may_hit(*rows, np.asarray(tfar, np.float64), NUMPY)
+        sel = np.flatnonzero(may)
+        out = np.zeros(len(origins), dtype=bool)
+        out[sel] = self.occluded(origins[sel], directions[sel], np.asarray(tfar)[sel], threads)
+        return out
+
+    def _trace(self, origins, directions, tfar, out, s: int, e: int) -> None:
+        big = np.float32(np.finfo(np.float32).max)
+        dist = tfar[s:e]
+        if dist.dtype != np.float32 or not np.all(dist <= big):
+            dist = np.minimum(np.asarray(dist, dtype=np.float64), big).astype(np.float32)
+        hit = self.scene.run(np.ascontiguousarray(origins[s:e], dtype=np.float32),
+                             np.ascontiguousarray(directions[s:e], dtype=np.float32),
+                             dists=np.ascontiguousarray(dist), query="OCCLUDED")
+        out[s:e] = hit != -1
+
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """One long-lived pool per thread count (starting threads per call would cost more than small traces)."""
+    if threads not in _POOLS:
+        _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="adsref-rays")
+    return _POOLS[threads]
 
 
 def offset_origins(P: np.ndarray, ng: np.ndarray, scale: float) -> np.ndarray:
@@ -66,10 +112,16 @@ def offset_origins(P: np.ndarray, ng: np.ndarray, scale: float) -> np.ndarray:
     (here the scene's radius).  ``P`` may be float64: it is rounded to float32
     (half an ulp) before the 256-ulp step, so the step dominates the rounding.
     """
-    p = np.ascontiguousarray(P.T, dtype=np.float32)
-    n = ng.T.astype(np.float32)
-    of_i = (INT_SCALE * n).astype(np.int32)
+    p = np.asarray(P, dtype=np.float32)               # (3, N): component rows, the fast layout for numpy
+    n = np.asarray(ng, dtype=np.float32)
     bits = p.view(np.int32)
-    stepped = (bits + np.where(p < 0, -of_i, of_i)).view(np.float32)
+    step = (n * np.float32(INT_SCALE)).astype(np.int32)
+    sign = bits >> 31                                   # -1 where p's sign bit is set (p < 0; -0 is near zero)
+    step ^= sign
+    step -= sign                                        # +-int(256 n): towards larger |p| along n
+    step += bits
+    out = step.view(np.float32)
     near_zero = np.abs(p) < np.float32(ORIGIN * scale)
-    return np.where(near_zero, p + np.float32(FLOAT_SCALE * scale) * n, stepped)
+    if near_zero.any():
+        out[near_zero] = p[near_zero] + np.float32(FLOAT_SCALE * scale) * n[near_zero]
+    return np.ascontiguousarray(out.T)
