@@ -3,7 +3,8 @@ against closed forms, and the cube map's one-pass lookup against a lookup per fa
 
 - Coverage: :func:`adsref.backends.drjit_depth.coverage` and :func:`adsref.shadows.maps.coverage` must give the
   same visibility buffer (raster triangle per texel), bit for bit, on overlapping random triangles and on an
-  icosphere over a plane (front and back faces overlapping: every overlap z-tested).
+  icosphere over a plane (front and back faces overlapping: every overlap z-tested; the plane's long spans written
+  as runs, the sphere's short ones z-tested over them).
 - Depth: a light at height ``h`` over the plane ``y = 0`` sees it, in the cube's -y face, at the radial distance
   ``h / cos(angle)`` along each texel centre's ray ``(sx, sy, 1)`` in the face's basis: ``h sqrt(sx^2 + sy^2 + 1)``;
   a directional light straight down, at the distance along its axis from the map's eye plane to ``y = 0``.
@@ -83,21 +84,34 @@ def test_drjit_coverage_is_numpy_coverage(light, monkeypatch):
     assert drawn > 300 * 300 // 4
 
 
-def test_drjit_coverage_of_overlapping_triangles():
-    """400 random triangles at random depths, overlapping many times over a 97 x 97 map: the same buffer."""
+@pytest.mark.parametrize("n", [25, 400])
+def test_drjit_coverage_of_overlapping_triangles(n, monkeypatch):
+    """``n`` random triangles at random depths, overlapping many times over a 97 x 97 map: the same buffer.  With
+    spans longer than 8 texels taken as long, 25 triangles give long spans that no other long span overlaps
+    (written as runs, z-tested against the short spans' fragments over them) next to long spans that overlap
+    (z-tested per fragment); 400 give only the latter."""
     from adsref.backends import drjit_depth
     from adsref.pipeline import raster
 
     dr = drjit_or_skip()
+    monkeypatch.setattr(drjit_depth, "LONG_SPAN", 8)
+    free = []
+    spans = drjit_depth._free_long_spans
+    monkeypatch.setattr(drjit_depth, "_free_long_spans",
+                        lambda dr, L, begin, m: free.append((spans(dr, L, begin, m), m)) or free[-1][0])
     rng = np.random.default_rng(7)
-    n, S = 400, 97
+    S = 97
     X, Y = rng.uniform(-10, S + 10, 3 * n), rng.uniform(-10, S + 10, 3 * n)
     w = np.repeat(rng.uniform(1.0, 5.0, n), 3)
     clip = np.stack([(2 * X / S - 1) * w, (1 - 2 * Y / S) * w, np.zeros_like(X), w], axis=1)
     tris = raster.setup(clip, w, np.arange(3 * n).reshape(n, 3), S, S, cull_back=False, perspective=True)
     want = M.coverage(tris, S)
-    assert len(np.unique(want)) > 50                       # many triangles win somewhere: overlaps decided by depth
+    assert len(np.unique(want)) > n // 8                  # many triangles win somewhere: overlaps decided by depth
     np.testing.assert_array_equal(drjit_depth.coverage(dr, tris, S), want)
+    runs, m = (np.concatenate([x.numpy() for x in c]) for c in zip(*free))
+    long = m > 8
+    assert runs.sum() > 0 if n == 25 else runs.sum() == 0
+    assert (long & ~runs).sum() > 0 and (~long & (m > 0)).sum() > 0
 
 
 @pytest.mark.parametrize("backend", ["numpy", "auto"])

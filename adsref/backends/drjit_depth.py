@@ -4,18 +4,34 @@ A shadow map (:mod:`adsref.shadows.maps`) needs, per texel, only which
 triangle covers its centre (the texel's depth is then that triangle's plane
 along the texel's ray, evaluated where a lookup asks for it).  numpy finds it
 with :func:`adsref.pipeline.raster.rasterize_spans` (the span buffer, its
-crowded clusters z-tested per fragment); here a band of texels is one pass
-over its fragments, with no span buffer:
+crowded clusters z-tested per fragment); here a band of texels is drawn with
+no span buffer:
 
 - the (triangle, row) spans of :meth:`adsref.backends.drjit_raster.SpanKernel._pairs`
-  (the numpy solver's spans, exactly), expanded to fragments whose keys
-  ``depth bits << 32 | triangle`` (the key of
-  :func:`adsref.pipeline.raster._zbuffer_clusters`, the depth formed as there)
-  reach the band's z-buffer by an atomic minimum.  A texel covered once gets
-  its one triangle, as in the span buffer, and overlaps are decided by the
-  same keys: the same visibility buffer as numpy's, as
-  :meth:`SpanKernel.visibility` makes for images (without its fallback to
-  numpy's span buffer for long spans: a depth map keeps no spans).
+  (the numpy solver's spans, exactly), with the z-buffer key
+  ``depth bits << 32 | triangle`` of :func:`adsref.pipeline.raster._zbuffer_clusters`
+  (the depth formed as there) at each texel they cover;
+- long spans (over :data:`LONG_SPAN` texels: a floor's two triangles give spans
+  the width of the map) that no other long span overlaps are *free*: found by
+  sorting the long spans (a few per row) in numpy, as the span buffer's
+  clusters, and written as runs, a running sum over the band of ``span + 1``
+  added at each one's first texel and taken off past its last naming the one
+  free span over each texel;
+- the other spans' fragments reach the band's z-buffer by an atomic minimum of
+  their keys, each with the key of the free span under it where there is one.
+  A texel no fragment reached is its free span's triangle (or -1).
+
+A texel covered once gets its one triangle, as in the span buffer, and
+overlaps are decided by the same keys: the same visibility buffer as numpy's,
+as :meth:`SpanKernel.visibility` makes for images.  Measured on
+comparisons/bench_shadows.py's cube faces (5 faces of 2048^2, 4.45M fragments,
+3.3M of them in free spans; 2 loaded cores, drjit on one thread, medians):
+an atomic minimum per fragment 120-123 ms of CPU, free spans as runs
+97-105 ms; SpanKernel.visibility's route for long spans (numpy's span buffer)
+250-310 ms of wall against 180-250 (its clusters are whole floor rows under
+the sphere, z-tested per fragment in numpy); the short spans sorted by row
+first (atomics on nearby texels: 8x cheaper than on random ones in a
+micro-benchmark) no gain.
 
 tests/test_shadow_depth.py checks the two give the same buffers.
 """
@@ -48,29 +64,76 @@ def coverage(dr, tris: Triangles, size: int, rows: tuple[int, int] | None = None
     return out
 
 
+LONG_SPAN = 32            # spans longer than this that no other long span overlaps are written as runs
+
+
 def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, size: int, perspective: bool) -> np.ndarray:
     """Rows ``r0..r1`` of the visibility buffer (flat int32 numpy)."""
     I64, F64, U64, U32 = L.Int64, L.Float64, L.UInt64, L.UInt32
+    N = (r1 - r0) * size
     first = dr.maximum(kernel.i[0], dr.opaque(I64, r0))
     nrows = U32(dr.select(kernel.j[1] >= kernel.j[0],
                           dr.maximum(dr.minimum(kernel.i[1], dr.opaque(I64, r1 - 1)) - first + 1, 0), 0))
-    zbuf = dr.full(U64, _EMPTY, (r1 - r0) * size)
-    dr.eval(zbuf, nrows)
-    if dr.any(nrows > 0)[0]:                                         # some triangle reaches the band
-        t, row, lo, length = kernel._pairs(dr.arange(U32, kernel.R), nrows, first)
-        # per span, as raster._zbuffer_clusters: the depth at its first sample centre, its step, its first texel
-        a = dr.gather(F64, kernel.dplane, t)
-        b, c = (dr.gather(F64, kernel.dplane, t + dr.opaque(U32, k * kernel.R)) for k in (1, 2))
-        dstart = a * (F64(lo) + 0.5) + b * (F64(row) + 0.5) + c
-        begin = U32((row - dr.opaque(I64, r0)) * dr.opaque(I64, size) + lo)
-        n = U32(length)
-        dr.eval(t, dstart, a, begin, n)
-        span, start = expand(dr, L, n)                               # fragment -> its span, the span's first
-        if dr.width(span):
-            offs = dr.arange(U32, dr.width(span)) - dr.gather(U32, start, span)
-            depth = dr.gather(F64, dstart, span) + dr.gather(F64, a, span) * F64(offs)
-            key = U64(_depth_bits(dr, L, depth, perspective)) << 32 | U64(dr.gather(U32, t, span))
-            dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, dr.gather(U32, begin, span) + offs)
-    won = dr.select(zbuf == _EMPTY, -1, L.Int32(U32(zbuf)))         # the key's low 32 bits: the triangle
+    dr.eval(nrows)
+    if not dr.any(nrows > 0)[0]:                                     # no triangle reaches the band
+        return np.full(N, -1, dtype=np.int32)
+    t, row, lo, length = kernel._pairs(dr.arange(U32, kernel.R), nrows, first)
+    # per span, as raster._zbuffer_clusters: the depth at its first sample centre, its step, its first texel
+    a = dr.gather(F64, kernel.dplane, t)
+    b, c = (dr.gather(F64, kernel.dplane, t + dr.opaque(U32, k * kernel.R)) for k in (1, 2))
+    dstart = a * (F64(lo) + 0.5) + b * (F64(row) + 0.5) + c
+    begin = U32((row - dr.opaque(I64, r0)) * dr.opaque(I64, size) + lo)
+    n = U32(length)
+    dr.eval(t, dstart, a, begin, n)
+    free = _free_long_spans(dr, L, begin, n)
+
+    def key_at(span, texel, active=True):
+        """The z-buffer key ``depth bits << 32 | triangle`` of ``span`` at ``texel`` (the depth formed as there)."""
+        depth = dr.gather(F64, dstart, span, active) + dr.gather(F64, a, span, active) * \
+            F64(texel - dr.gather(U32, begin, span, active))
+        return U64(_depth_bits(dr, L, depth, perspective)) << 32 | U64(dr.gather(U32, t, span, active))
+
+    # free spans as runs: a running sum of ``span + 1`` added at each one's first texel and taken off one past its
+    # last names, per texel, the one free span over it (0: none); texel N: past the band, never covered
+    mark = dr.arange(U32, dr.width(n)) + 1
+    diff = dr.zeros(U32, N + 1)
+    dr.scatter_reduce(dr.ReduceOp.Add, diff, mark, begin, active=free)
+    dr.scatter_reduce(dr.ReduceOp.Add, diff, U32(0) - mark, begin + n, active=free)
+    run = dr.cumsum(diff)
+    zbuf = dr.full(U64, _EMPTY, N + 1)
+    dr.eval(run, zbuf)
+    # the other spans' fragments: an atomic minimum of their keys and, where a free span lies under one, its key
+    span, start = expand(dr, L, dr.select(free, 0, n))              # fragment -> its span, the span's first
+    if dr.width(span):
+        texel = dr.gather(U32, begin, span) + dr.arange(U32, dr.width(span)) - dr.gather(U32, start, span)
+        under = dr.gather(U32, run, texel)
+        shared = under > 0
+        key = dr.select(shared, dr.minimum(key_at(span, texel), key_at(under - 1, texel, shared)), key_at(span, texel))
+        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, texel)
+    alone = (run > 0) & (zbuf == _EMPTY)                              # a free span's texel no fragment reached
+    won = dr.select(alone, L.Int32(dr.gather(U32, t, run - 1, alone)),
+                    dr.select(zbuf == _EMPTY, -1, L.Int32(U32(zbuf))))   # the key's low 32 bits: the triangle
     dr.eval(won)
-    return won.numpy()
+    return won.numpy()[:N]
+
+
+def _free_long_spans(dr, L, begin, n):
+    """Bool per span: longer than :data:`LONG_SPAN` and overlapping no other long span (the long spans, a few
+    per row, sorted by first texel in numpy: a span is free where it starts at or after the furthest end of
+    the earlier ones and the next starts at or after its end, as the clusters of
+    :func:`adsref.pipeline.raster._resolve_spans`)."""
+    idx = dr.compress(n > LONG_SPAN)
+    free = dr.zeros(L.Bool, dr.width(n))
+    if dr.width(idx) == 0:
+        return free
+    b, m = dr.gather(L.UInt32, begin, idx).numpy().astype(np.int64), dr.gather(L.UInt32, n, idx).numpy()
+    order = np.argsort(b, kind="stable")
+    b, e = b[order], b[order] + m[order]
+    reach = np.maximum.accumulate(e)
+    new = np.ones(len(b) + 1, dtype=bool)                            # span k starts a cluster (and k = len)
+    np.greater_equal(b[1:], reach[:-1], out=new[1:-1])
+    lone = order[new[:-1] & new[1:]]
+    if len(lone) == 0:
+        return free
+    dr.scatter(free, True, dr.gather(L.UInt32, idx, L.UInt32(lone.astype(np.uint32))))
+    return free
