@@ -1,4 +1,4 @@
-"""Speed of exact shadows: the 20480-triangle sphere on a plane, one point light, Phong shading, 1024^2.
+"""Speed of exact shadows: the 20480-triangle sphere on a plane, one point (or spot) light, Phong shading, 1024^2.
 
 Run:  python comparisons/bench_shadows.py [--size 1024] [--repeats 5]
 
@@ -7,7 +7,10 @@ backend ``auto`` picks (the drjit kernel where LLVM 16+ is found), with ``shadow
 ``shadows = "map"`` (a 2048^2 cube map: six faces; the kernel leaves shadowed scenes to numpy), their frames
 alternating so all meet the same machine load, and the ratios: the cold shadow-map render (the map cache
 emptied before each of its frames: the maps drawn) and the warm one (maps reused from the cache, as in a
-sweep over bias and PCF); the process's first map render (drjit's kernels compiled); then Embree's raw
+sweep over bias and PCF); the same scene under a spot light (at the point light's position, aimed at the
+sphere, a 45-degree outer cone: the sphere and the floor around it lit), whose map is one 2048^2 image (the
+issue's "a 2048^2 shadow map"; the point light's cube is six), none against map cold and warm in the same
+alternation; the process's first map render (drjit's kernels compiled); then Embree's raw
 occlusion-ray rate (1M rays against the same 20480 + 2 triangles, one call).
 No llvmpipe peer: a shadow-mapped GLSL peer is not written (see comparisons/README.md).
 """
@@ -24,7 +27,7 @@ import numpy as np
 import adsref
 from adsref.geometry.world import build_geometry
 from adsref.scene.model import (Camera, Material, PointLight, RenderSettings, Scene, SceneObject,
-                                ShadowMapSettings)
+                                ShadowMapSettings, SpotLight)
 from adsref.shadows.rays import OcclusionScene
 from adsref.shadows.visibility import _MAP_CACHE
 
@@ -38,6 +41,15 @@ def sphere_on_plane(size: int, shadows: str, map_size: int = 2048) -> Scene:
                  camera=Camera(position=(0.0, 2.5, 4.5), target=(0.0, 0.6, 0.0), fov=45.0),
                  ambient=(0.05, 0.05, 0.05), objects=(floor, ball),
                  lights=(PointLight(position=(-2.0, 4.0, 2.0), color=(20.0,) * 3),))
+
+
+def spot_version(scene: Scene) -> Scene:
+    """``scene`` lit by a spot light at its point light's position, aimed at the sphere's centre (0, 1, 0), outer
+    half-angle 45 degrees (inner 35): the sphere and the floor around it in the cone, one map (not a cube)."""
+    p = np.asarray(scene.lights[0].position)
+    spot = SpotLight(position=tuple(p), direction=tuple(np.array([0.0, 1.0, 0.0]) - p), color=scene.lights[0].color,
+                     inner=35.0, outer=45.0)
+    return dataclasses.replace(scene, lights=(spot,))
 
 
 def run(cases: dict, repeats: int, cold: tuple = ()) -> dict:
@@ -89,19 +101,29 @@ def main() -> None:
     t = time.perf_counter()
     adsref.render(smap, layers=False)
     first = time.perf_counter() - t
+    sp_plain = spot_version(plain)
+    sp_map = dataclasses.replace(sp_plain, render=smap.render)
     res = run({"none, numpy": (plain, "numpy"), "none, auto": (plain, "auto"), "exact": (exact, "auto"),
-               "map (cold)": (smap, "auto"), "map (warm)": (smap, "auto")}, args.repeats, cold=("map (cold)",))
+               "map (cold)": (smap, "auto"), "map (warm)": (smap, "auto"),
+               "spot none, numpy": (sp_plain, "numpy"), "spot none, auto": (sp_plain, "auto"),
+               "spot map (cold)": (sp_map, "auto"), "spot map (warm)": (sp_map, "auto")},
+              args.repeats, cold=("map (cold)", "spot map (cold)"))
     base_np, base_auto = res["none, numpy"][0], res["none, auto"][0]
-    print(f"sphere (20480 triangles) on a plane, one point light, Phong, {args.size}^2, median of {args.repeats}")
+    print(f"sphere (20480 triangles) on a plane, one point light (spot: one spot light), Phong, {args.size}^2, "
+          f"median of {args.repeats}")
     for name, (seconds, r) in res.items():
         extra = f"  {r.stats['shadow_rays']} shadow rays" if r.stats["shadow_rays"] else ""
-        print(f"  shadows {name:12} {seconds * 1e3:7.1f} ms  backend {r.stats['backend']}{extra}")
+        print(f"  shadows {name:17} {seconds * 1e3:7.1f} ms  backend {r.stats['backend']}{extra}")
     t_exact = res["exact"][0]
     print(f"  exact / none (numpy): {t_exact / base_np:.2f}x   exact / none (auto, {res['none, auto'][1].stats['backend']}): "
           f"{t_exact / base_auto:.2f}x   (target <= 2x)")
     t_map, cold = res["map (warm)"][0], res["map (cold)"][0]
     print(f"  map {args.map_size}^2 cube: cold (maps drawn) {cold / base_np:.2f}x numpy, {cold / base_auto:.2f}x auto; "
           f"warm (maps cached) {t_map / base_np:.2f}x numpy, {t_map / base_auto:.2f}x auto   (target <= 2x)")
+    s_np, s_auto = res["spot none, numpy"][0], res["spot none, auto"][0]
+    t_map, cold = res["spot map (warm)"][0], res["spot map (cold)"][0]
+    print(f"  spot, one {args.map_size}^2 map: cold (map drawn) {cold / s_np:.2f}x numpy, {cold / s_auto:.2f}x auto; "
+          f"warm (map cached) {t_map / s_np:.2f}x numpy, {t_map / s_auto:.2f}x auto   (target <= 2x)")
     print(f"  the process's first map render (maps drawn, drjit's kernels compiled or loaded): {first * 1e3:.0f} ms")
     shade = res["exact"][1].timings["shade"] - res["none, numpy"][1].timings["shade"]
     print(f"  shadow rays' share of the shade stage (thread-summed): {shade * 1e3:.1f} ms")

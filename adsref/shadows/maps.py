@@ -64,15 +64,20 @@ class DepthMap:
 
     ``winner`` (size * size,) int32: the raster triangle that covers each texel centre (-1: none), valid in the
     bands of ``band_rows`` rows (:data:`LAZY_BAND_TEXELS`) already drawn (``draw(r0, r1)`` draws rows
-    ``r0..r1``), so that a map no point projects to is never drawn; ``table`` (R, 4) float64, each raster
-    triangle's depth coefficients ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A texel's depth is evaluated where a lookup first asks for it and kept, as float32 (``inf`` where nothing was
+    ``r0..r1``), so that a map no point projects to is never drawn (nor its triangles set up: ``prepare``);
+    ``table`` (R, 4) float64, each raster triangle's depth coefficients ``(k, a, b, c)``
+    (:func:`_depth_coefficients`).  A texel's depth is evaluated where a lookup first asks for it and kept, as
+    float32 (``inf`` where nothing was
     drawn; float32's relative 6e-8 is far below the one-texel default bias): a render pays for the bands and
     texels its points project to."""
 
     def __init__(self, frame: CameraFrame, size: int, table: np.ndarray | None = None, draw=None,
-                 known: np.ndarray | None = None):
+                 known: np.ndarray | None = None, prepare=None):
         self.frame, self.size, self.table, self.draw = frame, size, table, draw
-        self.winner = np.empty(size * size, dtype=np.int32) if draw is not None else None
+        # ``prepare()``: ``(table, draw)`` or None (no triangle in view), called where a band is first drawn, so
+        # that a map no point projects to sets up no triangles either
+        self.prepare = prepare
+        self.winner = np.empty(size * size, dtype=np.int32) if draw is not None or prepare is not None else None
         self.band_rows = max(1, LAZY_BAND_TEXELS // size)
         self.drawn = np.zeros(-(-size // self.band_rows), dtype=bool)
         self._lock = threading.Lock()         # lookups run on the shading threads: one draws a band, once
@@ -105,6 +110,14 @@ class DepthMap:
             todo = bands[~self.drawn[bands]]
             if len(todo) == 0:
                 return
+            if self.prepare is not None:
+                made, self.prepare = self.prepare(), None
+                if made is None:                           # nothing in view: every texel -1 (depth inf)
+                    self.winner.fill(-1)
+                    self.drawn[:] = True
+                    self.table = np.zeros((0, 4))
+                    return
+                self.table, self.draw = made
             cut = np.flatnonzero(np.diff(todo) != 1) + 1
             for run in np.split(todo, cut):                # the coverage functions band it by BAND_TEXELS
                 r0, r1 = int(run[0]) * self.band_rows, min(self.size, (int(run[-1]) + 1) * self.band_rows)
@@ -141,23 +154,30 @@ def known_depths(known: np.ndarray, texels: np.ndarray, evaluate) -> np.ndarray:
     return v.view(np.float32)
 
 
-def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int, bounds, planes=None) -> DepthMap:
+def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int, bounds, planes=None,
+                 known: np.ndarray | None = None) -> DepthMap:
     """The depth map of triangles ``vertices[faces]`` (float64) seen by ``cam`` at ``size`` x ``size`` texels
-    (``planes``: their :func:`face_planes`, where the caller has them): the coverage drawn by the drjit kernel
-    (:mod:`adsref.backends.drjit_depth`) where drjit's LLVM backend works, else by numpy; the same texels."""
+    (``planes``: their :func:`face_planes`, where the caller has them; ``known``: its depth cache, a view of a
+    larger one, else its own): the coverage drawn by the drjit kernel (:mod:`adsref.backends.drjit_depth`) where
+    drjit's LLVM backend works, else by numpy; the same texels."""
     frame = camera_frame(cam, size, size, bounds)
-    dr = _depth_kernel(size)
-    stage = drjit_setup if dr is not None else raster
-    clip, view_z = stage.transform(vertices, frame)
-    tris = stage.setup(clip, view_z, faces, size, size, cull_back=False, perspective=frame.perspective)
-    if len(tris) == 0:
-        return DepthMap(frame, size)
-    p0, m = planes if planes is not None else face_planes(vertices, faces)
-    table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
-    if dr is not None and SpanKernel.fits(tris.prep, size, size):
-        kernel = SpanKernel(tris.prep, dr)                 # uploaded once, for every band
-        return DepthMap(frame, size, table, lambda r0, r1: drjit_depth.coverage(dr, tris, size, (r0, r1), kernel))
-    return DepthMap(frame, size, table, lambda r0, r1: coverage(tris, size, (r0, r1)))
+
+    def prepare():
+        """The triangles set up for the map: ``(table, draw)``, or None where none lies in its view."""
+        dr = _depth_kernel(size)
+        stage = drjit_setup if dr is not None else raster
+        clip, view_z = stage.transform(vertices, frame)
+        tris = stage.setup(clip, view_z, faces, size, size, cull_back=False, perspective=frame.perspective)
+        if len(tris) == 0:
+            return None
+        p0, m = planes if planes is not None else face_planes(vertices, faces)
+        table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
+        if dr is not None and SpanKernel.fits(tris.prep, size, size):
+            kernel = SpanKernel(tris.prep, dr)             # uploaded once, for every band
+            return table, lambda r0, r1: drjit_depth.coverage(dr, tris, size, (r0, r1), kernel)
+        return table, lambda r0, r1: coverage(tris, size, (r0, r1))
+
+    return DepthMap(frame, size, known=known, prepare=prepare)
 
 
 def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None) -> np.ndarray:
@@ -289,11 +309,12 @@ class LightMaps:
             self.position = pos
             planes = face_planes(vertices, faces)
             self.known = np.zeros(6 * size * size, dtype=np.uint32)    # the six faces' depth caches, end to end
+            # (each face's cache a view of the six: a face's own zeros would be a 16 MiB memset at 2048^2, the
+            # allocator keeping arrays under 32 MiB on its heap)
             self.maps = [render_depth(vertices, faces, Camera(position=tuple(pos), target=tuple(pos + a), up=u,
-                                                              fov=90.0), size, bounds, planes)
-                         for a, u in zip(CUBE_AXES, CUBE_UPS)]
-            for k, m in enumerate(self.maps):
-                m.known = self.known[k * size * size:(k + 1) * size * size]
+                                                              fov=90.0), size, bounds, planes,
+                                      self.known[k * size * size:(k + 1) * size * size])
+                         for k, (a, u) in enumerate(zip(CUBE_AXES, CUBE_UPS))]
             axes = np.stack([np.stack([m.frame.right, m.frame.up, m.frame.forward]) for m in self.maps])
             assert np.array_equal(np.abs(axes).sum(axis=2), np.ones((6, 3)))     # signed unit axis vectors
             # a face axis v = s e_c: v.q = v0 q0 + v1 q1 + v2 q2 = s q_c exactly (the other products are zeros)
