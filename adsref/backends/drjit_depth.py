@@ -48,27 +48,28 @@ _EMPTY = np.iinfo(np.int64).max
 
 
 def coverage(dr, tris: Triangles, size: int, rows: tuple[int, int] | None = None,
-             kernel: SpanKernel | None = None) -> np.ndarray:
+             kernel: SpanKernel | None = None, out: np.ndarray | None = None) -> np.ndarray:
     """The visibility buffer (r1 - r0, size) int32 of rows ``rows = (r0, r1)`` (all by default; raster triangle,
     or -1 where no triangle covers the texel centre) of set-up triangles ``tris`` (with ``prep``; ``kernel``:
-    their :class:`SpanKernel`, where the caller keeps one), band by band."""
+    their :class:`SpanKernel`, where the caller keeps one), band by band; written into ``out`` where given (a
+    (r1 - r0, size) int32 array, e.g. a view of the map's buffer: no copy)."""
     import drjit.llvm as L
 
     kernel = kernel if kernel is not None else SpanKernel(tris.prep, dr)
     r0, r1 = rows if rows is not None else (0, size)
-    out = np.empty((r1 - r0, size), dtype=np.int32)
+    out = out if out is not None else np.empty((r1 - r0, size), dtype=np.int32)
     step = max(1, BAND_TEXELS // size)
     for b0 in range(r0, r1, step):
         b1 = min(r1, b0 + step)
-        out[b0 - r0:b1 - r0] = _band(dr, L, kernel, b0, b1, size, tris.perspective).reshape(b1 - b0, size)
+        _band(dr, L, kernel, b0, b1, size, tris.perspective, out[b0 - r0:b1 - r0].reshape(-1))
     return out
 
 
 LONG_SPAN = 32            # spans longer than this that no other long span overlaps are written as runs
 
 
-def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, size: int, perspective: bool) -> np.ndarray:
-    """Rows ``r0..r1`` of the visibility buffer (flat int32 numpy)."""
+def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, size: int, perspective: bool, out: np.ndarray) -> None:
+    """Rows ``r0..r1`` of the visibility buffer, written into ``out`` (flat int32 numpy, a view)."""
     I64, F64, U64, U32 = L.Int64, L.Float64, L.UInt64, L.UInt32
     N = (r1 - r0) * size
     first = dr.maximum(kernel.i[0], dr.opaque(I64, r0))
@@ -76,7 +77,8 @@ def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, size: int, perspective: b
                           dr.maximum(dr.minimum(kernel.i[1], dr.opaque(I64, r1 - 1)) - first + 1, 0), 0))
     dr.eval(nrows)
     if not dr.any(nrows > 0)[0]:                                     # no triangle reaches the band
-        return np.full(N, -1, dtype=np.int32)
+        out.fill(-1)
+        return
     t, row, lo, length = kernel._pairs(dr.arange(U32, kernel.R), nrows, first)
     # per span, as raster._zbuffer_clusters: the depth at its first sample centre, its step, its first texel
     a = dr.gather(F64, kernel.dplane, t)
@@ -114,7 +116,7 @@ def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, size: int, perspective: b
     won = dr.select(alone, L.Int32(dr.gather(U32, t, run - 1, alone)),
                     dr.select(zbuf == _EMPTY, -1, L.Int32(U32(zbuf))))   # the key's low 32 bits: the triangle
     dr.eval(won)
-    return won.numpy()[:N]
+    out[:] = won.numpy()[:N]
 
 
 def _free_long_spans(dr, L, begin, n):

@@ -63,13 +63,12 @@ class DepthMap:
     """One depth image from a light, ``size`` x ``size`` texels, drawn band by band where lookups need it.
 
     ``winner`` (size * size,) int32: the raster triangle that covers each texel centre (-1: none), valid in the
-    bands of ``band_rows`` rows (:data:`LAZY_BAND_TEXELS`) already drawn (``draw(r0, r1)`` draws rows
-    ``r0..r1``), so that a map no point projects to is never drawn (nor its triangles set up: ``prepare``);
-    ``table`` (R, 4) float64, each raster triangle's depth coefficients ``(k, a, b, c)``
-    (:func:`_depth_coefficients`).  A texel's depth is evaluated where a lookup first asks for it and kept, as
-    float32 (``inf`` where nothing was
-    drawn; float32's relative 6e-8 is far below the one-texel default bias): a render pays for the bands and
-    texels its points project to."""
+    bands of ``band_rows`` rows (:data:`LAZY_BAND_TEXELS`) already drawn (``draw(r0, r1, out)`` draws rows
+    ``r0..r1`` into ``out``, a view of ``winner``), so that a map no point projects to is never drawn (nor its
+    triangles set up: ``prepare``); ``table`` (R, 4) float64, each raster triangle's depth coefficients
+    ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A texel's depth is evaluated where a lookup first asks for it
+    and kept, as float32 (``inf`` where nothing was drawn; float32's relative 6e-8 is far below the one-texel
+    default bias): a render pays for the bands and texels its points project to."""
 
     def __init__(self, frame: CameraFrame, size: int, table: np.ndarray | None = None, draw=None,
                  known: np.ndarray | None = None, prepare=None):
@@ -121,24 +120,45 @@ class DepthMap:
             cut = np.flatnonzero(np.diff(todo) != 1) + 1
             for run in np.split(todo, cut):                # the coverage functions band it by BAND_TEXELS
                 r0, r1 = int(run[0]) * self.band_rows, min(self.size, (int(run[-1]) + 1) * self.band_rows)
-                self.winner[r0 * self.size:r1 * self.size] = self.draw(r0, r1).ravel()
+                self.draw(r0, r1, self.winner[r0 * self.size:r1 * self.size].reshape(r1 - r0, self.size))
             self.drawn[todo] = True
 
     def _evaluate(self, texels: np.ndarray) -> np.ndarray:
         """The depth at texel centres ``texels`` (their bands drawn) along their rays to their triangles' planes
-        (float32)."""
+        (float32): ``t = k / (a sx + b sy + c) |(sx, sy, 1)|`` (perspective) or ``k + a sx + b sy``
+        (:func:`_depth_coefficients`), ``inf`` where no triangle or not ahead; each operation as in that
+        formula's order, in place where it can be (a temporary less each)."""
         (ax, bx), (ay, by) = image_plane_maps(self.frame)
         w = np.take(self.winner, texels)
         hit = np.flatnonzero(w >= 0)
         out = np.full(len(texels), np.inf, dtype=np.float32)
-        k, a, b, c = np.take(self.table, w[hit], axis=0).T
-        row, col = np.divmod(texels[hit], self.size)
-        sx = (col + 0.5) * ax + bx
-        sy = (row + 0.5) * ay + by
-        den = a * sx + b * sy + c
+        k, a, b, c = np.take(self.table, np.take(w, hit), axis=0).T
+        row, col = np.divmod(np.take(texels, hit), self.size)
+        sx = col + 0.5
+        sx *= ax
+        sx += bx
+        sy = row + 0.5
+        sy *= ay
+        sy += by
+        den = a * sx
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            t = k / den * np.sqrt(sx * sx + sy * sy + 1.0) if self.frame.perspective else k + den   # radial: t |d|
-            out[hit] = np.where(np.isfinite(t) & (t >= 0), t, np.inf)
+            if self.frame.perspective:                     # radial: t |d|
+                norm = sx * sx
+                norm += sy * sy
+                norm += 1.0
+                np.sqrt(norm, out=norm)
+                sy *= b
+                den += sy
+                den += c
+                t = k / den
+                t *= norm
+            else:
+                sy *= b
+                den += sy
+                den += c
+                t = k + den
+            t[~(t >= 0)] = np.inf                          # NaN and -inf too; +inf stays inf
+        out[hit] = t
         return out
 
 
@@ -174,18 +194,19 @@ def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int
         table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
         if dr is not None and SpanKernel.fits(tris.prep, size, size):
             kernel = SpanKernel(tris.prep, dr)             # uploaded once, for every band
-            return table, lambda r0, r1: drjit_depth.coverage(dr, tris, size, (r0, r1), kernel)
-        return table, lambda r0, r1: coverage(tris, size, (r0, r1))
+            return table, lambda r0, r1, out: drjit_depth.coverage(dr, tris, size, (r0, r1), kernel, out)
+        return table, lambda r0, r1, out: coverage(tris, size, (r0, r1), out)
 
     return DepthMap(frame, size, known=known, prepare=prepare)
 
 
-def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None) -> np.ndarray:
+def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None,
+             out: np.ndarray | None = None) -> np.ndarray:
     """The numpy reference of :func:`adsref.backends.drjit_depth.coverage`: the visibility buffer (r1 - r0, size)
     int32 of rows ``rows = (r0, r1)`` (all by default) of set-up triangles ``tris`` (raster triangle or -1), band
-    by band (:func:`rasterize_spans`)."""
+    by band (:func:`rasterize_spans`); written into ``out`` where given."""
     r0, r1 = rows if rows is not None else (0, size)
-    out = np.empty((r1 - r0, size), dtype=np.int32)
+    out = out if out is not None else np.empty((r1 - r0, size), dtype=np.int32)
     step = max(1, BAND_TEXELS // size)
     for b0 in range(r0, r1, step):
         b1 = min(r1, b0 + step)
