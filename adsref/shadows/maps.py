@@ -47,10 +47,14 @@ from adsref.pipeline.raster import Triangles, rasterize_spans
 from adsref.scene.model import AreaLight, Camera, DirectionalLight, Light, RectangleLight, ShadowMapSettings, SpotLight
 
 BAND_TEXELS = 1 << 21          # texels rasterized at once
-# texels of a map drawn at once where a lookup first needs them: a whole 2048^2 face.  Bands of 64 rows draw a
-# third of the rows for comparisons/bench_shadows.py's view, but each drjit call's fixed cost (its syncs, ~4 ms on
-# 2 loaded cores) ate the saving: the cold render took 740 ms with them, 618 ms with whole faces (none: 131 ms)
-LAZY_BAND_TEXELS = 1 << 22
+# texels of a map drawn at once where a lookup first needs them: 512 rows of a 2048^2 map.  Bands of 64 rows
+# drew a third of the rows for comparisons/bench_shadows.py's view, but each drjit call's fixed cost (its syncs,
+# ~4 ms on 2 loaded cores) ate the saving: the cold render took 740 ms with them, 618 ms with whole faces (none:
+# 131 ms).  With the cheaper drawing of drjit_depth's runs the three faces its points fall in need rows 0-515,
+# 0-601 and 0-827 of 2048: cold medians (7 each, alternating, loaded) 289-318 ms with 512 rows against
+# 326-342 ms with whole faces, 323-341 with 256 rows, 328-356 with 128 (the spot light's map: 254-268 against
+# 271-278)
+LAZY_BAND_TEXELS = 1 << 20
 # a map of this many texels draws on the drjit kernel even in a process that has not started drjit: numpy's
 # rasterizer takes ~100 ms a 1024^2 face of a 20k-triangle scene here, more than drjit's ~0.25 s start-up spread
 # over a cube's faces
