@@ -47,10 +47,14 @@ from adsref.pipeline.raster import Triangles, rasterize_spans
 from adsref.scene.model import AreaLight, Camera, DirectionalLight, Light, RectangleLight, ShadowMapSettings, SpotLight
 
 BAND_TEXELS = 1 << 21          # texels rasterized at once
-# texels of a map drawn at once where a lookup first needs them: a whole 2048^2 face.  Bands of 64 rows draw a
-# third of the rows for comparisons/bench_shadows.py's view, but each drjit call's fixed cost (its syncs, ~4 ms on
-# 2 loaded cores) ate the saving: the cold render took 740 ms with them, 618 ms with whole faces (none: 131 ms)
-LAZY_BAND_TEXELS = 1 << 22
+# texels of a map drawn at once where a lookup first needs them: 512 rows of a 2048^2 map.  Bands of 64 rows
+# drew a third of the rows for comparisons/bench_shadows.py's view, but each drjit call's fixed cost (its syncs,
+# ~4 ms on 2 loaded cores) ate the saving: the cold render took 740 ms with them, 618 ms with whole faces (none:
+# 131 ms).  With the cheaper drawing of drjit_depth's runs the three faces its points fall in need rows 0-515,
+# 0-601 and 0-827 of 2048: cold medians (7 each, alternating, loaded) 289-318 ms with 512 rows against
+# 326-342 ms with whole faces, 323-341 with 256 rows, 328-356 with 128 (the spot light's map: 254-268 against
+# 271-278)
+LAZY_BAND_TEXELS = 1 << 20
 # a map of this many texels draws on the drjit kernel even in a process that has not started drjit: numpy's
 # rasterizer takes ~100 ms a 1024^2 face of a 20k-triangle scene here, more than drjit's ~0.25 s start-up spread
 # over a cube's faces
@@ -63,16 +67,20 @@ class DepthMap:
     """One depth image from a light, ``size`` x ``size`` texels, drawn band by band where lookups need it.
 
     ``winner`` (size * size,) int32: the raster triangle that covers each texel centre (-1: none), valid in the
-    bands of ``band_rows`` rows (:data:`LAZY_BAND_TEXELS`) already drawn (``draw(r0, r1)`` draws rows
-    ``r0..r1``), so that a map no point projects to is never drawn; ``table`` (R, 4) float64, each raster
-    triangle's depth coefficients ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A texel's depth is evaluated where a lookup first asks for it and kept, as float32 (``inf`` where nothing was
-    drawn; float32's relative 6e-8 is far below the one-texel default bias): a render pays for the bands and
-    texels its points project to."""
+    bands of ``band_rows`` rows (:data:`LAZY_BAND_TEXELS`) already drawn (``draw(r0, r1, out)`` draws rows
+    ``r0..r1`` into ``out``, a view of ``winner``), so that a map no point projects to is never drawn (nor its
+    triangles set up: ``prepare``); ``table`` (R, 4) float64, each raster triangle's depth coefficients
+    ``(k, a, b, c)`` (:func:`_depth_coefficients`).  A texel's depth is evaluated where a lookup first asks for it
+    and kept, as float32 (``inf`` where nothing was drawn; float32's relative 6e-8 is far below the one-texel
+    default bias): a render pays for the bands and texels its points project to."""
 
     def __init__(self, frame: CameraFrame, size: int, table: np.ndarray | None = None, draw=None,
-                 known: np.ndarray | None = None):
+                 known: np.ndarray | None = None, prepare=None):
         self.frame, self.size, self.table, self.draw = frame, size, table, draw
-        self.winner = np.empty(size * size, dtype=np.int32) if draw is not None else None
+        # ``prepare()``: ``(table, draw)`` or None (no triangle in view), called where a band is first drawn, so
+        # that a map no point projects to sets up no triangles either
+        self.prepare = prepare
+        self.winner = np.empty(size * size, dtype=np.int32) if draw is not None or prepare is not None else None
         self.band_rows = max(1, LAZY_BAND_TEXELS // size)
         self.drawn = np.zeros(-(-size // self.band_rows), dtype=bool)
         self._lock = threading.Lock()         # lookups run on the shading threads: one draws a band, once
@@ -105,27 +113,56 @@ class DepthMap:
             todo = bands[~self.drawn[bands]]
             if len(todo) == 0:
                 return
+            if self.prepare is not None:
+                made, self.prepare = self.prepare(), None
+                if made is None:                           # nothing in view: every texel -1 (depth inf)
+                    self.winner.fill(-1)
+                    self.drawn[:] = True
+                    self.table = np.zeros((0, 4))
+                    return
+                self.table, self.draw = made
             cut = np.flatnonzero(np.diff(todo) != 1) + 1
             for run in np.split(todo, cut):                # the coverage functions band it by BAND_TEXELS
                 r0, r1 = int(run[0]) * self.band_rows, min(self.size, (int(run[-1]) + 1) * self.band_rows)
-                self.winner[r0 * self.size:r1 * self.size] = self.draw(r0, r1).ravel()
+                self.draw(r0, r1, self.winner[r0 * self.size:r1 * self.size].reshape(r1 - r0, self.size))
             self.drawn[todo] = True
 
     def _evaluate(self, texels: np.ndarray) -> np.ndarray:
         """The depth at texel centres ``texels`` (their bands drawn) along their rays to their triangles' planes
-        (float32)."""
+        (float32): ``t = k / (a sx + b sy + c) |(sx, sy, 1)|`` (perspective) or ``k + a sx + b sy``
+        (:func:`_depth_coefficients`), ``inf`` where no triangle or not ahead; each operation as in that
+        formula's order, in place where it can be (a temporary less each)."""
         (ax, bx), (ay, by) = image_plane_maps(self.frame)
         w = np.take(self.winner, texels)
         hit = np.flatnonzero(w >= 0)
         out = np.full(len(texels), np.inf, dtype=np.float32)
-        k, a, b, c = np.take(self.table, w[hit], axis=0).T
-        row, col = np.divmod(texels[hit], self.size)
-        sx = (col + 0.5) * ax + bx
-        sy = (row + 0.5) * ay + by
-        den = a * sx + b * sy + c
+        k, a, b, c = np.take(self.table, np.take(w, hit), axis=0).T
+        row, col = np.divmod(np.take(texels, hit), self.size)
+        sx = col + 0.5
+        sx *= ax
+        sx += bx
+        sy = row + 0.5
+        sy *= ay
+        sy += by
+        den = a * sx
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            t = k / den * np.sqrt(sx * sx + sy * sy + 1.0) if self.frame.perspective else k + den   # radial: t |d|
-            out[hit] = np.where(np.isfinite(t) & (t >= 0), t, np.inf)
+            if self.frame.perspective:                     # radial: t |d|
+                norm = sx * sx
+                norm += sy * sy
+                norm += 1.0
+                np.sqrt(norm, out=norm)
+                sy *= b
+                den += sy
+                den += c
+                t = k / den
+                t *= norm
+            else:
+                sy *= b
+                den += sy
+                den += c
+                t = k + den
+            t[~(t >= 0)] = np.inf                          # NaN and -inf too; +inf stays inf
+        out[hit] = t
         return out
 
 
@@ -141,31 +178,39 @@ def known_depths(known: np.ndarray, texels: np.ndarray, evaluate) -> np.ndarray:
     return v.view(np.float32)
 
 
-def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int, bounds, planes=None) -> DepthMap:
+def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int, bounds, planes=None,
+                 known: np.ndarray | None = None) -> DepthMap:
     """The depth map of triangles ``vertices[faces]`` (float64) seen by ``cam`` at ``size`` x ``size`` texels
-    (``planes``: their :func:`face_planes`, where the caller has them): the coverage drawn by the drjit kernel
-    (:mod:`adsref.backends.drjit_depth`) where drjit's LLVM backend works, else by numpy; the same texels."""
+    (``planes``: their :func:`face_planes`, where the caller has them; ``known``: its depth cache, a view of a
+    larger one, else its own): the coverage drawn by the drjit kernel (:mod:`adsref.backends.drjit_depth`) where
+    drjit's LLVM backend works, else by numpy; the same texels."""
     frame = camera_frame(cam, size, size, bounds)
-    dr = _depth_kernel(size)
-    stage = drjit_setup if dr is not None else raster
-    clip, view_z = stage.transform(vertices, frame)
-    tris = stage.setup(clip, view_z, faces, size, size, cull_back=False, perspective=frame.perspective)
-    if len(tris) == 0:
-        return DepthMap(frame, size)
-    p0, m = planes if planes is not None else face_planes(vertices, faces)
-    table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
-    if dr is not None and SpanKernel.fits(tris.prep, size, size):
-        kernel = SpanKernel(tris.prep, dr)                 # uploaded once, for every band
-        return DepthMap(frame, size, table, lambda r0, r1: drjit_depth.coverage(dr, tris, size, (r0, r1), kernel))
-    return DepthMap(frame, size, table, lambda r0, r1: coverage(tris, size, (r0, r1)))
+
+    def prepare():
+        """The triangles set up for the map: ``(table, draw)``, or None where none lies in its view."""
+        dr = _depth_kernel(size)
+        stage = drjit_setup if dr is not None else raster
+        clip, view_z = stage.transform(vertices, frame)
+        tris = stage.setup(clip, view_z, faces, size, size, cull_back=False, perspective=frame.perspective)
+        if len(tris) == 0:
+            return None
+        p0, m = planes if planes is not None else face_planes(vertices, faces)
+        table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
+        if dr is not None and SpanKernel.fits(tris.prep, size, size):
+            kernel = SpanKernel(tris.prep, dr)             # uploaded once, for every band
+            return table, lambda r0, r1, out: drjit_depth.coverage(dr, tris, size, (r0, r1), kernel, out)
+        return table, lambda r0, r1, out: coverage(tris, size, (r0, r1), out)
+
+    return DepthMap(frame, size, known=known, prepare=prepare)
 
 
-def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None) -> np.ndarray:
+def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None,
+             out: np.ndarray | None = None) -> np.ndarray:
     """The numpy reference of :func:`adsref.backends.drjit_depth.coverage`: the visibility buffer (r1 - r0, size)
     int32 of rows ``rows = (r0, r1)`` (all by default) of set-up triangles ``tris`` (raster triangle or -1), band
-    by band (:func:`rasterize_spans`)."""
+    by band (:func:`rasterize_spans`); written into ``out`` where given."""
     r0, r1 = rows if rows is not None else (0, size)
-    out = np.empty((r1 - r0, size), dtype=np.int32)
+    out = out if out is not None else np.empty((r1 - r0, size), dtype=np.int32)
     step = max(1, BAND_TEXELS // size)
     for b0 in range(r0, r1, step):
         b1 = min(r1, b0 + step)
@@ -289,11 +334,12 @@ class LightMaps:
             self.position = pos
             planes = face_planes(vertices, faces)
             self.known = np.zeros(6 * size * size, dtype=np.uint32)    # the six faces' depth caches, end to end
+            # (each face's cache a view of the six: a face's own zeros would be a 16 MiB memset at 2048^2, the
+            # allocator keeping arrays under 32 MiB on its heap)
             self.maps = [render_depth(vertices, faces, Camera(position=tuple(pos), target=tuple(pos + a), up=u,
-                                                              fov=90.0), size, bounds, planes)
-                         for a, u in zip(CUBE_AXES, CUBE_UPS)]
-            for k, m in enumerate(self.maps):
-                m.known = self.known[k * size * size:(k + 1) * size * size]
+                                                              fov=90.0), size, bounds, planes,
+                                      self.known[k * size * size:(k + 1) * size * size])
+                         for k, (a, u) in enumerate(zip(CUBE_AXES, CUBE_UPS))]
             axes = np.stack([np.stack([m.frame.right, m.frame.up, m.frame.forward]) for m in self.maps])
             assert np.array_equal(np.abs(axes).sum(axis=2), np.ones((6, 3)))     # signed unit axis vectors
             # a face axis v = s e_c: v.q = v0 q0 + v1 q1 + v2 q2 = s q_c exactly (the other products are zeros)
