@@ -173,6 +173,27 @@ def test_exact_shadows_agree_with_numpy(precision, camera, ssaa, cull):
     _assert_agree(ref, got)
 
 
+@pytest.mark.parametrize("pcf,camera,ssaa", [(1, "perspective", 1), (3, "orthographic", 2), (5, "perspective", 1)])
+def test_shadow_maps_agree_with_numpy(pcf, camera, ssaa):
+    """Shadow maps on the kernel (the lookup points generated on drjit, the maps looked up on the host by
+    adsref.shadows.maps, ``V`` uploaded) against the numpy shader's: the scene of the exact-shadow test, a cube
+    map for the point light, perspective for the spot, orthographic for the directional and area lights, with
+    PCF (fractional ``V``) and a slope bias; the same lookups are made (their count) and the images agree to
+    float32 rounding."""
+    lights = [*BASE["lights"], AREA]
+    cam = BASE["camera"] if camera == "perspective" else {"type": "orthographic", "position": [0.5, 3, 2],
+                                                          "target": [0, 0, 0], "height": 3.2}
+    d = {**BASE, "render": {**BASE["render"], "shadows": "map", "ssaa": ssaa,
+                            "shadow_map": {"size": 256, "pcf": pcf, "slope_bias": 1.5}},
+         "camera": cam, "lights": lights, "objects": [FLOOR, SPHERE, BOX]}
+    ref, got = _both(adsref.scene_from_dict(d))
+    plain = adsref.render(adsref.scene_from_dict({**d, "render": {**d["render"], "shadows": "none"}}),
+                          backend="numpy")
+    assert (ref.rgb.sum(-1) < plain.rgb.sum(-1) * 0.9).mean() > 0.05          # shadows are in view
+    assert got.stats["shadow_rays"] == ref.stats["shadow_rays"] > 0
+    _assert_agree(ref, got)
+
+
 def test_exact_shadows_agree_with_numpy_where_auto_mixes_precisions():
     """A point light 1e-4 above the floor: ``geometry_precision = "auto"`` shades the floor's triangles in float64
     (``|n.l|`` below the precision module's 2^-16 there) and the sphere and box in float32, and the shadow rays'

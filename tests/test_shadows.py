@@ -177,14 +177,12 @@ def test_rays_only_where_the_term_needs_one():
     assert res.stats["shadow_rays"] == int(inside.sum())
 
 
-def test_drjit_phong_kernel_shades_exact_shadows_and_refuses_maps():
-    """Exact shadows run on the Phong kernel (``auto`` picks it); shadow maps are looked up by the numpy shader
-    only, so ``drjit`` refuses them and ``auto`` sends them to numpy."""
+def test_drjit_phong_kernel_shades_exact_shadows_and_maps():
+    """Exact shadows and shadow maps both run on the Phong kernel (``auto`` picks it): the kernel generates the
+    rays' origins or the maps' lookup points itself (adsref.backends.drjit_shadows)."""
     require_drjit()
     assert adsref.render(scene("point", "phong"), backend="auto").stats["backend"] == "drjit-llvm"
-    with pytest.raises(ValueError, match='render.shadows = "map"'):
-        adsref.render(map_scene("point"), backend="drjit")
-    assert adsref.render(map_scene("point"), backend="auto").stats["backend"] == "numpy"
+    assert adsref.render(map_scene("point"), backend="auto").stats["backend"] == "drjit-llvm"
 
 
 def visible_form_factor(P, center, half, height):
@@ -242,12 +240,13 @@ def map_scene(light: str, shading: str = "phong", **shadow_map):
 
 @pytest.mark.parametrize("shading", ["phong", "gouraud", "flat"])
 @pytest.mark.parametrize("light", list(LIGHTS))
-def test_shadow_map_square_shadow_is_its_projection(light, shading):
+def test_shadow_map_square_shadow_is_its_projection(light, shading, backend):
     """Shadow maps (cube map for the point light, perspective for the spot, fitted orthographic for the
-    directional and area lights), 512^2, default bias, in every shading mode: the same closed form as the exact
-    rays away from the shadow's edges (1.6 pixels = 4 texels of the map here; Gouraud and flat: the vertices' and
-    centroids' visibility)."""
-    res = adsref.render(map_scene(light, shading))
+    directional and area lights), 512^2, default bias, in every shading mode, on both backends: the same closed
+    form as the exact rays away from the shadow's edges (1.6 pixels = 4 texels of the map here; Gouraud and
+    flat: the vertices' and centroids' visibility)."""
+    res = adsref.render(map_scene(light, shading), backend=backend)
+    assert res.stats["backend"] == ("numpy" if backend == "numpy" else "drjit-llvm")
     got = res.rgb[..., 0].astype(np.float64).ravel()
     want, sure = expected(light, shading)
     sure &= np.isfinite(want)

@@ -21,10 +21,11 @@ Supported: Phong shading with point, spot (all four falloffs), directional and
 the lecture's area lights, polynomial attenuation ``[a0, a1, a2]``, the four
 specular models, per-object or per-vertex ka/kd/ks, perspective and
 orthographic cameras, both cull modes, every ``geometry_precision``, exact
-shadows (the shadow rays generated on drjit, traced by Embree:
-:mod:`adsref.backends.drjit_shadows`).  Scenes with a texture, a rectangle
-light, an engine attenuation model or shadow maps, and images of more than
-2^30 samples, are shaded by numpy (:func:`unsupported` says why).
+shadows (the shadow rays generated on drjit, traced by Embree) and shadow maps
+(the samples' positions generated on drjit, the maps looked up by
+:mod:`adsref.shadows.maps`): :mod:`adsref.backends.drjit_shadows`.  Scenes with
+a texture, a rectangle light or an engine attenuation model, and images of more
+than 2^30 samples, are shaded by numpy (:func:`unsupported` says why).
 
 drjit's LLVM backend needs LLVM 16 or newer (:func:`adsref.harness.variant.find_llvm`);
 without it the renderer uses numpy and says so once.
@@ -92,8 +93,6 @@ def unsupported(scene, ctx) -> str | None:
         return f"more than 2^30 samples ({rs.width} x {rs.height} at ssaa {rs.ssaa})"
     if rs.shading != "phong":    # lit on the host (per vertex, per triangle): any light and attenuation
         return None
-    if rs.shadows == "map" and any(light.shadows for light in scene.lights):   # exact shadows: drjit_shadows
-        return 'render.shadows = "map" (per-sample shadow-map lookups are evaluated by the numpy shader)'
     for i, light in enumerate(scene.lights):
         if not in_kernel(light):
             return f"lights[{i}] is a {type(light).__name__.removesuffix('Light').lower()} light"

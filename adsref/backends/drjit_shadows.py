@@ -20,7 +20,10 @@ one drjit pass per light over the launch's covered samples:
 
 :meth:`KernelShadows.visibility` is the kernel's one hook: per light a drjit ``V`` or None.  What a light's
 visibility is computed from (the compressed samples, their float64 positions on the plane, normals) is shared;
-only :meth:`KernelShadows._exact` is specific to rays, so a shadow-map lookup can take its place.
+:meth:`KernelShadows._exact` traces rays from them, :meth:`KernelShadows._map` (``shadows = "map"``) takes the
+positions and shading normals to the host and looks the light's shadow map up there, as the numpy shader does
+(:class:`adsref.shadows.maps.LightMaps`: the same bias, slope bias and PCF), and ``V`` (in [0, 1] with PCF) goes
+back up the same way.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from adsref.backends.arrays import dot
+from adsref.geometry.vectors import normalize
 from adsref.lights.types import module_for
 from adsref.scene.model import AreaLight, DirectionalLight
 from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN
@@ -56,12 +60,13 @@ class KernelShadows:
     def visibility(self, s, P, n, like) -> tuple | None:
         """Per light of the kernel's scene, ``V`` at the launch's samples ``s`` (drjit, the type of ``like``) or None
         (no shadow, or nothing hidden); ``P``, ``n``: the float32 positions and shading normals."""
-        out = [self._light(s, light, P, n, like) if light.shadows else None for light in self.k.inp.lights]
+        out = [self._light(s, i, light, P, n, like) if light.shadows else None
+               for i, light in enumerate(self.k.inp.lights)]
         return tuple(out) if any(v is not None for v in out) else None
 
-    def _light(self, s, light, P, n, like):
-        """One light's ``V``: its rays only where ``f > 0`` and ``n.l > 0`` (compressed), traced; None if none is
-        hidden."""
+    def _light(self, s, index: int, light, P, n, like):
+        """One light's ``V``: only where ``f > 0`` and ``n.l > 0`` (compressed), its rays traced or (``shadows =
+        "map"``) its shadow map looked up; None if no sample is hidden."""
         dr, L = self.k.dr, self.k.L
         l, f = module_for(light).incident(self.k.ops, light, P)
         need = (f > 0) & (dot(n, [L.Float(c) for c in l]) > 0)
@@ -75,12 +80,35 @@ class KernelShadows:
         t = dr.gather(L.UInt32, s.t, idx)
         row, col = dr.gather(L.Int32, s.row, idx), dr.gather(L.Int32, s.col, idx)
         P32 = [dr.gather(L.Float, c, idx) for c in P] if mixed else None
+        V = dr.full(type(like), 1.0, dr.width(s.t))
+        if self.caster.mode == "map":
+            ns = [dr.gather(type(c), c, idx) for c in n]
+            seen = self._map(index, light, t, row, col, P32, ns)
+            if not (seen < 1).any():
+                return None
+            dr.scatter(V, type(like)(seen), idx)
+            return V
         hidden = self._exact(light, t, row, col, m, P32)
         if not hidden.any():
             return None
-        V = dr.full(type(like), 1.0, dr.width(s.t))
         dr.scatter(V, type(like)(0.0), idx, L.Bool(hidden))
         return V
+
+    def _map(self, index: int, light, t, row, col, P32, n) -> np.ndarray:
+        """Float32 (m,) ``V`` of the samples from the light's shadow map: the positions on their planes (as for the
+        rays) and the shading normals ``n`` brought to the host, the unit vectors to the light formed there as
+        the numpy shader's :meth:`~adsref.shadows.visibility.ShadowCaster._delta` forms them, and the maps'
+        own lookup (:meth:`adsref.shadows.maps.LightMaps.visibility`: bias, slope bias, PCF)."""
+        dr = self.k.dr
+        Pn, _ = self._positions(t, row, col, P32)
+        dr.eval(Pn, n)
+        P = np.stack([c.numpy() for c in Pn])
+        nn = np.stack([c.numpy() for c in n]).astype(np.float64)
+        if isinstance(light, (DirectionalLight, AreaLight)):
+            ln = light_at(light, np.zeros((3, 1), np.float32))[0].astype(np.float64)
+        else:
+            ln = normalize(np.asarray(light.position, np.float64)[:, None] - P)[0]
+        return self.caster.maps[index].visibility(P, nn, np.broadcast_to(ln, P.shape), self.caster.settings)
 
     def _positions(self, t, row, col, P32):
         """Camera-frame positions of the samples in the shading's precision (float64 as
