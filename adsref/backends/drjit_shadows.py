@@ -34,7 +34,7 @@ from adsref.backends.arrays import dot
 from adsref.geometry.vectors import normalize
 from adsref.lights.types import module_for
 from adsref.scene.model import AreaLight, DirectionalLight
-from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN
+from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN, PARALLEL_RAYS, _pool
 from adsref.shadows.visibility import SHADOW_EPSILON, light_at
 
 
@@ -108,7 +108,14 @@ class KernelShadows:
             ln = light_at(light, np.zeros((3, 1), np.float32))[0].astype(np.float64)
         else:
             ln = normalize(np.asarray(light.position, np.float64)[:, None] - P)[0]
-        return self.caster.maps[index].visibility(P, nn, np.broadcast_to(ln, P.shape), self.caster.settings)
+        ln = np.broadcast_to(ln, P.shape)
+        lookup = lambda se: self.caster.maps[index].visibility(P[:, se[0]:se[1]], nn[:, se[0]:se[1]],  # noqa: E731
+                                                             ln[:, se[0]:se[1]], self.caster.settings)
+        m = P.shape[1]
+        if self.threads <= 1 or m < PARALLEL_RAYS:
+            return lookup((0, m))
+        step = -(-m // self.threads)      # numpy releases the GIL in the lookups' array loops: one piece a thread
+        return np.concatenate(list(_pool(self.threads).map(lookup, [(s, min(m, s + step)) for s in range(0, m, step)])))
 
     def _positions(self, t, row, col, P32):
         """Camera-frame positions of the samples in the shading's precision (float64 as
