@@ -151,6 +151,22 @@ AREA = {"type": "area", "direction": [0.2, -1, 0.1], "center": [0, 1.5, 0], "edg
         "edge2": [0, 0, 1.4], "color": [0.4, 0.35, 0.3]}
 
 
+def _camera(kind: str) -> dict:
+    return BASE["camera"] if kind == "perspective" else {"type": "orthographic", "position": [0.5, 3, 2],
+                                                         "target": [0, 0, 0], "height": 3.2}
+
+
+def _assert_shadows_agree(d: dict) -> None:
+    """The shadowed scene ``d`` on both backends: shadows in view (5 % of the pixels at least 10 % darker than
+    unshadowed), the same rays traced or maps looked up (their count), the images equal to float32 rounding."""
+    ref, got = _both(adsref.scene_from_dict(d))
+    plain = adsref.render(adsref.scene_from_dict({**d, "render": {**d["render"], "shadows": "none"}}),
+                          backend="numpy")
+    assert (ref.rgb.sum(-1) < plain.rgb.sum(-1) * 0.9).mean() > 0.05
+    assert got.stats["shadow_rays"] == ref.stats["shadow_rays"] > 0
+    _assert_agree(ref, got)
+
+
 @pytest.mark.parametrize("precision", ["float32", "auto", "float64"])
 @pytest.mark.parametrize("camera,ssaa,cull", [("perspective", 1, "back"), ("orthographic", 2, "none")])
 def test_exact_shadows_agree_with_numpy(precision, camera, ssaa, cull):
@@ -161,16 +177,10 @@ def test_exact_shadows_agree_with_numpy(precision, camera, ssaa, cull):
     whole light's term, far above the tolerance)."""
     lights = [*BASE["lights"], AREA]
     lights[0] = {**lights[0], "shadows": False}
-    cam = BASE["camera"] if camera == "perspective" else {"type": "orthographic", "position": [0.5, 3, 2],
-                                                          "target": [0, 0, 0], "height": 3.2}
+    cam = _camera(camera)
     d = {**BASE, "render": {**BASE["render"], "shadows": "exact", "geometry_precision": precision, "ssaa": ssaa,
                             "cull": cull}, "camera": cam, "lights": lights, "objects": [FLOOR, SPHERE, BOX]}
-    ref, got = _both(adsref.scene_from_dict(d))
-    plain = adsref.render(adsref.scene_from_dict({**d, "render": {**d["render"], "shadows": "none"}}),
-                          backend="numpy")
-    assert (ref.rgb.sum(-1) < plain.rgb.sum(-1) * 0.9).mean() > 0.05          # shadows are in view
-    assert got.stats["shadow_rays"] == ref.stats["shadow_rays"] > 0
-    _assert_agree(ref, got)
+    _assert_shadows_agree(d)
 
 
 @pytest.mark.parametrize("pcf,camera,ssaa", [(1, "perspective", 1), (3, "orthographic", 2), (5, "perspective", 1)])
@@ -181,17 +191,11 @@ def test_shadow_maps_agree_with_numpy(pcf, camera, ssaa):
     PCF (fractional ``V``) and a slope bias; the same lookups are made (their count) and the images agree to
     float32 rounding."""
     lights = [*BASE["lights"], AREA]
-    cam = BASE["camera"] if camera == "perspective" else {"type": "orthographic", "position": [0.5, 3, 2],
-                                                          "target": [0, 0, 0], "height": 3.2}
+    cam = _camera(camera)
     d = {**BASE, "render": {**BASE["render"], "shadows": "map", "ssaa": ssaa,
                             "shadow_map": {"size": 256, "pcf": pcf, "slope_bias": 1.5}},
          "camera": cam, "lights": lights, "objects": [FLOOR, SPHERE, BOX]}
-    ref, got = _both(adsref.scene_from_dict(d))
-    plain = adsref.render(adsref.scene_from_dict({**d, "render": {**d["render"], "shadows": "none"}}),
-                          backend="numpy")
-    assert (ref.rgb.sum(-1) < plain.rgb.sum(-1) * 0.9).mean() > 0.05          # shadows are in view
-    assert got.stats["shadow_rays"] == ref.stats["shadow_rays"] > 0
-    _assert_agree(ref, got)
+    _assert_shadows_agree(d)
 
 
 def test_exact_shadows_agree_with_numpy_where_auto_mixes_precisions():
