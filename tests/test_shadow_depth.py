@@ -241,3 +241,32 @@ def test_bands_are_drawn_where_lookups_need_them(backend, monkeypatch):
     with ThreadPoolExecutor(4) as pool:
         got = list(pool.map(lambda s: fresh.visibility(P[:, s], nrm[:, s], l[:, s], st), parts))
     np.testing.assert_array_equal(np.concatenate(got), want)
+
+
+def test_numpy_backend_draws_its_maps_with_numpy():
+    """``render(backend="numpy")`` of a shadow-mapped scene whose 1024^2 maps the drjit depth kernel would draw
+    (large enough to pay drjit's start-up) stays on numpy: in a fresh process (this one's tests start drjit),
+    drjit is never started.  Then the same scene on ``auto``, to show the check can fail: its maps start it."""
+    import subprocess
+    import sys
+    import textwrap
+
+    from conftest import require_drjit
+
+    require_drjit()
+    code = textwrap.dedent("""
+        import sys, adsref
+        from adsref.backends import drjit_phong
+        d = {"render": {"width": 32, "height": 32, "shadows": "map", "shadow_map": {"size": 1024}},
+             "camera": {"position": [0, 3, 3], "target": [0, 0, 0]},
+             "objects": [{"mesh": "plane", "size": 4}, {"mesh": "box", "size": 0.5, "translate": [0, 0.5, 0]}],
+             "lights": [{"type": "spot", "position": [0, 3, 0], "direction": [0, -1, 0], "outer": 40,
+                         "color": [5, 5, 5]}]}
+        res = adsref.render(adsref.scene_from_dict(d), backend=sys.argv[1])
+        assert res.stats["shadow_rays"] > 0
+        print(drjit_phong.started())
+    """)
+    runs = {b: subprocess.run([sys.executable, "-c", code, b], capture_output=True, text=True, check=True).stdout
+            for b in ("numpy", "auto")}
+    assert runs["numpy"].split()[-1] == "False"
+    assert runs["auto"].split()[-1] == "True"

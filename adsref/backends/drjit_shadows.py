@@ -86,7 +86,7 @@ class KernelShadows:
             seen = self._map(index, light, t, row, col, P32, ns)
             if not (seen < 1).any():
                 return None
-            dr.scatter(V, type(like)(seen), idx)
+            dr.scatter(V, type(like)(seen.astype(np.float32)), idx)   # float32 V, as numpy's (N,) float32
             return V
         hidden = self._exact(light, t, row, col, m, P32)
         if not hidden.any():

@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from adsref.backends.drjit_phong import backend_choice
 from adsref.backends.select import first_render, select, setup_backend
 from adsref.geometry.world import Geometry, cached_geometry
 from adsref.pipeline import schedule
@@ -71,7 +72,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     t = perf_counter()
     deferred = first_render(backend, scene, len(geo.faces))   # auto: numpy while drjit's start-up would not pay
     frame, tris = setup(scene, geo, backend, deferred)
-    ctx = ShadingContext.of(scene, geo, frame, tris)
+    ctx = ShadingContext.of(scene, geo, frame, tris, numpy_only=backend_choice(backend) == "numpy")
     shader = shader_for(ctx)
     rs = scene.render
     W, H = rs.width * rs.ssaa, rs.height * rs.ssaa

@@ -31,9 +31,11 @@ class ShadingContext:
     shadows: object = None      # adsref.shadows.ShadowCaster where the scene has shadows (else None)
 
     @classmethod
-    def of(cls, scene: Scene, geo: Geometry, frame: CameraFrame, tris: Triangles) -> "ShadingContext":
+    def of(cls, scene: Scene, geo: Geometry, frame: CameraFrame, tris: Triangles,
+           numpy_only: bool = False) -> "ShadingContext":
+        """``numpy_only``: the render is on the numpy backend (shadow maps drawn by numpy too)."""
         mode = scene.render.shading
-        shadows = caster_for_render(scene, geo, frame) if mode != "none" else None
+        shadows = caster_for_render(scene, geo, frame, numpy_only) if mode != "none" else None
         return cls(scene, geo, frame, tris, Materials(geo, tris), scene.render.cull == "none",
                    mode != "none" and bool(scene.lights) and geo.any_specular, shadows)
 

@@ -117,8 +117,8 @@ class DepthMap:
                 made, self.prepare = self.prepare(), None
                 if made is None:                           # nothing in view: every texel -1 (depth inf)
                     self.winner.fill(-1)
-                    self.drawn[:] = True
                     self.table = np.zeros((0, 4))
+                    self.drawn[:] = True                   # last: other threads read drawn without the lock
                     return
                 self.table, self.draw = made
             cut = np.flatnonzero(np.diff(todo) != 1) + 1
@@ -179,16 +179,17 @@ def known_depths(known: np.ndarray, texels: np.ndarray, evaluate) -> np.ndarray:
 
 
 def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int, bounds, planes=None,
-                 known: np.ndarray | None = None) -> DepthMap:
+                 known: np.ndarray | None = None, numpy_only: bool = False) -> DepthMap:
     """The depth map of triangles ``vertices[faces]`` (float64) seen by ``cam`` at ``size`` x ``size`` texels
     (``planes``: their :func:`face_planes`, where the caller has them; ``known``: its depth cache, a view of a
     larger one, else its own): the coverage drawn by the drjit kernel (:mod:`adsref.backends.drjit_depth`) where
-    drjit's LLVM backend works, else by numpy; the same texels."""
+    drjit's LLVM backend works and ``numpy_only`` (a render on the numpy backend) is not set, else by numpy; the
+    same texels."""
     frame = camera_frame(cam, size, size, bounds)
 
     def prepare():
         """The triangles set up for the map: ``(table, draw)``, or None where none lies in its view."""
-        dr = _depth_kernel(size)
+        dr = _depth_kernel(size, numpy_only)
         stage = drjit_setup if dr is not None else raster
         clip, view_z = stage.transform(vertices, frame)
         tris = stage.setup(clip, view_z, faces, size, size, cull_back=False, perspective=frame.perspective)
@@ -218,10 +219,11 @@ def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None,
     return out
 
 
-def _depth_kernel(size: int):
-    """drjit, where its LLVM backend works, ``ADSREF_BACKEND`` is not ``numpy`` and the process has started drjit
-    already or the map is large enough to pay its start-up (else None: numpy draws)."""
-    if backend_choice(None) == "numpy" or not (started() or size * size >= KERNEL_TEXELS):
+def _depth_kernel(size: int, numpy_only: bool = False):
+    """drjit, where its LLVM backend works, neither ``numpy_only`` nor ``ADSREF_BACKEND=numpy`` asks for numpy, and
+    the process has started drjit already or the map is large enough to pay its start-up (else None: numpy
+    draws)."""
+    if numpy_only or backend_choice(None) == "numpy" or not (started() or size * size >= KERNEL_TEXELS):
         return None
     return drjit_llvm()[0]
 
@@ -325,7 +327,9 @@ def percentage_closer(d, bias, I, J, size: int, pcf: int, depths) -> np.ndarray:
 class LightMaps:
     """The shadow map(s) of one light: one :class:`DepthMap`, or six cube faces (point and rectangle lights)."""
 
-    def __init__(self, light: Light, vertices: np.ndarray, faces: np.ndarray, bounds, size: int):
+    def __init__(self, light: Light, vertices: np.ndarray, faces: np.ndarray, bounds, size: int,
+                 numpy_only: bool = False):
+        """``numpy_only``: draw with numpy's rasterizer (a render on the numpy backend), not the drjit kernel."""
         self.source = None                   # what the maps were drawn from (set by their cache)
         self.cube = not isinstance(light, (DirectionalLight, AreaLight, SpotLight)) or \
             (isinstance(light, SpotLight) and light.outer > 80)
@@ -338,7 +342,7 @@ class LightMaps:
             # allocator keeping arrays under 32 MiB on its heap)
             self.maps = [render_depth(vertices, faces, Camera(position=tuple(pos), target=tuple(pos + a), up=u,
                                                               fov=90.0), size, bounds, planes,
-                                      self.known[k * size * size:(k + 1) * size * size])
+                                      self.known[k * size * size:(k + 1) * size * size], numpy_only)
                          for k, (a, u) in enumerate(zip(CUBE_AXES, CUBE_UPS))]
             axes = np.stack([np.stack([m.frame.right, m.frame.up, m.frame.forward]) for m in self.maps])
             assert np.array_equal(np.abs(axes).sum(axis=2), np.ones((6, 3)))     # signed unit axis vectors
@@ -350,10 +354,10 @@ class LightMaps:
             axis = np.asarray(light.direction, np.float64)
             cam = Camera(position=tuple(pos), target=tuple(pos + axis), up=_perpendicular(axis),
                          fov=min(2.0 * light.outer * 1.02 + 1.0, 170.0))
-            self.maps = [render_depth(vertices, faces, cam, size, bounds)]
+            self.maps = [render_depth(vertices, faces, cam, size, bounds, numpy_only=numpy_only)]
         else:
             self.maps = [render_depth(vertices, faces, _fitted_orthographic(light.direction, vertices), size,
-                                      bounds)]
+                                      bounds, numpy_only=numpy_only)]
 
     def visibility(self, P: np.ndarray, n: np.ndarray, l: np.ndarray, settings: ShadowMapSettings) -> np.ndarray:
         """Visibility (N,) of points ``P`` (3, N) with normals ``n`` and unit light vectors ``l`` (3, N), looked up
