@@ -356,7 +356,8 @@ def test_bounds_cull_only_rays_that_hit_nothing():
     F = np.concatenate([[[0, 2, 1], [0, 3, 2]], np.asarray(ball.faces) + 4])
     obj = np.r_[0, 0, np.ones(len(ball.faces), int)]
     occ = OcclusionScene(V, F, 3.0, obj)
-    assert occ.bounds is not None and occ.bounds.objects[0][2] is not None     # the floor is flat
+    assert occ.bounds is not None and occ.bounds.objects[0][3] is not None     # the floor is flat
+    assert occ.bounds.convex == [1]                                              # the ball is closed and convex
     rng = np.random.default_rng(7)
     n = 200_000
     start = np.where(rng.random((n, 1)) < 0.5,
@@ -377,3 +378,26 @@ def test_bounds_cull_only_rays_that_hit_nothing():
     with np.errstate(invalid="ignore", over="ignore"):
         may = occ.bounds.may_hit(O.T.astype(np.float64), D.T.astype(np.float64), tfar, NUMPY)
     assert 0.3 < full.mean() < 0.7 and (~may).sum() > 0.5 * (~full).sum()      # both kinds, and culling pays
+    # rays from the ball's own surface (its faces' centroids, offset as the renderer offsets them), towards random
+    # points above it (clear of the floor): those leaving through the front of their face are culled by
+    # convexity, and still get Embree's answer; those entering the ball hit it
+    from adsref.shadows.rays import offset_origins
+
+    Vb = V[F[2:]]
+    face = rng.integers(0, len(Vb), n)
+    P = Vb[face].mean(axis=1)
+    ng = np.cross(Vb[face, 1] - Vb[face, 0], Vb[face, 2] - Vb[face, 0])
+    ng /= np.linalg.norm(ng, axis=1)[:, None]
+    aim = rng.uniform([-2.5, 1.5, -2.5], [2.5, 3.0, 2.5], (n, 3))
+    side = np.where(np.einsum("nc,nc->n", ng, aim - P) < 0, -1.0, 1.0)
+    O = offset_origins(P.T, (ng * side[:, None]).T, 3.0)
+    d = aim - O
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    D, tfar = d.astype(np.float32), np.full(n, np.inf)
+    outward = (side > 0) & (np.einsum("nc,nc->n", ng, D.astype(np.float64)) > 0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        may = occ.bounds.may_hit(O.T.astype(np.float64), D.T.astype(np.float64), tfar, NUMPY, np.ones(n, int), outward)
+        plain = occ.bounds.may_hit(O.T.astype(np.float64), D.T.astype(np.float64), tfar, NUMPY)
+    full = occ.occluded(O, D, tfar)
+    assert not full[~may].any()                                                  # every culled ray is unoccluded
+    assert (~may).sum() > (~plain).sum() + 0.3 * n and full.mean() > 0.2       # convexity culls; inward rays hit

@@ -180,7 +180,9 @@ class KernelShadows:
         if bounds is None:
             dr.eval(O, d, tfar)                        # one kernel: every ray's seven floats
             return tracer.occluded(*self._host(O, d, tfar), threads=self.threads)
-        may = bounds.may_hit([D(c) for c in O], [D(c) for c in d], D(tfar), k.ops)   # adsref.shadows.bounds
+        own = dr.gather(L.UInt32, k.tri_object, t) if k.n_obj > 1 else dr.zeros(L.UInt32, m)
+        outward = (side > 0) & (dot(ng, [D(c) for c in d]) > 0)   # origin moved out of its face, ray leaving it
+        may = bounds.may_hit([D(c) for c in O], [D(c) for c in d], D(tfar), k.ops, own, outward)   # shadows.bounds
         dr.eval(O, d, tfar, may)                       # one kernel: the rays and which may hit something
         sel = dr.compress(may)
         hidden = np.zeros(m, dtype=bool)

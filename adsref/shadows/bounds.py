@@ -8,7 +8,11 @@ A shadow ray is the segment ``O + t d``, ``0 <= t <= tfar``.  It cannot hit an o
 - that is flat (all its triangles in one plane ``m.x = e``) while the whole segment stays strictly on one side
   of that plane: ``s_O = m.O - e`` beyond ``tol`` and ``s_O + tfar m.d`` beyond it on the same side (a floor's
   own rays: their origin is moved off it by :func:`adsref.shadows.rays.offset_origins`, 256 ulps, far above
-  ``tol``).
+  ``tol``); or
+- that is a closed convex mesh (watertight, consistently wound outward: positive volume, and convex, by
+  trimesh) on whose surface the ray starts, leaving it through the front of its own face (``n_g . d > 0``,
+  ``n_g`` the face's winding normal): the whole object lies behind that face's plane and the ray's origin,
+  offset outward, already in front of it (given by the caller as ``own``, the ray's object, and ``outward``).
 
 A ray that no object may hit is unoccluded, which Embree would answer too: the margins cover float32's
 rounding of the triangles Embree holds (half an ulp, 6e-8 relative) and of its arithmetic many times over
@@ -31,10 +35,11 @@ PLANE_ULPS = 16.0        # a flat object's plane tolerance: 16 float32 ulps of i
 
 class ObjectBounds:
     """Per object (``face_object``), in the rays' frame (``vertices`` float64): its bounding sphere and, if flat,
-    its plane ``m.x = e`` with tolerance ``tol``."""
+    its plane ``m.x = e`` with tolerance ``tol``; ``convex``: the ids of the closed convex objects."""
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, face_object: np.ndarray):
         self.objects = []
+        self.convex: list[int] = []
         ids = np.unique(face_object)
         if len(ids) > CULL_OBJECTS:
             return
@@ -43,14 +48,17 @@ class ObjectBounds:
             pts = V.reshape(-1, 3)
             c = (pts.min(axis=0) + pts.max(axis=0)) / 2
             r = float(np.sqrt(np.max(np.sum((pts - c) ** 2, axis=1))))
-            self.objects.append((c, r, *_plane(V, pts)))
+            self.objects.append((int(k), c, r, *_plane(V, pts)))
+            if _closed_convex(vertices, faces[face_object == k]):
+                self.convex.append(int(k))
 
-    def may_hit(self, O, d, tfar, ops):
+    def may_hit(self, O, d, tfar, ops, own=None, outward=None):
         """Bool per ray: True where some object may lie on the segment (it must be traced); ``O``, ``d`` float64
-        components (rows), ``tfar`` float64 (``inf``: unbounded)."""
+        components (rows), ``tfar`` float64 (``inf``: unbounded); ``own`` (the object each ray starts on) and
+        ``outward`` (it leaves through the front of its own face), or None: no ray starts on a convex object."""
         may = None
         k = lambda v: ops.const(v, O[0])  # noqa: E731  (drjit: a kernel parameter, so new bounds reuse the kernel)
-        for c, r, m, e, tol in self.objects:
+        for obj, c, r, m, e, tol in self.objects:
             oc = [k(c[j]) - O[j] for j in range(3)]
             t = ops.minimum(ops.maximum(dot(oc, d), 0.0), tfar)
             q = [oc[j] - t * d[j] for j in range(3)]
@@ -64,8 +72,23 @@ class ObjectBounds:
                 above = (s > k(tol)) & (end > k(tol))
                 below = (s < -k(tol)) & (end < -k(tol))
                 hit = hit & ~(above | below)
+            if own is not None and obj in self.convex:     # leaving its own convex object: cannot meet it again
+                hit = hit & ~((own == obj) & outward)
             may = hit if may is None else may | hit
         return may
+
+
+def _closed_convex(vertices: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether the triangles ``vertices[faces]`` close a convex solid wound outward (trimesh: watertight, convex,
+    positive volume), its referenced vertices only (trimesh's convexity test reads every vertex it is given)."""
+    import trimesh
+
+    if len(faces) < 4:
+        return False
+    used, index = np.unique(faces, return_inverse=True)
+    mesh = trimesh.Trimesh(vertices[used], index.reshape(-1, 3), process=False)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return bool(mesh.is_watertight and mesh.is_winding_consistent and mesh.is_convex and mesh.volume > 0)
 
 
 def _plane(V: np.ndarray, pts: np.ndarray):
