@@ -1,4 +1,4 @@
-"""Exact shadows on the drjit Phong kernel: the shadow rays generated on drjit, traced by Embree, ``V`` uploaded.
+"""Shadows on the drjit Phong kernel: the shadow rays (or shadow-map lookup points) generated on drjit, ``V`` uploaded.
 
 The numpy reference is :meth:`adsref.shadows.visibility.ShadowCaster.visibility` at the samples
 (:class:`adsref.shadows.points.SampleShadows`); this module computes the same rays from the same tables, in
