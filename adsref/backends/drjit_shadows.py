@@ -13,8 +13,8 @@ one drjit pass per light over the launch's covered samples:
    pattern with ``reinterpret_array``), the unit direction and ``tfar`` (to the light, ``1 - SHADOW_EPSILON``
    of the way; along ``-direction``, unbounded or up to the area light's window);
 3. in the same pass, which rays may hit anything at all (:mod:`adsref.shadows.bounds`: the objects'
-   bounding spheres and flat objects' planes); only those are compressed again and come to the host, as
-   (M, 3) float32 origins and directions, Embree traces them (on several threads: it releases the GIL), and
+   bounding spheres, flat objects' planes, and a closed convex object for the rays leaving it through their
+   own face); only those are compressed again and come to the host, as (M, 3) float32 origins and directions, Embree traces them (on several threads: it releases the GIL), and
    ``V`` (1 lit, 0 hidden) goes back up, to be multiplied into the light's term by
    :func:`adsref.shaders.ads.shade` as the kernel records it.
 
