@@ -31,11 +31,10 @@ from __future__ import annotations
 import numpy as np
 
 from adsref.backends.arrays import dot
-from adsref.geometry.vectors import normalize
 from adsref.lights.types import module_for
 from adsref.scene.model import AreaLight, DirectionalLight
-from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN, PARALLEL_RAYS, _pool
-from adsref.shadows.visibility import SHADOW_EPSILON, light_at
+from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN, PARALLEL_RAYS, thread_pool
+from adsref.shadows.visibility import SHADOW_EPSILON, light_at, unit_to_light
 
 
 class KernelShadows:
@@ -97,25 +96,21 @@ class KernelShadows:
     def _map(self, index: int, light, t, row, col, P32, n) -> np.ndarray:
         """Float32 (m,) ``V`` of the samples from the light's shadow map: the positions on their planes (as for the
         rays) and the shading normals ``n`` brought to the host, the unit vectors to the light formed there as
-        the numpy shader's :meth:`~adsref.shadows.visibility.ShadowCaster._delta` forms them, and the maps'
+        the numpy shader forms them (:func:`~adsref.shadows.visibility.unit_to_light`), and the maps'
         own lookup (:meth:`adsref.shadows.maps.LightMaps.visibility`: bias, slope bias, PCF)."""
         dr = self.k.dr
         Pn, _ = self._positions(t, row, col, P32)
         dr.eval(Pn, n)
         P = np.stack([c.numpy() for c in Pn])
         nn = np.stack([c.numpy() for c in n]).astype(np.float64)
-        if isinstance(light, (DirectionalLight, AreaLight)):
-            ln = light_at(light, np.zeros((3, 1), np.float32))[0].astype(np.float64)
-        else:
-            ln = normalize(np.asarray(light.position, np.float64)[:, None] - P)[0]
-        ln = np.broadcast_to(ln, P.shape)
+        ln = np.broadcast_to(unit_to_light(light, P), P.shape)
         lookup = lambda se: self.caster.maps[index].visibility(P[:, se[0]:se[1]], nn[:, se[0]:se[1]],  # noqa: E731
                                                              ln[:, se[0]:se[1]], self.caster.settings)
         m = P.shape[1]
         if self.threads <= 1 or m < PARALLEL_RAYS:
             return lookup((0, m))
         step = -(-m // self.threads)      # numpy releases the GIL in the lookups' array loops: one piece a thread
-        return np.concatenate(list(_pool(self.threads).map(lookup, [(s, min(m, s + step)) for s in range(0, m, step)])))
+        return np.concatenate(list(thread_pool(self.threads).map(lookup, [(s, min(m, s + step)) for s in range(0, m, step)])))
 
     def _positions(self, t, row, col, P32):
         """Camera-frame positions of the samples in the shading's precision (float64 as

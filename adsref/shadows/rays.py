@@ -65,7 +65,7 @@ class OcclusionScene:
         if len(pieces) == 1:
             trace(pieces[0])
         else:
-            list(_pool(threads).map(trace, pieces))
+            list(thread_pool(threads).map(trace, pieces))
         return out
 
     def occluded_culled(self, origins: np.ndarray, directions: np.ndarray, tfar: np.ndarray,
@@ -95,7 +95,7 @@ class OcclusionScene:
 _POOLS: dict[int, ThreadPoolExecutor] = {}
 
 
-def _pool(threads: int) -> ThreadPoolExecutor:
+def thread_pool(threads: int) -> ThreadPoolExecutor:
     """One long-lived pool per thread count (starting threads per call would cost more than small traces)."""
     if threads not in _POOLS:
         _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="adsref-rays")

@@ -48,6 +48,15 @@ def light_at(light: Light, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([np.broadcast_to(np.asarray(c), (N,)) for c in l]), np.broadcast_to(np.asarray(f), (N,))
 
 
+
+def unit_to_light(light: Light, P: np.ndarray) -> np.ndarray:
+    """Unit vectors (3, M) float64 from points ``P`` (3, M) float64 towards ``light``: one column (3, 1) for a
+    directional or the lecture's area light (its ``l``), else towards its position (a rectangle's centre)."""
+    if isinstance(light, (DirectionalLight, AreaLight)):
+        return light_at(light, P[:, :1])[0].astype(np.float64)
+    at = np.asarray(light.center if isinstance(light, RectangleLight) else light.position, np.float64)
+    return normalize(at[:, None] - P)[0]
+
 class ShadowCaster:
     """Shadows for one render, in the frame ``x' = rotation (x - origin)`` (the scene's lights already in it:
     ``lights``): ``mode = "exact"`` traces rays in a BVH of ``vertices[faces]`` (world, float64); ``"map"`` looks up
@@ -116,9 +125,8 @@ class ShadowCaster:
             towards = at[:, None] - Pn                      # unnormalized: only its side of the plane is used
         self.rays += len(need)
         if self.mode == "map":
-            ln = ln if parallel else normalize(towards)[0]
             vis[need] = self.maps[index].visibility(Pn, pts.n[:, need].astype(np.float64),
-                                                    np.broadcast_to(ln, Pn.shape), self.settings)
+                                                    np.broadcast_to(unit_to_light(light, Pn), Pn.shape), self.settings)
             return vis
         g *= np.where(dot(g, towards) < 0, -1.0, 1.0)      # the geometric normal on the ray's side
         O = offset_origins(Pn, g, self.tracer.scale)        # (M, 3) float32
