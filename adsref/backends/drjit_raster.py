@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep, _resolve_spans
+from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep
 
 RUN_LENGTH = 4   # mean span length above which a band's spans are resolved as runs (numpy), not per pixel
 
@@ -139,21 +139,19 @@ class SpanKernel:
 
     def visibility(self, r0: int, r1: int, width: int, perspective: bool) -> np.ndarray:
         """The visibility buffer of image rows ``r0..r1`` (flat int32, triangle or -1): the numpy span buffer's
-        (:func:`adsref.pipeline.raster.rasterize_spans`), as a per-pixel z-test where the spans are short.
+        (:func:`adsref.pipeline.raster.rasterize_spans`), the same integers.
 
-        Every triangle's rows in the band give its spans (:meth:`_pairs`), the
-        spans their fragments, and each fragment the z-buffer key
-        ``depth bits << 32 | triangle`` of :func:`adsref.pipeline.raster._zbuffer_clusters`,
-        with the depth formed as there (at the span's first sample, stepped by
-        the plane's ``a``); the nearest key wins by an atomic minimum.  A pixel
-        covered once gets its one triangle, as in the span buffer, and overlaps
-        are decided by the same keys, so both buffers are the same.  Where the
-        spans average more than :data:`RUN_LENGTH` pixels (large triangles),
-        the spans go to numpy's span buffer instead, which writes a lone span
-        as one run rather than pixel by pixel.
+        Every triangle's rows in the band give its spans (:meth:`_pairs`).
+        Where the spans are short (a mean of at most :data:`RUN_LENGTH`
+        pixels), every fragment is depth-tested (:meth:`_zbuffer`).  Where
+        they are longer, the spans are written as runs (:meth:`_runs`) and
+        only the pixels that several spans cover are depth-tested.  Either
+        way a pixel covered once gets its one triangle, as in the span
+        buffer, and overlaps are decided by the span buffer's keys, so the
+        buffers are the same.
         """
         dr, L = self.dr, self.L
-        I64, F64, U64 = L.Int64, L.Float64, L.UInt64
+        I64 = L.Int64
         first = dr.maximum(self.i[0], dr.opaque(I64, r0))
         rows = dr.select(self.j[1] >= self.j[0],
                          dr.maximum(dr.minimum(self.i[1], dr.opaque(I64, r1 - 1)) - first + 1, 0), 0)
@@ -161,27 +159,80 @@ class SpanKernel:
         n = L.UInt32(length)
         dr.eval(t, row, lo, n)
         spans, fragments = dr.count(n > 0)[0], dr.sum(L.UInt64(n))[0]
-        if fragments > RUN_LENGTH * spans:        # long spans: runs in numpy's span buffer beat a z-test per pixel
-            keep = dr.compress(n > 0)
-            tri = dr.gather(L.UInt32, t, keep).numpy().astype(np.int64)
-            begin = ((dr.gather(I64, row, keep) - r0) * width + dr.gather(I64, lo, keep)).numpy()
-            vis, _ = _resolve_spans(tri, begin, dr.gather(I64, length, keep).numpy(), self.prep, perspective, r0,
-                                    width, (r1 - r0) * width, with_spans=False)
-            return vis
-        span, first = expand(dr, L, n)                                # fragment -> its span, the span's first
-        zbuf = dr.full(U64, np.iinfo(np.int64).max, (r1 - r0) * width)
-        dr.eval(zbuf)
-        if dr.width(span):
-            offs = dr.arange(L.UInt32, dr.width(span)) - dr.gather(L.UInt32, first, span)
-            tf, rf, lf = dr.gather(L.UInt32, t, span), dr.gather(I64, row, span), dr.gather(I64, lo, span)
-            a, b, c = (dr.gather(F64, self.dplane, tf + dr.opaque(L.UInt32, k * self.R)) for k in range(3))
-            start = a * (F64(lf) + 0.5) + b * (F64(rf) + 0.5) + c
-            key = U64(_depth_bits(dr, L, start + a * F64(offs), perspective)) << 32 | U64(tf)
-            pixel = L.UInt32((rf - dr.opaque(I64, r0)) * dr.opaque(I64, width) + lf) + offs
-            dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pixel)
-        vis = dr.select(zbuf == np.iinfo(np.int64).max, -1, L.Int32(zbuf & 0xFFFFFFFF))
+        n_pix = (r1 - r0) * width
+        if fragments > RUN_LENGTH * spans:        # long spans: runs, and a z-test only where spans overlap
+            vis = self._runs(t, row, lo, n, r0, width, n_pix, perspective)   # n_pix + 1 pixels
+        else:
+            zbuf = dr.full(L.UInt64, np.iinfo(np.int64).max, n_pix)
+            dr.eval(zbuf)
+            self._zbuffer(zbuf, t, row, lo, n, r0, width, perspective)
+            vis = self._winners(zbuf)
         dr.eval(vis)
-        return vis.numpy()
+        return vis.numpy()[:n_pix]
+
+    def _winners(self, zbuf):
+        """The triangle in each z-buffer key's low word, -1 where no fragment came."""
+        dr, L = self.dr, self.L
+        return dr.select(zbuf == np.iinfo(np.int64).max, -1, L.Int32(zbuf & 0xFFFFFFFF))
+
+    def _zbuffer(self, zbuf, t, row, lo, n, r0: int, width: int, perspective: bool) -> None:
+        """Depth-test every fragment of the spans ``(t, row, lo, n)`` into ``zbuf`` (UInt64 keys of the band's
+        pixels): the key ``depth bits << 32 | triangle`` of :func:`adsref.pipeline.raster._zbuffer_clusters`,
+        the depth formed as there (at the span's first sample, stepped by the plane's ``a``); the nearest key
+        wins by an atomic minimum."""
+        dr, L = self.dr, self.L
+        I64, F64, U64 = L.Int64, L.Float64, L.UInt64
+        span, first = expand(dr, L, n)                                # fragment -> its span, the span's first
+        if dr.width(span) == 0:
+            return
+        offs = dr.arange(L.UInt32, dr.width(span)) - dr.gather(L.UInt32, first, span)
+        tf, rf, lf = dr.gather(L.UInt32, t, span), dr.gather(I64, row, span), dr.gather(I64, lo, span)
+        a, b, c = (dr.gather(F64, self.dplane, tf + dr.opaque(L.UInt32, k * self.R)) for k in range(3))
+        start = a * (F64(lf) + 0.5) + b * (F64(rf) + 0.5) + c
+        key = U64(_depth_bits(dr, L, start + a * F64(offs), perspective)) << 32 | U64(tf)
+        pixel = L.UInt32((rf - dr.opaque(I64, r0)) * dr.opaque(I64, width) + lf) + offs
+        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pixel)
+
+    def _runs(self, t, row, lo, n, r0: int, width: int, n_pix: int, perspective: bool):
+        """The band's visibility from long spans: each span written as a run, the pixels several spans cover
+        depth-tested.
+
+        Each span adds ``m = 2^32 + (t + 1)`` at its first pixel and
+        subtracts it one past its last (a difference array, modulo 2^64); the
+        running sum at a pixel is then the sum of the ``m`` of the spans that
+        cover it: high word 0 where none does, exactly 1 where one does (the
+        low word is then its ``t + 1``), 2 or more where several do (their
+        ``t + 1`` may carry into it, but only upwards).  Those pixels take the
+        z-test of :meth:`_zbuffer` over the spans that reach any of them.
+        Two scatters of the spans and one scan of the pixels replace the span
+        buffer's sort.  Returns ``n_pix + 1`` values (the last is a pixel past
+        the band, which every span's end may reach).
+        """
+        dr, L = self.dr, self.L
+        I64, U32, U64 = L.Int64, L.UInt32, L.UInt64
+        keep = dr.compress(n > 0)
+        tk, rk, lk, nk = (dr.gather(type(x), x, keep) for x in (t, row, lo, n))
+        begin = U32((rk - dr.opaque(I64, r0)) * dr.opaque(I64, width) + lk)
+        end = begin + nk
+        mark = (U64(1) << 32) | U64(tk + 1)
+        edges = dr.zeros(U64, n_pix + 1)
+        dr.scatter_reduce(dr.ReduceOp.Add, edges, mark, begin)
+        dr.scatter_reduce(dr.ReduceOp.Add, edges, U64(0) - mark, end)
+        cover = dr.cumsum(edges)                  # inclusive
+        count = U32(cover >> 32)                  # covering spans (at least, where several)
+        vis = dr.select(count == 0, -1, L.Int32(U32(cover & 0xFFFFFFFF)) - 1)
+        crowded = count > 1
+        several = dr.zeros(U32, 1)                # pixels that several spans cover, counted in the same pass
+        dr.scatter_reduce(dr.ReduceOp.Add, several, 1, 0, crowded)
+        dr.eval(vis, several)
+        if several[0] == 0:
+            return vis
+        before = dr.prefix_sum(U32(crowded))         # crowded pixels before each pixel
+        sel = dr.compress(dr.gather(U32, before, end) > dr.gather(U32, before, begin))   # spans reaching one
+        zbuf = dr.full(U64, np.iinfo(np.int64).max, n_pix + 1)
+        dr.eval(zbuf)
+        self._zbuffer(zbuf, *(dr.gather(type(x), x, sel) for x in (tk, rk, lk, nk)), r0, width, perspective)
+        return dr.select(crowded, L.Int32(zbuf & 0xFFFFFFFF), vis)
 
 
 def _depth_bits(dr, L, value, perspective: bool):
