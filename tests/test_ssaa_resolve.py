@@ -76,3 +76,41 @@ def test_box_filter_is_the_block_mean():
     img = np.random.default_rng(0).random((6, 9, 3), dtype=np.float32)
     blocks = img.astype(np.float64).reshape(2, 3, 3, 3, 3).mean(axis=(1, 3))
     np.testing.assert_allclose(box_filter(img, 3), blocks, rtol=1e-7)
+
+
+@pytest.mark.parametrize("k,shading", [(2, "phong"), (3, "phong"), (3, "gouraud"), (5, "flat")])
+def test_fused_resolve_shades_the_samples_the_unfused_one_stores(k, shading, monkeypatch):
+    """Without shadows the drjit resolve shades each pixel's samples inside its filter loop
+    (``KernelResolve.fused``) instead of reading a band of stored samples.  The samples are the same expressions
+    (``SampleKernel.values``) at the same sample centres, summed in the same order, so the images are bit-equal
+    to the stored-samples path; pixels that see nothing (skipped by the fused loop) keep the background, object
+    -1 and coverage 0, which the numpy backend gives independently (its box filter over numpy-shaded samples)."""
+    require_drjit()
+    from adsref.backends import drjit_resolve
+
+    scene = adsref.scene_from_dict({
+        "render": {"width": 23, "height": 17, "ssaa": k, "shading": shading, "background": [0.25, 0.5, 0.125]},
+        "camera": {"position": [0, 0, 4], "target": [0, 0, 0]},
+        "objects": [{"mesh": "sphere", "radius": 0.8, "translate": [-0.7, 0, 0]},
+                    {"mesh": "box", "size": 1.0, "translate": [0.8, 0, 0],
+                     "material": {"specular": [0.5, 0.5, 0.5], "shininess": 30}}],
+        "lights": [{"type": "point", "position": [1, 2, 3], "color": [5, 5, 5]},
+                   {"type": "directional", "direction": [-1, -1, -1], "color": [0.5, 0.5, 0.5]}]})
+    fused = adsref.render(scene, backend="drjit")
+    init = drjit_resolve.KernelResolve.__init__
+
+    def stored(self, *args):
+        init(self, *args)
+        assert self.fused                                   # no shadows: the fused path is what ran above
+        self.fused = False
+
+    monkeypatch.setattr(drjit_resolve.KernelResolve, "__init__", stored)
+    unfused = adsref.render(scene, backend="drjit")
+    host = adsref.render(scene, backend="numpy")
+    np.testing.assert_array_equal(fused.rgb, unfused.rgb)
+    for name in fused.layers:
+        np.testing.assert_array_equal(fused.layers[name], unfused.layers[name])
+    np.testing.assert_array_equal(fused.coverage, host.coverage)
+    np.testing.assert_array_equal(fused.object_id, host.object_id)
+    assert (host.coverage == 0).any() and (host.object_id == -2).any()   # background pixels and mixed ones
+    np.testing.assert_allclose(fused.rgb, host.rgb, rtol=1e-5, atol=1e-6)

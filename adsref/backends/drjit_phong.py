@@ -130,6 +130,11 @@ class PhongKernel(SampleKernel):
             from adsref.pipeline.schedule import thread_count
             self.shadows = KernelShadows(self, shadows, thread_count())
 
+    @property
+    def shades_anywhere(self) -> bool:
+        """Not with shadows: their rays are traced and their maps looked up on the host."""
+        return self.shadows is None
+
     def layers(self, s):
         """The lighting equations of :func:`adsref.shaders.ads.shade`, recorded into the kernel."""
         v, P, n = self._view(s), self._positions(s), self._normals(s)

@@ -137,19 +137,40 @@ class SampleKernel(ABC):
         t = L.UInt32(dr.gather(L.Int32, tri_all, sel))
         idx = sel + dr.opaque(L.UInt32, first)
         row, col = self._row_col(idx, width)
+        values = self.values(self.samples(t, row, col))
+        target = idx - dr.opaque(L.UInt32, offset)
+        for buf, img in zip(images, values):   # one (r, g, b) scatter per image: pixel-interleaved, as ``out``
+            dr.scatter(buf, L.Array3f(*img), target)
+        self.count_nonfinite(values[0])
+
+    def samples(self, t, row, col) -> "_Samples":
+        """The samples at ``row``, ``col`` (Int32, image samples) of raster triangles ``t`` (UInt32): their centres
+        and the plane offsets and perspective denominator the attribute stage reads."""
+        dr, L = self.dr, self.L
         s = _Samples(t, row, col, L.Float(col) + 0.5, L.Float(row) + 0.5)
         if self.slots:
             s.dx = s.x - dr.gather(L.Float, self.X0, t)
             s.dy = s.y - dr.gather(L.Float, self.Y0, t)
         s.den = self._plane(s, self.k1 - 1) if self.slots else None
+        return s
+
+    def values(self, s) -> list:
+        """``[rgb, ambient, diffuse, specular]`` at the samples ``s``, each (r, g, b) float32, ``rgb`` their sum."""
+        L = self.L
         amb, dif, spec = (tuple(L.Float(c) for c in part) for part in self.layers(s))
-        total = tuple(a + d + e for a, d, e in zip(amb, dif, spec))
-        values = [total, amb, dif, spec]
-        target = idx - dr.opaque(L.UInt32, offset)
-        for buf, img in zip(images, values):   # one (r, g, b) scatter per image: pixel-interleaved, as ``out``
-            dr.scatter(buf, L.Array3f(*img), target)
-        finite = dr.isfinite(total[0]) & dr.isfinite(total[1]) & dr.isfinite(total[2])
-        dr.scatter_reduce(dr.ReduceOp.Add, self._bad, 1, 0, ~finite)
+        return [tuple(a + d + e for a, d, e in zip(amb, dif, spec)), amb, dif, spec]
+
+    def count_nonfinite(self, rgb, active=True) -> None:
+        """Count the samples (where ``active``) whose colour ``rgb`` is not finite, for :meth:`finish`."""
+        dr = self.dr
+        finite = dr.isfinite(rgb[0]) & dr.isfinite(rgb[1]) & dr.isfinite(rgb[2])
+        dr.scatter_reduce(dr.ReduceOp.Add, self._bad, 1, 0, active & ~finite)
+
+    @property
+    def shades_anywhere(self) -> bool:
+        """Whether :meth:`values` can be recorded inside another kernel (:class:`KernelResolve`'s filter): no
+        step of it goes back to the host."""
+        return True
 
     # -- the attribute stage, as adsref.pipeline.attributes and adsref.shaders.phong do it in numpy ------------
     def material(self, s, name: str) -> list:

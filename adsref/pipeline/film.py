@@ -4,7 +4,8 @@
 ``box`` rfilter).  ``rgb`` averages background samples in; the layers average zeros there, so they sum to ``rgb``
 on fully covered pixels.  With ``k = 1`` the shading backend writes straight into the output images; with
 ``k > 1`` a backend that keeps its samples (the drjit kernels) resolves them itself, with the same arithmetic
-(:class:`adsref.backends.drjit_resolve.KernelResolve`), else the film box-filters numpy samples here.
+(:class:`adsref.backends.drjit_resolve.KernelResolve`; ``fused``: shading the samples inside its filter), else the
+film box-filters numpy samples here.
 """
 
 from __future__ import annotations
@@ -44,6 +45,8 @@ class Film:
         n_out = 4 if layers else 1
         # k > 1: the backend's own resolve (its samples stay where it shaded them), or None: numpy's, here
         self.device = shading.resolver(rs, layers, tri_object) if self.k > 1 else None
+        # the device resolve shades each pixel's samples inside its filter: no band of samples is ever stored
+        self.fused = self.device is not None and self.device.fused
         # k = 1: the backend's own images (the kernel's are returned without a copy); else numpy, filtered into
         # (the device resolve's are its own, taken at collect)
         self.images = (shading.images(n, layers) if self.k == 1 else [] if self.device is not None else
@@ -64,7 +67,8 @@ class Film:
         return self.images if self.k == 1 else shading.images((band[1] - band[0]) * self.W, self.layers)
 
     def resolve(self, band: tuple[int, int], vis: np.ndarray, samples: list | None = None) -> None:
-        """Coverage and object ids of the band; with ssaa, its shaded ``samples`` box-filtered into the images."""
+        """Coverage and object ids of the band; with ssaa, its shaded ``samples`` box-filtered into the images
+        (:attr:`fused`: its samples shaded and filtered at once, from ``vis`` alone)."""
         if self.device is not None:
             self.device.resolve(band, vis, samples)
             return

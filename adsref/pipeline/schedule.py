@@ -69,6 +69,9 @@ class BandWorker:
         """``(raster, shade, resolve)`` seconds of the band."""
         t = perf_counter()
         film, W = self.film, self.W
+        if film.fused:   # the samples shaded inside the film's filter (drjit): one stage, counted as shading
+            film.resolve(r.band, r.vis)
+            return r.seconds, perf_counter() - t, 0.0
         targets = film.targets(self.shading, r.band)
         offset = 0 if film.k == 1 else r.band[0] * W
         self.shading.shade(r.vis, r.spans, r.band[0] * W, W, targets, offset)

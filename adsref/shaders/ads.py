@@ -110,7 +110,10 @@ class Layers:
 
 
 def _rgb(c):
-    """A colour as three components: a scalar for all three, else its rows (or tuple items)."""
+    """A colour as three components: a scalar for all three, else its rows (or tuple items).  A list or tuple
+    (drjit's components) is taken as it is: ``np.ndim`` would convert, i.e. evaluate, its arrays."""
+    if isinstance(c, (tuple, list)):
+        return c[0], c[1], c[2]
     return (c, c, c) if np.ndim(c) == 0 else (c[0], c[1], c[2])
 
 
