@@ -88,6 +88,27 @@ def available():
     return True, renderer
 
 
+def float_target(ctx, width: int, height: int):
+    """``(framebuffer, colour, depth)``: an unclamped float32 RGBA renderbuffer and a depth renderbuffer of
+    ``width`` x ``height`` (release all three)."""
+    color_rb = ctx.renderbuffer((width, height), components=4, dtype="f4")
+    depth_rb = ctx.depth_renderbuffer((width, height))
+    return ctx.framebuffer(color_attachments=[color_rb], depth_attachment=depth_rb), color_rb, depth_rb
+
+
+def mesh_vertex_array(ctx, prog, faces, **attributes):
+    """``(vao, vbo, ibo)`` of a mesh: its per-vertex float arrays ``attributes`` (name: (V,) or (V, k)) interleaved
+    in one float32 buffer, read by ``prog``'s inputs of those names (an array the program does not read is
+    skipped as padding), and ``faces`` (F, 3) as a 32-bit index buffer (release all three)."""
+    cols = [np.asarray(a, np.float32).reshape(len(a), -1) for a in attributes.values()]
+    vbo = ctx.buffer(np.ascontiguousarray(np.hstack(cols)).tobytes())
+    ibo = ctx.buffer(np.ascontiguousarray(faces, dtype=np.int32).tobytes())
+    used = [name for name in attributes if name in prog]
+    fmt = " ".join(f"{c.shape[1]}f" if name in used else f"{c.shape[1]}x4" for name, c in zip(attributes, cols))
+    vao = ctx.vertex_array(prog, [(vbo, fmt, *used)], index_buffer=ibo, index_element_size=4)
+    return vao, vbo, ibo
+
+
 def _vec3(x):
     """Broadcast a scalar or 3-sequence to a tuple of 3 floats."""
     return tuple(float(c) for c in np.broadcast_to(np.asarray(x, np.float64), (3,)))
@@ -129,17 +150,10 @@ def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
     prog["u_ks"].value = _vec3(ks)
     prog["u_shininess"].value = float(shininess)
 
-    color_rb = ctx.renderbuffer((width, height), components=4, dtype="f4")
-    depth_rb = ctx.depth_renderbuffer((width, height))
-    fbo = ctx.framebuffer(color_attachments=[color_rb], depth_attachment=depth_rb)
+    fbo, color_rb, depth_rb = float_target(ctx, width, height)
 
     t0 = time.perf_counter()
-    interleaved = np.hstack([np.asarray(positions, np.float32),
-                             np.asarray(normals, np.float32)])
-    vbo = ctx.buffer(np.ascontiguousarray(interleaved).tobytes())
-    ibo = ctx.buffer(np.ascontiguousarray(faces, dtype=np.int32).tobytes())
-    vao = ctx.vertex_array(prog, [(vbo, "3f 3f", "in_pos", "in_nrm")],
-                           index_buffer=ibo, index_element_size=4)
+    vao, vbo, ibo = mesh_vertex_array(ctx, prog, faces, in_pos=positions, in_nrm=normals)
     ctx.finish()
     upload_s = time.perf_counter() - t0
 
