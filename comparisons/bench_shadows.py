@@ -13,7 +13,14 @@ sphere, a 45-degree outer cone: the sphere and the floor around it lit), whose m
 issue's "a 2048^2 shadow map"; the point light's cube is six), none against map cold and warm in the same
 alternation; the process's first map render (drjit's kernels compiled); then Embree's raw
 occlusion-ray rate (1M rays against the same 20480 + 2 triangles, one call).
-No llvmpipe peer: a shadow-mapped GLSL peer is not written (see comparisons/README.md).
+
+The peer (``llvmpipe_shadows.py``): the same scenes on Mesa's llvmpipe (GLSL through moderngl, headless EGL), the
+point light's map a six-face depth cube and the spot's one depth map of the same size, drawn with adsref's map
+cameras and looked up with its bias and PCF, its frames (unshadowed, maps drawn every frame = cold, maps kept =
+warm; each finished and read back as float32) in the same alternation as adsref's; printed: its medians, its own
+map / none ratios, adsref map / llvmpipe map, and its images' agreement with adsref's ``shadows = "map"`` ones
+(the covered pixels' median relative difference and the share whose shadow state differs).  Where llvmpipe or
+moderngl is missing, one line says so and the rest runs.
 """
 
 from __future__ import annotations
@@ -54,20 +61,45 @@ def spot_version(scene: Scene) -> Scene:
 
 
 def run(cases: dict, repeats: int, cold: tuple = ()) -> dict:
-    """Median seconds per case, the cases' frames alternating; a first untimed render of each warms caches.  The
-    cases named in ``cold`` render with the shadow-map cache emptied first (their maps drawn in the timed render)."""
+    """Median seconds per case, the cases' frames alternating; a first untimed render of each warms caches.  A case
+    is ``(scene, backend)`` (an adsref render) or a callable (a peer's frame).  The cases named in ``cold`` render
+    with the shadow-map cache emptied first (their maps drawn in the timed render)."""
     times = {name: [] for name in cases}
     last = {}
-    for name, (scene, backend) in cases.items():
-        last[name] = adsref.render(scene, backend=backend, layers=False)
+
+    def frame(case):
+        return case() if callable(case) else adsref.render(case[0], backend=case[1], layers=False)
+
+    for name, case in cases.items():
+        last[name] = frame(case)
     for _ in range(repeats):
-        for name, (scene, backend) in cases.items():
+        for name, case in cases.items():
             if name in cold:
                 _MAP_CACHE.clear()
             t = time.perf_counter()
-            last[name] = adsref.render(scene, backend=backend, layers=False)
+            last[name] = frame(case)
             times[name].append(time.perf_counter() - t)
     return {name: (statistics.median(ts), last[name]) for name, ts in times.items()}
+
+
+def llvmpipe_peers(scenes: dict) -> tuple[dict, str]:
+    """``({name: ShadowPeer}, GL renderer)`` of ``scenes`` (shadow-mapped), or ``({}, why)`` where llvmpipe is
+    missing."""
+    try:
+        import llvmpipe_peer   # the sibling modules: this file runs as a script
+        ok, why = llvmpipe_peer.available()
+        if not ok:
+            return {}, why
+        import llvmpipe_shadows
+    except ImportError as exc:
+        return {}, f"{type(exc).__name__}: {exc}"
+    return {name: llvmpipe_shadows.ShadowPeer(scene) for name, scene in scenes.items()}, why
+
+
+def peer_cases(peers: dict) -> dict:
+    """The peers' timed frames: unshadowed, cold (maps drawn) and warm (maps kept), per peer."""
+    return {f"llvmpipe {name} {mode}": (lambda p=p, m=mode: p.frame(m))
+            for name, p in peers.items() for mode in ("none", "cold", "warm")}
 
 
 def ray_rate(scene: Scene, n: int = 1 << 20) -> float:
@@ -89,6 +121,29 @@ def ray_rate(scene: Scene, n: int = 1 << 20) -> float:
     return seconds
 
 
+def print_peer(peers: dict, gl: dict, res: dict, renderer: str, scenes: dict) -> None:
+    """The llvmpipe peer's medians, its map / none ratios, adsref map / llvmpipe map, and its images' agreement
+    with adsref's (rendered again, untimed: the timed frames' arrays are reused)."""
+    import llvmpipe_shadows
+    print(f"  llvmpipe peer ({renderer}), frames alternating with the above (read-back included):")
+    for name, key in (("cube", "map"), ("spot", "spot map")):
+        none, cold, warm = (gl[f"llvmpipe {name} {m}"] for m in ("none", "cold", "warm"))
+        a_cold, a_warm = res[f"{key} (cold)"][0], res[f"{key} (warm)"][0]
+        print(f"    {name}: none {none * 1e3:.1f} ms, cold (maps drawn) {cold * 1e3:.1f} ms = {cold / none:.2f}x, "
+              f"warm (maps kept) {warm * 1e3:.1f} ms = {warm / none:.2f}x;  adsref auto / llvmpipe: none "
+              f"{res[('spot ' if name == 'spot' else '') + 'none, auto'][0] / none:.2f}x, map cold "
+              f"{a_cold / cold:.2f}x, map warm {a_warm / warm:.2f}x")
+    for name, (plain, smap) in scenes.items():
+        p = peers[name]
+        g_none, g_map = p.frame("none").copy(), p.frame("warm").copy()
+        a_none, a_map = (adsref.render(s, layers=False) for s in (plain, smap))
+        rel, differ, covered, shaded = llvmpipe_shadows.shadow_agreement(a_map, a_none, g_map, g_none)
+        print(f"    agreement with adsref's map image, {name}: covered-pixel median relative difference {rel:.1e}, "
+              f"shadow state differs on {differ} of {covered} covered pixels ({differ / max(covered, 1) * 100:.3f} %; "
+              f"{shaded * 100:.1f} % in shadow)")
+        p.release()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1024)
@@ -104,11 +159,13 @@ def main() -> None:
     first = time.perf_counter() - t
     sp_plain = spot_version(plain)
     sp_map = dataclasses.replace(sp_plain, render=smap.render)
-    res = run({"none, numpy": (plain, "numpy"), "none, auto": (plain, "auto"), "exact, numpy": (exact, "numpy"),
-               "exact, auto": (exact, "auto"), "map (cold)": (smap, "auto"), "map (warm)": (smap, "auto"),
-               "spot none, numpy": (sp_plain, "numpy"), "spot none, auto": (sp_plain, "auto"),
-               "spot map (cold)": (sp_map, "auto"), "spot map (warm)": (sp_map, "auto")},
-              args.repeats, cold=("map (cold)", "spot map (cold)"))
+    peers, renderer = llvmpipe_peers({"cube": smap, "spot": sp_map})
+    cases = {"none, numpy": (plain, "numpy"), "none, auto": (plain, "auto"), "exact, numpy": (exact, "numpy"),
+             "exact, auto": (exact, "auto"), "map (cold)": (smap, "auto"), "map (warm)": (smap, "auto"),
+             "spot none, numpy": (sp_plain, "numpy"), "spot none, auto": (sp_plain, "auto"),
+             "spot map (cold)": (sp_map, "auto"), "spot map (warm)": (sp_map, "auto")}
+    res = run({**cases, **peer_cases(peers)}, args.repeats, cold=("map (cold)", "spot map (cold)"))
+    gl = {name: res.pop(name)[0] for name in list(res) if name.startswith("llvmpipe ")}
     base_np, base_auto = res["none, numpy"][0], res["none, auto"][0]
     print(f"sphere (20480 triangles) on a plane, one point light (spot: one spot light), Phong, {args.size}^2, "
           f"median of {args.repeats}")
@@ -127,6 +184,10 @@ def main() -> None:
     print(f"  spot, one {args.map_size}^2 map: cold (map drawn) {cold / s_np:.2f}x numpy, {cold / s_auto:.2f}x auto; "
           f"warm (map cached) {t_map / s_np:.2f}x numpy, {t_map / s_auto:.2f}x auto   (target <= 2x)")
     print(f"  the process's first map render (maps drawn, drjit's kernels compiled or loaded): {first * 1e3:.0f} ms")
+    if peers:
+        print_peer(peers, gl, res, renderer, {"cube": (plain, smap), "spot": (sp_plain, sp_map)})
+    else:
+        print(f"  llvmpipe peer: unavailable ({renderer}); adsref's figures only")
     for name in ("numpy", "auto"):
         shade = res[f"exact, {name}"][1].timings["shade"] - res[f"none, {name}"][1].timings["shade"]
         print(f"  shadows' share of the shade stage, {name} (thread-summed): {shade * 1e3:.1f} ms")

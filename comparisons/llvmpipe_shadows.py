@@ -387,8 +387,8 @@ class ShadowPeer:
         self._release = []
 
 
-def shadow_agreement(ads_map, ads_none, gl_map: np.ndarray, gl_none: np.ndarray) -> tuple[float, float]:
-    """``(median relative difference, shadow-state mismatch share)`` of adsref's shadow-mapped render ``ads_map``
+def shadow_agreement(ads_map, ads_none, gl_map: np.ndarray, gl_none: np.ndarray) -> tuple[float, int, int, float]:
+    """``(median relative difference, pixels whose shadow state differs, pixels compared, adsref's shadowed share)`` of adsref's shadow-mapped render ``ads_map``
     (a RenderResult; ``ads_none`` its unshadowed one) and the peer's images ``gl_map``/``gl_none``, over the pixels
     both cover: ``|a - g|_1 / |g|_1`` per pixel, and the share whose state differs, a pixel being in shadow where
     its shadowed image keeps under half of its unshadowed one (the direct light removed: ambient is a few % here)."""
@@ -396,8 +396,8 @@ def shadow_agreement(ads_map, ads_none, gl_map: np.ndarray, gl_none: np.ndarray)
     g, gn = np.asarray(gl_map, np.float64), np.asarray(gl_none, np.float64)
     m = ads_map.mask & (gn.sum(-1) > 1e-3)
     if not m.any():
-        return float("nan"), float("nan")
+        return float("nan"), 0, 0, float("nan")
     rel = float(np.median(np.abs(a[m] - g[m]).sum(-1) / np.maximum(g[m].sum(-1), 1e-12)))
     shade_a = a[m].sum(-1) < 0.5 * an[m].sum(-1)
     shade_g = g[m].sum(-1) < 0.5 * gn[m].sum(-1)
-    return rel, float(np.mean(shade_a != shade_g))
+    return rel, int(np.count_nonzero(shade_a != shade_g)), int(m.sum()), float(np.mean(shade_a))
