@@ -23,9 +23,10 @@ The comparison is adsref's (:mod:`adsref.shadows.maps`): a point at radial dista
 window depth ``w(z_c)`` of the forward distance ``z_c = D / r_c`` (``r_c = |(u_c, v_c, 1)|`` of the texel
 centre's image-plane point), so ``d <= D + b`` is ``w((d - b) / r_c) <= w(z_c)``: the reference the shader hands
 the hardware.  What differs from adsref: the depth is the rasterizer's 24-bit window depth (interpolated at
-the texel centre, quantized: about 3e-4 of a texel footprint here) where adsref evaluates each texel's plane in
-float64 and keeps float32, and the lookups run in float32; engines usually bias by a constant in depth units
-plus ``glPolygonOffset`` instead, which would not draw adsref's shadow.
+the texel centre; its quantum is 1-3 % of a texel footprint at bench_shadows' 3-9 units from the light) where
+adsref evaluates each texel's plane in float64 and keeps float32, and the lookups run in float32; engines
+usually bias by a constant in depth units plus ``glPolygonOffset`` instead, which would not draw adsref's
+shadow.
 
 A frame: ``"none"`` (the unshadowed shader), ``"cold"`` (the map passes, then the shadowed main pass, as an
 engine redraws its maps every frame) or ``"warm"`` (the main pass with the maps kept), each ending in
@@ -39,7 +40,10 @@ import math
 
 import numpy as np
 
-import llvmpipe_peer as peer
+if __package__:                  # imported as comparisons.llvmpipe_shadows (the tests)
+    from . import llvmpipe_peer as peer
+else:                            # beside a script in comparisons/ (bench_shadows.py): the one llvmpipe_peer it imports
+    import llvmpipe_peer as peer
 from adsref.geometry.world import build_geometry
 from adsref.lights.incident import in_frame
 from adsref.pipeline.cameras import camera_frame
@@ -308,7 +312,8 @@ class ShadowPeer:
                 sm = rs.shadow_map
                 # world -> map axes: the cube faces' common frame is the camera frame's rotation (face axes are
                 # its signed unit vectors); the spot map's rows are its right, up and forward, back in world
-                axes = rotation if self.cube else np.stack([frames[0].right, frames[0].up, frames[0].forward]) @ rotation
+                f0 = frames[0]
+                axes = rotation if self.cube else np.stack([f0.right, f0.up, f0.forward]) @ rotation
                 self._uniforms(prog, u_axes=axes, u_half=frames[0].half_h, u_size=float(self.size),
                                u_bias=sm.bias, u_slope_bias=sm.slope_bias, u_normal_offset=sm.normal_offset,
                                u_m22=proj[2, 2], u_m23=proj[2, 3])
@@ -388,10 +393,11 @@ class ShadowPeer:
 
 
 def shadow_agreement(ads_map, ads_none, gl_map: np.ndarray, gl_none: np.ndarray) -> tuple[float, int, int, float]:
-    """``(median relative difference, pixels whose shadow state differs, pixels compared, adsref's shadowed share)`` of adsref's shadow-mapped render ``ads_map``
-    (a RenderResult; ``ads_none`` its unshadowed one) and the peer's images ``gl_map``/``gl_none``, over the pixels
-    both cover: ``|a - g|_1 / |g|_1`` per pixel, and the share whose state differs, a pixel being in shadow where
-    its shadowed image keeps under half of its unshadowed one (the direct light removed: ambient is a few % here)."""
+    """``(median relative difference, pixels whose shadow state differs, pixels compared, adsref's shadowed
+    share)`` of adsref's shadow-mapped render ``ads_map`` (a RenderResult; ``ads_none`` its unshadowed one) and the
+    peer's images ``gl_map``/``gl_none``, over the pixels both cover: ``|a - g|_1 / |g|_1`` per pixel, and the
+    pixels whose state differs, a pixel being in shadow where its shadowed image keeps under half of its
+    unshadowed one (the direct light removed: ambient is a few % here)."""
     a, an = np.asarray(ads_map.rgb, np.float64), np.asarray(ads_none.rgb, np.float64)
     g, gn = np.asarray(gl_map, np.float64), np.asarray(gl_none, np.float64)
     m = ads_map.mask & (gn.sum(-1) > 1e-3)

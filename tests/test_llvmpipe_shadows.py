@@ -8,17 +8,12 @@ or within a margin of the shadow's edge (a pixel's and a few texels' footprint) 
 axis set up wrongly moves or loses the shadow, and the test fails.  Skipped where llvmpipe/moderngl is absent.
 """
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from adsref.pipeline.cameras import camera_frame, image_plane
 from adsref.scene.model import (Camera, Material, PointLight, RenderSettings, Scene, SceneObject, ShadowMapSettings,
                                 SpotLight)
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "comparisons"))
 
 H, h, HALF = 3.0, 1.0, 0.5
 SHADOW_HALF = HALF * H / (H - h)      # 0.75
@@ -28,11 +23,11 @@ MARGIN = 0.06                         # world units: > pixel footprint (~0.02) +
 
 def _peer_module():
     pytest.importorskip("moderngl", reason="moderngl is not installed")
-    import llvmpipe_peer
+    from comparisons import llvmpipe_peer
     ok, why = llvmpipe_peer.available()
     if not ok:
         pytest.skip(f"llvmpipe is unavailable: {why}")
-    import llvmpipe_shadows
+    from comparisons import llvmpipe_shadows
     return llvmpipe_shadows
 
 
