@@ -22,7 +22,7 @@ import numpy as np
 
 from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep
 
-RUN_LENGTH = 4   # mean span length above which a band's spans are resolved as runs (numpy), not per pixel
+RUN_LENGTH = 4   # mean span length above which a band's spans are written as runs, not depth-tested per pixel
 
 
 def floor_divide(dr, num, den):
@@ -73,7 +73,6 @@ class SpanKernel:
         # per triangle the three edges' (A, B, C, T) side by side: one triangle's gathers share cache lines
         self.edges = L.Int64(prep.edge_table().ravel())
         self.dplane = L.Float64(np.ascontiguousarray(prep.dplane).ravel())   # (3 [a, b, c], R)
-        self.prep = prep                          # the depth planes, for the span buffer of long spans
 
     @staticmethod
     def fits(prep: RasterPrep, height: int, width: int | None = None) -> bool:
