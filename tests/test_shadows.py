@@ -401,3 +401,36 @@ def test_bounds_cull_only_rays_that_hit_nothing():
     full = occ.occluded(O, D, tfar)
     assert not full[~may].any()                                                  # every culled ray is unoccluded
     assert (~may).sum() > (~plain).sum() + 0.3 * n and full.mean() > 0.2       # convexity culls; inward rays hit
+
+
+def test_numpy_shadow_rays_from_a_convex_ball_skip_embree_with_the_same_image(monkeypatch):
+    """The numpy shader's rays carry their object and whether they leave through the front of their face, as the
+    kernel's do, so rays leaving a closed convex ball are culled for it (adsref.shadows.bounds).  The ball's lit
+    side then needs no Embree call: against the same render with the objects withheld (no convex culling), the
+    image is identical and fewer rays reach Embree (at least half the ball's lit samples: some 800 at this size)."""
+    from adsref.shadows import points, rays
+    from adsref.studies.shadows.measure import scene as sphere_scene
+
+    sc = sphere_scene(96, 72)
+    traced = []
+    occluded = rays.OcclusionScene.occluded
+
+    def counting(self, origins, *args, **kw):
+        traced.append(len(origins))
+        return occluded(self, origins, *args, **kw)
+
+    monkeypatch.setattr(rays.OcclusionScene, "occluded", counting)
+    culled = adsref.render(sc, backend="numpy")
+    with_convex = sum(traced)
+    traced.clear()
+    init = points.SampleShadows.__init__
+
+    def no_objects(self, *args):
+        init(self, *args)
+        self.objects = None
+
+    monkeypatch.setattr(points.SampleShadows, "__init__", no_objects)
+    plain = adsref.render(sc, backend="numpy")
+    np.testing.assert_array_equal(culled.rgb, plain.rgb)
+    ball_lit = int(((plain.object_id == 1) & (plain.rgb.sum(-1) > 0)).sum())
+    assert ball_lit > 500 and with_convex < sum(traced) - ball_lit // 2

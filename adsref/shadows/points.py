@@ -25,6 +25,7 @@ class ShadedPoints:
     ng_index: np.ndarray | None = None
     precise: Callable[[np.ndarray], np.ndarray] | None = None
     plane_d: np.ndarray | None = None     # per ng_table column: ng . V0 of the triangle (rasterized points only)
+    objects: np.ndarray | None = None     # per ng_table column: the triangle's object (rasterized points only)
 
     def __len__(self) -> int:
         return self.P.shape[1]
@@ -41,6 +42,10 @@ class ShadedPoints:
         if cached is None or cached[0] is not idx:
             self._cols = cached = (idx, self.ng_index[idx])
         return cached[1]
+
+    def objects_of(self, idx: np.ndarray) -> np.ndarray | None:
+        """The objects the points ``idx`` lie on (None where not given)."""
+        return None if self.objects is None else np.take(self.objects, self._columns(idx))
 
     def positions(self, idx: np.ndarray, ng: np.ndarray) -> np.ndarray:
         """(3, M) float64 positions of the points ``idx`` (the precise ones where given), moved along their
@@ -79,6 +84,7 @@ class SampleShadows:
         self.ng = np.ascontiguousarray((geo.face_normals[tris.parent] @ rotation.T).T)          # (3, R)
         V0 = (geo.vertices[geo.faces[tris.parent, 0]] - frame.eye) @ rotation.T
         self.plane_d = np.einsum("cr,rc->r", self.ng, V0)
+        self.objects = geo.face_object[tris.parent] if geo.face_object is not None else None   # (R,)
         self.float64 = inputs.float64            # the Phong shader's float64 planes (None: all float32)
         self.precise = inputs.precise if inputs.precision == "auto" else None   # (R,) triangles in float64
 
@@ -95,7 +101,7 @@ class SampleShadows:
         if self.float64 is not None:
             precise = functools.partial(self.float64.positions, frag) if self.precise is None else \
                 functools.partial(self._positions, frag, P, tri)
-        return self.caster.visibility(ShadedPoints(P, n, self.ng, tri, precise, self.plane_d))
+        return self.caster.visibility(ShadedPoints(P, n, self.ng, tri, precise, self.plane_d, self.objects))
 
     def _positions(self, frag, P: np.ndarray, tri: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """(3, M) float64 positions of the samples ``idx``: float64 on the precise triangles, float32 elsewhere."""

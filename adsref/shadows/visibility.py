@@ -128,7 +128,9 @@ class ShadowCaster:
             vis[need] = self.maps[index].visibility(Pn, pts.n[:, need].astype(np.float64),
                                                     np.broadcast_to(unit_to_light(light, Pn), Pn.shape), self.settings)
             return vis
-        g *= np.where(dot(g, towards) < 0, -1.0, 1.0)      # the geometric normal on the ray's side
+        side = np.where(dot(g, towards) < 0, -1.0, 1.0)
+        front = side > 0                                    # the origin moves off the front of its face ...
+        g *= side                                           # the geometric normal on the ray's side
         O = offset_origins(Pn, g, self.tracer.scale)        # (M, 3) float32
         if parallel:
             d = np.ascontiguousarray(np.broadcast_to(ln.T, O.shape), dtype=np.float32)
@@ -147,7 +149,10 @@ class ShadowCaster:
             inv[~(r2 > 0)] = 0
             to_light *= inv[:, None]
             d = to_light.astype(np.float32)
-        hidden = self.tracer.occluded_culled(O, d, tfar)
+        own = pts.objects_of(need)
+        if own is not None:   # ... and the ray leaves through it: no hit on its own closed convex object
+            front &= np.einsum("cm,mc->m", g, d) > 0
+        hidden = self.tracer.occluded_culled(O, d, tfar, own=own, outward=front if own is not None else None)
         vis[need[hidden]] = 0
         return vis
 
