@@ -270,3 +270,38 @@ def test_numpy_backend_draws_its_maps_with_numpy():
             for b in ("numpy", "auto")}
     assert runs["numpy"].split()[-1] == "False"
     assert runs["auto"].split()[-1] == "True"
+
+
+@pytest.mark.parametrize("light", ["point", "spot", "directional"])
+def test_kernel_rectangles_are_the_whole_maps(light, monkeypatch):
+    """The drjit kernel's lookups draw only a rectangle of each map (adsref.backends.drjit_maps): a rectangle's
+    visibility buffer (:func:`drjit_depth.rectangle`, spans clipped to its columns, bands lowered to a few rows)
+    is the same rows and columns of numpy's whole-map buffer, and its depths evaluated on drjit are, bit for bit,
+    the whole map's depths evaluated by numpy (:attr:`DepthMap.depth`), inf where nothing was drawn."""
+    from adsref.backends import drjit_depth, drjit_maps
+    import drjit.llvm as L
+
+    dr = drjit_or_skip()
+    monkeypatch.setattr(M, "KERNEL_TEXELS", 0)
+    monkeypatch.setattr(drjit_depth, "BAND_TEXELS", 3000)
+    V, F = sphere_over_plane()
+    size = 160
+    lm = M.LightMaps({"point": PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0)),
+                      "spot": SpotLight(position=(-1.5, 3.5, 1.0), direction=(0.4, -1.0, -0.3), color=(1.0,) * 3,
+                                        inner=30, outer=40),
+                      "directional": DirectionalLight(direction=(0.3, -1.0, -0.2), color=(1.0,) * 3)}[light],
+                     V, F, bounds_of(V), size)
+    checked = 0
+    for dm in lm.maps:
+        whole = dm.depth                                  # numpy: every texel evaluated
+        setup = dm.prepared()
+        for r0, r1, c0, c1 in ((0, size, 0, size), (17, 121, 33, 150), (80, 81, 0, 7)):
+            got = drjit_maps.draw_depths(dr, L, dm, (r0, r1), (c0, c1)).numpy().reshape(r1 - r0, c1 - c0)
+            np.testing.assert_array_equal(got, whole[r0:r1, c0:c1])
+            if setup is not None:
+                want = M.coverage(setup.tris, size)[r0:r1, c0:c1]
+                bands = [won.numpy()[:(b1 - b0) * (c1 - c0)].reshape(b1 - b0, c1 - c0)
+                         for b0, b1, won in drjit_depth.rectangle(dr, setup.tris, (r0, r1), (c0, c1), setup.span)]
+                np.testing.assert_array_equal(np.concatenate(bands), want)
+                checked += int((want >= 0).sum())
+    assert checked > size * size // 4

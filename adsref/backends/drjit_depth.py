@@ -53,46 +53,64 @@ def coverage(dr, tris: Triangles, size: int, rows: tuple[int, int] | None = None
     or -1 where no triangle covers the texel centre) of set-up triangles ``tris`` (with ``prep``; ``kernel``:
     their :class:`SpanKernel`, where the caller keeps one), band by band; written into ``out`` where given (a
     (r1 - r0, size) int32 array, e.g. a view of the map's buffer: no copy)."""
+    r0, r1 = rows if rows is not None else (0, size)
+    out = out if out is not None else np.empty((r1 - r0, size), dtype=np.int32)
+    for b0, b1, won in rectangle(dr, tris, (r0, r1), (0, size), kernel):
+        out[b0 - r0:b1 - r0].reshape(-1)[:] = won.numpy()[:(b1 - b0) * size]
+    return out
+
+
+def rectangle(dr, tris: Triangles, rows: tuple[int, int], cols: tuple[int, int],
+              kernel: SpanKernel | None = None):
+    """The visibility buffer of the texels in rows ``r0..r1`` and columns ``c0..c1`` (``rows``, ``cols``) of set-up
+    triangles ``tris`` as drjit arrays, band by band: yields ``(b0, b1, won)``, ``won`` the Int32 buffer of rows
+    ``b0..b1`` (row-major, ``c1 - c0`` a row, one texel more past the end), each texel's the same as in the whole
+    map's buffer (:func:`coverage`; the spans clipped to the columns keep their depths as formed from their
+    unclipped first texel)."""
     import drjit.llvm as L
 
     kernel = kernel if kernel is not None else SpanKernel(tris.prep, dr)
-    r0, r1 = rows if rows is not None else (0, size)
-    out = out if out is not None else np.empty((r1 - r0, size), dtype=np.int32)
-    step = max(1, BAND_TEXELS // size)
+    r0, r1 = rows
+    step = max(1, BAND_TEXELS // max(1, cols[1] - cols[0]))
     for b0 in range(r0, r1, step):
         b1 = min(r1, b0 + step)
-        _band(dr, L, kernel, b0, b1, size, tris.perspective, out[b0 - r0:b1 - r0].reshape(-1))
-    return out
+        yield b0, b1, _band(dr, L, kernel, b0, b1, cols, tris.perspective)
 
 
 LONG_SPAN = 32            # spans longer than this that no other long span overlaps are written as runs
 
 
-def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, size: int, perspective: bool, out: np.ndarray) -> None:
-    """Rows ``r0..r1`` of the visibility buffer, written into ``out`` (flat int32 numpy, a view)."""
+def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, cols: tuple[int, int], perspective: bool):
+    """The visibility buffer of rows ``r0..r1``, columns ``c0..c1`` (``cols``): Int32 (drjit, one texel past the
+    end), the spans clipped to the columns (those of triangles wholly outside them never formed)."""
     I64, F64, U64, U32 = L.Int64, L.Float64, L.UInt64, L.UInt32
-    N = (r1 - r0) * size
+    c0, c1 = cols
+    width = c1 - c0
+    N = (r1 - r0) * width
     first = dr.maximum(kernel.i[0], dr.opaque(I64, r0))
-    nrows = U32(dr.select(kernel.j[1] >= kernel.j[0],
-                          dr.maximum(dr.minimum(kernel.i[1], dr.opaque(I64, r1 - 1)) - first + 1, 0), 0))
+    across = (kernel.j[1] >= kernel.j[0]) & (kernel.j[1] >= dr.opaque(I64, c0)) & \
+        (kernel.j[0] < dr.opaque(I64, c1))
+    nrows = U32(dr.select(across, dr.maximum(dr.minimum(kernel.i[1], dr.opaque(I64, r1 - 1)) - first + 1, 0), 0))
     dr.eval(nrows)
     if not dr.any(nrows > 0)[0]:                                     # no triangle reaches the band
-        out.fill(-1)
-        return
-    t, row, lo, length = kernel._pairs(dr.arange(U32, kernel.R), nrows, first)
+        return dr.full(L.Int32, -1, N + 1)
+    t, row, lo0, length = kernel._pairs(dr.arange(U32, kernel.R), nrows, first)
+    lo = dr.maximum(lo0, dr.opaque(I64, c0))                        # clipped to the columns
+    length = dr.maximum(dr.minimum(lo0 + length, dr.opaque(I64, c1)) - lo, 0)
     # per span, as raster._zbuffer_clusters: the depth at its first sample centre, its step, its first texel
     a = dr.gather(F64, kernel.dplane, t)
     b, c = (dr.gather(F64, kernel.dplane, t + dr.opaque(U32, k * kernel.R)) for k in (1, 2))
-    dstart = a * (F64(lo) + 0.5) + b * (F64(row) + 0.5) + c
-    begin = U32((row - dr.opaque(I64, r0)) * dr.opaque(I64, size) + lo)
+    dstart = a * (F64(lo0) + 0.5) + b * (F64(row) + 0.5) + c        # at the unclipped first texel, as numpy
+    begin = U32((row - dr.opaque(I64, r0)) * dr.opaque(I64, width) + lo - dr.opaque(I64, c0))
+    skip = U32(lo - lo0)                                            # texels clipped off the span's start
     n = U32(length)
-    dr.eval(t, dstart, a, begin, n)
+    dr.eval(t, dstart, a, begin, skip, n)
     free = _free_long_spans(dr, L, begin, n)
 
     def key_at(span, texel, active=True):
         """The z-buffer key ``depth bits << 32 | triangle`` of ``span`` at ``texel`` (the depth formed as there)."""
         depth = dr.gather(F64, dstart, span, active) + dr.gather(F64, a, span, active) * \
-            F64(texel - dr.gather(U32, begin, span, active))
+            F64(texel - dr.gather(U32, begin, span, active) + dr.gather(U32, skip, span, active))
         return U64(_depth_bits(dr, L, depth, perspective)) << 32 | U64(dr.gather(U32, t, span, active))
 
     # free spans as runs: a running sum of ``span + 1`` added at each one's first texel and taken off one past its
@@ -116,7 +134,7 @@ def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, size: int, perspective: b
     won = dr.select(alone, L.Int32(dr.gather(U32, t, run - 1, alone)),
                     dr.select(zbuf == _EMPTY, -1, L.Int32(U32(zbuf))))   # the key's low 32 bits: the triangle
     dr.eval(won)
-    out[:] = won.numpy()[:N]
+    return won
 
 
 def _free_long_spans(dr, L, begin, n):

@@ -20,10 +20,11 @@ one drjit pass per light over the launch's covered samples:
 
 :meth:`KernelShadows.visibility` is the kernel's one hook: per light a drjit ``V`` or None.  What a light's
 visibility is computed from (the compressed samples, their float64 positions on the plane, normals) is shared;
-:meth:`KernelShadows._exact` traces rays from them, :meth:`KernelShadows._map` (``shadows = "map"``) takes the
-positions and shading normals to the host and looks the light's shadow map up there, as the numpy shader does
-(:class:`adsref.shadows.maps.LightMaps`: the same bias, slope bias and PCF), and ``V`` (in [0, 1] with PCF) goes
-back up the same way.
+:meth:`KernelShadows._exact` traces rays from them, :meth:`KernelShadows._map` (``shadows = "map"``) looks the
+light's shadow map up on drjit (:mod:`adsref.backends.drjit_maps`: numpy's lookup of
+:class:`adsref.shadows.maps.LightMaps`, the same bias, slope bias and PCF, operation by operation, from the
+rectangles of the maps its points reach, drawn and evaluated on drjit), and ``V`` (in [0, 1] with PCF) is
+scattered into the samples' the same way.
 """
 
 from __future__ import annotations
@@ -33,8 +34,9 @@ import numpy as np
 from adsref.backends.arrays import dot
 from adsref.lights.types import module_for
 from adsref.scene.model import AreaLight, DirectionalLight
-from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN, PARALLEL_RAYS, thread_pool
-from adsref.shadows.visibility import SHADOW_EPSILON, light_at, unit_to_light
+from adsref.backends import drjit_maps
+from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN
+from adsref.shadows.visibility import SHADOW_EPSILON, light_at
 
 
 class KernelShadows:
@@ -83,9 +85,10 @@ class KernelShadows:
         if self.caster.mode == "map":
             ns = [dr.gather(type(c), c, idx) for c in n]
             seen = self._map(index, light, t, row, col, P32, ns)
-            if not (seen < 1).any():
+            dr.eval(seen)
+            if not dr.any(seen < 1)[0]:
                 return None
-            dr.scatter(V, type(like)(seen.astype(np.float32)), idx)   # float32 V, as numpy's (N,) float32
+            dr.scatter(V, type(like)(seen), idx)      # float32 V, as numpy's (N,) float32
             return V
         hidden = self._exact(light, t, row, col, m, P32)
         if not hidden.any():
@@ -93,24 +96,13 @@ class KernelShadows:
         dr.scatter(V, type(like)(0.0), idx, L.Bool(hidden))
         return V
 
-    def _map(self, index: int, light, t, row, col, P32, n) -> np.ndarray:
-        """Float32 (m,) ``V`` of the samples from the light's shadow map: the positions on their planes (as for the
-        rays) and the shading normals ``n`` brought to the host, the unit vectors to the light formed there as
-        the numpy shader forms them (:func:`~adsref.shadows.visibility.unit_to_light`), and the maps'
-        own lookup (:meth:`adsref.shadows.maps.LightMaps.visibility`: bias, slope bias, PCF)."""
-        dr = self.k.dr
+    def _map(self, index: int, light, t, row, col, P32, n):
+        """Float64 ``V`` of the samples from the light's shadow map: the positions on their planes (as for the
+        rays) and the shading normals ``n`` looked up on drjit (:func:`adsref.backends.drjit_maps.visibility`:
+        the numpy lookup's texels, bias, slope bias and PCF, from depth images drawn on drjit)."""
         Pn, _ = self._positions(t, row, col, P32)
-        dr.eval(Pn, n)
-        P = np.stack([c.numpy() for c in Pn])
-        nn = np.stack([c.numpy() for c in n]).astype(np.float64)
-        ln = np.broadcast_to(unit_to_light(light, P), P.shape)
-        lookup = lambda se: self.caster.maps[index].visibility(P[:, se[0]:se[1]], nn[:, se[0]:se[1]],  # noqa: E731
-                                                             ln[:, se[0]:se[1]], self.caster.settings)
-        m = P.shape[1]
-        if self.threads <= 1 or m < PARALLEL_RAYS:
-            return lookup((0, m))
-        step = -(-m // self.threads)      # numpy releases the GIL in the lookups' array loops: one piece a thread
-        return np.concatenate(list(thread_pool(self.threads).map(lookup, [(s, min(m, s + step)) for s in range(0, m, step)])))
+        return drjit_maps.visibility(self.k.dr, self.k.L, self.caster.maps[index], light, Pn,
+                                     [self.k.L.Float64(c) for c in n], self.caster.settings)
 
     def _positions(self, t, row, col, P32):
         """Camera-frame positions of the samples in the shading's precision (float64 as

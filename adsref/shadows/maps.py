@@ -29,6 +29,10 @@ by the same float64 formula, where a lookup first asks for it and kept as
 float32, so a render pays for the texels its points project to, and a sweep
 over bias and PCF reads them back.  A cube map's lookup takes every point at
 once, each with its face's axes (the faces share eye, window and projection).
+
+The drjit Phong kernel does the same lookups on drjit (:mod:`adsref.backends.drjit_maps`); it draws, per map,
+the rectangle of texels its points reach and evaluates those depths at once, kept on the map
+(:attr:`DepthMap.kernel_depths`) beside this host cache.
 """
 
 from __future__ import annotations
@@ -74,19 +78,33 @@ class DepthMap:
     and kept, as float32 (``inf`` where nothing was drawn; float32's relative 6e-8 is far below the one-texel
     default bias): a render pays for the bands and texels its points project to."""
 
-    def __init__(self, frame: CameraFrame, size: int, table: np.ndarray | None = None, draw=None,
-                 known: np.ndarray | None = None, prepare=None):
-        self.frame, self.size, self.table, self.draw = frame, size, table, draw
-        # ``prepare()``: ``(table, draw)`` or None (no triangle in view), called where a band is first drawn, so
-        # that a map no point projects to sets up no triangles either
+    def __init__(self, frame: CameraFrame, size: int, known: np.ndarray | None = None, prepare=None):
+        self.frame, self.size, self.table, self.draw = frame, size, None, None
+        # ``prepare()``: the map's :class:`MapSetup` or None (no triangle in view), called where the map is first
+        # drawn (:meth:`prepared`), so that a map no point projects to sets up no triangles either
         self.prepare = prepare
-        self.winner = np.empty(size * size, dtype=np.int32) if draw is not None or prepare is not None else None
+        self.setup: MapSetup | None = None    # what ``prepare`` made (None: not yet, or nothing in view)
+        self.winner = np.empty(size * size, dtype=np.int32) if prepare is not None else None
         self.band_rows = max(1, LAZY_BAND_TEXELS // size)
         self.drawn = np.zeros(-(-size // self.band_rows), dtype=bool)
-        self._lock = threading.Lock()         # lookups run on the shading threads: one draws a band, once
+        self._lock = threading.RLock()        # lookups run on the shading threads: one draws a band, once
         # the evaluated depths as float32 bit patterns + 1 (uint32; 0: not yet evaluated, so that a fresh cache
         # is calloc's untouched zero pages); ``known`` a (size * size,) view of a larger cache, or None
         self.known = known if known is not None else np.zeros(size * size, dtype=np.uint32)
+        self.kernel_depths = None             # the drjit kernel's drawn rectangle (adsref.backends.drjit_maps)
+
+    def prepared(self) -> MapSetup | None:
+        """The map's set-up triangles, made on the first call (None: no triangle in view)."""
+        if self.prepare is not None:
+            with self._lock:
+                if self.prepare is not None:
+                    self.setup = made = self.prepare()
+                    if made is None:
+                        self.table = np.zeros((0, 4))
+                    else:
+                        self.table, self.draw = made.table, made.draw
+                    self.prepare = None            # last: other threads read it without the lock
+        return self.setup
 
     @property
     def depth(self) -> np.ndarray:
@@ -113,14 +131,10 @@ class DepthMap:
             todo = bands[~self.drawn[bands]]
             if len(todo) == 0:
                 return
-            if self.prepare is not None:
-                made, self.prepare = self.prepare(), None
-                if made is None:                           # nothing in view: every texel -1 (depth inf)
-                    self.winner.fill(-1)
-                    self.table = np.zeros((0, 4))
-                    self.drawn[:] = True                   # last: other threads read drawn without the lock
-                    return
-                self.table, self.draw = made
+            if self.prepared() is None:                    # nothing in view: every texel -1 (depth inf)
+                self.winner.fill(-1)
+                self.drawn[:] = True                       # last: other threads read drawn without the lock
+                return
             cut = np.flatnonzero(np.diff(todo) != 1) + 1
             for run in np.split(todo, cut):                # the coverage functions band it by BAND_TEXELS
                 r0, r1 = int(run[0]) * self.band_rows, min(self.size, (int(run[-1]) + 1) * self.band_rows)
@@ -188,7 +202,7 @@ def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int
     frame = camera_frame(cam, size, size, bounds)
 
     def prepare():
-        """The triangles set up for the map: ``(table, draw)``, or None where none lies in its view."""
+        """The triangles set up for the map (:class:`MapSetup`), or None where none lies in its view."""
         dr = _depth_kernel(size, numpy_only)
         stage = drjit_setup if dr is not None else raster
         clip, view_z = stage.transform(vertices, frame)
@@ -197,12 +211,26 @@ def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int
             return None
         p0, m = planes if planes is not None else face_planes(vertices, faces)
         table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
-        if dr is not None and SpanKernel.fits(tris.prep, size, size):
-            kernel = SpanKernel(tris.prep, dr)             # uploaded once, for every band
-            return table, lambda r0, r1, out: drjit_depth.coverage(dr, tris, size, (r0, r1), kernel, out)
-        return table, lambda r0, r1, out: coverage(tris, size, (r0, r1), out)
+        fits = dr is not None and SpanKernel.fits(tris.prep, size, size)
+        return MapSetup(table, tris, size, dr if fits else None,
+                        SpanKernel(tris.prep, dr) if fits else None)   # uploaded once, for every band
 
     return DepthMap(frame, size, known=known, prepare=prepare)
+
+
+class MapSetup:
+    """A map's set-up triangles ``tris`` and their depth coefficients ``table`` (R, 4); drawn by the drjit kernel
+    (``dr`` and the triangles' uploaded :class:`SpanKernel` ``span``) or, where those are None, by numpy."""
+
+    def __init__(self, table: np.ndarray, tris: Triangles, size: int, dr=None, span: SpanKernel | None = None):
+        self.table, self.tris, self.size, self.dr, self.span = table, tris, size, dr, span
+
+    def draw(self, r0: int, r1: int, out: np.ndarray) -> None:
+        """Rows ``r0..r1`` of the visibility buffer into ``out`` ((r1 - r0, size) int32)."""
+        if self.span is not None:
+            drjit_depth.coverage(self.dr, self.tris, self.size, (r0, r1), self.span, out)
+        else:
+            coverage(self.tris, self.size, (r0, r1), out)
 
 
 def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None,

@@ -1,0 +1,197 @@
+"""Shadow-map lookups on the drjit kernel: the texels, depth comparisons and PCF of :mod:`adsref.shadows.maps` in one
+pass over the samples, gathering from depth images drawn and evaluated on drjit.
+
+The numpy reference is :meth:`adsref.shadows.maps.LightMaps.visibility`; every step here is its float64
+arithmetic, operation by operation (scalars opaque, so that nothing is folded or reordered):
+
+1. the unit vectors to the light (:func:`adsref.shadows.visibility.unit_to_light`), the map of each point (a cube
+   face: the largest ``|q|`` component of ``q = P - position``, first on ties, as ``np.argmax``), its coordinates
+   along the map's axes, the normal offset, the texel ``(I, J)``, the depth ``d`` and the bias
+   ``b = tau (bias + slope_bias sqrt(1 - cos^2) / cos)`` (:func:`adsref.shadows.maps.project`);
+2. per map, the rectangle of texels the points' ``pcf x pcf`` kernels reach (one small read-back), drawn where the
+   map has not drawn it yet (:func:`adsref.backends.drjit_depth.rectangle`: the same visibility buffer as numpy's,
+   clipped to the rectangle's columns) and its depths evaluated at once, as
+   :meth:`adsref.shadows.maps.DepthMap._evaluate` evaluates them (``t = k / (a sx + b sy + c) |(sx, sy, 1)|`` or
+   ``k + a sx + b sy``, rounded to float32; ``inf`` where no triangle or not ahead), kept on the map for later
+   renders (a sweep over bias and PCF, or the next frame of the same scene);
+3. ``V = sum d <= D + b / pcf^2`` over the kernel's texels (clamped at the map's edges), gathered from the
+   rectangles (:func:`adsref.shadows.maps.percentage_closer`).
+
+So ``V`` is numpy's bit for bit (tests/test_phong_kernel.py: the images agree; tests/test_shadow_depth.py: the
+rectangles' depths are the whole maps').
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adsref.backends import drjit_depth
+from adsref.backends.drjit_raster import floor_divide
+from adsref.pipeline.cameras import image_plane_maps
+from adsref.scene.model import AreaLight, DirectionalLight, RectangleLight, ShadowMapSettings
+from adsref.shadows.maps import DepthMap, LightMaps, coverage
+from adsref.shadows.visibility import unit_to_light
+
+
+def _dot(a, b):
+    """``a . b`` in numpy's order (:func:`adsref.geometry.vectors.dot`): ``(a0 b0 + a1 b1) + a2 b2``."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def visibility(dr, L, maps: LightMaps, light, P, n, settings: ShadowMapSettings):
+    """``V`` (Float64, in [0, 1]) of points ``P`` (three Float64) with normals ``n`` (three Float64) from the
+    light's maps ``maps``: :meth:`LightMaps.visibility`'s values."""
+    D = L.Float64
+    f = lambda v: dr.opaque(D, float(v))                                 # noqa: E731
+    m = dr.width(P[0])
+    if isinstance(light, (DirectionalLight, AreaLight)):
+        l = [f(c) for c in unit_to_light(light, np.zeros((3, 1)))[:, 0]]
+    else:                                                 # normalize(at - P): v * (1 / sqrt(v.v)), 0 for v = 0
+        pos = np.asarray(light.center if isinstance(light, RectangleLight) else light.position, np.float64)
+        v = [f(c) - p for c, p in zip(pos, P)]
+        n2 = _dot(v, v)
+        inv = dr.select(n2 > 0, 1.0 / dr.sqrt(n2), 0.0)
+        l = [c * inv for c in v]
+    fr, size = maps.maps[0].frame, maps.maps[0].size    # a cube's faces share eye, window and projection
+    if maps.cube:
+        pos = maps.position
+        q = [p - f(c) for p, c in zip(P, pos)]
+        aq = [dr.abs(c) for c in q]
+        first = (aq[0] >= aq[1]) & (aq[0] >= aq[2])
+        second = ~first & (aq[1] >= aq[2])
+        axis = dr.select(first, 0, dr.select(second, 1, 2))
+        along = dr.select(first, q[0], dr.select(second, q[1], q[2]))
+        face = L.UInt32(2 * axis + dr.select(along < 0, 1, 0))
+        comp, sign = maps._components                    # (3 axes, 6 faces): the component and its sign
+        picks = [dr.gather(L.UInt32, L.UInt32(comp[a].astype(np.uint32)), face) for a in range(3)]
+        signs = [dr.gather(D, D(sign[a].astype(np.float64)), face) for a in range(3)]
+
+        def coordinates(q):
+            return tuple(signs[a] * dr.select(picks[a] == 0, q[0], dr.select(picks[a] == 1, q[1], q[2]))
+                         for a in range(3))
+    else:
+        face = dr.zeros(L.UInt32, m)
+        axes = [[f(c) for c in v] for v in (fr.right, fr.up, fr.forward)]
+
+        def coordinates(q):
+            return tuple(_dot(v, q) for v in axes)
+
+    # adsref.shadows.maps.project, operation by operation
+    (ax, bx), (ay, by) = image_plane_maps(fr)
+    texel = 2.0 * fr.half_h / size
+    eye = [f(c) for c in fr.eye]
+    q = [p - e for p, e in zip(P, eye)]
+    x, y, z = coordinates(q)
+    tau = f(texel) * dr.abs(z) if fr.perspective else dr.full(D, texel, m)
+    if settings.normal_offset > 0:
+        off = f(settings.normal_offset) * tau
+        q = [(p + c * off) - e for p, c, e in zip(P, n, eye)]
+        x, y, z = coordinates(q)
+    X, Y = (x / z, y / z) if fr.perspective else (x, y)
+    X = (X - f(bx)) / f(ax)
+    Y = (Y - f(by)) / f(ay)
+    inside = (X >= 0) & (X < size) & (Y >= 0) & (Y < size)
+    if fr.perspective:
+        inside &= z > 0
+    cos = dr.minimum(dr.maximum(_dot(n, l), 1e-6), 1.0)
+    bias = (dr.sqrt(1.0 - cos * cos) * f(settings.slope_bias) / cos + f(settings.bias)) * tau
+    d = dr.sqrt(_dot(q, q)) if fr.perspective else z
+    I = L.Int32(dr.floor(dr.select(inside, Y, 0.0)))
+    J = L.Int32(dr.floor(dr.select(inside, X, 0.0)))
+    dr.eval(I, J, face, inside, d, bias)
+    rects = _rectangles(dr, L, maps, I, J, face, inside, (settings.pcf - 1) // 2)
+    # adsref.shadows.maps.percentage_closer: the k x k texels, clamped at the edges, from the maps' rectangles
+    r = (settings.pcf - 1) // 2
+    lit = dr.zeros(D, m)
+    for di in range(-r, r + 1):                           # the kernel's offsets and the maps: no loop over points
+        i = dr.clip(I + di, 0, size - 1) if di else I
+        for dj in range(-r, r + 1):
+            j = dr.clip(J + dj, 0, size - 1) if dj else J
+            depth = dr.full(L.Float, np.inf, m)
+            for k, (r0, c0, w, store) in rects.items():
+                here = inside & (face == k) if len(rects) > 1 or maps.cube else inside
+                at = L.UInt32((i - r0) * w + (j - c0))
+                depth = dr.select(here, dr.gather(L.Float, store, at, here), depth)
+            lit += dr.select(d <= D(depth) + bias, 1.0, 0.0)
+    return dr.select(inside, lit / float((2 * r + 1) ** 2), 1.0)
+
+
+def _rectangles(dr, L, maps: LightMaps, I, J, face, inside, r: int) -> dict:
+    """Per map that points fall in, ``(r0, c0, width, depths)``: the rectangle of texels their kernels reach
+    (rows and columns ``[min - r, max + r]`` clamped), drawn and evaluated where the map's kept one lacks it."""
+    faces = len(maps.maps)
+    hi = dr.full(L.Int32, -1, 4 * faces)                   # per map max(I), max(J), max(-I), max(-J)
+    big = 2 * maps.maps[0].size                          # I, J, -I, -J + big >= 0 inside
+    for c, v in enumerate((I, J, -I, -J)):
+        dr.scatter_reduce(dr.ReduceOp.Max, hi, v + big, face * 4 + c, inside)
+    bounds = (hi.numpy().reshape(faces, 4) - big)
+    out = {}
+    for k in np.flatnonzero(bounds[:, 0] >= -big):        # the maps: a loop over maps, not points
+        i1, j1, i0, j0 = bounds[k]
+        size = maps.maps[k].size
+        want = (max(0, -i0 - r), min(size, i1 + r + 1), max(0, -j0 - r), min(size, j1 + r + 1))
+        out[int(k)] = _ensure(dr, L, maps.maps[k], want)
+    return out
+
+
+def _ensure(dr, L, dm: DepthMap, want: tuple[int, int, int, int]):
+    """The map's kept rectangle if it holds ``want = (r0, r1, c0, c1)``, else the bounding box of both drawn and
+    evaluated (and kept): ``(r0, c0, width, Float32 depths)``."""
+    with dm._lock:
+        have = dm.kernel_depths
+        if have is not None:
+            (h0, h1, g0, g1), store = have
+            if h0 <= want[0] and want[1] <= h1 and g0 <= want[2] and want[3] <= g1:
+                return h0, g0, g1 - g0, store
+            want = (min(h0, want[0]), max(h1, want[1]), min(g0, want[2]), max(g1, want[3]))
+        r0, r1, c0, c1 = want
+        store = draw_depths(dr, L, dm, (r0, r1), (c0, c1))
+        dm.kernel_depths = (want, store)
+        return r0, c0, c1 - c0, store
+
+
+def draw_depths(dr, L, dm: DepthMap, rows: tuple[int, int], cols: tuple[int, int]):
+    """The depths (Float32, row-major, ``c1 - c0`` a row) of the texels in rows ``rows`` and columns ``cols`` of
+    map ``dm``, as :meth:`DepthMap._evaluate` gives them: the coverage drawn band by band on drjit (or by numpy
+    where the kernel cannot draw the map), each band's depths evaluated in the same pass."""
+    (r0, r1), (c0, c1) = rows, cols
+    w = c1 - c0
+    store = dr.full(L.Float, np.inf, (r1 - r0) * w)
+    setup = dm.prepared()
+    if setup is None or w <= 0 or r1 <= r0:
+        return store
+    table = L.Float64(np.ascontiguousarray(setup.table).ravel())
+    if setup.span is not None:
+        bands = drjit_depth.rectangle(setup.dr, setup.tris, rows, cols, setup.span)
+    else:
+        bands = ((r0, r1, L.Int32(coverage(setup.tris, dm.size, rows)[:, c0:c1].ravel())),)
+    for b0, b1, won in bands:
+        N = (b1 - b0) * w
+        idx = dr.arange(L.UInt32, N)
+        wi = dr.gather(L.Int32, won, idx)
+        row = floor_divide(dr, L.Int32(idx), dr.opaque(L.Int32, w))
+        col = L.Int32(idx) - row * w
+        depth = _evaluate(dr, L, dm, table, wi, row + b0, col + c0)
+        dr.scatter(store, depth, idx + (b0 - r0) * w)
+        dr.eval(store)
+    return store
+
+
+def _evaluate(dr, L, dm: DepthMap, table, w, row, col):
+    """:meth:`DepthMap._evaluate` at texels ``(row, col)`` covered by raster triangles ``w`` (-1: none): Float32."""
+    D = L.Float64
+    f = lambda v: dr.opaque(D, float(v))                                 # noqa: E731
+    (ax, bx), (ay, by) = image_plane_maps(dm.frame)
+    hit = w >= 0
+    t4 = L.UInt32(dr.maximum(w, 0)) * 4
+    k, a, b, c = (dr.gather(D, table, t4 + j, hit) for j in range(4))
+    sx = (D(col) + 0.5) * f(ax) + f(bx)
+    sy = (D(row) + 0.5) * f(ay) + f(by)
+    den = a * sx
+    if dm.frame.perspective:
+        norm = dr.sqrt(sx * sx + sy * sy + 1.0)
+        t = k / (den + sy * b + c) * norm
+    else:
+        t = k + (den + sy * b + c)
+    t = dr.select(t >= 0, t, np.inf)                      # NaN and -inf too; +inf stays inf
+    return dr.select(hit, L.Float(t), np.inf)
