@@ -272,18 +272,20 @@ def test_numpy_backend_draws_its_maps_with_numpy():
     assert runs["auto"].split()[-1] == "True"
 
 
-@pytest.mark.parametrize("light", ["point", "spot", "directional"])
-def test_kernel_rectangles_are_the_whole_maps(light, monkeypatch):
-    """The drjit kernel's lookups draw only a rectangle of each map (adsref.backends.drjit_maps): a rectangle's
-    visibility buffer (:func:`drjit_depth.rectangle`, spans clipped to its columns, bands lowered to a few rows)
-    is the same rows and columns of numpy's whole-map buffer, and its depths evaluated on drjit are, bit for bit,
-    the whole map's depths evaluated by numpy (:attr:`DepthMap.depth`), inf where nothing was drawn."""
+@pytest.mark.parametrize("light,band", [("point", 5000), ("point", 30000), ("spot", 5000), ("directional", 5000)])
+def test_kernel_rectangles_are_the_whole_maps(light, band, monkeypatch):
+    """The drjit kernel's lookups draw only a rectangle of each map (adsref.backends.drjit_maps), all the maps a
+    render needs at once: the rectangles' visibility buffers (spans clipped to their columns; bands lowered, so
+    that a band holds parts of several maps and a map spans several bands) are the same rows and columns of
+    numpy's whole-map buffers (bands of 30000 texels: two faces' parts in a band), one map alone (:func:`drjit_depth.rectangle`) or all together
+    (:func:`drjit_depth.rectangles`), and their depths evaluated on drjit are, bit for bit, the whole maps' depths
+    evaluated by numpy (:attr:`DepthMap.depth`), inf where nothing was drawn."""
     from adsref.backends import drjit_depth, drjit_maps
     import drjit.llvm as L
 
     dr = drjit_or_skip()
     monkeypatch.setattr(M, "KERNEL_TEXELS", 0)
-    monkeypatch.setattr(drjit_depth, "BAND_TEXELS", 3000)
+    monkeypatch.setattr(drjit_depth, "BAND_TEXELS", band)
     V, F = sphere_over_plane()
     size = 160
     lm = M.LightMaps({"point": PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0)),
@@ -291,17 +293,22 @@ def test_kernel_rectangles_are_the_whole_maps(light, monkeypatch):
                                         inner=30, outer=40),
                       "directional": DirectionalLight(direction=(0.3, -1.0, -0.2), color=(1.0,) * 3)}[light],
                      V, F, bounds_of(V), size)
+    rects = ((0, size, 0, size), (17, 121, 33, 150), (80, 81, 0, 7))
+    wholes = [dm.depth for dm in lm.maps]                 # numpy: every texel evaluated
     checked = 0
-    for dm in lm.maps:
-        whole = dm.depth                                  # numpy: every texel evaluated
-        setup = dm.prepared()
-        for r0, r1, c0, c1 in ((0, size, 0, size), (17, 121, 33, 150), (80, 81, 0, 7)):
-            got = drjit_maps.draw_depths(dr, L, dm, (r0, r1), (c0, c1)).numpy().reshape(r1 - r0, c1 - c0)
-            np.testing.assert_array_equal(got, whole[r0:r1, c0:c1])
-            if setup is not None:
-                want = M.coverage(setup.tris, size)[r0:r1, c0:c1]
-                bands = [won.numpy()[:(b1 - b0) * (c1 - c0)].reshape(b1 - b0, c1 - c0)
-                         for b0, b1, won in drjit_depth.rectangle(dr, setup.tris, (r0, r1), (c0, c1), setup.span)]
-                np.testing.assert_array_equal(np.concatenate(bands), want)
-                checked += int((want >= 0).sum())
+    for r0, r1, c0, c1 in rects:
+        parts = [(dm, (r0, r1), (c0, c1)) for dm in lm.maps]
+        got = drjit_maps.draw_depths(dr, L, parts)
+        together = drjit_depth.rectangles(dr, [(dm.setup.tris, (r0, r1), (c0, c1)) for dm in lm.maps
+                                               if dm.setup is not None])
+        drawn = [dm for dm in lm.maps if dm.setup is not None]
+        for dm, whole, depth in zip(lm.maps, wholes, got):
+            np.testing.assert_array_equal(depth.numpy().reshape(r1 - r0, c1 - c0), whole[r0:r1, c0:c1])
+        for dm, won in zip(drawn, together):
+            want = M.coverage(dm.setup.tris, size)[r0:r1, c0:c1]
+            bands = [b.numpy()[:(b1 - b0) * (c1 - c0)].reshape(b1 - b0, c1 - c0)
+                     for b0, b1, b in drjit_depth.rectangle(dr, dm.setup.tris, (r0, r1), (c0, c1), dm.setup.span)]
+            np.testing.assert_array_equal(np.concatenate(bands), want)
+            np.testing.assert_array_equal(won.numpy().reshape(r1 - r0, c1 - c0), want)
+            checked += int((want >= 0).sum())
     assert checked > size * size // 4

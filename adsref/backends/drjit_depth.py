@@ -41,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 
 from adsref.backends.drjit_raster import SpanKernel, _depth_bits, expand
-from adsref.pipeline.raster import Triangles
+from adsref.pipeline.raster import RasterPrep, Triangles
 
 BAND_TEXELS = 1 << 21     # texels per band: bounds the z-buffer (8 bytes a texel) and the fragment arrays
 _EMPTY = np.iinfo(np.int64).max
@@ -56,7 +56,8 @@ def coverage(dr, tris: Triangles, size: int, rows: tuple[int, int] | None = None
     r0, r1 = rows if rows is not None else (0, size)
     out = out if out is not None else np.empty((r1 - r0, size), dtype=np.int32)
     for b0, b1, won in rectangle(dr, tris, (r0, r1), (0, size), kernel):
-        out[b0 - r0:b1 - r0].reshape(-1)[:] = won.numpy()[:(b1 - b0) * size]
+        dr.eval(won)
+        out[b0 - r0:b1 - r0].reshape(-1)[:] = won.numpy()
     return out
 
 
@@ -64,7 +65,7 @@ def rectangle(dr, tris: Triangles, rows: tuple[int, int], cols: tuple[int, int],
               kernel: SpanKernel | None = None):
     """The visibility buffer of the texels in rows ``r0..r1`` and columns ``c0..c1`` (``rows``, ``cols``) of set-up
     triangles ``tris`` as drjit arrays, band by band: yields ``(b0, b1, won)``, ``won`` the Int32 buffer of rows
-    ``b0..b1`` (row-major, ``c1 - c0`` a row, one texel more past the end), each texel's the same as in the whole
+    ``b0..b1`` (row-major, ``c1 - c0`` a row; lazy), each texel's the same as in the whole
     map's buffer (:func:`coverage`; the spans clipped to the columns keep their depths as formed from their
     unclipped first texel)."""
     import drjit.llvm as L
@@ -72,36 +73,88 @@ def rectangle(dr, tris: Triangles, rows: tuple[int, int], cols: tuple[int, int],
     kernel = kernel if kernel is not None else SpanKernel(tris.prep, dr)
     r0, r1 = rows
     step = max(1, BAND_TEXELS // max(1, cols[1] - cols[0]))
+    part = dr.zeros(L.UInt32, kernel.R)
     for b0 in range(r0, r1, step):
         b1 = min(r1, b0 + step)
-        yield b0, b1, _band(dr, L, kernel, b0, b1, cols, tris.perspective)
+        yield b0, b1, _band(dr, L, kernel, part, [(b0, b1, *cols)], tris.perspective)
+
+
+def rectangles(dr, parts: list) -> list:
+    """:func:`rectangle` of several maps at once (a cube's faces): ``parts`` a list of ``(tris, (r0, r1), (c0,
+    c1))``, all perspective or all not; returns each part's whole visibility buffer (Int32, row-major, ``c1 - c0``
+    a row).  Their triangles form one kernel (each keeps its order, so ties go as in its own map) and as many
+    parts' rows as a band holds are drawn in one pass (fewer, larger kernels than a pass per map)."""
+    import drjit.llvm as L
+
+    preps = [p[0].prep for p in parts]
+    kernel = SpanKernel(RasterPrep(*(np.concatenate([getattr(q, f) for q in preps]) for f in ("i0", "i1", "j0", "j1")),
+                                   *(np.concatenate([getattr(q, f) for q in preps], axis=1) for f in "ABCT"),
+                                   dplane=np.concatenate([q.dplane for q in preps], axis=1),
+                                   table=np.concatenate([q.edge_table() for q in preps])), dr)
+    counts = [len(q.i0) for q in preps]
+    part = L.UInt32(np.repeat(np.arange(len(parts), dtype=np.uint32), counts))
+    offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])     # each part's first triangle in the kernel
+    out = [dr.empty(L.Int32, (r1 - r0) * (c1 - c0)) for _, (r0, r1), (c0, c1) in parts]
+    # the pieces (part, rows) of at most BAND_TEXELS texels, packed into bands of at most BAND_TEXELS, a part once
+    pieces = []
+    for k, (_, (r0, r1), (c0, c1)) in enumerate(parts):
+        step = max(1, BAND_TEXELS // max(1, c1 - c0))
+        pieces += [(k, b0, min(r1, b0 + step)) for b0 in range(r0, r1, step)]
+    while pieces:
+        band, total, rest = {}, 0, []
+        for k, b0, b1 in pieces:
+            n = (b1 - b0) * (parts[k][2][1] - parts[k][2][0])
+            if k in band or (band and total + n > BAND_TEXELS):
+                rest.append((k, b0, b1))
+            else:
+                band[k] = (b0, b1, total)
+                total += n
+        rects = [(band[k][0], band[k][1], *parts[k][2]) if k in band else (0, 0, 0, 0) for k in range(len(parts))]
+        won = _band(dr, L, kernel, part, rects, parts[0][0].perspective)
+        dr.eval(won)
+        for k, (b0, b1, base) in band.items():                   # the parts: a loop over maps
+            r0, (c0, c1) = parts[k][1][0], parts[k][2]
+            n = (b1 - b0) * (c1 - c0)
+            at = dr.arange(L.UInt32, n)
+            w = dr.gather(L.Int32, won, at + base)
+            w = dr.select(w >= 0, w - int(offsets[k]), w)          # the part's own raster triangle
+            dr.scatter(out[k], w, at + (b0 - r0) * (c1 - c0))
+        dr.eval(out)
+        pieces = rest
+    return out
 
 
 LONG_SPAN = 32            # spans longer than this that no other long span overlaps are written as runs
 
 
-def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, cols: tuple[int, int], perspective: bool):
-    """The visibility buffer of rows ``r0..r1``, columns ``c0..c1`` (``cols``): Int32 (drjit, one texel past the
-    end), the spans clipped to the columns (those of triangles wholly outside them never formed)."""
+def _band(dr, L, kernel: SpanKernel, part, rects: list, perspective: bool):
+    """The visibility buffer of ``rects``, per part (``part``: each triangle's, UInt32) its rows ``r0..r1`` and
+    columns ``c0..c1`` (``(r0, r1, c0, c1)``; empty: the part not drawn), their texels end to end in the parts'
+    order (row-major in each): Int32 (drjit, lazy: read from the evaluated z-buffer and runs by the caller's
+    kernel), the spans clipped to the columns (those of triangles wholly outside them never formed)."""
     I64, F64, U64, U32 = L.Int64, L.Float64, L.UInt64, L.UInt32
-    c0, c1 = cols
-    width = c1 - c0
-    N = (r1 - r0) * width
-    first = dr.maximum(kernel.i[0], dr.opaque(I64, r0))
-    across = (kernel.j[1] >= kernel.j[0]) & (kernel.j[1] >= dr.opaque(I64, c0)) & \
-        (kernel.j[0] < dr.opaque(I64, c1))
-    nrows = U32(dr.select(across, dr.maximum(dr.minimum(kernel.i[1], dr.opaque(I64, r1 - 1)) - first + 1, 0), 0))
+    sizes = [(r1 - r0) * (c1 - c0) for r0, r1, c0, c1 in rects]
+    N = int(sum(sizes))
+    bases = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    R0, R1, C0, C1 = (I64(np.array([r[m] for r in rects], np.int64)) for m in range(4))
+    BASE = I64(bases)
+    pr0, pr1, pc0, pc1 = (dr.gather(I64, v, part) for v in (R0, R1, C0, C1))
+    first = dr.maximum(kernel.i[0], pr0)
+    across = (kernel.j[1] >= kernel.j[0]) & (kernel.j[1] >= pc0) & (kernel.j[0] < pc1) & (pc1 > pc0)
+    nrows = U32(dr.select(across, dr.maximum(dr.minimum(kernel.i[1], pr1 - 1) - first + 1, 0), 0))
     dr.eval(nrows)
     if not dr.any(nrows > 0)[0]:                                     # no triangle reaches the band
-        return dr.full(L.Int32, -1, N + 1)
+        return dr.full(L.Int32, -1, N)
     t, row, lo0, length = kernel._pairs(dr.arange(U32, kernel.R), nrows, first)
-    lo = dr.maximum(lo0, dr.opaque(I64, c0))                        # clipped to the columns
-    length = dr.maximum(dr.minimum(lo0 + length, dr.opaque(I64, c1)) - lo, 0)
+    pt = dr.gather(U32, part, t)
+    r0, c0, c1 = (dr.gather(I64, v, pt) for v in (R0, C0, C1))
+    lo = dr.maximum(lo0, c0)                                         # clipped to the columns
+    length = dr.maximum(dr.minimum(lo0 + length, c1) - lo, 0)
     # per span, as raster._zbuffer_clusters: the depth at its first sample centre, its step, its first texel
     a = dr.gather(F64, kernel.dplane, t)
     b, c = (dr.gather(F64, kernel.dplane, t + dr.opaque(U32, k * kernel.R)) for k in (1, 2))
     dstart = a * (F64(lo0) + 0.5) + b * (F64(row) + 0.5) + c        # at the unclipped first texel, as numpy
-    begin = U32((row - dr.opaque(I64, r0)) * dr.opaque(I64, width) + lo - dr.opaque(I64, c0))
+    begin = U32(dr.gather(I64, BASE, pt) + (row - r0) * (c1 - c0) + lo - c0)
     skip = U32(lo - lo0)                                            # texels clipped off the span's start
     n = U32(length)
     dr.eval(t, dstart, a, begin, skip, n)
@@ -130,11 +183,12 @@ def _band(dr, L, kernel: SpanKernel, r0: int, r1: int, cols: tuple[int, int], pe
         shared = under > 0
         key = dr.select(shared, dr.minimum(key_at(span, texel), key_at(under - 1, texel, shared)), key_at(span, texel))
         dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, texel)
-    alone = (run > 0) & (zbuf == _EMPTY)                              # a free span's texel no fragment reached
-    won = dr.select(alone, L.Int32(dr.gather(U32, t, run - 1, alone)),
-                    dr.select(zbuf == _EMPTY, -1, L.Int32(U32(zbuf))))   # the key's low 32 bits: the triangle
-    dr.eval(won)
-    return won
+    dr.eval(zbuf)
+    at = dr.arange(U32, N)                    # lazy: the caller's next kernel reads the winners from zbuf and run
+    z, over = dr.gather(U64, zbuf, at), dr.gather(U32, run, at)
+    alone = (over > 0) & (z == _EMPTY)                                # a free span's texel no fragment reached
+    return dr.select(alone, L.Int32(dr.gather(U32, t, over - 1, alone)),
+                     dr.select(z == _EMPTY, -1, L.Int32(U32(z))))       # the key's low 32 bits: the triangle
 
 
 def _free_long_spans(dr, L, begin, n):

@@ -98,7 +98,8 @@ def visibility(dr, L, maps: LightMaps, light, P, n, settings: ShadowMapSettings)
     d = dr.sqrt(_dot(q, q)) if fr.perspective else z
     I = L.Int32(dr.floor(dr.select(inside, Y, 0.0)))
     J = L.Int32(dr.floor(dr.select(inside, X, 0.0)))
-    dr.eval(I, J, face, inside, d, bias)
+    # not evaluated: the rectangles' kernel and the lookups' each form them from the samples again (cheaper than
+    # writing and reading six arrays)
     rects = _rectangles(dr, L, maps, I, J, face, inside, (settings.pcf - 1) // 2)
     # adsref.shadows.maps.percentage_closer: the k x k texels, clamped at the edges, from the maps' rectangles
     r = (settings.pcf - 1) // 2
@@ -125,56 +126,62 @@ def _rectangles(dr, L, maps: LightMaps, I, J, face, inside, r: int) -> dict:
     for c, v in enumerate((I, J, -I, -J)):
         dr.scatter_reduce(dr.ReduceOp.Max, hi, v + big, face * 4 + c, inside)
     bounds = (hi.numpy().reshape(faces, 4) - big)
-    out = {}
+    wants = {}
     for k in np.flatnonzero(bounds[:, 0] >= -big):        # the maps: a loop over maps, not points
         i1, j1, i0, j0 = bounds[k]
         size = maps.maps[k].size
-        want = (max(0, -i0 - r), min(size, i1 + r + 1), max(0, -j0 - r), min(size, j1 + r + 1))
-        out[int(k)] = _ensure(dr, L, maps.maps[k], want)
-    return out
+        wants[int(k)] = (max(0, -i0 - r), min(size, i1 + r + 1), max(0, -j0 - r), min(size, j1 + r + 1))
+    return ensure(dr, L, {k: (maps.maps[k], w) for k, w in wants.items()})
 
 
-def _ensure(dr, L, dm: DepthMap, want: tuple[int, int, int, int]):
-    """The map's kept rectangle if it holds ``want = (r0, r1, c0, c1)``, else the bounding box of both drawn and
-    evaluated (and kept): ``(r0, c0, width, Float32 depths)``."""
-    with dm._lock:
+def ensure(dr, L, wants: dict) -> dict:
+    """Per key of ``wants`` (``(map, (r0, r1, c0, c1))``), the map's kept rectangle where it holds the wanted one,
+    else the bounding box of both, drawn and evaluated (and kept): ``(r0, c0, width, Float32 depths)``.  The maps
+    to draw are drawn together (:func:`draw_depths`)."""
+    out, todo = {}, {}
+    for k, (dm, want) in wants.items():
         have = dm.kernel_depths
         if have is not None:
             (h0, h1, g0, g1), store = have
             if h0 <= want[0] and want[1] <= h1 and g0 <= want[2] and want[3] <= g1:
-                return h0, g0, g1 - g0, store
+                out[k] = (h0, g0, g1 - g0, store)
+                continue
             want = (min(h0, want[0]), max(h1, want[1]), min(g0, want[2]), max(g1, want[3]))
-        r0, r1, c0, c1 = want
-        store = draw_depths(dr, L, dm, (r0, r1), (c0, c1))
-        dm.kernel_depths = (want, store)
-        return r0, c0, c1 - c0, store
+        todo[k] = (dm, want)
+    if todo:
+        stores = draw_depths(dr, L, [(dm, w[:2], w[2:]) for dm, w in todo.values()])
+        for (k, (dm, want)), store in zip(todo.items(), stores):
+            dm.kernel_depths = (want, store)
+            out[k] = (want[0], want[2], want[3] - want[2], store)
+    return out
 
 
-def draw_depths(dr, L, dm: DepthMap, rows: tuple[int, int], cols: tuple[int, int]):
-    """The depths (Float32, row-major, ``c1 - c0`` a row) of the texels in rows ``rows`` and columns ``cols`` of
-    map ``dm``, as :meth:`DepthMap._evaluate` gives them: the coverage drawn band by band on drjit (or by numpy
-    where the kernel cannot draw the map), each band's depths evaluated in the same pass."""
-    (r0, r1), (c0, c1) = rows, cols
-    w = c1 - c0
-    store = dr.full(L.Float, np.inf, (r1 - r0) * w)
-    setup = dm.prepared()
-    if setup is None or w <= 0 or r1 <= r0:
-        return store
-    table = L.Float64(np.ascontiguousarray(setup.table).ravel())
-    if setup.span is not None:
-        bands = drjit_depth.rectangle(setup.dr, setup.tris, rows, cols, setup.span)
-    else:
-        bands = ((r0, r1, L.Int32(coverage(setup.tris, dm.size, rows)[:, c0:c1].ravel())),)
-    for b0, b1, won in bands:
-        N = (b1 - b0) * w
+def draw_depths(dr, L, parts: list) -> list:
+    """Per ``(map, rows, cols)`` of ``parts``, the depths (Float32, row-major, ``c1 - c0`` a row) of the texels in
+    rows ``rows`` and columns ``cols`` of the map, as :meth:`DepthMap._evaluate` gives them: the maps the kernel
+    draws drawn together (:func:`adsref.backends.drjit_depth.rectangles`), the others by numpy, then each map's
+    depths evaluated in one pass."""
+    setups = [dm.prepared() for dm, _, _ in parts]
+    sizes = [(r1 - r0) * (c1 - c0) for _, (r0, r1), (c0, c1) in parts]
+    kernel = [k for k, st in enumerate(setups) if st is not None and st.dr is not None and sizes[k] > 0]
+    won = dict(zip(kernel, drjit_depth.rectangles(dr, [(setups[k].tris, *parts[k][1:]) for k in kernel])
+                   if kernel else []))
+    stores = []
+    for k, ((dm, (r0, r1), (c0, c1)), setup) in enumerate(zip(parts, setups)):   # the maps: a loop over maps
+        w, N = c1 - c0, sizes[k]
+        if setup is None or N <= 0:
+            stores.append(dr.full(L.Float, np.inf, max(N, 0)))
+            continue
+        if k not in won:                                  # numpy draws it
+            won[k] = L.Int32(np.ascontiguousarray(coverage(setup.tris, dm.size, (r0, r1))[:, c0:c1]).ravel())
+        table = L.Float64(np.ascontiguousarray(setup.table).ravel())
         idx = dr.arange(L.UInt32, N)
-        wi = dr.gather(L.Int32, won, idx)
         row = floor_divide(dr, L.Int32(idx), dr.opaque(L.Int32, w))
         col = L.Int32(idx) - row * w
-        depth = _evaluate(dr, L, dm, table, wi, row + b0, col + c0)
-        dr.scatter(store, depth, idx + (b0 - r0) * w)
-        dr.eval(store)
-    return store
+        depth = _evaluate(dr, L, dm, table, won[k], row + r0, col + c0)
+        dr.eval(depth)
+        stores.append(depth)
+    return stores
 
 
 def _evaluate(dr, L, dm: DepthMap, table, w, row, col):

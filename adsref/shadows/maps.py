@@ -212,22 +212,30 @@ def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int
         p0, m = planes if planes is not None else face_planes(vertices, faces)
         table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
         fits = dr is not None and SpanKernel.fits(tris.prep, size, size)
-        return MapSetup(table, tris, size, dr if fits else None,
-                        SpanKernel(tris.prep, dr) if fits else None)   # uploaded once, for every band
+        return MapSetup(table, tris, size, dr if fits else None)
 
     return DepthMap(frame, size, known=known, prepare=prepare)
 
 
 class MapSetup:
     """A map's set-up triangles ``tris`` and their depth coefficients ``table`` (R, 4); drawn by the drjit kernel
-    (``dr`` and the triangles' uploaded :class:`SpanKernel` ``span``) or, where those are None, by numpy."""
+    where ``dr`` is given (the triangles uploaded once, :attr:`span`, where a band is first drawn alone), else by
+    numpy."""
 
-    def __init__(self, table: np.ndarray, tris: Triangles, size: int, dr=None, span: SpanKernel | None = None):
-        self.table, self.tris, self.size, self.dr, self.span = table, tris, size, dr, span
+    def __init__(self, table: np.ndarray, tris: Triangles, size: int, dr=None):
+        self.table, self.tris, self.size, self.dr = table, tris, size, dr
+        self._span: SpanKernel | None = None
+
+    @property
+    def span(self) -> SpanKernel | None:
+        """The triangles' :class:`SpanKernel` (None where numpy draws the map)."""
+        if self._span is None and self.dr is not None:
+            self._span = SpanKernel(self.tris.prep, self.dr)
+        return self._span
 
     def draw(self, r0: int, r1: int, out: np.ndarray) -> None:
         """Rows ``r0..r1`` of the visibility buffer into ``out`` ((r1 - r0, size) int32)."""
-        if self.span is not None:
+        if self.dr is not None:
             drjit_depth.coverage(self.dr, self.tris, self.size, (r0, r1), self.span, out)
         else:
             coverage(self.tris, self.size, (r0, r1), out)
