@@ -33,7 +33,13 @@ the sphere, z-tested per fragment in numpy); the short spans sorted by row
 first (atomics on nearby texels: 8x cheaper than on random ones in a
 micro-benchmark) no gain.
 
-tests/test_shadow_depth.py checks the two give the same buffers.
+The drjit Phong kernel's lookups (:mod:`adsref.backends.drjit_maps`) draw only a rectangle of each map,
+the texels their points reach (:func:`rectangle`; :func:`rectangles` for several maps at once, a cube's faces:
+their triangles one kernel, as many maps' rows as a band holds in one pass): each span clipped to the
+rectangle's columns keeps the depth formed from its unclipped first texel, so every texel gets the key, and
+the triangle, it gets in the whole map.
+
+tests/test_shadow_depth.py checks they all give numpy's buffers.
 """
 
 from __future__ import annotations

@@ -72,7 +72,8 @@ class KernelShadows:
         l, f = module_for(light).incident(self.k.ops, light, P)
         need = (f > 0) & (dot(n, [L.Float(c) for c in l]) > 0)
         mixed = not self.float64 or self.precise is not None     # the rays start from the float32 positions
-        dr.eval(need, s.t, s.row, s.col, *(P if mixed else ()))  # one pass over the samples (rays gather from it)
+        # one pass over the samples (rays gather from it; the map lookups gather the normals too)
+        dr.eval(need, s.t, s.row, s.col, *(P if mixed else ()), *(n if self.caster.mode == "map" else ()))
         idx = dr.compress(need)
         m = dr.width(idx)
         if m == 0:
