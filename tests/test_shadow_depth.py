@@ -312,3 +312,22 @@ def test_kernel_rectangles_are_the_whole_maps(light, band, monkeypatch):
             np.testing.assert_array_equal(won.numpy().reshape(r1 - r0, c1 - c0), want)
             checked += int((want >= 0).sum())
     assert checked > size * size // 4
+
+
+def test_kernel_rectangles_drawn_by_numpy_where_the_kernel_cannot(monkeypatch):
+    """A map whose edge functions would not be exact in the span kernel's float64 (``SpanKernel.fits`` False)
+    is drawn by numpy's rasterizer for the kernel's lookups too: its rectangle's depths are still the whole
+    map's, bit for bit."""
+    from adsref.backends import drjit_maps
+    import drjit.llvm as L
+
+    dr = drjit_or_skip()
+    monkeypatch.setattr(M, "KERNEL_TEXELS", 0)
+    monkeypatch.setattr(M.SpanKernel, "fits", staticmethod(lambda *a, **k: False))
+    V, F = sphere_over_plane()
+    lm = M.LightMaps(PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 96)
+    got = drjit_maps.draw_depths(dr, L, [(dm, (10, 90), (5, 70)) for dm in lm.maps])
+    assert all(dm.setup is None or dm.setup.dr is None for dm in lm.maps)
+    assert sum(dm.setup is not None for dm in lm.maps) >= 3
+    for dm, depth in zip(lm.maps, got):
+        np.testing.assert_array_equal(depth.numpy().reshape(80, 65), dm.depth[10:90, 5:70])
