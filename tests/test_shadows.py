@@ -378,6 +378,9 @@ def test_bounds_cull_only_rays_that_hit_nothing():
     with np.errstate(invalid="ignore", over="ignore"):
         may = occ.bounds.may_hit(O.T.astype(np.float64), D.T.astype(np.float64), tfar, NUMPY)
     assert 0.3 < full.mean() < 0.7 and (~may).sum() > 0.5 * (~full).sum()      # both kinds, and culling pays
+    with np.errstate(invalid="ignore", over="ignore"):
+        must = occ.bounds.must_hit(O.T.astype(np.float64), D.T.astype(np.float64), tfar, NUMPY)
+    assert full[must].all() and must.sum() > 0.1 * n                            # certain hits, Embree agrees
     # rays from the ball's own surface (its faces' centroids, offset as the renderer offsets them), towards random
     # points above it (clear of the floor): those leaving through the front of their face are culled by
     # convexity, and still get Embree's answer; those entering the ball hit it
@@ -401,6 +404,14 @@ def test_bounds_cull_only_rays_that_hit_nothing():
     full = occ.occluded(O, D, tfar)
     assert not full[~may].any()                                                  # every culled ray is unoccluded
     assert (~may).sum() > (~plain).sum() + 0.3 * n and full.mean() > 0.2       # convexity culls; inward rays hit
+    np.testing.assert_array_equal(occ.occluded_culled(O, D, tfar, own=np.ones(n, int), outward=outward), full)
+    # rays through the ball's inscribed ball that end outside its bounding sphere cross its surface: Embree
+    # finds every one occluded, so they are answered without it; those are most of the inward rays here, and
+    # most of the first set's rays aimed at the ball from outside it
+    with np.errstate(invalid="ignore", over="ignore"):
+        must = occ.bounds.must_hit(O.T.astype(np.float64), D.T.astype(np.float64), tfar, NUMPY)
+    assert full[must].all() and must.sum() > 0.8 * full.sum()
+    assert occ.bounds.inner[0][1] > 0.99 * 0.5 * np.cos(np.pi / 20)                # the icosphere's inradius
 
 
 def test_numpy_shadow_rays_from_a_convex_ball_skip_embree_with_the_same_image(monkeypatch):

@@ -170,10 +170,14 @@ class KernelShadows:
             return tracer.occluded(*self._host(O, d, tfar), threads=self.threads)
         own = dr.gather(L.UInt32, k.tri_object, t) if k.n_obj > 1 else dr.zeros(L.UInt32, m)
         outward = (side > 0) & (dot(ng, [D(c) for c in d]) > 0)   # origin moved out of its face, ray leaving it
-        may = bounds.may_hit([D(c) for c in O], [D(c) for c in d], D(tfar), k.ops, own, outward)   # shadows.bounds
-        dr.eval(O, d, tfar, may)                       # one kernel: the rays and which may hit something
+        O64, d64 = [D(c) for c in O], [D(c) for c in d]
+        may = bounds.may_hit(O64, d64, D(tfar), k.ops, own, outward)   # shadows.bounds
+        must = bounds.must_hit(O64, d64, D(tfar), k.ops)               # through a convex object's inner ball
+        if must is not None:
+            may &= ~must
+        dr.eval(O, d, tfar, may, *(() if must is None else (must,)))   # one kernel: the rays, which to trace
         sel = dr.compress(may)
-        hidden = np.zeros(m, dtype=bool)
+        hidden = np.zeros(m, dtype=bool) if must is None else must.numpy().copy()
         if dr.width(sel):
             rays = [dr.gather(F, c, sel) for c in (*O, *d, tfar)]
             dr.eval(rays)

@@ -17,8 +17,16 @@ A shadow ray is the segment ``O + t d``, ``0 <= t <= tfar``.  It cannot hit an o
 A ray that no object may hit is unoccluded, which Embree would answer too: the margins cover float32's
 rounding of the triangles Embree holds (half an ulp, 6e-8 relative) and of its arithmetic many times over
 (:data:`CULL_MARGIN` = 1e-5 of the distances involved; ``tol`` 16 float32 ulps of the plane's coordinates), so
-culling changes no answer, only who gives it.  Written once for numpy (3, N) rows and drjit component lists
-(``ops``, :mod:`adsref.backends.arrays`).
+culling changes no answer, only who gives it.
+
+The other way round, a ray certainly hits a closed convex object (:meth:`ObjectBounds.must_hit`) where the
+segment passes through the object's inscribed ball (about its centre of mass ``c_in``, radius ``r_in``: the
+least distance from ``c_in`` to a face's plane) while it ends outside the bounding sphere (or runs to
+infinity): it then goes from the object's inside to its outside, through its surface, so Embree, asked, finds
+that crossing (the same margins, taken the other way).  Those rays (a convex occluder's shadow, which only its
+rim leaves to Embree) are answered occluded without Embree.
+
+Written once for numpy (3, N) rows and drjit component lists (``ops``, :mod:`adsref.backends.arrays`).
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ class ObjectBounds:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, face_object: np.ndarray):
         self.objects = []
         self.convex: list[int] = []
+        self.inner: list[tuple] = []     # per closed convex object: (c_in, r_in, c, r), its inscribed ball
         ids = np.unique(face_object)
         if len(ids) > CULL_OBJECTS:
             return
@@ -51,6 +60,9 @@ class ObjectBounds:
             self.objects.append((int(k), c, r, *_plane(V, pts)))
             if _closed_convex(vertices, faces[face_object == k]):
                 self.convex.append(int(k))
+                ball = _inscribed_ball(V)
+                if ball is not None:
+                    self.inner.append((*ball, c, r))
 
     def may_hit(self, O, d, tfar, ops, own=None, outward=None):
         """Bool per ray: True where some object may lie on the segment (it must be traced); ``O``, ``d`` float64
@@ -76,6 +88,44 @@ class ObjectBounds:
                 hit = hit & ~((own == obj) & outward)
             may = hit if may is None else may | hit
         return may
+
+
+    def must_hit(self, O, d, tfar, ops):
+        """Bool per ray (or None: no convex object has an inscribed ball): True where the segment certainly
+        crosses a closed convex object's surface (through its inscribed ball, ending outside its bounding
+        sphere), so Embree would find it occluded.  The arguments as :meth:`may_hit`'s."""
+        must = None
+        k = lambda v: ops.const(v, O[0])  # noqa: E731
+        for c_in, r_in, c, r in self.inner:
+            oc = [k(c_in[j]) - O[j] for j in range(3)]
+            t = ops.minimum(ops.maximum(dot(oc, d), 0.0), tfar)
+            q = [oc[j] - t * d[j] for j in range(3)]
+            deep = k(r_in) - (k(r + float(np.linalg.norm(c_in))) + t) * CULL_MARGIN
+            inside = (dot(q, q) < deep * deep) & (deep > 0.0)                           # a point of the ball
+            far = ops.select(tfar < np.inf, tfar, 0.0)
+            end = [O[j] + far * d[j] - k(c[j]) for j in range(3)]
+            reach = k(r) + (k(r + float(np.linalg.norm(c))) + far) * CULL_MARGIN
+            out = (tfar == np.inf) | (dot(end, end) > reach * reach)                  # ... and an end outside
+            hit = inside & out
+            must = hit if must is None else must | hit
+        return must
+
+
+def _inscribed_ball(V: np.ndarray):
+    """``(c_in, r_in)``: the centre of mass of the closed convex solid of triangles ``V`` (n, 3, 3), wound
+    outward, and its least distance to a face's plane, the radius of a ball inside the solid; None if there is
+    none (a degenerate solid)."""
+    a, b, c = V[:, 0], V[:, 1], V[:, 2]
+    vol = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0                    # signed tetrahedra from the origin
+    if not vol.sum() > 0:
+        return None
+    c_in = ((a + b + c) / 4.0 * vol[:, None]).sum(axis=0) / vol.sum()
+    n = np.cross(b - a, c - a)
+    length = np.linalg.norm(n, axis=1)
+    ok = length > 0
+    dist = np.einsum("ij,ij->i", n[ok], a[ok] - c_in) / length[ok]          # > 0: c_in behind every face
+    r_in = float(dist.min()) if ok.any() else 0.0
+    return (c_in, r_in) if r_in > 0 else None
 
 
 def _closed_convex(vertices: np.ndarray, faces: np.ndarray) -> bool:

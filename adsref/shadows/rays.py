@@ -71,16 +71,21 @@ class OcclusionScene:
     def occluded_culled(self, origins: np.ndarray, directions: np.ndarray, tfar: np.ndarray,
                         threads: int = 1, own: np.ndarray | None = None,
                         outward: np.ndarray | None = None) -> np.ndarray:
-        """:meth:`occluded`, Embree asked only about the rays that :attr:`bounds` says may hit something (``own``,
-        ``outward``: each ray's object and whether it leaves through the front of its own face, as
-        :meth:`adsref.shadows.bounds.ObjectBounds.may_hit` reads them)."""
+        """:meth:`occluded`, Embree asked only about the rays that :attr:`bounds` says may hit something but need
+        not (``own``, ``outward``: each ray's object and whether it leaves through the front of its own face, as
+        :meth:`adsref.shadows.bounds.ObjectBounds.may_hit` reads them; ``must_hit``: certainly occluded)."""
         if self.bounds is None or not self.bounds.objects or self.empty or len(origins) == 0:
             return self.occluded(origins, directions, tfar, threads)
         with np.errstate(invalid="ignore", over="ignore"):
             rows = [np.ascontiguousarray(a.T, dtype=np.float64) for a in (origins, directions)]   # (3, N) rows
-            may = self.bounds.may_hit(*rows, np.asarray(tfar, np.float64), NUMPY, own, outward)
-        sel = np.flatnonzero(may)
+            far = np.asarray(tfar, np.float64)
+            may = self.bounds.may_hit(*rows, far, NUMPY, own, outward)
+            must = self.bounds.must_hit(*rows, far, NUMPY)
         out = np.zeros(len(origins), dtype=bool)
+        if must is not None:   # through a convex object's inscribed ball: occluded, no need to ask Embree
+            out[must] = True
+            may &= ~must
+        sel = np.flatnonzero(may)
         out[sel] = self.occluded(origins[sel], directions[sel], np.asarray(tfar)[sel], threads)
         return out
 
