@@ -3,14 +3,13 @@
 A band bounds the z-buffer and span buffers (:data:`BAND_SAMPLES`).  With a backend whose ``shade`` may run on
 worker threads (numpy releases the GIL in its array loops) each band runs whole on a worker, a few bands per
 worker so the threads share the work evenly; with the drjit kernel, bands are rasterized on workers and shaded
-(recorded) on the calling thread in band order, the kernel itself running on drjit's pool of every core, while
-a worker writes the band's coverage and object ids (numpy).
+(recorded) on the calling thread in band order, the kernel itself running on drjit's pool of every core.
 """
 
 from __future__ import annotations
 
 import os
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from time import perf_counter
 from typing import Callable
@@ -66,9 +65,8 @@ class BandWorker:
                                      solver=self.span_solver)
         return Rastered(band, vis.ravel(), spans, perf_counter() - t)
 
-    def shade_and_resolve(self, r: Rastered, offload: ThreadPoolExecutor | None = None) -> tuple:
-        """``(raster, shade, resolve)`` seconds of the band.  With ``offload``, an unsupersampled band's resolve
-        (coverage and object ids, numpy) runs on that pool while the kernel shades, its seconds then a future."""
+    def shade_and_resolve(self, r: Rastered) -> tuple[float, float, float]:
+        """``(raster, shade, resolve)`` seconds of the band."""
         t = perf_counter()
         film, W = self.film, self.W
         if film.fused:   # the samples shaded inside the film's filter (drjit): one stage, counted as shading
@@ -79,14 +77,9 @@ class BandWorker:
         self.shading.shade(r.vis, r.spans, r.band[0] * W, W, targets, offset)
         samples = film.shaded(self.shading, targets) if film.k > 1 else None   # the band's samples, for the filter
         t_shade = perf_counter() - t
-        if offload is not None and film.k == 1:
-            return r.seconds, t_shade, offload.submit(self._resolve, r.band, r.vis)
-        return r.seconds, t_shade, self._resolve(r.band, r.vis, samples)
-
-    def _resolve(self, band: tuple[int, int], vis: np.ndarray, samples: list | None = None) -> float:
         t = perf_counter()
-        self.film.resolve(band, vis, samples)
-        return perf_counter() - t
+        film.resolve(r.band, r.vis, samples)
+        return r.seconds, t_shade, perf_counter() - t
 
     def whole(self, band: tuple[int, int]) -> tuple[float, float, float]:
         return self.shade_and_resolve(self.raster(band))
@@ -100,16 +93,11 @@ def run(worker: BandWorker, progress: Callable[[int, int], None] | None = None) 
     with ThreadPoolExecutor(max_workers=workers) as pool:
         if worker.shading.threaded:
             jobs = pool.map(worker.whole, bands) if workers > 1 and len(bands) > 1 else map(worker.whole, bands)
-        else:   # shading recorded here, in band order; the numpy resolve of each band on the pool meanwhile
+        else:   # shading recorded here, in band order
             rastered = pool.map(worker.raster, bands) if workers > 1 else map(worker.raster, bands)
-            jobs = (worker.shade_and_resolve(r, pool) for r in rastered)
-        resolves = []
-        for done, (raster_s, shade_s, resolve_s) in enumerate(jobs, start=1):
-            if isinstance(resolve_s, Future):
-                resolves.append(resolve_s)
-                resolve_s = 0.0
-            totals += (raster_s, shade_s, resolve_s)
+            jobs = map(worker.shade_and_resolve, rastered)
+        for done, seconds in enumerate(jobs, start=1):
+            totals += seconds
             if progress is not None:
                 progress(done, len(bands))
-        totals[2] += sum(f.result() for f in resolves)
     return dict(zip(("raster", "shade", "resolve"), totals.tolist()))
