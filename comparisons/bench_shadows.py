@@ -5,8 +5,8 @@ Run:  python comparisons/bench_shadows.py [--size 1024] [--repeats 5]
 Prints (issue 14, item 7) the median render time of the scene without shadows and with ``shadows = "exact"``,
 each on the numpy backend and on the backend ``auto`` picks (the drjit kernel where LLVM 16+ is found: it
 generates the shadow rays itself, adsref.backends.drjit_shadows), and with ``shadows = "map"`` (a 2048^2 cube
-map: six faces; the kernel generates the lookup points, the maps are looked up on the host), their frames alternating so all meet the same machine
-load, and the ratios exact / none on each backend (target <= 2x): the cold shadow-map render (the map cache
+map: six faces; on the kernel the maps are drawn and looked up on drjit, adsref.backends.drjit_maps), their
+frames alternating so all meet the same machine load, and the ratios exact / none on each backend (target <= 2x): the cold shadow-map render (the map cache
 emptied before each of its frames: the maps drawn) and the warm one (maps reused from the cache, as in a
 sweep over bias and PCF); the same scene under a spot light (at the point light's position, aimed at the
 sphere, a 45-degree outer cone: the sphere and the floor around it lit), whose map is one 2048^2 image (the
