@@ -123,14 +123,17 @@ out vec4 f_color;
 
 #if MODE != 0
 // the map's coordinates of q = P - L: (u, v) on the image plane at forward distance 1 and z; face axis k (cube)
-// and the sign s of the cube face's axis
-bool map_coords(vec3 q, out vec2 uv, out float z, out int k, out float s) {
+// and the sign s of the cube face's axis, chosen here where ``pick`` (else kept: adsref picks the face from the
+// point before its normal offset and looks the offset point up in that face)
+bool map_coords(vec3 q, bool pick, out vec2 uv, out float z, inout int k, inout float s) {
     vec3 a = u_axes * q;
 #if MODE == 1
     vec3 aa = abs(a);
-    k = (aa.x >= aa.y && aa.x >= aa.z) ? 0 : (aa.y >= aa.z ? 1 : 2);
-    z = aa[k];
-    s = sign(a[k]);
+    if (pick) {
+        k = (aa.x >= aa.y && aa.x >= aa.z) ? 0 : (aa.y >= aa.z ? 1 : 2);
+        s = sign(a[k]);
+    }
+    z = s * a[k];
     uv = (k == 0 ? a.yz : (k == 1 ? a.xz : a.xy)) / z;
     return z > 0.0;
 #else
@@ -144,12 +147,12 @@ bool map_coords(vec3 q, out vec2 uv, out float z, out int k, out float s) {
 
 // adsref.shadows.maps: lit where d <= D + b, b = tau (bias + slope_bias tan theta), tau = 2 u_half / size * z
 float visibility(vec3 P, vec3 n, vec3 l, float cos_nl) {
-    vec2 uv; float z, s; int k;
-    map_coords(P - u_light_pos, uv, z, k, s);
+    vec2 uv; float z; float s = 1.0; int k = 2;
+    map_coords(P - u_light_pos, true, uv, z, k, s);
     float tau = 2.0 * u_half / u_size * z;
     if (u_normal_offset > 0.0) P += n * (u_normal_offset * tau);
     vec3 q = P - u_light_pos;
-    if (!map_coords(q, uv, z, k, s)) return 1.0;                 // outside the map: lit
+    if (!map_coords(q, false, uv, z, k, s)) return 1.0;          // outside the map: lit
     float c = clamp(cos_nl, 1e-6, 1.0);
     float b = (u_bias + u_slope_bias * sqrt(1.0 - c * c) / c) * tau;
     float d = length(q);
