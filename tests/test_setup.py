@@ -156,7 +156,7 @@ def test_drjit_visibility_buffer_is_the_span_buffer(case, perspective, monkeypat
     kernel = SpanKernel(got.prep, drjit_llvm()[0])
     full = raster.rasterize(want, W, H)
     assert (full >= 0).mean() > 0.3
-    for run_length in (1 << 30, 0):   # per-pixel z-test, and the span buffer of long spans
+    for run_length in (1 << 30, 0):   # per-pixel z-test, and long spans as runs (SpanKernel._runs)
         monkeypatch.setattr(drjit_raster, "RUN_LENGTH", run_length)
         np.testing.assert_array_equal(raster.rasterize_spans(got, W, H, with_spans=False, solver=kernel)[0], full)
         for rows in ((0, 17), (17, 40), (40, H)):

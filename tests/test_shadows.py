@@ -445,3 +445,21 @@ def test_numpy_shadow_rays_from_a_convex_ball_skip_embree_with_the_same_image(mo
     np.testing.assert_array_equal(culled.rgb, plain.rgb)
     ball_lit = int(((plain.object_id == 1) & (plain.rgb.sum(-1) > 0)).sum())
     assert ball_lit > 500 and with_convex < sum(traced) - ball_lit // 2
+
+
+@pytest.mark.parametrize("offset", [0.0, 3e4, 1e6])
+def test_inscribed_ball_of_a_far_icosphere(offset):
+    """``must_hit``'s inscribed ball of a unit icosphere centred at ``offset`` (as a scene far from the origin
+    puts it in the camera frame): its centre is the icosphere's centre and its radius the distance from there to
+    the nearest face plane, taken from trimesh's own face normals about the known centre.  Summed about the
+    origin, the centre of mass lost its precision by 3e4 (off by 1.8) and the ball was dropped."""
+    import trimesh
+    from adsref.shadows.bounds import _inscribed_ball
+
+    m = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
+    centre = np.full(3, offset)
+    want = float(np.min(np.einsum("fc,fc->f", m.face_normals, np.asarray(m.vertices)[m.faces[:, 0]])))
+    got = _inscribed_ball((np.asarray(m.vertices) + centre)[m.faces])
+    assert got is not None
+    np.testing.assert_allclose(got[0], centre, rtol=0, atol=1e-9 * max(1.0, offset))
+    np.testing.assert_allclose(got[1], want, rtol=1e-9 * max(1.0, offset))

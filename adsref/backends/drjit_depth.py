@@ -27,9 +27,9 @@ as :meth:`SpanKernel.visibility` makes for images.  Measured on
 comparisons/bench_shadows.py's cube faces (5 faces of 2048^2, 4.45M fragments,
 3.3M of them in free spans; 2 loaded cores, drjit on one thread, medians):
 an atomic minimum per fragment 120-123 ms of CPU, free spans as runs
-97-105 ms; SpanKernel.visibility's route for long spans (numpy's span buffer)
-250-310 ms of wall against 180-250 (its clusters are whole floor rows under
-the sphere, z-tested per fragment in numpy); the short spans sorted by row
+97-105 ms; SpanKernel.visibility's route for long spans as it then was (numpy's
+span buffer) 250-310 ms of wall against 180-250 (its clusters are whole floor rows
+under the sphere, z-tested per fragment in numpy); the short spans sorted by row
 first (atomics on nearby texels: 8x cheaper than on random ones in a
 micro-benchmark) no gain.
 

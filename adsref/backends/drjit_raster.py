@@ -4,9 +4,10 @@
 exact column interval where all three integer edge functions pass the
 top-left test; it is some forty numpy operations over the pairs, about half of
 the numpy rasterizer's time.  :class:`SpanKernel` records the same integer
-arithmetic as one drjit kernel; its spans are the numpy solver's, exactly (the
-span buffer that follows is numpy's in both cases, and
-tests/test_raster.py checks the visibility buffers are identical).
+arithmetic as one drjit kernel; its spans are the numpy solver's, exactly, and
+:meth:`SpanKernel.visibility` makes the numpy span buffer's visibility buffer
+from them on drjit (tests/test_raster.py and tests/test_setup.py check the
+spans and the buffers are identical).
 
 The one difference is the division: LLVM has no vector integer division, so
 ``floor(R / d)`` is taken from the float64 quotient and corrected by one step

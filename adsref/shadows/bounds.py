@@ -23,8 +23,9 @@ The other way round, a ray certainly hits a closed convex object (:meth:`ObjectB
 segment passes through the object's inscribed ball (about its centre of mass ``c_in``, radius ``r_in``: the
 least distance from ``c_in`` to a face's plane) while it ends outside the bounding sphere (or runs to
 infinity): it then goes from the object's inside to its outside, through its surface, so Embree, asked, finds
-that crossing (the same margins, taken the other way).  Those rays (a convex occluder's shadow, which only its
-rim leaves to Embree) are answered occluded without Embree.
+that crossing (the same margins, taken the other way; where a ray would slip through a crack between two of
+Embree's float32 triangles, a miss Embree does not rule out, this answer is the right one).  Those rays (a
+convex occluder's shadow, which only its rim leaves to Embree) are answered occluded without Embree.
 
 Written once for numpy (3, N) rows and drjit component lists (``ops``, :mod:`adsref.backends.arrays`).
 """
@@ -115,8 +116,9 @@ def _inscribed_ball(V: np.ndarray):
     """``(c_in, r_in)``: the centre of mass of the closed convex solid of triangles ``V`` (n, 3, 3), wound
     outward, and its least distance to a face's plane, the radius of a ball inside the solid; None if there is
     none (a degenerate solid)."""
-    a, b, c = V[:, 0], V[:, 1], V[:, 2]
-    vol = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0                    # signed tetrahedra from the origin
+    o = (V.reshape(-1, 3).min(axis=0) + V.reshape(-1, 3).max(axis=0)) / 2   # about the solid's own centre: the
+    a, b, c = V[:, 0] - o, V[:, 1] - o, V[:, 2] - o                          # sums keep their precision far off
+    vol = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0                    # signed tetrahedra from o
     if not vol.sum() > 0:
         return None
     c_in = ((a + b + c) / 4.0 * vol[:, None]).sum(axis=0) / vol.sum()
@@ -125,7 +127,7 @@ def _inscribed_ball(V: np.ndarray):
     ok = length > 0
     dist = np.einsum("ij,ij->i", n[ok], a[ok] - c_in) / length[ok]          # > 0: c_in behind every face
     r_in = float(dist.min()) if ok.any() else 0.0
-    return (c_in, r_in) if r_in > 0 else None
+    return (c_in + o, r_in) if r_in > 0 else None
 
 
 def _closed_convex(vertices: np.ndarray, faces: np.ndarray) -> bool:
