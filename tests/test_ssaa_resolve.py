@@ -60,7 +60,7 @@ def test_kernel_resolve_is_the_numpy_box_filter_bit_for_bit(k, layers):
         values = [rng.random((n, 3), dtype=np.float32) * 3 for _ in range(4 if layers else 1)]
         for v in values:
             v[vis < 0] = 0.0                                 # no sample is shaded where nothing is seen
-        dr, L = kernel.dr, kernel.L
+        L = kernel.L
         device.resolve(band, vis, device.shaded(kernel, [L.Float(v.ravel()) for v in values]))
         host.resolve(band, vis, [v.copy() for v in values])
     device.collect(kernel)

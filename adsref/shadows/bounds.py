@@ -90,7 +90,6 @@ class ObjectBounds:
             may = hit if may is None else may | hit
         return may
 
-
     def must_hit(self, O, d, tfar, ops):
         """Bool per ray (or None: no convex object has an inscribed ball): True where the segment certainly
         crosses a closed convex object's surface (through its inscribed ball, ending outside its bounding
