@@ -92,7 +92,7 @@ class KernelResolve:
         n_img = len(self.images)
         kernel, background, R = self.kernel, self.background, dr.opaque(I32, self.R)
 
-        def body(a, b, count, lo, hi, sums):
+        def step(a, b, count, lo, hi, sums):
             idx = first + a * dr.opaque(I32, W) + b
             t = dr.gather(I32, tri, idx)
             covered = t >= 0
@@ -105,15 +105,12 @@ class KernelResolve:
                 values = [[dr.gather(L.Float, buf, L.UInt32(idx) * 3 + c) for c in range(3)] for buf in samples]
             sums = [[total + D(dr.select(covered, v, background[c]) if m == 0 and background[c] != 0.0 else v)
                      for c, (total, v) in enumerate(zip(sums[m], values[m]))] for m in range(n_img)]
-            b = b + 1
-            wrap = b == k
-            return (dr.select(wrap, a + 1, a), dr.select(wrap, 0, b), count + dr.select(covered, 1.0, 0.0),
-                    dr.minimum(lo, obj), dr.maximum(hi, obj), sums)
+            return count + dr.select(covered, 1.0, 0.0), dr.minimum(lo, obj), dr.maximum(hi, obj), sums
 
-        zero, zero64 = dr.zeros(I32, n_px), dr.zeros(D, n_px)
-        state = (zero, zero, zero64, dr.full(I32, np.iinfo(np.int32).max, n_px),
-                 dr.full(I32, np.iinfo(np.int32).min, n_px), [[zero64] * 3 for _ in range(n_img)])
-        _, _, count, lo, hi, sums = dr.while_loop(state, lambda a, *_: a < k, body)
+        zero64 = dr.zeros(D, n_px)
+        count, lo, hi, sums = self._over_block(step, (zero64, dr.full(I32, np.iinfo(np.int32).max, n_px),
+                                                      dr.full(I32, np.iinfo(np.int32).min, n_px),
+                                                      [[zero64] * 3 for _ in range(n_img)]))
         blocks = dr.opaque(D, k * k)
         target = L.UInt32(p) + dr.opaque(L.UInt32, r0 // k * w)
         for img, s in zip(self.images, sums):
@@ -127,16 +124,27 @@ class KernelResolve:
 
     def _seen(self, tri, first, W: int):
         """Whether any of each pixel's k x k samples (from sample ``first``) sees a triangle."""
-        dr, L, k = self.dr, self.L, self.k
+        dr, L = self.dr, self.L
 
-        def body(a, b, seen):
-            seen = seen | (dr.gather(L.Int32, tri, first + a * dr.opaque(L.Int32, W) + b) >= 0)
+        def step(a, b, seen):
+            return (seen | (dr.gather(L.Int32, tri, first + a * dr.opaque(L.Int32, W) + b) >= 0),)
+
+        return self._over_block(step, (dr.zeros(L.Bool, dr.width(first)),))[0]
+
+    def _over_block(self, step, state: tuple) -> tuple:
+        """``state`` (a tuple of per-pixel drjit values) after ``state = step(a, b, *state)`` for each sample
+        ``(a, b)`` of the k x k block, row by row (the box filter's order), as one drjit symbolic loop: one trace
+        of ``step`` for any k."""
+        dr, k = self.dr, self.k
+
+        def body(a, b, *rest):
+            rest = step(a, b, *rest)
             b = b + 1
             wrap = b == k
-            return dr.select(wrap, a + 1, a), dr.select(wrap, 0, b), seen
+            return (dr.select(wrap, a + 1, a), dr.select(wrap, 0, b), *rest)
 
-        zero = dr.zeros(L.Int32, dr.width(first))
-        return dr.while_loop((zero, zero, dr.zeros(L.Bool, dr.width(first))), lambda a, *_: a < k, body)[2]
+        zero = dr.zeros(self.L.Int32, dr.width(state[0]))
+        return dr.while_loop((zero, zero, *state), lambda a, *_: a < k, body)[2:]
 
     def collect(self) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, int]:
         """``(images, coverage, object_id, non-finite samples)`` as numpy (views of drjit's memory)."""
