@@ -99,12 +99,15 @@ class SpanKernel:
         ``tri`` over ``counts`` rows from ``first_row``, pixels indexed ``(row - r0) * width + column``."""
         dr, L = self.dr, self.L
         I64 = L.Int64
+        none = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+        if int(np.sum(counts)) == 0:              # no (triangle, row) pair: drjit cannot mix empty and scalar arrays
+            return none
         t, row, lo, length = self._pairs(L.UInt32(tri.astype(np.uint32)), L.UInt32(counts.astype(np.uint32)),
                                          I64(first_row.astype(np.int64)))
         dr.eval(t, row, lo, length)               # one kernel computes them; the compaction below reads them
         keep = dr.compress(length > 0)
         if dr.width(keep) == 0:                   # every row's span empty (e.g. slivers between sample centres)
-            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+            return none
         out_t = dr.gather(L.UInt32, t, keep)
         out_b = (dr.gather(I64, row, keep) - r0) * width + dr.gather(I64, lo, keep)
         out_n = dr.gather(I64, length, keep)
@@ -113,7 +116,10 @@ class SpanKernel:
 
     def _pairs(self, tri, rows, first_row):
         """Per (triangle, row) pair of triangles ``tri`` (UInt32) over ``rows`` (UInt32) rows from ``first_row``
-        (Int64, per triangle): ``(triangle, row, first column, length)``, the exact span (lazy drjit arrays)."""
+        (Int64, per triangle): ``(triangle, row, first column, length)``, the exact span (lazy drjit arrays).
+        The caller makes sure there is at least one pair: drjit refuses to combine a width-0 array with a
+        literal (``incompatible sizes (0, 1)``), so every kernel here returns before its first operation on
+        an empty input."""
         dr, L = self.dr, self.L
         I64 = L.Int64
         local, start = expand(dr, L, rows)                  # pair -> its triangle, the triangle's first pair
@@ -152,14 +158,20 @@ class SpanKernel:
         """
         dr, L = self.dr, self.L
         I64 = L.Int64
+        n_pix = (r1 - r0) * width
+        if self.R == 0:                           # nothing on screen (drjit cannot mix empty and scalar arrays)
+            return np.full(n_pix, -1, np.int32)
         first = dr.maximum(self.i[0], dr.opaque(I64, r0))
         rows = dr.select(self.j[1] >= self.j[0],
                          dr.maximum(dr.minimum(self.i[1], dr.opaque(I64, r1 - 1)) - first + 1, 0), 0)
+        if dr.sum(L.UInt64(rows))[0] == 0:        # no triangle reaches the band (e.g. sky above a floor)
+            return np.full(n_pix, -1, np.int32)
         t, row, lo, length = self._pairs(dr.arange(L.UInt32, self.R), L.UInt32(rows), first)
         n = L.UInt32(length)
         dr.eval(t, row, lo, n)
         spans, fragments = dr.count(n > 0)[0], dr.sum(L.UInt64(n))[0]
-        n_pix = (r1 - r0) * width
+        if spans == 0:                            # pairs, but every span empty (slivers between sample centres)
+            return np.full(n_pix, -1, np.int32)
         if fragments > RUN_LENGTH * spans:        # long spans: runs, and a z-test only where spans overlap
             vis = self._runs(t, row, lo, n, r0, width, n_pix, perspective)   # n_pix + 1 pixels
         else:
