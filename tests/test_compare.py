@@ -78,3 +78,31 @@ def test_testing_helpers_fail_with_where_and_how_much():
         nan[0, 0] = np.nan
         testing.assert_image_close(nan, ref, tol=1)
     assert testing.assert_image_close(ref, ref, metric="rmse", tol=0.0) == 0.0
+
+
+def test_warm_time_is_the_same_backends_second_run_of_the_same_work(monkeypatch):
+    """compare()'s warm adsref time and each curve setting's time: the second of two renders with the same outputs,
+    the second on the backend the first ran (before: the cold render made no layers, so the warm one paid the
+    layered kernel's first launch, 540 ms against 28 ms on a fresh machine; and ``auto`` could differ between
+    the two).  The report says which backend ran."""
+    import adsref.harness.comparison as C
+
+    calls = []
+
+    def recording_render(scene, layers=True, progress=None, backend=None):
+        res = adsref.render(scene, layers=layers, progress=progress, backend=backend)
+        calls.append((scene.render.shading, scene.render.ssaa, layers, backend, res.stats["backend"]))
+        return res
+
+    monkeypatch.setattr(C, "render", recording_render)
+    scene = adsref.load_scene(CONFIGS / "validation_lambert.toml")
+    comp = compare(scene, spp=4, variant="scalar_rgb", curves=True, ref_spp=4, spp_levels=(1,), ssaa_levels=(1, 2),
+                   shading_modes=("flat", "phong"))
+    assert len(calls) == 2 + 2 * 4                 # the comparison and four curve settings, each rendered twice
+    for cold, warm in zip(calls[::2], calls[1::2]):
+        assert cold[:3] == warm[:3]                # the same shading, ssaa and outputs
+        assert warm[2] is True                     # both make the layers the comparison reads
+        assert warm[4] == cold[4]                  # the same backend ran both
+        assert warm[3] == ("drjit" if cold[4].startswith("drjit") else "numpy")   # the second forced onto it
+    assert comp.summary()["adsref"]["backend"] == calls[1][4]
+    assert [r["backend"] for r in comp.curves if r["renderer"] == "adsref"] == [c[4] for c in calls[3::2]]

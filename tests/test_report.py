@@ -80,7 +80,7 @@ def test_psnr_states_its_peak(report):
 def test_warm_and_cold_timings_in_report_and_json(report):
     _, _, page, data = report
     assert data["timings"] == {"adsref_s": 0.01, "adsref_cold_s": 0.3, "mitsuba_s": 1.0}
-    assert "warm: the second render" in page and "0.3000" in page and "0.0100" in page
+    assert "on numpy, warm: the same backend's second render" in page and "0.3000" in page and "0.0100" in page
 
 
 def test_metrics_json_keys_are_compare_metrics_keys(report):

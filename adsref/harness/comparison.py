@@ -44,6 +44,7 @@ class Comparison:
             "covered": dict(self.metrics["covered"]),
             "all": dict(self.metrics["all"]),
             "timings": self.timings,
+            "adsref": {"backend": self.adsref.stats["backend"], "backend_note": self.adsref.stats["backend_note"]},
             "mitsuba": {"variant": self.mitsuba.variant, "spp": self.mitsuba.spp, "mode": self.mitsuba.mode,
                         "passes": self.mitsuba.passes},
             "compared": self.compared,
@@ -73,13 +74,8 @@ def compare(scene: Scene, spp: int = 64, variant: str | None = None, mode: str =
     say = progress or (lambda msg: None)
     if backend_choice(None) != "numpy":
         drjit_llvm()  # drjit's start-up (for the Phong kernel) is untimed, like Mitsuba's import and variant choice
-    t = perf_counter()
-    render(scene, layers=False)   # cold: geometry, drjit's kernel compilation, allocator warm-up
-    t_cold = perf_counter() - t
-    t = perf_counter()
-    ads = render(scene)           # warm: what a render of this scene costs (the curves are warm too)
-    t_ads = perf_counter() - t
-    say(f"adsref: {t_ads * 1e3:.0f} ms warm ({t_cold * 1e3:.0f} ms cold, the first render)")
+    ads, t_ads, t_cold = render_twice(scene)
+    say(f"adsref: {t_ads * 1e3:.0f} ms warm on {ads.stats['backend']} ({t_cold * 1e3:.0f} ms cold, the first render)")
     mit = reference if reference is not None else render_mitsuba(
         scene, spp=spp, variant=variant, mode=mode, specular=specular,
         progress=lambda k, n, label: say(f"mitsuba pass {k}/{n}: {label}"))
@@ -92,6 +88,25 @@ def compare(scene: Scene, spp: int = 64, variant: str | None = None, mode: str =
         comp.curves = error_curves(scene, comp, ref_spp or 4 * spp, variant, spp_levels, ssaa_levels,
                                    shading_modes, specular, say)
     return comp
+
+
+def render_twice(scene: Scene) -> tuple[RenderResult, float, float]:
+    """``(result, warm seconds, cold seconds)``: ``scene`` rendered twice by one backend, the second run timed as
+    warm.
+
+    The first render picks the backend as :func:`adsref.pipeline.render.render` does (``auto``: the drjit
+    kernels where they shade the scene) and pays the one-off costs: geometry, the kernels' compilation (or
+    their load from drjit's disk cache), the allocator's first pages.  The second is forced onto the backend
+    the first ran, with the same outputs, so that "warm" is that backend's second run of the same work, never
+    a first launch of another kernel.
+    """
+    t = perf_counter()
+    first = render(scene)
+    t_cold = perf_counter() - t
+    backend = "drjit" if first.stats["backend"].startswith("drjit") else "numpy"
+    t = perf_counter()
+    warm = render(scene, backend=backend)
+    return warm, perf_counter() - t, t_cold
 
 
 def shading_notes(scene: Scene) -> list[str]:
@@ -117,22 +132,20 @@ def error_curves(scene: Scene, comp: Comparison, ref_spp: int, variant, spp_leve
     ref = render_mitsuba(scene, spp=ref_spp, variant=variant, mode="per-light", specular=specular, quiet=True)
     rows = []
 
-    def add(kind, label, img, seconds):
+    def add(kind, label, img, seconds, backend):
         m = M.compute(img, ref.rgb, comp.adsref.mask, valid=ref.finite)["covered"]
         rows.append({"renderer": kind, "setting": label, "seconds": seconds, "rmse": m["rmse"],
-                     "flip_mean": m["flip_mean"], "cie2000_mean": m["cie2000_mean"]})
+                     "flip_mean": m["flip_mean"], "cie2000_mean": m["cie2000_mean"], "backend": backend})
 
     for s in spp_levels:
         r = render_mitsuba(scene, spp=s, variant=variant, mode="joint", specular=specular, seed=1, quiet=True)
-        add("mitsuba", f"joint {s} spp", r.rgb, r.seconds)
+        add("mitsuba", f"joint {s} spp", r.rgb, r.seconds, r.variant)
         say(f"curve: mitsuba joint {s} spp")
     for shading in shading_modes:
         for k in ssaa_levels:
             sc = dataclasses.replace(scene, render=dataclasses.replace(scene.render, shading=shading, ssaa=k))
-            t = perf_counter()
-            res = render(sc)
-            seconds = perf_counter() - t
+            res, seconds, _ = render_twice(sc)
             img, _ = comparable_image(res, ref.includes_ambient, ref.includes_specular)
-            add("adsref", f"{shading} ssaa {k}", img, seconds)
+            add("adsref", f"{shading} ssaa {k}", img, seconds, res.stats["backend"])
         say(f"curve: adsref {shading}")
     return rows

@@ -166,7 +166,8 @@ def write_report(comp: Comparison, out_dir: str | Path) -> Path:
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in comp.notes) or "<li>none: every term is comparable</li>"
     t = comp.timings
     curve_rows = "".join(
-        f"<tr><td>{html.escape(r['renderer'])}</td><td>{html.escape(r['setting'])}</td><td>{r['seconds'] * 1e3:.1f}</td>"
+        f"<tr><td>{html.escape(r['renderer'])}</td><td>{html.escape(r['setting'])}</td>"
+        f"<td>{html.escape(str(r.get('backend', '')))}</td><td>{r['seconds'] * 1e3:.1f}</td>"
         f"<td>{_fmt(r['rmse'])}</td><td>{_fmt(r['flip_mean'])}</td><td>{_fmt(r['cie2000_mean'])}</td></tr>"
         for r in comp.curves)
     rs = comp.scene.render
@@ -200,11 +201,11 @@ and ambient occlusion; adsref {'traces shadows (' + html.escape(rs.shadows) + ')
 <table><tr><th>metric</th><th>covered pixels ({comp.metrics['covered']['pixels']})</th><th>all pixels ({comp.metrics['all']['pixels']})</th></tr>{rows}</table>
 <h2>Run time</h2>
 <table><tr><th>renderer</th><th>seconds</th></tr>
-<tr><td>adsref (rasterizer), warm: the second render</td><td>{t['adsref_s']:.4f}</td></tr>
-<tr><td>adsref, first render of the process (cold: geometry, kernel compilation)</td><td>{t['adsref_cold_s']:.4f}</td></tr>
+<tr><td>adsref (rasterizer) on {html.escape(comp.adsref.stats['backend'])}, warm: the same backend's second render</td><td>{t['adsref_s']:.4f}</td></tr>
+<tr><td>adsref, the first render (cold: geometry, kernel compilation)</td><td>{t['adsref_cold_s']:.4f}</td></tr>
 <tr><td>Mitsuba 3</td><td>{t['mitsuba_s']:.4f}</td></tr></table>
 <h2>Not comparable, or measured on purpose</h2><ul>{notes}</ul>
-{'<h2>Error against run time</h2><img src="curve.png" alt="error against run time"><p>' + html.escape(CURVE_NOTE) + '</p><table><tr><th>renderer</th><th>setting</th><th>ms</th><th>RMSE</th><th>FLIP</th><th>CIEDE2000</th></tr>' + curve_rows + '</table>' if comp.curves else ''}
+{'<h2>Error against run time</h2><img src="curve.png" alt="error against run time"><p>' + html.escape(CURVE_NOTE) + '</p><table><tr><th>renderer</th><th>setting</th><th>backend</th><th>ms</th><th>RMSE</th><th>FLIP</th><th>CIEDE2000</th></tr>' + curve_rows + '</table>' if comp.curves else ''}
 <p><small>metrics.json holds these numbers; adsref.exr and mitsuba.exr the linear images.</small></p>
 </body></html>
 """
@@ -213,7 +214,8 @@ and ambient occlusion; adsref {'traces shadows (' + html.escape(rs.shadows) + ')
     return path
 
 
-CURVE_NOTE = ("Times are warm (each adsref setting after a first render of the scene). Mitsuba's curve renders "
+CURVE_NOTE = ("Times are warm: each adsref setting is rendered twice and the second run, on the backend the first "
+              "ran (the table's backend column), is timed. Mitsuba's curve renders "
               "all emitters jointly (it then picks one emitter per sample) with its multijitter sampler, whose "
               "stratification depends on how the spp factors into its jitter grid, the emitter choice included: "
               "an spp that stratifies that choice poorly can give more error than a smaller one, so the joint "
