@@ -474,3 +474,37 @@ def test_vertex_colours_warn(tmp_path):
         warnings.simplefilter("always")
         adsref.load_scene(path)
     assert [str(w.message).count("COLOR_0") for w in caught] == [1]
+
+
+def test_percent_encoded_uris_name_files_with_spaces(tmp_path):
+    """glTF ``uri``s are URI references (RFC 3986): ``my%20data.bin`` names the file ``my data.bin``, for buffers
+    and for images.  The exported textured scene, its buffer and texture moved out to such files, renders as the
+    embedded one does (before: "cannot read glTF meshes: FileNotFoundError: my%20data.bin")."""
+    import base64
+
+    from PIL import Image
+
+    rng = np.random.default_rng(5)
+    Image.fromarray(rng.integers(0, 256, (4, 7, 3), dtype=np.uint8)).save(tmp_path / "tex.png")
+    scene = adsref.scene_from_dict({
+        "render": {"width": 40, "height": 30},
+        "camera": {"position": [0.3, 3, 0.2], "target": [0, 0, 0]},
+        "objects": [{"mesh": "plane", "size": 2, "material": {"texture": "tex.png"}}],
+        "lights": [{"type": "directional", "direction": [-0.2, -1, 0.1]}]}, base_dir=tmp_path)
+    embedded = export_gltf(scene, tmp_path / "embedded.gltf")
+    doc = G.GLTF2().load(str(embedded))
+    blob = base64.b64decode(doc.buffers[0].uri.split("base64,", 1)[1])
+    (tmp_path / "my data.bin").write_bytes(blob)
+    doc.buffers[0].uri = "my%20data.bin"
+    for image in doc.images:                  # the texture out of its buffer view, into a file of its own
+        if image.bufferView is not None:
+            view = doc.bufferViews[image.bufferView]
+            start = view.byteOffset or 0
+            (tmp_path / "my tex #1.png").write_bytes(blob[start:start + view.byteLength])
+            image.bufferView, image.mimeType, image.uri = None, None, "my%20tex%20%231.png"
+    assert doc.images, "the export put the texture in an image"
+    doc.save(str(tmp_path / "spaced.gltf"))
+    a = adsref.render(adsref.load_scene(embedded)).rgb
+    b = adsref.render(adsref.load_scene(tmp_path / "spaced.gltf")).rgb
+    np.testing.assert_array_equal(a, b)
+    assert b.max() > 0.05                     # the texture was read (a missing one would fail the load or be flat)

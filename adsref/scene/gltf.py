@@ -18,7 +18,9 @@ Mapping (shared/anchors.md section 9, KhronosGroup/glTF extensions/2.0/Khronos/K
 - the scene's first camera (perspective ``yfov``/``znear``/``zfar``/``aspectRatio``, orthographic ``ymag``);
   without one, a camera looking at the scene's bounding sphere along -Z;
 - the scene's ``extras.adsref`` (written by ``adsref export``): ``render``, ``ambient`` and the lights glTF cannot
-  express, as scene-file tables.
+  express, as scene-file tables;
+- buffer and image ``uri``s are URI references (RFC 3986): a relative one is percent-decoded before it names a
+  file beside the glTF file (``my%20data.bin`` is ``my data.bin``), as the glTF 2.0 specification says.
 
 Skins, morph targets, animations, other extensions, emission, alpha modes, vertex colours (COLOR_0) and
 lines/points give one warning each.
@@ -30,6 +32,7 @@ import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import unquote
 
 import numpy as np
 
@@ -153,17 +156,26 @@ def _world_matrices(doc, src: str) -> dict[int, np.ndarray]:
 
 # --- meshes and materials -----------------------------------------------------------------------------------------
 
+def _uri_resolver(path: Path):
+    """trimesh's resolver of the files beside ``path`` (never outside its folder), given the glTF ``uri``s
+    percent-decoded (RFC 3986 section 2.1: ``%20`` is a space), which trimesh passes on as written."""
+    import trimesh
+
+    class UriResolver(trimesh.resolvers.FilePathResolver):
+        def get(self, name: str):
+            return super().get(unquote(name))
+
+    return UriResolver(str(path))
+
+
 def _trimesh_geometry(path: Path, doc) -> dict[tuple[int, int], dict]:
     """trimesh's decoded primitives by ``(mesh, primitive)``: its loader names them in that order."""
-    import trimesh
     import trimesh.exchange.gltf as tg
 
     try:
         with path.open("rb") as fh:
-            if path.suffix.lower() == ".glb":
-                kw = tg.load_glb(fh, resolver=trimesh.resolvers.FilePathResolver(str(path)))
-            else:
-                kw = tg.load_gltf(fh, resolver=trimesh.resolvers.FilePathResolver(str(path)))
+            load = tg.load_glb if path.suffix.lower() == ".glb" else tg.load_gltf
+            kw = load(fh, resolver=_uri_resolver(path))
     except Exception as exc:  # truncated files, missing buffers, accessors past their buffer
         raise SceneError(str(path), "", f"cannot read glTF meshes: {type(exc).__name__}: {exc}") from None
     names = iter(kw["geometry"].items())
