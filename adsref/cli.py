@@ -1,4 +1,4 @@
-"""Command line (SPEC section 6): ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``sweep``;
+"""Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``sweep``;
 ``adsref study``.
 
 Exit status: 0 on success, 2 on a bad scene or argument (one line naming the
@@ -53,17 +53,20 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--ref-spp", type=_positive_int, help="spp of the converged reference for the curves (4 x spp)")
     _lights_arg(c)
 
-    e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual (SPEC section 12)")
+    e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual")
     e.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
     e.add_argument("-o", "--output", required=True, help="output: .glb, or .gltf (the buffer embedded)")
     _lights_arg(e)
 
     k = sub.add_parser("check", help="any renderer's image against adsref's reference of the scene")
-    k.add_argument("image", help="the engine's image: .exr (linear), .png/.jpg (8-bit sRGB) or .npy")
+    k.add_argument("image", help="the engine's image: .exr (linear), .png/.jpg (8-bit sRGB) or .npy (float, or "
+                                 "uint8 sRGB codes); an 8-bit image is compared with the reference clamped and "
+                                 "8-bit sRGB-encoded the same way (one output line says so)")
     k.add_argument("--scene", required=True, help="scene file (TOML, .gltf or .glb)")
     k.add_argument("--metric", choices=list(CHECK_METRICS), default="rmse", help="the metric (default rmse)")
     k.add_argument("--tol", type=float, help="its tolerance (defaults: " + ", ".join(
-        f"{n} {v[1]:g}" for n, v in CHECK_METRICS.items()) + "; psnr passes at or above it)")
+        f"{n} {v[1]:g}" for n, v in CHECK_METRICS.items()) + "; psnr passes at or above it; for an 8-bit image "
+        "each is widened by what one code step of the reference, and a JPEG's own coding, cost under it, printed)")
     k.add_argument("--median", type=float, help="limit on the median per-pixel relative error")
     k.add_argument("--p99", type=float, help="limit on its 99th percentile")
     k.add_argument("--mask", choices=list(MASKS), default="covered", help="which pixels count (default covered)")
@@ -73,7 +76,7 @@ def _parser() -> argparse.ArgumentParser:
     _lights_arg(k)
 
     w = sub.add_parser("sweep", help="a parameter sweep: many compare() points, crash-safe Parquet results, report")
-    w.add_argument("sweep", help="sweep file (TOML, SPEC section 10)")
+    w.add_argument("sweep", help="sweep file (TOML; the README's \"Sweeps\" describes it)")
     w.add_argument("--out", required=True, help="results directory (results.parquet, references/, index.html)")
     w.add_argument("--workers", type=_positive_int, help="worker processes of the pool or LocalCluster (default: one per core)")
     w.add_argument("--scheduler", help="'local' (a Dask LocalCluster) or a Dask scheduler address tcp://HOST:PORT "
@@ -225,11 +228,11 @@ def _cmd_export(args) -> int:
 
 def _cmd_check(args) -> int:
     from adsref import load_scene
-    from adsref.report.check import check_image, read_engine_image, write_check_report
+    from adsref.report.check import check_image, load_engine_image, write_check_report
 
     if args.report:
         check_output_dir(args.report, "--report")
-    image = read_engine_image(args.image)
+    image = load_engine_image(args.image)
     scene = load_scene(args.scene, lights=args.lights)
     res = check_image(image, scene, metric=args.metric, tol=args.tol, median=args.median, p99=args.p99,
                       mask=args.mask, convention=args.convention, source=args.image)

@@ -22,6 +22,16 @@ from adsref.report.images import save_png, write_image
 from adsref.report.metrics import METRIC_NAMES, flip_map
 
 
+# the reports' style sheet (the comparison page and check's page)
+REPORT_CSS = """body { font-family: system-ui, sans-serif; margin: 2em; max-width: 1200px; color: #222; }
+img { image-rendering: pixelated; max-width: 100%; border: 1px solid #ccc; }
+.row { display: flex; gap: 1.5em; flex-wrap: wrap; align-items: flex-start; }
+figure { margin: 0; } figcaption { font-size: 0.85em; color: #555; }
+table { border-collapse: collapse; margin: 0.5em 0 1.5em; } td, th { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
+th { background: #f3f3f3; } td:first-child { text-align: left; }
+"""
+
+
 def _json_safe(x):
     if isinstance(x, float) and not math.isfinite(x):
         return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
@@ -45,16 +55,23 @@ def save_figure(fig, path: Path, **kw) -> None:
         fig.savefig(tmp, format="png", **kw)
 
 
-def _heatmap(path: Path, values: np.ndarray, title: str, label: str, cmap: str, vmax: float | None = None):
+def _heatmap(path: Path, values: np.ndarray, title: str, label: str, cmap: str, vmax: float | None = None,
+             box: tuple | None = None):
+    """A heat map with a colour bar; ``box`` ``(row0, row1, col0, col1)`` (inclusive) is outlined in cyan."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
 
     h, w = values.shape
     fig, ax = plt.subplots(figsize=(max(3.0, w / 80 + 1.2), max(2.4, h / 80 + 0.6)), dpi=100)
     im = ax.imshow(values, cmap=cmap, vmin=0.0, vmax=vmax if vmax else max(float(np.max(values)), 1e-12),
                    interpolation="nearest")
+    if box is not None:
+        r0, r1, c0, c1 = box
+        ax.add_patch(Rectangle((c0 - 0.5, r0 - 0.5), c1 - c0 + 1, r1 - r0 + 1, fill=False, edgecolor="cyan",
+                               linewidth=1.5))
     ax.set_title(title, fontsize=9)
     ax.axis("off")
     cb = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
@@ -173,13 +190,7 @@ def write_report(comp: Comparison, out_dir: str | Path) -> Path:
     page = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>adsref compare: {html.escape(comp.scene.source)}</title>
 <style>
-body {{ font-family: system-ui, sans-serif; margin: 2em; max-width: 1200px; color: #222; }}
-img {{ image-rendering: pixelated; max-width: 100%; border: 1px solid #ccc; }}
-.row {{ display: flex; gap: 1.5em; flex-wrap: wrap; align-items: flex-start; }}
-figure {{ margin: 0; }} figcaption {{ font-size: 0.85em; color: #555; }}
-table {{ border-collapse: collapse; margin: 0.5em 0 1.5em; }} td, th {{ border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }}
-th {{ background: #f3f3f3; }} td:first-child {{ text-align: left; }}
-</style></head><body>
+{REPORT_CSS}</style></head><body>
 <h1>adsref against Mitsuba 3</h1>
 <p>Scene <code>{html.escape(comp.scene.source)}</code>: {rs.width} x {rs.height}, shading <b>{rs.shading}</b>,
 specular model {rs.specular_model}, ssaa {rs.ssaa}. Mitsuba {html.escape(comp.mitsuba.variant)}, {comp.mitsuba.spp} spp,

@@ -97,9 +97,10 @@ def assert_relative_error(actual, desired, *, median: float | None = None, p99: 
 
 
 def check_image(image, scene, **options):
-    """``adsref check`` as a function: ``image`` (linear (H, W, 3) or a path: EXR linear, PNG/JPEG 8-bit sRGB, NPY)
-    against adsref's reference of ``scene``; options ``metric``, ``tol``, ``median``, ``p99``, ``mask``,
-    ``convention`` (:func:`adsref.report.check.check_image`).  Returns the
+    """``adsref check`` as a function: ``image`` (linear (H, W, 3), uint8 sRGB codes, or a path: EXR linear,
+    PNG/JPEG 8-bit sRGB, NPY) against adsref's reference of ``scene`` (for an 8-bit image, the reference encoded
+    the same way and the default tolerance widened by the quantization); options ``metric``, ``tol``,
+    ``median``, ``p99``, ``mask``, ``convention`` (:func:`adsref.report.check.check_image`).  Returns the
     :class:`~adsref.report.check.CheckResult` (``passed``, ``value``, ``worst``, ``summary()``)."""
     from adsref.report.check import check_image as check
 
