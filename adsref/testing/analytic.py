@@ -1,6 +1,6 @@
 """Independent closed-form references for the tests and the stability catalogue.
 
-Written from the equations of SPEC sections 2 and 3 (and the lecture), in
+Written from the equations of the ADS model and its camera (the lecture's, as the README states them), in
 plain (N, 3) numpy, deliberately sharing no code with the rest of ``adsref``
 (this module imports numpy only): camera rays through pixel centres, ray/plane
 and ray/sphere intersections, and the ADS formula itself.
@@ -58,7 +58,7 @@ def hit_sphere(o, d, centre, radius):
 
 
 def spot_reference(theta_deg, inner, outer, falloff, exponent=1.0):
-    """Spot factor straight from SPEC section 2 (theta, inner, outer in degrees)."""
+    """Spot factor straight from the ADS model's spot formula (theta, inner, outer in degrees)."""
     th = np.asarray(theta_deg, float)
     if inner == outer:
         return (th <= inner).astype(float)
@@ -73,7 +73,7 @@ def spot_reference(theta_deg, inner, outer, falloff, exponent=1.0):
 
 
 def ads_reference(P, n, eye, ka, kd, ks, p, A, lights, model="phong"):
-    """The ADS colour of SPEC section 2 at points P (N,3) with normals n; returns (ambient, diffuse, specular).
+    """The ADS colour of the model at points P (N,3) with normals n; returns (ambient, diffuse, specular).
 
     ``lights`` are dicts with the scene-file keys.  ``eye`` may be a (3,) position
     or, for an orthographic camera, ``("dir", view_direction)``.
@@ -140,7 +140,7 @@ def _spec(n, l, v, ndl, p, model):
         base = np.maximum(np.sum(n * h, -1), 0)
     spec = np.where(ndl > 0, base**p, 0.0)
     # energy-normalized lobes: BRDF ks (p+2)/(2 pi) (r.v)^p [Lafortune & Willems 1994] or ks (p+8)/(8 pi) (n.h)^p
-    # [Real-Time Rendering 3rd ed. eq. 7.49] times E cos(theta_l) with E = pi I (SPEC section 7)
+    # [Real-Time Rendering 3rd ed. eq. 7.49] times E cos(theta_l) with E = pi I
     if model == "phong_normalized":
         spec = spec * (p + 2) / (2 * np.pi) * np.pi * np.maximum(ndl, 0)
     elif model == "blinn_normalized":
