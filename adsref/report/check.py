@@ -343,7 +343,7 @@ def write_check_report(res: CheckResult, out_dir: str | Path, title: str) -> Pat
     box = res.worst_box or worst_box(res.image, res.reference, res.mask)[0]
     r0, r1, c0, c1 = box
     diff = np.where(res.mask, difference_map(res.image, res.reference), 0.0)
-    _replace_into(out / "diff.png", lambda p: _heatmap(p, diff, "|image - reference|, largest channel",
+    _replace_into(out / "diff.png", lambda p: _heatmap(p, diff, "|image - reference|\nlargest channel",
                                                        "absolute difference", "inferno", box=box))
     fl = M.flip_map(res.image, res.reference)
     if fl is not None:
