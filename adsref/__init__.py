@@ -19,4 +19,16 @@ __all__ = [
     "AreaLight", "Camera", "DirectionalLight", "Material", "MeshData", "PointLight", "RectangleLight", "RenderResult",
     "RenderSettings", "Scene", "SceneError", "SceneObject", "SpotLight", "load_scene", "render", "scene_from_dict", "tune_allocator",
 ]
-__version__ = "0.1.0"
+
+
+def _version() -> str:
+    """The installed distribution's version (its metadata: pyproject.toml's ``version``)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("adsref")
+    except PackageNotFoundError:   # imported from a source tree that was never installed
+        return "0+unknown"
+
+
+__version__ = _version()

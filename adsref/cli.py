@@ -29,7 +29,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from adsref import __version__
+
     p = _Parser(prog="adsref", description="Classic ADS lighting: reference rasterizer.")
+    p.add_argument("--version", action="version", version=f"adsref {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("render", help="render a scene with the ADS rasterizer")
     r.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
@@ -166,10 +169,18 @@ def _cmd_render(args) -> int:
     if not args.quiet:
         t = result.timings
         print(f"wrote {out} ({result.stats['triangles']} triangles, {int(result.mask.sum())} covered pixels) in "
-              f"{t['total'] * 1e3:.1f} ms (raster {t['raster'] * 1e3:.1f} ms, shade {t['shade'] * 1e3:.1f} ms on "
-              f"{result.stats['backend']})",
-              file=sys.stderr)
+              f"{stage_times(t, result.stats)} on {result.stats['backend']}", file=sys.stderr)
     return 0
+
+
+def stage_times(t: dict, stats: dict) -> str:
+    """``375.0 ms wall-clock (setup 4.1 ms; CPU-summed over 2 band threads: raster 13.9 ms, shade 685.1 ms, ...)``:
+    the band stages add the threads' times, so they are labelled as such beside the wall-clock total."""
+    ms = lambda s: f"{s * 1e3:.1f} ms"  # noqa: E731
+    threads = stats.get("band_threads", 1)
+    summed = ", ".join(f"{k} {ms(t[k])}" for k in ("raster", "shade", "resolve"))
+    over = f"CPU-summed over {threads} band threads" if threads > 1 else "on 1 band thread"
+    return f"{ms(t['total'])} wall-clock (geometry + setup {ms(t['geometry'] + t['setup'])}; {over}: {summed})"
 
 
 def _cmd_mitsuba(args) -> int:

@@ -315,16 +315,40 @@ def _can_occlude(scene: Scene) -> bool:
     return len(scene.objects) > 1 or (len(scene.objects) == 1 and scene.objects[0].mesh not in CONVEX_BUILTINS)
 
 
+def occluded_pixels(scene: Scene) -> int:
+    """The covered pixels where some light's shadow ray is blocked, as Mitsuba sees the scene (every light casts
+    shadows there): adsref's render at ssaa 1 with exact shadows (Embree's rays) against the same render without
+    them, counting the pixels the shadows darken."""
+    import dataclasses
+
+    from adsref.pipeline.render import render
+
+    lights = tuple(dataclasses.replace(light, shadows=True) for light in scene.lights)
+    rs = dataclasses.replace(scene.render, ssaa=1)
+    lit = render(dataclasses.replace(scene, lights=lights, render=dataclasses.replace(rs, shadows="none")),
+                 layers=False)
+    shadowed = render(dataclasses.replace(scene, lights=lights, render=dataclasses.replace(rs, shadows="exact")),
+                      layers=False)
+    darker = np.any(shadowed.rgb < lit.rgb * (1 - 1e-4) - 1e-7, axis=-1)
+    return int(np.count_nonzero(darker & lit.mask))
+
+
 def shadow_notes(scene: Scene, ambient_compared: bool) -> list[str]:
     """What the report says about shadows: Mitsuba's ``direct`` integrator and particle tracer always trace
-    them; adsref does with ``[render] shadows = "exact"`` (SPEC section 11), so only then do they stop being a
-    difference, and what remains is named."""
+    them; adsref does with ``[render] shadows = "exact"``, so only then do they stop being a difference, and
+    what remains is named.  The notes on shadows are given only where some pixel is in a shadow
+    (:func:`occluded_pixels`); the ambient one wherever the geometry can occlude itself."""
     if not scene.lights or not _can_occlude(scene):
         return []
+    ambient = ["ambient occlusion: Mitsuba's constant emitter is occluded, the ADS ambient term is not"] \
+        if ambient_compared else []
+    occluded = occluded_pixels(scene)
+    if occluded == 0:
+        return ambient
     rs = scene.render
     if rs.shadows == "none":
-        return ["shadows: Mitsuba traces them, adsref has none (render.shadows = \"none\", the lecture's model): "
-                "every occluded pixel is a measured difference"]
+        return [f"shadows: Mitsuba traces them, adsref has none (render.shadows = \"none\", the lecture's model): "
+                f"the {occluded} pixels in a shadow are a measured difference"] + ambient
     if rs.shadows == "exact":
         notes = ["shadows: traced by both (render.shadows = \"exact\"); what remains is the pixel filter at shadow "
                  "edges"]
@@ -340,8 +364,7 @@ def shadow_notes(scene: Scene, ambient_compared: bool) -> list[str]:
     if off:
         notes.append(f"lights {off} have shadows = false: Mitsuba shadows them anyway, so their shadows are a "
                      "measured difference")
-    if ambient_compared:
-        notes.append("ambient occlusion: Mitsuba's constant emitter is occluded, the ADS ambient term is not")
+    notes += ambient
     for i, light in enumerate(scene.lights):
         if isinstance(light, RectangleLight) and light.shadows:
             notes.append(f"light {i}: the rectangle's visible share is estimated from {light.shadow_samples} "

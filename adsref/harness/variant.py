@@ -49,6 +49,11 @@ def find_llvm() -> tuple[str | None, str]:
     return None, f"no LLVM 16 or newer{have}; apt-get install -y libllvm19 enables llvm_ad_rgb"
 
 
+def variant_line(variant: str, why: str) -> str:
+    """The one wording of the variant line, whichever way the variant was chosen: ``Mitsuba variant V: why``."""
+    return f"Mitsuba variant {variant}: {why}"
+
+
 def choose_variant(requested: str | None = None) -> tuple[str, str]:
     """``(variant, message)``; ``requested`` forces a variant (``--variant``)."""
     if requested is not None:
@@ -57,13 +62,13 @@ def choose_variant(requested: str | None = None) -> tuple[str, str]:
             if path is not None:
                 os.environ["DRJIT_LIBLLVM_PATH"] = path
             else:
-                return requested, f"Mitsuba variant {requested} (requested; warning: {why}, drjit may crash)"
-        return requested, f"Mitsuba variant {requested} (requested)"
+                return requested, variant_line(requested, f"requested (warning: {why}; drjit may crash)")
+        return requested, variant_line(requested, "requested")
     path, why = find_llvm()
     if path is None:
-        return "scalar_rgb", f"Mitsuba variant scalar_rgb: {why}"
+        return "scalar_rgb", variant_line("scalar_rgb", why)
     os.environ["DRJIT_LIBLLVM_PATH"] = path
-    return "llvm_ad_rgb", f"Mitsuba variant llvm_ad_rgb ({why})"
+    return "llvm_ad_rgb", variant_line("llvm_ad_rgb", why)
 
 
 def load_mitsuba(requested: str | None = None, quiet: bool = False):

@@ -60,7 +60,9 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     kernel), then every image band rasterized, shaded and resolved, and the film finished.
 
     ``layers=False`` skips the ambient/diffuse/specular images.  ``timings`` of the raster/shade/resolve stages
-    add up the threads' times (``ADSREF_THREADS``, default one per CPU), ``total`` is wall-clock.
+    add up the times of the ``stats["band_threads"]`` band threads (``ADSREF_THREADS``, default one per CPU), so
+    they are CPU-summed and may add up to more than ``total``, which is wall-clock; geometry and setup are
+    wall-clock.
     ``progress(done, total)`` is called as image bands complete.
     """
     validate(scene)                          # the loader's checks, for scenes built in Python too
@@ -80,7 +82,9 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     tris.release_vertices()  # the raster prep and the shader's planes hold all that is needed from here on
     timings["setup"] = perf_counter() - t
     film = Film(rs, layers, ctx.materials.tri_object, len(scene.objects), chosen.shading)
-    timings.update(schedule.run(schedule.BandWorker(tris, W, H, film, chosen.shading, chosen.span_solver), progress))
+    stage_times, threads = schedule.run(schedule.BandWorker(tris, W, H, film, chosen.shading, chosen.span_solver),
+                                        progress)
+    timings.update(stage_times)
     t = perf_counter()
     film.collect(chosen.shading)             # what the backend still holds (the kernel's launches) runs now
     timings["shade"] += perf_counter() - t
@@ -89,7 +93,8 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     timings["resolve"] += perf_counter() - t
     timings["total"] = perf_counter() - t_start
     return RenderResult(**film.outputs(), timings=timings,
-                        stats=_stats(scene, geo, frame, tris, ctx, shader, chosen, overflow))
+                        stats={**_stats(scene, geo, frame, tris, ctx, shader, chosen, overflow),
+                               "band_threads": threads})
 
 
 def setup(scene: Scene, geo: Geometry, backend: str | None = None,

@@ -85,8 +85,10 @@ class BandWorker:
         return self.shade_and_resolve(self.raster(band))
 
 
-def run(worker: BandWorker, progress: Callable[[int, int], None] | None = None) -> dict[str, float]:
-    """Every band through raster, shade and resolve; the stage times summed over the threads."""
+def run(worker: BandWorker, progress: Callable[[int, int], None] | None = None) -> tuple[dict[str, float], int]:
+    """Every band through raster, shade and resolve: ``(times, threads)``, the stage times summed over the
+    ``threads`` band threads (CPU-summed: with several threads they can add up to more than the wall-clock
+    time, and the drjit kernel's own pool is not counted)."""
     k = worker.film.k
     bands, workers = plan_bands(worker.W, worker.H, k, thread_count(), worker.shading.threaded)
     totals = np.zeros(3)
@@ -100,4 +102,4 @@ def run(worker: BandWorker, progress: Callable[[int, int], None] | None = None) 
             totals += seconds
             if progress is not None:
                 progress(done, len(bands))
-    return dict(zip(("raster", "shade", "resolve"), totals.tolist()))
+    return dict(zip(("raster", "shade", "resolve"), totals.tolist())), workers
