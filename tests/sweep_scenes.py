@@ -65,3 +65,18 @@ values = ["flat", "phong"]
 key = "lights[0].position"
 values = [[1, 2.5, 2], [0.5, 3, 2]]
 """
+
+
+def failing(log: str, kind: str):
+    """A task for an executor test: appends ``kind`` to the file ``log`` (one line per call), then raises ``kind``'s
+    error: a SceneError (``scene``), a MemoryBudgetError (``memory``) or an OSError (``io``, a fault)."""
+    from adsref.errors import SceneError
+    from adsref.pipeline.budget import MemoryBudgetError
+
+    with open(log, "a") as fh:
+        fh.write(kind + "\n")
+    if kind == "scene":
+        raise SceneError("s.toml", "render.ssaa", "expected an integer")
+    if kind == "memory":
+        raise MemoryBudgetError("s.toml", "render", "over the memory budget of 1 MiB")
+    raise OSError(5, "Input/output error")

@@ -7,7 +7,7 @@ only a bounded window in flight, so memory does not grow with the sweep.
 
 - :class:`PoolExecutor`: ``concurrent.futures.ProcessPoolExecutor`` with the
   ``spawn`` start method (forking a process that holds drjit's LLVM threads is
-  unsafe).  A task that raises runs again up to ``retries`` times.  A worker
+  unsafe).  A task that raises a fault runs again up to ``retries`` times.  A worker
   that dies breaks the pool (``BrokenProcessPool``): a fresh pool takes every
   task that was in flight, each charged one attempt (the pool cannot say which
   task its dead worker held; the window is ``workers + 1`` tasks).
@@ -21,14 +21,25 @@ only a bounded window in flight, so memory does not grow with the sweep.
   on a worker comes back to the client (which keeps it in ``DIR/references``)
   and is scattered to every worker; a point task takes that future, so any
   worker with adsref installed can take any point.
+
+An error that is the same on every run (:func:`deterministic`: a
+:class:`~adsref.errors.SceneError`, such as a scene the loader refuses or a
+render over its memory budget) is not retried: the point's row gets its message
+at once.  Retries are for faults: a worker that died, a file that could not be
+read, anything else that raised.  Either way a task's exception is caught in the
+worker and comes back as text (:func:`describe`), so an exception class that
+cannot be unpickled in the sweep's process cannot break the pool.
 """
 
 from __future__ import annotations
 
 import os
+import signal
+import socket
 import threading
 import time
 from collections import deque
+from urllib.parse import urlsplit
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
@@ -45,7 +56,9 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THRE
 def _init_worker() -> None:
     """A pool worker's start: the thread limits above, before anything loads those libraries, and a watch on
     the sweep process: a pool's workers hold both ends of its task queue, so after ``kill -9`` of the sweep
-    they would wait for work forever; they exit within a second of being orphaned instead."""
+    they would wait for work forever; they exit within a second of being orphaned instead.  Ctrl-C (SIGINT,
+    sent by a terminal to every process of the job) is left to the sweep process, which ends its workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ.update(WORKER_ENV)
     threading.Thread(target=_exit_when_orphaned, args=(os.getppid(),), daemon=True).start()
 
@@ -54,6 +67,33 @@ def _exit_when_orphaned(parent: int) -> None:
     while os.getppid() == parent:
         time.sleep(1.0)
     os._exit(1)
+
+
+DASK_PORT = 8786   # Dask's default scheduler port, for an address without one
+
+
+def check_scheduler(address: str | None, timeout: float = 5.0) -> None:
+    """Before anything is written: a TCP connection to a ``tcp://`` or ``tls://`` scheduler address (port 8786
+    where it names none), closed at once; a SceneError naming ``--scheduler`` if nothing answers within
+    ``timeout`` seconds.  ``None``, ``"local"`` and other protocols are left to Dask."""
+    if address is None or address == "local":
+        return
+    parts = urlsplit(address)
+    if parts.scheme not in ("tcp", "tls"):
+        return
+    try:
+        host, port = parts.hostname, parts.port or DASK_PORT
+    except ValueError as exc:
+        raise SceneError(address, "--scheduler", f"not an address such as tcp://HOST:8786 ({exc})") from None
+    if not host:
+        raise SceneError(address, "--scheduler", "no host in the address; expected tcp://HOST:PORT")
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as exc:
+        why = "no answer within {:g} s".format(timeout) if isinstance(exc, TimeoutError) else \
+            (exc.strerror or str(exc))
+        raise SceneError(address, "--scheduler", f"cannot reach the Dask scheduler at {host}:{port}: {why}; "
+                                                 "nothing was written") from None
 
 
 POINTS_PER_TASK = 8   # points in one Dask task at most (a point takes 0.1-1 s here; Dask's per-task cost is ms)
@@ -82,18 +122,27 @@ def warm_worker() -> None:
     drjit_llvm()
 
 
+def deterministic(exc: BaseException) -> bool:
+    """Whether ``exc`` would happen again on a rerun: a SceneError (a bad scene or value, a memory budget
+    refusal: :class:`~adsref.pipeline.budget.MemoryBudgetError` is one) is decided by the point's scene alone."""
+    return isinstance(exc, SceneError)
+
+
+def call_task(fn, args: tuple) -> tuple:
+    """``fn(*args)`` in a worker: ``(True, result, False)``, or ``(False, message, retry)`` where ``retry`` is
+    False for a :func:`deterministic` error.  The exception itself never leaves the worker."""
+    try:
+        return True, fn(*args), False
+    except Exception as exc:   # the point's error becomes its row (after its retries, if any)
+        return False, describe(exc), not deterministic(exc)
+
+
 def run_batch(items: list) -> tuple[str, list]:
-    """Run ``fn(*args)`` for each ``(fn, args)`` on this Dask worker: its address and, per item, ``(True, result)``
-    or ``(False, message)``."""
+    """Run ``fn(*args)`` for each ``(fn, args)`` on this Dask worker: its address and, per item, what
+    :func:`call_task` returns; the batch goes on past a point's error."""
     from distributed import get_worker
 
-    out = []
-    for fn, args in items:
-        try:
-            out.append((True, fn(*args)))
-        except Exception as exc:   # the point's error becomes its row (after its retries), the batch goes on
-            out.append((False, describe(exc)))
-    return get_worker().address, out
+    return get_worker().address, [call_task(fn, args) for fn, args in items]
 
 
 def describe(exc: BaseException) -> str:
@@ -123,7 +172,7 @@ class PoolExecutor:
         """The driver's count of points still to submit: unused (a pool's worker takes one point when free)."""
 
     def submit(self, tag, fn, *args, attempts: int = 0) -> None:
-        self.tasks[self.pool.submit(fn, *args)] = (tag, fn, args, attempts)
+        self.tasks[self.pool.submit(call_task, fn, args)] = (tag, fn, args, attempts)
 
     def reference_handle(self, key: str, result, path) -> str:
         """What a point task takes for its reference: the saved file (workers share this machine's disk)."""
@@ -147,8 +196,12 @@ class PoolExecutor:
             for fut, (tag, fn, args, attempts) in finished:
                 exc = fut.exception()
                 if exc is None:
-                    yield tag, True, fut.result()
-                elif not isinstance(exc, BrokenProcessPool):
+                    ok, value, retry = fut.result()
+                    if ok or not retry:
+                        yield tag, ok, value
+                    else:
+                        yield from self._again(tag, fn, args, attempts, value)
+                elif not isinstance(exc, BrokenProcessPool):   # the result could not come back (pickling)
                     yield from self._again(tag, fn, args, attempts, describe(exc))
             for tag, fn, args, attempts in lost:
                 yield from self._again(tag, fn, args, attempts, "a worker process died (killed, or out of memory)")
@@ -159,7 +212,13 @@ class PoolExecutor:
         else:
             yield tag, False, f"{message} (after {attempts + 1} attempts)"
 
-    def close(self) -> None:
+    def close(self, interrupted: bool = False) -> None:
+        """Shut the pool down; ``interrupted`` (Ctrl-C): the points running are abandoned, their workers
+        terminated (SIGTERM) rather than waited for."""
+        if interrupted:   # the pool's own map of its worker processes (pid -> Process)
+            for proc in list((getattr(self.pool, "_processes", None) or {}).values()):
+                if proc.is_alive():
+                    proc.terminate()
         self.pool.shutdown(wait=True, cancel_futures=True)
 
 
@@ -181,8 +240,9 @@ class DaskExecutor:
     remaining copy and the other worker idled until work stealing (seconds, or never) moved one.  Dask's queuing
     of root-ish tasks (``distributed.scheduler.worker-saturation``) plays no part: a task with worker
     restrictions is never root-ish, and a sweep has at most ``TASKS_PER_THREAD x threads`` tasks in Dask, the
-    size of group below which none is.  A batch returns one ``(ok, result or message)`` per point, and a point
-    that raised is submitted again (in a later batch), up to ``retries`` times.  A batch whose worker died is rerun by Dask (``retries``), then each of its points is an error.
+    size of group below which none is.  A batch returns one :func:`call_task` triple per point, and a point
+    that raised a fault (not a :func:`deterministic` error) is submitted again (in a later batch), up to
+    ``retries`` times.  A batch whose worker died is rerun by Dask (``retries``), then each of its points is an error.
     References are tasks of their own, sent before waiting points."""
 
     def __init__(self, scheduler: str, workers: int | None = None, retries: int = 2):
@@ -299,16 +359,16 @@ class DaskExecutor:
                 self._send_ready(final=True)
                 continue
             self.freed.append(worker)
-            for (tag, fn, args, attempts), (ok, value) in zip(items, results):
-                if ok:
-                    yield tag, True, value
+            for (tag, fn, args, attempts), (ok, value, retry) in zip(items, results):
+                if ok or not retry:
+                    yield tag, ok, value
                 elif attempts < self.retries:
                     self.submit(tag, fn, *args, attempts=attempts + 1)
                 else:
                     yield tag, False, value + f" (after {self.retries + 1} attempts)"
             self._send_ready(final=True)
 
-    def close(self) -> None:
+    def close(self, interrupted: bool = False) -> None:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
