@@ -11,6 +11,11 @@ rows into one ``part-*.parquet`` for fast reading of 10^5 points; error rows
 stay as files of their own, so a rerun replaces them in place.  Rows of points a
 later sweep file no longer has move to ``DIR/retired/`` (kept, and reused if
 those points come back).
+
+A file pyarrow cannot read (truncated by a full disk or a copy cut short), or
+one without the ``point`` and ``status`` columns, is damaged: a sweep moves it to
+``DIR/damaged/`` with a one-line warning on stderr and computes its points
+again; :func:`load_results` leaves it out with the same warning.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 from pathlib import Path
 
 import pyarrow as pa
@@ -28,6 +34,38 @@ PROVENANCE = (("reference", pa.string()), ("variant", pa.string()), ("spp", pa.i
               ("adsref_version", pa.string()), ("mitsuba_version", pa.string()), ("host", pa.string()),
               ("finished", pa.timestamp("us", tz="UTC")))
 RESULTS = "results.parquet"
+DAMAGED = "damaged"
+
+
+def read_rows(path: Path) -> pa.Table:
+    """A results file's rows; raises :class:`DamagedFile` if pyarrow cannot read it or it has no ``point`` and
+    ``status`` columns (a file that is gone raises FileNotFoundError)."""
+    try:
+        table = pq.read_table(path)
+    except FileNotFoundError:
+        raise
+    except (pa.ArrowException, OSError) as exc:
+        raise DamagedFile(path, " ".join(str(exc).split())[:200] or type(exc).__name__) from None
+    missing = [c for c in ("point", "status") if c not in table.column_names]
+    if missing:
+        raise DamagedFile(path, f"no {' or '.join(missing)} column")
+    return table
+
+
+class DamagedFile(Exception):
+    """A results file that cannot be read as sweep rows (``path``, ``why``)."""
+
+    def __init__(self, path, why: str):
+        self.path, self.why = Path(path), why
+        super().__init__(f"{path}: {why}")
+
+    def __reduce__(self):
+        return DamagedFile, (self.path, self.why)
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr."""
+    print(f"adsref: warning: {message}", file=sys.stderr, flush=True)
 
 
 def axis_type(values) -> pa.DataType:
@@ -91,6 +129,21 @@ class ResultStore:
         table = pa.Table.from_pylist([row], schema=self.schema)
         _write_atomic(self.dataset / f"point-{row['point']}.parquet", table)
 
+    def _rows(self, path: Path) -> pa.Table | None:
+        """``path``'s rows, or None once a damaged file is moved to ``DIR/damaged/`` (its points then have no row
+        and are computed again); the move is one warning line naming the file."""
+        try:
+            return read_rows(path)
+        except DamagedFile as exc:
+            aside = self.out / DAMAGED
+            aside.mkdir(exist_ok=True)
+            dest, n = aside / path.name, 1
+            while dest.exists():   # an earlier damaged file of that name is kept too
+                dest, n = aside / f"{path.stem}.{n}{path.suffix}", n + 1
+            os.replace(path, dest)
+            warn(f"{path} is damaged ({exc.why}); moved to {dest}, its points will be computed again")
+            return None
+
     def _files(self) -> list[Path]:
         """Data files, compacted parts first (a point file duplicating a part is a crash mid-compaction)."""
         files = [p for p in self.dataset.glob("*.parquet") if not p.name.startswith((".", "_"))]
@@ -108,7 +161,9 @@ class ResultStore:
         retire: list[pa.Table] = []
         stale: list[Path] = []
         for f in self._files():
-            table = pq.read_table(f)
+            table = self._rows(f)
+            if table is None:
+                continue
             ids, status = table.column("point").to_pylist(), table.column("status").to_pylist()
             if table.schema.equals(self.schema) and all(i in by_id and i not in ok for i in ids) and \
                     (f.name.startswith("point-") or all(s == "ok" for s in status)):
@@ -150,7 +205,8 @@ class ResultStore:
 
     def _retired(self) -> list[pa.Table]:
         d = self.out / "retired"
-        return [pq.read_table(p) for p in sorted(d.glob("*.parquet"))] if d.is_dir() else []
+        tables = [self._rows(p) for p in sorted(d.glob("*.parquet"))] if d.is_dir() else []
+        return [t for t in tables if t is not None]
 
     def compact(self) -> int:
         """Merge every ok row into one ``part-*.parquet`` (written, then the old files removed); returns the
@@ -158,7 +214,9 @@ class ResultStore:
         files = self._files()
         merge, tables = [], []
         for f in files:
-            table = pq.read_table(f)
+            table = self._rows(f)
+            if table is None:
+                continue
             status = table.column("status").to_pylist()
             if all(s == "ok" for s in status):
                 merge.append(f)
@@ -182,7 +240,8 @@ def load_results(out: str | Path):
     """The results of the sweep in ``out`` as a pandas DataFrame, one row per point, in the plan's order.
 
     Reads ``DIR/results.parquet`` (``pandas.read_parquet`` reads it too); a point present twice (a crash in the
-    middle of compaction) is kept once, its ok row first."""
+    middle of compaction) is kept once, its ok row first.  A damaged file is left out, with one warning line
+    on stderr naming it (it is not moved: the next sweep into ``DIR`` does that, and computes its points)."""
     import pandas as pd
 
     out = Path(out)
@@ -190,7 +249,21 @@ def load_results(out: str | Path):
     files = [p for p in dataset.glob("*.parquet") if not p.name.startswith((".", "_"))] if dataset.is_dir() else []
     if not files:
         return pd.DataFrame()
-    df = pd.read_parquet(dataset)
+    try:
+        df = pd.read_parquet(dataset)
+    except (pa.ArrowException, OSError):   # a damaged file among them (or files of two schemas): one by one
+        frames = []
+        for f in sorted(files):
+            try:
+                frames.append(read_rows(f).to_pandas())
+            except FileNotFoundError:   # merged away by a compaction since the listing
+                continue
+            except DamagedFile as exc:
+                warn(f"{f} is damaged ({exc.why}); left out of the results (the next adsref sweep into {out} "
+                     f"moves it to {out / DAMAGED} and computes its points again)")
+        if not frames:
+            return pd.DataFrame()
+        df = pd.concat(frames, ignore_index=True)
     df = df.sort_values(["point", "status", "finished"], ascending=[True, False, False], kind="stable")
     df = df.drop_duplicates("point", keep="first")
     order_file = out / "plan.json"
