@@ -73,7 +73,7 @@ def _parser() -> argparse.ArgumentParser:
     _lights_arg(k)
 
     w = sub.add_parser("sweep", help="a parameter sweep: many compare() points, crash-safe Parquet results, report")
-    w.add_argument("sweep", help="sweep file (TOML, SPEC section 10)")
+    w.add_argument("sweep", help="sweep file (TOML: a base scene, [harness] settings, [[axes]])")
     w.add_argument("--out", required=True, help="results directory (results.parquet, references/, index.html)")
     w.add_argument("--workers", type=_positive_int, help="worker processes of the pool or LocalCluster (default: one per core)")
     w.add_argument("--scheduler", help="'local' (a Dask LocalCluster) or a Dask scheduler address tcp://HOST:PORT "
@@ -81,6 +81,8 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--retries", type=_nonnegative_int, default=2, help="reruns of a failing point (default 2)")
     w.add_argument("--dry-run", action="store_true", help="print the points and the Mitsuba renders they need")
     w.add_argument("--compact", action="store_true", help="only merge DIR's finished rows into fewer files")
+    w.add_argument("--wait", action="store_true", help="if another sweep is running into DIR, wait for it to end "
+                                                       "(default: exit 2 naming its pid)")
 
     from adsref.studies import STUDIES
 
@@ -240,6 +242,9 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
+    import shlex
+
+    from adsref.errors import SweepInterrupted
     from adsref.sweep import run as sweep_run
 
     if args.scheduler is not None and args.scheduler != "local" and "://" not in args.scheduler:
@@ -248,10 +253,25 @@ def _cmd_sweep(args) -> int:
         sweep_run.dry_run(args.sweep, args.out, sys.stdout)
         return 0
     if args.compact:
-        merged = sweep_run.compact(args.out)
-        print(f"compacted {merged} files in {Path(args.out) / 'results.parquet'}", file=sys.stderr)
+        merged = sweep_run.compact(args.out, wait=args.wait)
+        dataset = Path(args.out) / "results.parquet"
+        if merged:
+            print(f"compacted {merged} files in {dataset}", file=sys.stderr)
+        else:
+            print(f"{dataset} is already compacted (its ok rows are in one file, an error row keeps a file of its "
+                  "own): nothing to do", file=sys.stderr)
         return 0
-    _, run = sweep_run.execute(args.sweep, args.out, args.workers, args.scheduler, args.retries, progress=True)
+    resume = shlex.join(["adsref", *args.argv])
+    try:
+        _, run = sweep_run.execute(args.sweep, args.out, args.workers, args.scheduler, args.retries, progress=True,
+                                   wait=args.wait)
+    except SweepInterrupted as exc:
+        print(f"adsref: interrupted: {exc.done} of {exc.total} points done ({exc.computed} in this run); resume "
+              f"with: {resume}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print(f"adsref: interrupted before any point ran; start again with: {resume}", file=sys.stderr)
+        return 130
     out = Path(args.out)
     print(f"sweep: {run.points} points, {run.computed} computed now and {run.reused} already done; Mitsuba renders: "
           f"{run.rendered} made, {run.references - run.rendered} reused; results {out / 'results.parquet'}, report "
@@ -277,7 +297,9 @@ def _cmd_study(args) -> int:
 
 
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
+    args.argv = argv   # the command as given (``sweep`` prints it as the command that resumes an interrupted run)
     tune_allocator()
     try:
         return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare, "export": _cmd_export,

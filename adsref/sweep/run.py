@@ -1,6 +1,10 @@
 """Running a sweep: the plan, then the work (Mitsuba references first, each shared by its points), rows on disk
 as points finish, compaction and the report at the end.  ``run_sweep`` is the Python entry point;
-``adsref sweep`` (:mod:`adsref.cli`) calls it."""
+``adsref sweep`` (:mod:`adsref.cli`) calls it.
+
+Order, so that a refused sweep leaves nothing behind: the sweep file and every point are validated and a
+``tcp://`` scheduler is reached (a TCP connection) before ``DIR`` is created; then ``DIR``'s lock
+(:mod:`adsref.sweep.lock`) is taken, and held while the results are read, computed and reported."""
 
 from __future__ import annotations
 
@@ -14,9 +18,10 @@ from importlib import metadata
 from pathlib import Path
 
 import adsref
-from adsref.errors import SceneError
+from adsref.errors import SceneError, SweepInterrupted
 from adsref.harness.reference import save_reference
-from adsref.sweep.executors import DaskExecutor, PoolExecutor
+from adsref.sweep.executors import DaskExecutor, PoolExecutor, check_scheduler
+from adsref.sweep.lock import hold
 from adsref.sweep.plan import Plan, PlannedPoint, make_plan, reference_path
 from adsref.sweep.progress import Progress
 from adsref.sweep.spec import load_sweep, resolve
@@ -92,6 +97,7 @@ class _Driver:
         self.unsent = len(todo)   # points not yet submitted (the executor's expect() hint: its batch sizes)
         self.inflight = 0
         self.failed = 0
+        self.ok = 0   # ok rows written
 
     def feed(self) -> None:
         self.ex.expect(self.unsent)
@@ -138,6 +144,7 @@ class _Driver:
                        cached=self.first.get(point.reference) != i)
         self.store.write(row)
         self.failed += not ok
+        self.ok += ok
         self.progress.point(row, label(self.plan, point))
         self.left[point.reference] -= 1
         if not self.left[point.reference]:
@@ -166,51 +173,71 @@ def make_executor(workers: int | None, scheduler: str | None, retries: int):
     return DaskExecutor(scheduler, workers, retries)
 
 
-def prepare(path_or_dict, out) -> tuple[Plan, Path, ResultStore, set[str]]:
-    """Validate the sweep and every point, check ``out``, reconcile what ``out`` already holds."""
-    plan = make_plan(load_sweep(path_or_dict))
-    out = check_out(out)
+def prepare(plan: Plan, out: Path) -> tuple[ResultStore, set[str]]:
+    """Reconcile what ``out`` (checked, and locked by the caller) already holds with the plan; write plan.json."""
     store = ResultStore(out, schema(plan.sweep.axes))
     columns = [(ax.key, axis_type(ax.values)) for ax in plan.sweep.axes]
     done = store.reconcile(plan, columns)
     _write_json(out / "plan.json", {"sweep": plan.sweep.source, "title": plan.sweep.title,
                                     "axes": [{"key": ax.key, "log": ax.log} for ax in plan.sweep.axes],
                                     "points": [p.id for p in plan.points]})
-    return plan, out, store, done
+    return store, done
 
 
 def run_sweep(path_or_dict, out, workers: int | None = None, scheduler: str | None = None, retries: int = 2,
-              progress: bool = True, report: bool = True, stream=None):
+              progress: bool = True, report: bool = True, stream=None, wait: bool = False):
     """Run a sweep (a sweep file's path, or its dict) into ``out``; return its results as a pandas DataFrame.
 
     Points with an ok row in ``out`` are not computed again; Mitsuba references in ``out/references`` are
     reused.  Failed points are rows with ``status = "error"``.  ``scheduler``: None (a process pool of
-    ``workers``), ``"local"`` (a Dask LocalCluster) or a Dask scheduler address."""
-    df, _ = execute(path_or_dict, out, workers, scheduler, retries, progress, report, stream)
+    ``workers``), ``"local"`` (a Dask LocalCluster) or a Dask scheduler address.  One sweep at a time runs
+    into ``out``: while another holds it, :class:`~adsref.errors.SweepBusyError` (naming its pid), or with
+    ``wait`` a wait for it to end.  Ctrl-C raises :class:`~adsref.errors.SweepInterrupted` (a
+    KeyboardInterrupt) with the count of points done."""
+    df, _ = execute(path_or_dict, out, workers, scheduler, retries, progress, report, stream, wait)
     return df
 
 
-def execute(path_or_dict, out, workers=None, scheduler=None, retries=2, progress=True, report=True, stream=None):
+def execute(path_or_dict, out, workers=None, scheduler=None, retries=2, progress=True, report=True, stream=None,
+            wait=False):
     """:func:`run_sweep`, also returning the :class:`SweepRun` counts (for the CLI's last line)."""
-    plan, out, store, done = prepare(path_or_dict, out)
+    plan = make_plan(load_sweep(path_or_dict))
+    check_scheduler(scheduler)
+    out = check_out(out)
+    with hold(out, wait, stream):
+        return _execute(plan, out, workers, scheduler, retries, progress, report, stream)
+
+
+def _execute(plan: Plan, out: Path, workers, scheduler, retries, progress, report, stream):
+    store, done = prepare(plan, out)
     todo = [i for i, p in enumerate(plan.points) if p.id not in done]
     to_render = {plan.points[i].reference for i in todo if not reference_path(out, plan.points[i].reference).is_file()}
     failed = 0
-    if todo:
-        bar = Progress(len(todo), len(to_render), stream=stream, enabled=progress)
-        executor = make_executor(workers, scheduler, retries)
-        try:
-            failed = _Driver(plan, out, store, executor, bar, todo).run()
-        finally:
-            bar.close()
-            executor.close()
-    if failed == 0:
-        store.compact()
-    df = load_results(out)
-    if report:
-        from adsref.sweep.report import write_report
+    driver = None
+    try:
+        if todo:
+            bar = Progress(len(todo), len(to_render), stream=stream, enabled=progress)
+            executor = make_executor(workers, scheduler, retries)
+            interrupted = False
+            try:
+                driver = _Driver(plan, out, store, executor, bar, todo)
+                failed = driver.run()
+            except KeyboardInterrupt:
+                interrupted = True
+                raise
+            finally:
+                bar.close()
+                executor.close(interrupted=interrupted)
+        if failed == 0:
+            store.compact()
+        df = load_results(out)
+        if report:
+            from adsref.sweep.report import write_report
 
-        write_report(plan, df, out)
+            write_report(plan, df, out)
+    except KeyboardInterrupt:
+        now = driver.ok if driver is not None else 0
+        raise SweepInterrupted(str(out), len(done) + now, len(plan.points), now) from None
     run = SweepRun(points=len(plan.points), computed=len(todo), reused=len(plan.points) - len(todo), failed=failed,
                    rendered=len(to_render), references=len(plan.references))
     return df, run
@@ -235,9 +262,11 @@ def dry_run(path_or_dict, out, stream) -> None:
           f"({cached} of those needed already in {out / 'references'})", file=stream)
 
 
-def compact(out) -> int:
-    """Merge the finished rows in ``out/results.parquet`` into one file (``adsref sweep --compact``)."""
+def compact(out, wait: bool = False) -> int:
+    """Merge the finished rows in ``out/results.parquet`` into one file (``adsref sweep --compact``), holding
+    ``out``'s lock; the number of files merged (0: nothing to merge, it was compacted already)."""
     out = Path(out)
     if not (out / "results.parquet").is_dir():
         raise SceneError(str(out), "--out", "no results.parquet here to compact")
-    return ResultStore(out, None).compact()
+    with hold(out, wait):
+        return ResultStore(out, None).compact()
