@@ -1,8 +1,8 @@
 """The plan of a sweep, made before any work: every point validated, named and tied to its Mitsuba reference.
 
 A point's id is a content hash of its resolved scene, its harness settings and
-the adsref version (SPEC section 10: stable across runs and edits of the sweep
-file, so a rerun finds what is done).  Its reference key
+the adsref version (stable across runs and edits of the sweep file, so a rerun
+finds what is done).  Its reference key
 (:func:`adsref.harness.reference.reference_key`) is the same for every point
 Mitsuba sees alike, so those points share one render.
 """
@@ -69,10 +69,13 @@ def make_plan(sweep: Sweep, progress=None) -> Plan:
         if pid in seen:
             continue
         seen.add(pid)
+        def key_of(scene, h=harness):
+            return reference_key(scene, h["spp"], h["mode"], h["variant"], h["specular"])
+
         try:  # builds the geometry (once per distinct set of objects): a mesh file the loader cannot read
-            key = reference_key(scene, harness["spp"], harness["mode"], harness["variant"], harness["specular"])
+            key = key_of(scene)
         except SceneError as exc:
-            raise blame(sweep, vals, exc) from None
+            raise blame(sweep, vals, exc, step=key_of) from None
         refs.setdefault(key, []).append(len(points))
         points.append(PlannedPoint(id=pid, values=vals, harness=harness, reference=key))
         if progress is not None and (n + 1) % 1000 == 0:

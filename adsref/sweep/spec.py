@@ -1,4 +1,4 @@
-"""Sweep files (SPEC section 10): the TOML format, its validation, and the points it describes.
+"""Sweep files: the TOML format, its validation, and the points it describes.
 
 A sweep file names a base scene, optional ``[harness]`` settings (``compare()``'s
 ``spp``, ``mode``, ``variant``, ``specular``) and ``[[axes]]``.  An axis has a
@@ -6,12 +6,15 @@ A sweep file names a base scene, optional ``[harness]`` settings (``compare()``'
 ``objects[0].material.shininess``, or ``harness.NAME``) and ``values = [...]`` or
 ``range = {start, stop, num, log}``.  Points are the Cartesian product of the
 axes; axes sharing ``zip = "label"`` step together; a top-level ``random = {n,
-seed}`` draws ``n`` points instead (uniform, or log-uniform on log ranges).
+seed}`` draws ``n`` points instead (uniform, or log-uniform on log ranges; there
+a range needs no ``num``, since its values are drawn, not listed).
 
 Everything is checked here, before anything renders: every point's scene goes
 through the scene loader, and a problem is one :class:`~adsref.errors.SceneError`
 naming the sweep file, ``axes[i]`` and the key path (with the loader's own
-message where the scene is what is wrong).
+message where the scene is what is wrong).  A fault of the base scene itself (a
+typo in an inline ``[scene]`` table, a mesh file it names that cannot be read)
+is the base scene's error, naming its file and key path, not the axes'.
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ class Axis:
     zip: str | None = None
     log: bool = False
     range: tuple | None = None    # (start, stop, integer) for random draws on a range axis
+    # ``values`` of a range axis without ``num`` (a random sweep): its two ends, for the column's type
 
     @property
     def harness(self) -> bool:
@@ -104,14 +108,14 @@ def _parse(data: dict, source: str, here: Path) -> Sweep:
     axes = data.get("axes")
     if not isinstance(axes, list) or not axes or not all(isinstance(a, dict) for a in axes):
         fail("axes", f"expected an array of tables ([[axes]]) with at least one axis, got {_describe(axes)}")
-    parsed = tuple(_axis(a, i, source) for i, a in enumerate(axes))
+    rnd = data.get("random")
+    parsed = tuple(_axis(a, i, source, random=rnd is not None) for i, a in enumerate(axes))
     seen: dict[str, int] = {}
     for ax in parsed:
         if ax.key in seen:
             fail(f"axes[{ax.index}].key", f"{ax.key} is already swept by axes[{seen[ax.key]}]")
         seen[ax.key] = ax.index
-    _check_zips(parsed, source)
-    rnd = data.get("random")
+    _check_zips(parsed, source, random=rnd is not None)
     if rnd is not None:
         rnd = _random(rnd, source)
     title = data.get("title", "")
@@ -160,7 +164,7 @@ def parse_key(key: str) -> tuple | None:
     return tuple(m.group(1) if m.group(1) else int(m.group(2)) for m in _TOKEN.finditer(key))
 
 
-def _axis(t: dict, i: int, source: str) -> Axis:
+def _axis(t: dict, i: int, source: str, random: bool = False) -> Axis:
     where = f"axes[{i}]"
     for key in t:
         if key not in {"key", "values", "range", "zip", "log"}:
@@ -186,17 +190,19 @@ def _axis(t: dict, i: int, source: str) -> Axis:
             raise SceneError(source, f"{where}.values", f"expected a non-empty array, got {_describe(values)}")
         values = tuple(values)
     else:
-        values, log, rng = _range(t["range"], f"{where}.range", source)
+        values, log, rng = _range(t["range"], f"{where}.range", source, random)
     z = t.get("zip")
     if z is not None and not isinstance(z, str):
         raise SceneError(source, f"{where}.zip", f"expected a label (a string), got {_describe(z)}")
     return Axis(index=i, key=key, tokens=tokens, values=values, zip=z, log=log, range=rng)
 
 
-def _range(r, where: str, source: str) -> tuple[tuple, bool, tuple]:
+def _range(r, where: str, source: str, random: bool = False) -> tuple[tuple, bool, tuple]:
     """``{start, stop, num, log}``: ``num`` values from start to stop inclusive, evenly spaced (in log if ``log``).
 
-    Integer ``start`` and ``stop`` give integers (rounded), for keys such as ``render.ssaa`` or ``harness.spp``."""
+    Integer ``start`` and ``stop`` give integers (rounded), for keys such as ``render.ssaa`` or ``harness.spp``.
+    In a ``random`` sweep ``num`` may be left out: the points draw from ``[start, stop]`` (:func:`point_values`),
+    and the values returned are the two ends (only their type is used: the results column's)."""
     if not isinstance(r, dict):
         raise SceneError(source, where, f"expected a table {{start, stop, num, log}}, got {_describe(r)}")
     for key in r:
@@ -207,7 +213,10 @@ def _range(r, where: str, source: str) -> tuple[tuple, bool, tuple]:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise SceneError(source, f"{where}.{key}", f"expected a finite number, got {_describe(v)}")
     num = r.get("num")
-    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+    if num is None and not random:
+        raise SceneError(source, f"{where}.num", "missing: the number of values from start to stop (an integer "
+                                                 ">= 1; only a random sweep draws without it)")
+    if num is not None and (isinstance(num, bool) or not isinstance(num, int) or num < 1):
         raise SceneError(source, f"{where}.num", f"expected an integer >= 1, got {_describe(num)}")
     log = r.get("log", False)
     if not isinstance(log, bool):
@@ -215,8 +224,10 @@ def _range(r, where: str, source: str) -> tuple[tuple, bool, tuple]:
     start, stop = r["start"], r["stop"]
     if log and (start <= 0 or stop <= 0):
         raise SceneError(source, where, f"a log range needs start and stop > 0, got {start} and {stop}")
-    vals = np.geomspace(start, stop, num) if log else np.linspace(start, stop, num)
     integer = isinstance(start, int) and isinstance(stop, int)
+    if num is None:
+        return (start, stop) if integer else (float(start), float(stop)), log, (start, stop, integer)
+    vals = np.geomspace(start, stop, num) if log else np.linspace(start, stop, num)
     out = tuple(int(round(v)) for v in vals) if integer else tuple(float(v) for v in vals)
     if integer and len(set(out)) < len(out):
         raise SceneError(source, f"{where}.num", f"{num} integers from {start} to {stop} repeat after rounding: "
@@ -224,10 +235,12 @@ def _range(r, where: str, source: str) -> tuple[tuple, bool, tuple]:
     return out, log, (start, stop, integer)
 
 
-def _check_zips(axes: tuple[Axis, ...], source: str) -> None:
+def _check_zips(axes: tuple[Axis, ...], source: str, random: bool = False) -> None:
+    """Zipped axes have equal lengths; in a random sweep only ``values`` axes count (a range axis is drawn
+    from its interval with its group's one draw, whatever its ``num``)."""
     first: dict[str, Axis] = {}
     for ax in axes:
-        if ax.zip is None:
+        if ax.zip is None or (random and ax.range is not None):
             continue
         f = first.setdefault(ax.zip, ax)
         if len(ax.values) != len(f.values):
@@ -352,13 +365,29 @@ def validate_point(sweep: Sweep, values: tuple) -> tuple[dict, dict, Scene]:
     return data, harness, scene
 
 
-def blame(sweep: Sweep, values: tuple, exc: SceneError) -> SceneError:
-    """The scene loader's error for a point, prefixed with the sweep file and the axes (and values) to blame."""
+def blame(sweep: Sweep, values: tuple, exc: SceneError, step=None) -> SceneError:
+    """The scene loader's error for a point, prefixed with the sweep file and the axes (and values) to blame.
+
+    The base scene is checked first: if it fails by itself with the same message (the scene loader, then
+    ``step(scene)`` where given, the check that failed on the point), the fault is the base scene's, and its
+    own error, naming its file and key path, is returned unchanged."""
+    if _base_fails_alike(sweep, exc, step):
+        return exc
     culprits = [(a, v) for a, v in zip(sweep.axes, values) if not a.harness and _blames(a, exc.keypath)]
     if not culprits:
         culprits = [(a, v) for a, v in zip(sweep.axes, values) if not a.harness]
     where = ", ".join(f"axes[{a.index}] ({a.key} = {_show(v)})" for a, v in culprits)
     return SceneError(sweep.source, where, str(exc))
+
+
+def _base_fails_alike(sweep: Sweep, exc: SceneError, step) -> bool:
+    try:
+        scene = point_scene(sweep, copy.deepcopy(sweep.scene))
+        if step is not None:
+            step(scene)
+    except SceneError as base:
+        return str(base) == str(exc)
+    return False
 
 
 def _fails(sweep: Sweep, ax: Axis, v) -> bool:
