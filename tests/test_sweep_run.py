@@ -286,3 +286,147 @@ def test_report_opens_in_chromium_without_console_errors(baseline):
     srcs = [s for s, _ in images]
     assert "pareto.png" in srcs and "axes.png" in srcs and any(s.startswith("images/pareto0") for s in srcs)
     assert all(w > 0 for _, w in images) and rows == len(df) == 8
+
+
+def test_deterministic_errors_are_rows_at_once_faults_are_retried(tmp_path):
+    from adsref.sweep.executors import PoolExecutor
+    from sweep_scenes import failing
+
+    log = tmp_path / "calls.txt"
+    ex = PoolExecutor(workers=1, retries=2)
+    try:
+        for kind in ("scene", "memory", "io"):
+            ex.submit(("point", kind), failing, str(log), kind)
+        got = {tag[1]: (ok, msg) for tag, ok, msg in ex.completed()}
+    finally:
+        ex.close()
+    calls = log.read_text().split()
+    # a scene error and a memory refusal run once, with their own message; the I/O fault 1 + 2 retries
+    assert calls.count("scene") == 1 and calls.count("memory") == 1 and calls.count("io") == 3
+    assert got["scene"] == (False, "SceneError: s.toml: render.ssaa: expected an integer")
+    assert got["memory"] == (False, "MemoryBudgetError: s.toml: render: over the memory budget of 1 MiB")
+    assert got["io"][0] is False and got["io"][1].endswith("Input/output error (after 3 attempts)")
+
+
+def test_a_point_over_its_memory_budget_is_an_error_row_and_spares_the_others(tmp_path):
+    path = write(tmp_path, '[[axes]]\nkey = "render.max_memory"\nvalues = ["1 MiB", "1 GiB"]')
+    df, run = execute(path, tmp_path / "out", workers=1, retries=2, progress=False, report=False)
+    bad, good = df.iloc[0], df.iloc[1]
+    assert run.failed == 1 and bad["status"] == "error" and good["status"] == "ok" and good["rmse"] > 0
+    # the loader's own refusal, stated once (it is not retried: no attempt count)
+    assert bad["error"].startswith("MemoryBudgetError: ") and "over the memory budget of 1 MiB" in bad["error"]
+    assert "attempts" not in bad["error"] and "worker process died" not in bad["error"]
+
+
+def _sweep_proc(path: Path, out: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "adsref.cli", "sweep", str(path), "--out", str(out),
+                             "--workers", "1", *extra], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+
+
+def test_one_sweep_per_directory(tmp_path):
+    import re
+
+    from adsref.sweep.lock import hold
+
+    path = write(tmp_path, GRID)
+    out = tmp_path / "out"
+    out.mkdir()
+    with hold(out):   # this test process holds DIR, as a running sweep does
+        # a second sweep: exit 2 at once, one line naming the holder's pid, nothing read or written
+        r = subprocess.run([sys.executable, "-m", "adsref.cli", "sweep", str(path), "--out", str(out)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert f"another adsref sweep (pid {os.getpid()}) is running into this directory" in r.stderr
+        assert not (out / "results.parquet").exists()
+        # two sweeps with --wait: each says it waits, then waits
+        procs = [_sweep_proc(path, out, "--wait") for _ in range(2)]
+        for p in procs:
+            assert p.stderr.readline().startswith(f"adsref: waiting for the sweep running into {out} "
+                                                  f"(pid {os.getpid()})")
+        time.sleep(1.0)
+        assert all(p.poll() is None for p in procs) and not (out / "results.parquet").exists()
+    # released: one after the other they run; between them every point is computed once
+    computed = []
+    for p in procs:
+        err = p.communicate(timeout=300)[1]
+        assert p.returncode == 0, err
+        computed.append(int(re.search(r"sweep: 8 points, (\d+) computed now", err).group(1)))
+    assert sorted(computed) == [0, 8]
+    df = pd.read_parquet(out / "results.parquet")
+    assert len(df) == 8 and df["point"].is_unique and (df["status"] == "ok").all()
+
+
+def test_a_damaged_result_file_is_set_aside_and_recomputed(baseline, tmp_path, capsys):
+    from adsref.cli import main
+
+    path, out, df, _ = baseline
+    work = tmp_path / "out"
+    shutil.copytree(out, work)
+    (part,) = list((work / "results.parquet").glob("part-*.parquet"))   # the compacted 8 rows
+    damaged = part.read_bytes()[: part.stat().st_size // 2]
+    part.write_bytes(damaged)
+    # load_results and --dry-run: one warning line naming the file; the file stays; its points are to do
+    assert load_results(work).empty
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"adsref: warning: {part} is damaged")
+    assert main(["sweep", str(path), "--out", str(work), "--dry-run"]) == 0
+    cap = capsys.readouterr()
+    lines = cap.out.strip().splitlines()
+    assert sum(" todo " in line for line in lines) == 8 and part.is_file()
+    assert len(cap.err.strip().splitlines()) == 1 and str(part) in cap.err
+    # the sweep: the file moved to DIR/damaged/ (the same bytes), its 8 points computed again on the kept
+    # references, with the rows they had
+    df2, run = execute(path, work, workers=1, progress=False, report=False)
+    err = capsys.readouterr().err.strip().splitlines()
+    moved = work / "damaged" / part.name
+    assert len(err) == 1 and err[0].startswith(f"adsref: warning: {part} is damaged") and str(moved) in err[0]
+    assert moved.read_bytes() == damaged
+    assert run.computed == 8 and run.rendered == 0 and (df2["status"] == "ok").all()
+    _same_rows(df2.assign(mitsuba_cached=False), df.assign(mitsuba_cached=False))
+    assert pq.read_table(part).num_rows == 8   # compacted again (the same 8 ids: the same name), readable
+
+
+def test_compact_on_a_compacted_directory_says_so(baseline, tmp_path, capsys):
+    from adsref.cli import main
+
+    path, out, _, _ = baseline
+    work = tmp_path / "out"
+    shutil.copytree(out, work)
+    before = sorted(p.name for p in (work / "results.parquet").iterdir())
+    assert main(["sweep", str(path), "--out", str(work), "--compact"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0] == (f"{work / 'results.parquet'} is already compacted (its ok rows are in one "
+                                        "file, an error row keeps a file of its own): nothing to do")
+    assert sorted(p.name for p in (work / "results.parquet").iterdir()) == before
+
+
+def test_ctrl_c_says_what_is_done_and_how_to_resume(tmp_path):
+    import re
+    import shlex
+
+    from adsref.cli import main
+
+    path = _long(tmp_path)
+    out = tmp_path / "out"
+    proc = _sweep_proc(path, out)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "results.parquet").glob("point-*.parquet"))) < 2:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)   # Ctrl-C: a terminal signals the whole job, pool workers included
+    err = proc.communicate(timeout=120)[1]
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    m = re.fullmatch(r"adsref: interrupted: (\d+) of 12 points done \((\d+) in this run\); resume with: (.+)",
+                     err.strip().splitlines()[-1])
+    assert m, err
+    ok = pd.read_parquet(out / "results.parquet")
+    assert int(m.group(1)) == int(m.group(2)) == len(ok) == (ok["status"] == "ok").sum() >= 2
+    command = shlex.split(m.group(3))
+    assert command == ["adsref", "sweep", str(path), "--out", str(out), "--workers", "1"]
+    # the command printed resumes: only the rest is computed
+    assert main(command[1:]) == 0
+    df = load_results(out)
+    assert len(df) == N_LONG and df["point"].is_unique and (df["status"] == "ok").all()
+    kept = df.set_index("point").loc[ok["point"], "finished"].to_numpy()
+    assert (kept == ok["finished"].to_numpy()).all()

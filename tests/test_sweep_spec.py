@@ -13,7 +13,7 @@ import pytest
 from adsref.cli import main
 from adsref.sweep.plan import make_plan
 from adsref.sweep.spec import load_sweep, parse_key, point_values
-from sweep_scenes import GRID, write
+from sweep_scenes import GRID, SCENE, write
 
 
 def test_product_zip_and_random_point_counts(tmp_path):
@@ -132,3 +132,68 @@ def test_dry_run_prints_points_and_renders(tmp_path, capsys):
     assert len(lines) == 9 and all(" todo " in line for line in lines[:8])
     assert lines[-1].startswith("8 points (0 already done") and "2 Mitsuba references, 2 to render" in lines[-1]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_fault_of_the_base_scene_is_blamed_on_the_scene(tmp_path, capsys):
+    # a typo in an inline [scene] table: the sweep file's scene table and the key path, not the axes
+    inline = tmp_path / "inline.toml"
+    scene = SCENE.replace("[render]", "[scene.render]").replace("[camera]", "[scene.camera]") \
+        .replace("[[objects]]", "[[scene.objects]]").replace("[objects.material]", "[scene.objects.material]") \
+        .replace("[[lights]]", "[[scene.lights]]").replace("shading = ", "shadin = ")
+    inline.write_text(scene + '\n[harness]\nspp = 2\n[[axes]]\nkey = "render.ssaa"\nvalues = [1, 2]\n'
+                              '[[axes]]\nkey = "lights[0].position"\nvalues = [[1, 2, 2]]\n')
+    assert main(["sweep", str(inline), "--out", str(tmp_path / "o1"), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "axes[" not in err
+    assert err.startswith(f"adsref: error: {inline} [scene]: render.shadin: unknown key (did you mean 'shading'?)")
+    # a mesh file of the base scene that cannot be read: the scene file, objects[1].mesh
+    (tmp_path / "ball.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n")
+    path = write(tmp_path, GRID)
+    (tmp_path / "scene.toml").write_text(SCENE.replace('mesh = "sphere"\nradius = 0.5\nsubdivisions = 2',
+                                                       'mesh = "ball.obj"'))
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o2"), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "axes[" not in err
+    assert err.startswith(f"adsref: error: {tmp_path / 'scene.toml'}: objects[1].mesh: cannot read mesh file")
+    # an axis value that is wrong is still the axis's fault (the base scene alone is fine)
+    path = write(tmp_path, '[[axes]]\nkey = "render.shading"\nvalues = ["phong", "glossy"]')
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o3"), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"adsref: error: {path}: axes[0] (render.shading = \"glossy\"): ")
+
+
+def test_a_random_sweep_needs_no_num(tmp_path, capsys):
+    axes = ('[[axes]]\nkey = "camera.fov"\nrange = {start = 30.0, stop = 60.0}\n'
+            '[[axes]]\nkey = "render.ssaa"\nrange = {start = 1, stop = 4}\nzip = "z"\n'
+            '[[axes]]\nkey = "render.shading"\nvalues = ["flat", "phong"]\nzip = "z"\n'
+            '[[axes]]\nkey = "objects[1].material.shininess"\nrange = {start = 1, stop = 1000.0, log = true}\n')
+    sw = load_sweep(write(tmp_path, axes, extra="random = {n = 30, seed = 7}"))
+    pts = point_values(sw)
+    # the draws, worked independently: one uniform u per group (fov; ssaa with shading; shininess), in order
+    u = np.random.default_rng(7).random((30, 3))
+    assert [p[0] for p in pts] == [30.0 + x * 30.0 for x in u[:, 0]]
+    assert [p[1] for p in pts] == [int(round(1 + x * 3)) for x in u[:, 1]]
+    assert [p[2] for p in pts] == [["flat", "phong"][int(x * 2)] for x in u[:, 1]]
+    assert [p[3] for p in pts] == [1000.0 ** x for x in u[:, 2]]
+    assert all(isinstance(p[1], int) for p in pts) and all(isinstance(p[0], float) for p in pts)
+    assert len(make_plan(sw).points) == 30   # every point validates
+    # a grid sweep still needs num: one line naming the axis
+    path = write(tmp_path, '[[axes]]\nkey = "camera.fov"\nrange = {start = 30.0, stop = 60.0}')
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{path}: axes[0].range.num: missing" in err
+
+
+def test_unreachable_scheduler_leaves_nothing_behind(tmp_path):
+    import socket
+
+    with socket.socket() as s:   # a port nothing listens on: bound, then closed
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    path = write(tmp_path, GRID)
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "adsref.cli", "sweep", str(path), "--out", str(out),
+                        "--scheduler", f"tcp://127.0.0.1:{port}"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert r.stderr.startswith(f"adsref: error: tcp://127.0.0.1:{port}: --scheduler: cannot reach the Dask scheduler")
+    assert not out.exists()
