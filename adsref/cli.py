@@ -1,4 +1,4 @@
-"""Command line (SPEC section 6): ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``sweep``;
+"""Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``sweep``;
 ``adsref study``.
 
 Exit status: 0 on success, 2 on a bad scene or argument (one line naming the
@@ -53,7 +53,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--ref-spp", type=_positive_int, help="spp of the converged reference for the curves (4 x spp)")
     _lights_arg(c)
 
-    e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual (SPEC section 12)")
+    e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual")
     e.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
     e.add_argument("-o", "--output", required=True, help="output: .glb, or .gltf (the buffer embedded)")
     _lights_arg(e)

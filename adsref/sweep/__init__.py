@@ -1,4 +1,4 @@
-"""Parameter sweeps (SPEC section 10): ``run_sweep(path_or_dict, out) -> pandas.DataFrame`` and
+"""Parameter sweeps: ``run_sweep(path_or_dict, out) -> pandas.DataFrame`` and
 ``load_results(DIR)``.  Modules: :mod:`~adsref.sweep.spec` (the file and its validation),
 :mod:`~adsref.sweep.plan` (points, ids, shared references), :mod:`~adsref.sweep.tasks` (what a worker does),
 :mod:`~adsref.sweep.executors` (process pool, Dask), :mod:`~adsref.sweep.store` (crash-safe Parquet),

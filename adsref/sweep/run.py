@@ -152,7 +152,7 @@ class _Driver:
 
 
 def make_row(point: PlannedPoint, columns, result: dict, error: str | None, cached: bool) -> dict:
-    """A point's row (SPEC 10 columns, then provenance)."""
+    """A point's row (the results columns, then provenance)."""
     h = point.harness
     return {"point": point.id, **{name: encode(v, kind) for (name, kind), v in zip(columns, point.values)},
             "status": "error" if error else "ok", "error": error,

@@ -1,4 +1,4 @@
-"""Sweep results on disk: a crash-safe Parquet directory dataset, ``DIR/results.parquet/`` (SPEC section 10).
+"""Sweep results on disk: a crash-safe Parquet directory dataset, ``DIR/results.parquet/``.
 
 One file per finished point (``point-ID.parquet``, one row group), written as
 ``.tmp-...`` (a name Arrow's dataset discovery ignores) and renamed into place
@@ -29,7 +29,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-METRICS = ("rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean")   # SPEC 10: covered pixels
+METRICS = ("rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean")   # over covered pixels
 PROVENANCE = (("reference", pa.string()), ("variant", pa.string()), ("spp", pa.int64()), ("mode", pa.string()),
               ("adsref_version", pa.string()), ("mitsuba_version", pa.string()), ("host", pa.string()),
               ("finished", pa.timestamp("us", tz="UTC")))
