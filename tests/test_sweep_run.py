@@ -62,6 +62,8 @@ def test_point_metrics_equal_compare(baseline):
         row = df[df["point"] == point.id].iloc[0]
         for k in ("rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean"):
             assert row[k] == m[k], k
+    # each row names the backend whose second (warm) render adsref_s timed: one of the two adsref has
+    assert set(df["adsref_backend"]) <= {"numpy", "drjit-llvm"} and df["adsref_backend"].notna().all()
 
 
 def test_shared_references_resume_and_edits(baseline, tmp_path):

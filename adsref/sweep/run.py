@@ -160,7 +160,7 @@ def make_row(point: PlannedPoint, columns, result: dict, error: str | None, cach
             "mitsuba_s": result.get("mitsuba_s"), "mitsuba_cached": bool(cached) if not error else None,
             "worker_s": result.get("worker_s"),
             "reference": point.reference, "variant": result.get("variant", h["variant"]), "spp": h["spp"],
-            "mode": h["mode"], "adsref_version": adsref.__version__, "mitsuba_version": _mitsuba_version(),
+            "mode": h["mode"], "adsref_backend": result.get("adsref_backend"), "adsref_version": adsref.__version__, "mitsuba_version": _mitsuba_version(),
             "host": result.get("host", socket.gethostname()),
             "finished": datetime.fromtimestamp(result["finished"], timezone.utc) if "finished" in result else
             datetime.now(timezone.utc)}   # on the worker (rows of a batch land together), else now

@@ -31,6 +31,7 @@ import pyarrow.parquet as pq
 
 METRICS = ("rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean")   # over covered pixels
 PROVENANCE = (("reference", pa.string()), ("variant", pa.string()), ("spp", pa.int64()), ("mode", pa.string()),
+              ("adsref_backend", pa.string()),
               ("adsref_version", pa.string()), ("mitsuba_version", pa.string()), ("host", pa.string()),
               ("finished", pa.timestamp("us", tz="UTC")))
 RESULTS = "results.parquet"

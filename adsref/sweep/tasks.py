@@ -64,8 +64,8 @@ def render_reference(task: PointTask):
 
 def run_point(task: PointTask, reference) -> dict:
     """``compare()`` of the task's scene against ``reference`` (a MitsubaRender, or the path of a saved one):
-    the covered-pixel metrics, the two run times (``adsref_s``: compare's warm render, after its cold first
-    one) and ``worker_s``, the worker's whole time on the point (reference and scene loaded, both renders,
+    the covered-pixel metrics, the two run times (``adsref_s``: compare's warm render, the same backend's second
+    run after its cold first one; ``adsref_backend`` says which backend) and ``worker_s``, the worker's whole time on the point (reference and scene loaded, both renders,
     metrics) and ``finished``, when the worker finished it (seconds since the epoch)."""
     from adsref.harness.comparison import compare
     from adsref.harness.reference import load_reference
@@ -80,5 +80,5 @@ def run_point(task: PointTask, reference) -> dict:
     m = comp.metrics["covered"]
     return {**{k: (None if m[k] is None else float(m[k])) for k in METRICS},
             "adsref_s": float(comp.timings["adsref_s"]), "mitsuba_s": float(comp.timings["mitsuba_s"]),
-            "variant": reference.variant, "host": socket.gethostname(), "worker_s": perf_counter() - t0,
+            "adsref_backend": comp.adsref.stats["backend"], "variant": reference.variant, "host": socket.gethostname(), "worker_s": perf_counter() - t0,
             "finished": time.time()}
