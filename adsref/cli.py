@@ -85,7 +85,8 @@ def _parser() -> argparse.ArgumentParser:
     from adsref.studies import STUDIES
 
     s = sub.add_parser("study", help="a study of one classic choice against physics: write-up, plots, tables")
-    s.add_argument("name", choices=STUDIES + ("all",), help="which study ('all' runs every one into OUT/NAME)")
+    s.add_argument("name", choices=STUDIES + ("all",),
+                   help="which study ('all' runs every one into OUT/NAME and links them from OUT/index.html)")
     s.add_argument("--out", required=True, help="output directory (README.md, index.html, results.json, PNGs)")
     s.add_argument("--quick", action="store_true", help="a smaller run (fewer pixels, samples and parameters)")
     s.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"],
@@ -265,14 +266,20 @@ def _cmd_study(args) -> int:
     names = STUDIES if args.name == "all" else (args.name,)
     for name in names:
         check_output_dir(Path(args.out) / name if args.name == "all" else args.out)
+    done = {}
     for name in names:
         out = Path(args.out) / name if args.name == "all" else Path(args.out)
         print(f"study {name}: running{' (quick)' if args.quick else ''}", file=sys.stderr, flush=True)
         study = run_study(name, out, quick=args.quick, variant=args.variant,
                           progress=lambda msg, n=name: print(f"study {n}: {msg}", file=sys.stderr, flush=True))
+        done[name] = study
         for finding in study.findings:
             print(f"  - {finding}", file=sys.stderr)
         print(f"write-up: {(out / 'README.md').resolve()} (and index.html)", file=sys.stderr)
+    if args.name == "all":
+        from adsref.studies import write_index
+
+        print(f"index of the studies: {write_index(args.out, done).resolve()}", file=sys.stderr)
     return 0
 
 

@@ -5,7 +5,9 @@ values, fits), ``measure.py`` (adsref renders, Mitsuba probes), ``writeup.py``
 (headline numbers, findings, tables, figures) and ``__init__.py`` with the question
 and ``run(quick=False, variant=None, progress=None) -> Study``
 (:mod:`adsref.studies.writeup`, the shared writer); ``adsref study NAME --out DIR``
-runs one and writes its Markdown write-up, HTML page, figures and results.json.
+runs one and writes its Markdown write-up, HTML page, figures and results.json;
+``adsref study all --out DIR`` runs every one into ``DIR/NAME`` and writes ``DIR/index.html``
+linking them (:func:`write_index`).
 
 - ``attenuation``: engine distance-attenuation models fitted to inverse-square physics
 - ``spot``: spot falloff curves against Mitsuba's ``spot``
@@ -43,3 +45,30 @@ def run_study(name: str, out, quick: bool = False, variant: str | None = None, p
     study.command = f"adsref study {name} --out {out}" + (" --quick" if quick else "")
     write(study, Path(out))
     return study
+
+
+def write_index(out, studies: dict) -> Path:
+    """``out/index.html``: a page linking each study's page (``out/NAME/index.html``), with its title and
+    findings; ``studies`` maps each name to its :class:`~adsref.studies.writeup.Study`.  Returns the path."""
+    import html
+
+    from adsref.report.files import write_text
+    from adsref.studies.writeup import _CSS, _inline_html
+
+    out = Path(out)
+    items = []
+    for name, study in studies.items():
+        findings = "".join(f"<li>{_inline_html(f)}</li>" for f in study.findings)
+        items.append(f"<section><h2><a href='{html.escape(name)}/index.html'>{_inline_html(study.title)}</a></h2>"
+                     f"<p class='note'><code>adsref study {html.escape(name)}</code>: "
+                     f"<a href='{html.escape(name)}/index.html'>page</a>, "
+                     f"<a href='{html.escape(name)}/README.md'>README.md</a>, "
+                     f"<a href='{html.escape(name)}/results.json'>results.json</a></p>"
+                     f"<details><summary>Findings</summary><ul>{findings}</ul></details></section>")
+    page = ("<!doctype html><html lang='en'><head><meta charset='utf-8'><title>adsref studies</title>"
+            f"<style>{_CSS}</style></head><body><h1>adsref studies: the classic choices against physics</h1>"
+            f"<p>{len(studies)} studies, each against Mitsuba 3 or a closed form; every page has its findings, "
+            "set-up, tables and figures.</p>" + "".join(items) + "</body></html>\n")
+    path = out / "index.html"
+    write_text(path, page)
+    return path

@@ -10,7 +10,7 @@ tables and figures) and :func:`write` puts it in a directory::
     DIR/*.png          the figures
 
 Text is plain Markdown with two inline forms the HTML side understands:
-```code``` in backticks and ``**bold**``.
+```code``` in backticks (reST's double backticks too) and ``**bold**``.
 """
 
 from __future__ import annotations
@@ -77,9 +77,25 @@ class Study:
     arrays: dict = field(default_factory=dict)   # final images etc., written to arrays.npz beside results.json
 
 
+def rst_to_markdown(text: str) -> str:
+    """reST's inline markup as the write-up's Markdown: a role (``:func:`~a.b.f```, ``:class:`x```) to its
+    target as code (``~`` keeps the last name), ````x```` to ```x```."""
+    def role(m):
+        target = m.group(1)
+        return f"`{target.rsplit('.', 1)[-1] if target.startswith('~') else target}`"
+
+    text = re.sub(r":[a-z]+:`([^`]+)`", role, text)
+    return re.sub(r"``([^`]+)``", r"`\1`", text)
+
+
 def docstring_setup(doc: str) -> str:
-    """A study's docstring after its title line, as write-up text (reST ````x```` to Markdown ```x```, roles dropped)."""
-    return doc.split("\n\n", 1)[1].strip().replace("``", "`").replace(":func:", "")
+    """A study's docstring after its title line, as write-up text (:func:`rst_to_markdown`)."""
+    return rst_to_markdown(doc.split("\n\n", 1)[1].strip())
+
+
+def plural(n: int, one: str, many: str | None = None) -> str:
+    """``1 model``, ``2 models``: ``n`` and the word that agrees with it (``many`` defaults to ``one + "s"``)."""
+    return f"{n} {one if n == 1 else (many or one + 's')}"
 
 
 def pyplot():
@@ -121,7 +137,7 @@ def _md_table(t: Table) -> str:
 
 def _inline_html(text: str) -> str:
     out = html.escape(text)
-    out = re.sub(r"`([^`]+)`", r"<code>\1</code>", out)
+    out = re.sub(r"``([^`]+)``|`([^`]+)`", lambda m: f"<code>{m.group(1) or m.group(2)}</code>", out)
     return re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", out)
 
 

@@ -118,7 +118,7 @@ def _fixed_ticks(axis, ticks, labels) -> None:
     axis.set_minor_locator(NullLocator())
 
 
-def _label_log(ax, which: str) -> None:
+def label_log_axis(ax, which: str) -> None:
     """Label a continuous log axis (time, error) by :func:`log_ticks` of its current limits, each tick written
     to the precision the ticks need."""
     lim = ax.get_xlim() if which == "x" else ax.get_ylim()
@@ -206,8 +206,8 @@ def pareto_plot(ok, front: np.ndarray, path: Path, colour_by: str | None, labels
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.autoscale_view()
-    _label_log(ax, "x")
-    _label_log(ax, "y")
+    label_log_axis(ax, "x")
+    label_log_axis(ax, "y")
     rows = ok[front].iloc[order]
     key_lines, placed = [], []
     for n, ((_, r), x, y) in enumerate(zip(rows.iterrows(), ft, fe)):
@@ -273,7 +273,7 @@ def axes_plot(ok, axes: list[dict], path: Path, colour_by: str | None) -> None:
             ax.set_xlim(-0.5, len(cats) - 0.5)
         ax.set_yscale("log")
         ax.autoscale_view()
-        _label_log(ax, "y")
+        label_log_axis(ax, "y")
         ax.set_title(key, fontsize=8)
         ax.grid(True, which="both", alpha=0.3)
         ax.tick_params(labelsize=7)

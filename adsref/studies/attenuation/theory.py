@@ -23,38 +23,68 @@ TOLERANCE = 0.10  # the band in which a model counts as "within 10 % of physics"
 class Candidate:
     label: str
     attenuation: object  # (a0, a1, a2) or AttenuationModel
-    family: str          # INVERSE_SQUARE | NOT_INVERSE_SQUARE
+    family: str          # EXACT_INVERSE_SQUARE | INVERSE_SQUARE | NOT_INVERSE_SQUARE: family(attenuation)
     reach: float = float("inf")  # the radius or range where the model cuts off (m)
 
 
+EXACT_INVERSE_SQUARE = "inverse square (exact)"
 INVERSE_SQUARE = "inverse square with a window or clamp"
 NOT_INVERSE_SQUARE = "not inverse square (unitless falloff)"
 WITHIN = 0.02  # "close to physics": RMS relative error under 2 % in a range
+
+# the models whose law is 1/d^2 times a window and/or with a near-field clamp (adsref.lights.attenuation)
+_WINDOWED = {"ue4", "frostbite", "unity_urp", "eevee", "filament", "babylon"}
+
+
+def family(att) -> str:
+    """Which law ``att`` follows, from its parameters: :data:`EXACT_INVERSE_SQUARE` for ``1/d^2`` itself (the
+    lecture's ``[0, 0, a2]``, OpenGL's ``(0, 0, q)``, D3D9's ``1/d^2`` without a range), :data:`INVERSE_SQUARE`
+    for ``1/d^2`` with a window or a near-field clamp (UE4, Frostbite, URP, EEVEE, Filament, Babylon; glTF and
+    D3D9 with a range; Godot and three.js with ``decay = 2``), else :data:`NOT_INVERSE_SQUARE`."""
+    if not isinstance(att, AttenuationModel):
+        a0, a1, a2 = (float(a) for a in att)
+        return EXACT_INVERSE_SQUARE if a0 == 0 and a1 == 0 and a2 > 0 else NOT_INVERSE_SQUARE
+    p = dict(att.params)
+    if att.model == "opengl":
+        return family((p.get("constant", 1.0), p.get("linear", 0.0), p.get("quadratic", 0.0)))
+    if att.model == "d3d9":
+        poly = family((p.get("att0", 0.0), p.get("att1", 0.0), p.get("att2", 1.0)))
+        if poly == EXACT_INVERSE_SQUARE and np.isfinite(p.get("range", np.inf)):
+            return INVERSE_SQUARE
+        return poly
+    if att.model == "gltf":   # 1/d^2 exactly, times the range window when there is a range
+        return INVERSE_SQUARE if np.isfinite(p.get("range", np.inf)) else EXACT_INVERSE_SQUARE
+    if att.model in ("godot", "threejs"):   # 1/d^decay: a window (range, distance) and a clamp near the light
+        return INVERSE_SQUARE if p.get("decay", 1.0 if att.model == "godot" else 2.0) == 2.0 else NOT_INVERSE_SQUARE
+    return INVERSE_SQUARE if att.model in _WINDOWED else NOT_INVERSE_SQUARE
 
 
 def _m(model: str, **params) -> AttenuationModel:
     return AttenuationModel(model, tuple(sorted((k, float(v)) for k, v in params.items())))
 
 
+def _c(label: str, att, reach: float = float("inf")) -> Candidate:
+    return Candidate(label, att, family(att), reach)
+
+
 def candidates(quick: bool = False) -> list[Candidate]:
     """The engine models and parameter sets compared (scene units = metres)."""
     radii = (10.0,) if quick else (10.0, 50.0, 200.0)
-    inv, non = INVERSE_SQUARE, NOT_INVERSE_SQUARE
-    out = [Candidate("lecture [0, 0, 1] (inverse square)", (0.0, 0.0, 1.0), inv),
-           Candidate("OpenGL (1, 0, 1)", _m("opengl", constant=1, linear=0, quadratic=1), non),
-           Candidate("three.js physical, distance 0", _m("threejs", distance=0, decay=2), inv)]
+    out = [_c("lecture [0, 0, 1] (inverse square)", (0.0, 0.0, 1.0)),
+           _c("OpenGL (1, 0, 1)", _m("opengl", constant=1, linear=0, quadratic=1)),
+           _c("three.js physical, distance 0", _m("threejs", distance=0, decay=2))]
     for r in radii:
-        out += [Candidate(f"D3D9 1/d^2, range {r:g}", _m("d3d9", att0=0, att1=0, att2=1, range=r), inv, r),
-                Candidate(f"UE4 radius {r:g}", _m("ue4", radius=r, bias=1e-4), inv, r),
-                Candidate(f"Frostbite radius {r:g}", _m("frostbite", radius=r), inv, r),
-                Candidate(f"Unity URP range {r:g}", _m("unity_urp", range=r), inv, r),
-                Candidate(f"Godot range {r:g}, decay 2", _m("godot", range=r, decay=2), inv, r),
-                Candidate(f"Godot range {r:g}, decay 1 (its default)", _m("godot", range=r, decay=1), non, r),
-                Candidate(f"three.js physical, distance {r:g}", _m("threejs", distance=r, decay=2), inv, r),
-                Candidate(f"three.js legacy, distance {r:g}", _m("threejs_legacy", distance=r, decay=1), non, r),
-                Candidate(f"EEVEE radius {r:g}", _m("eevee", radius=r), inv, r)]
+        out += [_c(f"D3D9 1/d^2, range {r:g}", _m("d3d9", att0=0, att1=0, att2=1, range=r), r),
+                _c(f"UE4 radius {r:g}", _m("ue4", radius=r, bias=1e-4), r),
+                _c(f"Frostbite radius {r:g}", _m("frostbite", radius=r), r),
+                _c(f"Unity URP range {r:g}", _m("unity_urp", range=r), r),
+                _c(f"Godot range {r:g}, decay 2", _m("godot", range=r, decay=2), r),
+                _c(f"Godot range {r:g}, decay 1 (its default)", _m("godot", range=r, decay=1), r),
+                _c(f"three.js physical, distance {r:g}", _m("threejs", distance=r, decay=2), r),
+                _c(f"three.js legacy, distance {r:g}", _m("threejs_legacy", distance=r, decay=1), r),
+                _c(f"EEVEE radius {r:g}", _m("eevee", radius=r), r)]
     for rng in ((7, 20, 100) if quick else (7, 13, 20, 32, 50, 65, 100, 200)):
-        out.append(Candidate(f"Ogre table, range {rng}", _m("ogre", range=rng), non, float(rng)))
+        out.append(_c(f"Ogre table, range {rng}", _m("ogre", range=rng), float(rng)))
     return out
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from adsref.studies.attenuation.theory import (FULL, INVERSE_SQUARE, NOT_INVERSE_SQUARE, RANGES, WITHIN, Candidate,
-                                               Fits, exact)
-from adsref.studies.writeup import Figure, Section, Study, Table, docstring_setup, pyplot
+from adsref.studies.attenuation.theory import (EXACT_INVERSE_SQUARE, FULL, INVERSE_SQUARE, NOT_INVERSE_SQUARE, RANGES,
+                                               WITHIN, Candidate, Fits, exact)
+from adsref.studies.writeup import Figure, Section, Study, Table, docstring_setup, plural, pyplot
 
 
 def headline(cands: list[Candidate], fits: Fits, probe_err: float) -> dict[str, float]:
@@ -52,8 +52,10 @@ def _finding_range(name: str, lo: float, hi: float, cands: list[Candidate], fits
     left_out = sum(1 for c in cands if c.reach < 2 * hi)
     good = [c.label for c in pool if rms[c.label] < WITHIN]
     non = [c for c in pool if c.family == NOT_INVERSE_SQUARE]
-    text = (f"{name} ({lo:g}-{hi:g} m): of the {len(pool)} models that reach beyond {2 * hi:g} m, {len(good)} are "
-            f"within {WITHIN * 100:g} % RMS of physics" + (f" ({', '.join(good)})" if good else ""))
+    reach = "that reaches" if len(pool) == 1 else "that reach"
+    text = (f"{name} ({lo:g}-{hi:g} m): of the {plural(len(pool), 'model')} {reach} beyond {2 * hi:g} m, "
+            f"{len(good)} {'is' if len(good) == 1 else 'are'} within {WITHIN * 100:g} % RMS of physics"
+            + (f" ({', '.join(good)})" if good else ""))
     if non:
         text += f"; the best falloff that is not inverse square is {non[0].label} (RMS {rms[non[0].label] * 100:.3g} %)"
     text += f"; worst {pool[-1].label} (RMS {rms[pool[-1].label] * 100:.3g} %)."
@@ -128,16 +130,16 @@ def poly_table(fits: Fits) -> Table:
 def error_figure(d, curves, cands) -> Figure:
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), sharey=True)
-    for ax, fam in zip(axes, (INVERSE_SQUARE, NOT_INVERSE_SQUARE)):
+    for ax, fams in zip(axes, ((EXACT_INVERSE_SQUARE, INVERSE_SQUARE), (NOT_INVERSE_SQUARE,))):
         for c in cands:
-            if c.family == fam:
+            if c.family in fams:
                 ax.plot(d, np.clip(curves[c.label] * 100, -100, 300), label=c.label, lw=1.2)
         for name, (lo, hi) in RANGES.items():
             ax.axvspan(lo, hi, alpha=0.06 if name == "mid" else 0.0, color="k")
         ax.axhspan(-10, 10, color="green", alpha=0.08)
         ax.set_xscale("log")
         ax.set_xlabel("distance d (m)")
-        ax.set_title(fam, fontsize=10)
+        ax.set_title("inverse square, exact or with a window or clamp" if len(fams) > 1 else fams[0], fontsize=10)
         ax.legend(fontsize=6.5, ncol=2, loc="upper left")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("relative error vs Mitsuba (%), mid-range scale")

@@ -6,7 +6,7 @@ import numpy as np
 
 from adsref.studies.shadows.measure import with_shadows
 from adsref.studies.shadows.theory import pareto
-from adsref.studies.writeup import Figure, Section, Study, Table, pyplot
+from adsref.studies.writeup import Figure, Section, Study, Table, docstring_setup, pyplot
 
 
 def headline(R: dict, results: list[dict], sizes) -> dict:
@@ -81,7 +81,7 @@ def study(doc: str, R: dict, results: list[dict], sizes, timings: dict) -> Study
     front = pareto([(r["rmse_exact"], r["seconds"]) for r in results])
     figures = [pareto_figure(results, front, R["t_exact"]),
                images_figure(R["base"], R["exact"], R["mit"], sizes[-1], sizes[0])]
-    setup = doc.split("\n\n", 1)[1].strip().replace("**", "")
+    setup = docstring_setup(doc)
     return Study(name="shadows", title="Shadow maps against exact shadows and physics", setup=setup,
                  findings=findings(R, results, sizes), headline=headline(R, results, sizes), timings=timings,
                  sections=[Section("Every setting", "", [table]),
@@ -90,24 +90,39 @@ def study(doc: str, R: dict, results: list[dict], sizes, timings: dict) -> Study
 
 def pareto_figure(results, front, t_exact) -> Figure:
     plt = pyplot()
+    from matplotlib.lines import Line2D
+
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    for k, marker in ((1, "o"), (3, "s"), (5, "^")):
+    sizes = sorted({r["size"] for r in results})
+    colour = {size: plt.get_cmap("viridis")(i / max(len(sizes) - 1, 1)) for i, size in enumerate(sizes)}
+    markers = {1: "o", 3: "s", 5: "^"}
+    for k, marker in markers.items():
         pts = [r for r in results if r["pcf"] == k]
         if pts:
             ax.scatter([r["seconds"] for r in pts], [r["rmse_exact"] + 1e-6 for r in pts], marker=marker,
-                       c=[np.log2(r["size"]) for r in pts], cmap="viridis", label=f"PCF {k}")
+                       color=[colour[r["size"]] for r in pts])
+    # the legend: colour is the map size, the marker the PCF kernel, one entry each
+    handles = [Line2D([], [], ls="", marker="o", color=colour[s], label=f"map {s}^2") for s in sizes]
+    handles += [Line2D([], [], ls="", marker=markers[k], color="0.45", mfc="none", label=f"PCF {k}")
+                for k in markers if any(r["pcf"] == k for r in results)]
     f = sorted(front, key=lambda i: results[i]["seconds"])
-    ax.plot([results[i]["seconds"] for i in f], [results[i]["rmse_exact"] + 1e-6 for i in f], "k-", lw=0.8,
-            label="Pareto front")
-    ax.axvline(t_exact, color="C3", ls="--", label="exact shadows (reference)")
+    handles += ax.plot([results[i]["seconds"] for i in f], [results[i]["rmse_exact"] + 1e-6 for i in f], "k-",
+                       lw=0.8, label="Pareto front")
+    handles.append(ax.axvline(t_exact, color="C3", ls="--", label="exact shadows (reference)"))
+    from adsref.sweep.report import label_log_axis
+
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.autoscale_view()
+    label_log_axis(ax, "x")
+    label_log_axis(ax, "y")
     ax.set_xlabel("render seconds (map drawn)")
     ax.set_ylabel("RMSE against exact shadows")
-    ax.legend(fontsize=8)
+    ax.legend(handles=handles, fontsize=8, ncol=2)
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
-    return Figure("shadows_pareto.png", "Error against run time over every setting (colour: log2 map size).", fig)
+    return Figure("shadows_pareto.png", "Error against run time over every setting (colour: the map size; "
+                  "marker: the PCF kernel).", fig)
 
 
 def images_figure(base, exact, mit, big, small) -> Figure:

@@ -48,8 +48,9 @@ def _profile_figure(prof: Profile, results: dict, title: str):
     th = np.linspace(0.0, SPAN * prof.cutoff, 1200)
     c = np.cos(np.radians(th))
     ref = sf.mitsuba(c, prof.beam, prof.cutoff)
+    # one colour and one line style per model, the same in every panel, named once in the figure's legend
     colours = dict(zip(MODEL_NAMES, plt.get_cmap("tab10").colors))
-    styles = ["-", "--", "-.", ":"]
+    styles = dict(zip(MODEL_NAMES, ["-", "--", "-.", ":"] * 3))
     columns = (("naive", "naive mapping (same cone)"), ("fit", "best fit, same cone edge"),
                ("free", "best fit, cone edge free"))
     for j, (kind, heading) in enumerate(columns):
@@ -60,11 +61,13 @@ def _profile_figure(prof: Profile, results: dict, title: str):
         top.plot(theta_s[::every], prof.f[::every], "o", ms=3.5, color="black", mfc="none",
                  label="Mitsuba spot (rendered)", zorder=5)
         top.plot(th, ref, color="black", lw=2.4, alpha=0.35, label="Mitsuba formula")
-        for k, g in enumerate(_groups(curves)):
-            lab = " = ".join(SHORT[n] for n in g)
-            st = styles[k % len(styles)]
-            top.plot(th, curves[g[0]], st, color=colours[g[0]], lw=1.4, label=lab)
-            bottom.plot(th, curves[g[0]] - ref, st, color=colours[g[0]], lw=1.4, label=lab)
+        for n in MODEL_NAMES:
+            top.plot(th, curves[n], styles[n], color=colours[n], lw=1.4, label=SHORT[n])
+            bottom.plot(th, curves[n] - ref, styles[n], color=colours[n], lw=1.4, label=SHORT[n])
+        same = [" = ".join(SHORT[n] for n in g) for g in _groups(curves) if len(g) > 1]
+        if same:
+            top.text(0.02, 0.03, "coincide here:\n" + "\n".join(same), transform=top.transAxes, fontsize=7,
+                     va="bottom", ha="left", bbox={"facecolor": "white", "edgecolor": "0.8", "alpha": 0.9})
         for ax in (top, bottom):
             for a in (prof.beam, prof.cutoff):
                 ax.axvline(a, color="grey", lw=0.6, ls=":")
@@ -73,10 +76,9 @@ def _profile_figure(prof: Profile, results: dict, title: str):
         top.set_title(heading, fontsize=10)
         top.set_ylim(-0.03, 1.05)
         bottom.set_xlabel("theta from the axis (degrees)")
-        bottom.legend(*top.get_legend_handles_labels(), fontsize=7.5, loc="upper center", ncol=2,
-                      bbox_to_anchor=(0.5, -0.16), frameon=False)
     axes[0, 0].set_ylabel("spot factor f(theta)")
     axes[1, 0].set_ylabel("f_model - f_Mitsuba")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), fontsize=8, loc="lower center", ncol=6, frameon=False)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
@@ -315,7 +317,8 @@ def cone_section(prof: Profile, res: dict) -> Section:
         f"Cone: cutoff {cutoff:g}°, beam {beam:g}°",
         "RMS and max over theta in [0, 1.1 cutoff], uniform in solid angle; 'mid-penumbra' is the model's "
         f"factor at theta = {(beam + cutoff) / 2:g}° relative to Mitsuba's 0.5; flux is relative to "
-        "Mitsuba's. In the plots, curves that coincide share one line.",
+        "Mitsuba's. In the plots each model keeps one colour and line style in every panel; a box names the "
+        "curves that coincide in that panel.",
         tables=[Table("Naive mapping (same cone)", ["model", "mapping", "RMS", "max", "mid-penumbra",
                                                      "flux ratio"], rows),
                 Table("Best fit, same cone edge", ["model", "parameters", "RMS", "max", "flux ratio"], rows_fit),
