@@ -200,3 +200,19 @@ def test_thumbnails_do_not_touch(light_sweep):
         for b in rects[i + 1:]:
             apart = a[2] + 4 <= b[0] or b[2] + 4 <= a[0] or a[3] + 4 <= b[1] or b[3] + 4 <= a[1]
             assert apart, (a, b)
+
+
+def test_bundled_showcase_sweep_measures_shadows():
+    """The sweep a user runs first compared with ``shadows = "none"``, so its whole front measured the missing
+    shadow; it now steps through no shadows, three map sizes and exact shadows, sharing one Mitsuba render."""
+    from adsref.sweep.plan import make_plan
+    from adsref.sweep.spec import load_sweep, point_scene
+
+    root = Path(__file__).resolve().parents[1]
+    plan = make_plan(load_sweep(root / "configs" / "sweeps" / "showcase_time.toml"))
+    assert len(plan.points) == 30 and len(plan.references) == 1
+    settings = set()
+    for p in plan.points:
+        render = point_scene(plan.sweep, plan.scene_dict(p)).render
+        settings.add((render.shadows, render.shadow_map.size if render.shadows == "map" else None))
+    assert settings == {("none", None), ("map", 256), ("map", 1024), ("map", 2048), ("exact", None)}

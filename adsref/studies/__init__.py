@@ -60,7 +60,7 @@ def write_index(out, studies: dict) -> Path:
     for name, study in studies.items():
         findings = "".join(f"<li>{_inline_html(f)}</li>" for f in study.findings)
         items.append(f"<section><h2><a href='{html.escape(name)}/index.html'>{_inline_html(study.title)}</a></h2>"
-                     f"<p class='note'><code>adsref study {html.escape(name)}</code>: "
+                     f"<p class='note'><code>{html.escape(study.command or 'adsref study ' + name)}</code>: "
                      f"<a href='{html.escape(name)}/index.html'>page</a>, "
                      f"<a href='{html.escape(name)}/README.md'>README.md</a>, "
                      f"<a href='{html.escape(name)}/results.json'>results.json</a></p>"

@@ -101,12 +101,19 @@ def log_ticks(lo: float, hi: float) -> np.ndarray:
     1-2-5 per decade, else every digit, else round values between the ends (a span of a few digits' steps),
     the first of these with at least three labels."""
     lo, hi = min(lo, hi), max(lo, hi)
-    for mantissas in ((1,), (1, 2, 5), (1, 2, 3, 4, 5, 6, 7, 8, 9)):
-        ticks = np.array([m * 10.0 ** e for e in range(math.floor(math.log10(lo)) - 1, math.ceil(math.log10(hi)) + 1)
-                          for m in mantissas])
-        ticks = ticks[(ticks >= lo * (1 - 1e-9)) & (ticks <= hi * (1 + 1e-9))]
-        if len(ticks) >= 3:
-            return ticks
+    span = math.log10(hi / lo)
+    decades = range(math.floor(math.log10(lo)) - 1, math.ceil(math.log10(hi)) + 1)
+    for mantissas in ((1,), (1, 2, 5), (1, 2, 5, 3, 4, 6, 7, 8, 9)):
+        kept: list[float] = []
+        # by priority (decades, then 2 and 5, then the other digits), none closer than a twelfth of the span
+        for m in mantissas:
+            for e in decades:
+                t = m * 10.0 ** e
+                if lo * (1 - 1e-9) <= t <= hi * (1 + 1e-9) and all(
+                        abs(math.log10(t / k)) >= span / 12 for k in kept):
+                    kept.append(t)
+        if len(kept) >= 3:
+            return np.array(sorted(kept))
     return _nice_steps(lo, hi)
 
 
@@ -284,7 +291,7 @@ def axes_plot(ok, axes: list[dict], path: Path, colour_by: str | None) -> None:
     if legend:
         handles = [plt.Line2D([], [], ls="", marker="o", ms=5, color=c) for c in palette.values()]
         fig.legend(handles, [_colour_label(ok, colour_by, v) for v in palette], loc="lower center",
-                   ncol=min(len(palette), 4), fontsize=7, frameon=False)
+                   ncol=min(len(palette), 5), fontsize=7, frameon=False)
         fig.tight_layout(rect=(0, 0.5 / (2.8 * rows + 0.5), 1, 1))
     else:
         fig.tight_layout()
@@ -383,6 +390,25 @@ def _gallery(plan: Plan, out: Path, ok, ids: list[str], prefix: str) -> str:
             "white), so a dimmer point looks dimmer.</p><div class=\"gallery\">" + "".join(parts) + "</div>")
 
 
+def colour_column(plan: Plan, ok):
+    """The points' colours: the first axis with at most 8 values, where zipped axes count as one (their
+    values joined, as ``shadows + size = map, 256``, a column added to a copy of ``ok``); ``None`` if none."""
+    groups: dict = {}
+    for ax in plan.sweep.axes:
+        groups.setdefault(ax.zip or f"#{ax.index}", []).append(ax.key)
+    for keys in groups.values():
+        if len(keys) == 1:
+            column = keys[0]
+        else:
+            column = " + ".join(k.split(".")[-1] for k in keys)
+            formats = {k: value_format(_distinct(ok[k])) for k in keys}
+            ok = ok.copy()
+            ok[column] = [", ".join(formats[k](r[k]) for k in keys) for _, r in ok.iterrows()]
+        if ok[column].astype(str).nunique() <= 8:
+            return ok, column
+    return ok, None
+
+
 def _front_table(plan: Plan, ok, front: np.ndarray) -> str:
     rows = ok[front].sort_values(TIME, kind="stable").reset_index(drop=True)
     rows.insert(0, "#", [str(i + 1) for i in range(len(rows))])
@@ -399,11 +425,11 @@ def write_report(plan: Plan, df, out: str | Path, images: int = 6, worst: int = 
     failed = int((df["status"] != "ok").sum()) if len(df) else 0
     sections = [f"<h1>Sweep: {html.escape(plan.sweep.title)}</h1>",
                 f"<p>{len(plan.points)} points ({len(df)} with a row, {failed} failed), "
-                f"{len(plan.references)} Mitsuba references. Sweep file: <code>{html.escape(plan.sweep.source)}</code>; "
+                f"{len(plan.references)} Mitsuba reference{'' if len(plan.references) == 1 else 's'}. Sweep file: <code>{html.escape(plan.sweep.source)}</code>; "
                 "all rows: <code>results.parquet</code> (<code>pandas.read_parquet</code>).</p>"]
     if len(ok):
         front = pareto_front(ok[TIME].to_numpy(float), ok[ERROR].to_numpy(float))
-        colour = next((a["key"] for a in axes if ok[a["key"]].astype(str).nunique() <= 8), None)
+        ok, colour = colour_column(plan, ok)
         pareto_plot(ok, front, out / "pareto.png", colour, [a["key"] for a in axes], plan.sweep.title)
         axes_plot(ok, axes, out / "axes.png", colour)
         pareto_ids = list(ok[front].sort_values(TIME)["point"])

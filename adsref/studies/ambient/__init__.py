@@ -1,6 +1,6 @@
 """Ambient: the ADS ambient term ``ka A`` against Mitsuba's ``constant`` emitter (``adsref study ambient``).
 
-Physics (shared/anchors.md section 3.4; Mitsuba src@v3.9.1 ``src/emitters/constant.cpp``): a ``constant``
+Physics (Mitsuba src@v3.9.1 ``src/emitters/constant.cpp``): a ``constant``
 emitter of radiance ``L`` surrounds the scene; a Lambertian surface of albedo ``rho`` that sees the fraction
 ``V`` of its cosine-weighted hemisphere unblocked reflects (direct illumination only)
 

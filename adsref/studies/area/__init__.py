@@ -3,8 +3,8 @@
 Three questions:
 
 1. Is adsref's rectangular Lambertian emitter (``type = "rectangle"``: Lambert's polygon formula with
-   horizon clipping, :func:`adsref.lights.incident.rectangle_form_factor`) exact?  Checked against anchors
-   section 7's value and, on configs/area_lambert.toml, against Mitsuba's ``area`` emitter on a
+   horizon clipping, :func:`adsref.lights.incident.rectangle_form_factor`) exact?  Checked against the
+   quadrature of a 2 x 2 square's form factor and, on configs/area_lambert.toml, against Mitsuba's ``area`` emitter on a
    ``rectangle`` (direct illumination with MIS) as its samples per pixel grow: the error must fall like
    ``1/sqrt(spp)`` towards zero, with no bias left.
 2. How far is the lecture's area light (directional rays through a rectangle) from a real one?  The same
@@ -21,7 +21,7 @@ from adsref.studies.writeup import Study, Timer
 
 
 def run(quick: bool = False, variant: str | None = None, progress=None) -> Study:
-    """Check the exact rectangle against anchors section 7 and against Mitsuba as its spp grow, compare the
+    """Check the exact rectangle against quadrature and against Mitsuba as its spp grow, compare the
     lecture's beam with the Lambertian rectangle, find where the point-light limit holds, and write it up."""
     from adsref import load_scene
     from adsref.studies import _configs

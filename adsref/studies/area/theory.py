@@ -1,5 +1,5 @@
 """The area study's theory: Lambert's polygon formula (:func:`adsref.lights.incident.rectangle_form_factor`)
-at anchors section 7's point, under the lecture's footprint, and against the point-light approximation."""
+at a point 1 below a 2 x 2 square, under the lecture's footprint, and against the point-light approximation."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from adsref.scene.model import RectangleLight
 
 
 def anchor_irradiance() -> float:
-    """``E = pi F`` of anchors section 7's 2 x 2 square at height 1 above a point facing it (quadrature there:
+    """``E = pi F`` of a 2 x 2 square centred at height 1 above a point facing it (quadrature there:
     1.740840)."""
     anchor = RectangleLight(center=(0, 0, 1), edge1=(2, 0, 0), edge2=(0, -2, 0))
     return float(rectangle_form_factor(anchor, np.zeros((3, 1)), np.array([[0.0], [0.0], [1.0]]))[0] * np.pi)

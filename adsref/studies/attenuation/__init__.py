@@ -4,7 +4,7 @@ Reference: Mitsuba 3's ``point`` emitter (``I / d^2``, src/emitters/point.cpp) o
 (reflectance 1), probed at exact points with the ``direct`` integrator on rays of our own (scalar_rgb: a
 few hundred rays).  The light hangs at height ``h`` over the plane, the plane is scaled with ``h`` (so
 float32 offsets stay relative), and the probe point is ``0`` or ``h/2`` off the foot, so the distance is
-``d`` and ``cos`` is known; with ``intensity = pi`` (ADS intensity 1, SPEC section 7) the radiance is
+``d`` and ``cos`` is known; with ``intensity = pi`` (ADS intensity 1: adsref's convention is E = pi I) the radiance is
 ``cos / d^2``, so ``ref(d) = L / cos`` is Mitsuba's distance law.
 
 adsref side: :func:`adsref.shaders.ads.shade` (the function the renderer calls per sample) at the same points,

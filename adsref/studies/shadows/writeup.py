@@ -92,7 +92,7 @@ def pareto_figure(results, front, t_exact) -> Figure:
     plt = pyplot()
     from matplotlib.lines import Line2D
 
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    fig, ax = plt.subplots(figsize=(8.2, 4.2))
     sizes = sorted({r["size"] for r in results})
     colour = {size: plt.get_cmap("viridis")(i / max(len(sizes) - 1, 1)) for i, size in enumerate(sizes)}
     markers = {1: "o", 3: "s", 5: "^"}
@@ -118,7 +118,7 @@ def pareto_figure(results, front, t_exact) -> Figure:
     label_log_axis(ax, "y")
     ax.set_xlabel("render seconds (map drawn)")
     ax.set_ylabel("RMSE against exact shadows")
-    ax.legend(handles=handles, fontsize=8, ncol=2)
+    ax.legend(handles=handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     return Figure("shadows_pareto.png", "Error against run time over every setting (colour: the map size; "

@@ -2,7 +2,7 @@
 
 What is measured.  The *energy* of a lobe is the fraction of the power a surface receives that it reflects.
 It is measured on rendered images of a sphere of radius ``R`` under one directional light of irradiance
-``E`` (ADS intensity ``I``, ``E = pi I``: SPEC section 7, shared/anchors.md section 0.1), seen by an
+``E`` (ADS intensity ``I``, ``E = pi I``, adsref's convention for ADS intensities), seen by an
 orthographic camera from the phase angle ``alpha`` (the angle between the view direction and the direction
 towards the light).  The sum over the image of pixel radiance times pixel area is the radiant intensity of
 the sphere towards the camera,

@@ -434,7 +434,7 @@ def setup_text(cfg: Config, q: Quadrature, r: Measurements) -> str:
         f"{cfg.radius_px} px sphere radius, ssaa {cfg.ssaa} (box filter); intercepted power E S/4 (S the mesh "
         f"area, {cs / math.pi:.6f} pi R^2).  Mitsuba {variant}: analytic `sphere` shapes, `direct` integrator "
         f"(emitter_samples 1, bsdf_samples 0), box rfilter, multijitter {cfg.mi_spp} spp, {cfg.mi_radius_px} px radius; "
-        "RGB variant, grey inputs (the RGB-multiplication caveat of anchors section 3.7 does not arise).\n\n"
+        "RGB variant, grey inputs (so multiplying colours channel by channel, where an RGB renderer departs from a spectral one, changes nothing).\n\n"
         "Bond albedo A = 2 pi sum_j w_j I(alpha_j) / (E pi R^2) with I = sum of pixel radiance x pixel area.  "
         "Roughness matching: Beckmann alpha = sqrt(2/(p+2)) (Walter et al. 2007, eq. 33, for the half-vector "
         "lobe (n.h)^p: equal peaks, D(0) = 1/(pi alpha^2) = (p+2)/(2 pi)); GGX alpha the same (GGX's peak is also "

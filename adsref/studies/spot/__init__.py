@@ -3,7 +3,7 @@
 Mitsuba's profile is measured by rendering: a ``spot`` emitter (``intensity = pi``)
 at height ``h`` above a Lambertian plane (reflectance 1) facing it, evaluated at
 exact points by calling the ``direct`` integrator on our own rays
-(``integrator.sample``, anchors 3.7).  With ``L = (rho/pi) I f(theta) cos_i / d^2``,
+(``integrator.sample``).  With ``L = (rho/pi) I f(theta) cos_i / d^2``,
 ``f(theta) = pi L d^2 / (I cos_i)`` at each hit point (geometry from Mitsuba's own
 intersection, in float64).  Every curve of :mod:`adsref.lights.spot_falloff` is then
 compared with that profile, with its naive parameters (the same cone) and with

@@ -96,7 +96,7 @@ def _check_figure(profiles: list[Profile]):
         b.plot(th, (prof.f - prof.formula) * 1e6, ".", ms=2, color=col, label=lab)
     a.set_xlabel("theta (degrees)")
     a.set_ylabel("f = pi L d^2 / (I cos_i)")
-    a.set_title("Mitsuba's spot recovered from rendered radiance (black: anchors' formula)", fontsize=10)
+    a.set_title("Mitsuba's spot recovered from rendered radiance (black: its closed form)", fontsize=10)
     a.legend(fontsize=8)
     b.set_xlabel("theta (degrees)")
     b.set_ylabel("rendered - formula  (x 1e-6)")
@@ -176,7 +176,7 @@ def _findings_same_cone(h: dict, n_rays: int, n_cones: int, beam0: float, cut0: 
     return [
         f"Mitsuba's `spot` is linear in the ANGLE between `beam_width` and `cutoff_angle` (half-angles): "
         f"recovered by rendering a Lambertian plane at {n_rays} points per cone, f = pi L d^2 / (I cos_i) matches "
-        f"anchors' (cutoff - theta) / (cutoff - beam) to max error {h['mitsuba_profile_max_err']:.1e} "
+        f"the closed form (cutoff - theta) / (cutoff - beam) to max error {h['mitsuba_profile_max_err']:.1e} "
         f"(float32), on {n_cones} cone{'s' if n_cones > 1 else ''}.",
         f"**adsref `linear_angle` matches Mitsuba's spot profile (it is the same curve)**: RMS "
         f"{h['rms_naive.linear_angle']:.1e}, max error {h['max_naive.linear_angle']:.1e} with the same cone; "
@@ -274,7 +274,7 @@ def setup_text(mi_version: str, mi_variant: str, n_rays: int) -> str:
         "frees the shape parameters (inner angle, exponent, penumbra, blend) and keeps the edge at Mitsuba's "
         f"cutoff; 'edge free' also frees the edge within [{EDGE_RANGE[0]:g}, {EDGE_RANGE[1]:g}] x cutoff. "
         "**Flux ratio**: int f dOmega of the model over the sphere (midpoint rule, 400k samples in cos theta) "
-        "over Mitsuba's flux 2 pi I (1 - (sin tc - sin tb) / (tc - tb)) (anchors 2.1, integrated by parts). "
+        "over Mitsuba's flux 2 pi I (1 - (sin tc - sin tb) / (tc - tb)) (the closed form integrated by parts). "
         "**Naive mapping**: the same cone; engines without an inner angle (OpenGL, Godot) keep their default "
         "shape parameter. Mitsuba is the ground truth for its own profile only: it is the physical renderer's "
         "emitter, not a measured lamp.")
@@ -287,7 +287,7 @@ def _probe_row(p: Profile, t: float, f: float) -> list:
 
 
 def mitsuba_section(profiles: list[Profile], h: dict) -> Section:
-    """The recovered profile against anchors' closed form: probes per cone, a summary, the check figure."""
+    """The recovered profile against Mitsuba's closed form: probes per cone, a summary, the check figure."""
     probes = [Table(f"Probes (cutoff {p.cutoff:g}°, beam {p.beam:g}°)",
                     ["theta (deg)", "f rendered", "formula", "difference"],
                     [_probe_row(p, t, f) for t, f in zip(p.probe_deg, p.probe_f)], fmt="{:.7g}") for p in profiles]
@@ -297,7 +297,7 @@ def mitsuba_section(profiles: list[Profile], h: dict) -> Section:
                       h[cone_key(p.beam, p.cutoff) + "mitsuba_flux_rel_err"]] for p in profiles])
     return Section(
         "Mitsuba's spot, measured by rendering",
-        "The recovered profile against anchors' closed form, at probe angles and over all samples. The residual "
+        "The recovered profile against the closed form of Mitsuba's spot (src/emitters/spot.cpp), at probe angles and over all samples. The residual "
         "is float32 rounding (radiance, intersection, Mitsuba's `acos`).",
         tables=probes + [summary],
         figures=[Figure("mitsuba_profile.png", "Mitsuba's spot recovered from rendered radiance against the "
