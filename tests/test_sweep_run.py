@@ -280,7 +280,7 @@ def test_report_opens_in_chromium_without_console_errors(baseline):
         page.goto((out / "index.html").resolve().as_uri())
         page.wait_for_load_state("load")
         images = page.evaluate("Array.from(document.images).map(i => [i.getAttribute('src'), i.naturalWidth])")
-        rows = page.evaluate("document.querySelectorAll('tbody tr').length")
+        rows = page.evaluate("document.querySelectorAll('#results tbody tr').length")
         browser.close()
     assert problems == []
     srcs = [s for s, _ in images]

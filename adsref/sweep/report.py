@@ -347,12 +347,13 @@ def _cell(v, fmt=None) -> str:
     return html.escape(str(v))
 
 
-def _table(df, columns: list[str], formats: dict | None = None) -> str:
+def _table(df, columns: list[str], formats: dict | None = None, ident: str = "") -> str:
     formats = formats or {}
     head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
     body = "".join("<tr>" + "".join(f"<td>{_cell(r[c], formats.get(c))}</td>" for c in columns) + "</tr>"
                    for _, r in df.iterrows())
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    attr = f" id=\"{ident}\"" if ident else ""
+    return f"<table{attr}><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
 _STYLE = ("body{font-family:sans-serif;margin:1.5em;max-width:1200px}table{border-collapse:collapse;font-size:12px}"
@@ -413,7 +414,7 @@ def _front_table(plan: Plan, ok, front: np.ndarray) -> str:
     rows = ok[front].sort_values(TIME, kind="stable").reset_index(drop=True)
     rows.insert(0, "#", [str(i + 1) for i in range(len(rows))])
     cols = ["#", "point"] + [ax.key for ax in plan.sweep.axes] + [ERROR, TIME]
-    return _table(rows, cols, _axis_formats(plan, ok))
+    return _table(rows, cols, _axis_formats(plan, ok), "pareto-front")
 
 
 def write_report(plan: Plan, df, out: str | Path, images: int = 6, worst: int = 3) -> Path:
@@ -450,7 +451,7 @@ def write_report(plan: Plan, df, out: str | Path, images: int = 6, worst: int = 
     note = f" (the {MAX_TABLE} with the largest errors first)" if len(df) > MAX_TABLE else ""
     if len(df) > MAX_TABLE:
         shown = shown.iloc[::-1][:MAX_TABLE]
-    sections.append(f"<h2>Results{note}</h2>" + (_table(shown, columns, _axis_formats(plan, df)) if len(df)
+    sections.append(f"<h2>Results{note}</h2>" + (_table(shown, columns, _axis_formats(plan, df), "results") if len(df)
                                                  else "<p>No rows yet.</p>"))
     page = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><link rel=\"icon\" href=\"data:,\">"
             f"<title>adsref sweep: {html.escape(plan.sweep.title)}</title><style>{_STYLE}</style></head><body>"
