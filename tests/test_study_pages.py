@@ -74,8 +74,10 @@ def test_attenuation_families_follow_each_law():
     exact, windowed, other = T.EXACT_INVERSE_SQUARE, T.INVERSE_SQUARE, T.NOT_INVERSE_SQUARE
     assert "window" not in exact and "window" in windowed
     cases = [((0, 0, 1), exact), ((0, 0, 2.5), exact), ((1, 0, 1), other), ((0, 1, 0), other),
-             (m("opengl", constant=0, linear=0, quadratic=1), exact), (m("opengl", constant=1, linear=0, quadratic=1), other),
-             (m("d3d9", att0=0, att1=0, att2=1, range=10), windowed), (m("d3d9", att0=1, att1=0, att2=1, range=10), other),
+             (m("opengl", constant=0, linear=0, quadratic=1), exact),
+             (m("opengl", constant=1, linear=0, quadratic=1), other),
+             (m("d3d9", att0=0, att1=0, att2=1, range=10), windowed),
+             (m("d3d9", att0=1, att1=0, att2=1, range=10), other),
              (m("ue4", radius=10, bias=1e-4), windowed), (m("godot", range=10, decay=2), windowed),
              (m("godot", range=10, decay=1), other), (m("threejs", distance=0, decay=2), windowed),
              (m("threejs_legacy", distance=10, decay=1), other), (m("ogre", range=20), other),

@@ -116,7 +116,8 @@ def test_pareto_front_is_numbered_and_keyed_not_smeared(figures, tmp_path):
             assert not boxes[i].overlaps(boxes[j]), (notes[i].get_text(), notes[j].get_text())
     key = "\n".join(t.get_text() for t in fig.texts)
     fastest = ok[front].sort_values("adsref_s").iloc[0]
-    assert f" 1  shading={fastest['render.shading']}, ssaa={fastest['render.ssaa']}, spp={fastest['harness.spp']}" in key
+    first = f"shading={fastest['render.shading']}, ssaa={fastest['render.ssaa']}, spp={fastest['harness.spp']}"
+    assert f" 1  {first}" in key
 
 
 def test_small_multiples_have_a_colour_legend(figures, tmp_path):

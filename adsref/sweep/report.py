@@ -426,7 +426,8 @@ def write_report(plan: Plan, df, out: str | Path, images: int = 6, worst: int = 
     failed = int((df["status"] != "ok").sum()) if len(df) else 0
     sections = [f"<h1>Sweep: {html.escape(plan.sweep.title)}</h1>",
                 f"<p>{len(plan.points)} points ({len(df)} with a row, {failed} failed), "
-                f"{len(plan.references)} Mitsuba reference{'' if len(plan.references) == 1 else 's'}. Sweep file: <code>{html.escape(plan.sweep.source)}</code>; "
+                f"{len(plan.references)} Mitsuba reference{'' if len(plan.references) == 1 else 's'}. "
+                f"Sweep file: <code>{html.escape(plan.sweep.source)}</code>; "
                 "all rows: <code>results.parquet</code> (<code>pandas.read_parquet</code>).</p>"]
     if len(ok):
         front = pareto_front(ok[TIME].to_numpy(float), ok[ERROR].to_numpy(float))

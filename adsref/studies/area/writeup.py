@@ -23,7 +23,8 @@ def findings(E_anchor: float, cv: Convergence, lec: LectureLight, pt: PointLimit
     ms = cv.ads.timings["total"] * 1e3
     return [
         f"adsref's rectangular emitter is exact: Lambert's formula gives E = {E_anchor:.6f} for a "
-        f"2 x 2 square centred 1 above the point (quadrature of the same integral: 1.740840), and against Mitsuba's area emitter the error falls as "
+        f"2 x 2 square centred 1 above the point (quadrature of the same integral: 1.740840), and against "
+        f"Mitsuba's area emitter the error falls as "
         f"spp^{cv.slope:.2f} (Monte Carlo gives -0.5; Mitsuba's stratified multijitter sampler does better) to "
         f"{cv.rel_rmse[-1] * 100:.2g} % relative RMSE at {cv.spps[-1]} spp "
         f"with a mean bias of {(cv.ratios[-1] - 1) * 100:+.2g} %: what is left is Mitsuba's noise. adsref renders the "

@@ -297,7 +297,8 @@ def mitsuba_section(profiles: list[Profile], h: dict) -> Section:
                       h[cone_key(p.beam, p.cutoff) + "mitsuba_flux_rel_err"]] for p in profiles])
     return Section(
         "Mitsuba's spot, measured by rendering",
-        "The recovered profile against the closed form of Mitsuba's spot (src/emitters/spot.cpp), at probe angles and over all samples. The residual "
+        "The recovered profile against the closed form of Mitsuba's spot (src/emitters/spot.cpp), at probe "
+        "angles and over all samples. The residual "
         "is float32 rounding (radiance, intersection, Mitsuba's `acos`).",
         tables=probes + [summary],
         figures=[Figure("mitsuba_profile.png", "Mitsuba's spot recovered from rendered radiance against the "
