@@ -48,8 +48,9 @@ def _profile_figure(prof: Profile, results: dict, title: str):
     th = np.linspace(0.0, SPAN * prof.cutoff, 1200)
     c = np.cos(np.radians(th))
     ref = sf.mitsuba(c, prof.beam, prof.cutoff)
+    # one colour and one line style per model, the same in every panel, named once in the figure's legend
     colours = dict(zip(MODEL_NAMES, plt.get_cmap("tab10").colors))
-    styles = ["-", "--", "-.", ":"]
+    styles = dict(zip(MODEL_NAMES, ["-", "--", "-.", ":"] * 3))
     columns = (("naive", "naive mapping (same cone)"), ("fit", "best fit, same cone edge"),
                ("free", "best fit, cone edge free"))
     for j, (kind, heading) in enumerate(columns):
@@ -60,11 +61,13 @@ def _profile_figure(prof: Profile, results: dict, title: str):
         top.plot(theta_s[::every], prof.f[::every], "o", ms=3.5, color="black", mfc="none",
                  label="Mitsuba spot (rendered)", zorder=5)
         top.plot(th, ref, color="black", lw=2.4, alpha=0.35, label="Mitsuba formula")
-        for k, g in enumerate(_groups(curves)):
-            lab = " = ".join(SHORT[n] for n in g)
-            st = styles[k % len(styles)]
-            top.plot(th, curves[g[0]], st, color=colours[g[0]], lw=1.4, label=lab)
-            bottom.plot(th, curves[g[0]] - ref, st, color=colours[g[0]], lw=1.4, label=lab)
+        for n in MODEL_NAMES:
+            top.plot(th, curves[n], styles[n], color=colours[n], lw=1.4, label=SHORT[n])
+            bottom.plot(th, curves[n] - ref, styles[n], color=colours[n], lw=1.4, label=SHORT[n])
+        same = [" = ".join(SHORT[n] for n in g) for g in _groups(curves) if len(g) > 1]
+        if same:
+            top.text(0.02, 0.03, "coincide here:\n" + "\n".join(same), transform=top.transAxes, fontsize=7,
+                     va="bottom", ha="left", bbox={"facecolor": "white", "edgecolor": "0.8", "alpha": 0.9})
         for ax in (top, bottom):
             for a in (prof.beam, prof.cutoff):
                 ax.axvline(a, color="grey", lw=0.6, ls=":")
@@ -73,10 +76,9 @@ def _profile_figure(prof: Profile, results: dict, title: str):
         top.set_title(heading, fontsize=10)
         top.set_ylim(-0.03, 1.05)
         bottom.set_xlabel("theta from the axis (degrees)")
-        bottom.legend(*top.get_legend_handles_labels(), fontsize=7.5, loc="upper center", ncol=2,
-                      bbox_to_anchor=(0.5, -0.16), frameon=False)
     axes[0, 0].set_ylabel("spot factor f(theta)")
     axes[1, 0].set_ylabel("f_model - f_Mitsuba")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), fontsize=8, loc="lower center", ncol=6, frameon=False)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
@@ -94,7 +96,7 @@ def _check_figure(profiles: list[Profile]):
         b.plot(th, (prof.f - prof.formula) * 1e6, ".", ms=2, color=col, label=lab)
     a.set_xlabel("theta (degrees)")
     a.set_ylabel("f = pi L d^2 / (I cos_i)")
-    a.set_title("Mitsuba's spot recovered from rendered radiance (black: anchors' formula)", fontsize=10)
+    a.set_title("Mitsuba's spot recovered from rendered radiance (black: its closed form)", fontsize=10)
     a.legend(fontsize=8)
     b.set_xlabel("theta (degrees)")
     b.set_ylabel("rendered - formula  (x 1e-6)")
@@ -174,7 +176,7 @@ def _findings_same_cone(h: dict, n_rays: int, n_cones: int, beam0: float, cut0: 
     return [
         f"Mitsuba's `spot` is linear in the ANGLE between `beam_width` and `cutoff_angle` (half-angles): "
         f"recovered by rendering a Lambertian plane at {n_rays} points per cone, f = pi L d^2 / (I cos_i) matches "
-        f"anchors' (cutoff - theta) / (cutoff - beam) to max error {h['mitsuba_profile_max_err']:.1e} "
+        f"the closed form (cutoff - theta) / (cutoff - beam) to max error {h['mitsuba_profile_max_err']:.1e} "
         f"(float32), on {n_cones} cone{'s' if n_cones > 1 else ''}.",
         f"**adsref `linear_angle` matches Mitsuba's spot profile (it is the same curve)**: RMS "
         f"{h['rms_naive.linear_angle']:.1e}, max error {h['max_naive.linear_angle']:.1e} with the same cone; "
@@ -272,7 +274,7 @@ def setup_text(mi_version: str, mi_variant: str, n_rays: int) -> str:
         "frees the shape parameters (inner angle, exponent, penumbra, blend) and keeps the edge at Mitsuba's "
         f"cutoff; 'edge free' also frees the edge within [{EDGE_RANGE[0]:g}, {EDGE_RANGE[1]:g}] x cutoff. "
         "**Flux ratio**: int f dOmega of the model over the sphere (midpoint rule, 400k samples in cos theta) "
-        "over Mitsuba's flux 2 pi I (1 - (sin tc - sin tb) / (tc - tb)) (anchors 2.1, integrated by parts). "
+        "over Mitsuba's flux 2 pi I (1 - (sin tc - sin tb) / (tc - tb)) (the closed form integrated by parts). "
         "**Naive mapping**: the same cone; engines without an inner angle (OpenGL, Godot) keep their default "
         "shape parameter. Mitsuba is the ground truth for its own profile only: it is the physical renderer's "
         "emitter, not a measured lamp.")
@@ -285,7 +287,7 @@ def _probe_row(p: Profile, t: float, f: float) -> list:
 
 
 def mitsuba_section(profiles: list[Profile], h: dict) -> Section:
-    """The recovered profile against anchors' closed form: probes per cone, a summary, the check figure."""
+    """The recovered profile against Mitsuba's closed form: probes per cone, a summary, the check figure."""
     probes = [Table(f"Probes (cutoff {p.cutoff:g}°, beam {p.beam:g}°)",
                     ["theta (deg)", "f rendered", "formula", "difference"],
                     [_probe_row(p, t, f) for t, f in zip(p.probe_deg, p.probe_f)], fmt="{:.7g}") for p in profiles]
@@ -295,7 +297,8 @@ def mitsuba_section(profiles: list[Profile], h: dict) -> Section:
                       h[cone_key(p.beam, p.cutoff) + "mitsuba_flux_rel_err"]] for p in profiles])
     return Section(
         "Mitsuba's spot, measured by rendering",
-        "The recovered profile against anchors' closed form, at probe angles and over all samples. The residual "
+        "The recovered profile against the closed form of Mitsuba's spot (src/emitters/spot.cpp), at probe "
+        "angles and over all samples. The residual "
         "is float32 rounding (radiance, intersection, Mitsuba's `acos`).",
         tables=probes + [summary],
         figures=[Figure("mitsuba_profile.png", "Mitsuba's spot recovered from rendered radiance against the "
@@ -315,7 +318,8 @@ def cone_section(prof: Profile, res: dict) -> Section:
         f"Cone: cutoff {cutoff:g}°, beam {beam:g}°",
         "RMS and max over theta in [0, 1.1 cutoff], uniform in solid angle; 'mid-penumbra' is the model's "
         f"factor at theta = {(beam + cutoff) / 2:g}° relative to Mitsuba's 0.5; flux is relative to "
-        "Mitsuba's. In the plots, curves that coincide share one line.",
+        "Mitsuba's. In the plots each model keeps one colour and line style in every panel; a box names the "
+        "curves that coincide in that panel.",
         tables=[Table("Naive mapping (same cone)", ["model", "mapping", "RMS", "max", "mid-penumbra",
                                                      "flux ratio"], rows),
                 Table("Best fit, same cone edge", ["model", "parameters", "RMS", "max", "flux ratio"], rows_fit),
