@@ -106,3 +106,26 @@ def test_warm_time_is_the_same_backends_second_run_of_the_same_work(monkeypatch)
         assert warm[3] == ("drjit" if cold[4].startswith("drjit") else "numpy")   # the second forced onto it
     assert comp.summary()["adsref"]["backend"] == calls[1][4]
     assert [r["backend"] for r in comp.curves if r["renderer"] == "adsref"] == [c[4] for c in calls[3::2]]
+
+
+def test_warm_time_of_a_shadow_mapped_scene_draws_its_maps(monkeypatch):
+    """The shadow maps are the technique's per-frame cost, so the warm render draws them again rather than reading
+    the cold render's cached maps (before: a map point's warm time left the drawing out)."""
+    import adsref.shadows.visibility as vis
+    from adsref.harness.comparison import render_twice
+
+    drawn = []
+
+    class CountingMaps(vis.LightMaps):
+        def __init__(self, *args, **kw):
+            drawn.append(args[0])
+            super().__init__(*args, **kw)
+
+    monkeypatch.setattr(vis, "LightMaps", CountingMaps)
+    scene = adsref.scene_from_dict({
+        "render": {"width": 48, "height": 36, "shadows": "map", "shadow_map": {"size": 128}},
+        "camera": {"position": [0, 2, 4], "target": [0, 0, 0]},
+        "objects": [{"mesh": "plane", "size": 4}, {"mesh": "sphere", "radius": 0.5, "translate": [0, 0.6, 0]}],
+        "lights": [{"type": "spot", "position": [0, 3, 0.5], "direction": [0, -1, -0.1], "inner": 20, "outer": 35}]})
+    render_twice(scene)
+    assert len(drawn) == 2                   # one spot light's map, drawn for each of the two renders

@@ -98,12 +98,16 @@ def render_twice(scene: Scene) -> tuple[RenderResult, float, float]:
     kernels where they shade the scene) and pays the one-off costs: geometry, the kernels' compilation (or
     their load from drjit's disk cache), the allocator's first pages.  The second is forced onto the backend
     the first ran, with the same outputs, so that "warm" is that backend's second run of the same work, never
-    a first launch of another kernel.
+    a first launch of another kernel.  Shadow maps are drawn again for it (they are the technique's per-frame
+    cost); the geometry and the ray tracer's BVH stay cached, as a static scene's would.
     """
+    from adsref.shadows.visibility import forget_maps
+
     t = perf_counter()
     first = render(scene)
     t_cold = perf_counter() - t
     backend = "drjit" if first.stats["backend"].startswith("drjit") else "numpy"
+    forget_maps()
     t = perf_counter()
     warm = render(scene, backend=backend)
     return warm, perf_counter() - t, t_cold

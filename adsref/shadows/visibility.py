@@ -227,6 +227,12 @@ _MAP_CACHE: list[tuple[tuple, LightMaps]] = []
 _MAP_CACHE_SIZE = 8
 
 
+def forget_maps() -> None:
+    """Drop the cached shadow maps, so that the next render draws its maps again (a timing of the technique's
+    per-frame cost: :func:`adsref.harness.comparison.render_twice`)."""
+    _MAP_CACHE.clear()
+
+
 def _light_maps(light, framed, faces, bounds, settings: ShadowMapSettings, source, numpy_only: bool = False) -> LightMaps:
     """A light's :class:`~adsref.shadows.maps.LightMaps`, reused while the geometry (``source``: the world vertex
     array, by identity, and the frame), the light and the map size stay the same (bias and PCF are lookup
