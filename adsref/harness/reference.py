@@ -19,11 +19,11 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
+from adsref.files import atomic_path
 from adsref.geometry.world import cached_geometry
 from adsref.scene.model import MeshData, Scene
 
@@ -78,15 +78,13 @@ _META = ("seconds", "variant", "spp", "mode", "passes", "notes", "includes_ambie
 
 def save_reference(path: Path, mit) -> None:
     """Write a :class:`~adsref.harness.mitsuba.MitsubaRender` as ``.npz`` (float32 rgb, the finite mask, its
-    settings), under a temporary name renamed into place."""
+    settings), atomically (:func:`adsref.files.atomic_path`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
     meta = json.dumps({k: getattr(mit, k) for k in _META})
     finite = mit.finite if mit.finite is not None else np.ones(mit.rgb.shape[:2], dtype=bool)
-    with tmp.open("wb") as fh:
+    with atomic_path(path) as tmp, tmp.open("wb") as fh:
         np.savez(fh, rgb=mit.rgb, finite=finite, meta=np.array(meta))
-    os.replace(tmp, path)
 
 
 def load_reference(path: Path):

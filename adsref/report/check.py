@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from adsref.errors import SceneError
+from adsref.files import atomic_path
 from adsref.report import metrics as M
 
 IMAGE_SUFFIXES = (".exr", ".png", ".jpg", ".jpeg", ".npy")
@@ -162,14 +162,9 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
 
 
 def _replace_into(path: Path, write) -> None:
-    """Write a file under a temporary name in the same directory, then rename it into place."""
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")   # the suffix names the format
-    try:
+    """``write(tmp)`` through :func:`adsref.files.atomic_path` (a temporary name with the suffix, renamed in)."""
+    with atomic_path(path) as tmp:
         write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def write_check_report(res: CheckResult, out_dir: str | Path, title: str) -> Path:

@@ -17,7 +17,7 @@ import numpy as np
 
 from adsref.materials.colors import to_srgb8
 from adsref.harness.comparison import Comparison
-from adsref.report.files import atomic_path, check_output_dir, write_text
+from adsref.files import atomic_path, check_output_dir, write_text
 from adsref.report.images import save_png, write_image
 from adsref.report.metrics import METRIC_NAMES, flip_map
 

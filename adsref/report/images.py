@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from adsref.materials.colors import to_srgb8
-from adsref.report.files import atomic_path
+from adsref.files import atomic_path
 
 OUTPUT_SUFFIXES = (".exr", ".png", ".npy")
 

@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from adsref.report.files import atomic_path, write_text
+from adsref.files import atomic_path, write_text
 from adsref.report.html import save_figure, write_json
 
 

@@ -7,11 +7,11 @@ from __future__ import annotations
 import html
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
+from adsref.files import atomic_path, write_text
 from adsref.sweep.plan import Plan, reference_path
 from adsref.sweep.store import METRICS
 
@@ -42,10 +42,11 @@ def _plt():
 
 
 def _save(fig, path: Path) -> None:
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    fig.savefig(tmp, format="png")
-    _plt().close(fig)
-    os.replace(tmp, path)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png")
+    finally:
+        _plt().close(fig)
 
 
 def pareto_plot(ok, front: np.ndarray, path: Path, colour_by: str | None, labels: list[str], title: str = "") -> None:
@@ -139,9 +140,8 @@ def point_images(plan: Plan, out: Path, point_id: str, name: str) -> tuple[str, 
     scale = 1.0 / max(float(np.percentile(np.concatenate([img.ravel(), ref.rgb.ravel()]), 99.5)), 1e-6)
     names = (f"{name}_adsref.png", f"{name}_mitsuba.png")
     for file, rgb in zip(names, (img, ref.rgb)):
-        tmp = out / "images" / f".tmp-{os.getpid()}-{file}"
-        Image.fromarray(to_srgb8(rgb * scale)).save(tmp, format="png")
-        os.replace(tmp, out / "images" / file)
+        with atomic_path(out / "images" / file) as tmp:
+            Image.fromarray(to_srgb8(rgb * scale)).save(tmp, format="png")
     return names
 
 
@@ -218,7 +218,5 @@ def write_report(plan: Plan, df, out: str | Path, images: int = 6, worst: int = 
             f"<title>adsref sweep: {html.escape(plan.sweep.title)}</title><style>{_STYLE}</style></head><body>"
             + "".join(sections) + "</body></html>")
     path = out / "index.html"
-    tmp = out / f".tmp-{os.getpid()}-index.html"
-    tmp.write_text(page, encoding="utf-8")
-    os.replace(tmp, path)
+    write_text(path, page)
     return path

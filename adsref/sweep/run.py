@@ -15,6 +15,7 @@ from pathlib import Path
 
 import adsref
 from adsref.errors import SceneError
+from adsref.files import write_text
 from adsref.harness.reference import save_reference
 from adsref.sweep.executors import DaskExecutor, PoolExecutor
 from adsref.sweep.plan import Plan, PlannedPoint, make_plan, reference_path
@@ -52,9 +53,7 @@ def check_out(out: str | Path) -> Path:
 
 
 def _write_json(path: Path, data) -> None:
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    tmp.write_text(json.dumps(data, indent=1, default=str))
-    os.replace(tmp, path)
+    write_text(path, json.dumps(data, indent=1, default=str))
 
 
 def point_task(plan: Plan, point: PlannedPoint) -> PointTask:

@@ -1,8 +1,8 @@
 """Sweep results on disk: a crash-safe Parquet directory dataset, ``DIR/results.parquet/`` (SPEC section 10).
 
-One file per finished point (``point-ID.parquet``, one row group), written as
-``.tmp-...`` (a name Arrow's dataset discovery ignores) and renamed into place
-with ``os.replace`` (atomic on POSIX): ``pandas.read_parquet(DIR/results.parquet)``
+One file per finished point (``point-ID.parquet``, one row group), written under
+a temporary name starting with ``.`` (one Arrow's dataset discovery ignores) and
+renamed into place (:func:`adsref.files.atomic_path`, atomic on POSIX): ``pandas.read_parquet(DIR/results.parquet)``
 works at any moment, also right after ``kill -9``, and never sees a half-written
 file (a ``ParquetWriter`` killed before ``close()`` leaves no footer: apache/arrow
 issue 3203; one row group per file: apache/arrow issue 42729).  A retried point
@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from adsref.files import atomic_path
 
 METRICS = ("rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean")   # SPEC 10: covered pixels
 PROVENANCE = (("reference", pa.string()), ("variant", pa.string()), ("spp", pa.int64()), ("mode", pa.string()),
@@ -71,10 +72,9 @@ def schema(axes) -> pa.Schema:
 
 
 def _write_atomic(path: Path, table: pa.Table) -> None:
-    """``pq.write_table`` to ``.tmp-NAME`` (ignored by dataset discovery), then ``os.replace`` into place."""
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    pq.write_table(table, tmp, row_group_size=max(1, table.num_rows))
-    os.replace(tmp, path)
+    """``pq.write_table`` through :func:`adsref.files.atomic_path` (a ``.``-name dataset discovery ignores)."""
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, row_group_size=max(1, table.num_rows))
 
 
 class ResultStore:
