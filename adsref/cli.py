@@ -1,4 +1,4 @@
-"""Command line (SPEC section 6): ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``sweep``;
+"""Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``sweep``;
 ``adsref study``.
 
 Exit status: 0 on success, 2 on a bad scene or argument (one line naming the
@@ -14,7 +14,7 @@ import traceback
 from pathlib import Path
 
 from adsref.errors import SceneError
-from adsref.report.files import OutputWriteError, check_output_dir, check_output_file
+from adsref.files import OutputWriteError, check_output_dir, check_output_file
 from adsref.report.images import OUTPUT_SUFFIXES
 from adsref.pipeline.memory import tune_allocator
 from adsref.report.check import CHECK_METRICS, CONVENTIONS, MASKS
@@ -53,7 +53,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--ref-spp", type=_positive_int, help="spp of the converged reference for the curves (4 x spp)")
     _lights_arg(c)
 
-    e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual (SPEC section 12)")
+    e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual")
     e.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
     e.add_argument("-o", "--output", required=True, help="output: .glb, or .gltf (the buffer embedded)")
     _lights_arg(e)
@@ -73,7 +73,7 @@ def _parser() -> argparse.ArgumentParser:
     _lights_arg(k)
 
     w = sub.add_parser("sweep", help="a parameter sweep: many compare() points, crash-safe Parquet results, report")
-    w.add_argument("sweep", help="sweep file (TOML, SPEC section 10)")
+    w.add_argument("sweep", help="sweep file (TOML: a scene, [harness], [[axes]])")
     w.add_argument("--out", required=True, help="results directory (results.parquet, references/, index.html)")
     w.add_argument("--workers", type=_positive_int, help="worker processes of the pool or LocalCluster (default: one per core)")
     w.add_argument("--scheduler", help="'local' (a Dask LocalCluster) or a Dask scheduler address tcp://HOST:PORT "

@@ -287,7 +287,8 @@ def test_export_keeps_the_rest_in_extras_with_one_warning_each(tmp_path):
 
 def test_export_refuses_bad_output_before_work(tmp_path, capsys):
     assert cli.main(["export", str(ROOT / "configs" / "showcase.toml"), "-o", str(tmp_path / "x.obj")]) == 2
-    assert cli.main(["export", str(ROOT / "configs" / "showcase.toml"), "-o", str(tmp_path / "no" / "x.glb")]) == 2
+    (tmp_path / "file").write_text("")   # a file where the output's directory should be
+    assert cli.main(["export", str(ROOT / "configs" / "showcase.toml"), "-o", str(tmp_path / "file" / "x.glb")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("adsref: error:") for e in err)
 

@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import base64
 import math
-import os
 import warnings
 from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
 
-from adsref.errors import SceneError
+from adsref.files import atomic_path, check_output_file
 from adsref.lights.attenuation import AttenuationModel, is_inverse_square
 from adsref.scene.model import (AreaLight, DirectionalLight, PointLight, RectangleLight, RenderSettings, Scene,
                                 SpotLight)
@@ -34,13 +33,9 @@ EXPORT_SUFFIXES = (".glb", ".gltf")
 
 
 def check_output(path: str | Path) -> Path:
-    """The output path, refused before any work when its suffix or directory is wrong."""
-    out = Path(path)
-    if out.suffix.lower() not in EXPORT_SUFFIXES:
-        raise SceneError(str(out), "-o", f"expected an output ending in .glb or .gltf, got \"{out.name}\"")
-    if out.parent != Path("") and not out.parent.is_dir():
-        raise SceneError(str(out), "-o", f"the directory {out.parent} does not exist")
-    return out
+    """The output path, checked before any work as every command's is: a ``.glb`` or ``.gltf`` name, not a
+    directory, its directory writable (created if missing); else a one-line :class:`~adsref.files.OutputError`."""
+    return check_output_file(path, EXPORT_SUFFIXES)
 
 
 def _warn(scene: Scene, what: str) -> None:
@@ -267,19 +262,15 @@ def gltf_document(scene: Scene) -> tuple[object, bytes]:
 
 
 def export_gltf(scene: Scene, path: str | Path) -> Path:
-    """Write ``scene`` to ``path`` (``.glb``, or ``.gltf`` with the buffer as a data URI) via a temporary file."""
+    """Write ``scene`` to ``path`` (``.glb``, or ``.gltf`` with the buffer as a data URI), atomically
+    (:func:`adsref.files.atomic_path`: a temporary name beside it, renamed into place)."""
     out = check_output(path)
     doc, blob = gltf_document(scene)
-    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
-    try:
+    with atomic_path(out) as tmp:
         if out.suffix.lower() == ".glb":
             doc.set_binary_blob(blob)
             doc.save_binary(str(tmp))
         else:
             doc.buffers[0].uri = "data:application/octet-stream;base64," + base64.b64encode(blob).decode("ascii")
             tmp.write_text(doc.to_json())
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return out
