@@ -14,7 +14,7 @@ import traceback
 from pathlib import Path
 
 from adsref.errors import SceneError
-from adsref.report.files import OutputWriteError, check_output_dir, check_output_file
+from adsref.files import OutputWriteError, check_output_dir, check_output_file
 from adsref.report.images import OUTPUT_SUFFIXES
 from adsref.pipeline.memory import tune_allocator
 from adsref.report.check import CHECK_METRICS, CONVENTIONS, MASKS
