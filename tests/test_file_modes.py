@@ -127,7 +127,8 @@ def test_new_outputs_get_the_umask_mode(tmp_path_factory, umask, command):
     wrong = {str(p.relative_to(cwd)): oct(_mode(p)) for p in entries
              if _mode(p) != ((0o777 if p.is_dir() else 0o666) & ~umask)}
     assert not wrong, f"umask {umask:03o}: expected files {0o666 & ~umask:o}, directories {0o777 & ~umask:o}"
-    leftovers = [p.name for p in entries if p.name.startswith(".") and p != cwd]
+    # dot files are temporaries, but for the sweep's lock (DIR/.sweep.lock stays, emptied: see adsref.sweep.lock)
+    leftovers = [p.name for p in entries if p.name.startswith(".") and p != cwd and p.name != ".sweep.lock"]
     assert not leftovers, f"temporary files left behind: {leftovers}"
 
 

@@ -89,14 +89,21 @@ def test_showcase_delta_lights_match_mitsuba_with_exact_shadows():
 
 
 def test_report_lists_shadows_only_when_adsref_has_none():
-    base = adsref.load_scene(CONFIGS / "validation_lambert.toml")
-    small = dataclasses.replace(base.render, width=8, height=6, ssaa=1)
+    base = adsref.load_scene(CONFIGS / "showcase.toml")          # the ball's shadow falls on the floor in view
+    small = dataclasses.replace(base.render, width=32, height=24, ssaa=1)
     none = render_mitsuba(dataclasses.replace(base, render=small), spp=1, variant=VARIANT)
     exact = render_mitsuba(dataclasses.replace(base, render=dataclasses.replace(small, shadows="exact")), spp=1,
                            variant=VARIANT)
     assert any(n.startswith("shadows: Mitsuba traces them") for n in none.notes)
     assert not any(n.startswith("shadows: Mitsuba traces them") for n in exact.notes)
     assert any(n.startswith("shadows: traced by both") for n in exact.notes)
+    # a plane and a ball whose lights cast no shadow in view (validation_lambert): two objects, but no pixel in a
+    # shadow, so no shadows note
+    lambert = adsref.load_scene(CONFIGS / "validation_lambert.toml")
+    lit = render_mitsuba(dataclasses.replace(lambert, render=dataclasses.replace(lambert.render, width=16,
+                                                                                  height=12, ssaa=1)),
+                         spp=1, variant=VARIANT)
+    assert not any(n.startswith("shadows") for n in lit.notes)
     # a single convex object cannot shadow itself: no note either way (configs/area_lambert.toml: one plane)
     plane = adsref.load_scene(CONFIGS / "area_lambert.toml")
     alone = render_mitsuba(dataclasses.replace(plane, render=dataclasses.replace(plane.render, width=8, height=8,

@@ -315,20 +315,25 @@ def _can_occlude(scene: Scene) -> bool:
     return len(scene.objects) > 1 or (len(scene.objects) == 1 and scene.objects[0].mesh not in CONVEX_BUILTINS)
 
 
-def occluded_pixels(scene: Scene) -> int:
+def occluded_pixels(scene: Scene) -> int | None:
     """The covered pixels where some light's shadow ray is blocked, as Mitsuba sees the scene (every light casts
     shadows there): adsref's render at ssaa 1 with exact shadows (Embree's rays) against the same render without
-    them, counting the pixels the shadows darken."""
+    them, counting the pixels the shadows darken.  These renders are the harness's, under the default memory
+    budget (the scene's ``max_memory`` is for its own render); None where that budget refuses them."""
     import dataclasses
 
+    from adsref.pipeline.budget import MemoryBudgetError
     from adsref.pipeline.render import render
 
     lights = tuple(dataclasses.replace(light, shadows=True) for light in scene.lights)
-    rs = dataclasses.replace(scene.render, ssaa=1)
-    lit = render(dataclasses.replace(scene, lights=lights, render=dataclasses.replace(rs, shadows="none")),
-                 layers=False)
-    shadowed = render(dataclasses.replace(scene, lights=lights, render=dataclasses.replace(rs, shadows="exact")),
-                      layers=False)
+    rs = dataclasses.replace(scene.render, ssaa=1, max_memory=None)
+    try:
+        lit = render(dataclasses.replace(scene, lights=lights, render=dataclasses.replace(rs, shadows="none")),
+                     layers=False)
+        shadowed = render(dataclasses.replace(scene, lights=lights, render=dataclasses.replace(rs, shadows="exact")),
+                          layers=False)
+    except MemoryBudgetError:
+        return None
     darker = np.any(shadowed.rgb < lit.rgb * (1 - 1e-4) - 1e-7, axis=-1)
     return int(np.count_nonzero(darker & lit.mask))
 
@@ -342,13 +347,14 @@ def shadow_notes(scene: Scene, ambient_compared: bool) -> list[str]:
         return []
     ambient = ["ambient occlusion: Mitsuba's constant emitter is occluded, the ADS ambient term is not"] \
         if ambient_compared else []
-    occluded = occluded_pixels(scene)
+    occluded = occluded_pixels(scene)   # None: not counted (too large to render twice), so the notes stay
     if occluded == 0:
         return ambient
     rs = scene.render
     if rs.shadows == "none":
         return [f"shadows: Mitsuba traces them, adsref has none (render.shadows = \"none\", the lecture's model): "
-                f"the {occluded} pixels in a shadow are a measured difference"] + ambient
+                f"{'the pixels' if occluded is None else f'the {occluded} pixels'} in a shadow are a measured "
+                "difference"] + ambient
     if rs.shadows == "exact":
         notes = ["shadows: traced by both (render.shadows = \"exact\"); what remains is the pixel filter at shadow "
                  "edges"]

@@ -38,7 +38,7 @@ def hold(out: str | Path, wait: bool = False, stream=None):
     """Hold ``out``'s sweep lock for the ``with`` block.  Held by another process: a :class:`SweepBusyError`
     naming its pid, or, with ``wait``, one line on ``stream`` (stderr) and a wait until it is released."""
     out = Path(out)
-    fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT, 0o666)   # the umask applies, as to every output
     held = False
     try:
         try:
