@@ -19,6 +19,7 @@ import numpy as np
 from adsref.report import metrics as M
 from adsref.backends.drjit_phong import backend_choice, drjit_llvm
 from adsref.pipeline.render import RenderResult, render
+from adsref.schemas import SCHEMA_VERSIONS
 from adsref.scene.model import Scene
 
 
@@ -37,9 +38,10 @@ class Comparison:
     curves: list[dict] = field(default_factory=list)
 
     def summary(self) -> dict:
-        """The ``metrics.json`` content; its ``covered`` and ``all`` are ``metrics["covered"]`` and
-        ``metrics["all"]`` (the same keys as :attr:`metrics`)."""
+        """The ``metrics.json`` content (the ``compare-metrics`` schema of :mod:`adsref.schemas`); its ``covered``
+        and ``all`` are ``metrics["covered"]`` and ``metrics["all"]`` (the same keys as :attr:`metrics`)."""
         return {
+            "schema_version": SCHEMA_VERSIONS["compare-metrics"],
             "scene": self.scene.source,
             "covered": dict(self.metrics["covered"]),
             "all": dict(self.metrics["all"]),

@@ -322,13 +322,15 @@ def _replace_into(path: Path, write) -> None:
 def write_check_report(res: CheckResult, out_dir: str | Path, title: str) -> Path:
     """The compare-style page: both images (one exposure, captioned), the difference heat map (the largest
     channel, as ``max_abs`` and the worst region), the FLIP map, the worst region boxed on all four with its
-    coordinates stated, and the metrics table (the comparison report's style)."""
+    coordinates stated, and the metrics table (the comparison report's style); ``metrics.json`` follows the
+    ``check-metrics`` schema of :mod:`adsref.schemas`."""
     import html
 
     from PIL import Image
 
     from adsref.materials.colors import to_srgb8
     from adsref.report.html import REPORT_CSS, _fmt, _heatmap, _json_safe, difference_map
+    from adsref.schemas import SCHEMA_VERSIONS
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -347,7 +349,7 @@ def write_check_report(res: CheckResult, out_dir: str | Path, title: str) -> Pat
     res.metrics = M.compute(res.image, res.reference, res.mask, with_flip=False)["covered"]
     if fl is not None and res.mask.any():          # the map above, not a second FLIP run
         res.metrics["flip_mean"] = float(np.mean(fl[res.mask]))
-    data = {"passed": res.passed, "metric": res.metric, "value": res.value, "tol": res.tol,
+    data = {"schema_version": SCHEMA_VERSIONS["check-metrics"], "passed": res.passed, "metric": res.metric, "value": res.value, "tol": res.tol,
             "quantiles": res.quantiles, "limits": res.limits, "worst": res.worst, "metrics": res.metrics,
             "encoding": res.encoding, "reference_note": res.reference_note,
             "worst_box": {"rows": [r0, r1], "cols": [c0, c1]}}

@@ -5,7 +5,7 @@ tables and figures) and :func:`write` puts it in a directory::
 
     DIR/README.md      the write-up (plots linked as PNGs beside it)
     DIR/index.html     the same, as a page that opens from disk
-    DIR/results.json   the headline numbers, tables and timings
+    DIR/results.json   the headline numbers, tables and timings (the ``study-results`` schema, adsref.schemas)
     DIR/arrays.npz     the study's final images, where it keeps any (``Study.arrays``)
     DIR/*.png          the figures
 
@@ -24,6 +24,7 @@ from pathlib import Path
 
 from adsref.files import atomic_path, write_text
 from adsref.report.html import save_figure, write_json
+from adsref.schemas import SCHEMA_VERSIONS
 
 
 @dataclass
@@ -210,7 +211,7 @@ def write(study: Study, out: Path) -> Path:
         with atomic_path(out / "arrays.npz") as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, **study.arrays)
     write_json(out / "results.json", {
-        "study": study.name, "title": study.title, "headline": study.headline, "timings": study.timings,
+        "schema_version": SCHEMA_VERSIONS["study-results"], "study": study.name, "title": study.title, "headline": study.headline, "timings": study.timings,
         "findings": study.findings,
         "tables": [{"section": s.heading, "title": t.title, "columns": t.columns, "rows": t.rows}
                    for s in study.sections for t in s.tables],

@@ -21,6 +21,7 @@ import adsref
 from adsref.errors import SceneError, SweepInterrupted
 from adsref.files import write_text
 from adsref.harness.reference import save_reference
+from adsref.schemas import SCHEMA_VERSIONS
 from adsref.sweep.executors import DaskExecutor, PoolExecutor, check_scheduler
 from adsref.sweep.lock import hold
 from adsref.sweep.plan import Plan, PlannedPoint, make_plan, reference_path
@@ -177,7 +178,8 @@ def prepare(plan: Plan, out: Path) -> tuple[ResultStore, set[str]]:
     store = ResultStore(out, schema(plan.sweep.axes))
     columns = [(ax.key, axis_type(ax.values)) for ax in plan.sweep.axes]
     done = store.reconcile(plan, columns)
-    _write_json(out / "plan.json", {"sweep": plan.sweep.source, "title": plan.sweep.title,
+    _write_json(out / "plan.json", {"schema_version": SCHEMA_VERSIONS["sweep-plan"],
+                                    "sweep": plan.sweep.source, "title": plan.sweep.title,
                                     "axes": [{"key": ax.key, "log": ax.log} for ax in plan.sweep.axes],
                                     "points": [p.id for p in plan.points]})
     return store, done

@@ -29,6 +29,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from adsref.files import atomic_path, move_aside
+from adsref.schemas import SCHEMA_VERSIONS, TABLE_METADATA_KEY
 
 METRICS = ("rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean")   # over covered pixels
 PROVENANCE = (("reference", pa.string()), ("variant", pa.string()), ("spp", pa.int64()), ("mode", pa.string()),
@@ -37,6 +38,8 @@ PROVENANCE = (("reference", pa.string()), ("variant", pa.string()), ("spp", pa.i
               ("finished", pa.timestamp("us", tz="UTC")))
 RESULTS = "results.parquet"
 DAMAGED = "damaged"
+# the table's format version, in every file's Arrow schema metadata (the sweep-row schema of adsref.schemas)
+METADATA = {TABLE_METADATA_KEY: str(SCHEMA_VERSIONS["sweep-row"])}
 
 
 def read_rows(path: Path) -> pa.Table:
@@ -99,7 +102,8 @@ def encode(value, kind: pa.DataType):
 
 
 def schema(axes) -> pa.Schema:
-    """``point``, one column per axis (named by its key), ``status``, ``error``, the metrics, the times, provenance."""
+    """``point``, one column per axis (named by its key), ``status``, ``error``, the metrics, the times, provenance;
+    the metadata's ``schema_version`` is the table's format version (:data:`METADATA`)."""
     fields = [pa.field("point", pa.string())]
     fields += [pa.field(ax.key, axis_type(ax.values)) for ax in axes]
     fields += [pa.field("status", pa.string()), pa.field("error", pa.string())]
@@ -107,7 +111,13 @@ def schema(axes) -> pa.Schema:
     fields += [pa.field("adsref_s", pa.float64()), pa.field("mitsuba_s", pa.float64()),
                pa.field("mitsuba_cached", pa.bool_()), pa.field("worker_s", pa.float64())]
     fields += [pa.field(n, t) for n, t in PROVENANCE]
-    return pa.schema(fields)
+    return pa.schema(fields, metadata=METADATA)
+
+
+def same_schema(a: pa.Schema, b: pa.Schema) -> bool:
+    """The same columns and the same format version (files written before the version was kept have none)."""
+    version = TABLE_METADATA_KEY.encode()
+    return a.equals(b) and (a.metadata or {}).get(version) == (b.metadata or {}).get(version)
 
 
 def _write_atomic(path: Path, table: pa.Table) -> None:
@@ -148,9 +158,10 @@ class ResultStore:
     def reconcile(self, plan, axis_columns) -> set[str]:
         """Make the dataset hold only rows of this plan's points, in this schema; return the ids with an ok row.
 
-        Rows of the plan's points written under another schema (an edited sweep file) are rewritten with this
-        plan's axis values; their error rows are dropped (those points run again); rows of points not in the
-        plan move to ``DIR/retired/``, from where a later plan that has them again takes them back."""
+        Rows of the plan's points written under another schema (an edited sweep file, another format version) are
+        rewritten with this plan's axis values; their error rows are dropped (those points run again); rows of
+        points not in the plan move to ``DIR/retired/``, from where a later plan that has them again takes them
+        back."""
         by_id = {p.id: p for p in plan.points}
         ok: set[str] = set()
         rewrite: dict[str, dict] = {}
@@ -161,7 +172,7 @@ class ResultStore:
             if table is None:
                 continue
             ids, status = table.column("point").to_pylist(), table.column("status").to_pylist()
-            if table.schema.equals(self.schema) and all(i in by_id and i not in ok for i in ids) and \
+            if same_schema(table.schema, self.schema) and all(i in by_id and i not in ok for i in ids) and \
                     (f.name.startswith("point-") or all(s == "ok" for s in status)):
                 ok.update(i for i, s in zip(ids, status) if s == "ok")
                 continue
@@ -219,7 +230,10 @@ class ResultStore:
                 tables.append(table)
         if len(merge) < 2:
             return 0
-        table = pa.concat_tables(tables)
+        # the files' format version kept where they agree on it (a sweep's reconcile made them agree)
+        versions = {(t.schema.metadata or {}).get(TABLE_METADATA_KEY.encode()) for t in tables}
+        table = pa.concat_tables(tables).replace_schema_metadata(tables[0].schema.metadata if len(versions) == 1
+                                                                 else None)
         name = f"part-{_digest(table.column('point').to_pylist())}.parquet"
         _write_atomic(self.dataset / name, table)
         for f in merge:
