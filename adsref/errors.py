@@ -6,6 +6,8 @@ and ``args`` without calling ``__init__``, so a subclass may take any constructo
 
 from __future__ import annotations
 
+__all__ = ["SceneError", "SweepBusyError", "SweepInterrupted"]
+
 
 def _rebuild(cls, args: tuple, state: dict):
     """An exception of ``cls`` with these ``args`` and attributes, made without its ``__init__``."""

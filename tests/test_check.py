@@ -215,6 +215,7 @@ def test_report_page_captions_marks_the_worst_region_and_shares_the_style(tmp_pa
     assert REPORT_CSS in page and 'border="1"' not in page           # the comparison report's style sheet
     data = __import__("json").loads((tmp_path / "report" / "metrics.json").read_text())
     assert data["worst_box"] == {"rows": [14, 20], "cols": [28, 34]} and data["encoding"] == "float"
+    assert data["schema_version"] == 1
     # the heat map carries the box: cyan pixels, a colour the inferno map does not have
     heat = np.asarray(Image.open(tmp_path / "report" / "diff.png").convert("RGB")).astype(int)
     assert np.count_nonzero((heat[..., 0] < 60) & (heat[..., 1] > 200) & (heat[..., 2] > 200)) > 20

@@ -24,6 +24,7 @@ def test_compare_cli_writes_report(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "mitsuba pass 1/3" in r.stderr and "report:" in r.stderr  # progress while Mitsuba renders
     data = json.loads((out / "metrics.json").read_text())
+    assert data["schema_version"] == 1
     assert set(data["covered"]) >= {"rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean", "psnr_peak"}
     assert set(data["timings"]) == {"adsref_s", "adsref_cold_s", "mitsuba_s"}
     assert data["compared"] == "diffuse + specular"

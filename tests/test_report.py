@@ -86,6 +86,7 @@ def test_warm_and_cold_timings_in_report_and_json(report):
 def test_metrics_json_keys_are_compare_metrics_keys(report):
     comp, _, _, data = report
     assert {"covered", "all"} <= set(data) and "metrics_all_pixels" not in data
+    assert data["schema_version"] == 1   # adsref.schemas' compare-metrics; tests/test_schemas.py validates the rest
     for region in ("covered", "all"):
         assert data[region].keys() == comp.metrics[region].keys()
         assert data[region]["rmse"] == pytest.approx(comp.metrics[region]["rmse"])

@@ -9,6 +9,8 @@ modes, each against a converged reference (per-light Mitsuba at ``ref_spp``).
 
 from __future__ import annotations
 
+__all__ = ["Comparison", "comparable_image", "compare", "render_twice"]
+
 import dataclasses
 from dataclasses import dataclass, field
 from time import perf_counter

@@ -1,6 +1,6 @@
 """The Mitsuba bridge: the same scene rendered physically (direct illumination, Lambertian BSDFs) in Mitsuba 3.
 
-Translation (SPEC section 7).  Lambert in radiance units gives ``kd/pi * E``,
+Translation.  Lambert in radiance units gives ``kd/pi * E``,
 so every emitter carries a factor pi against the ADS colour:
 
 ==========================================  =================================================================
@@ -31,6 +31,10 @@ times (upstream issue 1861), so it is always built with ``emitter_samples = 1``.
 With several emitters Mitsuba picks one at random per sample; the default
 "per-light" mode renders each light alone and sums the images (transport is
 linear), which leaves the pixel filter as the only difference from adsref.
+
+Integrator settings (Mitsuba plugin dicts), for probes of one's own: ``DIRECT_DELTA`` (``direct`` with
+``emitter_samples = 1`` and no BSDF samples: delta lights), ``DIRECT_MIS`` (the same plus one BSDF sample: area
+and constant emitters) and ``PATH`` (the path tracer, every bounce).
 """
 
 from __future__ import annotations

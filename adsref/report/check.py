@@ -29,9 +29,17 @@ A JPEG adds its own coding error.  Its allowance is measured the same way: the e
 with the image's own quantization tables and chroma subsampling (so the quality setting need not be guessed),
 decoded, and compared with the encoded reference; it is added like the step.  Float images (EXR, NPY) are
 compared with the reference as rendered, with the float defaults.  An explicit ``tol`` is used as given.
+
+``CHECK_METRICS`` maps each metric name to its key in :mod:`adsref.report.metrics`, its default tolerance
+(float images) and whether higher is better; ``MASKS`` and ``CONVENTIONS`` are the ``mask`` and ``convention``
+choices.  :func:`write_check_report`'s ``metrics.json`` follows the ``check-metrics`` schema
+(:mod:`adsref.schemas`).
 """
 
 from __future__ import annotations
+
+__all__ = ["CHECK_METRICS", "CONVENTIONS", "MASKS", "CheckResult", "EngineImage", "check_image", "encode_like",
+           "load_engine_image", "read_engine_image", "worst_box", "worst_region", "write_check_report"]
 
 import json
 import math

@@ -18,10 +18,13 @@ linking them (:func:`write_index`).
 - ``shadows``: shadow-map size x bias x PCF against exact shadow rays and Mitsuba
 
 ``quick=True`` runs a smaller version (fewer pixels, samples and parameter
-values) with the same headline numbers to looser precision; the tests use it.
+values) with the same headline numbers to looser precision; the tests use it.  ``STUDIES`` names them in
+order; :func:`run_study` runs one.
 """
 
 from __future__ import annotations
+
+__all__ = ["STUDIES", "run_study", "write_index"]
 
 import importlib
 from pathlib import Path

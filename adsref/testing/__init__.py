@@ -12,9 +12,13 @@ the worst pixel is with both values.  Golden images of the bundled scenes
 (adsref renders, linear EXR) live in ``configs/golden/``;
 ``python -m adsref.testing --update`` rewrites them.  :mod:`adsref.testing.analytic` holds independent
 closed-form references (camera rays, intersections, the ADS formula) written from the equations alone.
+``GOLDEN_SCENES`` names the bundled scenes with golden images.
 """
 
 from __future__ import annotations
+
+__all__ = ["GOLDEN_SCENES", "assert_engine_image", "assert_image_close", "assert_matches_golden",
+           "assert_relative_error", "check_image", "golden_image", "interior_mask", "update_golden"]
 
 from pathlib import Path
 
