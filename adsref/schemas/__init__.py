@@ -11,6 +11,7 @@ under the key ``schema_version``).  It is raised when a file changes incompatibl
 retyped, a value's meaning or unit changed); a key added is compatible and keeps the version.  The schemas
 accept keys they do not describe, so a reader written against version N reads any later file of version N.
 
+>>> import json
 >>> from adsref import schemas
 >>> schemas.SCHEMA_VERSIONS["compare-metrics"]
 1
