@@ -357,7 +357,8 @@ def write_check_report(res: CheckResult, out_dir: str | Path, title: str) -> Pat
     res.metrics = M.compute(res.image, res.reference, res.mask, with_flip=False)["covered"]
     if fl is not None and res.mask.any():          # the map above, not a second FLIP run
         res.metrics["flip_mean"] = float(np.mean(fl[res.mask]))
-    data = {"schema_version": SCHEMA_VERSIONS["check-metrics"], "passed": res.passed, "metric": res.metric, "value": res.value, "tol": res.tol,
+    data = {"schema_version": SCHEMA_VERSIONS["check-metrics"],
+            "passed": res.passed, "metric": res.metric, "value": res.value, "tol": res.tol,
             "quantiles": res.quantiles, "limits": res.limits, "worst": res.worst, "metrics": res.metrics,
             "encoding": res.encoding, "reference_note": res.reference_note,
             "worst_box": {"rows": [r0, r1], "cols": [c0, c1]}}

@@ -211,7 +211,8 @@ def write(study: Study, out: Path) -> Path:
         with atomic_path(out / "arrays.npz") as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, **study.arrays)
     write_json(out / "results.json", {
-        "schema_version": SCHEMA_VERSIONS["study-results"], "study": study.name, "title": study.title, "headline": study.headline, "timings": study.timings,
+        "schema_version": SCHEMA_VERSIONS["study-results"],
+        "study": study.name, "title": study.title, "headline": study.headline, "timings": study.timings,
         "findings": study.findings,
         "tables": [{"section": s.heading, "title": t.title, "columns": t.columns, "rows": t.rows}
                    for s in study.sections for t in s.tables],
