@@ -6,7 +6,7 @@ Run with ADSREF_THREADS=1 to measure one thread.
 
 Cases (issues 2 and 11): an icosphere of 20480 triangles, one point light, Phong
 shading with specular, at 512^2, 1024^2, 2048^2, and supersampled at 1024^2
-(``ssaa = k`` is a k x k grid, SPEC section 3): ssaa 2 against llvmpipe at 2048^2
+(``ssaa = k`` is a k x k grid): ssaa 2 against llvmpipe at 2048^2
 (the same 4.2M samples), ssaa 4 against llvmpipe at 2048^2 (issue 11's target:
 16.8M samples against 4.2M) and at 4096^2 (the same 16.8M); bumpy icospheres of 1.3M and
 5.2M triangles at 1024^2; a full-screen quad at 2048^2.  Then the scaling

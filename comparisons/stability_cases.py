@@ -1,4 +1,4 @@
-"""The catalogue of stiff and extreme cases (issue 4, SPEC section 9), with each case's expected behaviour.
+"""The catalogue of stiff and extreme cases (issue 4), with each case's expected behaviour.
 
 Each :class:`Case` builds a small scene and states what must happen: a
 closed-form value at a probe pixel (computed here from the equations, not by
@@ -310,7 +310,7 @@ def catalogue() -> list[Case]:
     # -- refused at the boundary ----------------------------------------------------------------
     add(Case("NaN in a scene file", "refused: 'expected a finite number'",
              lambda: top_down([plane()], [{**POINT, "position": [float("nan"), 1, 0]}]), error="finite"))
-    add(Case("intensity above 1e30", "refused: outside SPEC section 9's range",
+    add(Case("intensity above 1e30", "refused: outside the range 1e-30 to 1e30",
              lambda: top_down([plane()], [{**POINT, "color": [1e31] * 3}]), error="<= 1e+30"))
     add(Case("zero-length spot axis", "refused: 'non-zero vector'",
              lambda: top_down([plane()], [{**_spot(10, 20), "direction": [0, 0, 0]}]), error="non-zero vector"))

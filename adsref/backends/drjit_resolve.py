@@ -1,7 +1,7 @@
 """The resolve stage of a supersampled render (``ssaa = k > 1``) as a drjit kernel, next to the numpy one in
 :class:`adsref.pipeline.film.Film`.
 
-``ssaa = k`` samples a k x k grid in each pixel and averages it with a box filter (SPEC section 3, as Mitsuba's
+``ssaa = k`` samples a k x k grid in each pixel and averages it with a box filter (as Mitsuba's
 ``box`` rfilter): ``pixel = (1 / k^2) sum_{a, b < k} sample(k i + a, k j + b)``.  With the drjit sample kernels,
 a band's shaded samples stay in drjit's memory; this kernel runs over the band's pixels, gathers each pixel's
 k^2 samples (and their visibility-buffer entries) and writes the pixel's colour, coverage and object id, so the

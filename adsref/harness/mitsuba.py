@@ -1,6 +1,6 @@
 """The Mitsuba bridge: the same scene rendered physically (direct illumination, Lambertian BSDFs) in Mitsuba 3.
 
-Translation (SPEC section 7).  Lambert in radiance units gives ``kd/pi * E``,
+Translation.  Lambert in radiance units gives ``kd/pi * E``,
 so every emitter carries a factor pi against the ADS colour:
 
 ==========================================  =================================================================
@@ -162,7 +162,7 @@ def orthographic_to_world(mi, origin, target, up, view_height: float, width: int
 
 def radiance_along_rays(mi, scene, origins: np.ndarray, directions: np.ndarray, seed: int = 0):
     """Mitsuba's radiance (N, 3) and first hits (N, 3) along rays of our own: ``integrator.sample`` on the
-    rays, no pixel filter (exact points, anchors section 3.7).  JIT variants trace the batch at once; scalar
+    rays, no pixel filter (exact points: Mitsuba 3's ``sensor.h``/``film.h``, a sensor's rays without the film's reconstruction filter).  JIT variants trace the batch at once; scalar
     variants loop, since Mitsuba's scalar API takes one ray at a time."""
     origins = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
     directions = np.broadcast_to(np.asarray(directions, dtype=np.float64), origins.shape)

@@ -1,4 +1,4 @@
-"""The lecture's area light ("obszarowe", SPEC section 2): a directional light whose rays pass through a
+"""The lecture's area light ("obszarowe"): a directional light whose rays pass through a
 parallelogram (centre, edge vectors); ``f = 1`` where the ray from the point back towards the light crosses it."""
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 In a scene file ``attenuation = [a0, a1, a2]`` (the lecture, ``1 / (a0 + a1 r + a2 r^2)``)
 or a table naming a model, e.g. ``attenuation = {model = "ue4", radius = 10}``.
 Every model is a function of the distance ``r`` (array) returning the factor;
-sources are cited per function (see also shared/anchors.md section 1).
+sources are cited per function.
 """
 
 from __future__ import annotations
@@ -107,7 +107,7 @@ def eevee(r, radius=10.0):
         return _sat(1.0 - (r * r / (radius * radius)) ** 2) ** 2 / (r * r)
 
 
-# --- glTF 2.0 KHR_lights_punctual and the engines that read it (shared/anchors.md section 9) -------------------
+# --- glTF 2.0 KHR_lights_punctual and the engines that read it -------------------
 
 def gltf(r, range=np.inf):  # noqa: A002 (the extension's name)
     """KHR_lights_punctual's recommended range window (KhronosGroup/glTF extensions/2.0/Khronos/

@@ -1,4 +1,4 @@
-"""Directional lights (SPEC section 2): ``l = -direction / |direction|`` everywhere, ``f = 1``."""
+"""Directional lights: ``l = -direction / |direction|`` everywhere, ``f = 1``."""
 
 from __future__ import annotations
 
@@ -25,6 +25,6 @@ def extent(light):
 
 
 def mitsuba_emitter(light, T) -> dict:
-    """Mitsuba's ``directional`` with ``irradiance = pi c`` (SPEC section 7)."""
+    """Mitsuba's ``directional`` with ``irradiance = pi c`` (ADS intensity ``c`` is an irradiance ``pi c``)."""
     return {"type": "directional", "direction": list(light.direction),
             "irradiance": rgb(np.pi * np.asarray(light.color))}

@@ -1,7 +1,7 @@
 """Light arriving at surface points: the frame change and the extent every light type shares.
 
 Each light type is a module with ``incident(ops, light, P) -> (l, f)`` (the unit vector ``l`` from the point to
-the light and the factor ``f`` of SPEC section 2: attenuation x spot factor x area mask), written once for numpy
+the light and the ADS model's factor ``f``: attenuation x spot factor x area mask), written once for numpy
 and drjit (:mod:`adsref.backends.arrays`): :mod:`adsref.lights.point`, :mod:`adsref.lights.spot`,
 :mod:`adsref.lights.directional`, :mod:`adsref.lights.area` (the lecture's), :mod:`adsref.lights.rectangle` (a
 physical Lambertian emitter, with an exact form factor); :func:`adsref.lights.types.module_for` picks one.

@@ -1,4 +1,4 @@
-"""Point lights (SPEC section 2): ``l`` the unit vector to the light's position, ``f = att(r)``."""
+"""Point lights: ``l`` the unit vector to the light's position, ``f = att(r)``."""
 
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def extent(light):
 
 
 def mitsuba_emitter(light, T) -> dict:
-    """Mitsuba's ``point`` with ``intensity = pi c``: Lambert in radiance units gives ``kd/pi E`` (SPEC 7)."""
+    """Mitsuba's ``point`` with ``intensity = pi c``: Lambert in radiance units gives ``kd/pi E``."""
     return {"type": "point", "position": list(light.position), "intensity": rgb(np.pi * np.asarray(light.color))}
 
 

@@ -62,8 +62,8 @@ def _edge_sum(a: np.ndarray, b: np.ndarray, weight: np.ndarray | None) -> np.nda
 def rectangle_irradiance_vector(light: RectangleLight, P: np.ndarray, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
     """The form-factor vector ``g = -(1 / 2 pi) sum_i Theta_i Gamma_i`` (3, N) of the whole rectangle.
 
-    Lambert's formula (Lambert 1760, as in Arvo, "Applications of Irradiance Tensors", SIGGRAPH 1995;
-    shared/anchors.md section 7): for a polygon entirely above a receiver's tangent plane the form factor is
+    Lambert's formula (Lambert 1760, as in Arvo, "Applications of Irradiance Tensors", SIGGRAPH 1995):
+    for a polygon entirely above a receiver's tangent plane the form factor is
     ``F = n.g``.  The sign: corners counter-clockwise about the emitting normal, seen from the lit side, give
     a negative sum.  Points behind the emitting side get ``g = 0`` (one-sided, as Mitsuba's ``area``).
     """
@@ -87,7 +87,7 @@ def rectangle_form_factor(light: RectangleLight, P: np.ndarray, n: np.ndarray, o
     """Exact point-to-rectangle form factor ``F`` (N,) for receivers at ``P`` with unit normals ``n``.
 
     ``F = (1 / 2 pi) sum_i Theta_i (n . Gamma_i)`` over the rectangle clipped to the receiver's upper
-    half-space ``n.(x - P) >= 0`` (Lambert's formula, anchors section 7; clipping as ``ClipQuadToHorizon`` in
+    half-space ``n.(x - P) >= 0`` (Lambert's formula; clipping as ``ClipQuadToHorizon`` in
     Heitz et al. 2016, selfshadow/ltc_code).  A Lambertian receiver of albedo ``kd`` under radiance ``L``
     then reflects ``kd L F`` (``= (kd / pi) E``).  Clipping is Sutherland-Hodgman with fixed slots: edge
     ``i`` keeps corner ``i`` if above and adds the crossing point if the edge crosses the horizon (at most

@@ -1,4 +1,4 @@
-"""Spot lights (SPEC section 2): a point light times ``spot(theta)``, ``theta`` the angle between the axis and the
+"""Spot lights: a point light times ``spot(theta)``, ``theta`` the angle between the axis and the
 direction from the light to the point."""
 
 from __future__ import annotations

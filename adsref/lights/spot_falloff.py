@@ -6,8 +6,7 @@ light to the shaded point, returning the spot factor in [0, 1]; a spot light
 then gives ``I f(theta) / d^2``.  **All angles are in degrees.**  Half-angles
 (from the axis) unless a function says otherwise: Direct3D 9, Unity and
 Blender take full cone angles in their own APIs; the functions below document
-how their parameters map.  Sources are cited per function (summaries and
-citations in shared/anchors.md sections 1 and 2).
+how their parameters map.  Sources are cited per function.
 
 Families (several engines share one curve, see :data:`MODELS`):
 
@@ -60,7 +59,7 @@ def mitsuba(cos_t, beam_width=15.0, cutoff_angle=20.0):
 def mitsuba_flux(beam_width, cutoff_angle):
     """Mitsuba's spot flux over ``2 pi I``: ``int_0^pi f(theta) sin theta dtheta = 1 - (sin tc - sin tb)/(tc - tb)``.
 
-    Integrating anchors 2.1's flux by parts: ``int_tb^tc (tc - t) sin t dt = (tc - tb) cos tb - (sin tc - sin tb)``,
+    Integrating Mitsuba's spot flux by parts: ``int_tb^tc (tc - t) sin t dt = (tc - tb) cos tb - (sin tc - sin tb)``,
     plus ``1 - cos tb`` from the full-intensity core; the limit ``tb -> tc`` is ``1 - cos tc``.
     """
     tb, tc = np.radians(beam_width), np.radians(cutoff_angle)

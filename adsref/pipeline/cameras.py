@@ -1,6 +1,6 @@
 """Cameras: look-at view matrix, OpenGL-style projection, the pixel-centre convention.
 
-Conventions (SPEC section 3): right-handed world; the camera looks down its
+Conventions (docs/model.md): right-handed world; the camera looks down its
 -z axis with +y up and +x right.  Image ``(H, W)``, row 0 at the top.  Pixel
 ``(i, j)`` is sampled at its centre::
 
@@ -115,7 +115,7 @@ def camera_frame(cam: Camera, width: int, height: int, bounds=None) -> CameraFra
 def image_plane(frame: CameraFrame, x: np.ndarray, y: np.ndarray, dtype=np.float64):
     """Camera-plane coordinates of sample centres given in pixel units (``x = j + 0.5``, ``y = i + 0.5``).
 
-    ``x_ndc = 2 x / W - 1`` and ``y_ndc = 1 - 2 y / H`` (SPEC section 3), scaled
+    ``x_ndc = 2 x / W - 1`` and ``y_ndc = 1 - 2 y / H``, scaled
     to ``(x_ndc tan(fov/2) aspect, y_ndc tan(fov/2))`` for perspective (the
     ray is ``sx right + sy up + forward``) or by the half extents for
     orthographic views (the ray starts at ``eye + sx right + sy up``).

@@ -1,6 +1,6 @@
 """The film: output images, coverage and object ids, and the resolve of samples into pixels.
 
-``ssaa = k`` samples a k x k grid in each pixel and averages it with a box filter (SPEC section 3, as Mitsuba's
+``ssaa = k`` samples a k x k grid in each pixel and averages it with a box filter (as Mitsuba's
 ``box`` rfilter).  ``rgb`` averages background samples in; the layers average zeros there, so they sum to ``rgb``
 on fully covered pixels.  With ``k = 1`` the shading backend writes straight into the output images; with
 ``k > 1`` a backend that keeps its samples (the drjit kernels) resolves them itself, with the same arithmetic
@@ -20,7 +20,7 @@ LAYER_NAMES = ("ambient", "diffuse", "specular")
 
 
 def box_filter(img: np.ndarray, k: int) -> np.ndarray:
-    """Box filter: the mean of each k x k block of samples (SPEC section 3, Mitsuba's ``box`` rfilter)."""
+    """Box filter: the mean of each k x k block of samples (Mitsuba's ``box`` rfilter)."""
     acc = img[0::k, 0::k].astype(np.float64)   # summed by strided slices: 7x faster than mean over (1, 3)
     for i in range(k):
         for j in range(k):

@@ -51,7 +51,7 @@ class RenderResult:
 
 def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], None] | None = None,
            backend: str | None = None) -> RenderResult:
-    """Render ``scene`` with the classic ADS model (SPEC sections 2 and 3).
+    """Render ``scene`` with the classic ADS model and its conventions (docs/model.md).
 
     Geometry (cached by the identity of ``scene.objects``, so re-rendering with another camera, lights or
     settings skips it), then setup (transform, clip, snap, edge functions; the shading mode's attribute planes

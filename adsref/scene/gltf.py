@@ -3,9 +3,9 @@
 trimesh's glTF loader decodes the meshes (accessors, buffers, textures, UVs); pygltflib reads what trimesh does
 not (the node hierarchy walked here, KHR_lights_punctual, cameras, materials' factors and ``extras``).  The result
 is a :class:`GltfScene`: the meshes as world-space :class:`~adsref.scene.model.MeshData` objects and the rest as
-scene-file tables, which :mod:`adsref.scene.load` validates like a TOML scene's (SPEC section 12).
+scene-file tables, which :mod:`adsref.scene.load` validates like a TOML scene's.
 
-Mapping (shared/anchors.md section 9, KhronosGroup/glTF extensions/2.0/Khronos/KHR_lights_punctual/README.md):
+Mapping (KhronosGroup/glTF extensions/2.0/Khronos/KHR_lights_punctual/README.md):
 
 - a light's ADS colour is ``color x intensity``; its direction is the node's -Z; spot cones are the extension's
   half-angles (radians; defaults 0 and pi/4);

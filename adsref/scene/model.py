@@ -66,7 +66,7 @@ class RenderSettings:
     uses ``ADSREF_MAX_MEMORY``, else a share of the memory available
     (:mod:`adsref.pipeline.budget`).
 
-    ``shadows`` (SPEC section 11): ``none`` (the lecture's model, no occlusion), ``exact`` (a shadow ray from
+    ``shadows``: ``none`` (the lecture's model, no occlusion), ``exact`` (a shadow ray from
     every shaded point to every light that can light it, :mod:`adsref.shadows`) or ``map`` (classic shadow maps,
     ``shadow_map``).
     """
@@ -255,7 +255,7 @@ class RectangleLight:
 
 
 # Every light type carries ``shadows`` (default True): with ``[render] shadows`` on, ``shadows = false`` makes that
-# light cast none (SPEC section 11).
+# light cast none.
 Light = Union[DirectionalLight, PointLight, SpotLight, AreaLight, RectangleLight]
 
 
@@ -273,5 +273,5 @@ class Scene:
 
 
 def specular_color(light: Light) -> Vec3:
-    """``S_i``: the light's specular colour, defaulting to its colour ``D_i`` (SPEC section 2)."""
+    """``S_i``: the light's specular colour, defaulting to its colour ``D_i`` (the ADS model, docs/model.md)."""
     return light.color if light.specular is None else light.specular

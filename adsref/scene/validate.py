@@ -26,7 +26,7 @@ _PASSED: "weakref.WeakValueDictionary[int, S.Scene]" = weakref.WeakValueDictiona
 
 
 def validate(scene: S.Scene) -> None:
-    """Raise the loader's :class:`SceneError` for anything a scene file could not say (SPEC section 4's rules)."""
+    """Raise the loader's :class:`SceneError` for anything a scene file could not say (the scene file's rules, docs/scenes.md)."""
     if _PASSED.get(id(scene)) is scene:
         return
     from adsref.scene.load import scene_from_dict

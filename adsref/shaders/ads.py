@@ -1,4 +1,4 @@
-"""The ADS lighting model (SPEC section 2, the lecture's "Model ADS"), evaluated at surface points.
+"""The ADS lighting model (the lecture's "Model ADS"; docs/model.md), evaluated at surface points.
 
 ::
 
@@ -73,7 +73,7 @@ def phong_normalized_specular(n, l, v, p, ndl=None, ops=NUMPY):
 
     The BRDF ``f = ks (p + 2)/(2 pi) (r.v)^p`` (Lafortune & Willems 1994, "Using the modified Phong
     reflectance model for physically based rendering"; Mitsuba 0.6 ``phong``) under a light of irradiance
-    ``E = pi I`` (the ADS intensity ``I``, SPEC section 7) gives ``f E cos = ks I (p + 2)/2 (r.v)^p (n.l)``.
+    ``E = pi I`` (the ADS intensity ``I``; docs/model.md) gives ``f E cos = ks I (p + 2)/2 (r.v)^p (n.l)``.
     """
     ndl = dot(n, l) if ndl is None else ndl
     return phong_specular(n, l, v, p, ndl, ops) * ((p + 2.0) * 0.5 * ops.maximum(ndl, 0.0))
@@ -143,7 +143,7 @@ def shade(P, n, v, ka, kd, ks, shininess, ambient, lights: tuple[Light, ...], mo
           with_specular: bool = True, origin=(0.0, 0.0, 0.0), ops=NUMPY, visibility=None) -> Layers:
     """Evaluate the ADS model at points ``P`` (relative to ``origin``) with unit normals ``n`` and view vectors ``v``.
 
-    ``colour = ka A + sum_i ( kd D_i f_i max(n.l_i, 0) + ks S_i f_i spec_i )`` (SPEC section 2, the lecture).
+    ``colour = ka A + sum_i ( kd D_i f_i max(n.l_i, 0) + ks S_i f_i spec_i )`` (the lecture's model; docs/model.md).
     ``ka``, ``kd``, ``ks`` broadcast against (3, N); ``shininess`` against (N,); ``ambient`` is the global ambient
     light ``A``.  ``with_specular=False`` skips the specular pass (every ``ks`` is zero).  Light vectors and
     distances are computed in ``P``'s precision, the rest in the normals' (float32 in the renderer).

@@ -1,4 +1,4 @@
-"""Flat shading (SPEC section 2): the model once per triangle, at its centroid, with the triangle normal."""
+"""Flat shading: the model once per triangle, at its centroid, with the triangle normal."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Gouraud shading (SPEC section 2): the model at the vertices with vertex normals, the colours interpolated,
+"""Gouraud shading: the model at the vertices with vertex normals, the colours interpolated,
 perspective-correct (OpenGL) or in screen space (``interpolation = "screen"``, the lecture's scanline rule).
 Under a texture the vertices are lit with ``kd = 1`` and the texture modulates per sample (GL_MODULATE)."""
 

@@ -1,4 +1,4 @@
-"""Phong shading (SPEC section 2): normals interpolated and renormalized, the ADS model evaluated per sample.
+"""Phong shading: normals interpolated and renormalized, the ADS model evaluated per sample.
 
 Shading runs in the camera's frame: eye at the origin, x right, y up, looking down -z, so the ray through a
 sample is ``d = (sx, sy, -1)``, the position ``P = w d`` (perspective) or ``(sx, sy, -depth)`` (orthographic) and

@@ -1,4 +1,4 @@
-"""Shadows (SPEC section 11): which light/point pairs need a shadow ray or map lookup, and the answers.
+"""Shadows: which light/point pairs need a shadow ray or map lookup, and the answers.
 
 :mod:`adsref.shadows.rays` holds the BVH (Embree) and the robust ray origins; :mod:`adsref.shadows.maps` the
 classic shadow maps drawn with adsref's rasterizer; :mod:`adsref.shadows.visibility` decides per light which

@@ -13,8 +13,7 @@ inside the area light's beam), per light type:
 - the lecture's area light: along ``-direction`` up to the window's plane;
 - rectangle light: to ``shadow_samples`` stratified points of the rectangle;
   ``V = sum_j w_j v_j / sum_j w_j`` with the point-to-point form factor weights
-  ``w_j = cos theta_r cos theta_e / r^2`` (the integrand of the form factor,
-  anchors section 7), so that ``V F`` converges to the visible form factor
+  ``w_j = cos theta_r cos theta_e / r^2`` (the integrand of the form factor), so that ``V F`` converges to the visible form factor
   and is exact where the rectangle is all visible or all hidden.
 
 Points, normals and lights are given in one frame (the renderer's camera frame,
@@ -40,7 +39,7 @@ SAMPLE_SEED = 0x5AD0      # the rectangle's stratified jitter: a fixed seed, so 
 
 
 def light_at(light: Light, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(l, f)`` of ``light`` at points ``P`` (3, N): the light type's own ``incident`` (SPEC section 2), as a
+    """``(l, f)`` of ``light`` at points ``P`` (3, N): the light type's own ``incident``, as a
     (3, N) array and an (N,) array."""
     N = P.shape[1]
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):

@@ -154,7 +154,7 @@ def mi_bsdf(kind: str, p: float | None, alpha_b: float | None = None) -> dict:
 def mi_column_scene(mi, bsdfs: list[dict], radius_px: int, spp: int, seed: int = 0):
     """A Mitsuba scene of the column with analytic ``sphere`` shapes: orthographic sensor
     (adsref.mitsuba_bridge.orthographic_to_world), box filter, ``multijitter`` sampler, ``direct`` integrator
-    with one emitter sample and no BSDF sample (the delta light; anchors section 3.5), a ``directional``
+    with one emitter sample and no BSDF sample (the delta light; Mitsuba 3's ``direct.cpp``), a ``directional``
     emitter of irradiance pi (ADS intensity 1).  Returns (scene, params, column)."""
     from adsref.harness.mitsuba import orthographic_to_world
 
