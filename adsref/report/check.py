@@ -258,15 +258,8 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
     if mask not in MASKS or convention not in CONVENTIONS:
         raise SceneError(source, "--mask" if mask not in MASKS else "--convention",
                          f"expected one of {', '.join(MASKS if mask not in MASKS else CONVENTIONS)}")
-    if isinstance(image, (str, Path)):
-        source, image = str(image), load_engine_image(image)
-    if not isinstance(image, EngineImage):
-        from adsref.materials.colors import decode8
-
-        arr = np.asarray(image)[..., :3]
-        image = (EngineImage(decode8(arr), "srgb8") if arr.dtype == np.uint8
-                 else EngineImage(arr.astype(np.float64), "float"))
-    engine, image = image, np.asarray(image.rgb, dtype=np.float64)[..., :3]
+    engine, source = as_engine_image(image, source)
+    image = np.asarray(engine.rgb, dtype=np.float64)[..., :3]
     rs = scene.render
     if image.shape[:2] != (rs.height, rs.width):
         raise SceneError(source, "IMAGE", f"size mismatch: the image is {image.shape[1]}x{image.shape[0]}, "
@@ -278,10 +271,18 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
                       engine.encoding)
     region = {"covered": result.mask, "interior": interior_mask(result),
               "all": np.ones(result.mask.shape, dtype=bool)}[mask]
-    _, default_tol, higher = CHECK_METRICS[metric]
     note = ("reference: as rendered, linear float (the image is float: not clamped, not quantized)"
             if engine.encoding == "float" else f"reference: encoded as the image ({ENCODINGS[engine.encoding]}): "
             f"{_ENCODED}")
+    return judge(engine, image, ref, region, metric=metric, tol=tol, median=median, p99=p99, note=note)
+
+
+def judge(engine: EngineImage, image: np.ndarray, ref: np.ndarray, region: np.ndarray, *, metric: str,
+          tol: float | None, median: float | None, p99: float | None, note: str) -> CheckResult:
+    """The verdict on ``image`` (linear float64, read as ``engine`` says) against the reference ``ref`` (already
+    encoded as the image was) over ``region``: the metric, the tolerance (a default one widened for an 8-bit
+    image, the module's docstring), the quantiles and the worst region; ``note`` says what the reference is."""
+    _, default_tol, higher = CHECK_METRICS[metric]
     if tol is not None:
         tol = float(tol)
         note += "; tolerance as given"
@@ -311,6 +312,71 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
     return CheckResult(passed=bool(passed), metric=metric, value=value, tol=tol, quantiles=quantiles, limits=limits,
                        worst=worst_region(image, ref, region), image=image, reference=ref, mask=region,
                        encoding=engine.encoding, reference_note=note, worst_box=box)
+
+
+def as_engine_image(image, source: str = "IMAGE") -> tuple[EngineImage, str]:
+    """``image`` (a path, an :class:`EngineImage`, a linear float (H, W, 3) array or a uint8 one of 8-bit sRGB
+    codes) as an :class:`EngineImage`, with the name its errors use (the path, else ``source``)."""
+    if isinstance(image, (str, Path)):
+        return load_engine_image(image), str(image)
+    if isinstance(image, EngineImage):
+        return image, source
+    from adsref.materials.colors import decode8
+
+    arr = np.asarray(image)
+    if arr.ndim != 3 or arr.shape[2] < 3:
+        raise SceneError(source, "IMAGE", f"expected an (H, W, 3) image, got shape {arr.shape}")
+    arr = arr[..., :3]
+    if arr.dtype == np.uint8:
+        return EngineImage(decode8(arr), "srgb8"), source
+    return EngineImage(arr.astype(np.float64), "float"), source
+
+
+def check_against_baseline(image, baseline: str | Path, *, metric: str = "rmse", tol: float | None = None,
+                           median: float | None = None, p99: float | None = None, mask: str = "all",
+                           source: str = "IMAGE") -> CheckResult:
+    """Compare ``image`` (as :func:`check_image` takes it) with a stored image, the file ``baseline`` (EXR or NPY
+    linear float, PNG or JPEG 8-bit sRGB), with check's metrics, tolerances and messages.  A stored image has no
+    coverage, so every pixel counts: ``mask`` is ``all`` (``covered`` means the same here; ``interior`` needs a
+    scene's object ids and is refused).  A float image is compared with an EXR baseline after rounding to float32,
+    as the EXR stores it (so a baseline written from the same image matches exactly); an 8-bit image with a float
+    baseline compares with the baseline encoded as the image was, and with an 8-bit one code for code (both
+    decoded), a default tolerance widened by the quantization as in :func:`check_image`.  A float image against an
+    8-bit baseline is refused: the image would have to be quantized to match."""
+    if metric not in CHECK_METRICS:
+        raise SceneError(source, "metric", f"expected one of {', '.join(CHECK_METRICS)}, got {metric!r}")
+    if mask not in ("all", "covered"):
+        raise SceneError(source, "mask", f"a baseline is an image without coverage: every pixel is compared "
+                                         f"(mask 'all' or 'covered'), got {mask!r}")
+    engine, source = as_engine_image(image, source)
+    base = load_engine_image(baseline)
+    name = Path(baseline).name
+    img = np.asarray(engine.rgb, dtype=np.float64)
+    if img.shape != base.rgb.shape:
+        raise SceneError(source, "IMAGE", f"size mismatch: the image is {img.shape[1]}x{img.shape[0]}, the "
+                                          f"baseline {name} is {base.rgb.shape[1]}x{base.rgb.shape[0]}")
+    if not np.all(np.isfinite(img)):
+        raise SceneError(source, "IMAGE", f"{int(np.count_nonzero(~np.isfinite(img)))} non-finite values")
+    if engine.encoding == "float" and base.encoding != "float":
+        raise SceneError(source, "IMAGE", f"the image is linear float but the baseline {name} is "
+                                          f"{ENCODINGS[base.encoding]}; store a float baseline (EXR) for it")
+    if engine.encoding == "float":
+        if Path(baseline).suffix.lower() == ".exr":
+            img = img.astype(np.float32).astype(np.float64)
+            note = (f"reference: the baseline {name} (linear float32, as stored); the image rounded to float32 "
+                    "as the baseline stores it")
+        else:
+            note = f"reference: the baseline {name} (linear float, as stored)"
+        ref = base.rgb
+    elif base.encoding == "float":
+        ref = encode_like(base.rgb, engine.encoding)
+        note = f"reference: the baseline {name} encoded as the image ({ENCODINGS[engine.encoding]}): {_ENCODED}"
+    else:
+        ref = base.rgb
+        note = f"reference: the baseline {name} ({ENCODINGS[base.encoding]}), decoded as the image was"
+    region = np.ones(img.shape[:2], dtype=bool)
+    note += "; every pixel compared (a baseline has no coverage)"
+    return judge(engine, img, ref, region, metric=metric, tol=tol, median=median, p99=p99, note=note)
 
 
 def _replace_into(path: Path, write) -> None:
