@@ -1,7 +1,7 @@
 """adsref: the classic ADS (ambient + diffuse + specular) lighting model as a vectorized software rasterizer.
 
 >>> import adsref
->>> scene = adsref.load_scene("configs/showcase.toml")
+>>> scene = adsref.load_scene("showcase")   # a bundled scene, or a file path
 >>> result = adsref.render(scene)
 >>> result.rgb.shape, result.mask.dtype, sorted(result.layers)
 

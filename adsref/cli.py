@@ -1,5 +1,8 @@
 """Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``sweep``;
-``adsref study``.
+``adsref study``; ``adsref scenes`` (the bundled scenes and sweeps).
+
+A scene argument is a file, or the name of a bundled scene (``adsref render showcase -o x.exr``); a sweep
+argument a file, or the name of a bundled sweep.
 
 Exit status: 0 on success, 2 on a bad scene or argument (one line naming the
 file and key), 1 on an internal failure; ``check`` exits 1 for an image outside its tolerance, ``sweep`` when
@@ -21,6 +24,9 @@ from adsref.report.check import CHECK_METRICS, CONVENTIONS, MASKS
 from adsref.scene.gltf import LIGHT_READINGS
 
 
+SCENE_HELP = "scene file (TOML, .gltf or .glb), or the name of a bundled scene (adsref scenes lists them)"
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse exits 2 too; keep its one-line form
         self.print_usage(sys.stderr)
@@ -35,7 +41,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"adsref {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("render", help="render a scene with the ADS rasterizer")
-    r.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
+    r.add_argument("scene", help=SCENE_HELP)
     r.add_argument("-o", "--output", required=True, help="output image: .exr (HDR), .png (sRGB 8-bit) or .npy")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
     r.add_argument("--backend", choices=["auto", "numpy", "drjit"],
@@ -43,13 +49,13 @@ def _parser() -> argparse.ArgumentParser:
     _lights_arg(r)
 
     m = sub.add_parser("mitsuba", help="render the matched physically based image with Mitsuba 3")
-    m.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
+    m.add_argument("scene", help=SCENE_HELP)
     m.add_argument("-o", "--output", required=True, help="output image: .exr, .png or .npy")
     _mitsuba_args(m)
     _lights_arg(m)
 
     c = sub.add_parser("compare", help="adsref against Mitsuba: images, metrics, report")
-    c.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
+    c.add_argument("scene", help=SCENE_HELP)
     c.add_argument("--out", required=True, help="report directory (index.html, metrics.json, PNGs)")
     _mitsuba_args(c)
     c.add_argument("--no-curves", action="store_true", help="skip the error-against-run-time measurements")
@@ -57,7 +63,7 @@ def _parser() -> argparse.ArgumentParser:
     _lights_arg(c)
 
     e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual")
-    e.add_argument("scene", help="scene file (TOML, .gltf or .glb)")
+    e.add_argument("scene", help=SCENE_HELP)
     e.add_argument("-o", "--output", required=True, help="output: .glb, or .gltf (the buffer embedded)")
     _lights_arg(e)
 
@@ -65,7 +71,7 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("image", help="the engine's image: .exr (linear), .png/.jpg (8-bit sRGB) or .npy (float, or "
                                  "uint8 sRGB codes); an 8-bit image is compared with the reference clamped and "
                                  "8-bit sRGB-encoded the same way (one output line says so)")
-    k.add_argument("--scene", required=True, help="scene file (TOML, .gltf or .glb)")
+    k.add_argument("--scene", required=True, help=SCENE_HELP)
     k.add_argument("--metric", choices=list(CHECK_METRICS), default="rmse", help="the metric (default rmse)")
     k.add_argument("--tol", type=float, help="its tolerance (defaults: " + ", ".join(
         f"{n} {v[1]:g}" for n, v in CHECK_METRICS.items()) + "; psnr passes at or above it; for an 8-bit image "
@@ -79,7 +85,8 @@ def _parser() -> argparse.ArgumentParser:
     _lights_arg(k)
 
     w = sub.add_parser("sweep", help="a parameter sweep: many compare() points, crash-safe Parquet results, report")
-    w.add_argument("sweep", help="sweep file (TOML: a base scene, [harness] settings, [[axes]])")
+    w.add_argument("sweep", help="sweep file (TOML: a base scene, [harness] settings, [[axes]]), or the name of a "
+                                 "bundled sweep (adsref scenes lists them)")
     w.add_argument("--out", required=True, help="results directory (results.parquet, references/, index.html)")
     w.add_argument("--workers", type=_positive_int, help="worker processes of the pool or LocalCluster (default: one per core)")
     w.add_argument("--scheduler", help="'local' (a Dask LocalCluster) or a Dask scheduler address tcp://HOST:PORT "
@@ -89,6 +96,9 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--compact", action="store_true", help="only merge DIR's finished rows into fewer files")
     w.add_argument("--wait", action="store_true", help="if another sweep is running into DIR, wait for it to end "
                                                        "(default: exit 2 naming its pid)")
+
+    b = sub.add_parser("scenes", help="list the bundled scenes and sweeps: name, kind, description")
+    b.add_argument("--paths", action="store_true", help="print each one's file instead of its description")
 
     from adsref.studies import STUDIES
 
@@ -294,6 +304,16 @@ def _cmd_sweep(args) -> int:
     return 1 if run.failed else 0
 
 
+def _cmd_scenes(args) -> int:
+    from adsref.scene import bundled
+
+    rows = bundled.scenes() + bundled.sweeps()
+    width = max(len(b.name) for b in rows)
+    for b in rows:
+        print(f"{b.name:<{width}}  {b.kind:<5}  {b.path if args.paths else b.description}")
+    return 0
+
+
 def _cmd_study(args) -> int:
     from adsref.studies import STUDIES, run_study
 
@@ -324,7 +344,8 @@ def main(argv=None) -> int:
     tune_allocator()
     try:
         return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare, "export": _cmd_export,
-                "check": _cmd_check, "sweep": _cmd_sweep, "study": _cmd_study}[args.command](args)
+                "check": _cmd_check, "sweep": _cmd_sweep, "study": _cmd_study,
+                "scenes": _cmd_scenes}[args.command](args)
     except SceneError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)
         return 2

@@ -3,7 +3,7 @@ point, and a one-reference sweep against separate ``adsref compare`` runs.
 
 Run:  python comparisons/bench_sweep.py [--separate 6] [--workers 2]
 
-1. A 100-point sweep of ``configs/validation_lambert.toml`` (64 x 48): 10 light positions x 5 SSAA levels x
+1. A 100-point sweep of the bundled ``validation_lambert.toml`` (64 x 48): 10 light positions x 5 SSAA levels x
    2 shading modes, so 10 Mitsuba renders, on the process pool and on a Dask LocalCluster (2 workers each),
    each from an empty directory.  Printed: points per minute (wall time including worker start-up and the
    report), the share of the workers' time spent on Mitsuba renders, and the scheduling overhead per point,
@@ -30,9 +30,9 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from adsref.scene import bundled
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENE = ROOT / "configs" / "validation_lambert.toml"
+SCENE = bundled.path("validation_lambert")
 SHARED = """
 scene = "{scene}"
 [harness]

@@ -1,7 +1,7 @@
 """End to end, as a user validating a renderer would: a bundled glTF scene rendered by Mesa's llvmpipe, checked.
 
 A small GLSL renderer (OpenGL 3.3 through moderngl on a headless EGL context, as in ``llvmpipe_peer.py``) draws
-``configs/gltf/*.glb`` with the KHR_lights_punctual recommended formulas written into its fragment shader
+the bundled ``adsref/data/gltf/*.glb`` with the KHR_lights_punctual recommended formulas written into its fragment shader
 (KhronosGroup/glTF extensions/2.0/Khronos/KHR_lights_punctual/README.md): the range window
 ``max(min(1 - (d/range)^4, 1), 0) / d^2`` (inverse square without range), the spot ramp
 ``saturate(cd scale + offset)^2`` with ``scale = 1/max(0.001, cos inner - cos outer)``, a light's colour
@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 import llvmpipe_peer as peer
+from adsref.scene import bundled
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("directional", "point_lights", "spot")
 MAXL = 8
 
@@ -214,7 +214,7 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(f"renderer: {why}")
     for name in SCENES:
-        glb = ROOT / "configs" / "gltf" / f"{name}.glb"
+        glb = bundled.path(name)
         rs = adsref.load_scene(glb).render
         image = out / f"{name}_llvmpipe.exr"
         write_image(image, render_llvmpipe(glb, rs.width, rs.height))

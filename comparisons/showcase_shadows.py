@@ -2,7 +2,7 @@
 
 Run:  python comparisons/showcase_shadows.py [--spp 64] [--variant llvm_ad_rgb]
 
-Prints the covered-pixel RMSE and PSNR of the whole showcase (configs/showcase.toml) with
+Prints the covered-pixel RMSE and PSNR of the whole showcase (adsref/data/showcase.toml) with
 ``shadows = "none"`` and ``"exact"``, then, with exact shadows, each part on its own: every light alone
 (no ambient) and the ambient term alone (no lights), each against its own Mitsuba render.  The parts'
 differences add up to the whole one (transport is linear), so the largest part names what remains.
@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-from pathlib import Path
 
 from adsref import load_scene
 from adsref.harness.comparison import compare
+from adsref.scene import bundled
 
-SHOWCASE = Path(__file__).resolve().parents[1] / "configs" / "showcase.toml"
+SHOWCASE = bundled.path("showcase")
 
 
 def covered(scene, spp, variant) -> tuple[float, float, list[str]]:

@@ -12,9 +12,9 @@ import adsref
 from adsref import cli, testing
 from adsref.report.check import write_check_report
 from adsref.report.images import write_image
+from adsref.scene import bundled
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENE = ROOT / "configs" / "gltf" / "directional.glb"
+SCENE = bundled.path("directional")
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +85,7 @@ def test_exit_2_on_bad_input(tmp_path, capsys, make):
 
 
 # ---- 8-bit images: the reference encoded the way the image was, tolerances widened by the quantization ----
-SHOWCASE = ROOT / "configs" / "showcase.toml"
+SHOWCASE = bundled.path("showcase")
 
 
 def _decode_srgb(codes):

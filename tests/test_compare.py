@@ -3,7 +3,6 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,9 +10,9 @@ import pytest
 import adsref
 from adsref import testing
 from adsref.harness.comparison import compare
+from adsref.scene import bundled
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ROOT / "configs"
+CONFIGS = bundled.data_dir()
 
 
 def test_compare_cli_writes_report(tmp_path):

@@ -22,6 +22,7 @@ import pytest
 from adsref import cli
 from adsref import files
 from sweep_scenes import SCENE
+from adsref.scene import bundled
 
 ROOT = Path(__file__).resolve().parents[1]
 UMASKS = (0o022, 0o027, 0o002)
@@ -230,7 +231,7 @@ def test_one_atomic_writer_in_a_low_layer():
 
 # --- adsref export: its output checked first, written atomically ------------------------------------------------
 
-SHOWCASE = str(ROOT / "configs" / "showcase.toml")
+SHOWCASE = str(bundled.path("showcase"))
 
 
 def _one_line(capsys) -> str:

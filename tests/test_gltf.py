@@ -16,10 +16,10 @@ import pytest
 import adsref
 from adsref import cli
 from adsref.scene.gltf_export import export_gltf
+from adsref.scene import bundled
 
-ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = Path(__file__).resolve().parent / "gltf_schema"
-_spec = importlib.util.spec_from_file_location("make_assets", ROOT / "configs" / "gltf" / "make_assets.py")
+_spec = importlib.util.spec_from_file_location("make_assets", bundled.data_dir() / "gltf" / "make_assets.py")
 assets = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(assets)
 
@@ -184,7 +184,7 @@ def test_spot_defaults_are_0_and_quarter_pi(tmp_path):
 
 def test_material_extras_and_hierarchy(tmp_path):
     # the spot asset: a floor under a parent scaled 1.5 and turned 45 degrees; extras.adsref gives ks, shininess
-    scene = adsref.load_scene(ROOT / "configs" / "gltf" / "spot.glb")
+    scene = adsref.load_scene(bundled.path("spot"))
     obj = scene.objects[0]
     assert obj.material.specular == (0.2, 0.2, 0.2) and obj.material.shininess == 16.0
     assert obj.material.diffuse == pytest.approx((0.7, 0.6, 0.5)) and obj.material.ambient == obj.material.diffuse
@@ -202,9 +202,9 @@ def test_toml_wrapper_overrides(tmp_path):
         '[camera]\nfov = 30\n[ambient]\ncolor = [0.1, 0.2, 0.3]\n'
         '[[lights]]\ntype = "directional"\ndirection = [0, -1, 0]\n')
     (tmp_path.parent / "gltf").mkdir(exist_ok=True)
-    (tmp_path.parent / "gltf" / "spot.glb").write_bytes((ROOT / "configs" / "gltf" / "spot.glb").read_bytes())
+    (tmp_path.parent / "gltf" / "spot.glb").write_bytes(bundled.path("spot").read_bytes())
     scene = adsref.load_scene(tmp_path / "scene.toml")
-    plain = adsref.load_scene(ROOT / "configs" / "gltf" / "spot.glb")
+    plain = adsref.load_scene(bundled.path("spot"))
     assert (scene.render.width, scene.render.height, scene.render.shading) == (64, 40, "gouraud")
     assert scene.camera.fov == 30 and scene.camera.position == plain.camera.position   # key by key
     assert scene.ambient == (0.1, 0.2, 0.3)
@@ -270,7 +270,7 @@ def test_export_round_trip_and_schema(tmp_path, suffix):
 
 
 def test_export_keeps_the_rest_in_extras_with_one_warning_each(tmp_path):
-    scene = adsref.load_scene(ROOT / "configs" / "showcase.toml")
+    scene = adsref.load_scene(bundled.path("showcase"))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         out = export_gltf(scene, tmp_path / "showcase.glb")
@@ -286,9 +286,9 @@ def test_export_keeps_the_rest_in_extras_with_one_warning_each(tmp_path):
 
 
 def test_export_refuses_bad_output_before_work(tmp_path, capsys):
-    assert cli.main(["export", str(ROOT / "configs" / "showcase.toml"), "-o", str(tmp_path / "x.obj")]) == 2
+    assert cli.main(["export", str(bundled.path("showcase")), "-o", str(tmp_path / "x.obj")]) == 2
     (tmp_path / "file").write_text("")   # a file where the output's directory should be
-    assert cli.main(["export", str(ROOT / "configs" / "showcase.toml"), "-o", str(tmp_path / "file" / "x.glb")]) == 2
+    assert cli.main(["export", str(bundled.path("showcase")), "-o", str(tmp_path / "file" / "x.glb")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("adsref: error:") for e in err)
 
@@ -364,9 +364,9 @@ def test_bundled_assets_render(tmp_path):
     # every bundled file renders through the CLI with each reading (eight point lights: the range ones are windowed)
     for name in ("directional", "point_lights", "spot"):
         for reading in ("gltf", "threejs"):
-            assert cli.main(["render", str(ROOT / "configs" / "gltf" / f"{name}.glb"), "-o",
+            assert cli.main(["render", str(bundled.path(name)), "-o",
                              str(tmp_path / f"{name}.npy"), "--quiet", "--lights", reading]) == 0
-    pl = adsref.load_scene(ROOT / "configs" / "gltf" / "point_lights.glb")
+    pl = adsref.load_scene(bundled.path("point_lights"))
     assert len(pl.lights) == 8 and sum(isinstance(l.attenuation, tuple) for l in pl.lights) == 4
 
 

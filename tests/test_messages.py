@@ -8,15 +8,14 @@ import re
 import subprocess
 import sys
 from importlib.metadata import version
-from pathlib import Path
 
 import pytest
 
 import adsref
 from adsref.harness import variant as V
 from adsref.harness.mitsuba import occluded_pixels, shadow_notes
+from adsref.scene import bundled
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _cli(*args, env=None):
@@ -36,7 +35,7 @@ def test_render_labels_thread_summed_stage_times_beside_the_wall_clock_total(tmp
     """The band stages add up the threads' times, so they can exceed the total (before: ``in 375 ms (raster
     13.9 ms, shade 685.1 ms ...)``): the line says which time is wall-clock and which is summed over how many
     threads, and the numbers printed are the render's."""
-    r = _cli("render", str(ROOT / "configs" / "validation_phong.toml"), "-o", str(tmp_path / "x.exr"),
+    r = _cli("render", str(bundled.path("validation_phong")), "-o", str(tmp_path / "x.exr"),
              "--backend", "numpy", env={"ADSREF_THREADS": threads})
     assert r.returncode == 0, r.stderr
     line = r.stderr.strip().splitlines()[-1]
@@ -80,7 +79,7 @@ def test_shadows_note_only_where_a_shadow_falls():
     assert occluded_pixels(balls) == 0
     assert shadow_notes(balls, ambient_compared=False) == []
     assert [n.split(":")[0] for n in shadow_notes(balls, ambient_compared=True)] == ["ambient occlusion"]
-    showcase = adsref.load_scene(ROOT / "configs" / "showcase.toml")
+    showcase = adsref.load_scene(bundled.path("showcase"))
     n = occluded_pixels(showcase)
     assert n > 1000          # the ball's shadow on the floor, under the point and the spot light
     (note,) = shadow_notes(showcase, ambient_compared=False)
@@ -90,7 +89,7 @@ def test_shadows_note_only_where_a_shadow_falls():
 def test_a_light_without_shadows_still_counts_as_mitsuba_shadows_it():
     """Mitsuba shadows every light, so a scene whose only occluder's light has ``shadows = false`` still has
     occluded pixels to note."""
-    showcase = adsref.load_scene(ROOT / "configs" / "showcase.toml")
+    showcase = adsref.load_scene(bundled.path("showcase"))
     import dataclasses
 
     off = dataclasses.replace(showcase, lights=tuple(dataclasses.replace(light, shadows=False)

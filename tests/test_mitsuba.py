@@ -18,8 +18,9 @@ import adsref
 from adsref import testing
 from adsref.harness.mitsuba import DIRECT_DELTA, DIRECT_MIS, render_mitsuba
 from adsref.harness.variant import choose_variant, find_llvm
+from adsref.scene import bundled
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+CONFIGS = bundled.data_dir()
 VARIANT = "scalar_rgb"
 
 

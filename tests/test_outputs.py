@@ -2,7 +2,6 @@
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +11,8 @@ from adsref.lights import spot
 from adsref.shaders import ads
 from adsref.materials.colors import linear_to_srgb, srgb_to_linear
 from adsref.report.images import read_image
+from adsref.scene import bundled
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENE = {
     "render": {"width": 40, "height": 30},
     "camera": {"position": [0, 2, 3], "target": [0, 0, 0]},
@@ -33,7 +32,7 @@ def test_srgb_transfer_known_values():
 @pytest.mark.parametrize("suffix", [".exr", ".png", ".npy"])
 def test_cli_render_writes_each_format(tmp_path, suffix):
     scene = tmp_path / "s.toml"
-    scene.write_text((ROOT / "configs" / "showcase.toml").read_text())
+    scene.write_text(bundled.path("showcase").read_text())
     out = tmp_path / f"img{suffix}"
     r = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(scene), "-o", str(out), "--backend",
                         "numpy"], capture_output=True, text=True)   # one backend on both sides: files compared exactly
@@ -50,7 +49,7 @@ def test_cli_render_writes_each_format(tmp_path, suffix):
 
 
 def test_cli_exit_codes(tmp_path):
-    bad_suffix = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(ROOT / "configs/showcase.toml"),
+    bad_suffix = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(bundled.path("showcase")),
                                  "-o", str(tmp_path / "x.jpg")], capture_output=True, text=True)
     assert bad_suffix.returncode == 2 and "expected an output ending in" in bad_suffix.stderr
     missing = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(tmp_path / "none.toml"), "-o",

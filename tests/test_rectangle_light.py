@@ -7,7 +7,6 @@ E = 1.740840, from an 800^2 midpoint quadrature), the form factor's defining int
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +16,9 @@ from adsref import testing
 from adsref.lights.rectangle import rectangle_form_factor
 from adsref.scene.model import RectangleLight
 from adsref.testing.analytic import rectangle_quadrature, unit
+from adsref.scene import bundled
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+CONFIGS = bundled.data_dir()
 
 
 def _cols(*rows):
@@ -89,7 +89,7 @@ def test_scene_file_rectangle_and_errors(tmp_path):
 
 
 def test_against_mitsuba_area_emitter():
-    """configs/area_lambert.toml (a tilted rectangle dipping below the floor: every pixel's horizon cuts it)
+    """The bundled area_lambert.toml (a tilted rectangle dipping below the floor: every pixel's horizon cuts it)
     against Mitsuba's ``area`` emitter on a ``rectangle`` with MIS direct illumination (scalar_rgb, 64 spp):
     the mean over the view agrees to 1 %, and the median pixel to 2 % (Mitsuba's noise at 64 spp)."""
     from adsref.harness.mitsuba import render_mitsuba

@@ -8,7 +8,6 @@ against adsref at ssaa 8 (the same box filter), on covered pixels away from silh
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,8 +17,9 @@ from adsref import testing
 from adsref.harness.mitsuba import render_mitsuba
 from adsref.scene.model import MeshData
 from test_shadows import LIGHTS, grid_plane, scene_dict
+from adsref.scene import bundled
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+CONFIGS = bundled.data_dir()
 VARIANT = "scalar_rgb"
 
 
@@ -97,7 +97,7 @@ def test_report_lists_shadows_only_when_adsref_has_none():
     assert any(n.startswith("shadows: Mitsuba traces them") for n in none.notes)
     assert not any(n.startswith("shadows: Mitsuba traces them") for n in exact.notes)
     assert any(n.startswith("shadows: traced by both") for n in exact.notes)
-    # a single convex object cannot shadow itself: no note either way (configs/area_lambert.toml: one plane)
+    # a single convex object cannot shadow itself: no note either way (area_lambert: one plane)
     plane = adsref.load_scene(CONFIGS / "area_lambert.toml")
     alone = render_mitsuba(dataclasses.replace(plane, render=dataclasses.replace(plane.render, width=8, height=8,
                                                                                  ssaa=1)), spp=1, variant=VARIANT)

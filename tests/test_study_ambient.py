@@ -27,15 +27,15 @@ from __future__ import annotations
 import json
 import math
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy import integrate
 
 from adsref.testing.analytic import camera_rays
+from adsref.scene import bundled
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+CONFIGS = bundled.data_dir()
 W, H = 48, 36  # the quick study's image size
 
 
@@ -50,7 +50,7 @@ def _toml(name):
 
 
 def _corner():
-    """Floor depth D, wall height h, floor kd, wall kd, ambient A and camera of configs/ambient_corner.toml."""
+    """Floor depth D, wall height h, floor kd, wall kd, ambient A and camera of the bundled ambient_corner.toml."""
     t = _toml("ambient_corner")
     floor, wall = t["objects"]
     assert floor["mesh"] == wall["mesh"] == "plane" and wall["rotate"] == [90, 0, 0]

@@ -13,6 +13,7 @@ import pytest
 
 from adsref.sweep import report as R
 from adsref.sweep.run import execute
+from adsref.scene import bundled
 
 AXES = ["render.shading", "render.ssaa", "harness.spp"]
 
@@ -209,8 +210,7 @@ def test_bundled_showcase_sweep_measures_shadows():
     from adsref.sweep.plan import make_plan
     from adsref.sweep.spec import load_sweep, point_scene
 
-    root = Path(__file__).resolve().parents[1]
-    plan = make_plan(load_sweep(root / "configs" / "sweeps" / "showcase_time.toml"))
+    plan = make_plan(load_sweep(bundled.path("showcase_time", "sweep")))
     assert len(plan.points) == 30 and len(plan.references) == 1
     settings = set()
     for p in plan.points:

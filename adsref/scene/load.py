@@ -34,9 +34,12 @@ MAX_SHADOW_SAMPLES = 4096   # a rectangle light's shadow rays per shaded point
 
 
 def load_scene(path: str | Path, lights: str = "gltf") -> S.Scene:
-    """Read and validate a TOML scene file, or a glTF 2.0 file (``.gltf``/``.glb``, SPEC section 12) whose
-    KHR_lights_punctual lights follow ``lights``' formulas (:data:`adsref.scene.gltf.LIGHT_READINGS`)."""
-    path = Path(path)
+    """Read and validate a TOML scene file, or a glTF 2.0 file (``.gltf``/``.glb``) whose
+    KHR_lights_punctual lights follow ``lights``' formulas (:data:`adsref.scene.gltf.LIGHT_READINGS`).  A bare
+    name that is not a file is a bundled scene (``load_scene("showcase")``, :mod:`adsref.scene.bundled`)."""
+    from adsref.scene.bundled import resolve_scene
+
+    path = resolve_scene(path)
     problem = path_problem(path)
     if problem:
         raise SceneError(str(path), "", f"scene {problem}")

@@ -29,11 +29,6 @@ from pathlib import Path
 STUDIES = ("attenuation", "spot", "specular", "ambient", "area", "gltf-lights", "shadows")
 
 
-def _configs() -> Path:
-    """The bundled scenes (configs/ beside the package, in a source checkout)."""
-    return Path(__file__).resolve().parents[2] / "configs"
-
-
 def run_study(name: str, out, quick: bool = False, variant: str | None = None, progress=None):
     """Run study ``name`` and write it to ``out``; returns the :class:`~adsref.studies.writeup.Study`."""
     if name not in STUDIES:

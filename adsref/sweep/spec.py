@@ -74,12 +74,15 @@ class Sweep:
 
 
 def load_sweep(path_or_dict: str | Path | dict, base_dir: str | Path | None = None) -> Sweep:
-    """Read and validate a sweep file (or its parsed dict; ``scene`` is then relative to ``base_dir`` or the cwd)."""
+    """Read and validate a sweep file (or its parsed dict; ``scene`` is then relative to ``base_dir`` or the cwd).
+    A bare name that is not a file is a bundled sweep (``load_sweep("showcase_time")``)."""
     if isinstance(path_or_dict, dict):
         data, source = path_or_dict, "<sweep>"
         here = Path(base_dir) if base_dir is not None else Path.cwd()
     else:
-        path = Path(path_or_dict)
+        from adsref.scene.bundled import resolve_sweep
+
+        path = resolve_sweep(path_or_dict)
         source, here = str(path), path.parent
         if not path.is_file():
             raise SceneError(source, "", "sweep file not found")

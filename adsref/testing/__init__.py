@@ -9,7 +9,7 @@
 
 Every failure says which metric, by how much, over how many pixels, and where
 the worst pixel is with both values.  Golden images of the bundled scenes
-(adsref renders, linear EXR) live in ``configs/golden/``;
+(adsref renders, linear EXR) ship in the package (:func:`adsref.scene.bundled.golden_dir`);
 ``python -m adsref.testing --update`` rewrites them.  :mod:`adsref.testing.analytic` holds independent
 closed-form references (camera rays, intersections, the ADS formula) written from the equations alone.
 """
@@ -22,8 +22,10 @@ import numpy as np
 
 from adsref.report import metrics as M
 
-GOLDEN_DIR = Path(__file__).resolve().parents[2] / "configs" / "golden"
-CONFIG_DIR = GOLDEN_DIR.parent
+from adsref.scene.bundled import data_dir, golden_dir
+
+GOLDEN_DIR = golden_dir()      # the package's data folder's golden/ (a source checkout's or the installed wheel's)
+CONFIG_DIR = data_dir()        # the bundled scenes: CONFIG_DIR / "NAME.toml"
 GOLDEN_SCENES = ("showcase", "validation_lambert", "validation_phong", "ambient_convex", "area_plane")
 _LOWER_IS_BETTER = {"rmse", "relmse", "max_abs", "cie2000_mean", "cie2000_p99", "flip_mean"}
 
@@ -116,7 +118,7 @@ def assert_engine_image(image, scene, **options):
 
 
 def golden_image(name: str) -> np.ndarray:
-    """The golden adsref render (linear float32) of bundled scene ``name`` (``configs/NAME.toml``)."""
+    """The golden adsref render (linear float32) of bundled scene ``name`` (``adsref scenes`` lists them)."""
     from adsref.report.images import read_image
 
     path = GOLDEN_DIR / f"{name}.exr"

@@ -12,11 +12,11 @@ isolated object, too bright wherever other geometry is in view.
 
 Two scenes, ambient light only (no lights, ``ka = kd``):
 
-1. convex: ``configs/ambient_convex.toml`` (a sphere).  Mitsuba must converge to adsref; the error is
+1. convex: ``ambient_convex.toml`` (a sphere).  Mitsuba must converge to adsref; the error is
    Monte-Carlo noise.  Rendered with the harness's ``multijitter`` sampler (stratified, what
    ``adsref compare`` uses) and with Mitsuba's ``independent`` sampler (plain Monte Carlo, whose RMSE falls
    as ``spp^-1/2``); the slope of log RMSE against log spp is fitted (``scipy.stats.linregress``).
-2. concave: ``configs/ambient_corner.toml``, an L-shaped corner, a floor (y = 0, depth D = 50) meeting a
+2. concave: ``ambient_corner.toml``, an L-shaped corner, a floor (y = 0, depth D = 50) meeting a
    wall (z = 0, height h = 1) at a right angle.  For a floor point at distance x from an infinitely long
    wall of height h (the form factor of a differential area to an infinite strip, or by integrating
    ``cos1 cos2 / (pi r^2)`` over the wall: see tests/test_study_ambient.py)

@@ -34,11 +34,11 @@ def _sized(scene: Scene, width: int, height: int) -> Scene:
 
 
 def scenes(width: int, height: int) -> tuple[Scene, Scene]:
-    """``configs/ambient_convex.toml`` and ``configs/ambient_corner.toml`` at ``width x height`` pixels."""
-    from adsref.studies import _configs
+    """The bundled scenes ``ambient_convex`` and ``ambient_corner`` at ``width x height`` pixels."""
+    from adsref.scene import bundled
 
-    return (_sized(load_scene(_configs() / "ambient_convex.toml"), width, height),
-            _sized(load_scene(_configs() / "ambient_corner.toml"), width, height))
+    return (_sized(load_scene(bundled.path("ambient_convex")), width, height),
+            _sized(load_scene(bundled.path("ambient_corner")), width, height))
 
 
 @dataclasses.dataclass

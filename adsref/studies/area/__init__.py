@@ -4,7 +4,7 @@ Three questions:
 
 1. Is adsref's rectangular Lambertian emitter (``type = "rectangle"``: Lambert's polygon formula with
    horizon clipping, :func:`adsref.lights.incident.rectangle_form_factor`) exact?  Checked against the
-   quadrature of a 2 x 2 square's form factor and, on configs/area_lambert.toml, against Mitsuba's ``area`` emitter on a
+   quadrature of a 2 x 2 square's form factor and, on the bundled scene area_lambert, against Mitsuba's ``area`` emitter on a
    ``rectangle`` (direct illumination with MIS) as its samples per pixel grow: the error must fall like
    ``1/sqrt(spp)`` towards zero, with no bias left.
 2. How far is the lecture's area light (directional rays through a rectangle) from a real one?  The same
@@ -24,11 +24,11 @@ def run(quick: bool = False, variant: str | None = None, progress=None) -> Study
     """Check the exact rectangle against quadrature and against Mitsuba as its spp grow, compare the
     lecture's beam with the Lambertian rectangle, find where the point-light limit holds, and write it up."""
     from adsref import load_scene
-    from adsref.studies import _configs
+    from adsref.scene import bundled
 
     say = progress or (lambda msg: None)
     timer = Timer()
-    scene = load_scene(_configs() / "area_lambert.toml")
+    scene = load_scene(bundled.path("area_lambert"))
     cv = measure.convergence(scene, (4, 16, 64) if quick else (4, 16, 64, 256, 1024), variant, say, timer)
     lec = theory.lecture_light(80 if quick else 200)
     return writeup.study(__doc__, scene, theory.anchor_irradiance(), cv, lec, theory.point_limit(), timer.seconds)

@@ -1,4 +1,4 @@
-"""The area study's measurements: adsref's noise-free render of configs/area_lambert.toml and Mitsuba's
+"""The area study's measurements: adsref's noise-free render of area_lambert.toml and Mitsuba's
 ``area`` emitter on the same scene as its samples per pixel grow."""
 
 from __future__ import annotations

@@ -59,7 +59,7 @@ def images_figure(cv: Convergence) -> Figure:
     axes[3].axis("off")
     fig.colorbar(im, ax=axes[3], fraction=0.046)
     fig.tight_layout()
-    return Figure("area_images.png", "configs/area_lambert.toml: the tilted rectangle dips below the floor, so "
+    return Figure("area_images.png", "area_lambert.toml: the tilted rectangle dips below the floor, so "
                   "every pixel's horizon cuts it.", fig)
 
 
@@ -109,7 +109,7 @@ def profiles_figure(lec: LectureLight, pt: PointLimit) -> Figure:
 
 def tables(cv: Convergence, lec: LectureLight, pt: PointLimit) -> tuple[Table, Table, Table]:
     """Mitsuba's convergence, the lecture's light in numbers, and the point-light error by distance."""
-    conv = Table("adsref's exact rectangle against Mitsuba's area emitter (configs/area_lambert.toml)",
+    conv = Table("adsref's exact rectangle against Mitsuba's area emitter (area_lambert.toml)",
                  ["Mitsuba spp", "Mitsuba seconds", "relative RMSE %", "mean bias %"],
                  [[spp, s, rr * 100, (ratio - 1) * 100]
                   for spp, s, rr, ratio in zip(cv.spps, cv.seconds, cv.rel_rmse, cv.ratios)],

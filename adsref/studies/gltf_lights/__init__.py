@@ -8,7 +8,7 @@ extension's and against physics, Mitsuba 3's inverse-square point light:
    and against no window (Blender does not import ``range``; Mitsuba's point light is ``I / d^2``);
 2. the cone: the extension's squared cosine ramp (Filament and Babylon too) against three.js's smoothstep and
    Blender's blend, as curves and as flux through the cone;
-3. images: ``configs/gltf/point_lights.glb`` (eight lights, four with a range) and ``spot.glb`` rendered under
+3. images: ``point_lights.glb`` (eight lights, four with a range) and ``spot.glb`` rendered under
    each reading, and the point lights by Mitsuba (per light, inverse square).
 """
 

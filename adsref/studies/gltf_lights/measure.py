@@ -12,11 +12,11 @@ def images(quick: bool, variant, say) -> tuple[dict, dict]:
 
     from adsref import load_scene, render
     from adsref.harness.mitsuba import render_mitsuba
-    from adsref.studies import _configs
+    from adsref.scene import bundled
 
     out, rel = {}, {}
     for name in ("point_lights", "spot"):
-        path = _configs() / "gltf" / f"{name}.glb"
+        path = bundled.path(name)
         imgs = {}
         for reading in READINGS:
             scene = load_scene(path, lights=reading)

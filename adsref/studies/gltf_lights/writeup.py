@@ -68,7 +68,7 @@ def study(c: dict, rel: dict, quick: bool, timings: dict) -> Study:
     ]
     sections_ = sections(x, ext, sq, theta, cones, flux, rel)
     setup = ("Curves: the window over d/R in [0, 1.2]; the cone of spot.glb (inner 15, outer 30 degrees) on a "
-             "0.01 degree grid, flux as the integral of f sin theta. Images: configs/gltf/point_lights.glb and "
+             "0.01 degree grid, flux as the integral of f sin theta. Images: point_lights.glb and "
              "spot.glb rendered by adsref with --lights READING" + (" at a quarter of their size (quick run)"
                                                                      if quick else "") +
              "; Mitsuba 3 renders the point lights per light (inverse square, direct illumination).")

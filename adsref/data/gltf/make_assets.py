@@ -1,4 +1,4 @@
-"""Build the bundled glTF 2.0 + KHR_lights_punctual scenes of ``configs/gltf/`` with pygltflib.
+"""Build the bundled glTF 2.0 + KHR_lights_punctual scenes of ``adsref/data/gltf/`` with pygltflib.
 
 An independent writer (pygltflib, geometry from trimesh.creation), so that adsref's importer is tested against
 files it did not write.  Khronos' sample assets (DirectionalLight, PointLightIntensityTest) are not reachable from
@@ -10,7 +10,7 @@ here; these three play their parts:
 - ``spot.glb``: a spot light with an inner and outer cone on a plane, under a rotated and scaled parent node, a
   material with ``extras.adsref`` (specular, shininess) and a perspective camera.
 
-Run ``python configs/gltf/make_assets.py`` to rewrite them (deterministic output).
+Run ``python adsref/data/gltf/make_assets.py`` to rewrite them (deterministic output).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ class Builder:
     """Accumulates one binary buffer, its views and accessors, meshes, materials and nodes."""
 
     def __init__(self):
-        self.doc = G.GLTF2(asset=G.Asset(version="2.0", generator="adsref configs/gltf/make_assets.py"))
+        self.doc = G.GLTF2(asset=G.Asset(version="2.0", generator="adsref adsref/data/gltf/make_assets.py"))
         self.blob = bytearray()
 
     def _view(self, data: bytes, target: int) -> int:
