@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# CI: the wheel is the product.  Build it, install it in a fresh virtual environment outside the tree, and run
+# every kind of command from an empty directory there: nothing may come from the checkout.  Exits non-zero on
+# any failure.
+#   PYTHON   the interpreter that builds the wheel (default: .venv/bin/python of the checkout, else python3)
+#   VENV_PY  the interpreter of the fresh environment (default: python3)
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+PYTHON=${PYTHON:-$([ -x "$ROOT/.venv/bin/python" ] && echo "$ROOT/.venv/bin/python" || echo python3)}
+VENV_PY=${VENV_PY:-python3}
+TMP=$(mktemp -d "${TMPDIR:-/tmp}/adsref-wheel-smoke.XXXXXX")
+trap 'rm -rf "$TMP"' EXIT
+START=$SECONDS
+step() { echo "wheel smoke [$((SECONDS - START)) s]: $*" >&2; }
+
+step "building the wheel"
+(cd "$ROOT" && "$PYTHON" -m pip wheel -q --no-deps -w "$TMP/dist" .)
+WHEEL=$(ls "$TMP"/dist/adsref-*.whl)
+
+step "installing $(basename "$WHEEL") in a fresh environment ($TMP/venv)"
+"$VENV_PY" -m venv "$TMP/venv"
+"$TMP/venv/bin/pip" install -q "$WHEEL"
+
+mkdir "$TMP/work"
+cd "$TMP/work"
+unset PYTHONPATH
+export PATH="$TMP/venv/bin:$PATH"
+export MPLBACKEND=Agg
+
+step "the package comes from the environment, not from the checkout"
+python - "$TMP/venv" <<'EOF'
+import sys
+from pathlib import Path
+
+import adsref
+from adsref.scene import bundled
+
+venv = Path(sys.argv[1]).resolve()
+for what, p in (("adsref", Path(adsref.__file__)), ("its data", bundled.data_dir())):
+    assert venv in p.resolve().parents, f"{what} is imported from {p}, outside {venv}"
+print(f"adsref {adsref.__version__} from {Path(adsref.__file__).parent}")
+EOF
+
+step "adsref --version; adsref scenes"
+adsref --version
+adsref scenes
+adsref scenes --paths | awk -v venv="$TMP/venv" '
+    index($3, venv) != 1 { print "not in the environment: " $0; bad = 1 }
+    { n++ } END { if (bad || n < 10) exit 1 }'
+
+step "render, export and check of bundled scenes by name"
+adsref render showcase -o x.exr
+adsref render validation_lambert -o v.png
+adsref render point_lights -o p.exr --quiet
+adsref export showcase -o s.glb
+adsref check v.png --scene validation_lambert
+if adsref render no_such_scene -o n.exr 2> err.txt; then echo "an unknown scene name was accepted" >&2; exit 1; fi
+grep -q "adsref scenes" err.txt
+
+step "compare (Mitsuba)"
+adsref compare validation_lambert --out cmp --spp 4 --no-curves
+test -s cmp/index.html -a -s cmp/metrics.json
+
+step "the goldens"
+python - <<'EOF'
+import adsref
+from adsref import testing
+from adsref.scene import bundled
+
+names = bundled.goldens()
+assert sorted(names) == sorted(testing.GOLDEN_SCENES), names
+for name in names:
+    testing.assert_matches_golden(adsref.render(adsref.load_scene(name)).rgb, name)
+    print(f"golden {name}: matches")
+EOF
+
+step "sweeps: a bundled one planned, the smoke one run"
+adsref sweep showcase_time --out sw_plan --dry-run | tail -n 1
+adsref sweep smoke --out sw --workers 2
+test -d sw/results.parquet -a -s sw/index.html
+
+step "a study (gltf-lights reads the bundled glTF files)"
+adsref study gltf-lights --quick --out st
+test -s st/README.md -a -s st/index.html
+
+step "done in $((SECONDS - START)) s"
