@@ -14,7 +14,14 @@ START=$SECONDS
 step() { echo "wheel smoke [$((SECONDS - START)) s]: $*" >&2; }
 
 step "building the wheel"
-(cd "$ROOT" && "$PYTHON" -m pip wheel -q --no-deps -w "$TMP/dist" .)
+# from a copy of the sources, so that no earlier build/ or *.egg-info of the checkout leaks into it
+mkdir "$TMP/src"
+if git -C "$ROOT" rev-parse --is-inside-work-tree > /dev/null 2>&1; then
+    git -C "$ROOT" ls-files -z -c -o --exclude-standard | (cd "$ROOT" && tar --null -cf - -T -) | tar -xf - -C "$TMP/src"
+else
+    (cd "$ROOT" && tar --exclude=__pycache__ -cf - adsref pyproject.toml README.md) | tar -xf - -C "$TMP/src"
+fi
+(cd "$TMP/src" && "$PYTHON" -m pip wheel -q --no-deps -w "$TMP/dist" .)
 WHEEL=$(ls "$TMP"/dist/adsref-*.whl)
 
 step "installing $(basename "$WHEEL") in a fresh environment ($TMP/venv)"
