@@ -19,12 +19,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = Path("/usr/bin/chromium")
 README_LIMIT = 15_000
-FORBIDDEN = ("../shared", "SPEC section", "anchors.md")
-# Files other engineers were editing while the docs were written; their pointers are listed for the merger.
-# MERGER: remove this exclusion once those branches have cleaned them.
-EXCLUDED = {"adsref/scene/load.py", "adsref/scene/bundled.py", "adsref/studies/__init__.py",
-            "adsref/report/check.py", "adsref/sweep/store.py", "adsref/cli.py"}
-EXCLUDED_DIRS = ("adsref/testing/",)
+FORBIDDEN = ("../shared", "shared/", "SPEC section", "SPEC.md", "anchors.md", "seed/")
 
 
 def _mkdocs_missing() -> str | None:
@@ -124,11 +119,9 @@ def test_readme_is_the_front_page():
 def _texts():
     yield ROOT / "README.md"
     yield from sorted((ROOT / "docs").rglob("*.md"))
-    for path in sorted((ROOT / "adsref").rglob("*.py")):
-        rel = path.relative_to(ROOT).as_posix()
-        if rel in EXCLUDED or rel.startswith(EXCLUDED_DIRS):
-            continue
-        yield path
+    yield from sorted((ROOT / "adsref").rglob("*.py"))
+    yield from sorted((ROOT / "comparisons").glob("*.py"))
+    yield from sorted((ROOT / "comparisons").glob("*.md"))
 
 
 def test_no_pointers_outside_the_repository():

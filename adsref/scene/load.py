@@ -1,4 +1,4 @@
-"""Scene files (TOML, SPEC section 4): parsing and validation at the boundary.
+"""Scene files (TOML): parsing and validation at the boundary.
 
 Every problem is reported as one :class:`~adsref.errors.SceneError` naming the
 file, the key path (``lights[1].inner``), what was expected and what was found.
@@ -26,7 +26,7 @@ from adsref.geometry.meshes import BUILTIN_PARAMS, MESH_SUFFIXES
 from adsref.scene.gltf import GLTF_SUFFIXES, LIGHT_READINGS
 
 
-MAX_COLOR = 1e30       # SPEC section 9: intensities from 1e-30 to 1e30
+MAX_COLOR = 1e30       # the supported range of intensities: 1e-30 to 1e30 (float32's range, with headroom)
 MAX_SHININESS = 1e6
 MAX_COORD = 1e18       # positions and vectors: float32 shading squares distances (1e19^2 overflows float32)
 MAX_DECAY = 75.0       # Godot's max(d, 1e-4)^-decay stays below float64's 1.8e308 up to decay 77
@@ -151,7 +151,7 @@ class _Validator:
         if nonnegative and min(out) < 0:
             self.fail(path, f"colour components must be >= 0, got {list(value)}")
         if nonnegative and max(out) > MAX_COLOR:
-            self.fail(path, f"colour components must be <= {MAX_COLOR:g} (SPEC section 9's range), got {list(value)}")
+            self.fail(path, f"colour components must be <= {MAX_COLOR:g} (the supported range 1e-30 to 1e30), got {list(value)}")
         if nonzero and math.hypot(*out) == 0.0:
             self.fail(path, f"expected a non-zero vector, got {list(value)}")
         return out
