@@ -90,4 +90,35 @@ step "a study (gltf-lights reads the bundled glTF files)"
 adsref study gltf-lights --quick --out st
 test -s st/README.md -a -s st/index.html
 
+step "the pytest plugin in a project that only installed the wheel (no conftest: the pytest11 entry point)"
+"$TMP/venv/bin/pip" install -q pytest
+mkdir -p proj/tests
+cat > proj/tests/test_shader.py <<'EOF'
+import numpy as np
+
+import adsref
+
+
+def test_my_renderer_matches_adsref(adsref_check):
+    mine = adsref.render(adsref.load_scene("validation_phong")).rgb     # stands in for a user's renderer
+    adsref_check(mine, scene="validation_phong")
+
+
+def test_a_wrong_image_fails(adsref_check):
+    wrong = adsref.render(adsref.load_scene("validation_phong")).rgb * np.float32(1.5)
+    try:
+        adsref_check(wrong, scene="validation_phong")
+    except AssertionError as exc:
+        assert "OUTSIDE tolerance: rmse" in str(exc), str(exc)
+    else:
+        raise AssertionError("a 1.5x image passed")
+
+
+def test_baseline(adsref_check):
+    adsref_check(adsref.render(adsref.load_scene("area_plane")).rgb, baseline="area_plane")
+EOF
+(cd proj && python -m pytest -q -p no:cacheprovider --adsref-generate tests) | tail -n 2
+(cd proj && python -m pytest -q -p no:cacheprovider --adsref-report report tests) | tail -n 1
+test -s proj/report/index.html -a -s proj/tests/baseline/area_plane.exr
+
 step "done in $((SECONDS - START)) s"
