@@ -25,6 +25,7 @@ import pytest
 
 import adsref
 from adsref import cli
+from adsref.scene import bundled
 
 pytest_plugins = ["pytester"]
 
@@ -174,7 +175,7 @@ def test_scene_checks(inner, ref, tmp_path):
     """One inner session of scene checks (a session costs seconds): each inner test is one case below."""
     rgb, mask = ref
     # the glTF file's point lights read as Blender's exporter writes them, or as glTF says: different images
-    glb = ROOT / "configs" / "gltf" / "point_lights.glb"
+    glb = bundled.path("point_lights")
     inner.makefile(".toml", small=f'gltf = "{glb}"\n[render]\nwidth = 32\nheight = 24\nssaa = 1\n')
     inner.makepyfile(SCENE_TESTS)
     result = _run(inner, "-v")

@@ -129,5 +129,5 @@ def test_object_id_dtype_is_what_the_docs_say():
     assert "int16 below 32767 objects, else int32" in " ".join(adsref.RenderResult.__doc__.split())
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert "result.object_id # int16 (H, W) (int32 from 32767 objects)" in readme
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "index.md").read_text()   # the Python API's page
+    assert "result.object_id  # int16 (H, W) (int32 from 32767 objects)" in guide
