@@ -259,7 +259,8 @@ def dry_run(path_or_dict, out, stream) -> None:
     need = {p.reference for p in todo}
     cached = sum(reference_path(out, k).is_file() for k in need)
     print(f"{len(plan.points)} points ({len(plan.points) - len(todo)} already done in {out}); "
-          f"{len(plan.references)} Mitsuba references, {len(need) - cached} to render "
+          f"{len(plan.references)} Mitsuba reference{'' if len(plan.references) == 1 else 's'}, "
+          f"{len(need) - cached} to render "
           f"({cached} of those needed already in {out / 'references'})", file=stream)
 
 
