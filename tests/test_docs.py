@@ -59,6 +59,13 @@ def test_mkdocs_build_strict(site):
     for name in ("load_scene", "render", "RenderResult", "assert_matches_golden", "run_sweep", "compare",
                  "check_image"):
         assert name in api, name
+    # the top-level section is generated from adsref.__all__ (mkdocstrings lists a module's __all__): exactly it
+    import re
+
+    import adsref
+
+    top = set(re.findall(r'id="adsref\.([A-Za-z_]\w*)"', api))
+    assert top == set(adsref.__all__), top ^ set(adsref.__all__)
     model = (site / "model" / "index.html").read_text(encoding="utf-8")
     assert "(0.09, 0.27, 0.8)" in model and "(0.08, 0.23, 0.69)" in model
 
