@@ -219,3 +219,26 @@ def test_report_page_captions_marks_the_worst_region_and_shares_the_style(tmp_pa
     # the heat map carries the box: cyan pixels, a colour the inferno map does not have
     heat = np.asarray(Image.open(tmp_path / "report" / "diff.png").convert("RGB")).astype(int)
     assert np.count_nonzero((heat[..., 0] < 60) & (heat[..., 1] > 200) & (heat[..., 2] > 200)) > 20
+
+
+def test_worst_region_text_does_not_follow_the_process_print_options():
+    """The failure text is the same in any process: a library that sets numpy's print options must not change it, or a pytest plugin's message would differ from ``adsref check``'s
+    for the same image; colour-science's import sets ``legacy="1.13"``, which prints a space for the sign).
+    Expected: numpy's default formatting of the two pixels, written out here."""
+    import numpy as np
+
+    from adsref.report.check import worst_region
+
+    img = np.zeros((8, 8, 3))
+    ref = np.zeros((8, 8, 3))
+    img[5, 6] = [1.20244, 0.71966, 0.62311]
+    line = "image [1.20244 0.71966 0.62311], reference [0. 0. 0.]"
+    mask = np.ones((8, 8), bool)
+    old = np.get_printoptions()
+    try:
+        for options in ({"legacy": "1.13"}, {"sign": " ", "precision": 2}):
+            np.set_printoptions(**options)
+            assert line in worst_region(img, ref, mask)
+    finally:
+        np.set_printoptions(**old)
+    assert line in worst_region(img, ref, mask)

@@ -227,7 +227,8 @@ def worst_box(image: np.ndarray, reference: np.ndarray, mask: np.ndarray):
 def worst_region(image: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> str:
     """:func:`worst_box` as one line, with the worst pixel's values in both images."""
     (r0, r1, c0, c1), mean, (i, j) = worst_box(image, reference, mask)
-    fmt = lambda v: np.array2string(v, precision=5)  # noqa: E731
+    # the options given, not the process-wide ones (importing colour-science sets legacy="1.13": a sign space)
+    fmt = lambda v: np.array2string(v, precision=5, sign="-", floatmode="maxprec", legacy=False)  # noqa: E731
     return (f"worst region: rows {r0}-{r1}, cols {c0}-{c1} (mean |diff|, largest channel, {mean:.4g}); worst "
             f"pixel there (row {i}, col {j}): image {fmt(image[i, j])}, reference {fmt(reference[i, j])}")
 

@@ -49,8 +49,8 @@ def interior_mask(result, margin: int = 1) -> np.ndarray:
 def _worst(actual, desired, mask) -> str:
     err = np.where(mask[..., None], np.abs(actual - desired), -1.0).max(axis=-1)
     i, j = np.unravel_index(int(np.argmax(err)), err.shape)
-    a = np.array2string(actual[i, j], precision=5)
-    d = np.array2string(desired[i, j], precision=5)
+    a = np.array2string(actual[i, j], precision=5, sign="-", floatmode="maxprec", legacy=False)   # not the global options
+    d = np.array2string(desired[i, j], precision=5, sign="-", floatmode="maxprec", legacy=False)
     return f"largest error at pixel (row {i}, col {j}): actual {a}, desired {d}, |diff| {err[i, j]:.4g}"
 
 
