@@ -31,7 +31,7 @@ CHILD = r"""
 import json, sys
 import adsref
 from adsref.pipeline import budget
-from adsref.backends.drjit_phong import drjit_llvm
+from adsref.backends.runtime import drjit_llvm
 w, h, k, sub, backend = json.loads(sys.argv[1])
 scene = adsref.scene_from_dict({"render": {"width": w, "height": h, "ssaa": k},
     "camera": {"position": [0, 0, 2.2], "fov": 60},

@@ -160,7 +160,7 @@ def test_non_physical_choices_are_reported():
 
 def test_variant_falls_back_to_scalar_without_llvm16(monkeypatch, tmp_path):
     """No LLVM 16+: scalar_rgb with one line saying why; an LLVM 15 path is refused (it crashes drjit)."""
-    monkeypatch.setattr("adsref.harness.variant._SEARCH", (str(tmp_path),))
+    monkeypatch.setattr("adsref.backends.runtime._SEARCH", (str(tmp_path),))
     monkeypatch.delenv("DRJIT_LIBLLVM_PATH", raising=False)
     (tmp_path / "libLLVM-15.so.1").write_bytes(b"")
     variant, msg = choose_variant()

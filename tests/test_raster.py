@@ -265,7 +265,7 @@ def test_drjit_span_solver_gives_the_numpy_spans(case):
     assert len(want[0]) > 1000
     for a, b in zip(want, got):
         np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(rasterize_spans(tris, W, H, solver=kernel.spans)[0], rasterize(tris, W, H))
+    np.testing.assert_array_equal(rasterize_spans(tris, W, H, solver=kernel)[0], rasterize(tris, W, H))
 
 
 def test_drjit_span_solver_with_no_span_at_all():
@@ -289,5 +289,5 @@ def test_drjit_span_solver_with_no_span_at_all():
     for spans in (_spans(np.array([0]), np.array([1]), p.i0, p, 0, W), kernel.spans(np.array([0]), np.array([1]),
                                                                                        p.i0, 0, W)):
         assert all(len(a) == 0 for a in spans)
-    vis, _ = rasterize_spans(tris, W, H, solver=kernel.spans)
+    vis, _ = rasterize_spans(tris, W, H, solver=kernel)
     assert (vis == -1).all() and (rasterize(tris, W, H) == -1).all()

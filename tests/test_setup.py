@@ -173,10 +173,10 @@ def test_auto_first_render_of_a_large_mesh_starts_the_kernels():
     import sys
 
     require_drjit()
-    code = ("import adsref\nfrom adsref.backends.select import one_shot_note, setup_backend\n"
+    code = ("import adsref\nfrom adsref.backends.select import decide, one_shot_note\n"
             "s = adsref.scene_from_dict({'render': {'width': 64, 'height': 48}, 'objects': [{'mesh': 'sphere'}]})\n"
             "small, large = one_shot_note(s, 20), one_shot_note(s, 2_000_000)\n"
             "print(small is None, large is None)\n"
-            "print(setup_backend(None, small).__name__, setup_backend(None, large).__name__)\n")
+            "print(decide(None, s, 20).setup.__name__, decide(None, s, 2_000_000).setup.__name__)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
     assert out == ["False True", "adsref.pipeline.raster adsref.backends.drjit_setup"]

@@ -20,6 +20,7 @@ import pytest
 
 from adsref.pipeline.cameras import image_plane_maps
 from adsref.scene.model import Camera, DirectionalLight, PointLight, ShadowMapSettings, SpotLight
+from adsref.backends import select as S
 from adsref.shadows import maps as M
 
 
@@ -119,11 +120,11 @@ def test_depth_of_a_plane_below_a_point_light(backend, monkeypatch):
     """(``auto``: drawn by the drjit kernel.)  A point light at height 2.5 over the plane y = 0 (no sphere): in the -y face, the radial depth of texel
     centre (sx, sy) of the image plane is 2.5 sqrt(sx^2 + sy^2 + 1); the other faces see nothing but their edge
     rows (the plane at 90 degrees), and +y nothing at all (inf)."""
-    monkeypatch.setenv("ADSREF_BACKEND", backend)
-    monkeypatch.setattr(M, "KERNEL_TEXELS", 0)
+    monkeypatch.setattr(S, "KERNEL_TEXELS", 0)
     V = np.array([[-40, 0, -40], [40, 0, -40], [40, 0, 40], [-40, 0, 40]], float)
     F = np.array([[0, 2, 1], [0, 3, 2]])
-    lm = M.LightMaps(PointLight(position=(0.3, 2.5, -0.2), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 64)
+    lm = M.LightMaps(PointLight(position=(0.3, 2.5, -0.2), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 64,
+                     S.depth_drawing(backend))
     down = lm.maps[3]
     assert np.allclose(down.frame.forward, [0, -1, 0])
     (ax, bx), (ay, by) = image_plane_maps(down.frame)
@@ -141,7 +142,8 @@ def test_depth_of_a_plane_under_a_directional_light(monkeypatch):
     V = np.array([[-4, 0, -4], [4, 0, -4], [4, 0, 4], [-4, 0, 4], [0, 1, 0], [1, 1, 0], [1, 1, 1], [0, 1, 1]],
                  float)
     F = np.array([[0, 2, 1], [0, 3, 2], [4, 6, 5], [4, 7, 6]])
-    lm = M.LightMaps(DirectionalLight(direction=(0.0, -1.0, 0.0), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 80)
+    lm = M.LightMaps(DirectionalLight(direction=(0.0, -1.0, 0.0), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 80,
+                     S.depth_drawing(None))
     m = lm.maps[0]
     e = m.frame.eye[1]
     d = m.depth
@@ -167,9 +169,9 @@ def test_cube_lookup_is_the_per_face_lookup(pcf, normal_offset):
     l = np.asarray(light.position)[:, None] - P
     l /= np.linalg.norm(l, axis=0)
     st = ShadowMapSettings(size=128, pcf=pcf, bias=0.7, slope_bias=0.7, normal_offset=normal_offset)
-    fresh = M.LightMaps(light, V, F, bounds_of(V), 128)
+    fresh = M.LightMaps(light, V, F, bounds_of(V), 128, S.depth_drawing(None))
     got = fresh.visibility(P, nrm, l, st)
-    ref = M.LightMaps(light, V, F, bounds_of(V), 128)
+    ref = M.LightMaps(light, V, F, bounds_of(V), 128, S.depth_drawing(None))
     for m in ref.maps:
         m.depth                                            # every texel evaluated before the lookups
     q = P - np.asarray(light.position)[:, None]
@@ -191,7 +193,7 @@ def test_cached_depths_are_the_evaluated_ones():
     V, F = sphere_over_plane()
     light = SpotLight(position=(-1.5, 3.5, 1.0), direction=(0.4, -1.0, -0.3), color=(1.0, 1.0, 1.0), inner=30,
                       outer=40)
-    lm = M.LightMaps(light, V, F, bounds_of(V), 96)
+    lm = M.LightMaps(light, V, F, bounds_of(V), 96, S.depth_drawing(None))
     m = lm.maps[0]
     some = np.arange(0, 96 * 96, 7)
     first = m.depths(some)
@@ -212,9 +214,9 @@ def test_bands_are_drawn_where_lookups_need_them(backend, monkeypatch):
     from adsref.pipeline import raster
     from adsref.pipeline.cameras import camera_frame
 
-    monkeypatch.setenv("ADSREF_BACKEND", backend)
     monkeypatch.setattr(M, "LAZY_BAND_TEXELS", 512 * 64)          # bands of 64 rows
-    monkeypatch.setattr(M, "KERNEL_TEXELS", 0)                     # auto: the drjit kernel, drawing on the threads
+    monkeypatch.setattr(S, "KERNEL_TEXELS", 0)                     # auto: the drjit kernel, drawing on the threads
+    drawing = S.depth_drawing(backend)
     V, F = sphere_over_plane()
     light = PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0))
     rng = np.random.default_rng(5)
@@ -225,7 +227,7 @@ def test_bands_are_drawn_where_lookups_need_them(backend, monkeypatch):
     l = np.asarray(light.position)[:, None] - P
     l /= np.linalg.norm(l, axis=0)
     st = ShadowMapSettings(size=512, pcf=3)
-    lm = M.LightMaps(light, V, F, bounds_of(V), 512)
+    lm = M.LightMaps(light, V, F, bounds_of(V), 512, drawing)
     want = lm.visibility(P, nrm, l, st)
     down = lm.maps[3]
     assert 0 < down.drawn.sum() <= 2 and not any(m.drawn.any() for k, m in enumerate(lm.maps) if k != 3)
@@ -236,7 +238,7 @@ def test_bands_are_drawn_where_lookups_need_them(backend, monkeypatch):
     for b in np.flatnonzero(down.drawn):
         rows = slice(b * 64, (b + 1) * 64)
         np.testing.assert_array_equal(down.winner.reshape(512, 512)[rows], full[rows])
-    fresh = M.LightMaps(light, V, F, bounds_of(V), 512)
+    fresh = M.LightMaps(light, V, F, bounds_of(V), 512, drawing)
     parts = np.array_split(np.arange(n), 4)
     with ThreadPoolExecutor(4) as pool:
         got = list(pool.map(lambda s: fresh.visibility(P[:, s], nrm[:, s], l[:, s], st), parts))
@@ -284,7 +286,7 @@ def test_kernel_rectangles_are_the_whole_maps(light, band, monkeypatch):
     import drjit.llvm as L
 
     dr = drjit_or_skip()
-    monkeypatch.setattr(M, "KERNEL_TEXELS", 0)
+    monkeypatch.setattr(S, "KERNEL_TEXELS", 0)
     monkeypatch.setattr(drjit_depth, "BAND_TEXELS", band)
     V, F = sphere_over_plane()
     size = 160
@@ -292,7 +294,7 @@ def test_kernel_rectangles_are_the_whole_maps(light, band, monkeypatch):
                       "spot": SpotLight(position=(-1.5, 3.5, 1.0), direction=(0.4, -1.0, -0.3), color=(1.0,) * 3,
                                         inner=30, outer=40),
                       "directional": DirectionalLight(direction=(0.3, -1.0, -0.2), color=(1.0,) * 3)}[light],
-                     V, F, bounds_of(V), size)
+                     V, F, bounds_of(V), size, S.depth_drawing("drjit"))
     rects = ((0, size, 0, size), (17, 121, 33, 150), (80, 81, 0, 7))
     wholes = [dm.depth for dm in lm.maps]                 # numpy: every texel evaluated
     checked = 0
@@ -307,7 +309,7 @@ def test_kernel_rectangles_are_the_whole_maps(light, band, monkeypatch):
         for dm, won in zip(drawn, together):
             want = M.coverage(dm.setup.tris, size)[r0:r1, c0:c1]
             bands = [b.numpy()[:(b1 - b0) * (c1 - c0)].reshape(b1 - b0, c1 - c0)
-                     for b0, b1, b in drjit_depth.rectangle(dr, dm.setup.tris, (r0, r1), (c0, c1), dm.setup.span)]
+                     for b0, b1, b in drjit_depth.rectangle(dr, dm.setup.tris, (r0, r1), (c0, c1), dm.setup.kernel.span)]
             np.testing.assert_array_equal(np.concatenate(bands), want)
             np.testing.assert_array_equal(won.numpy().reshape(r1 - r0, c1 - c0), want)
             checked += int((want >= 0).sum())
@@ -322,10 +324,13 @@ def test_kernel_rectangles_drawn_by_numpy_where_the_kernel_cannot(monkeypatch):
     import drjit.llvm as L
 
     dr = drjit_or_skip()
-    monkeypatch.setattr(M, "KERNEL_TEXELS", 0)
-    monkeypatch.setattr(M.SpanKernel, "fits", staticmethod(lambda *a, **k: False))
+    from adsref.backends.drjit_raster import SpanKernel
+
+    monkeypatch.setattr(S, "KERNEL_TEXELS", 0)
+    monkeypatch.setattr(SpanKernel, "fits", staticmethod(lambda *a, **k: False))
     V, F = sphere_over_plane()
-    lm = M.LightMaps(PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 96)
+    lm = M.LightMaps(PointLight(position=(-1.5, 3.5, 1.0), color=(1.0, 1.0, 1.0)), V, F, bounds_of(V), 96,
+                     S.depth_drawing("drjit"))
     got = drjit_maps.draw_depths(dr, L, [(dm, (10, 90), (5, 70)) for dm in lm.maps])
     assert all(dm.setup is None or dm.setup.dr is None for dm in lm.maps)
     assert sum(dm.setup is not None for dm in lm.maps) >= 3

@@ -21,17 +21,18 @@ from conftest import require_drjit
 
 def _kernel(scene):
     """The drjit sample kernel that ``render(backend="drjit")`` would shade ``scene`` with."""
-    from adsref.backends.select import select
+    from adsref.backends import select
     from adsref.geometry.world import cached_geometry
     from adsref.pipeline.render import setup
     from adsref.shaders.context import ShadingContext
     from adsref.shaders.modes import shader_for
 
     geo = cached_geometry(scene)
-    frame, tris = setup(scene, geo, "drjit")
-    ctx = ShadingContext.of(scene, geo, frame, tris)
+    plan = select.decide("drjit", scene, len(geo.faces))
+    frame, tris = setup(scene, geo, plan.setup)
+    ctx = ShadingContext.of(scene, geo, frame, tris, plan.depth)
     rs = scene.render
-    return select("drjit", ctx, shader_for(ctx), tris, rs.height * rs.ssaa).shading, ctx.materials.tri_object
+    return select.stages(plan, ctx, shader_for(ctx), tris, rs.height * rs.ssaa).shading, ctx.materials.tri_object
 
 
 @pytest.mark.parametrize("k,layers", [(2, False), (3, True), (4, True)])

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from adsref.backends import drjit_setup
 from adsref.backends.drjit_raster import SpanKernel, _depth_bits, expand
 from adsref.pipeline.raster import RasterPrep, Triangles
 
@@ -217,3 +218,35 @@ def _free_long_spans(dr, L, begin, n):
         return free
     dr.scatter(free, True, dr.gather(L.UInt32, idx, L.UInt32(lone.astype(np.uint32))))
     return free
+
+
+class MapKernel:
+    """One shadow map's set-up triangles drawn by :func:`coverage` (a :class:`adsref.backends.base.MapKernel`),
+    their :class:`SpanKernel` uploaded where a band is first drawn alone."""
+
+    def __init__(self, dr, tris: Triangles, size: int):
+        self.dr, self.tris, self.size = dr, tris, size
+        self._span: SpanKernel | None = None
+
+    @property
+    def span(self) -> SpanKernel:
+        """The triangles' :class:`SpanKernel`, made on first use."""
+        if self._span is None:
+            self._span = SpanKernel(self.tris.prep, self.dr)
+        return self._span
+
+    def draw(self, r0: int, r1: int, out: np.ndarray) -> None:
+        """Rows ``r0..r1`` of the map's visibility buffer into ``out`` ((r1 - r0, size) int32)."""
+        coverage(self.dr, self.tris, self.size, (r0, r1), self.span, out)
+
+
+class KernelDrawer:
+    """Shadow maps set up by :mod:`adsref.backends.drjit_setup` and drawn here (a
+    :class:`adsref.backends.base.MapDrawer`); a map whose edge functions are not exact in the span kernel's
+    float64 (:meth:`SpanKernel.fits`) is drawn by numpy's rasterizer."""
+
+    def __init__(self, dr):
+        self.dr, self.setup_stage = dr, drjit_setup
+
+    def kernel_for(self, tris: Triangles, size: int) -> MapKernel | None:
+        return MapKernel(self.dr, tris, size) if SpanKernel.fits(tris.prep, size, size) else None

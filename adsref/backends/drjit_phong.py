@@ -27,60 +27,23 @@ shadows (the shadow rays generated on drjit, traced by Embree) and shadow maps
 a texture, a rectangle light or an engine attenuation model, and images of more
 than 2^30 samples, are shaded by numpy (:func:`unsupported` says why).
 
-drjit's LLVM backend needs LLVM 16 or newer (:func:`adsref.harness.variant.find_llvm`);
+drjit's LLVM backend needs LLVM 16 or newer (:mod:`adsref.backends.runtime`);
 without it the renderer uses numpy and says so once.
 """
 
 from __future__ import annotations
 
-import os
-import sys
-
 import numpy as np
 
 from adsref.lights.attenuation import polynomial_coefficients
 from adsref.lights.spot import GLTF_FALLOFFS
-from adsref.harness.variant import find_llvm
 from adsref.backends.arrays import normalize
 from adsref.backends.drjit_samples import SampleKernel
+from adsref.backends.runtime import drjit_llvm, started, tell_fallback  # noqa: F401  (re-exported)
 from adsref.lights.types import in_kernel
 from adsref.shaders.ads import shade
 
 MAX_SAMPLES = 1 << 30   # larger images are shaded by numpy
-_state: tuple | None = None
-_told = False
-
-
-def drjit_llvm():
-    """``(drjit module or None, why)``: drjit with a working LLVM backend, imported on first use only."""
-    global _state
-    if _state is None:
-        path, why = find_llvm()
-        if path is None:
-            _state = (None, why)
-        else:
-            os.environ.setdefault("DRJIT_LIBLLVM_PATH", path)
-            try:
-                import drjit as dr
-                ok = dr.has_backend(dr.JitBackend.LLVM)
-            except Exception as exc:  # an import or LLVM initialisation failure: numpy shades instead
-                _state = (None, f"drjit's LLVM backend failed ({exc})")
-            else:
-                _state = (dr, why) if ok else (None, f"drjit found no usable LLVM backend ({why})")
-    return _state
-
-
-def started() -> bool:
-    """Whether this process has already started drjit (or found it missing): its start-up is paid."""
-    return _state is not None
-
-
-def tell_fallback(why: str) -> None:
-    """One line on stderr, once per process, when ``auto`` cannot use the kernel for want of LLVM."""
-    global _told
-    if not _told:
-        print(f"adsref: Phong shading on numpy (one core): {why}", file=sys.stderr)
-        _told = True
 
 
 def unsupported(scene, ctx) -> str | None:
@@ -174,7 +137,7 @@ class PhongKernel(SampleKernel):
         """``v = -d / |d|`` on the primary ray ``d = (sx, sy, -1)`` (orthographic: ``(0, 0, 1)``)."""
         dr, F = self.dr, self.L.Float
         (ax, bx), (ay, by) = self.maps
-        s.sx, s.sy = s.x * self._f(ax) + self._f(bx), s.y * self._f(ay) + self._f(by)
+        s.sx, s.sy = s.x * self.opaque(ax) + self.opaque(bx), s.y * self.opaque(ay) + self.opaque(by)
         if not self.inp.ctx.frame.perspective:
             return [F(0.0), F(0.0), F(1.0)]
         inv = 1.0 / dr.sqrt(s.sx * s.sx + s.sy * s.sy + 1.0)
@@ -194,17 +157,8 @@ class PhongKernel(SampleKernel):
         x64, y64 = D(s.col) + 0.5, D(s.row) + 0.5
         g = [dr.gather(D, self.depth64, s.t * 3 + j) for j in range(3)]
         depth = g[0] * (x64 - dr.gather(D, self.X0_64, s.t)) + g[1] * (y64 - dr.gather(D, self.Y0_64, s.t)) + g[2]
-        sx64, sy64 = x64 * self._f(ax, D) + self._f(bx, D), y64 * self._f(ay, D) + self._f(by, D)
+        sx64, sy64 = x64 * self.opaque(ax, D) + self.opaque(bx, D), y64 * self.opaque(ay, D) + self.opaque(by, D)
         if persp:
             w = 1.0 / depth
             return [sx64 * w, sy64 * w, -w]
         return [sx64, sy64, -depth]
-
-
-def backend_choice(requested: str | None) -> str:
-    """``auto``, ``numpy`` or ``drjit``: the argument, else ``ADSREF_BACKEND``, else ``auto``."""
-    choice = requested or os.environ.get("ADSREF_BACKEND") or "auto"
-    if choice not in ("auto", "numpy", "drjit"):
-        raise ValueError(f"backend must be 'auto', 'numpy' or 'drjit', got {choice!r}")
-    return choice
-

@@ -54,12 +54,12 @@ class SampleKernel(ABC):
     def layers(self, s) -> tuple:
         """``(ambient, diffuse, specular)``, each three drjit arrays, at the launch's samples ``s``."""
 
-    def _f(self, v, t=None):
+    def opaque(self, v, t=None):
         """An opaque scalar: a kernel parameter, so another value reuses the compiled kernel."""
         return self.dr.opaque(t or self.L.Float, float(v))
 
-    def _vec(self, v, t=None):
-        return [self._f(x, t) for x in v]
+    def opaque_vec(self, v, t=None):
+        return [self.opaque(x, t) for x in v]
 
     def _row_col(self, idx, width: int):
         """``(idx // width, idx % width)`` by :func:`adsref.backends.drjit_raster.floor_divide` (no vector integer
@@ -179,13 +179,13 @@ class SampleKernel(ABC):
         if name in self.slots:
             return [dr.maximum(c, 0.0) for c in self._attribute(s, name)]
         if self.n_obj == 1:
-            return self._vec(self.materials.tables[name][0])
+            return self.opaque_vec(self.materials.tables[name][0])
         return [dr.gather(F, self.obj[name], self._object(s) * 3 + j) for j in range(3)]
 
     def shininess(self, s):
         """The object's shininess at the samples."""
         if self.n_obj == 1:
-            return self._f(self.materials.shininess[0])
+            return self.opaque(self.materials.shininess[0])
         return self.dr.gather(self.L.Float, self.obj["shininess"], self._object(s))
 
     def _object(self, s):

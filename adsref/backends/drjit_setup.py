@@ -27,22 +27,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from adsref.backends.runtime import drjit_modules
 from adsref.pipeline.clipping import GUARD
 from adsref.pipeline.attributes import Rotated, piece_weights
 from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep, Triangles, clip_pieces
 
 CHUNK = 1 << 22          # triangles per culling pass (bounds the compaction's index arrays)
 _faces_cache: list = []  # (faces array, its uint32 drjit copy): a mesh's faces are uploaded once
-
-
-def _drjit():
-    from adsref.backends.drjit_phong import drjit_llvm
-
-    dr, why = drjit_llvm()
-    if dr is None:
-        raise RuntimeError(f"drjit's LLVM backend is not available: {why}")
-    import drjit.llvm as L
-    return dr, L
 
 
 def _faces_u32(dr, L, faces: np.ndarray):
@@ -59,7 +50,7 @@ def _faces_u32(dr, L, faces: np.ndarray):
 def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
     """:func:`adsref.pipeline.raster.transform` as one kernel: clip coordinates (V, 4) and view depths (V,), the same
     sums of products (the matrices are kernel parameters: another camera reuses the kernel)."""
-    dr, L = _drjit()
+    dr, L = drjit_modules()
     F64 = L.Float64
     V = len(vertices)
     if V == 0:
@@ -118,7 +109,7 @@ def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, h
     snapping, slivers, edge functions, bounding boxes and the depth plane,
     scattered into the output arrays.
     """
-    dr, L = _drjit()
+    dr, L = drjit_modules()
     pool = L.Float64(np.ascontiguousarray(clip, dtype=np.float64).ravel())   # (V, 4) clip coordinates
     depth = L.Float64(np.ascontiguousarray(view_z, dtype=np.float64))
     fidx = _faces_u32(dr, L, faces)
@@ -294,7 +285,7 @@ def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space:
     parent's three, weighted by :func:`adsref.pipeline.attributes.piece_weights`), weighs them by ``1/w`` and
     forms the planes ``(a, b, c)`` against the plane origin (:func:`adsref.pipeline.raster.plane_origin`).
     """
-    dr, L = _drjit()
+    dr, L = drjit_modules()
     F64, U32 = L.Float64, L.UInt32
     R = len(tris)
     K = sum(1 if front is None else front.shape[1] for front, _ in blocks)

@@ -44,8 +44,13 @@ class KernelShadows:
     (geometric normals, plane offsets, the float64 depth planes), the caster's BVH used for the rays."""
 
     def __init__(self, kernel, shadows, threads: int = 1):
+        """``kernel``: the :class:`adsref.backends.drjit_phong.PhongKernel` whose samples these are (its public
+        drjit modules, image-plane maps, lights, objects and float64 planes are read here, once)."""
         L = kernel.L
-        self.k, self.caster, self.threads = kernel, shadows.caster, threads
+        self.caster, self.threads = shadows.caster, threads
+        self.dr, self.L, self.ops, self.opaque = kernel.dr, L, kernel.ops, kernel.opaque
+        self.maps, self.perspective, self.lights = kernel.maps, kernel.frame.perspective, kernel.inp.lights
+        self.tri_object = kernel.tri_object if kernel.n_obj > 1 else None
         self.ng = L.Float64(np.ascontiguousarray(shadows.ng.T).ravel())            # (R, 3)
         self.plane_d = L.Float64(np.asarray(shadows.plane_d, np.float64))
         f64 = shadows.float64
@@ -62,14 +67,14 @@ class KernelShadows:
         """Per light of the kernel's scene, ``V`` at the launch's samples ``s`` (drjit, the type of ``like``) or None
         (no shadow, or nothing hidden); ``P``, ``n``: the float32 positions and shading normals."""
         out = [self._light(s, i, light, P, n, like) if light.shadows else None
-               for i, light in enumerate(self.k.inp.lights)]
+               for i, light in enumerate(self.lights)]
         return tuple(out) if any(v is not None for v in out) else None
 
     def _light(self, s, index: int, light, P, n, like):
         """One light's ``V``: only where ``f > 0`` and ``n.l > 0`` (compressed), its rays traced or (``shadows =
         "map"``) its shadow map looked up; None if no sample is hidden."""
-        dr, L = self.k.dr, self.k.L
-        l, f = module_for(light).incident(self.k.ops, light, P)
+        dr, L = self.dr, self.L
+        l, f = module_for(light).incident(self.ops, light, P)
         need = (f > 0) & (dot(n, [L.Float(c) for c in l]) > 0)
         mixed = not self.float64 or self.precise is not None     # the rays start from the float32 positions
         # one pass over the samples (rays gather from it; the map lookups gather the normals too)
@@ -102,23 +107,23 @@ class KernelShadows:
         rays) and the shading normals ``n`` looked up on drjit (:func:`adsref.backends.drjit_maps.visibility`:
         the numpy lookup's texels, bias, slope bias and PCF, from depth images drawn on drjit)."""
         Pn, _ = self._positions(t, row, col, P32)
-        return drjit_maps.visibility(self.k.dr, self.k.L, self.caster.maps[index], light, Pn,
-                                     [self.k.L.Float64(c) for c in n], self.caster.settings)
+        return drjit_maps.visibility(self.dr, self.L, self.caster.maps[index], light, Pn,
+                                     [self.L.Float64(c) for c in n], self.caster.settings)
 
     def _positions(self, t, row, col, P32):
         """Camera-frame positions of the samples in the shading's precision (float64 as
         :meth:`Float64Samples.positions` where the shader shades in float64, else the float32 ones ``P32``, as
         :class:`adsref.shadows.points.SampleShadows`), moved onto their triangle's exact plane in float64."""
-        dr, L, k = self.k.dr, self.k.L, self.k
+        dr, L, f = self.dr, self.L, self.opaque
         D = L.Float64
         P = None
         if self.float64:
-            (ax, bx), (ay, by) = k.maps
+            (ax, bx), (ay, by) = self.maps
             x64, y64 = D(col) + 0.5, D(row) + 0.5
             g = [dr.gather(D, self.depth64, t * 3 + j) for j in range(3)]
             depth = g[0] * (x64 - dr.gather(D, self.X0_64, t)) + g[1] * (y64 - dr.gather(D, self.Y0_64, t)) + g[2]
-            sx, sy = x64 * k._f(ax, D) + k._f(bx, D), y64 * k._f(ay, D) + k._f(by, D)
-            if k.inp.ctx.frame.perspective:
+            sx, sy = x64 * f(ax, D) + f(bx, D), y64 * f(ay, D) + f(by, D)
+            if self.perspective:
                 w = 1.0 / depth
                 P = [sx * w, sy * w, -w]
             else:
@@ -135,25 +140,25 @@ class KernelShadows:
 
     def _exact(self, light, t, row, col, m: int, P32) -> np.ndarray:
         """Bool (m,): the samples' shadow rays (origins offset off the surface) that Embree finds blocked."""
-        dr, L, k = self.k.dr, self.k.L, self.k
+        dr, L, f = self.dr, self.L, self.opaque
         D, F = L.Float64, L.Float
         Pn, ng = self._positions(t, row, col, P32)
         parallel = isinstance(light, (DirectionalLight, AreaLight))
         if parallel:           # the unit vector to the light, as numpy computes it (one constant)
             l0, _ = light_at(light, np.zeros((3, 1), np.float32))
-            ln = [k._f(float(c[0]), D) for c in l0.astype(np.float64)]
+            ln = [f(float(c[0]), D) for c in l0.astype(np.float64)]
         else:
-            Lp = [k._f(c, D) for c in light.position]
+            Lp = [f(c, D) for c in light.position]
             ln = [a - p for a, p in zip(Lp, Pn)]      # unnormalized: only its side of the plane is used
         side = dr.select(dot(ng, ln) < 0, -1.0, 1.0)
-        O = _offset(dr, L, [F(p) for p in Pn], [F(g * side) for g in ng], self.caster.tracer.scale, k)
+        O = _offset(dr, L, [F(p) for p in Pn], [F(g * side) for g in ng], self.caster.tracer.scale, f)
         if parallel:
             d = [F(c) + dr.zeros(F, m) for c in ln]      # the one direction, for every ray
             if isinstance(light, AreaLight):      # up to the window's plane: t = mw.(c - O) / mw.l
                 mw = np.cross(np.asarray(light.edge1, np.float64), np.asarray(light.edge2, np.float64))
                 c = np.asarray(light.center, np.float64)
                 den = float(mw @ l0[:, 0].astype(np.float64))
-                tfar = sum((k._f(float(mw[j]), D) * (k._f(float(c[j]), D) - D(O[j]))) for j in range(3)) / k._f(den, D)
+                tfar = sum((f(float(mw[j]), D) * (f(float(c[j]), D) - D(O[j]))) for j in range(3)) / f(den, D)
             else:
                 tfar = dr.full(D, np.inf, m)
         else:
@@ -168,11 +173,11 @@ class KernelShadows:
         if bounds is None:
             dr.eval(O, d, tfar)                        # one kernel: every ray's seven floats
             return tracer.occluded(*self._host(O, d, tfar), threads=self.threads)
-        own = dr.gather(L.UInt32, k.tri_object, t) if k.n_obj > 1 else dr.zeros(L.UInt32, m)
+        own = dr.gather(L.UInt32, self.tri_object, t) if self.tri_object is not None else dr.zeros(L.UInt32, m)
         outward = (side > 0) & (dot(ng, [D(c) for c in d]) > 0)   # origin moved out of its face, ray leaving it
         O64, d64 = [D(c) for c in O], [D(c) for c in d]
-        may = bounds.may_hit(O64, d64, D(tfar), k.ops, own, outward)   # shadows.bounds
-        must = bounds.must_hit(O64, d64, D(tfar), k.ops)               # through a convex object's inner ball
+        may = bounds.may_hit(O64, d64, D(tfar), self.ops, own, outward)   # shadows.bounds
+        must = bounds.must_hit(O64, d64, D(tfar), self.ops)               # through a convex object's inner ball
         if must is not None:
             may &= ~must
         dr.eval(O, d, tfar, may, *(() if must is None else (must,)))   # one kernel: the rays, which to trace
@@ -190,13 +195,13 @@ class KernelShadows:
         return (*(np.stack([c.numpy() for c in v], axis=1) for v in (O, d)), tfar.numpy())
 
 
-def _offset(dr, L, p, n, scale: float, k):
+def _offset(dr, L, p, n, scale: float, opaque):
     """Wachter & Binder's ``offset_ray`` on float32 ``p``, unit ``n`` (component lists): as
     :func:`adsref.shadows.rays.offset_origins`, per component ``int_as_float(float_as_int(p) +- int(256 n))``,
     or ``p + n / 65536`` where ``|p| < 1/32`` (lengths times ``scale``)."""
     I, F = L.Int32, L.Float
-    near = k._f(float(np.float32(ORIGIN * scale)))
-    step = k._f(float(np.float32(FLOAT_SCALE * scale)))
+    near = opaque(float(np.float32(ORIGIN * scale)))
+    step = opaque(float(np.float32(FLOAT_SCALE * scale)))
     out = []
     for pc, nc in zip(p, n):
         of_i = I(nc * float(np.float32(INT_SCALE)))

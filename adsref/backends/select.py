@@ -1,33 +1,38 @@
-"""Which backend runs each stage of a render, chosen once from what the scene needs, with the reason.
+"""Which backend runs each stage of a render, decided once, here, from what the scene needs, with the reason.
 
-Stages with two implementations: triangle setup (:mod:`adsref.pipeline.raster` or
-:mod:`adsref.backends.drjit_setup`, :func:`setup_backend`),
-the span solver (:func:`adsref.pipeline.raster.rasterize_spans`'s numpy
-``_spans`` or :class:`adsref.backends.drjit_raster.SpanKernel`) and sample shading
-(:class:`adsref.backends.numpy_shading.NumpyShading` over the mode's numpy shader, or the mode's kernel:
+The one reader of ``ADSREF_BACKEND``.  ``backend`` (``render(backend=...)``, else ``ADSREF_BACKEND``, else
+``"auto"``, :func:`request`): ``"numpy"``, the reference; ``"drjit"``, the kernels (an error where the scene
+needs what they lack); ``"auto"``, the kernels where drjit's LLVM backend works and the scene is supported,
+else numpy (and numpy for a process's first small renders, while drjit's start-up would not pay:
+:func:`one_shot_note`).
+
+The decision is one frozen :class:`adsref.backends.base.Backend` record: :func:`decide` (before setup: the setup
+stage, the shadow maps' drawing, the memory model) and :func:`stages` (after it: the span solver and the sample
+shading, from the mode's inputs).  Stages with two implementations: triangle setup (:mod:`adsref.pipeline.raster`
+or :mod:`adsref.backends.drjit_setup`), the span solver (numpy's inside
+:func:`adsref.pipeline.raster.rasterize_spans`, or :class:`adsref.backends.drjit_raster.SpanKernel`), sample
+shading (:class:`adsref.backends.numpy_shading.NumpyShading` over the mode's numpy shader, or the mode's kernel:
 :class:`adsref.backends.drjit_phong.PhongKernel`, or :mod:`adsref.backends.drjit_modes` for Gouraud, flat and
-unlit).  ``backend`` (``render(backend=...)``, else
-``ADSREF_BACKEND``, else ``"auto"``): ``"numpy"``, the reference; ``"drjit"``, the kernels (an error where the
-scene needs what they lack); ``"auto"``, the kernels where drjit's LLVM backend works and the scene is
-supported, else numpy.
+unlit) and shadow-map drawing (:data:`adsref.shadows.maps.NUMPY_DEPTH` or
+:class:`adsref.backends.drjit_depth.KernelDrawer`).
 """
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass
-from typing import Callable
+import dataclasses
+import os
 
-from adsref.backends import drjit_phong
+from adsref.backends import drjit_phong, drjit_setup, runtime
+from adsref.backends.base import Backend
+from adsref.backends.drjit_depth import KernelDrawer
 from adsref.backends.drjit_modes import FlatKernel, GouraudKernel, UnlitKernel
-from adsref.backends import drjit_setup
 from adsref.backends.drjit_raster import SpanKernel
 from adsref.backends.numpy_shading import NumpyShading
-from adsref.harness.variant import find_llvm
 from adsref.pipeline import raster
 from adsref.pipeline.raster import Triangles
 from adsref.pipeline.schedule import thread_count
 from adsref.shaders.context import ShadingContext
+from adsref.shadows.maps import NUMPY_DEPTH
 
 
 # A process's first kernel render pays drjit's start-up (import, LLVM, thread pool) and the kernel's compilation
@@ -39,6 +44,10 @@ SAVED_S_PER_SAMPLE_LIGHT = 10e-9
 # triangle setup on the kernels (adsref.backends.drjit_setup) against numpy's: the 1.3M-triangle mesh of
 # comparisons/bench_raster.py set up in 400-1000 ms by numpy and 100-250 ms by drjit, about 300-600 ns a face
 SAVED_S_PER_TRIANGLE = 200e-9
+# a shadow map of this many texels draws on the drjit kernel even in a process that has not started drjit: numpy's
+# rasterizer takes ~100 ms a 1024^2 face of a 20k-triangle scene here, more than drjit's ~0.25 s start-up spread
+# over a cube's faces
+KERNEL_TEXELS = 1 << 20
 _forgone = [0.0]   # the kernels' savings this process forwent by keeping first renders on numpy
 
 
@@ -46,7 +55,7 @@ def one_shot_note(scene, triangles: int = 0) -> str | None:
     """Why ``auto`` shades this render with numpy although the kernel could (None where the kernel pays): in a
     process that has not started drjit, an image whose kernel saving (with ``triangles``, the setup's saving
     too), added to the savings earlier renders of the process forwent, is still below drjit's start-up."""
-    if drjit_phong.started() or not _llvm_found():   # paid already, or no LLVM: nothing to weigh
+    if runtime.started() or not runtime.llvm_found():   # paid already, or no LLVM: nothing to weigh
         return None
     saving = _saving(scene, triangles)
     if saving + _forgone[0] >= STARTUP_S:
@@ -55,16 +64,21 @@ def one_shot_note(scene, triangles: int = 0) -> str | None:
             f"about {saving * 1e3:.0f} ms against about {STARTUP_S * 1e3:.0f} ms of start-up)")
 
 
-@functools.cache
-def _llvm_found() -> bool:
-    """Whether an LLVM 16+ library is there (looked up once per process: the search reads the file system)."""
-    return find_llvm()[0] is not None
+def request(requested: str | None) -> str:
+    """``auto``, ``numpy`` or ``drjit``: the argument, else ``ADSREF_BACKEND``, else ``auto``."""
+    choice = requested or os.environ.get("ADSREF_BACKEND") or "auto"
+    if choice not in ("auto", "numpy", "drjit"):
+        raise ValueError(f"backend must be 'auto', 'numpy' or 'drjit', got {choice!r}")
+    return choice
+
+
+backend_choice = request   # the name the harness and older callers use
 
 
 def first_render(requested: str | None, scene, triangles: int = 0) -> str | None:
     """``auto``'s one-shot decision for a render, made once (:func:`one_shot_note`) and recorded: a process that
     keeps rendering small images adds up the savings it forwent, and starts drjit once they pay its start-up."""
-    if drjit_phong.backend_choice(requested) != "auto":
+    if request(requested) != "auto":
         return None
     note = one_shot_note(scene, triangles)
     if note:
@@ -80,58 +94,74 @@ def _saving(scene, triangles: int) -> float:
     return samples * (SAVED_S_PER_SAMPLE + SAVED_S_PER_SAMPLE_LIGHT * lights) + triangles * SAVED_S_PER_TRIANGLE
 
 
-@dataclass
-class Backends:
-    """``shading``: the sample-shading backend; ``span_solver``: the drjit span solver, or None for numpy's;
-    ``name`` and ``note`` go to ``stats["backend"]`` and ``stats["backend_note"]`` (why not the kernel)."""
+class _AutoDepth:
+    """Shadow maps drawn by the drjit kernel where its LLVM backend works and the process has started drjit
+    already or the map is large enough to pay its start-up (:data:`KERNEL_TEXELS`), else by numpy (a
+    :class:`adsref.backends.base.DepthDrawing`)."""
 
-    shading: object
-    span_solver: Callable | None
-    name: str
-    note: str
+    _kernel: KernelDrawer | None = None
+
+    def drawer(self, size: int):
+        if not (runtime.started() or size * size >= KERNEL_TEXELS):
+            return NUMPY_DEPTH
+        dr = runtime.drjit_llvm()[0]
+        if dr is None:
+            return NUMPY_DEPTH
+        if self._kernel is None:
+            self._kernel = KernelDrawer(dr)
+        return self._kernel
 
 
-def select(requested: str | None, ctx: ShadingContext, shader, tris: Triangles, height: int,
-           deferred: str | None = None) -> Backends:
-    """The backends of one render: ``shader`` is the numpy shader of the scene's shading mode; ``deferred`` the
-    note of :func:`first_render` where ``auto`` keeps this render on numpy."""
-    choice = drjit_phong.backend_choice(requested)
-    numpy = NumpyShading(shader, thread_count())
-    if choice == "numpy":
-        return Backends(numpy, None, numpy.name, "")
-    if choice == "auto" and deferred:
-        return Backends(numpy, None, numpy.name, deferred)
-    dr, why = drjit_phong.drjit_llvm()
+AUTO_DEPTH = _AutoDepth()
+
+
+def depth_drawing(requested: str | None):
+    """Who draws the shadow maps of a render on ``requested``: numpy's rasterizer for ``"numpy"``, else
+    :class:`_AutoDepth`'s rule (:data:`AUTO_DEPTH`)."""
+    return NUMPY_DEPTH if request(requested) == "numpy" else AUTO_DEPTH
+
+
+def decide(requested: str | None, scene, triangles: int = 0) -> Backend:
+    """The backend of a render of ``scene`` (``triangles``: its geometry's) as far as it is known before setup:
+    the setup stage (:mod:`adsref.backends.drjit_setup` where drjit's LLVM backend works and ``backend`` is not
+    ``"numpy"``, nor ``"auto"`` on a first render that :func:`one_shot_note` gives numpy; else the numpy
+    reference :mod:`adsref.pipeline.raster`; both give the same numbers), the shadow maps' drawing and the
+    memory model; :func:`stages` then adds the span solver and the shading."""
+    choice = request(requested)
+    deferred = first_render(choice, scene, triangles)   # auto: numpy while drjit's start-up would not pay
+    kernels = choice != "numpy" and not (choice == "auto" and deferred)
+    setup = drjit_setup if kernels and runtime.drjit_llvm()[0] is not None else raster
+    return Backend(name="numpy", note=deferred or "", requested=choice,
+                   memory="numpy" if choice == "numpy" else "drjit", setup=setup, depth=depth_drawing(choice))
+
+
+def stages(plan: Backend, ctx: ShadingContext, shader, tris: Triangles, height: int) -> Backend:
+    """``plan`` (:func:`decide`) with the sample shading and the span solver of the render: ``shader`` is the
+    numpy shader of the scene's shading mode, whose kernel inputs (:meth:`kernel_inputs`) build the kernel."""
+    numpy = dataclasses.replace(plan, shading=NumpyShading(shader, thread_count()), name=NumpyShading.name)
+    if plan.requested == "numpy" or (plan.requested == "auto" and plan.note):
+        return numpy
+    dr, why = runtime.drjit_llvm()
     reason = drjit_phong.unsupported(ctx.scene, ctx) if dr is not None else why
     if reason is not None:
-        if choice == "drjit":
+        if plan.requested == "drjit":
             raise ValueError(f"backend 'drjit' cannot shade this scene: {reason}")
         if dr is None:
-            drjit_phong.tell_fallback(why)
-        return Backends(numpy, None, numpy.name, reason)
+            runtime.tell_fallback(why)
+        return dataclasses.replace(numpy, note=reason)
     kernel = _kernel(dr, shader)
     solver = None
     if SpanKernel.fits(tris.prep, height, ctx.frame.width):   # with the kernels, drjit rasterizes too
         solver = SpanKernel(tris.prep, dr)     # its visibility() makes the bands' buffers
         tris.prep.A = tris.prep.B = tris.prep.C = tris.prep.T = tris.prep.table = None   # uploaded too
-    return Backends(kernel, solver, kernel.name, "")
-
-
-def setup_backend(requested: str | None, deferred: str | None = None):
-    """The module that sets the triangles up (``transform`` and ``setup``): :mod:`adsref.backends.drjit_setup` where
-    drjit's LLVM backend works and ``backend`` is not ``"numpy"`` (nor ``"auto"`` on a first render that
-    :func:`one_shot_note` gives numpy), else the numpy reference :mod:`adsref.pipeline.raster`.  Both give the
-    same numbers, whichever backend then shades."""
-    choice = drjit_phong.backend_choice(requested)
-    if choice == "numpy" or (choice == "auto" and deferred):
-        return raster
-    return drjit_setup if drjit_phong.drjit_llvm()[0] is not None else raster
+    return dataclasses.replace(plan, shading=kernel, span_solver=solver, name=kernel.name, note="")
 
 
 def _kernel(dr, shader):
-    """The drjit kernel of the shader's mode, given the numpy shader's planes and tables (then released)."""
+    """The drjit kernel of the shader's mode, built from its typed inputs (the planes' table then released)."""
+    inputs = shader.kernel_inputs()
     if shader.mode == "phong":
-        kernel = drjit_phong.PhongKernel(shader.inputs, shader.shadows)
-        shader.inputs.planes.table = None      # uploaded: the kernel has its own copy
+        kernel = drjit_phong.PhongKernel(inputs, shader.shadows)
+        inputs.planes.table = None      # uploaded: the kernel has its own copy
         return kernel
-    return {"gouraud": GouraudKernel, "flat": FlatKernel, "none": UnlitKernel}[shader.mode](dr, shader)
+    return {"gouraud": GouraudKernel, "flat": FlatKernel, "none": UnlitKernel}[shader.mode](dr, inputs)

@@ -19,7 +19,8 @@ from typing import Callable
 import numpy as np
 
 from adsref.report import metrics as M
-from adsref.backends.drjit_phong import backend_choice, drjit_llvm
+from adsref.backends.runtime import drjit_llvm
+from adsref.backends.select import request
 from adsref.pipeline.render import RenderResult, render
 from adsref.schemas import SCHEMA_VERSIONS
 from adsref.scene.model import Scene
@@ -76,7 +77,7 @@ def compare(scene: Scene, spp: int = 64, variant: str | None = None, mode: str =
     from adsref.harness.mitsuba import render_mitsuba
 
     say = progress or (lambda msg: None)
-    if backend_choice(None) != "numpy":
+    if request(None) != "numpy":
         drjit_llvm()  # drjit's start-up (for the Phong kernel) is untimed, like Mitsuba's import and variant choice
     ads, t_ads, t_cold = render_twice(scene)
     say(f"adsref: {t_ads * 1e3:.0f} ms warm on {ads.stats['backend']} ({t_cold * 1e3:.0f} ms cold, the first render)")

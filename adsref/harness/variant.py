@@ -3,50 +3,20 @@
 drjit's LLVM backend needs LLVM 16+ at run time; Debian's default LLVM 15 makes
 it crash ("Cannot select fminimum"), so LLVM is only used when a library of
 version 16 or newer is found (``DRJIT_LIBLLVM_PATH`` if set, else the usual
-system locations).  Debian's ``libllvm19`` works (``apt-get install -y libllvm19``).
+system locations: :func:`adsref.backends.runtime.find_llvm`).  Debian's ``libllvm19`` works
+(``apt-get install -y libllvm19``).
 This module never imports Mitsuba unless :func:`load_mitsuba` is called.
 """
 
 from __future__ import annotations
 
-import glob
 import os
-import re
 import sys
 
+from adsref.backends.runtime import find_llvm  # noqa: F401  (the one LLVM search, re-exported)
+
 VARIANTS = ("scalar_rgb", "llvm_ad_rgb")
-_SEARCH = ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib", "/usr/local/lib")
 _chosen: tuple[str, str] | None = None
-
-
-def _llvm_version(path: str) -> int | None:
-    m = re.search(r"LLVM-?(\d+)", os.path.basename(path))
-    return int(m.group(1)) if m else None
-
-
-def find_llvm() -> tuple[str | None, str]:
-    """``(path, why)``: an LLVM 16+ shared library for drjit, or None and the reason."""
-    env = os.environ.get("DRJIT_LIBLLVM_PATH")
-    if env:
-        if not os.path.isfile(env):
-            return None, f"DRJIT_LIBLLVM_PATH={env} does not exist"
-        version = _llvm_version(env)
-        if version is not None and version < 16:
-            return None, f"DRJIT_LIBLLVM_PATH={env} is LLVM {version} (drjit needs 16 or newer)"
-        return env, f"DRJIT_LIBLLVM_PATH={env}"
-    found = []
-    for d in _SEARCH:
-        for path in glob.glob(os.path.join(d, "libLLVM-*.so*")) + glob.glob(os.path.join(d, "llvm-*/lib/libLLVM*.so*")):
-            v = _llvm_version(path)
-            if v is not None:
-                found.append((v, path))
-    good = sorted((v, p) for v, p in found if v >= 16)
-    if good:
-        v, p = good[-1]
-        return p, f"LLVM {v} at {p}"
-    old = sorted({v for v, _ in found})
-    have = f" (found LLVM {', '.join(map(str, old))} only)" if old else ""
-    return None, f"no LLVM 16 or newer{have}; apt-get install -y libllvm19 enables llvm_ad_rgb"
 
 
 def variant_line(variant: str, why: str) -> str:

@@ -189,11 +189,12 @@ def scene_triangles(scene) -> int:
 
 
 def render_estimate(scene, backend: str | None = None) -> Estimate:
-    """Estimated peak bytes of ``render(scene)``: base + pixels + band samples + triangles + textures."""
-    from adsref.backends.drjit_phong import backend_choice
+    """Estimated peak bytes of ``render(scene)``: base + pixels + band samples + triangles + textures, on the
+    memory model of ``backend`` (``"numpy"``; else, ``"auto"``, ``"drjit"`` or None, drjit's: the render's
+    request as :func:`adsref.backends.select.request` resolves it)."""
     from adsref.materials.textures import texture_bytes
 
-    b = "drjit" if (backend or backend_choice(None)) != "numpy" else "numpy"
+    b = "drjit" if backend != "numpy" else "numpy"
     rs = scene.render
     pixels = rs.width * rs.height
     in_flight = band_samples(rs, b)

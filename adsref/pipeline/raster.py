@@ -407,10 +407,10 @@ def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | 
 def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, int] | None = None,
                     with_spans: bool = True, solver=None) -> tuple[np.ndarray, Spans]:
     """Visibility buffer (r1 - r0, width) int32 of image rows ``rows = (r0, r1)`` and its visible :class:`Spans`
-    (empty with ``with_spans=False``, for callers that need only the buffer).  ``solver`` replaces the numpy span
-    solver :func:`_spans`: a function of the same signature and results, or a
-    :class:`adsref.backends.drjit_raster.SpanKernel`, which with ``with_spans=False`` makes the whole buffer
-    (the same one, by a per-pixel z-test in drjit).
+    (empty with ``with_spans=False``, for callers that need only the buffer).  ``solver`` (a
+    :class:`adsref.backends.base.SpanSolver`, the drjit :class:`adsref.backends.drjit_raster.SpanKernel`)
+    replaces the numpy span solver :func:`_spans` (its ``spans``: the same results), and with
+    ``with_spans=False`` makes the whole buffer (its ``visibility``: the same one, by a per-pixel z-test).
 
     Hidden surfaces are removed per span (a span buffer, as in the classic
     software renderers): the spans of the band are sorted by their first
@@ -430,9 +430,8 @@ def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, i
     if len(tris) == 0:
         return nothing
     p = tris.prep if tris.prep is not None else prepare_raster(tris, width, height)
-    if hasattr(solver, "visibility") and not with_spans:
+    if solver is not None and not with_spans:
         return solver.visibility(r0, r1, width, tris.perspective).reshape(nrows, width), Spans.empty()
-    solver = getattr(solver, "spans", solver)
     first_row = np.maximum(p.i0, r0)
     nr = np.where(p.j1 >= p.j0, np.maximum(np.minimum(p.i1, r1 - 1) - first_row + 1, 0), 0)
     live = np.flatnonzero(nr)
@@ -441,7 +440,7 @@ def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, i
     nr = nr[live]
     first_row = first_row[live]
     if solver is not None:
-        parts = [solver(live, nr, first_row, r0, width)]
+        parts = [solver.spans(live, nr, first_row, r0, width)]
     else:
         parts = [_spans(live[s:e], nr[s:e], first_row[s:e], p, r0, width) for s, e in chunks(nr, PAIR_CHUNK)]
     tri, begin, length = (np.concatenate(x) for x in zip(*parts)) if len(parts) > 1 else parts[0]

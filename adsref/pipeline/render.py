@@ -18,10 +18,10 @@ from typing import Callable
 
 import numpy as np
 
-from adsref.backends.drjit_phong import backend_choice
-from adsref.backends.select import first_render, select, setup_backend
+from adsref.backends import select
+from adsref.backends.base import Backend, SetupStage
 from adsref.geometry.world import Geometry, cached_geometry
-from adsref.pipeline import schedule
+from adsref.pipeline import raster, schedule
 from adsref.pipeline.cameras import CameraFrame, camera_frame
 from adsref.pipeline.film import Film
 from adsref.pipeline.raster import Triangles
@@ -55,9 +55,10 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
 
     Geometry (cached by the identity of ``scene.objects``, so re-rendering with another camera, lights or
     settings skips it), then setup (transform, clip, snap, edge functions; the shading mode's attribute planes
-    and tables), the backends (``backend``: ``"auto"``, ``"numpy"`` or ``"drjit"``, see
-    :mod:`adsref.backends.select`; ``stats["backend"]`` says which ran, ``stats["backend_note"]`` why not the
-    kernel), then every image band rasterized, shaded and resolved, and the film finished.
+    and tables), on the backend decided once (``backend``: ``"auto"``, ``"numpy"`` or ``"drjit"``, see
+    :mod:`adsref.backends.select`; one :class:`adsref.backends.base.Backend` record; ``stats["backend"]`` says
+    which ran, ``stats["backend_note"]`` why not the kernel), then every image band rasterized, shaded and
+    resolved, and the film finished.
 
     ``layers=False`` skips the ambient/diffuse/specular images.  ``timings`` of the raster/shade/resolve stages
     add up the times of the ``stats["band_threads"]`` band threads (``ADSREF_THREADS``, default one per CPU), so
@@ -66,19 +67,20 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     ``progress(done, total)`` is called as image bands complete.
     """
     validate(scene)                          # the loader's checks, for scenes built in Python too
-    budget.check_render(scene, backend)      # refuse before allocating: the estimate over the memory budget
+    requested = select.request(backend)
+    budget.check_render(scene, requested)    # refuse before allocating: the estimate over the memory budget
     timings: dict[str, float] = {}
     t_start = perf_counter()
     geo = cached_geometry(scene)
     timings["geometry"] = perf_counter() - t_start
     t = perf_counter()
-    deferred = first_render(backend, scene, len(geo.faces))   # auto: numpy while drjit's start-up would not pay
-    frame, tris = setup(scene, geo, backend, deferred)
-    ctx = ShadingContext.of(scene, geo, frame, tris, numpy_only=backend_choice(backend) == "numpy")
+    plan = select.decide(requested, scene, len(geo.faces))   # auto: numpy while drjit's start-up would not pay
+    frame, tris = setup(scene, geo, plan.setup)
+    ctx = ShadingContext.of(scene, geo, frame, tris, plan.depth)
     shader = shader_for(ctx)
     rs = scene.render
     W, H = rs.width * rs.ssaa, rs.height * rs.ssaa
-    chosen = select(backend, ctx, shader, tris, H, deferred)
+    chosen = select.stages(plan, ctx, shader, tris, H)
     tris.release_vertices()  # the raster prep and the shader's planes hold all that is needed from here on
     timings["setup"] = perf_counter() - t
     film = Film(rs, layers, ctx.materials.tri_object, len(scene.objects), chosen.shading)
@@ -97,20 +99,18 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
                                "band_threads": threads})
 
 
-def setup(scene: Scene, geo: Geometry, backend: str | None = None,
-          deferred: str | None = None) -> tuple[CameraFrame, Triangles]:
+def setup(scene: Scene, geo: Geometry, impl: SetupStage = raster) -> tuple[CameraFrame, Triangles]:
     """Transform to clip space, clip, cull, snap to the sub-pixel grid and set up the edge functions, on the setup
-    backend :func:`adsref.backends.select.setup_backend` picks (numpy, or the drjit kernels: the same numbers)."""
+    stage ``impl`` (the backend's: numpy, or the drjit kernels, the same numbers)."""
     rs = scene.render
     W, H = rs.width * rs.ssaa, rs.height * rs.ssaa
     frame = camera_frame(scene.camera, W, H, geo.bounds)
-    impl = setup_backend(backend, deferred)
     clip, view_z = impl.transform(geo.vertices, frame)
     tris = impl.setup(clip, view_z, geo.faces, W, H, cull_back=rs.cull == "back", perspective=frame.perspective)
     return frame, tris
 
 
-def _stats(scene, geo, frame, tris, ctx, shader, chosen, overflow: int) -> dict:
+def _stats(scene, geo, frame, tris, ctx, shader, chosen: Backend, overflow: int) -> dict:
     inputs = getattr(shader, "inputs", None)
     float64 = 0
     if inputs is not None and inputs.precision == "float64":

@@ -16,6 +16,19 @@ from adsref.scene.model import Scene
 from adsref.shadows import caster_for_render
 
 
+@dataclass(frozen=True)
+class SampleInputs:
+    """What a mode lit on the host (Gouraud, flat, unlit) leaves to each sample, for a backend's sample kernel
+    (:mod:`adsref.backends.drjit_modes`): the attribute planes (None where nothing is interpolated), the
+    per-triangle layers (flat: (R, 9), else None), the materials and the camera frame."""
+
+    mode: str
+    planes: AttributePlanes | None
+    table: np.ndarray | None
+    materials: Materials
+    frame: CameraFrame
+
+
 @dataclass
 class ShadingContext:
     """``two_sided``: back faces lit with flipped normals (``cull = "none"``); ``with_specular``: some ``ks > 0``
@@ -32,10 +45,11 @@ class ShadingContext:
 
     @classmethod
     def of(cls, scene: Scene, geo: Geometry, frame: CameraFrame, tris: Triangles,
-           numpy_only: bool = False) -> "ShadingContext":
-        """``numpy_only``: the render is on the numpy backend (shadow maps drawn by numpy too)."""
+           drawing=None) -> "ShadingContext":
+        """``drawing``: who draws the shadow maps (the render backend's
+        :class:`adsref.backends.base.DepthDrawing`; default numpy's)."""
         mode = scene.render.shading
-        shadows = caster_for_render(scene, geo, frame, numpy_only) if mode != "none" else None
+        shadows = caster_for_render(scene, geo, frame, drawing) if mode != "none" else None
         return cls(scene, geo, frame, tris, Materials(geo, tris), scene.render.cull == "none",
                    mode != "none" and bool(scene.lights) and geo.any_specular, shadows)
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from adsref.pipeline.raster import Fragments
 from adsref.shaders.ads import Layers, shade
-from adsref.shaders.context import ShadingContext
+from adsref.shaders.context import SampleInputs, ShadingContext
 from adsref.shadows import world_visibility
 
 
@@ -16,6 +16,10 @@ class FlatShader:
     def __init__(self, ctx: ShadingContext):
         self.ctx = ctx
         self.table = self._per_triangle()
+
+    def kernel_inputs(self) -> SampleInputs:
+        """Each raster triangle's layers, which a sample kernel looks up."""
+        return SampleInputs(self.mode, None, self.table, self.ctx.materials, self.ctx.frame)
 
     def _per_triangle(self) -> np.ndarray:
         """The three layers (R, 9) of each raster triangle: its parent face lit at the centroid (and the

@@ -9,7 +9,7 @@ import numpy as np
 from adsref.pipeline.attributes import build_planes
 from adsref.pipeline.raster import Fragments
 from adsref.shaders.ads import Layers, shade
-from adsref.shaders.context import ShadingContext
+from adsref.shaders.context import SampleInputs, ShadingContext
 from adsref.shadows import world_visibility
 
 VERTEX_MAX = 1e37   # vertex values beyond this are clamped, keeping the float32 planes finite once interpolated
@@ -26,6 +26,10 @@ class GouraudShader:
         back = self._vertex_layers(True) if ctx.two_sided and np.any(ctx.tris.back) else None
         self.planes = build_planes(ctx.tris, ctx.geo, [("layers", front, back)] + ctx.uv_attribute(), perspective,
                                    screen_space=ctx.frame.perspective and not perspective)
+
+    def kernel_inputs(self) -> SampleInputs:
+        """The vertex colours' planes, which a sample kernel interpolates."""
+        return SampleInputs(self.mode, self.planes, None, self.ctx.materials, self.ctx.frame)
 
     def _vertex_layers(self, flip: bool) -> np.ndarray:
         """The model at every vertex with the vertex normal (kd = 1 under a texture); (V, 9) float64."""

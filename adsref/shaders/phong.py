@@ -78,6 +78,10 @@ class PhongShader:
         self.inputs = phong_inputs(ctx)
         self.shadows = SampleShadows.of(ctx, self.inputs)   # adsref.shadows at the samples, or None
 
+    def kernel_inputs(self) -> PhongInputs:
+        """What a Phong kernel reads (with :attr:`shadows`, the shadow tables)."""
+        return self.inputs
+
     def shade(self, frag: Fragments) -> Layers:
         ctx, inp = self.ctx, self.inputs
         num = inp.planes.interpolate(frag)

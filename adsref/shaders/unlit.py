@@ -7,7 +7,7 @@ import numpy as np
 from adsref.pipeline.attributes import build_planes
 from adsref.pipeline.raster import Fragments
 from adsref.shaders.ads import Layers
-from adsref.shaders.context import ShadingContext
+from adsref.shaders.context import SampleInputs, ShadingContext
 
 
 class UnlitShader:
@@ -23,3 +23,8 @@ class UnlitShader:
         kd = self.ctx.kd_at(self.planes, self.planes.interpolate(frag), frag)
         z = np.zeros((3, len(frag)), dtype=np.float32)
         return Layers(z, np.broadcast_to(kd, z.shape).astype(np.float32, copy=True), z.copy())
+
+    def kernel_inputs(self) -> SampleInputs:
+        """The planes (None where ``kd`` does not vary) a sample kernel reads."""
+        planes = self.planes if self.planes.slots else None
+        return SampleInputs(self.mode, planes, None, self.ctx.materials, self.ctx.frame)

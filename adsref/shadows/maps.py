@@ -43,9 +43,6 @@ import numpy as np
 
 from adsref.geometry.vectors import dot
 from adsref.pipeline.cameras import CameraFrame, camera_frame, image_plane_maps
-from adsref.backends import drjit_depth, drjit_setup
-from adsref.backends.drjit_phong import backend_choice, drjit_llvm, started
-from adsref.backends.drjit_raster import SpanKernel
 from adsref.pipeline import raster
 from adsref.pipeline.raster import Triangles, rasterize_spans
 from adsref.scene.model import AreaLight, Camera, DirectionalLight, Light, RectangleLight, ShadowMapSettings, SpotLight
@@ -59,10 +56,6 @@ BAND_TEXELS = 1 << 21          # texels rasterized at once
 # 326-342 ms with whole faces, 323-341 with 256 rows, 328-356 with 128 (the spot light's map: 254-268 against
 # 271-278)
 LAZY_BAND_TEXELS = 1 << 20
-# a map of this many texels draws on the drjit kernel even in a process that has not started drjit: numpy's
-# rasterizer takes ~100 ms a 1024^2 face of a 20k-triangle scene here, more than drjit's ~0.25 s start-up spread
-# over a cube's faces
-KERNEL_TEXELS = 1 << 20
 CUBE_AXES = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
 CUBE_UPS = ((0, -1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (0, -1, 0), (0, -1, 0))   # OpenGL's cube-face bases
 
@@ -193,52 +186,63 @@ def known_depths(known: np.ndarray, texels: np.ndarray, evaluate) -> np.ndarray:
 
 
 def render_depth(vertices: np.ndarray, faces: np.ndarray, cam: Camera, size: int, bounds, planes=None,
-                 known: np.ndarray | None = None, numpy_only: bool = False) -> DepthMap:
+                 known: np.ndarray | None = None, drawing=None) -> DepthMap:
     """The depth map of triangles ``vertices[faces]`` (float64) seen by ``cam`` at ``size`` x ``size`` texels
     (``planes``: their :func:`face_planes`, where the caller has them; ``known``: its depth cache, a view of a
-    larger one, else its own): the coverage drawn by the drjit kernel (:mod:`adsref.backends.drjit_depth`) where
-    drjit's LLVM backend works and ``numpy_only`` (a render on the numpy backend) is not set, else by numpy; the
-    same texels."""
+    larger one, else its own): set up and its coverage drawn by ``drawing``'s drawer for the map
+    (:class:`adsref.backends.base.DepthDrawing`, the render backend's; by default :data:`NUMPY_DEPTH`, numpy's
+    rasterizer; the drjit kernel, :mod:`adsref.backends.drjit_depth`, draws the same texels)."""
     frame = camera_frame(cam, size, size, bounds)
+    drawer = (drawing or NUMPY_DEPTH).drawer(size)
 
     def prepare():
         """The triangles set up for the map (:class:`MapSetup`), or None where none lies in its view."""
-        dr = _depth_kernel(size, numpy_only)
-        stage = drjit_setup if dr is not None else raster
+        stage = drawer.setup_stage
         clip, view_z = stage.transform(vertices, frame)
         tris = stage.setup(clip, view_z, faces, size, size, cull_back=False, perspective=frame.perspective)
         if len(tris) == 0:
             return None
         p0, m = planes if planes is not None else face_planes(vertices, faces)
         table = np.stack(_depth_coefficients(frame, p0, m), axis=1)[tris.parent]   # (R, 4) per raster triangle
-        fits = dr is not None and SpanKernel.fits(tris.prep, size, size)
-        return MapSetup(table, tris, size, dr if fits else None)
+        return MapSetup(table, tris, size, drawer.kernel_for(tris, size))
 
     return DepthMap(frame, size, known=known, prepare=prepare)
 
 
 class MapSetup:
-    """A map's set-up triangles ``tris`` and their depth coefficients ``table`` (R, 4); drawn by the drjit kernel
-    where ``dr`` is given (the triangles uploaded once, :attr:`span`, where a band is first drawn alone), else by
-    numpy."""
+    """A map's set-up triangles ``tris`` and their depth coefficients ``table`` (R, 4); drawn by ``kernel`` (a
+    :class:`adsref.backends.base.MapKernel`) where given, else by numpy."""
 
-    def __init__(self, table: np.ndarray, tris: Triangles, size: int, dr=None):
-        self.table, self.tris, self.size, self.dr = table, tris, size, dr
-        self._span: SpanKernel | None = None
+    def __init__(self, table: np.ndarray, tris: Triangles, size: int, kernel=None):
+        self.table, self.tris, self.size, self.kernel = table, tris, size, kernel
 
     @property
-    def span(self) -> SpanKernel | None:
-        """The triangles' :class:`SpanKernel` (None where numpy draws the map)."""
-        if self._span is None and self.dr is not None:
-            self._span = SpanKernel(self.tris.prep, self.dr)
-        return self._span
+    def dr(self):
+        """The drjit module where the kernel draws the map, else None."""
+        return self.kernel.dr if self.kernel is not None else None
 
     def draw(self, r0: int, r1: int, out: np.ndarray) -> None:
         """Rows ``r0..r1`` of the visibility buffer into ``out`` ((r1 - r0, size) int32)."""
-        if self.dr is not None:
-            drjit_depth.coverage(self.dr, self.tris, self.size, (r0, r1), self.span, out)
+        if self.kernel is not None:
+            self.kernel.draw(r0, r1, out)
         else:
             coverage(self.tris, self.size, (r0, r1), out)
+
+
+class _NumpyDrawer:
+    """Shadow maps set up and drawn by numpy's rasterizer (:mod:`adsref.pipeline.raster`)."""
+
+    setup_stage = raster
+
+    def drawer(self, size: int) -> "_NumpyDrawer":
+        return self
+
+    @staticmethod
+    def kernel_for(tris: Triangles, size: int) -> None:
+        return None
+
+
+NUMPY_DEPTH = _NumpyDrawer()   # the numpy reference's depth drawing (:class:`adsref.backends.base.DepthDrawing`)
 
 
 def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None,
@@ -253,15 +257,6 @@ def coverage(tris: Triangles, size: int, rows: tuple[int, int] | None = None,
         b1 = min(r1, b0 + step)
         out[b0 - r0:b1 - r0] = rasterize_spans(tris, size, size, (b0, b1), with_spans=False)[0]
     return out
-
-
-def _depth_kernel(size: int, numpy_only: bool = False):
-    """drjit, where its LLVM backend works, neither ``numpy_only`` nor ``ADSREF_BACKEND=numpy`` asks for numpy, and
-    the process has started drjit already or the map is large enough to pay its start-up (else None: numpy
-    draws)."""
-    if numpy_only or backend_choice(None) == "numpy" or not (started() or size * size >= KERNEL_TEXELS):
-        return None
-    return drjit_llvm()[0]
 
 
 def face_planes(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -364,8 +359,8 @@ class LightMaps:
     """The shadow map(s) of one light: one :class:`DepthMap`, or six cube faces (point and rectangle lights)."""
 
     def __init__(self, light: Light, vertices: np.ndarray, faces: np.ndarray, bounds, size: int,
-                 numpy_only: bool = False):
-        """``numpy_only``: draw with numpy's rasterizer (a render on the numpy backend), not the drjit kernel."""
+                 drawing=None):
+        """``drawing``: who draws the maps (:class:`adsref.backends.base.DepthDrawing`; default numpy's)."""
         self.source = None                   # what the maps were drawn from (set by their cache)
         self.cube = not isinstance(light, (DirectionalLight, AreaLight, SpotLight)) or \
             (isinstance(light, SpotLight) and light.outer > 80)
@@ -378,7 +373,7 @@ class LightMaps:
             # allocator keeping arrays under 32 MiB on its heap)
             self.maps = [render_depth(vertices, faces, Camera(position=tuple(pos), target=tuple(pos + a), up=u,
                                                               fov=90.0), size, bounds, planes,
-                                      self.known[k * size * size:(k + 1) * size * size], numpy_only)
+                                      self.known[k * size * size:(k + 1) * size * size], drawing)
                          for k, (a, u) in enumerate(zip(CUBE_AXES, CUBE_UPS))]
             axes = np.stack([np.stack([m.frame.right, m.frame.up, m.frame.forward]) for m in self.maps])
             assert np.array_equal(np.abs(axes).sum(axis=2), np.ones((6, 3)))     # signed unit axis vectors
@@ -390,10 +385,10 @@ class LightMaps:
             axis = np.asarray(light.direction, np.float64)
             cam = Camera(position=tuple(pos), target=tuple(pos + axis), up=_perpendicular(axis),
                          fov=min(2.0 * light.outer * 1.02 + 1.0, 170.0))
-            self.maps = [render_depth(vertices, faces, cam, size, bounds, numpy_only=numpy_only)]
+            self.maps = [render_depth(vertices, faces, cam, size, bounds, drawing=drawing)]
         else:
             self.maps = [render_depth(vertices, faces, _fitted_orthographic(light.direction, vertices), size,
-                                      bounds, numpy_only=numpy_only)]
+                                      bounds, drawing=drawing)]
 
     def visibility(self, P: np.ndarray, n: np.ndarray, l: np.ndarray, settings: ShadowMapSettings) -> np.ndarray:
         """Visibility (N,) of points ``P`` (3, N) with normals ``n`` and unit light vectors ``l`` (3, N), looked up

@@ -63,7 +63,7 @@ class ShadowCaster:
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, scale: float, rotation: np.ndarray, origin,
                  lights: tuple[Light, ...], mode: str = "exact", settings: ShadowMapSettings | None = None,
-                 face_object: np.ndarray | None = None, numpy_only: bool = False):
+                 face_object: np.ndarray | None = None, drawing=None):
         self.rotation = np.asarray(rotation, dtype=np.float64)
         self.origin = np.asarray(origin, dtype=np.float64)
         self.lights = lights
@@ -77,7 +77,7 @@ class ShadowCaster:
             bounds = ((framed.min(axis=0) + framed.max(axis=0)) / 2, float(scale))
             self.settings = settings = settings or ShadowMapSettings()
             self.maps = {i: _light_maps(light, framed, faces, bounds, settings, (vertices, self.rotation, self.origin),
-                                        numpy_only)
+                                        drawing)
                          for i, light in enumerate(lights) if light.shadows}
 
     @staticmethod
@@ -232,29 +232,30 @@ def forget_maps() -> None:
     _MAP_CACHE.clear()
 
 
-def _light_maps(light, framed, faces, bounds, settings: ShadowMapSettings, source, numpy_only: bool = False) -> LightMaps:
+def _light_maps(light, framed, faces, bounds, settings: ShadowMapSettings, source, drawing=None) -> LightMaps:
     """A light's :class:`~adsref.shadows.maps.LightMaps`, reused while the geometry (``source``: the world vertex
     array, by identity, and the frame), the light and the map size stay the same (bias and PCF are lookup
     settings: a sweep over them draws each map once)."""
     vertices, rotation, origin = source
-    key = (id(vertices), id(faces), rotation.tobytes(), origin.tobytes(), light, settings.size, numpy_only)
+    key = (id(vertices), id(faces), rotation.tobytes(), origin.tobytes(), light, settings.size, drawing)
     for k, maps in _MAP_CACHE:
         if k == key and maps.source is vertices:
             return maps
-    maps = LightMaps(light, framed, faces, bounds, settings.size, numpy_only)
+    maps = LightMaps(light, framed, faces, bounds, settings.size, drawing)
     maps.source = vertices                # keeps the array alive, so its id stays its own while cached
     _MAP_CACHE.insert(0, (key, maps))
     del _MAP_CACHE[_MAP_CACHE_SIZE:]
     return maps
 
 
-def caster_for_render(scene: Scene, geo, frame, numpy_only: bool = False) -> ShadowCaster | None:
+def caster_for_render(scene: Scene, geo, frame, drawing=None) -> ShadowCaster | None:
     """The :class:`ShadowCaster` of a render (None when the scene traces no shadow ray): every triangle of ``geo``
     and the lights in the camera's frame of ``frame`` (eye at the origin), where the Phong pass shades;
-    ``numpy_only``: the render is on the numpy backend (its shadow maps drawn by numpy too)."""
+    ``drawing``: who draws its shadow maps (the render backend's :class:`adsref.backends.base.DepthDrawing`;
+    default numpy's)."""
     if not ShadowCaster.wanted(scene) or geo.bounds is None:
         return None
     rotation = frame.view[:3, :3]
     lights = tuple(in_frame(light, rotation, frame.eye) for light in scene.lights)
     return ShadowCaster(geo.vertices, geo.faces, geo.bounds[1], rotation, frame.eye, lights, scene.render.shadows,
-                        scene.render.shadow_map, geo.face_object, numpy_only)
+                        scene.render.shadow_map, geo.face_object, drawing)

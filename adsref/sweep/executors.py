@@ -114,7 +114,7 @@ def warm_worker() -> None:
     its first point, as a pool worker's first task does, so no worker starts its first point a second late."""
     import importlib
 
-    from adsref.backends.drjit_phong import drjit_llvm
+    from adsref.backends.runtime import drjit_llvm
     from adsref.pipeline.memory import tune_allocator
 
     importlib.import_module("adsref.harness.comparison")
