@@ -34,7 +34,7 @@ def test_budget_precedence(monkeypatch):
     assert budget.budget(123456) == (123456, "render.max_memory")
     assert budget.budget(None) == (2 * 2 ** 30, "ADSREF_MAX_MEMORY")
     monkeypatch.delenv("ADSREF_MAX_MEMORY")
-    monkeypatch.setattr(budget, "available_memory", lambda: 10 * 2 ** 30)   # fixed, as other processes come and go
+    monkeypatch.setattr("adsref.scene.limits.available_memory", lambda: 10 * 2 ** 30)   # fixed, as other processes come and go
     assert budget.budget(None) == (8 * 2 ** 30, "80% of the memory available")
 
 

@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from adsref.backends.drjit_raster import floor_divide
-from adsref.backends.drjit_samples import LAUNCH_SAMPLES
+
+LAUNCH_SAMPLES = 1 << 22   # samples recorded into one launch (bounds its index and id buffers)
 
 
 class KernelResolve:

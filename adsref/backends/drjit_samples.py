@@ -15,10 +15,10 @@ import numpy as np
 
 from adsref.backends.arrays import DrjitArrays
 from adsref.backends.drjit_raster import floor_divide
+from adsref.backends.drjit_resolve import LAUNCH_SAMPLES, KernelResolve
 from adsref.pipeline.attributes import AttributePlanes
 from adsref.pipeline.cameras import image_plane_maps
 
-LAUNCH_SAMPLES = 1 << 22   # samples recorded into one launch (bounds its index and id buffers)
 
 
 class SampleKernel(ABC):
@@ -73,8 +73,6 @@ class SampleKernel(ABC):
     def resolver(self, rs, layers: bool, tri_object: np.ndarray):
         """The film's resolve of supersampled bands on drjit (:class:`adsref.backends.drjit_resolve.KernelResolve`),
         for ``ssaa > 1``: the samples stay in drjit's memory."""
-        from adsref.backends.drjit_resolve import KernelResolve
-
         return KernelResolve(self, rs, layers, tri_object)
 
     def images(self, count: int, layers: bool) -> list:

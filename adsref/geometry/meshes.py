@@ -29,43 +29,12 @@ import trimesh
 
 from adsref.materials.colors import decode8
 from adsref.errors import SceneError
+from adsref.scene.limits import (BUILTIN_DEFAULTS, BUILTIN_PARAMS, MESH_SUFFIXES,  # noqa: F401  (re-exported)
+                                 builtin_triangles, check_mesh_generation)
 from adsref.scene.model import MeshData, SceneObject
 
 # name -> {param: (kind, minimum, maximum)}; float params must be > minimum, int params >= minimum; both <= maximum
 # (the integer maxima keep one built-in under ~2^25 triangles: sphere 10 is 20 * 4^10 = 21M, plane 4096 is 2 * 4096^2)
-BUILTIN_PARAMS: dict[str, dict[str, tuple[str, float, float]]] = {
-    "plane": {"size": ("float", 0, 1e30), "subdivisions": ("int", 1, 4096)},
-    "sphere": {"radius": ("float", 0, 1e30), "subdivisions": ("int", 0, 10)},
-    "uv_sphere": {"radius": ("float", 0, 1e30), "rings": ("int", 2, 2048), "segments": ("int", 3, 2048)},
-    "box": {"size": ("float", 0, 1e30)},
-    "cylinder": {"radius": ("float", 0, 1e30), "height": ("float", 0, 1e30), "sections": ("int", 3, 1 << 22)},
-    "torus": {"major_radius": ("float", 0, 1e30), "minor_radius": ("float", 0, 1e30),
-              "major_sections": ("int", 3, 4096), "minor_sections": ("int", 3, 4096)},
-}
-BUILTIN_DEFAULTS = {"plane": {"subdivisions": 1}, "sphere": {"subdivisions": 4}, "uv_sphere": {"rings": 32, "segments": 64},
-                    "box": {}, "cylinder": {"sections": 32}, "torus": {"major_sections": 48, "minor_sections": 24}}
-
-
-def builtin_triangles(name: str, params: dict) -> int:
-    """Triangles a built-in will have: plane ``2 n^2``, icosphere ``20 * 4^s``, uv_sphere ``2 s' (r' - 2)`` (trimesh's
-    counts: ``r' = r`` rounded up to even, ``s' = 2 s`` rounded up to a multiple of 4), box 12, cylinder ``4 s``,
-    torus ``2 M m``."""
-    p = {**BUILTIN_DEFAULTS[name], **params}
-    if name == "plane":
-        return 2 * p["subdivisions"] ** 2
-    if name == "sphere":
-        return 20 * 4 ** p["subdivisions"]
-    if name == "uv_sphere":   # trimesh rounds both counts up to even and doubles the segments; poles drop 2 s'
-        rings, sections = p["rings"] + p["rings"] % 2, 2 * (p["segments"] + p["segments"] % 2)
-        return 2 * sections * (rings - 2)
-    if name == "cylinder":
-        return 4 * p["sections"]
-    if name == "torus":
-        return 2 * p["major_sections"] * p["minor_sections"]
-    return 12
-MESH_SUFFIXES = {".obj", ".ply", ".stl", ".glb", ".gltf", ".off"}
-
-
 def plane_mesh(size: float = 2.0, subdivisions: int = 1) -> MeshData:
     """A square grid in the xz-plane, counter-clockwise seen from +y (so its normal is +y)."""
     n = subdivisions
@@ -225,8 +194,6 @@ def object_mesh(obj: SceneObject, base_source: str, keypath: str) -> MeshData:
     if isinstance(obj.mesh, MeshData):
         return obj.mesh
     if obj.mesh in BUILTIN_PARAMS:
-        from adsref.pipeline.budget import check_mesh_generation
-
         check_mesh_generation(obj.mesh, obj.params, base_source, keypath)
         return builtin_mesh(obj.mesh, obj.params)
     return load_mesh_file(str(Path(obj.mesh)), base_source, f"{keypath}.mesh", obj.material.color_space)

@@ -7,6 +7,7 @@ import numpy as np
 
 from adsref.backends.arrays import const_vec, cross, dot
 from adsref.lights import attenuation
+from adsref.lights.cones import gltf_cone
 from adsref.lights import point
 from adsref.lights.point import rgb, to_position
 
@@ -51,9 +52,7 @@ GLTF_FALLOFFS = ("gltf", "threejs", "filament", "babylon", "blender")
 
 def _gltf_cone(cos_t, light):
     """A glTF cone as KHR_lights_punctual (``gltf``: ``saturate(cd scale + offset)^2``) or an engine reads it;
-    the curves and their sources are in :func:`adsref.lights.spot_falloff.gltf_cone`."""
-    from adsref.lights.spot_falloff import gltf_cone  # that module imports this one
-
+    the curves and their sources are in :func:`adsref.lights.cones.gltf_cone`."""
     return gltf_cone(light.falloff, cos_t, light.inner, light.outer)
 
 

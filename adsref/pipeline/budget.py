@@ -5,7 +5,8 @@ budget is refused with :class:`MemoryBudgetError` (a ``SceneError``: the CLI's
 one line and exit 2) naming the estimate, its largest part and the budget,
 instead of a ``MemoryError`` traceback or, under an address-space cap, a
 segfault in a kernel.  Built-in meshes are checked the same way before they are
-generated (:func:`check_mesh_generation`).
+generated (:func:`adsref.scene.limits.check_mesh_generation`, with the budget itself and byte counts: the
+scene's vocabulary, re-exported here).
 
 The estimate is linear in what a render holds:
 
@@ -31,15 +32,13 @@ the address-space limit (``RLIMIT_AS``) less what the process has mapped.
 from __future__ import annotations
 
 import os
-import re
-import resource
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from adsref.errors import SceneError
+from adsref.scene.limits import (BUILTIN_PARAMS, MIB, SHARE, GENERATION_PER_TRIANGLE,  # noqa: F401  (re-exported)
+                                 MemoryBudgetError, available_memory, budget, builtin_triangles,
+                                 check_mesh_generation, human, parse_bytes)
 
-SHARE = 0.8
-MIB = 1 << 20
 # fitted bytes (comparisons/bench_memory.py --fit, 2 cores) times 1.3, the largest measured / fit ratio (1.25)
 # numpy fit: 25.7 MiB + 44.6 B/pixel + 44.6 B/sample in flight + 25.6 B/ssaa sample + 485 B/triangle
 # drjit fit: 10.6 MiB + 109 B/pixel - 4.8 B/sample in flight + 62.7 B/ssaa sample + 482 B/triangle
@@ -50,18 +49,9 @@ PER_PIXEL = {"numpy": 80.0, "drjit": 142.0}
 PER_BAND_SAMPLE = {"numpy": 58.0, "drjit": 16.0}
 PER_SSAA_SAMPLE = {"numpy": 60.0, "drjit": 82.0}      # with ssaa, a band's own images before the box filter
 PER_TRIANGLE = {"numpy": 630.0, "drjit": 650.0}
-# generation peak per triangle (VmHWM of trimesh.creation / numpy for 1-2M triangles, rounded up)
-GENERATION_PER_TRIANGLE = {"plane": 100, "sphere": 160, "uv_sphere": 600, "box": 0, "cylinder": 400, "torus": 200}
 # bytes per triangle in a mesh file, for the estimate before it is read (text formats hold ~30-40 per triangle)
 FILE_BYTES_PER_TRIANGLE = {".stl": 50}
 FILE_BYTES_PER_TRIANGLE_DEFAULT = 24
-
-_UNITS = {"": 1, "b": 1, "k": 1e3, "kb": 1e3, "kib": 1 << 10, "m": 1e6, "mb": 1e6, "mib": 1 << 20,
-          "g": 1e9, "gb": 1e9, "gib": 1 << 30, "t": 1e12, "tb": 1e12, "tib": 1 << 40}
-
-
-class MemoryBudgetError(SceneError):
-    """A render or mesh whose estimated peak memory exceeds the budget (exit 2: the scene asks for too much)."""
 
 
 @dataclass
@@ -77,80 +67,6 @@ class Estimate:
     def largest(self) -> str:
         name = max(self.parts, key=self.parts.get)
         return f"{name} {human(self.parts[name])}"
-
-
-def human(n: float) -> str:
-    """Bytes in binary units: ``1.5 GiB``."""
-    for unit, size in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
-        if abs(n) >= size:
-            return f"{n / size:.3g} {unit}"
-    return f"{int(n)} B"
-
-
-def parse_bytes(value) -> int:
-    """A byte count: a positive number, or a string such as ``"8G"``, ``"512 MiB"``, ``"3e9"`` (k/M/G/T decimal,
-    KiB/MiB/GiB/TiB binary)."""
-    if isinstance(value, bool):
-        raise ValueError(f"expected a byte count (a number or a string such as \"8 GiB\"), got {value!r}")
-    if isinstance(value, (int, float)):
-        number, unit = float(value), ""
-    elif isinstance(value, str):
-        m = re.fullmatch(r"\s*([0-9.]+(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]*)\s*", value)
-        if not m or m.group(2).lower() not in _UNITS:
-            raise ValueError(f"expected a byte count such as \"8 GiB\", \"512M\" or 3e9, got \"{value}\"")
-        number, unit = float(m.group(1)), m.group(2).lower()
-    else:
-        raise ValueError(f"expected a byte count (a number or a string such as \"8 GiB\"), got {type(value).__name__}")
-    n = number * _UNITS[unit]
-    if not (n >= 1 and n < 2 ** 63):
-        raise ValueError(f"expected a byte count between 1 and 2^63, got {value!r}")
-    return int(n)
-
-
-def available_memory() -> int:
-    """Bytes this process can still get: min(MemAvailable, cgroup memory.max - memory.current, RLIMIT_AS - VmSize)."""
-    limits = []
-    meminfo = _read_kib("/proc/meminfo", "MemAvailable:")
-    if meminfo is not None:
-        limits.append(meminfo)
-    try:
-        cg_max = Path("/sys/fs/cgroup/memory.max").read_text().strip()
-        if cg_max != "max":
-            limits.append(int(cg_max) - int(Path("/sys/fs/cgroup/memory.current").read_text()))
-    except (OSError, ValueError):
-        pass
-    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
-    vm_size = _read_kib("/proc/self/status", "VmSize:")
-    if soft != resource.RLIM_INFINITY and vm_size is not None:
-        limits.append(soft - vm_size)
-    if not limits:   # not Linux: the physical memory
-        limits.append(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    return max(0, min(limits))
-
-
-def _read_kib(path: str, key: str) -> int | None:
-    try:
-        with open(path) as fh:
-            for line in fh:
-                if line.startswith(key):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return None
-
-
-def budget(max_memory: int | None = None) -> tuple[int, str]:
-    """The budget in bytes and where it comes from: ``max_memory``, else ``ADSREF_MAX_MEMORY``, else SHARE of
-    :func:`available_memory`."""
-    if max_memory is not None:
-        return int(max_memory), "render.max_memory"
-    env = os.environ.get("ADSREF_MAX_MEMORY")
-    if env:
-        try:
-            return parse_bytes(env), "ADSREF_MAX_MEMORY"
-        except ValueError as exc:
-            raise SceneError("ADSREF_MAX_MEMORY", "", str(exc)) from None
-    return int(SHARE * available_memory()), f"{SHARE:.0%} of the memory available"
 
 
 def band_samples(render, backend: str, workers: int | None = None) -> int:
@@ -169,7 +85,6 @@ def band_samples(render, backend: str, workers: int | None = None) -> int:
 def scene_triangles(scene) -> int:
     """Triangles of the scene before any mesh is made: built-ins by formula, MeshData by its faces, mesh files
     from their size (:data:`FILE_BYTES_PER_TRIANGLE`)."""
-    from adsref.geometry.meshes import BUILTIN_PARAMS, builtin_triangles
     from adsref.scene.model import MeshData
 
     total = 0
@@ -215,15 +130,3 @@ def check_render(scene, backend: str | None = None) -> Estimate:
                                 f"{est.largest()}), over the memory budget of {human(limit)} ({where}); "
                                 "render smaller, or raise render.max_memory / ADSREF_MAX_MEMORY")
     return est
-
-
-def check_mesh_generation(name: str, params: dict, source: str, keypath: str, max_memory: int | None = None) -> None:
-    """Refuse a built-in whose generation would exceed the budget, before it is generated."""
-    from adsref.geometry.meshes import builtin_triangles
-
-    tris = builtin_triangles(name, params)
-    need = GENERATION_PER_TRIANGLE[name] * tris
-    limit, where = budget(max_memory)
-    if need > limit:
-        raise MemoryBudgetError(source, keypath, f"built-in {name} {params} has {tris} triangles; making it needs "
-                                f"about {human(need)}, over the memory budget of {human(limit)} ({where})")

@@ -259,7 +259,6 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
     the same way, and a default tolerance is widened by its quantization (and JPEG coding): the module's
     docstring."""
     from adsref.pipeline.render import render
-    from adsref.testing import interior_mask
 
     if metric not in CHECK_METRICS:
         raise SceneError(source, "--metric", f"expected one of {', '.join(CHECK_METRICS)}, got {metric!r}")
@@ -277,7 +276,7 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
     result = render(scene)
     ref = encode_like(result.rgb.astype(np.float64) / (math.pi if convention == "radiance" else 1.0),
                       engine.encoding)
-    region = {"covered": result.mask, "interior": interior_mask(result),
+    region = {"covered": result.mask, "interior": M.interior_mask(result),
               "all": np.ones(result.mask.shape, dtype=bool)}[mask]
     note = ("reference: as rendered, linear float (the image is float: not clamped, not quantized)"
             if engine.encoding == "float" else f"reference: encoded as the image ({ENCODINGS[engine.encoding]}): "

@@ -109,3 +109,15 @@ def relative_error(test: np.ndarray, ref: np.ndarray, floor: float = 1e-4) -> np
     test = np.asarray(test, dtype=np.float64)[..., :3]
     ref = np.asarray(ref, dtype=np.float64)[..., :3]
     return np.abs(test - ref).sum(-1) / np.maximum(ref.sum(-1), floor)
+
+
+def interior_mask(result, margin: int = 1) -> np.ndarray:
+    """Pixels that see one object and whose neighbours within ``margin`` see the same one (away from silhouettes)."""
+    ids = result.object_id
+    ok = ids >= 0
+    H, W = ids.shape
+    pad = np.pad(ids, margin, constant_values=-1)
+    for di in range(-margin, margin + 1):
+        for dj in range(-margin, margin + 1):
+            ok &= pad[margin + di:margin + di + H, margin + dj:margin + dj + W] == ids
+    return ok

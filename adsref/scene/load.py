@@ -22,7 +22,7 @@ from adsref.scene import model as S
 from adsref.lights.attenuation import MODELS as ATT_MODELS
 from adsref.lights.attenuation import OGRE_TABLE, AttenuationModel
 from adsref.errors import SceneError
-from adsref.geometry.meshes import BUILTIN_PARAMS, MESH_SUFFIXES
+from adsref.scene.limits import BUILTIN_PARAMS, MESH_SUFFIXES
 from adsref.scene.gltf import GLTF_SUFFIXES, LIGHT_READINGS
 
 
@@ -239,7 +239,7 @@ class _Validator:
             if key in t:
                 kw[key] = self.number(t[key], f"render.{key}", minimum=1, integer=True, maximum=65536)
         if t.get("max_memory") is not None:
-            from adsref.pipeline.budget import parse_bytes
+            from adsref.scene.limits import parse_bytes
 
             try:
                 kw["max_memory"] = parse_bytes(t["max_memory"])

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from adsref.report import metrics as M
+from adsref.report.metrics import interior_mask  # noqa: F401  (re-exported: adsref.testing.interior_mask)
 
 from adsref.scene.bundled import data_dir, golden_dir
 
@@ -32,18 +33,6 @@ GOLDEN_DIR = golden_dir()      # the package's data folder's golden/ (a source c
 CONFIG_DIR = data_dir()        # the bundled scenes: CONFIG_DIR / "NAME.toml"
 GOLDEN_SCENES = ("showcase", "validation_lambert", "validation_phong", "ambient_convex", "area_plane")
 _LOWER_IS_BETTER = {"rmse", "relmse", "max_abs", "cie2000_mean", "cie2000_p99", "flip_mean"}
-
-
-def interior_mask(result, margin: int = 1) -> np.ndarray:
-    """Pixels that see one object and whose neighbours within ``margin`` see the same one (away from silhouettes)."""
-    ids = result.object_id
-    ok = ids >= 0
-    H, W = ids.shape
-    pad = np.pad(ids, margin, constant_values=-1)
-    for di in range(-margin, margin + 1):
-        for dj in range(-margin, margin + 1):
-            ok &= pad[margin + di:margin + di + H, margin + dj:margin + dj + W] == ids
-    return ok
 
 
 def _worst(actual, desired, mask) -> str:
