@@ -237,7 +237,7 @@ def _cmd_export(args) -> int:
     import warnings
 
     from adsref import load_scene
-    from adsref.scene.gltf_export import check_output, export_gltf
+    from adsref.export.gltf import check_output, export_gltf
 
     out = check_output(args.output)
     scene = load_scene(args.scene, lights=args.lights)

@@ -15,7 +15,7 @@ import pytest
 
 import adsref
 from adsref import cli
-from adsref.scene.gltf_export import export_gltf
+from adsref.export.gltf import export_gltf
 from adsref.scene import bundled
 
 SCHEMA = Path(__file__).resolve().parent / "gltf_schema"

@@ -128,6 +128,44 @@ def world_vertices(vertices: np.ndarray, M: np.ndarray, source: str, key: str) -
     return v
 
 
+def _object_colours(mesh, mat, nv: int) -> tuple[dict, dict]:
+    """``ka``, ``kd``, ``ks`` per vertex (V, 3) float64 of one object, and whether each varies: the mesh's own per
+    vertex, else its one vertex-colour set where ``vertex_colors`` sends it, else the material's constant."""
+    colours = {}
+    varying = {}
+    for name, const, attr in (("ka", mat.ambient, mesh.ka), ("kd", mat.diffuse, mesh.kd), ("ks", mat.specular, mesh.ks)):
+        target = {"ka": "ambient", "kd": "diffuse", "ks": "specular"}[name]
+        per_vertex = attr
+        if per_vertex is None and mesh.colors is not None and target in mat.vertex_colors:
+            per_vertex = mesh.colors  # a file's single vertex-colour set goes where vertex_colors says
+        if per_vertex is not None:
+            colours[name] = np.asarray(per_vertex, dtype=np.float64)[:, :3]
+            varying[name] = True
+        else:
+            colours[name] = np.broadcast_to(np.asarray(const, dtype=np.float64), (nv, 3))
+            varying[name] = False
+    return colours, varying
+
+
+def _object_texture(scene: Scene, mesh, mat, key: str):
+    """One object's kd texture (fitted to the texels the image can show), or None."""
+    texture = None
+    if mat.texture is not None:
+        if mesh.uv is None:
+            raise SceneError(scene.source, f"{key}.material.texture", "the mesh has no UV coordinates")
+        if mat.texture == "mesh":
+            if mesh.texture is None:
+                raise SceneError(scene.source, f"{key}.material.texture",
+                                 "\"mesh\" asks for the mesh file's texture, but it has none")
+            texture = fit_texture(mesh.texture, texels_needed(scene.render, mesh.uv))
+        else:
+            texture = read_texture(mat.texture, mat.color_space, scene.source, f"{key}.material.texture",
+                                   texels_needed(scene.render, mesh.uv))
+    elif mesh.texture is not None and mesh.uv is not None and "diffuse" in mat.vertex_colors:
+        texture = fit_texture(mesh.texture, texels_needed(scene.render, mesh.uv))
+    return texture
+
+
 def build_geometry(scene: Scene) -> Geometry:
     """Transform every object to world space and merge (normals by the object's ``normals`` mode)."""
     parts = []
@@ -153,33 +191,8 @@ def build_geometry(scene: Scene) -> Geometry:
             n = vertex_normals(v, faces, obj.normals)
         mat = obj.material
         nv = len(v)
-        colours = {}
-        varying = {}
-        for name, const, attr in (("ka", mat.ambient, mesh.ka), ("kd", mat.diffuse, mesh.kd), ("ks", mat.specular, mesh.ks)):
-            target = {"ka": "ambient", "kd": "diffuse", "ks": "specular"}[name]
-            per_vertex = attr
-            if per_vertex is None and mesh.colors is not None and target in mat.vertex_colors:
-                per_vertex = mesh.colors  # a file's single vertex-colour set goes where vertex_colors says
-            if per_vertex is not None:
-                colours[name] = np.asarray(per_vertex, dtype=np.float64)[:, :3]
-                varying[name] = True
-            else:
-                colours[name] = np.broadcast_to(np.asarray(const, dtype=np.float64), (nv, 3))
-                varying[name] = False
-        texture = None
-        if mat.texture is not None:
-            if mesh.uv is None:
-                raise SceneError(scene.source, f"{key}.material.texture", "the mesh has no UV coordinates")
-            if mat.texture == "mesh":
-                if mesh.texture is None:
-                    raise SceneError(scene.source, f"{key}.material.texture",
-                                     "\"mesh\" asks for the mesh file's texture, but it has none")
-                texture = fit_texture(mesh.texture, texels_needed(scene.render, mesh.uv))
-            else:
-                texture = read_texture(mat.texture, mat.color_space, scene.source, f"{key}.material.texture",
-                                       texels_needed(scene.render, mesh.uv))
-        elif mesh.texture is not None and mesh.uv is not None and "diffuse" in mat.vertex_colors:
-            texture = fit_texture(mesh.texture, texels_needed(scene.render, mesh.uv))
+        colours, varying = _object_colours(mesh, mat, nv)
+        texture = _object_texture(scene, mesh, mat, key)
         parts.append(dict(v=v, n=n, f=faces + offset, nf=len(faces), colours=colours, varying=varying,
                           shin=np.full(nv, mat.shininess), uv=mesh.uv, texture=texture, mat=mat, nv=nv))
         offset += nv

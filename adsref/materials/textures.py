@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from adsref.errors import SceneError
+from adsref.images import read_image
 from adsref.materials.colors import decode8
 
 DECODE_TEXELS = 1 << 22   # texels decoded and filtered at once
@@ -88,8 +89,6 @@ def read_texture(path: str, color_space: str, source: str, keypath: str, needed:
     8-bit files are sRGB-decoded (a 256-entry table) unless ``color_space = "linear"``; EXR is linear."""
     try:
         if Path(path).suffix.lower() == ".exr":
-            from adsref.report.images import read_image
-
             img = read_image(path)
         else:
             from PIL import Image

@@ -12,14 +12,17 @@ import html
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from adsref.materials.colors import to_srgb8
-from adsref.harness.comparison import Comparison
 from adsref.files import atomic_path, check_output_dir, write_text
 from adsref.report.images import save_png, write_image
 from adsref.report.metrics import METRIC_NAMES, flip_map
+
+if TYPE_CHECKING:   # a type only: the harness is the layer above the reports
+    from adsref.harness.comparison import Comparison
 
 
 # the reports' style sheet (the comparison page and check's page)

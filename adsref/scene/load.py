@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from adsref.scene import model as S
-from adsref.lights.attenuation import MODELS as ATT_MODELS
-from adsref.lights.attenuation import OGRE_TABLE, AttenuationModel
+from adsref.scene.attenuation import MODEL_PARAMS as ATT_MODELS
+from adsref.scene.attenuation import OGRE_TABLE, AttenuationModel
 from adsref.errors import SceneError
 from adsref.scene.limits import BUILTIN_PARAMS, MESH_SUFFIXES
 from adsref.scene.gltf import GLTF_SUFFIXES, LIGHT_READINGS
@@ -331,11 +331,11 @@ class _Validator:
         return S.Material(**kw)
 
     def attenuation_model(self, t: dict, path: str) -> AttenuationModel:
-        """``{model = "ue4", radius = 10}``: a model of :data:`adsref.lights.attenuation.MODELS` and its parameters."""
+        """``{model = "ue4", radius = 10}``: a model of :data:`adsref.scene.attenuation.MODEL_PARAMS` and its parameters."""
         if "model" not in t:
             self.fail(f"{path}.model", f"missing; expected one of {', '.join(map(repr, ATT_MODELS))}")
         name = self.choice(t["model"], f"{path}.model", tuple(ATT_MODELS))
-        spec = ATT_MODELS[name][1]
+        spec = ATT_MODELS[name]
         self.table(t, path, {"model"} | set(spec))
         params = []
         for key, (_, minimum, exclusive) in spec.items():

@@ -14,7 +14,7 @@ from typing import Literal, Union
 
 import numpy as np
 
-from adsref.lights.attenuation import AttenuationModel
+from adsref.scene.attenuation import AttenuationModel
 
 Vec3 = tuple[float, float, float]
 
@@ -180,7 +180,7 @@ class DirectionalLight:
 @dataclass(frozen=True)
 class PointLight:
     """Omnidirectional light at ``position``; ``f = att(r)``: ``[a0, a1, a2]`` or an engine
-    :class:`~adsref.lights.attenuation.AttenuationModel`."""
+    :class:`~adsref.scene.attenuation.AttenuationModel`."""
 
     position: Vec3 = (0.0, 1.0, 0.0)
     color: Vec3 = (1.0, 1.0, 1.0)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from adsref.errors import SceneError
-from adsref.lights.attenuation import AttenuationModel
+from adsref.scene.attenuation import AttenuationModel
 from adsref.scene import model as S
 
 _PASSED: "weakref.WeakValueDictionary[int, S.Scene]" = weakref.WeakValueDictionary()

@@ -8,7 +8,7 @@ import numpy as np
 
 from adsref.geometry.vectors import normalize
 from adsref.geometry.world import Geometry
-from adsref.materials.lookup import Materials
+from adsref.shaders.lookup import Materials
 from adsref.pipeline.attributes import AttributePlanes
 from adsref.pipeline.cameras import CameraFrame
 from adsref.pipeline.raster import Fragments, Triangles

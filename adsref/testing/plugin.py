@@ -322,82 +322,92 @@ def _pictures(folder: Path, res, image) -> dict:
 _ORDER = {"fail": 0, "baseline written": 1, "pass": 2}
 
 
+_PAGE_CSS = (".badge { display: inline-block; padding: 0 0.4em; border-radius: 3px; font-size: 0.85em; "
+            "color: #fff; }\n.badge.fail { background: #c0392b; } .badge.pass { background: #2e7d32; } "
+            ".badge.gen { background: #6a5acd; }\nsection { border-top: 1px solid #ccc; padding-top: 0.5em; "
+            "margin-top: 1.5em; } section.fail h2 { color: #c0392b; }\nh2 { font-size: 1.1em; }\n"
+            ".frame { position: relative; display: inline-block; line-height: 0; }\n"
+            ".worst { position: absolute; box-sizing: border-box; border: 2px solid cyan; outline: 1px solid #000; "
+            "pointer-events: none; }\nfigcaption { max-width: 24em; margin-top: 0.3em; }\n"
+            "tr.checked td { font-weight: bold; background: #fff8e0; }\n"
+            "pre { background: #f6f6f6; padding: 0.6em; white-space: pre-wrap; }\n")
+
+
+def _entry(e: dict, label: dict) -> tuple[str, str]:
+    """One check's line of the list and its section of the page."""
+    from adsref.report.check import CHECK_METRICS, ENCODINGS
+    from adsref.report.html import _fmt
+    from adsref.report.metrics import METRIC_NAMES
+
+    esc = html.escape
+    a = esc(e["anchor"])
+    cls = {"fail": "fail", "pass": "pass"}.get(e["status"], "gen")
+    value = e.get("value")
+    numbers = ("" if "passed" not in e else
+               f"{esc(e['metric'])} = {'undefined' if value is None else format(value, '.4g')} "
+               f"(tolerance {e['tol']:.4g})")
+    toc = (f"<li><a href=\"#{a}\"><span class=\"badge {cls}\">{label[e['status']]}</span></a> "
+           f"<code>{esc(e['nodeid'])}</code>{' #' + str(e['nth']) if e['nth'] > 1 else ''} "
+           f"{esc(numbers)}</li>")
+    pics = e.get("pictures", {})
+    W, H = e.get("size", [1, 1])
+    zoom = max(1, 240 // max(W, 1))
+    mark = ""
+    if e.get("worst_box"):
+        r0, r1, c0, c1 = e["worst_box"]
+        mark = (f"<span class=\"worst\" style=\"left: {100 * c0 / W:.3f}%; top: {100 * r0 / H:.3f}%; "
+                f"width: {100 * (c1 - c0 + 1) / W:.3f}%; height: {100 * (r1 - r0 + 1) / H:.3f}%\"></span>")
+
+    def picture(key, caption):
+        if key not in pics:
+            return ""
+        return (f"<figure><span class=\"frame\"><img src=\"{esc(pics[key])}\" alt=\"{esc(caption)}\" "
+                f"width=\"{W * zoom}\" height=\"{H * zoom}\">{mark}</span><figcaption>{caption}"
+                f"</figcaption></figure>")
+
+    ref_caption = ("adsref's reference render of the " + esc(e["against"]) if e["mode"] == "scene"
+                   else "the baseline <code>" + esc(e["against"]) + "</code>")
+    figs = [picture("image", "the image checked"), picture("reference", ref_caption)]
+    if "diff" in pics:
+        largest = (e.get("metrics") or {}).get("max_abs")
+        figs.append(f"<figure><img src=\"{esc(pics['diff'])}\" alt=\"difference heat map\"><figcaption>"
+                    f"|image - reference|, the largest channel, over the {e.get('pixels', 0)} pixels compared "
+                    f"(largest {_fmt(largest)}{': the images are identical there' if largest == 0 else ''}); "
+                    "cyan box: the worst region</figcaption></figure>")
+    table = ""
+    if e.get("metrics"):
+        key = CHECK_METRICS[e["metric"]][0]
+        checked = ' class="checked"'
+        rows = "".join(f"<tr{checked if k == key else ''}><td>{esc(k)}</td>"
+                       f"<td>{_fmt(e['metrics'].get(k))}</td></tr>" for k in METRIC_NAMES
+                       if k != "flip_mean" or e["metric"] == "flip")
+        table = (f"<table><tr><th>metric</th><th>value ({e.get('pixels', 0)} pixels compared)</th></tr>"
+                 f"{rows}</table>")
+    verdict = ""
+    if "passed" in e:
+        higher = CHECK_METRICS[e["metric"]][2]
+        verdict = (f"<p class=\"verdict\"><b>{esc(e['metric'])} = {'undefined' if value is None else _fmt(value)}"
+                   f"</b>, tolerance {e['tol']:.4g} ({'passes at or above' if higher else 'passes at or below'})"
+                   f"; image {esc(ENCODINGS.get(e.get('encoding', 'float'), ''))}, shown at exposure "
+                   f"x{e['exposure']:.3g}</p>")
+    section = (
+        f"<section id=\"{a}\" class=\"{cls}\"><h2><span class=\"badge {cls}\">{label[e['status']]}</span> "
+        f"<code>{esc(e['nodeid'])}</code>{' (check ' + str(e['nth']) + ')' if e['nth'] > 1 else ''}</h2>"
+        f"<p>against the {'' if e['mode'] == 'scene' else 'baseline '}{esc(e['against'])}</p>{verdict}"
+        f"<pre>{esc(e['text'])}</pre><div class=\"row\">{''.join(figs)}</div>{table}</section>")
+    return toc, section
+
+
 def report_page(entries: list[dict]) -> str:
     """The run's page: a summary line, a list of the checks, then one section per check, failures first."""
-    from adsref.report.check import CHECK_METRICS, ENCODINGS
-    from adsref.report.html import REPORT_CSS, _fmt
-    from adsref.report.metrics import METRIC_NAMES
+    from adsref.report.html import REPORT_CSS
 
     esc = html.escape
     entries = sorted(entries, key=lambda e: (_ORDER.get(e["status"], 3), e.get("seq", 0)))
     counts = {s: sum(e["status"] == s for e in entries) for s in _ORDER}
     label = {"fail": "FAIL", "pass": "pass", "baseline written": "baseline written"}
-    toc, sections = [], []
-    for e in entries:
-        a = esc(e["anchor"])
-        cls = {"fail": "fail", "pass": "pass"}.get(e["status"], "gen")
-        value = e.get("value")
-        numbers = ("" if "passed" not in e else
-                   f"{esc(e['metric'])} = {'undefined' if value is None else format(value, '.4g')} "
-                   f"(tolerance {e['tol']:.4g})")
-        toc.append(f"<li><a href=\"#{a}\"><span class=\"badge {cls}\">{label[e['status']]}</span></a> "
-                   f"<code>{esc(e['nodeid'])}</code>{' #' + str(e['nth']) if e['nth'] > 1 else ''} "
-                   f"{esc(numbers)}</li>")
-        pics = e.get("pictures", {})
-        W, H = e.get("size", [1, 1])
-        zoom = max(1, 240 // max(W, 1))
-        mark = ""
-        if e.get("worst_box"):
-            r0, r1, c0, c1 = e["worst_box"]
-            mark = (f"<span class=\"worst\" style=\"left: {100 * c0 / W:.3f}%; top: {100 * r0 / H:.3f}%; "
-                    f"width: {100 * (c1 - c0 + 1) / W:.3f}%; height: {100 * (r1 - r0 + 1) / H:.3f}%\"></span>")
-
-        def picture(key, caption):
-            if key not in pics:
-                return ""
-            return (f"<figure><span class=\"frame\"><img src=\"{esc(pics[key])}\" alt=\"{esc(caption)}\" "
-                    f"width=\"{W * zoom}\" height=\"{H * zoom}\">{mark}</span><figcaption>{caption}"
-                    f"</figcaption></figure>")
-
-        ref_caption = ("adsref's reference render of the " + esc(e["against"]) if e["mode"] == "scene"
-                       else "the baseline <code>" + esc(e["against"]) + "</code>")
-        figs = [picture("image", "the image checked"), picture("reference", ref_caption)]
-        if "diff" in pics:
-            largest = (e.get("metrics") or {}).get("max_abs")
-            figs.append(f"<figure><img src=\"{esc(pics['diff'])}\" alt=\"difference heat map\"><figcaption>"
-                        f"|image - reference|, the largest channel, over the {e.get('pixels', 0)} pixels compared "
-                        f"(largest {_fmt(largest)}{': the images are identical there' if largest == 0 else ''}); "
-                        "cyan box: the worst region</figcaption></figure>")
-        table = ""
-        if e.get("metrics"):
-            key = CHECK_METRICS[e["metric"]][0]
-            checked = ' class="checked"'
-            rows = "".join(f"<tr{checked if k == key else ''}><td>{esc(k)}</td>"
-                           f"<td>{_fmt(e['metrics'].get(k))}</td></tr>" for k in METRIC_NAMES
-                           if k != "flip_mean" or e["metric"] == "flip")
-            table = (f"<table><tr><th>metric</th><th>value ({e.get('pixels', 0)} pixels compared)</th></tr>"
-                     f"{rows}</table>")
-        verdict = ""
-        if "passed" in e:
-            higher = CHECK_METRICS[e["metric"]][2]
-            verdict = (f"<p class=\"verdict\"><b>{esc(e['metric'])} = {'undefined' if value is None else _fmt(value)}"
-                       f"</b>, tolerance {e['tol']:.4g} ({'passes at or above' if higher else 'passes at or below'})"
-                       f"; image {esc(ENCODINGS.get(e.get('encoding', 'float'), ''))}, shown at exposure "
-                       f"x{e['exposure']:.3g}</p>")
-        sections.append(
-            f"<section id=\"{a}\" class=\"{cls}\"><h2><span class=\"badge {cls}\">{label[e['status']]}</span> "
-            f"<code>{esc(e['nodeid'])}</code>{' (check ' + str(e['nth']) + ')' if e['nth'] > 1 else ''}</h2>"
-            f"<p>against the {'' if e['mode'] == 'scene' else 'baseline '}{esc(e['against'])}</p>{verdict}"
-            f"<pre>{esc(e['text'])}</pre><div class=\"row\">{''.join(figs)}</div>{table}</section>")
-    css = (".badge { display: inline-block; padding: 0 0.4em; border-radius: 3px; font-size: 0.85em; "
-           "color: #fff; }\n.badge.fail { background: #c0392b; } .badge.pass { background: #2e7d32; } "
-           ".badge.gen { background: #6a5acd; }\nsection { border-top: 1px solid #ccc; padding-top: 0.5em; "
-           "margin-top: 1.5em; } section.fail h2 { color: #c0392b; }\nh2 { font-size: 1.1em; }\n"
-           ".frame { position: relative; display: inline-block; line-height: 0; }\n"
-           ".worst { position: absolute; box-sizing: border-box; border: 2px solid cyan; outline: 1px solid #000; "
-           "pointer-events: none; }\nfigcaption { max-width: 24em; margin-top: 0.3em; }\n"
-           "tr.checked td { font-weight: bold; background: #fff8e0; }\n"
-           "pre { background: #f6f6f6; padding: 0.6em; white-space: pre-wrap; }\n")
+    toc, sections = zip(*(_entry(e, label) for e in entries)) if entries else ((), ())
+    css = _PAGE_CSS
     summary = (f"{len(entries)} check{'s' * (len(entries) != 1)}: {counts['fail']} failed, {counts['pass']} "
                f"passed" + (f", {counts['baseline written']} baselines written" if counts['baseline written'] else ""))
     return f"""<!doctype html>
