@@ -1,8 +1,9 @@
 """The package's layers, in order, and no import cycle, function-level imports included.
 
-Every module of ``adsref`` is parsed (``ast``) and every ``import`` in it collected, those inside functions
-too (a lazy import is still a dependency: it only hides a cycle until the function runs); only an
-``if TYPE_CHECKING:`` block's imports are left out (a type for annotations, never imported at run time).  The module graph
+Every module of ``adsref`` is parsed (``ast``) and every ``import`` in it collected, those inside
+functions too (a lazy import is still a dependency: it only hides a cycle until the function runs); only
+an ``if TYPE_CHECKING:`` block's imports are left out (a type for annotations, never imported at run
+time).  The module graph
 must be acyclic (networkx), and each module may import only modules of its own layer or a lower one
 (:data:`LAYERS`, lowest first; a module belongs to the longest prefix that names it).  No function is longer
 than :data:`MAX_FUNCTION_LINES` lines.
