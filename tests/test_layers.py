@@ -138,3 +138,11 @@ def test_no_function_over_80_lines():
                 if lines > MAX_FUNCTION_LINES:
                     long.append(f"adsref.{name}.{node.name}: {lines} lines")
     assert not long, "functions over 80 lines:\n" + "\n".join(long)
+
+
+def test_one_reader_of_the_backend_variable():
+    """``ADSREF_BACKEND`` is read in one place, :mod:`adsref.backends.select`, which decides the backend once."""
+    readers = sorted(name for name, path in modules().items()
+                     if any(isinstance(node, ast.Constant) and node.value == "ADSREF_BACKEND"
+                            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))))
+    assert readers == ["backends.select"]
