@@ -149,3 +149,17 @@ def test_drjit_renders_a_frame_whose_top_band_is_empty_at_the_real_band_size():
     a = adsref.render(scene, backend="numpy")
     np.testing.assert_array_equal(a.object_id, b.object_id)
     np.testing.assert_allclose(b.rgb, a.rgb, rtol=1e-5 + 5e-7 * SHININESS, atol=1e-5 * float(a.rgb.max()))
+
+
+def test_drjit_renders_are_the_same_from_render_to_render():
+    """The slow profile's find: with bands rasterized on two worker threads while the calling thread shaded, one
+    sample in a few hundred thousand came out with another triangle in about one drjit render in five (drjit's
+    kernels evaluated from two Python threads at once).  Every kernel of a render now holds one lock
+    (adsref.backends.runtime.KERNELS).  Forty renders of that frame must all be numpy's (before: 4 of 5 runs of
+    16 renders had a differing one)."""
+    require_drjit()
+    scene = adsref.scene_from_dict(scene_dict(44, 18, 44, "gouraud", "none", "ball"))
+    with mock.patch.object(schedule, "BAND_SAMPLES", 1 << 8), mock.patch.dict(os.environ, {"ADSREF_THREADS": "2"}):
+        expected = adsref.render(scene, backend="numpy").object_id
+        for _ in range(40):
+            np.testing.assert_array_equal(adsref.render(scene, backend="drjit").object_id, expected)

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from adsref.backends.runtime import KERNELS
+
 from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep
 
 RUN_LENGTH = 4   # mean span length above which a band's spans are written as runs, not depth-tested per pixel
@@ -154,8 +156,12 @@ class SpanKernel:
         only the pixels that several spans cover are depth-tested.  Either
         way a pixel covered once gets its one triangle, as in the span
         buffer, and overlaps are decided by the span buffer's keys, so the
-        buffers are the same.
+        buffers are the same.  Band workers call it; its kernels hold :data:`adsref.backends.runtime.KERNELS`.
         """
+        with KERNELS:
+            return self._visibility(r0, r1, width, perspective)
+
+    def _visibility(self, r0: int, r1: int, width: int, perspective: bool) -> np.ndarray:
         dr, L = self.dr, self.L
         I64 = L.Int64
         n_pix = (r1 - r0) * width

@@ -17,10 +17,18 @@ import glob
 import os
 import re
 import sys
+import threading
 
 _SEARCH = ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib", "/usr/local/lib")
 _state: tuple | None = None
 _told = False
+
+# Held by every thread while it records or evaluates drjit kernels of a render (the span kernel on the band
+# workers, the shading and resolve on the calling thread), so that one thread's kernels run at a time, each on
+# drjit's pool of every core.  Evaluated from two Python threads at once, one sample in a few hundred thousand
+# of the span kernel's visibility came out with another triangle, in about one render in five (a band of a
+# ball at ssaa 44: tests/test_every_size.py's slow profile); with the lock, none in 80.
+KERNELS = threading.RLock()
 
 
 def _llvm_version(path: str) -> int | None:

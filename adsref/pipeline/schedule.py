@@ -16,6 +16,7 @@ from typing import Callable
 
 import numpy as np
 
+from adsref.backends.runtime import KERNELS
 from adsref.pipeline.film import Film
 from adsref.pipeline.raster import Spans, Triangles, rasterize_spans
 
@@ -81,6 +82,11 @@ class BandWorker:
         film.resolve(r.band, r.vis, samples)
         return r.seconds, t_shade, perf_counter() - t
 
+    def shade_and_resolve_locked(self, r: Rastered) -> tuple[float, float, float]:
+        """:meth:`shade_and_resolve` holding :data:`adsref.backends.runtime.KERNELS` (the kernel backends)."""
+        with KERNELS:
+            return self.shade_and_resolve(r)
+
     def whole(self, band: tuple[int, int]) -> tuple[float, float, float]:
         return self.shade_and_resolve(self.raster(band))
 
@@ -95,9 +101,9 @@ def run(worker: BandWorker, progress: Callable[[int, int], None] | None = None) 
     with ThreadPoolExecutor(max_workers=workers) as pool:
         if worker.shading.threaded:
             jobs = pool.map(worker.whole, bands) if workers > 1 and len(bands) > 1 else map(worker.whole, bands)
-        else:   # shading recorded here, in band order
+        else:   # shading recorded here, in band order; drjit's kernels from one thread at a time (KERNELS)
             rastered = pool.map(worker.raster, bands) if workers > 1 else map(worker.raster, bands)
-            jobs = map(worker.shade_and_resolve, rastered)
+            jobs = map(worker.shade_and_resolve_locked, rastered)
         for done, seconds in enumerate(jobs, start=1):
             totals += seconds
             if progress is not None:
