@@ -393,3 +393,17 @@ def test_installed_entry_point_loads_the_plugin(request):
     assert module is importlib.import_module(PLUGIN)
     assert request.config.pluginmanager.get_plugin("adsref") is module
     assert callable(request.getfixturevalue("adsref_check"))
+
+
+def test_loading_the_plugin_does_not_import_the_renderer():
+    """pytest loads the plugin in every run of a project that has adsref installed, so loading it must not pay for
+    the renderer (trimesh, scipy, drjit's bindings: about 1.5 s before adsref's names were imported on first
+    use); the fixture imports what it needs when a test calls it."""
+    import subprocess
+    import sys
+
+    code = ("import sys, adsref.testing.plugin\n"
+            "heavy = [m for m in ('trimesh', 'scipy', 'drjit', 'mitsuba', 'adsref.pipeline.render') if m in sys.modules]\n"
+            "print(heavy)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[]", out

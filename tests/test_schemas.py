@@ -316,5 +316,6 @@ def test_top_level_api_is_the_documented_one():
     documented = {"load_scene", "scene_from_dict", "Scene", "render", "RenderResult", "MeshData", "tune_allocator",
                   "SceneError"}
     assert documented <= set(adsref.__all__)
-    public = {n for n, v in vars(adsref).items() if not n.startswith("_") and not inspect.ismodule(v)}
+    # dir(): the names imported on first use too (adsref's module __getattr__)
+    public = {n for n in dir(adsref) if not n.startswith("_") and not inspect.ismodule(getattr(adsref, n))}
     assert public == set(adsref.__all__)
