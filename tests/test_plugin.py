@@ -289,6 +289,36 @@ def test_baseline_dir_option(inner):
     _run(inner, "--adsref-baseline-dir", "stored/images").assert_outcomes(passed=2)
 
 
+def test_two_checks_cannot_write_one_baseline_and_true_names_by_module_class_and_test(inner):
+    """--adsref-generate: the second check that would write the same file in the run fails, naming the first
+    (before: both reported skipped, the second's image kept, so the next run failed the first); baseline=True
+    names the file by module, class and test, so two files' test_x in one folder are two baselines."""
+    inner.makepyfile(test_shared="""
+        import pytest
+        from conftest import render
+
+        @pytest.mark.parametrize("k", [1.0, 1.5])
+        def test_shared(adsref_check, k):
+            adsref_check(render().rgb * k, baseline="shared")
+
+        class TestBall:
+            def test_x(self, adsref_check):
+                adsref_check(render().rgb, baseline=True)
+    """, test_other="""
+        from conftest import render
+
+        def test_x(adsref_check):
+            adsref_check(render().rgb * 0.5, baseline=True)
+    """)
+    result = _run(inner, "--adsref-generate")
+    result.assert_outcomes(skipped=3, failed=1)
+    result.stdout.fnmatch_lines(["*baseline*shared.exr was already written in this run by "
+                                 "test_shared.py::test_shared[[]1.0[]]*"])
+    names = sorted(p.name for p in (inner.path / "baseline").iterdir())
+    assert names == ["shared.exr", "test_other.test_x.exr", "test_shared.TestBall.test_x.exr"], names
+    _run(inner).assert_outcomes(passed=3, failed=1)   # [1.5] against [1.0]'s image: the refusal's point
+
+
 def test_generate_does_not_hide_a_failing_test(inner):
     inner.makepyfile("""
         from conftest import render
@@ -407,3 +437,12 @@ def test_loading_the_plugin_does_not_import_the_renderer():
             "print(heavy)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "[]", out
+
+
+def test_report_numbers_that_came_back_through_json():
+    """A pytest-xdist worker's entries reach the controller through JSON, where an infinite PSNR (an identical
+    image) is the string "inf": the page shows it instead of failing on format(.4g) (before: ValueError)."""
+    from adsref.testing.plugin import _g
+
+    assert _g(float("inf")) == "inf" and _g("inf") == "inf" and _g(None) == "undefined"
+    assert _g(0.012345678) == "0.01235"      # .4g of the float

@@ -11,7 +11,7 @@ image file: EXR/NPY linear, PNG/JPEG 8-bit sRGB) against either
   name of a bundled scene, read by :func:`adsref.load_scene` with ``lights``), exactly as ``adsref check``
   does: no stored files at all; or
 - ``baseline``: a stored image, ``NAME.exr`` (for a float image) or ``NAME.png`` (for an 8-bit one) in the
-  baseline directory; a name with a suffix names the file itself; ``baseline=True`` takes the test's name.
+  baseline directory; a name with a suffix names the file itself; ``baseline=True`` takes the test's module, class and name.
 
 ``metric``, ``tol``, ``mask``, ``convention`` (and keyword-only ``median``, ``p99``) are ``adsref check``'s.
 It returns the :class:`adsref.report.check.CheckResult` when the image is within tolerance; otherwise it
@@ -122,6 +122,7 @@ class _Session:
         self.worker = getattr(config, "workerinput", {}).get("workerid")   # pytest-xdist: a worker's id
         self.entries: list[dict] = []
         self.written = None
+        self.baselines_written: dict[Path, tuple[str, int]] = {}   # --adsref-generate: each file's writer
         if self.report is not None:
             from adsref.files import OutputError, check_output_dir
 
@@ -159,6 +160,13 @@ class _Session:
             path = self._baseline_path(node, baseline, engine.encoding)
             entry.update(mode="baseline", against=str(path))
             if self.generate:
+                writer = self.baselines_written.setdefault(path, (node.nodeid, nth))
+                if writer != (node.nodeid, nth):
+                    text = (f"baseline {path} was already written in this run by {writer[0]}"
+                            f"{f' (check {writer[1]})' if writer[1] > 1 else ''}: give each check its own baseline "
+                            "name, or the second would overwrite the first")
+                    self._record(entry, "fail", None, text, image=engine.rgb)
+                    raise AssertionError(text)
                 self._write_baseline(path, engine, image)
                 node.stash.setdefault(_ITEM_WRITTEN, []).append(str(path))
                 res = check_against_baseline(engine, path, metric=metric, tol=tol, median=median, p99=p99,
@@ -185,11 +193,12 @@ class _Session:
 
     def _baseline_path(self, node, baseline, encoding: str) -> Path:
         """``NAME`` -> ``DIR/NAME.exr`` (float image) or ``DIR/NAME.png`` (8-bit); a name with one of check's
-        suffixes is the file's own; ``True`` -> the test's name."""
+        suffixes is the file's own; ``True`` -> the test's module, class and name (``test_file.TestClass.test_name_param_``)."""
         from adsref.report.check import IMAGE_SUFFIXES
 
-        if baseline is True:
-            name = re.sub(r"[^A-Za-z0-9_.-]+", "_", node.name).strip("_.") or "baseline"
+        if baseline is True:   # module, class and test: two files' test_x in one folder are two baselines
+            parts = [Path(node.path).stem] + node.nodeid.split("::")[1:]
+            name = re.sub(r"[^A-Za-z0-9_.-]+", "_", ".".join(parts)).strip("_.") or "baseline"
         elif isinstance(baseline, (str, os.PathLike)):
             name = os.fspath(baseline)
         else:
@@ -251,6 +260,14 @@ class _Session:
         shutil.rmtree(parts, ignore_errors=True)
         write_text(self.index, report_page(entries))
         self.written = (len(entries), sum(e["status"] == "fail" for e in entries))
+
+
+def _g(value) -> str:
+    """A number of the report, ``.4g``; None is "undefined", and a string is shown as it is (a pytest-xdist worker's
+    entries come back through JSON, where an infinite PSNR is the string ``"inf"``)."""
+    if value is None:
+        return "undefined"
+    return html.escape(value) if isinstance(value, str) else format(value, ".4g")
 
 
 def _scene(scene, lights):
@@ -344,8 +361,7 @@ def _entry(e: dict, label: dict) -> tuple[str, str]:
     cls = {"fail": "fail", "pass": "pass"}.get(e["status"], "gen")
     value = e.get("value")
     numbers = ("" if "passed" not in e else
-               f"{esc(e['metric'])} = {'undefined' if value is None else format(value, '.4g')} "
-               f"(tolerance {e['tol']:.4g})")
+               f"{esc(e['metric'])} = {_g(value)} (tolerance {_g(e['tol'])})")
     toc = (f"<li><a href=\"#{a}\"><span class=\"badge {cls}\">{label[e['status']]}</span></a> "
            f"<code>{esc(e['nodeid'])}</code>{' #' + str(e['nth']) if e['nth'] > 1 else ''} "
            f"{esc(numbers)}</li>")
@@ -387,7 +403,7 @@ def _entry(e: dict, label: dict) -> tuple[str, str]:
     if "passed" in e:
         higher = CHECK_METRICS[e["metric"]][2]
         verdict = (f"<p class=\"verdict\"><b>{esc(e['metric'])} = {'undefined' if value is None else _fmt(value)}"
-                   f"</b>, tolerance {e['tol']:.4g} ({'passes at or above' if higher else 'passes at or below'})"
+                   f"</b>, tolerance {_g(e['tol'])} ({'passes at or above' if higher else 'passes at or below'})"
                    f"; image {esc(ENCODINGS.get(e.get('encoding', 'float'), ''))}, shown at exposure "
                    f"x{e['exposure']:.3g}</p>")
     section = (
