@@ -432,3 +432,36 @@ def test_ctrl_c_says_what_is_done_and_how_to_resume(tmp_path):
     assert len(df) == N_LONG and df["point"].is_unique and (df["status"] == "ok").all()
     kept = df.set_index("point").loc[ok["point"], "finished"].to_numpy()
     assert (kept == ok["finished"].to_numpy()).all()
+
+
+def test_the_sweep_lock_on_a_read_only_lock_file_and_on_a_file_system_without_locks(tmp_path, monkeypatch):
+    """Another user's 0644 lock file in a shared folder: locked through a read-only descriptor (flock needs no
+    write access), so the sweep runs; a file system whose flock fails (ENOLCK) is one line naming --out, not a
+    traceback (before: both an internal error).  Simulated: os.open refuses O_RDWR, fcntl.flock raises ENOLCK."""
+    import errno
+    import fcntl
+    import os
+
+    from adsref.errors import SceneError
+    from adsref.sweep import lock
+
+    real_open = os.open
+
+    def no_write(path, flags, *mode):
+        if flags & os.O_RDWR:
+            raise PermissionError(errno.EACCES, "Permission denied", str(path))
+        return real_open(path, flags, *mode)
+
+    (tmp_path / lock.LOCK).write_text("")
+    monkeypatch.setattr(lock.os, "open", no_write)
+    with lock.hold(tmp_path):
+        assert (tmp_path / lock.LOCK).read_text() == ""        # held, with no pid written
+    monkeypatch.setattr(lock.os, "open", real_open)
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(lock.fcntl, "flock", no_locks)
+    with pytest.raises(SceneError, match=r"--out: cannot lock .*No locks available"):
+        with lock.hold(tmp_path):
+            pass

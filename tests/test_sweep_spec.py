@@ -197,3 +197,25 @@ def test_unreachable_scheduler_leaves_nothing_behind(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert r.stderr.startswith(f"adsref: error: tcp://127.0.0.1:{port}: --scheduler: cannot reach the Dask scheduler")
     assert not out.exists()
+
+
+def test_a_sweeps_base_scene_may_be_a_bundled_name_or_a_gltf_file(tmp_path, capsys):
+    """``scene = "showcase"`` is the bundled scene, as every command takes it (before: "scene file not found");
+    ``scene = "spot.glb"`` sweeps a glTF file through the TOML wrapper's form, ``gltf = ...`` (before: a
+    UnicodeDecodeError traceback, TOML-parsing the binary file); a name that is neither is one line naming both."""
+    import shutil
+
+    from adsref.scene import bundled
+
+    (tmp_path / "named.toml").write_text('scene = "showcase"\n[[axes]]\nkey = "render.ssaa"\nvalues = [1, 2]\n')
+    sweep = load_sweep(tmp_path / "named.toml")
+    assert sweep.scene_source == str(bundled.path("showcase")) and len(make_plan(sweep).points) == 2
+    shutil.copy(bundled.path("spot"), tmp_path / "spot.glb")
+    (tmp_path / "g.toml").write_text('scene = "spot.glb"\n[[axes]]\nkey = "render.width"\nvalues = [16, 24]\n')
+    plan = make_plan(load_sweep(tmp_path / "g.toml"))
+    assert [p.values for p in plan.points] == [(16,), (24,)]
+    assert load_sweep(tmp_path / "g.toml").scene == {"gltf": str((tmp_path / "spot.glb").resolve())}
+    (tmp_path / "bad.toml").write_text('scene = "nosuch"\n[[axes]]\nkey = "render.ssaa"\nvalues = [1, 2]\n')
+    assert main(["sweep", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "o"), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scene file not found" in err[0] and "bundled scene" in err[0]

@@ -18,7 +18,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from adsref.errors import SweepBusyError
+from adsref.errors import SceneError, SweepBusyError
 
 LOCK = ".sweep.lock"
 
@@ -38,12 +38,23 @@ def hold(out: str | Path, wait: bool = False, stream=None):
     """Hold ``out``'s sweep lock for the ``with`` block.  Held by another process: a :class:`SweepBusyError`
     naming its pid, or, with ``wait``, one line on ``stream`` (stderr) and a wait until it is released."""
     out = Path(out)
-    fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT, 0o666)   # the umask applies, as to every output
+    writable = True
+    try:
+        try:
+            fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT, 0o666)   # the umask applies, as to every output
+        except PermissionError:   # another user's lock file in a shared folder: flock works on a read-only file
+            fd, writable = os.open(out / LOCK, os.O_RDONLY), False
+    except OSError as exc:
+        raise SceneError(str(out), "--out",
+                         f"cannot open the sweep's lock file {out / LOCK}: {exc.strerror}") from None
     held = False
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        except OSError as exc:
+            if not isinstance(exc, BlockingIOError):   # ENOLCK: a file system without locks
+                raise SceneError(str(out), "--out", f"cannot lock {out / LOCK}: {exc.strerror} (one sweep per "
+                                                    "directory needs a file system with flock)") from None
             pid = holder(fd)
             if not wait:
                 raise SweepBusyError(str(out), pid) from None
@@ -52,12 +63,13 @@ def hold(out: str | Path, wait: bool = False, stream=None):
                   flush=True)
             fcntl.flock(fd, fcntl.LOCK_EX)
         held = True
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        if writable:              # (a read-only lock file cannot name its holder: the next sweep says so)
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         yield
     finally:
         try:
-            if held:
+            if held and writable:
                 os.ftruncate(fd, 0)   # no stale pid once this sweep ends
         finally:
             os.close(fd)              # closing the last descriptor releases the lock

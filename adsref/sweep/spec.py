@@ -33,6 +33,8 @@ from adsref.errors import SceneError
 from adsref.scene.load import describe_value as _describe
 from adsref.scene.load import load_scene, scene_from_dict
 from adsref.scene.model import Scene
+from adsref.scene.bundled import resolve_scene
+from adsref.scene.gltf import GLTF_SUFFIXES
 
 HARNESS_DEFAULTS = {"spp": 64, "mode": "per-light", "variant": None, "specular": True}   # compare()'s defaults
 MODES = ("per-light", "joint")
@@ -136,8 +138,16 @@ def _base_scene(value, source: str, here: Path) -> tuple[dict, Path, str]:
         raise SceneError(source, "scene", f"expected a scene file name or a table, got {_describe(value)}")
     path = (here / value)
     if not path.is_file():
-        raise SceneError(source, "scene", f"scene file not found: {path}")
+        try:   # a bundled scene's name ("showcase"), as every command takes one
+            path = resolve_scene(value) if "/" not in value else path
+        except SceneError:
+            path = here / value
+        if not path.is_file():
+            raise SceneError(source, "scene", f"scene file not found: {here / value} (nor a bundled scene of that "
+                                              "name: adsref scenes lists them)")
     load_scene(path)  # the base scene must be valid by itself: the loader's own message if not
+    if path.suffix.lower() in GLTF_SUFFIXES:   # a glTF file: the TOML wrapper's form, whose keys the axes set
+        return {"gltf": str(path.resolve())}, path.parent, str(path)
     with path.open("rb") as fh:
         return tomllib.load(fh), path.parent, str(path)
 
