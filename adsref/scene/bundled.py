@@ -27,6 +27,10 @@ from adsref.errors import SceneError
 KINDS = ("toml", "gltf", "sweep")
 
 
+__all__ = ["Bundled", "data_dir", "golden_dir", "goldens", "path", "resolve_scene", "resolve_sweep", "scenes",
+           "sweeps"]
+
+
 @dataclass(frozen=True)
 class Bundled:
     """One bundled file: ``name`` (what a command takes), ``kind`` (``toml``, ``gltf`` or ``sweep``), its
