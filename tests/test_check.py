@@ -242,3 +242,19 @@ def test_worst_region_text_does_not_follow_the_process_print_options():
     finally:
         np.set_printoptions(**old)
     assert line in worst_region(img, ref, mask)
+
+
+def test_an_arrays_error_names_it_once():
+    """An image given as an array is named ``IMAGE`` once in its error (before: ``IMAGE: IMAGE: expected ...``);
+    a file's error names the file, then ``IMAGE``."""
+    import numpy as np
+
+    from adsref.errors import SceneError
+    from adsref.report.check import as_engine_image
+
+    with pytest.raises(SceneError) as exc:
+        as_engine_image(np.zeros((4, 4)))
+    assert str(exc.value) == "IMAGE: expected an (H, W, 3) image, got shape (4, 4)"
+    with pytest.raises(SceneError) as exc:
+        as_engine_image(np.zeros((4, 4)), source="shot.npy")
+    assert str(exc.value).startswith("shot.npy: IMAGE: expected an (H, W, 3) image")

@@ -319,3 +319,22 @@ def test_top_level_api_is_the_documented_one():
     # dir(): the names imported on first use too (adsref's module __getattr__)
     public = {n for n in dir(adsref) if not n.startswith("_") and not inspect.ismodule(getattr(adsref, n))}
     assert public == set(adsref.__all__)
+
+
+def test_a_results_file_of_a_newer_format_is_refused_not_rewritten(sweep_dir, tmp_path):
+    """A results directory a newer adsref wrote (format 2) is refused with one line naming the file and both
+    versions; before, this adsref restated its rows down into format 1 and deleted the newer file."""
+    import shutil
+
+    from adsref.errors import SceneError
+    from adsref.sweep.run import execute
+
+    path, out = sweep_dir
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    f = next(iter(sorted((copy / "results.parquet").glob("*.parquet"))))
+    table = pq.read_table(f)
+    pq.write_table(table.replace_schema_metadata({b"schema_version": b"2"}), f)
+    with pytest.raises(SceneError, match=r"newer adsref \(results format 2; this adsref writes 1\)"):
+        execute(path, copy, workers=1, retries=0, progress=False, report=False)
+    assert pq.read_schema(f).metadata[b"schema_version"] == b"2"     # left as it was

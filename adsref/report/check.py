@@ -270,10 +270,10 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
     image = np.asarray(engine.rgb, dtype=np.float64)[..., :3]
     rs = scene.render
     if image.shape[:2] != (rs.height, rs.width):
-        raise SceneError(source, "IMAGE", f"size mismatch: the image is {image.shape[1]}x{image.shape[0]}, "
+        raise SceneError(source, _key(source), f"size mismatch: the image is {image.shape[1]}x{image.shape[0]}, "
                                           f"the scene renders {rs.width}x{rs.height}")
     if not np.all(np.isfinite(image)):
-        raise SceneError(source, "IMAGE", f"{int(np.count_nonzero(~np.isfinite(image)))} non-finite values")
+        raise SceneError(source, _key(source), f"{int(np.count_nonzero(~np.isfinite(image)))} non-finite values")
     result = render(scene)
     ref = encode_like(result.rgb.astype(np.float64) / (math.pi if convention == "radiance" else 1.0),
                       engine.encoding)
@@ -322,6 +322,12 @@ def judge(engine: EngineImage, image: np.ndarray, ref: np.ndarray, region: np.nd
                        encoding=engine.encoding, reference_note=note, worst_box=box)
 
 
+def _key(source: str) -> str:
+    """The key path of an image's error: ``IMAGE`` after a file's name; nothing after ``IMAGE`` itself (an array:
+    ``IMAGE: expected ...``, not ``IMAGE: IMAGE: expected ...``)."""
+    return "" if source == "IMAGE" else "IMAGE"
+
+
 def as_engine_image(image, source: str = "IMAGE") -> tuple[EngineImage, str]:
     """``image`` (a path, an :class:`EngineImage`, a linear float (H, W, 3) array or a uint8 one of 8-bit sRGB
     codes) as an :class:`EngineImage`, with the name its errors use (the path, else ``source``)."""
@@ -333,7 +339,7 @@ def as_engine_image(image, source: str = "IMAGE") -> tuple[EngineImage, str]:
 
     arr = np.asarray(image)
     if arr.ndim != 3 or arr.shape[2] < 3:
-        raise SceneError(source, "IMAGE", f"expected an (H, W, 3) image, got shape {arr.shape}")
+        raise SceneError(source, _key(source), f"expected an (H, W, 3) image, got shape {arr.shape}")
     arr = arr[..., :3]
     if arr.dtype == np.uint8:
         return EngineImage(decode8(arr), "srgb8"), source
@@ -361,12 +367,12 @@ def check_against_baseline(image, baseline: str | Path, *, metric: str = "rmse",
     name = Path(baseline).name
     img = np.asarray(engine.rgb, dtype=np.float64)
     if img.shape != base.rgb.shape:
-        raise SceneError(source, "IMAGE", f"size mismatch: the image is {img.shape[1]}x{img.shape[0]}, the "
+        raise SceneError(source, _key(source), f"size mismatch: the image is {img.shape[1]}x{img.shape[0]}, the "
                                           f"baseline {name} is {base.rgb.shape[1]}x{base.rgb.shape[0]}")
     if not np.all(np.isfinite(img)):
-        raise SceneError(source, "IMAGE", f"{int(np.count_nonzero(~np.isfinite(img)))} non-finite values")
+        raise SceneError(source, _key(source), f"{int(np.count_nonzero(~np.isfinite(img)))} non-finite values")
     if engine.encoding == "float" and base.encoding != "float":
-        raise SceneError(source, "IMAGE", f"the image is linear float but the baseline {name} is "
+        raise SceneError(source, _key(source), f"the image is linear float but the baseline {name} is "
                                           f"{ENCODINGS[base.encoding]}; store a float baseline (EXR) for it")
     if engine.encoding == "float":
         if Path(baseline).suffix.lower() == ".exr":

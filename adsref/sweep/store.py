@@ -28,6 +28,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from adsref.errors import SceneError
 from adsref.files import atomic_path, move_aside
 from adsref.schemas import SCHEMA_VERSIONS, TABLE_METADATA_KEY
 
@@ -120,6 +121,15 @@ def same_schema(a: pa.Schema, b: pa.Schema) -> bool:
     return a.equals(b) and (a.metadata or {}).get(version) == (b.metadata or {}).get(version)
 
 
+def _version(table_schema: pa.Schema) -> int | None:
+    """A results file's format version (None for files written before it was kept, or unreadable)."""
+    raw = (table_schema.metadata or {}).get(TABLE_METADATA_KEY.encode())
+    try:
+        return int(raw) if raw is not None else None
+    except ValueError:
+        return None
+
+
 def _write_atomic(path: Path, table: pa.Table) -> None:
     """``pq.write_table`` through :func:`adsref.files.atomic_path` (a ``.``-name dataset discovery ignores)."""
     with atomic_path(path) as tmp:
@@ -171,6 +181,11 @@ class ResultStore:
             table = self._rows(f)
             if table is None:
                 continue
+            newer = _version(table.schema)
+            if newer is not None and newer > SCHEMA_VERSIONS["sweep-row"]:   # never rewrite a newer format down
+                raise SceneError(str(f), "schema_version",
+                                 f"written by a newer adsref (results format {newer}; this adsref writes "
+                                 f"{SCHEMA_VERSIONS['sweep-row']}): use that adsref, or another --out")
             ids, status = table.column("point").to_pylist(), table.column("status").to_pylist()
             if same_schema(table.schema, self.schema) and all(i in by_id and i not in ok for i in ids) and \
                     (f.name.startswith("point-") or all(s == "ok" for s in status)):
