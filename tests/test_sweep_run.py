@@ -439,7 +439,6 @@ def test_the_sweep_lock_on_a_read_only_lock_file_and_on_a_file_system_without_lo
     write access), so the sweep runs; a file system whose flock fails (ENOLCK) is one line naming --out, not a
     traceback (before: both an internal error).  Simulated: os.open refuses O_RDWR, fcntl.flock raises ENOLCK."""
     import errno
-    import fcntl
     import os
 
     from adsref.errors import SceneError
