@@ -464,3 +464,25 @@ def test_the_sweep_lock_on_a_read_only_lock_file_and_on_a_file_system_without_lo
     with pytest.raises(SceneError, match=r"--out: cannot lock .*No locks available"):
         with lock.hold(tmp_path):
             pass
+
+
+def test_an_unreadable_results_file_is_an_error_not_damage(tmp_path, monkeypatch):
+    """A results file pyarrow may not open (permission denied: another user's) is one line naming it and stays
+    where it is; only a file pyarrow cannot parse is damage, moved to DIR/damaged/ and recomputed (before:
+    both were moved aside).  Simulated: pq.read_table raises PermissionError (root reads every file)."""
+    from adsref.errors import SceneError
+    from adsref.sweep import store
+
+    f = tmp_path / "point-0.parquet"
+    f.write_bytes(b"PAR1")
+
+    def denied(path, *a, **k):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(store.pq, "read_table", denied)
+    with pytest.raises(SceneError, match="cannot read this results file: permission denied"):
+        store.read_rows(f)
+    monkeypatch.undo()
+    with pytest.raises(store.DamagedFile):      # four bytes are no Parquet file: damage
+        store.read_rows(f)
+    assert f.exists()

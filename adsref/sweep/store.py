@@ -20,6 +20,7 @@ again; :func:`load_results` leaves it out with the same warning.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import sys
@@ -50,7 +51,12 @@ def read_rows(path: Path) -> pa.Table:
         table = pq.read_table(path)
     except FileNotFoundError:
         raise
-    except (pa.ArrowException, OSError) as exc:
+    except OSError as exc:
+        if isinstance(exc, PermissionError) or exc.errno in (errno.EACCES, errno.EPERM):
+            # unreadable, not damaged: the file stays where it is (moving it aside would recompute its points)
+            raise SceneError(str(path), "", "cannot read this results file: permission denied") from None
+        raise DamagedFile(path, " ".join(str(exc).split())[:200] or type(exc).__name__) from None
+    except pa.ArrowException as exc:
         raise DamagedFile(path, " ".join(str(exc).split())[:200] or type(exc).__name__) from None
     missing = [c for c in ("point", "status") if c not in table.column_names]
     if missing:
