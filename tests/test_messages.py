@@ -95,3 +95,19 @@ def test_a_light_without_shadows_still_counts_as_mitsuba_shadows_it():
     off = dataclasses.replace(showcase, lights=tuple(dataclasses.replace(light, shadows=False)
                                                      for light in showcase.lights))
     assert occluded_pixels(off) == occluded_pixels(showcase) > 0
+
+
+def test_the_occlusion_count_is_made_once_per_scene(monkeypatch):
+    """compare's curves hand the same scene to Mitsuba four more times; its shadows note counts the occluded
+    pixels once (two adsref renders), not once per Mitsuba render."""
+    import adsref.pipeline.render as R
+    from adsref.harness import mitsuba
+
+    calls = []
+    real = R.render
+    monkeypatch.setattr(R, "render", lambda *a, **k: calls.append(1) or real(*a, **k))
+    scene = adsref.load_scene(bundled.path("showcase"))
+    first = shadow_notes(scene, ambient_compared=False)
+    assert shadow_notes(scene, ambient_compared=False) == first and len(calls) == 2
+    other = adsref.load_scene(bundled.path("showcase"))   # another scene object: counted anew
+    assert f"the {mitsuba.occluded_pixels(other)} pixels in a shadow" in first[0] and len(calls) == 4

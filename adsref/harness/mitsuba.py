@@ -319,11 +319,23 @@ def _can_occlude(scene: Scene) -> bool:
     return len(scene.objects) > 1 or (len(scene.objects) == 1 and scene.objects[0].mesh not in CONVEX_BUILTINS)
 
 
+_OCCLUDED: list = [None, None]   # the last scene counted (kept alive, so its identity stays its own) and its count
+
+
 def occluded_pixels(scene: Scene) -> int | None:
     """The covered pixels where some light's shadow ray is blocked, as Mitsuba sees the scene (every light casts
     shadows there): adsref's render at ssaa 1 with exact shadows (Embree's rays) against the same render without
     them, counting the pixels the shadows darken.  These renders are the harness's, under the default memory
-    budget (the scene's ``max_memory`` is for its own render); None where that budget refuses them."""
+    budget (the scene's ``max_memory`` is for its own render); None where that budget refuses them.  The count
+    of the last scene is kept: compare's curves render the same scene object in Mitsuba four more times."""
+    if _OCCLUDED[0] is scene:
+        return _OCCLUDED[1]
+    count = _count_occluded(scene)
+    _OCCLUDED[:] = [scene, count]
+    return count
+
+
+def _count_occluded(scene: Scene) -> int | None:
     import dataclasses
 
     from adsref.pipeline.budget import MemoryBudgetError
