@@ -37,6 +37,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("",),                           # the package itself (adsref/__init__.py: the public names)
     ("report", "export"),
     ("harness",),
+    ("engines",),                    # the real engines (browsers, Blender) and their report, against harness and readings
     ("sweep", "studies", "testing"),
     ("cli", "comparison", "mitsuba_bridge"),
 ]
