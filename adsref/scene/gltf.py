@@ -11,7 +11,8 @@ Mapping (KhronosGroup/glTF extensions/2.0/Khronos/KHR_lights_punctual/README.md)
   half-angles (radians; defaults 0 and pi/4);
 - ``lights="gltf"``: the extension's range window ``max(min(1 - (d/range)^4, 1), 0) / d^2`` (inverse square
   without ``range``) and spot ramp ``saturate(cd scale + offset)^2``; ``threejs``, ``filament``, ``babylon``,
-  ``blender``: the same light as that engine's loader and shader read it (:data:`ENGINE_LIGHTS`);
+  ``blender`` (an alias of ``cycles``), ``cycles``, ``eevee``: the same light as that engine's loader and shader
+  read it (:data:`ENGINE_LIGHTS`);
 - materials: ``kd = baseColorFactor`` (times ``baseColorTexture``, decoded from sRGB), ``ka = kd`` (the ambient
   term then matches a uniform sky, as Mitsuba's ``constant`` emitter); ``extras.adsref`` may give ``ambient``,
   ``specular``, ``shininess``;
@@ -41,8 +42,10 @@ from adsref.materials.colors import srgb_to_linear
 from adsref.scene.model import MeshData
 
 GLTF_SUFFIXES = (".gltf", ".glb")
-LIGHT_READINGS = ("gltf", "threejs", "filament", "babylon", "blender")
+LIGHT_READINGS = ("gltf", "threejs", "filament", "babylon", "blender", "cycles", "eevee")
+BLENDER_READINGS = ("blender", "cycles", "eevee")   # Blender's importer: cd -> W; ``blender`` is ``cycles``
 BLENDER_LM_PER_W = 683.0        # glTF-Blender-IO addons/io_scene_gltf2/blender/com/conversion.py PBR_WATTS_TO_LUMENS
+EEVEE_LIGHT_THRESHOLD = 0.01    # Blender's scene.eevee.light_threshold default (DNA_scene_defaults.h)
 _TRIANGLE_MODES = (4, 5)        # TRIANGLES, TRIANGLE_STRIP (trimesh decodes both)
 _TRIMESH_MODES = (0, 1, 4, 5)   # POINTS and LINES become non-mesh geometry in trimesh; other modes it skips
 _LIGHTS_EXT = "KHR_lights_punctual"
@@ -305,7 +308,7 @@ def _light_table(light: dict, M: np.ndarray, reading: str, src: str, key: str) -
     # default): a point or spot gets W = cd * 4 pi / 683 (calc_energy_pointlike), which Blender radiates as
     # W / (4 pi) per sr, spots too ("as if they're points", blender/exp/lights.py); a sun W/m^2 = lux / 683
     # (calc_energy_directional): the ADS colour is intensity / 683 in each case
-    scale = intensity / BLENDER_LM_PER_W if reading == "blender" else intensity
+    scale = intensity / BLENDER_LM_PER_W if reading in BLENDER_READINGS else intensity
     axis = -M[:3, 2]
     if np.linalg.norm(axis) == 0:
         raise SceneError(src, key, "the light's node has a singular transform (no -Z axis)")
@@ -313,7 +316,7 @@ def _light_table(light: dict, M: np.ndarray, reading: str, src: str, key: str) -
     if kind == "directional":
         return table | {"direction": (axis / np.linalg.norm(axis)).tolist()}
     rng = _number(light.get("range"), src, f"{key}.range", math.inf, exclusive=True)
-    table |= {"position": M[:3, 3].tolist(), "attenuation": ENGINE_LIGHTS[reading][0](rng, intensity)}
+    table |= {"position": M[:3, 3].tolist(), "attenuation": _attenuation(reading, rng, intensity, color)}
     if kind == "point":
         return table
     spot = light.get("spot")
@@ -362,11 +365,41 @@ def _blender_att(rng: float, intensity: float):
     return [0.0, 0.0, 1.0]
 
 
+def eevee_influence_radius(intensity: float, color=(1.0, 1.0, 1.0), threshold: float = EEVEE_LIGHT_THRESHOLD):
+    """EEVEE's influence radius of a point or spot light imported from glTF: ``R = sqrt(max(rgb) W / 100 /
+    threshold)`` with ``W = intensity 4 pi / 683`` (the importer's SPEC conversion) and ``rgb`` the light's
+    colour: the distance where the brightest channel's inverse-square "power" ``max(rgb) W / 100 / d^2`` falls to
+    ``threshold`` (blender/blender source/blender/draw/engines/eevee_next/eevee_light.cc ``Light::
+    shape_parameters_set``, ``max_power = reduce_max(color) * |power / 100|``, and ``attenuation_radius_get``,
+    ``sqrtf(light_power / light_threshold)``; diffuse and specular factors 1).  0.25 cd gives 0.068 m."""
+    watts = intensity * 4.0 * math.pi / BLENDER_LM_PER_W
+    return math.sqrt(max(color) * watts / 100.0 / threshold)
+
+
+def _eevee_att(rng: float, intensity: float, color=(1.0, 1.0, 1.0)):
+    """EEVEE: no ``range`` imported (as :func:`_blender_att`), and every light windowed by its influence radius
+    (:func:`eevee_influence_radius`, the ``eevee`` model of :mod:`adsref.lights.attenuation`); a black light
+    (radius 0) is culled, inverse square here."""
+    radius = eevee_influence_radius(intensity, color)
+    return [0.0, 0.0, 1.0] if radius <= 0 else {"model": "eevee", "radius": radius}
+
+
 # reading -> (attenuation table from the light's range and intensity, spot falloff name); the formulas in
-# adsref.lights
+# adsref.lights.  ``cycles`` is ``blender`` (the name kept as an alias); ``eevee`` needs the colour too
+# (:func:`_attenuation`); both read a cone as Blender's smoothstep (Cycles kernel/light/spot.h, EEVEE
+# eevee_light_lib.glsl ``light_spot_attenuation``: the same ``smoothstep((cos - cos(s/2)) / ((1 - cos(s/2)) b))``)
 ENGINE_LIGHTS = {"gltf": (_gltf_att, "gltf"), "threejs": (_threejs_att, "threejs"),
                  "filament": (_filament_att, "filament"), "babylon": (_babylon_att, "babylon"),
-                 "blender": (_blender_att, "blender")}
+                 "blender": (_blender_att, "blender"), "cycles": (_blender_att, "blender"),
+                 "eevee": (_eevee_att, "blender")}
+
+
+def _attenuation(reading: str, rng: float, intensity: float, color: list[float]):
+    """The attenuation table of a light read as ``reading``: :data:`ENGINE_LIGHTS`' function of its range and
+    intensity; EEVEE's of its colour as well (its influence radius follows the brightest channel)."""
+    if reading == "eevee":
+        return _eevee_att(rng, intensity, color)
+    return ENGINE_LIGHTS[reading][0](rng, intensity)
 
 
 def _lights(doc, world: dict[int, np.ndarray], reading: str, src: str) -> list[tuple[str, dict]]:
