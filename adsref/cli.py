@@ -1,4 +1,4 @@
-"""Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``sweep``;
+"""Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``engine``, ``sweep``;
 ``adsref study``; ``adsref scenes`` (the bundled scenes and sweeps).
 
 A scene argument is a file, or the name of a bundled scene (``adsref render showcase -o x.exr``); a sweep
@@ -6,7 +6,8 @@ argument a file, or the name of a bundled sweep.
 
 Exit status: 0 on success, 2 on a bad scene or argument (one line naming the
 file and key), 1 on an internal failure; ``check`` exits 1 for an image outside its tolerance, ``sweep`` when
-any point failed.
+any point failed; ``engine`` exits 3 when the engine cannot run here (one line: what is missing, how to install
+it) and 1 when it started but failed (one line: its error).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import sys
 import traceback
 from pathlib import Path
 
+from adsref.engines import ENGINE_NAMES, EngineError, EngineUnavailable
 from adsref.errors import SceneError
 from adsref.files import OutputWriteError, check_output_dir, check_output_file
 from adsref.report.images import OUTPUT_SUFFIXES
@@ -96,6 +98,18 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--compact", action="store_true", help="only merge DIR's finished rows into fewer files")
     w.add_argument("--wait", action="store_true", help="if another sweep is running into DIR, wait for it to end "
                                                        "(default: exit 2 naming its pid)")
+
+    g = sub.add_parser("engine", help="render a scene with a real engine (three.js, Babylon.js, Filament, the glTF "
+                                      "Sample Viewer, Cycles, EEVEE) into linear float EXR")
+    g.add_argument("name", metavar="NAME", choices=ENGINE_NAMES, help="the engine: " + ", ".join(ENGINE_NAMES))
+    g.add_argument("scene", help=SCENE_HELP + "; a TOML scene is exported to glTF first")
+    g.add_argument("-o", "--output", required=True, help="output image: .exr (linear float), .png or .npy")
+    g.add_argument("--width", type=_positive_int, help="image width (default: the scene's)")
+    g.add_argument("--height", type=_positive_int, help="image height (default: the scene's)")
+    g.add_argument("--spp", type=_positive_int, help="samples per pixel for Cycles and EEVEE (the web engines take "
+                                                     "one sample per pixel, at its centre)")
+    g.add_argument("--specular", action="store_true", help="the engine's own material model (default: diffuse only, "
+                                                           "each engine's Lambert)")
 
     b = sub.add_parser("scenes", help="list the bundled scenes and sweeps: name, kind, description")
     b.add_argument("--paths", action="store_true", help="print each one's file instead of its description")
@@ -266,6 +280,20 @@ def _cmd_check(args) -> int:
     return 0 if res.passed else 1
 
 
+def _cmd_engine(args) -> int:
+    from adsref.engines import render_engine
+    from adsref.report.images import write_image
+
+    out = check_output_file(args.output, OUTPUT_SUFFIXES)
+    res = render_engine(args.name, args.scene, width=args.width, height=args.height, spp=args.spp,
+                        specular=args.specular)
+    write_image(out, res.rgb)
+    for note in res.notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"{res.engine} {res.version}: {res.rgb.shape[1]}x{res.rgb.shape[0]} in {res.seconds:.2f} s: wrote {out}")
+    return 0
+
+
 def _cmd_sweep(args) -> int:
     import shlex
 
@@ -344,11 +372,17 @@ def main(argv=None) -> int:
     tune_allocator()
     try:
         return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare, "export": _cmd_export,
-                "check": _cmd_check, "sweep": _cmd_sweep, "study": _cmd_study,
+                "check": _cmd_check, "engine": _cmd_engine, "sweep": _cmd_sweep, "study": _cmd_study,
                 "scenes": _cmd_scenes}[args.command](args)
     except SceneError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)
         return 2
+    except EngineUnavailable as exc:
+        print(f"adsref: error: {exc}", file=sys.stderr)
+        return 3
+    except EngineError as exc:
+        print(f"adsref: error: {exc}", file=sys.stderr)
+        return 1
     except OutputWriteError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)
         return 1
