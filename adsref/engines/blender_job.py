@@ -1,24 +1,30 @@
 """The script Blender runs for ``adsref engine cycles|eevee``: a separate Python process that imports ``bpy``
-(the ``bpy`` wheel, Blender as a Python module), so that adsref's own process never loads Blender.
+(the ``bpy`` wheel, Blender as a Python module), so that adsref's own process never loads Blender.  This module
+imports ``bpy`` only inside :func:`run`.
 
 ``python blender_job.py JOB.json`` reads the job (``glb``, ``exr``, ``result``, ``width``, ``height``, ``spp``,
-``specular``, ``engine`` ``cycles``/``eevee``, ``shadows``), renders the glTF file with Blender and writes
-the linear float32 EXR and a JSON result (``version``, ``seconds``, ``notes``).  What it sets, and why:
+``specular``, ``engine`` ``cycles``/``eevee``, ``shadows``, ``camera``: adsref's camera for a file without one,
+``light_tree``), renders the glTF file with Blender and writes the linear float32 EXR and a JSON result
+(``version``, ``seconds``, ``notes``, or ``error``: one line).  What it sets, and why:
 
 - a factory-empty scene (``wm.read_factory_settings(use_empty=True)``) and Blender's own glTF importer
   (``io_scene_gltf2``, lighting mode ``SPEC``), so that the importer's mapping of KHR_lights_punctual is what is
   rendered: ``W = cd 4 pi / 683`` for a point or spot, ``spot_size = 2 outer``, ``spot_blend = 1 - inner/outer``,
-  no ``range``;
-- the imported camera (the importer sets ``angle_y = yfov`` with a vertical sensor fit), ``width`` x ``height`` at
-  100 %;
+  no ``range`` (glTF-Blender-IO ``blender/imp/light.py``);
+- the imported camera (the importer sets ``angle_y = yfov`` with a vertical sensor fit), else the job's, at
+  ``width`` x ``height``, 100 %, square pixels;
 - every point and spot light of radius 0 (``shadow_soft_size``) without soft falloff (``use_soft_falloff``): an
-  inverse-square point; shadows off unless the job asks for them (``use_shadow``);
-- a black world (Background strength 0);
+  inverse-square point; suns of angle 0; shadows (``use_shadow``) only where the job asks (adsref's scene has
+  them);
+- a black world (Background strength 0), film not transparent;
 - diffuse only unless ``specular``: each material's Principled BSDF replaced by a Diffuse BSDF (roughness 0, i.e.
   Lambert ``kd / pi``) fed by whatever fed the Principled's Base Color (factor, texture);
 - Cycles on the CPU, direct light only (every bounce count 0), ``spp`` samples, no adaptive sampling, no
-  denoising, no light threshold, a fixed seed and a 0.01 px box filter (pixel centres, as adsref samples);
-  EEVEE ``spp`` anti-aliasing samples, no ray tracing, no AO, no fast GI, no clamps;
+  denoising, no light threshold, no clamps, seed 0, a 0.01 px box filter (pixel centres, as adsref samples) and
+  the light tree off unless ``light_tree`` (on point_lights.glb its importance sampling was 5 times noisier than
+  picking lights by power);
+- EEVEE ``spp`` samples through a 0.01 px film filter, no ray tracing, AO, fast GI or clamps, the scene's light
+  threshold (0.01);
 - the view transform ``Standard`` with exposure 0 and gamma 1, and an OPEN_EXR 32-bit RGB file (scene-linear
   Rec.709: Blender writes float files unconverted).
 """
@@ -42,20 +48,46 @@ def _import(bpy, glb: str) -> None:
     bpy.ops.import_scene.gltf(filepath=glb, export_import_convert_lighting_mode="SPEC")
 
 
+def _add_camera(bpy, scene, cam: dict):
+    """The camera adsref fits to a file without one (``position``, ``target``, ``up`` in glTF's Y-up frame; a
+    vertical ``fov`` or, orthographic, ``height``), in Blender's Z-up frame as the importer converts glTF's:
+    ``(x, y, z) -> (x, -z, y)``.  A camera looks down its -Z with +Y up in both."""
+    from mathutils import Matrix, Vector
+
+    axes = Matrix(((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0)))
+    eye, target, up = (axes @ Vector(cam[k]) for k in ("position", "target", "up"))
+    forward = (target - eye).normalized()
+    right = forward.cross(up).normalized()
+    rotation = Matrix((right, right.cross(forward), -forward)).transposed()
+    data = bpy.data.cameras.new("adsref camera")
+    data.sensor_fit = "VERTICAL"
+    data.clip_start = max(cam.get("near") or 0.01, 1e-6)
+    if cam.get("type") == "orthographic":
+        data.type, data.ortho_scale = "ORTHO", cam["height"]
+    else:
+        data.angle_y = math.radians(cam["fov"])
+    obj = bpy.data.objects.new("adsref camera", data)
+    obj.matrix_world = Matrix.Translation(eye) @ rotation.to_4x4()
+    scene.collection.objects.link(obj)
+    return obj
+
+
 def _camera(bpy, scene, job: dict) -> str:
-    """The imported camera (the first one), at the job's size; the note says its field of view."""
+    """The imported camera (the first by name), else the job's (adsref's fitted one), at the job's size; the note
+    says which and its field of view."""
     cams = sorted((o for o in scene.objects if o.type == "CAMERA"), key=lambda o: o.name)
-    if not cams:
-        raise RuntimeError("the glTF file has no camera (adsref exports one: render the scene's export)")
-    scene.camera = cams[0]
+    if not cams and not job.get("camera"):
+        raise RuntimeError("the glTF file has no camera and the job gives none")
+    scene.camera = cams[0] if cams else _add_camera(bpy, scene, job["camera"])
     r = scene.render
     r.resolution_x, r.resolution_y, r.resolution_percentage = job["width"], job["height"], 100
     r.pixel_aspect_x = r.pixel_aspect_y = 1.0
     r.film_transparent = False
-    cam = cams[0].data
+    cam, which = scene.camera.data, ("imported" if cams else "adsref's fitted camera, the file has none")
     if cam.type == "PERSP":
-        return f"camera {cams[0].name}: sensor fit {cam.sensor_fit}, vertical fov {math.degrees(cam.angle_y):.4f} deg"
-    return f"camera {cams[0].name}: {cam.type}, ortho_scale {cam.ortho_scale:.6g}"
+        return f"camera {scene.camera.name} ({which}): sensor fit {cam.sensor_fit}, vertical fov " \
+               f"{math.degrees(cam.angle_y):.4f} deg"
+    return f"camera {scene.camera.name} ({which}): {cam.type}, ortho_scale {cam.ortho_scale:.6g}"
 
 
 def _lights(scene, shadows: bool) -> list[str]:
@@ -169,12 +201,14 @@ def run(job: dict) -> dict:
     loaded = time.perf_counter()
     _import(bpy, job["glb"])
     scene = bpy.context.scene
-    notes = [_camera(bpy, scene, job)] + _lights(scene, job.get("shadows", False))
+    shadows = bool(job.get("shadows", False))
+    notes = [_camera(bpy, scene, job)] + _lights(scene, shadows)
+    notes.append(f"shadows {'on' if shadows else 'off'} (as adsref renders the scene)")
     _world(bpy, scene)
     if not job.get("specular", False):
         notes.append(f"diffuse only: {_diffuse_only(bpy)} Principled BSDF replaced by Diffuse BSDF (roughness 0)")
     if job["engine"] == "cycles":
-        _cycles(scene, job["spp"], job.get("light_tree", True))
+        _cycles(scene, job["spp"], job.get("light_tree", False))
         notes.append(f"Cycles CPU, {job['spp']} spp, bounces 0, box filter 0.01 px, light tree "
                      f"{scene.cycles.use_light_tree}")
     else:
@@ -184,6 +218,11 @@ def run(job: dict) -> dict:
     prepared = time.perf_counter()
     bpy.ops.render.render(write_still=True)
     done = time.perf_counter()
+    if job["engine"] == "eevee":
+        import gpu
+
+        notes.append(f"GPU: {gpu.platform.backend_type_get()} {gpu.platform.renderer_get()}, "
+                     f"{gpu.platform.version_get()}")
     notes.append(f"bpy import {loaded - started:.2f} s, glTF import and setup {prepared - loaded:.2f} s, "
                  f"render {done - prepared:.2f} s")
     return {"version": bpy.app.version_string, "seconds": done - prepared, "notes": notes}
@@ -196,7 +235,7 @@ def main(argv: list[str]) -> int:
     try:
         result = run(job)
     except Exception as exc:  # the reason travels back to adsref as one line, not a traceback
-        result, code = {"error": f"{type(exc).__name__}: {exc}"}, 3
+        result, code = {"error": " ".join(f"{type(exc).__name__}: {exc}".split())}, 3
     else:
         code = 0
     with open(job["result"], "w", encoding="utf-8") as fh:

@@ -84,8 +84,11 @@ def threejs_legacy(r, distance=0.0, decay=1.0):
 
 
 def eevee(r, radius=10.0):
-    """Blender EEVEE (eevee_light_lib.glsl ``light_influence_attenuation``): inverse square times the influence
-    window ``saturate(1 - (d^2/R^2)^2)^2``."""
+    """Blender EEVEE (source/blender/draw/engines/eevee_next/shaders/eevee_light_lib.glsl
+    ``light_influence_attenuation``, Frostbite's window): inverse square times the influence window
+    ``saturate(1 - (d^2/R^2)^2)^2``.  EEVEE gives every point and spot light a radius (eevee_light.cc
+    ``attenuation_radius_get``): its custom distance, else where its brightest channel falls to the scene's light
+    threshold, :func:`adsref.scene.gltf.eevee_influence_radius` (the ``eevee`` reading of a glTF light)."""
     with np.errstate(divide="ignore"):
         return _sat(1.0 - (r * r / (radius * radius)) ** 2) ** 2 / (r * r)
 
