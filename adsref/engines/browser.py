@@ -10,8 +10,9 @@ answers three prefixes:
 - ``/scene/<job>/<file>``: the job's glTF file and the files beside it (a ``.gltf``'s buffers and images).
 
 Chromium runs through Playwright's sync API (``/usr/bin/chromium`` or ``ADSREF_CHROMIUM``; Playwright's own
-browser download is never used) with WebGL2 on SwiftShader (:data:`CHROMIUM_ARGS`).  Every request outside
-127.0.0.1 is aborted, so a page cannot wait on the network.
+browser download is never used) with WebGL2 on SwiftShader (:data:`CHROMIUM_ARGS`), in one browser context
+whose HTTP cache keeps the npm modules between renders.  No host name resolves (``--host-resolver-rules``), so
+a page cannot reach or wait on the network.
 
 **The page protocol** (all a page needs to know).  The runner opens
 ``/pages/<engine>.html?scene=/scene/<job>/<file>&width=W&height=H&specular=0|1`` in a fresh page (a fresh WebGL
@@ -25,7 +26,11 @@ and sets ``window.adsrefResult`` to
   ``notes`` a list of strings (what the page changed or could not do);
 - or ``{ok: false, error: "..."}``.
 
-The runner waits for it (``timeout``, 60 s by default); an uncaught page error ends the wait at once.  Console
+The runner waits for it (``timeout``, 60 s by default); an uncaught page error ends the wait at once.  A page
+that also defines ``window.adsrefRender(query)`` (``query``: ``{scene, width, height, specular}``, ``specular`` a
+boolean) is kept open after a successful render, and the session's next job for the same page calls it instead of
+loading the page again (its scripts are parsed once per session); it must set ``window.adsrefResult`` the same way
+and start each render from a fresh canvas and WebGL context.  Console
 errors and uncaught exceptions are collected and named in the :class:`~adsref.engines.EngineError` of a failed
 render.  ``web/adsref-page.js`` has the page side: ``params()``, ``floatResult()``, ``finish()``, ``fail()``,
 ``run()``.
@@ -50,6 +55,8 @@ CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ("--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                  "--ignore-gpu-blocklist", "--disable-background-networking", "--disable-component-update",
                  "--disable-sync", "--no-first-run")
+# no host name resolves but the runner's own address: a page cannot reach (or wait on) the network
+_OFFLINE = "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1"
 PAGE_TIMEOUT_S = 60.0
 # before any script of a page: uncaught errors, rejected promises and scripts that failed to load (an error event
 # on a <script>, seen in the capture phase) end the runner's wait at once
@@ -134,7 +141,10 @@ class _Handler(http.server.BaseHTTPRequestHandler):
         self.send_response(200)
         self.send_header("Content-Type", _CONTENT_TYPES.get(file.suffix.lower(), "application/octet-stream"))
         self.send_header("Content-Length", str(len(data)))
-        self.send_header("Cache-Control", "no-store")
+        # the npm packages do not change during a session: the browser's cache (one context per session) keeps
+        # them from one render to the next; pages and scenes are fetched anew
+        cache = "max-age=86400, immutable" if path.startswith("/node_modules/") else "no-store"
+        self.send_header("Cache-Control", cache)
         self.end_headers()
         self.wfile.write(data)
 
@@ -169,6 +179,37 @@ class _Server(http.server.ThreadingHTTPServer):
         return file
 
 
+# Playwright's sync driver: one per process (a second sync_playwright() in the same thread refuses to start while
+# the first runs), shared by the sessions open at a time, stopped when the last one closes
+_DRIVER: dict = {"playwright": None, "users": 0}
+
+
+def _driver_acquire():
+    from playwright.sync_api import sync_playwright
+
+    if _DRIVER["playwright"] is None:
+        _DRIVER["playwright"] = sync_playwright().start()
+    _DRIVER["users"] += 1
+    return _DRIVER["playwright"]
+
+
+def _driver_release() -> None:
+    _DRIVER["users"] -= 1
+    if _DRIVER["users"] <= 0 and _DRIVER["playwright"] is not None:
+        _DRIVER["playwright"].stop()
+        _DRIVER["playwright"], _DRIVER["users"] = None, 0
+
+
+class _Tab:
+    """An open page and the console errors and uncaught exceptions it reported during the current job."""
+
+    def __init__(self, page):
+        self.page = page
+        self.errors: list[str] = []
+        page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: self.errors.append(str(e)))
+
+
 class EngineSession:
     """One HTTP server and one lazily launched Chromium, reused by every web render until :meth:`close`.
 
@@ -181,6 +222,8 @@ class EngineSession:
         self._server: _Server | None = None
         self._playwright = None
         self._browser = None
+        self._context = None
+        self._tabs: dict[str, _Tab] = {}   # page name -> its open page, kept for the next job (adsrefRender)
         self._jobs = itertools.count()
 
     def __enter__(self) -> EngineSession:
@@ -190,8 +233,6 @@ class EngineSession:
         self.close()
 
     def _start(self) -> None:
-        from playwright.sync_api import sync_playwright
-
         if self._server is None:
             self._server = _Server()
             root = node_modules()
@@ -199,13 +240,19 @@ class EngineSession:
                 self._server.roots["node_modules"] = root
             threading.Thread(target=self._server.serve_forever, name="adsref-engines-http", daemon=True).start()
         if self._browser is None:
-            self._playwright = sync_playwright().start()
+            self._playwright = _driver_acquire()
             try:
                 self._browser = self._playwright.chromium.launch(executable_path=chromium(), headless=True,
-                                                                 args=list(CHROMIUM_ARGS))
+                                                                 args=[*CHROMIUM_ARGS, _OFFLINE])
+                # one context: its HTTP cache keeps the npm modules from one render to the next
+                self._context = self._browser.new_context(device_scale_factor=1)
+                self._context.add_init_script(_WATCH_ERRORS)
             except Exception:
-                self._playwright.stop()
+                if self._browser is not None:
+                    self._browser.close()
+                self._browser = None
                 self._playwright = None
+                _driver_release()
                 raise
             self.launches += 1
 
@@ -225,12 +272,13 @@ class EngineSession:
         job = f"j{next(self._jobs)}"
         with self._server.lock:
             self._server.jobs[job] = Path(glb).resolve().parent
-        query = urllib.parse.urlencode({"scene": f"/scene/{job}/{Path(glb).name}", "width": width, "height": height,
-                                        "specular": int(bool(specular))})
-        url = f"http://127.0.0.1:{self._server.server_address[1]}/pages/{page}?{query}"
+        query = {"scene": f"/scene/{job}/{Path(glb).name}", "width": width, "height": height,
+                 "specular": int(bool(specular))}
+        url = f"http://127.0.0.1:{self._server.server_address[1]}/pages/{page}?{urllib.parse.urlencode(query)}"
+        query["specular"] = bool(specular)
         t0 = time.perf_counter()
         try:
-            result, errors = self._run(url, width, height, timeout)
+            result, errors = self._run(page, url, query, timeout)
         finally:
             with self._server.lock:
                 self._server.jobs.pop(job, None)
@@ -244,36 +292,47 @@ class EngineSession:
                 "version": str(result.get("version", "")), "notes": tuple(str(n) for n in result.get("notes", ())),
                 "seconds": seconds}
 
-    def _run(self, url: str, width: int, height: int, timeout: float | None) -> tuple[dict | None, list[str]]:
-        """Load ``url`` in a fresh page and wait for ``window.adsrefResult`` (or an uncaught error)."""
+    def _run(self, page_name: str, url: str, query: dict, timeout: float | None) -> tuple[dict | None, list[str]]:
+        """Render one job: in the page already open for ``page_name`` through its ``window.adsrefRender`` if it
+        has one, else by loading ``url`` in a new page; wait for ``window.adsrefResult`` (or an uncaught error).
+        A page that rendered and has ``adsrefRender`` stays open for the next job; any other is closed."""
         from playwright.sync_api import Error as PlaywrightError
 
         timeout = self.timeout if timeout is None else timeout
-        context = self._browser.new_context(viewport={"width": width, "height": height}, device_scale_factor=1)
-        errors: list[str] = []
-        crashed: list[str] = []
+        tab = self._tabs.pop(page_name, None)
+        keep = False
         try:
-            context.route("**/*", lambda route: route.continue_() if urllib.parse.urlsplit(route.request.url)
-                          .hostname == "127.0.0.1" else route.abort())
-            context.add_init_script(_WATCH_ERRORS)
-            page = context.new_page()
-            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-            page.on("pageerror", lambda e: crashed.append(str(e)))
-            page.goto(url, wait_until="load", timeout=timeout * 1e3)
+            if tab is not None:
+                tab.errors.clear()
+                tab.page.evaluate("(q) => { window.adsrefResult = undefined; window.__adsrefErrors.length = 0;"
+                                  " window.adsrefRender(q); }", query)
+            else:
+                tab = _Tab(self._context.new_page())
+                tab.page.set_viewport_size({"width": query["width"], "height": query["height"]})
+                response = tab.page.goto(url, wait_until="load", timeout=timeout * 1e3)
+                if response is None or not response.ok:
+                    status = "no response" if response is None else f"HTTP {response.status}"
+                    return {"ok": False, "error": f"page {urllib.parse.urlsplit(url).path}: {status}"}, tab.errors
             wait = "() => window.adsrefResult !== undefined || window.__adsrefErrors.length > 0"
             try:
-                page.wait_for_function(wait, timeout=timeout * 1e3, polling=50)
+                tab.page.wait_for_function(wait, timeout=timeout * 1e3, polling=50)
             except PlaywrightError:
-                return None, crashed + errors
-            crashed += page.evaluate("() => window.__adsrefErrors")
-            result = page.evaluate("() => window.adsrefResult ?? null")
+                return None, tab.errors
+            found = tab.page.evaluate("() => [window.adsrefResult ?? null, [...window.__adsrefErrors],"
+                                      " typeof window.adsrefRender === 'function']")
+            result, crashed, reusable = found
+            errors = [e for e in crashed if e not in tab.errors] + tab.errors
             if result is None:
-                result = {"ok": False, "error": crashed[0] if crashed else "the page ended without a result"}
-            return result, crashed + errors
+                result = {"ok": False, "error": errors[0] if errors else "the page ended without a result"}
+            keep = bool(result.get("ok")) and reusable
+            return result, errors
         except PlaywrightError as exc:
-            return {"ok": False, "error": str(exc).splitlines()[0]}, crashed + errors
+            return {"ok": False, "error": str(exc).splitlines()[0]}, tab.errors if tab else []
         finally:
-            context.close()
+            if keep:
+                self._tabs[page_name] = tab
+            elif tab is not None:
+                tab.page.close()
 
     def close(self) -> None:
         """Close the browser and stop the server (a later render starts them again)."""
@@ -281,9 +340,10 @@ class EngineSession:
             try:
                 self._browser.close()
             finally:
-                self._browser = None
-                self._playwright.stop()
+                self._browser = self._context = None
+                self._tabs.clear()
                 self._playwright = None
+                _driver_release()
         if self._server is not None:
             self._server.shutdown()
             self._server.server_close()

@@ -67,10 +67,25 @@ export function requireFloatTargets(gl) {
   }
 }
 
-export async function run(fn) {
+async function once(fn, query, first) {
+  const start = performance.now();
   try {
-    finish(await fn(params()));
+    const result = await fn(query);
+    if (result.ok && Array.isArray(result.notes)) {
+      const took = ((performance.now() - start) / 1000).toFixed(2);
+      result.notes.push(first ? `page: scripts loaded in ${(start / 1000).toFixed(2)} s, rendered and read back in ${took} s`
+                              : `page reused (scripts already loaded): rendered and read back in ${took} s`);
+    }
+    finish(result);
   } catch (error) {
     fail(error);
   }
+}
+
+// fn(query) renders and returns a result (each call from a fresh canvas and WebGL context, disposed after): called
+// now with the page's query, and again by the runner through window.adsrefRender for the session's next jobs;
+// the notes gain the page's timings
+export function run(fn) {
+  window.adsrefRender = (query) => { once(fn, query, false); };
+  once(fn, params(), true);
 }

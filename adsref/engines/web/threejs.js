@@ -50,11 +50,7 @@ function camera(gltf, width, height, notes) {
   return cam;
 }
 
-run(async ({ scene: url, width, height, specular }) => {
-  const canvas = document.createElement("canvas");
-  canvas.width = width; canvas.height = height;
-  const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, alpha: false, depth: true,
-                                             preserveDrawingBuffer: false, powerPreference: "default" });
+async function render(renderer, { scene: url, width, height, specular }) {
   requireFloatTargets(renderer.getContext());
   renderer.setPixelRatio(1);
   renderer.setSize(width, height, false);
@@ -79,11 +75,28 @@ run(async ({ scene: url, width, height, specular }) => {
     type: THREE.FloatType, format: THREE.RGBAFormat, colorSpace: THREE.LinearSRGBColorSpace,
     samples: 0, depthBuffer: true, minFilter: THREE.NearestFilter, magFilter: THREE.NearestFilter,
   });
-  renderer.setRenderTarget(target);
-  renderer.clear();
-  renderer.render(scene, cam);
-  const rgba = new Float32Array(width * height * 4);
-  renderer.readRenderTargetPixels(target, 0, 0, width, height, rgba);
-  renderer.setRenderTarget(null);
-  return floatResult(rgba, width, height, { version: `r${THREE.REVISION}`, notes });
+  try {
+    renderer.setRenderTarget(target);
+    renderer.clear();
+    renderer.render(scene, cam);
+    const rgba = new Float32Array(width * height * 4);
+    renderer.readRenderTargetPixels(target, 0, 0, width, height, rgba);
+    renderer.setRenderTarget(null);
+    return floatResult(rgba, width, height, { version: `r${THREE.REVISION}`, notes });
+  } finally {
+    target.dispose();
+  }
+}
+
+run(async (query) => {
+  const canvas = document.createElement("canvas");
+  canvas.width = query.width; canvas.height = query.height;
+  const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, alpha: false, depth: true,
+                                             preserveDrawingBuffer: false, powerPreference: "default" });
+  try {
+    return await render(renderer, query);
+  } finally {
+    renderer.dispose();
+    renderer.forceContextLoss();   // a fresh WebGL context for every render
+  }
 });
