@@ -99,17 +99,7 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--wait", action="store_true", help="if another sweep is running into DIR, wait for it to end "
                                                        "(default: exit 2 naming its pid)")
 
-    g = sub.add_parser("engine", help="render a scene with a real engine (three.js, Babylon.js, Filament, the glTF "
-                                      "Sample Viewer, Cycles, EEVEE) into linear float EXR")
-    g.add_argument("name", metavar="NAME", choices=ENGINE_NAMES, help="the engine: " + ", ".join(ENGINE_NAMES))
-    g.add_argument("scene", help=SCENE_HELP + "; a TOML scene is exported to glTF first")
-    g.add_argument("-o", "--output", required=True, help="output image: .exr (linear float), .png or .npy")
-    g.add_argument("--width", type=_positive_int, help="image width (default: the scene's)")
-    g.add_argument("--height", type=_positive_int, help="image height (default: the scene's)")
-    g.add_argument("--spp", type=_positive_int, help="samples per pixel for Cycles and EEVEE (the web engines take "
-                                                     "one sample per pixel, at its centre)")
-    g.add_argument("--specular", action="store_true", help="the engine's own material model (default: diffuse only, "
-                                                           "each engine's Lambert)")
+    _engine_parser(sub)
 
     b = sub.add_parser("scenes", help="list the bundled scenes and sweeps: name, kind, description")
     b.add_argument("--paths", action="store_true", help="print each one's file instead of its description")
@@ -124,6 +114,23 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"],
                    help="Mitsuba variant (default: llvm_ad_rgb where LLVM 16+ is found, else scalar_rgb)")
     return p
+
+
+def _engine_parser(sub) -> None:
+    g = sub.add_parser("engine", help="render a scene with a real engine (three.js, Babylon.js, Filament, the glTF "
+                                      "Sample Viewer, Cycles, EEVEE) into linear float EXR",
+                       description="Render SCENE with a real engine through its own glTF loader: linear radiance, no "
+                                   "tone mapping, exposure 1, diffuse only unless --specular. Exit status 3 when the "
+                                   "engine cannot run here (the line says what to install), 1 when it fails.")
+    g.add_argument("name", metavar="NAME", choices=ENGINE_NAMES, help="the engine: " + ", ".join(ENGINE_NAMES))
+    g.add_argument("scene", help=SCENE_HELP + "; a TOML scene is exported to glTF first")
+    g.add_argument("-o", "--output", required=True, help="output image: .exr (linear float), .png or .npy")
+    g.add_argument("--width", type=_positive_int, help="image width (default: the scene's)")
+    g.add_argument("--height", type=_positive_int, help="image height (default: the scene's)")
+    g.add_argument("--spp", type=_positive_int, help="samples per pixel for Cycles and EEVEE (the web engines take "
+                                                     "one sample per pixel, at its centre)")
+    g.add_argument("--specular", action="store_true", help="the engine's own material model (default: diffuse only, "
+                                                           "each engine's Lambert)")
 
 
 def _lights_arg(p) -> None:
