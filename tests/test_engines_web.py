@@ -119,6 +119,28 @@ def test_reused_page_is_faster_and_identical(web):
     assert any("page reused" in n for n in again.notes)
 
 
+def test_toml_scene_is_exported_first(web, tmp_path):
+    """A TOML scene (the bundled showcase) renders through the GLB that ``adsref export`` writes of it: the same
+    pixels as the engine's render of that file exported by hand, the exporter's warnings (ambient, the area
+    light) in the notes; a loaded Scene object takes the same path."""
+    import warnings
+
+    from adsref.export.gltf import export_gltf
+
+    s, _ = web
+    direct = render_engine("threejs", "showcase", width=64, height=48, session=s)
+    assert any(n.startswith("export: ") and "ambient" in n for n in direct.notes)
+    glb = tmp_path / "showcase.glb"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        export_gltf(load_scene("showcase"), glb)
+    by_hand = render_engine("threejs", glb, width=64, height=48, session=s)
+    from_scene = render_engine("threejs", load_scene("showcase"), width=64, height=48, session=s)
+    assert direct.rgb.max() > 0
+    np.testing.assert_array_equal(direct.rgb, by_hand.rgb)
+    np.testing.assert_array_equal(direct.rgb, from_scene.rgb)
+
+
 def test_page_error_is_an_engine_error(web, tmp_path):
     """A file the loader cannot parse ends in an EngineError naming the page's error, long before the time-out."""
     s, _ = web

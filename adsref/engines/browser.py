@@ -266,9 +266,15 @@ class EngineSession:
         """Open ``/pages/<page>`` on ``glb`` as the module docstring says and return its decoded result:
         ``{"rgb": (H, W, 3) float32, "encoding", "version", "notes", "seconds"}``; an
         :class:`~adsref.engines.EngineError` naming the page's error and its console errors otherwise."""
-        from adsref.engines.errors import EngineError
+        from playwright.sync_api import Error as PlaywrightError
 
-        self._start()
+        from adsref.engines.errors import EngineError, EngineUnavailable
+
+        try:
+            self._start()
+        except PlaywrightError as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise EngineUnavailable(engine, f"Chromium ({chromium()}) did not start: {first}") from None
         job = f"j{next(self._jobs)}"
         with self._server.lock:
             self._server.jobs[job] = Path(glb).resolve().parent

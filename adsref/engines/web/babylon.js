@@ -66,7 +66,7 @@ function camera(scene, width, height, notes) {
 }
 
 async function render(engine, { scene: url, width, height, specular }) {
-  requireFloatTargets(engine._gl);
+  requireFloatTargets(engine.getRenderingCanvas().getContext("webgl2"));   // the engine's own context
   engine.setHardwareScalingLevel(1);
   const scene = new Scene(engine);
   scene.clearColor = new Color4(0, 0, 0, 1);
