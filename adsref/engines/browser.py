@@ -15,8 +15,8 @@ whose HTTP cache keeps the npm modules between renders.  No host name resolves (
 a page cannot reach or wait on the network.
 
 **The page protocol** (all a page needs to know).  The runner opens
-``/pages/<engine>.html?scene=/scene/<job>/<file>&width=W&height=H&specular=0|1`` in a fresh page (a fresh WebGL
-context) of a ``W x H`` viewport.  The page loads the scene with its engine's own glTF loader, renders one frame
+``/pages/<engine>.html?scene=/scene/<job>/<file>&width=W&height=H&specular=0|1`` in a new page of a ``W x H``
+viewport.  The page loads the scene with its engine's own glTF loader, renders one frame
 and sets ``window.adsrefResult`` to
 
 - ``{ok: true, width, height, encoding: "float", pixels, version, notes}``: ``pixels`` the base64 of the
