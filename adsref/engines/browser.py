@@ -117,7 +117,7 @@ def availability(packages: tuple[str, ...]) -> str | None:
     try:
         import playwright.sync_api  # noqa: F401
     except ImportError:
-        return "Playwright is not installed: pip install 'adsref[engines]' (its browser download is not needed)"
+        return "Playwright is not installed: pip install playwright (its own browser download is not needed)"
     root = node_modules()
     repo = Path(__file__).resolve().parents[2]
     if root is None:
