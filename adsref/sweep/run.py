@@ -9,7 +9,6 @@ Order, so that a refused sweep leaves nothing behind: the sweep file and every p
 from __future__ import annotations
 
 import json
-import os
 import socket
 from collections import deque
 from dataclasses import dataclass
@@ -19,7 +18,7 @@ from pathlib import Path
 
 import adsref
 from adsref.errors import SceneError, SweepInterrupted
-from adsref.files import write_text
+from adsref.files import check_output_dir, write_text
 from adsref.harness.reference import save_reference
 from adsref.schemas import SCHEMA_VERSIONS
 from adsref.sweep.executors import DaskExecutor, PoolExecutor, check_scheduler
@@ -41,21 +40,6 @@ class SweepRun:
     failed: int
     rendered: int
     references: int
-
-
-def check_out(out: str | Path) -> Path:
-    """The output directory, created and found writable before any work (a SceneError naming ``--out`` if not)."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise SceneError(str(out), "--out", "expected a directory, found a file")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / f".probe-{os.getpid()}"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise SceneError(str(out), "--out", f"cannot write there: {exc.strerror}") from None
-    return out
 
 
 def _write_json(path: Path, data) -> None:
@@ -204,7 +188,7 @@ def execute(path_or_dict, out, workers=None, scheduler=None, retries=2, progress
     """:func:`run_sweep`, also returning the :class:`SweepRun` counts (for the CLI's last line)."""
     plan = make_plan(load_sweep(path_or_dict))
     check_scheduler(scheduler)
-    out = check_out(out)
+    out = check_output_dir(out)
     with hold(out, wait, stream):
         return _execute(plan, out, workers, scheduler, retries, progress, report, stream)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 READINGS = ("gltf", "threejs", "filament", "babylon", "blender")
 INNER, OUTER = 15.0, 30.0          # spot.glb's cone, degrees
@@ -26,7 +27,7 @@ def cone_curves(theta: np.ndarray) -> dict[str, np.ndarray]:
 
 def flux(theta: np.ndarray, f: np.ndarray) -> float:
     """``int f(theta) sin theta dtheta`` over the cone (trapezoid on the grid): flux over ``2 pi I``."""
-    return float(np.trapezoid(f * np.sin(np.radians(theta)), np.radians(theta)))
+    return float(trapezoid(f * np.sin(np.radians(theta)), np.radians(theta)))
 
 
 def curves() -> dict:
