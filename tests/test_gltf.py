@@ -86,12 +86,23 @@ def _smooth(e0, e1, x):
     return t * t * (3 - 2 * t)
 
 
+def _fast_cos(x):
+    """Filament's fast::cos, transcribed from google/filament libs/math/include/math/fast.h in float32 (as
+    setSpotLightCone calls it): x /= 2 pi; x -= 0.25 + floor(x + 0.25); x *= 16 |x| - 8; x += 0.225 x (|x| - 1)."""
+    f = np.float32
+    x = f(x) * f(1 / (2 * math.pi))
+    x = x - (f(0.25) + np.floor(x + f(0.25)))
+    x = x * (f(16) * abs(x) - f(8))
+    return float(x + f(0.225) * x * (abs(x) - f(1)))
+
+
 def _cone(reading, cd, inner, outer):
     ci, co = math.cos(inner), math.cos(outer)
     if reading in ("gltf", "babylon"):
         scale = 1 / max(0.001, ci - co)
         return _sat(cd * scale - co * scale) ** 2
-    if reading == "filament":
+    if reading == "filament":                 # fast::cos of the angles (here inside Filament's [0.5, 90] degrees)
+        ci, co = _fast_cos(inner), _fast_cos(outer)
         scale = 1 / max(1 / 1024, ci - co)
         return _sat(cd * scale - co * scale) ** 2
     if reading == "threejs":
@@ -401,7 +412,6 @@ def test_engine_attenuation_closed_forms(model, d, params, expected):
     ("threejs", 0.0, 60.0, 30.0, None),                                      # smoothstep(0.5, 1, cos 30)
     ("blender", 0.0, 60.0, 30.0, None),                                      # blend 1, size 120: the same
     ("gltf", 30.0, 30.0, None, 0.25),           # inner == outer: scale 1/0.001; cd = cos 30 + 0.0005 -> t = 0.5
-    ("filament", 30.0, 30.0, None, 0.512 ** 2),  # Filament's guard 1/1024: t = 0.0005 * 1024
     ("gltf", 10.0, 40.0, 41.0, 0.0),
 ])
 def test_glTF_cone_falloffs_closed_forms(falloff, inner, outer, theta, expected):

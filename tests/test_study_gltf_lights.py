@@ -35,6 +35,13 @@ def test_cone_against_hand_integrals(study):
     smooth = quad(lambda th: t(th) ** 2 * (3 - 2 * t(th)) * math.sin(th), 0, math.radians(30),
                   points=[math.radians(15)])[0]
     assert h["threejs_flux_ratio"] == pytest.approx(smooth / ramp, rel=1e-3)
+    # Filament's fast::cos moves both cosines up, by d_i at 15 and d_o = 13/15 - sqrt(3)/2 at 30 degrees (by hand
+    # from the polynomial); to first order the squared ramp moves by 2 t (d_o + t (d_i - d_o)) / (ci - co), largest
+    # at t = d_o / (2 (d_o - d_i)): d_o^2 / (2 (d_o - d_i) (ci - co)) = 4.9e-3
+    from adsref.lights.cones import fast_cos
+
+    d_i, d_o = float(fast_cos(math.radians(15))) - ci, 13 / 15 - co
+    assert h["filament_cone_max_diff"] == pytest.approx(d_o ** 2 / (2 * (d_o - d_i) * (ci - co)), rel=2e-2)
 
 
 def test_images_against_mitsuba(study):

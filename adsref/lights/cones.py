@@ -61,13 +61,48 @@ def gltf_ramp(cos_t, inner=0.0, outer=45.0, guard=0.001):
     return t * t
 
 
+def fast_cos(x, dtype=np.float32) -> np.ndarray:
+    """Filament's ``fast::cos`` (google/filament libs/math/include/math/fast.h), step by step in ``dtype`` (float32:
+    the type ``setSpotLightCone`` calls it with).  The range reduction ``u = x / (2 pi)``,
+    ``u -= 1/4 + floor(u + 1/4)`` puts ``u`` in [-1/2, 1/2) with ``cos x = -sin(2 pi u)``; the parabola
+    ``y = u (16 |u| - 8)`` matches it at ``u = 0, +-1/4, +-1/2``; one correction ``y += 0.225 y (|y| - 1)`` leaves an
+    error up to 1.1e-3 (at 79 degrees).  In exact arithmetic 1, 1/2 and 0 at 0, 60 and 90 degrees, 13/15 at 30,
+    0.7078125 at 45: above the cosine below 60 degrees, below it beyond."""
+    t = np.dtype(dtype).type
+    u = np.asarray(x, dtype=dtype) * t(1.0 / (2.0 * np.pi))
+    u = u - (t(0.25) + np.floor(u + t(0.25)))
+    y = u * (t(16.0) * np.abs(u) - t(8.0))
+    return y + t(0.225) * y * (np.abs(y) - t(1.0))
+
+
+FILAMENT_CONE_LIMITS = (0.5, 90.0)   # degrees: setSpotLightCone clamps both half-angles to these
+
+
+def filament_scale_offset(inner: float, outer: float) -> tuple[float, float]:
+    """Filament's spot ``(scale, offset)`` for half-angles ``inner``/``outer`` in degrees (google/filament
+    filament/src/components/LightManager.cpp ``setSpotLightCone``, in float32 as there): both clamped to
+    [0.5, 90] degrees, ``inner`` lowered to ``outer`` where larger, ``cosOuter = fast::cos(outer)`` and
+    ``cosInner = fast::cos(inner)`` (:func:`fast_cos`), ``scale = 1 / max(1/1024, cosInner - cosOuter)``,
+    ``offset = -cosOuter scale``."""
+    f = np.float32
+    lo, hi = f(FILAMENT_CONE_LIMITS[0]) * f(np.pi / 180.0), f(np.pi / 2.0)   # 0.5f * DEG_TO_RAD, PI_2
+    o = min(max(f(np.radians(outer)), lo), hi)
+    i = min(min(max(f(np.radians(inner)), lo), hi), o)
+    co, ci = fast_cos(o), fast_cos(i)
+    scale = f(1.0) / max(f(1.0 / 1024.0), f(ci - co))
+    return float(scale), float(-co * scale)
+
+
 def filament_cone(cos_t, inner=0.0, outer=45.0):
     """Filament (google/filament shaders/src/surface_light_punctual.fs ``getAngleAttenuation``: the square of
-    ``saturate(cd scale + offset)``; filament/src/components/LightManager.cpp ``setSpotLightCone``:
-    ``scale = 1 / max(1/1024, cos inner - cos outer)``, ``offset = -cos outer scale``, both half-angles clamped to
-    pi/2 and ``outer`` raised to ``inner``; libs/gltfio/src/AssetLoader.cpp passes glTF's half-angles as they are):
-    the glTF ramp with a 1/1024 guard."""
-    return gltf_ramp(cos_t, inner, outer, guard=1.0 / 1024.0)
+    ``saturate(cd scale + offset)``; libs/gltfio/src/AssetLoader.cpp passes glTF's half-angles as they are) with
+    the ``scale`` and ``offset`` of :func:`filament_scale_offset`: the glTF ramp, with a 1/1024 guard, of
+    ``fast::cos``'s cosines (the edge moves in by 0.05-0.07 degrees for cones of 15-45 degrees, out beyond 60)
+    and angles clamped to [0.5, 90] degrees."""
+    c = _cos(cos_t)
+    scale, offset = filament_scale_offset(inner, outer)
+    t = np.clip(c * scale + offset, 0.0, 1.0)
+    return t * t
 
 
 def babylon_cone(cos_t, inner=0.0, outer=45.0):

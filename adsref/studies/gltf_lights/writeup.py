@@ -43,9 +43,10 @@ def study(c: dict, rel: dict, quick: bool, timings: dict) -> Study:
     x, ext, sq, theta, cones, flux = c["x"], c["ext"], c["sq"], c["theta"], c["cones"], c["flux"]
     d10_ext, d10_sq = window_fraction(0.9, False), window_fraction(0.9, True)
     threejs_diff = float(np.max(np.abs(cones["threejs"] - cones["gltf"])))
+    filament_diff = float(np.max(np.abs(cones["filament"] - cones["gltf"])))
     headline = {"window_90_extension": d10_ext, "window_90_squared": d10_sq,
                 "window_ratio_at_half_range": float(1 - 0.5 ** 4),
-                "threejs_cone_max_diff": threejs_diff,
+                "threejs_cone_max_diff": threejs_diff, "filament_cone_max_diff": filament_diff,
                 "threejs_flux_ratio": flux["threejs"] / flux["gltf"], "blender_flux_ratio": flux["blender"] / flux["gltf"],
                 "mitsuba_flux_ratio": flux["mitsuba"] / flux["gltf"],
                 "threejs_image_rel_rmse_point": rel["point_lights"]["threejs"],
@@ -57,7 +58,8 @@ def study(c: dict, rel: dict, quick: bool, timings: dict) -> Study:
         f"Babylon square it, so theirs falls to 90 % at {d10_sq:.3f} R and is 1 - (d/R)^4 of the extension's at "
         f"every distance (93.75 % at R/2, 0 at R).",
         f"The cone (15/30 degrees): Filament and Babylon use the extension's squared ramp (Filament's guard is "
-        f"1/1024 instead of 0.001); three.js's smoothstep is up to {threejs_diff:.3f} brighter and carries "
+        f"1/1024 instead of 0.001, and its cosines are fast::cos's polynomial, off by up to 1.1e-3: its curve "
+        f"differs by up to {filament_diff:.4f}, the edge moves in by 0.07 degrees); three.js's smoothstep is up to {threejs_diff:.3f} brighter and carries "
         f"{flux['threejs'] / flux['gltf']:.3f} times the flux, Blender's blend {flux['blender'] / flux['gltf']:.3f}, "
         f"Mitsuba's linear-in-angle spot {flux['mitsuba'] / flux['gltf']:.3f}.",
         f"In images: point_lights.glb under three.js's reading differs from the extension's by "
