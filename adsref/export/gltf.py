@@ -6,10 +6,18 @@ same surface; materials carry ``baseColorFactor = kd`` and the ADS parameters gl
 (``ambient``, ``specular``, ``shininess``); the camera and the lights become glTF cameras and lights
 (the inverse of :mod:`adsref.scene.gltf`: a light's ``color x intensity`` is its ADS colour).
 
-What glTF cannot express goes into ``extras.adsref`` with one warning each: attenuation other than inverse square
-or the extension's range window, spot falloffs other than its ramp (and cones with ``inner == outer``), a light's
-separate specular colour, ambient light, area and rectangle lights; per-vertex colours are not exported (a
-warning).  Textures become embedded sRGB PNGs (``baseColorTexture``, ``TEXCOORD_0``).  The render
+The lights are written for a reading (``lights``, :data:`adsref.scene.gltf.LIGHT_READINGS`; ``adsref export
+--lights``, the reading the scene was loaded with): the file that reading reads back with the same lights, so that
+the engine it transcribes renders what adsref's reading of the source did.  The intensity is ``max(colour)``
+divided by what the reading makes of a unit intensity (Blender's importer: 1/683), the colour the rest; the
+``range`` the one the reading turns into the light's attenuation (three.js's window ``distance``, Filament's falloff
+radius, written even where gltfio would derive one from the intensity, since the colour's renormalization changes
+that intensity; none for inverse square under ``gltf``).
+
+What the reading cannot express goes into ``extras.adsref`` with one warning each: another attenuation, another
+spot curve (and cones with ``inner == outer``), a light's separate specular colour, ambient light, area and
+rectangle lights; engines ignore ``extras``, and so do the engine readings.  Per-vertex colours are not exported
+(a warning).  Textures become embedded sRGB PNGs (``baseColorTexture``, ``TEXCOORD_0``).  The render
 settings (size, shading, ...) are kept in the root's ``extras.adsref.render``, so ``adsref render`` of the file
 gives the source scene's image.
 """
@@ -25,7 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from adsref.files import atomic_path, check_output_file
-from adsref.lights.attenuation import AttenuationModel, is_inverse_square
+from adsref.lights.attenuation import AttenuationModel
+from adsref.scene.attenuation import MODEL_PARAMS
 from adsref.scene.model import (AreaLight, DirectionalLight, PointLight, RectangleLight, RenderSettings, Scene,
                                 SpotLight)
 
@@ -177,36 +186,82 @@ def _camera(w: _Writer, scene: Scene, geo) -> int:
     return w.node(camera=0, translation=eye.tolist(), rotation=_rotation(fwd, cam.up), name="camera")
 
 
-def _punctual(scene: Scene, i: int, light) -> tuple[dict, dict]:
-    """A point, spot or directional light as a KHR_lights_punctual light and its ``extras.adsref``."""
+def _punctual(scene: Scene, i: int, light, reading: str) -> tuple[dict, dict]:
+    """A point, spot or directional light as a KHR_lights_punctual light that ``reading`` reads back as ``light``
+    (:func:`_unit_color`, :func:`_range_for`), and its ``extras.adsref`` (what the reading cannot express)."""
+    from adsref.scene.gltf import read_punctual
+
     c = [float(x) for x in light.color]
-    intensity = max(c)
-    out = {"type": light.type, "color": [x / intensity for x in c] if intensity > 0 else [1.0, 1.0, 1.0],
-           "intensity": intensity, "name": f"lights[{i}]"}
+    peak = max(c)
+    out = {"type": light.type, "color": [x / peak for x in c] if peak > 0 else [1.0, 1.0, 1.0],
+           "intensity": peak / _unit_color(light.type, reading), "name": f"lights[{i}]"}
     extras = {}
     if light.specular is not None:
         _warn(scene, f"lights[{i}]'s separate specular colour")
         extras["specular"] = list(light.specular)
     if isinstance(light, DirectionalLight):
         return out, extras
-    att = light.attenuation
-    if isinstance(att, AttenuationModel) and att.model == "gltf":
-        if "range" in dict(att.params) and math.isfinite(att.get("range")):
-            out["range"] = att.get("range")
-    elif not is_inverse_square(att):
-        _warn(scene, f"lights[{i}]'s attenuation (neither inverse square nor the range window)")
-        extras["attenuation"] = ({"model": att.model} | dict(att.params)) if isinstance(att, AttenuationModel) \
-            else list(att)
     if isinstance(light, SpotLight):
         out["spot"] = {"innerConeAngle": math.radians(light.inner), "outerConeAngle": math.radians(light.outer)}
-        if light.falloff != "gltf":
-            _warn(scene, f"lights[{i}]'s spot falloff {light.falloff!r} (glTF has its squared cosine ramp)")
-            extras |= {"falloff": light.falloff, "exponent": light.exponent}
         if light.inner >= light.outer:
             _warn(scene, f"lights[{i}]'s cone with inner == outer (glTF needs inner < outer)")
             out["spot"]["innerConeAngle"] = math.radians(light.outer) * (1 - 1e-6)
             extras |= {"inner": light.inner, "outer": light.outer}
+    rng = _range_for(light, out, reading)
+    if rng is None:
+        _warn(scene, f"lights[{i}]'s attenuation for the {reading} reading")
+        att = light.attenuation
+        extras["attenuation"] = ({"model": att.model} | dict(att.params)) if isinstance(att, AttenuationModel) \
+            else list(att)
+    elif math.isfinite(rng):
+        out["range"] = rng
+    if isinstance(light, SpotLight) and read_punctual(out, reading)["falloff"] != light.falloff:
+        _warn(scene, f"lights[{i}]'s spot falloff {light.falloff!r} for the {reading} reading (its curve of the "
+                     "cone is another)")
+        extras |= {"falloff": light.falloff, "exponent": light.exponent}
     return out, extras
+
+
+def _unit_color(kind: str, reading: str) -> float:
+    """The ADS colour ``reading`` gives a white light of glTF intensity 1 of type ``kind`` (1, or 1/683 for
+    Blender's importer): the factor the exported intensity is divided by."""
+    from adsref.scene.gltf import read_punctual
+
+    light = {"type": kind, "intensity": 1.0} | ({"spot": {}} if kind == "spot" else {})
+    return float(read_punctual(light, reading)["color"][0])
+
+
+def _canonical(att) -> tuple:
+    """``[a0, a1, a2]`` or a model with every parameter (defaults filled in): what two attenuations are compared by."""
+    if isinstance(att, AttenuationModel) or isinstance(att, dict):
+        model = att.model if isinstance(att, AttenuationModel) else att["model"]
+        given = dict(att.params) if isinstance(att, AttenuationModel) else {k: v for k, v in att.items() if k != "model"}
+        return (model, tuple(sorted(({k: d for k, (d, _, _) in MODEL_PARAMS[model].items()} | given).items())))
+    return ("list", tuple(("a", float(a)) for a in att))
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    return a[0] == b[0] and len(a[1]) == len(b[1]) and all(
+        ka == kb and math.isclose(va, vb, rel_tol=1e-12, abs_tol=0.0) for (ka, va), (kb, vb) in zip(a[1], b[1]))
+
+
+def _range_for(light, out: dict, reading: str) -> float | None:
+    """The glTF ``range`` (``inf``: none) with which ``reading`` reads the light ``out`` back with ``light``'s
+    attenuation, or None where no range does.  Tried: none, then each distance parameter of the attenuation (a
+    window's radius: three.js's ``distance``, Filament's and Babylon's ``range``), so that an engine sees the window
+    adsref's reading of it has: three.js's GLTFLoader sets ``distance = range``, Babylon's loader ``range``, and
+    Filament's gltfio the falloff radius ``range``, or without one a radius from the intensity
+    (:func:`adsref.scene.gltf.filament_gltf_falloff`), which the intensity written here need not reproduce."""
+    from adsref.scene.gltf import read_punctual
+
+    want = _canonical(light.attenuation)
+    tried = [math.inf] + sorted({v for k, v in want[1] if k in ("range", "distance", "radius")
+                                 and math.isfinite(v) and v > 0})
+    for rng in tried:
+        table = read_punctual(out | ({"range": rng} if math.isfinite(rng) else {}), reading)
+        if _same(_canonical(table["attenuation"]), want):
+            return rng
+    return None
 
 
 def _toml_light(light) -> dict:
@@ -214,14 +269,14 @@ def _toml_light(light) -> dict:
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(light).items() if v is not None}
 
 
-def _lights(w: _Writer, scene: Scene) -> tuple[list[int], list[dict]]:
+def _lights(w: _Writer, scene: Scene, reading: str) -> tuple[list[int], list[dict]]:
     defs, nodes, other = [], [], []
     for i, light in enumerate(scene.lights):
         if isinstance(light, (AreaLight, RectangleLight)):
             _warn(scene, f"lights[{i}], {'an area' if light.type == 'area' else 'a rectangle'} light")
             other.append(_toml_light(light))
             continue
-        out, extras = _punctual(scene, i, light)
+        out, extras = _punctual(scene, i, light, reading)
         if extras:
             out["extras"] = {"adsref": extras}
         defs.append(out)
@@ -237,14 +292,14 @@ def _lights(w: _Writer, scene: Scene) -> tuple[list[int], list[dict]]:
     return nodes, other
 
 
-def gltf_document(scene: Scene) -> tuple[object, bytes]:
-    """The pygltflib document of ``scene`` and its binary buffer."""
+def gltf_document(scene: Scene, lights: str = "gltf") -> tuple[object, bytes]:
+    """The pygltflib document of ``scene``, its lights written for the ``lights`` reading, and its binary buffer."""
     from adsref.geometry.world import build_geometry
 
     geo = build_geometry(scene)
     w = _Writer()
     roots = _meshes(w, scene, geo) + [_camera(w, scene, geo)]
-    light_nodes, other = _lights(w, scene)
+    light_nodes, other = _lights(w, scene, lights)
     roots += light_nodes
     rs = scene.render
     extras = {"render": {f.name: (list(getattr(rs, f.name)) if isinstance(getattr(rs, f.name), tuple)
@@ -261,11 +316,13 @@ def gltf_document(scene: Scene) -> tuple[object, bytes]:
     return w.doc, bytes(w.blob)
 
 
-def export_gltf(scene: Scene, path: str | Path) -> Path:
+def export_gltf(scene: Scene, path: str | Path, lights: str = "gltf") -> Path:
     """Write ``scene`` to ``path`` (``.glb``, or ``.gltf`` with the buffer as a data URI), atomically
-    (:func:`adsref.files.atomic_path`: a temporary name beside it, renamed into place)."""
+    (:func:`adsref.files.atomic_path`: a temporary name beside it, renamed into place); its lights are written for
+    reading ``lights`` (:data:`adsref.scene.gltf.LIGHT_READINGS`): that reading, and the engine it reads as, read
+    the file back with the scene's lights."""
     out = check_output(path)
-    doc, blob = gltf_document(scene)
+    doc, blob = gltf_document(scene, lights)
     with atomic_path(out) as tmp:
         if out.suffix.lower() == ".glb":
             doc.set_binary_blob(blob)

@@ -4,7 +4,11 @@ The image is read as linear RGB: EXR as stored, PNG/JPEG as 8-bit sRGB (decoded)
 array as 8-bit sRGB codes).  The reference is ``adsref.render(scene).rgb``; with ``convention = "radiance"`` it
 is divided by pi, since a physically based engine's Lambert BRDF is ``kd / pi`` and so its pixel is the radiance
 ``kd E / pi`` where ADS gives ``kd E`` for the same light (three.js ``BRDF_Lambert``, Filament ``Fd_Lambert``,
-glTF-Sample-Renderer ``BRDF_lambertian``).  Metrics are :mod:`adsref.report.metrics`' over the mask
+glTF-Sample-Renderer ``BRDF_lambertian``, Babylon.js ``computeDiffuseLighting``, Blender's Diffuse BSDF).  The
+engines' other constant factors are in their readings of the scene's lights (``--lights``,
+:mod:`adsref.scene.gltf`): Blender's importer turns candela into watts (``4 pi / 683``) that Blender radiates as
+``W / (4 pi)`` per steradian, so the ``blender`` reading's colour is ``cd / 683``; the other engines take candela
+and lux as they are.  Metrics are :mod:`adsref.report.metrics`' over the mask
 (``covered``: pixels adsref covers; ``interior``: away from silhouettes; ``all``); per-pixel relative-error
 quantiles (``median``, ``p99``) are :func:`adsref.report.metrics.relative_error`'s.
 

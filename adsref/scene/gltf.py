@@ -17,8 +17,11 @@ Mapping (KhronosGroup/glTF extensions/2.0/Khronos/KHR_lights_punctual/README.md)
   ``specular``, ``shininess``;
 - the scene's first camera (perspective ``yfov``/``znear``/``zfar``/``aspectRatio``, orthographic ``ymag``);
   without one, a camera looking at the scene's bounding sphere along -Z;
-- the scene's ``extras.adsref`` (written by ``adsref export``): ``render``, ``ambient`` and the lights glTF cannot
-  express, as scene-file tables;
+- the scene's ``extras.adsref`` (written by ``adsref export``): ``render`` and ``camera``; and, for the ``gltf``
+  reading only (:data:`EXTRAS_READINGS`: adsref's own reading of its own files), ``ambient``, the lights glTF cannot
+  express and each light's ``extras.adsref`` (attenuation, falloff, specular colour), as scene-file tables.  An
+  engine reading renders what the engine renders: engines ignore ``extras``, and glTF has no ambient light, so
+  ``threejs``, ``filament``, ``babylon`` and ``blender`` leave these out (one warning naming what was left out);
 - buffer and image ``uri``s are URI references (RFC 3986): a relative one is percent-decoded before it names a
   file beside the glTF file (``my%20data.bin`` is ``my data.bin``), as the glTF 2.0 specification says.
 
@@ -46,6 +49,9 @@ BLENDER_LM_PER_W = 683.0        # glTF-Blender-IO addons/io_scene_gltf2/blender/
 _TRIANGLE_MODES = (4, 5)        # TRIANGLES, TRIANGLE_STRIP (trimesh decodes both)
 _TRIMESH_MODES = (0, 1, 4, 5)   # POINTS and LINES become non-mesh geometry in trimesh; other modes it skips
 _LIGHTS_EXT = "KHR_lights_punctual"
+# the readings that apply extras.adsref's lighting (ambient, extra lights, per-light overrides): adsref's own; an
+# engine reading leaves them out, as the engine does
+EXTRAS_READINGS = ("gltf",)
 
 
 @dataclass
@@ -69,15 +75,28 @@ def read_gltf(path: str | Path, lights: str = "gltf") -> GltfScene:
     world = _world_matrices(doc, src)
     out = GltfScene()
     out.objects = _objects(doc, path, world)
-    out.lights = _lights(doc, world, lights, src)
+    out.lights, overridden = _lights(doc, world, lights, src)
     extras = (doc.extras or {}).get("adsref", {}) if isinstance(doc.extras, dict) else {}
     out.render, out.camera = _camera(doc, world, out.objects, src)
     out.render.update(extras.get("render", {}))
     out.camera.update(extras.get("camera", {}))
-    if "ambient" in extras:
-        out.ambient = {"color": extras["ambient"]}
-    out.lights += [(f"extras.adsref.lights[{i}]", t) for i, t in enumerate(extras.get("lights", []))]
+    if lights in EXTRAS_READINGS:
+        if "ambient" in extras:
+            out.ambient = {"color": extras["ambient"]}
+        out.lights += [(f"extras.adsref.lights[{i}]", t) for i, t in enumerate(extras.get("lights", []))]
+    else:
+        _warn_extras_left_out(src, lights, [what for what, present in (
+            ("ambient", "ambient" in extras), ("lights", bool(extras.get("lights"))),
+            ("on lights", overridden)) if present])
     return out
+
+
+def _warn_extras_left_out(src: str, reading: str, parts: list[str]) -> None:
+    """One warning naming the ``extras.adsref`` lighting an engine reading leaves out (:data:`EXTRAS_READINGS`)."""
+    if parts:
+        names = ", ".join(f"extras.adsref {p}" if p == "on lights" else f"extras.adsref.{p}" for p in parts)
+        warnings.warn(f"{src}: {names} left out: the {reading} reading renders what the engine renders (engines "
+                      "ignore extras; glTF has no ambient light)", RuntimeWarning, stacklevel=4)
 
 
 def _document(path: Path):
@@ -369,9 +388,17 @@ ENGINE_LIGHTS = {"gltf": (_gltf_att, "gltf"), "threejs": (_threejs_att, "threejs
                  "blender": (_blender_att, "blender")}
 
 
-def _lights(doc, world: dict[int, np.ndarray], reading: str, src: str) -> list[tuple[str, dict]]:
+def read_punctual(light: dict, reading: str = "gltf", src: str = "<light>") -> dict:
+    """The scene-file table of the KHR_lights_punctual light ``light`` (a dict as in the file) on a node at the
+    origin with no rotation, as ``reading`` reads it (without the light's ``extras``): what ``adsref export``
+    checks its lights against."""
+    return _light_table(light, np.eye(4), reading, src, "light")
+
+
+def _lights(doc, world: dict[int, np.ndarray], reading: str, src: str) -> tuple[list[tuple[str, dict]], bool]:
+    """The lights of the nodes, and whether any had an ``extras.adsref`` that ``reading`` left out."""
     defs = _light_defs(doc, src)
-    out = []
+    out, overridden = [], False
     for n, M in world.items():
         ext = (doc.nodes[n].extensions or {}).get(_LIGHTS_EXT)
         if ext is None:
@@ -383,9 +410,12 @@ def _lights(doc, world: dict[int, np.ndarray], reading: str, src: str) -> list[t
         key = f"extensions.{_LIGHTS_EXT}.lights[{index}]"
         table = _light_table(defs[index], M, reading, src, key)
         extras = defs[index].get("extras", {})
-        table.update(extras.get("adsref", {}) if isinstance(extras, dict) else {})
+        own = extras.get("adsref", {}) if isinstance(extras, dict) else {}
+        if reading in EXTRAS_READINGS:
+            table.update(own)
+        overridden |= bool(own) and reading not in EXTRAS_READINGS
         out.append((key, table))
-    return out
+    return out, overridden
 
 
 # --- camera ---------------------------------------------------------------------------------------------------
