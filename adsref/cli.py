@@ -65,7 +65,10 @@ def _parser() -> argparse.ArgumentParser:
     e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual")
     e.add_argument("scene", help=SCENE_HELP)
     e.add_argument("-o", "--output", required=True, help="output: .glb, or .gltf (the buffer embedded)")
-    _lights_arg(e)
+    _lights_arg(e, " and the reading the file's lights are written for (that reading reads them back unchanged)")
+    e.add_argument("--validate", action="store_true",
+                   help="run the Khronos glTF Validator (npm gltf-validator, through node) on the written file; "
+                        "exit 1 on errors or warnings")
 
     k = sub.add_parser("check", help="any renderer's image against adsref's reference of the scene")
     k.add_argument("image", help="the engine's image: .exr (linear), .png/.jpg (8-bit sRGB) or .npy (float, or "
@@ -112,10 +115,10 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _lights_arg(p) -> None:
+def _lights_arg(p, more: str = "") -> None:
     p.add_argument("--lights", choices=list(LIGHT_READINGS), default="gltf",
                    help="whose formulas a glTF file's KHR_lights_punctual lights follow (default gltf: the "
-                        "extension's range window and spot ramp)")
+                        f"extension's range window and spot ramp){more}")
 
 
 def _positive_int(text: str) -> int:
@@ -240,14 +243,24 @@ def _cmd_export(args) -> int:
     from adsref.export.gltf import check_output, export_gltf
 
     out = check_output(args.output)
+    if args.validate:
+        from adsref.export.validate import validator_version
+
+        validator_version()                   # no node or no gltf-validator: one line, before any work
     scene = load_scene(args.scene, lights=args.lights)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        export_gltf(scene, out)
+        export_gltf(scene, out, lights=args.lights)
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     print(f"wrote {out} ({len(scene.objects)} objects, {len(scene.lights)} lights)", file=sys.stderr)
-    return 0
+    if not args.validate:
+        return 0
+    from adsref.export.validate import validate_gltf
+
+    report = validate_gltf(out)
+    print(report.summary())
+    return 0 if report.clean else 1
 
 
 def _cmd_check(args) -> int:
