@@ -154,7 +154,8 @@ def test_engine_readings_leave_out_ambient_and_extra_lights(tmp_path, reading):
         assert "area" not in [l.type for l in scene.lights]
         assert len(scene.lights) == len(src.lights) - 1
         assert spot.falloff != "linear_angle"                    # the engine's curve of the cone
-        assert len(left_out) == 1 and "extras.adsref.ambient" in left_out[0] and "extras.adsref.lights" in left_out[0]
+        parts = ("extras.adsref.ambient", "extras.adsref.lights", "extras.adsref on lights")
+        assert len(left_out) == 1 and all(p in left_out[0] for p in parts)
 
 
 def test_bundled_gltf_files_have_no_extras_to_leave_out():

@@ -233,11 +233,12 @@ def _unit_color(kind: str, reading: str) -> float:
 
 def _canonical(att) -> tuple:
     """``[a0, a1, a2]`` or a model with every parameter (defaults filled in): what two attenuations are compared by."""
-    if isinstance(att, AttenuationModel) or isinstance(att, dict):
-        model = att.model if isinstance(att, AttenuationModel) else att["model"]
-        given = dict(att.params) if isinstance(att, AttenuationModel) else {k: v for k, v in att.items() if k != "model"}
-        return (model, tuple(sorted(({k: d for k, (d, _, _) in MODEL_PARAMS[model].items()} | given).items())))
-    return ("list", tuple(("a", float(a)) for a in att))
+    if isinstance(att, AttenuationModel):
+        att = {"model": att.model} | dict(att.params)
+    if isinstance(att, dict):
+        defaults = {k: d for k, (d, _, _) in MODEL_PARAMS[att["model"]].items()}
+        return att["model"], tuple(sorted((defaults | {k: v for k, v in att.items() if k != "model"}).items()))
+    return "list", tuple(("a", float(a)) for a in att)
 
 
 def _same(a: tuple, b: tuple) -> bool:

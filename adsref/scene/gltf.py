@@ -21,7 +21,7 @@ Mapping (KhronosGroup/glTF extensions/2.0/Khronos/KHR_lights_punctual/README.md)
   reading only (:data:`EXTRAS_READINGS`: adsref's own reading of its own files), ``ambient``, the lights glTF cannot
   express and each light's ``extras.adsref`` (attenuation, falloff, specular colour), as scene-file tables.  An
   engine reading renders what the engine renders: engines ignore ``extras``, and glTF has no ambient light, so
-  ``threejs``, ``filament``, ``babylon`` and ``blender`` leave these out (one warning naming what was left out);
+  every reading but ``gltf`` leaves these out (one warning naming what was left out);
 - buffer and image ``uri``s are URI references (RFC 3986): a relative one is percent-decoded before it names a
   file beside the glTF file (``my%20data.bin`` is ``my data.bin``), as the glTF 2.0 specification says.
 
@@ -75,7 +75,7 @@ def read_gltf(path: str | Path, lights: str = "gltf") -> GltfScene:
     world = _world_matrices(doc, src)
     out = GltfScene()
     out.objects = _objects(doc, path, world)
-    out.lights, overridden = _lights(doc, world, lights, src)
+    out.lights = _lights(doc, world, lights, src)
     extras = (doc.extras or {}).get("adsref", {}) if isinstance(doc.extras, dict) else {}
     out.render, out.camera = _camera(doc, world, out.objects, src)
     out.render.update(extras.get("render", {}))
@@ -87,8 +87,14 @@ def read_gltf(path: str | Path, lights: str = "gltf") -> GltfScene:
     else:
         _warn_extras_left_out(src, lights, [what for what, present in (
             ("ambient", "ambient" in extras), ("lights", bool(extras.get("lights"))),
-            ("on lights", overridden)) if present])
+            ("on lights", _lights_have_extras(doc, src))) if present])
     return out
+
+
+def _lights_have_extras(doc, src: str) -> bool:
+    """Whether a KHR_lights_punctual light of ``doc`` has an ``extras.adsref``."""
+    return any(isinstance(d, dict) and isinstance(d.get("extras"), dict) and bool(d["extras"].get("adsref"))
+               for d in _light_defs(doc, src))
 
 
 def _warn_extras_left_out(src: str, reading: str, parts: list[str]) -> None:
@@ -308,6 +314,13 @@ def _number(value, src, key, default, minimum=0.0, exclusive=False) -> float:
     return float(value)
 
 
+def read_punctual(light: dict, reading: str = "gltf", src: str = "<light>") -> dict:
+    """The scene-file table of the KHR_lights_punctual light ``light`` (a dict as in the file) on a node at the
+    origin with no rotation, as ``reading`` reads it (without the light's ``extras``): what ``adsref export``
+    checks its lights against."""
+    return _light_table(light, np.eye(4), reading, src, "light")
+
+
 def _light_table(light: dict, M: np.ndarray, reading: str, src: str, key: str) -> dict:
     """A KHR_lights_punctual light at world matrix ``M`` as a scene-file light table read as ``reading``."""
     if not isinstance(light, dict):
@@ -388,17 +401,9 @@ ENGINE_LIGHTS = {"gltf": (_gltf_att, "gltf"), "threejs": (_threejs_att, "threejs
                  "blender": (_blender_att, "blender")}
 
 
-def read_punctual(light: dict, reading: str = "gltf", src: str = "<light>") -> dict:
-    """The scene-file table of the KHR_lights_punctual light ``light`` (a dict as in the file) on a node at the
-    origin with no rotation, as ``reading`` reads it (without the light's ``extras``): what ``adsref export``
-    checks its lights against."""
-    return _light_table(light, np.eye(4), reading, src, "light")
-
-
-def _lights(doc, world: dict[int, np.ndarray], reading: str, src: str) -> tuple[list[tuple[str, dict]], bool]:
-    """The lights of the nodes, and whether any had an ``extras.adsref`` that ``reading`` left out."""
+def _lights(doc, world: dict[int, np.ndarray], reading: str, src: str) -> list[tuple[str, dict]]:
     defs = _light_defs(doc, src)
-    out, overridden = [], False
+    out = []
     for n, M in world.items():
         ext = (doc.nodes[n].extensions or {}).get(_LIGHTS_EXT)
         if ext is None:
@@ -410,12 +415,10 @@ def _lights(doc, world: dict[int, np.ndarray], reading: str, src: str) -> tuple[
         key = f"extensions.{_LIGHTS_EXT}.lights[{index}]"
         table = _light_table(defs[index], M, reading, src, key)
         extras = defs[index].get("extras", {})
-        own = extras.get("adsref", {}) if isinstance(extras, dict) else {}
-        if reading in EXTRAS_READINGS:
-            table.update(own)
-        overridden |= bool(own) and reading not in EXTRAS_READINGS
+        if reading in EXTRAS_READINGS:                 # an engine ignores extras (read_gltf's warning)
+            table.update(extras.get("adsref", {}) if isinstance(extras, dict) else {})
         out.append((key, table))
-    return out, overridden
+    return out
 
 
 # --- camera ---------------------------------------------------------------------------------------------------
