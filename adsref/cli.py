@@ -62,13 +62,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--ref-spp", type=_positive_int, help="spp of the converged reference for the curves (4 x spp)")
     _lights_arg(c)
 
-    e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual")
-    e.add_argument("scene", help=SCENE_HELP)
-    e.add_argument("-o", "--output", required=True, help="output: .glb, or .gltf (the buffer embedded)")
-    _lights_arg(e, " and the reading the file's lights are written for (that reading reads them back unchanged)")
-    e.add_argument("--validate", action="store_true",
-                   help="run the Khronos glTF Validator (npm gltf-validator, through node) on the written file; "
-                        "exit 1 on errors or warnings")
+    _export_parser(sub)
 
     k = sub.add_parser("check", help="any renderer's image against adsref's reference of the scene")
     k.add_argument("image", help="the engine's image: .exr (linear), .png/.jpg (8-bit sRGB) or .npy (float, or "
@@ -113,6 +107,16 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"],
                    help="Mitsuba variant (default: llvm_ad_rgb where LLVM 16+ is found, else scalar_rgb)")
     return p
+
+
+def _export_parser(sub) -> None:
+    e = sub.add_parser("export", help="write a scene as glTF 2.0 with KHR_lights_punctual")
+    e.add_argument("scene", help=SCENE_HELP)
+    e.add_argument("-o", "--output", required=True, help="output: .glb, or .gltf (the buffer embedded)")
+    _lights_arg(e, " and the reading the file's lights are written for (that reading reads them back unchanged)")
+    e.add_argument("--validate", action="store_true",
+                   help="run the Khronos glTF Validator (npm gltf-validator, through node) on the written file; "
+                        "exit 1 on errors or warnings")
 
 
 def _lights_arg(p, more: str = "") -> None:
