@@ -54,12 +54,20 @@ def test_png_is_decoded_from_srgb(tmp_path, reference):
     assert np.max(np.abs(res.image - clipped)) > 1e-5      # and it was 8-bit: not read back as linear floats
 
 
-def test_radiance_convention_divides_by_pi(tmp_path, reference):
-    # a physically based engine gives kd E / pi where ADS gives kd E (Lambert's BRDF is kd / pi)
-    scene = adsref.load_scene(SCENE)
-    res = testing.check_image(reference / math.pi, scene, convention="radiance", tol=1e-7)
+def test_radiance_convention_divides_by_pi(tmp_path):
+    # a physically based engine gives kd E / pi where ADS gives kd E (Lambert's BRDF is kd / pi); read as three.js,
+    # directional.glb has no ambient (an engine reading leaves the scene's extras.adsref out) and, with its one
+    # material's extras specular set to black here, its ADS render over pi is the radiance reference exactly
+    import dataclasses
+
+    scene = adsref.load_scene(SCENE, lights="threejs")
+    scene = dataclasses.replace(scene, objects=tuple(
+        dataclasses.replace(o, material=dataclasses.replace(o.material, specular=(0.0, 0.0, 0.0)))
+        for o in scene.objects))
+    ads = adsref.render(scene).rgb.astype(np.float64)
+    res = testing.check_image(ads / math.pi, scene, convention="radiance", tol=1e-7)
     assert res.passed and res.value < 1e-7
-    assert not testing.check_image(reference / math.pi, scene, convention="ads", tol=1e-3).passed
+    assert not testing.check_image(ads / math.pi, scene, convention="ads", tol=1e-3).passed
 
 
 def test_quantile_limits(reference):
@@ -258,3 +266,48 @@ def test_an_arrays_error_names_it_once():
     with pytest.raises(SceneError) as exc:
         as_engine_image(np.zeros((4, 4)), source="shot.npy")
     assert str(exc.value).startswith("shot.npy: IMAGE: expected an (H, W, 3) image")
+
+
+RADIANCE_TOML = """
+[render]
+width = 40
+height = 30
+ssaa = 1
+[camera]
+type = "orthographic"
+position = [0, 0, 5]
+target = [0, 0, 0]
+height = 1.0
+[ambient]
+color = [0.2, 0.2, 0.2]
+[[objects]]
+mesh = "plane"
+size = 4
+rotate = [90, 0, 0]
+[objects.material]
+ambient = [1, 1, 1]
+diffuse = [0.5, 0.4, 0.3]
+specular = [0.8, 0.8, 0.8]
+shininess = 8
+[[lights]]
+type = "directional"
+direction = [0, -0.5, -1]
+color = [2, 2, 2]
+"""
+
+
+def test_radiance_convention_is_the_engines_lambert_term_alone():
+    """``convention="radiance"`` is what a physically based engine renders: ``kd/pi E`` with no ADS ambient and no
+    ADS specular.  A plane facing the camera (normal +z) under a directional light of colour 2 from
+    ``(0, 0.5, 1)/|.|``: ``E = 2 cos = 2 / sqrt(1.25)`` everywhere, so every pixel is ``kd 2 / sqrt(1.25) / pi``
+    (by hand); the scene's ambient 0.2 and specular 0.8 would add ``0.2 / pi`` and a highlight."""
+    import tomllib
+
+    scene = adsref.scene_from_dict(tomllib.loads(RADIANCE_TOML))
+    assert adsref.render(scene).mask.all()        # the plane fills the view
+    lambert = np.array([0.5, 0.4, 0.3]) * 2.0 / math.sqrt(1.25) / math.pi
+    image = np.broadcast_to(lambert, (30, 40, 3)).copy()
+    res = testing.check_image(image, scene, convention="radiance", tol=1e-6, mask="all")
+    assert res.passed, res.summary()
+    # the old reading (the whole ADS render over pi) is off by the ambient alone: 0.2 * 1 / pi = 0.0637 per channel
+    assert not testing.check_image(image + 0.2 / math.pi, scene, convention="radiance", tol=1e-3, mask="all").passed

@@ -125,22 +125,22 @@ def test_threejs_window_is_written_as_range(tmp_path):
 
 
 def test_filament_radius_survives_colour_renormalization(tmp_path):
-    """A point light of colour 0.5 and intensity 2 without range: gltfio's falloff radius is (I / 0.05)^(1/4) =
-    40^(1/4) = 2.515.  The export renormalizes the colour (intensity = max(colour x I) = 1, colour 1), which alone
-    would give 20^(1/4) = 2.115, and at d = 1.5 a window (1 - 1.5^4 / 20)^2 = 0.5578 instead of
-    (1 - 1.5^4 / 40)^2 = 0.7629: 0.731 of it, 27 % darker.  The export now writes range 40^(1/4)."""
+    """A point light of colour 0.5 and intensity 2 without range.  The export renormalizes the colour (intensity =
+    max(colour x I) = 1, colour 1).  Under gltfio's intensity rule (I / 0.05)^(1/4) (gltfio after PR #10327) that
+    alone would move the radius from 40^(1/4) = 2.515 to 20^(1/4) = 2.115: at d = 1.5 a window
+    (1 - 1.5^4 / 20)^2 = 0.5578 instead of (1 - 1.5^4 / 40)^2 = 0.7629, 27 % darker.  The release adsref runs (npm
+    filament 1.53.4) gives every range-less light 10 m, measured on its images, so the light read back keeps its
+    radius: (1 - 1.5^4 / 10^4)^2 = 0.98990 at d = 1.5, before and after."""
     src = adsref.load_scene(_tinted(tmp_path / "tinted.glb"), lights="filament")
-    assert src.lights[0].attenuation.get("range") == pytest.approx(40 ** 0.25, rel=1e-15)
+    assert src.lights[0].attenuation.get("range") == 10.0
     out = export_gltf(src, tmp_path / "out.glb", lights="filament")
     light = G.GLTF2().load(str(out)).extensions["KHR_lights_punctual"]["lights"][0]
-    assert (light["intensity"], light["color"]) == (1.0, [1.0, 1.0, 1.0]) and light["range"] == src.lights[0] \
-        .attenuation.get("range")
+    assert (light["intensity"], light["color"]) == (1.0, [1.0, 1.0, 1.0])
+    assert light.get("range", 10.0) == 10.0           # none needed: the reading's radius is the engine's default
     d = np.array([1.5])
-    before = adsref.load_scene(_strip_range(out, tmp_path / "old.glb"), lights="filament").lights[0].attenuation
-    ratio_before = float(factor(before, d)[0] / factor(src.lights[0].attenuation, d)[0])
-    assert ratio_before == pytest.approx((1 - 1.5 ** 4 / 20) ** 2 / (1 - 1.5 ** 4 / 40) ** 2, rel=1e-12)
-    assert 1 - ratio_before == pytest.approx(0.27, abs=5e-3)
     back = adsref.load_scene(out, lights="filament").lights[0].attenuation
+    window = (1 - 1.5 ** 4 / 10 ** 4) ** 2
+    assert float(factor(back, d)[0]) == pytest.approx(window / 1.5 ** 2, rel=1e-12)
     assert float(factor(back, d)[0]) == pytest.approx(float(factor(src.lights[0].attenuation, d)[0]), rel=1e-15)
 
 

@@ -143,12 +143,12 @@ def test_point_light_without_range_is_inverse_square(tmp_path):
 
 # A point light without range, intensity 0.8, by hand from each engine's loader and shader: three.js (GLTFLoader
 # distance 0) 1 / max(d^2, 0.01); Babylon (range Number.MAX_VALUE, inverse square range 0) 1 / max(d^2, 1e-7);
-# Filament's gltfio gives it the falloff radius (0.8 / 0.05)^(1/4) = 16^(1/4) = 2 (AssetLoader.cpp createLight), so
-# (1 - (d/2)^4)^2 / max(d^2, 1e-4); Blender 1 / d^2 with intensity / 683
+# Filament's gltfio (npm filament 1.53.4) gives it the falloff radius 10 m (AssetLoader.cpp createLight; measured on
+# that release's images), so (1 - (d/10)^4)^2 / max(d^2, 1e-4); Blender 1 / d^2 with intensity / 683
 NO_RANGE = {
     "gltf": lambda d: 1 / d ** 2,
     "threejs": lambda d: 1 / np.maximum(d ** 2, 0.01),
-    "filament": lambda d: _sat(1 - (d / 2.0) ** 4) ** 2 / np.maximum(d ** 2, 1e-4),
+    "filament": lambda d: _sat(1 - (d / 10.0) ** 4) ** 2 / np.maximum(d ** 2, 1e-4),
     "babylon": lambda d: 1 / np.maximum(d ** 2, 1e-7),
     "blender": lambda d: 1 / d ** 2,
 }
@@ -163,8 +163,8 @@ def test_point_light_without_range_each_reading(tmp_path, reading):
     scale = 0.8 / 683 if reading == "blender" else 0.8
     expected = (KD * COLOR * scale)[None, :] * (NO_RANGE[reading](d) * cos_i)[:, None]
     np.testing.assert_allclose(img, expected, rtol=2e-5, atol=1e-7)
-    if reading == "filament":                 # the radius of 2 is in view: dark beyond it
-        assert np.any(d > 2.0) and np.all(img[d > 2.0] == 0)
+    if reading == "filament":                 # the window is felt in view: dimmer than inverse square by (1 - (d/10)^4)^2
+        assert np.max(d) > 1.0 and np.all(img[d > 1.0] < (KD * COLOR * 0.8)[None] * (cos_i / d ** 2)[d > 1.0, None])
 
 
 @pytest.mark.parametrize("reading", ["gltf", "threejs", "filament", "babylon", "blender"])
@@ -179,8 +179,8 @@ def test_spot_light_cone_each_reading(tmp_path, reading):
     cd = -(P - LIGHT_POS)[:, 1] / d           # cosine between the axis (0, -1, 0) and light -> point
     scale = 1.3 / 683 if reading == "blender" else 1.3
     dist = 1 / d ** 2
-    if reading == "filament":                 # no range: gltfio's radius (1.3 / 0.05)^(1/4) = 26^(1/4), by hand
-        dist = _sat(1 - (d / 26 ** 0.25) ** 4) ** 2 / np.maximum(d ** 2, 1e-4)
+    if reading == "filament":                 # no range: gltfio 1.53.4's radius of 10 m (measured on its images)
+        dist = _sat(1 - (d / 10.0) ** 4) ** 2 / np.maximum(d ** 2, 1e-4)
     expected = (KD * COLOR * scale)[None] * (_cone(reading, cd, inner, outer) * cos_i * dist)[:, None]
     np.testing.assert_allclose(img, expected, rtol=2e-5, atol=1e-7)
     assert np.any(expected[:, 0] == 0) and np.any(expected[:, 0] > 0)    # the cone's edge is in view

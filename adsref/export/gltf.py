@@ -251,8 +251,8 @@ def _range_for(light, out: dict, reading: str) -> float | None:
     attenuation, or None where no range does.  Tried: none, then each distance parameter of the attenuation (a
     window's radius: three.js's ``distance``, Filament's and Babylon's ``range``), so that an engine sees the window
     adsref's reading of it has: three.js's GLTFLoader sets ``distance = range``, Babylon's loader ``range``, and
-    Filament's gltfio the falloff radius ``range``, or without one a radius from the intensity
-    (:func:`adsref.scene.gltf.filament_gltf_falloff`), which the intensity written here need not reproduce."""
+    Filament's gltfio the falloff radius ``range``, or without one a fixed radius
+    (:func:`adsref.scene.gltf.filament_gltf_falloff`)."""
     from adsref.scene.gltf import read_punctual
 
     want = _canonical(light.attenuation)

@@ -113,7 +113,7 @@ def filament(r, range=FILAMENT_FALLOFF):  # noqa: A002
     ``range`` is the light's falloff radius: LightManager stores ``1 / range^2`` (0 for a radius of 0, which
     turns the window off: ``range = inf`` from Python) and its Builder defaults to 1 m, the default here.  A glTF light
     always gets a radius from gltfio (libs/gltfio/src/AssetLoader.cpp ``createLight``): its ``range``, or
-    without one a radius from its intensity (:func:`adsref.scene.gltf.filament_gltf_falloff`).  The shader also
+    without one 10 m in the release adsref runs (:func:`adsref.scene.gltf.filament_gltf_falloff`).  The shader also
     fades lights with the distance to the camera (``lightFarAttenuationParams``, a view setting): not modelled.
     """
     f = 1.0 / np.maximum(r * r, 1e-4)

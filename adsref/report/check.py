@@ -1,9 +1,11 @@
 """``adsref check``: any renderer's image of a scene against adsref's reference render of it.
 
 The image is read as linear RGB: EXR as stored, PNG/JPEG as 8-bit sRGB (decoded), NPY as the array (a uint8
-array as 8-bit sRGB codes).  The reference is ``adsref.render(scene).rgb``; with ``convention = "radiance"`` it
-is divided by pi, since a physically based engine's Lambert BRDF is ``kd / pi`` and so its pixel is the radiance
-``kd E / pi`` where ADS gives ``kd E`` for the same light (three.js ``BRDF_Lambert``, Filament ``Fd_Lambert``,
+array as 8-bit sRGB codes).  The reference is ``adsref.render(scene).rgb``.  With ``convention = "radiance"`` it is
+what a physically based engine renders of the scene's lights with its Lambert BRDF (:func:`radiance_scene`): the
+scene without the ADS ambient term (glTF and the engines' punctual lights have none) and without the ADS specular
+term (an engine's own specular model is another lobe), rendered and divided by pi, since the Lambert BRDF is
+``kd / pi`` and so the engine's pixel is the radiance ``kd E / pi`` where ADS gives ``kd E`` for the same light (three.js ``BRDF_Lambert``, Filament ``Fd_Lambert``,
 glTF-Sample-Renderer ``BRDF_lambertian``, Babylon.js ``computeDiffuseLighting``, Blender's Diffuse BSDF).  The
 engines' other constant factors are in their readings of the scene's lights (``--lights``,
 :mod:`adsref.scene.gltf`): Blender's importer turns candela into watts (``4 pi / 683``) that Blender radiates as
@@ -43,7 +45,7 @@ choices.  :func:`write_check_report`'s ``metrics.json`` follows the ``check-metr
 from __future__ import annotations
 
 __all__ = ["CHECK_METRICS", "CONVENTIONS", "MASKS", "CheckResult", "EngineImage", "check_image", "encode_like",
-           "load_engine_image", "read_engine_image", "worst_box", "worst_region", "write_check_report"]
+           "load_engine_image", "radiance_scene", "read_engine_image", "worst_box", "worst_region", "write_check_report"]
 
 import json
 import math
@@ -256,6 +258,21 @@ def _metric(metric: str, image: np.ndarray, ref: np.ndarray, region: np.ndarray)
     return math.inf if mse == 0 else (10.0 * math.log10(peak * peak / mse) if peak > 0 else None)
 
 
+def radiance_scene(scene):
+    """``scene`` as a physically based engine's diffuse-only render sees it: ambient ``(0, 0, 0)``, every material's
+    specular colour ``(0, 0, 0)`` and no vertex colours standing for it; the lights, cameras and ``kd`` as they are.
+    Its ADS render divided by pi is the engine's radiance ``L = kd/pi E`` (three.js ``BRDF_Lambert``, Filament
+    ``Fd_Lambert``, glTF-Sample-Renderer ``BRDF_lambertian``)."""
+    import dataclasses
+
+    def matte(obj):
+        m = obj.material
+        kept = tuple(v for v in m.vertex_colors if v != "specular")
+        return dataclasses.replace(obj, material=dataclasses.replace(m, specular=(0.0, 0.0, 0.0), vertex_colors=kept))
+
+    return dataclasses.replace(scene, ambient=(0.0, 0.0, 0.0), objects=tuple(matte(o) for o in scene.objects))
+
+
 def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None, median: float | None = None,
                 p99: float | None = None, mask: str = "covered", convention: str = "ads",
                 source: str = "IMAGE") -> CheckResult:
@@ -278,7 +295,7 @@ def check_image(image, scene, *, metric: str = "rmse", tol: float | None = None,
                                           f"the scene renders {rs.width}x{rs.height}")
     if not np.all(np.isfinite(image)):
         raise SceneError(source, _key(source), f"{int(np.count_nonzero(~np.isfinite(image)))} non-finite values")
-    result = render(scene)
+    result = render(radiance_scene(scene) if convention == "radiance" else scene)
     ref = encode_like(result.rgb.astype(np.float64) / (math.pi if convention == "radiance" else 1.0),
                       engine.encoding)
     region = {"covered": result.mask, "interior": M.interior_mask(result),

@@ -369,17 +369,22 @@ def _threejs_att(rng: float, intensity: float):
     return {"model": "threejs", "distance": 0.0 if math.isinf(rng) else rng, "decay": 2.0}
 
 
+FILAMENT_GLTF_RADIUS = 10.0     # metres: gltfio's falloff radius for a light without range (npm filament 1.53.4)
+
+
 def filament_gltf_falloff(intensity: float) -> float:
     """The falloff radius Filament's gltfio gives a point or spot light without ``range`` (google/filament
-    libs/gltfio/src/AssetLoader.cpp ``createLight``, since PR #10327): the distance where ``intensity`` (cd) falls
-    to 0.05 cd by inverse square, with a fourth root for the square root, ``(intensity / 0.05)^(1/4)``.  Releases
-    before that PR used 10 m.  (The extension asks for an infinite range; Filament's clustered lights need one.)"""
-    return (intensity / 0.05) ** 0.25
+    libs/gltfio/src/AssetLoader.cpp ``createLight``), in the release adsref runs (npm ``filament`` 1.53.4): 10 m,
+    whatever the intensity (measured on that release's images of a floor under one range-less point light:
+    10.001 m at 0.25, 5 and 100 cd, with the squared window).  Later gltfio (PR #10327) derives the radius from the
+    intensity, ``(I / 0.05)^(1/4)``, the distance where ``I`` falls to 0.05 cd with a fourth root for the square
+    root; this reading follows the pinned release.  (The extension asks for an infinite range; Filament's clustered
+    lights need one.)"""
+    return FILAMENT_GLTF_RADIUS
 
 
 def _filament_att(rng: float, intensity: float):
-    """gltfio ``createLight``: the falloff radius is ``range``, or :func:`filament_gltf_falloff` without one (for
-    intensity 0 a radius of 0, which in Filament turns the window off; the light is black either way)."""
+    """gltfio ``createLight``: the falloff radius is ``range``, or :func:`filament_gltf_falloff` without one."""
     radius = filament_gltf_falloff(intensity) if math.isinf(rng) else rng
     return [0.0, 0.0, 1.0] if radius <= 0 else {"model": "filament", "range": radius}
 
