@@ -1,0 +1,166 @@
+// Filament's web build (npm `filament`) under adsref's browser runner (adsref/engines/browser.py has the protocol).
+//
+// Filament's own: gltfio reads the scene (engine.createAssetLoader(): an AssetLoader with the UbershaderProvider;
+// createAsset, loadResources), so gltfio's KHR_lights_punctual mapping (libs/gltfio/src/AssetLoader.cpp
+// createLight: intensityCandela, the falloff radius = range, or gltfio's default without one; setSpotLightCone with
+// the half-angles, which LightManager turns into a ramp with fast::cos) and its ubershader materials are what
+// renders.  The camera is the file's first (asset.getCameraEntities(), gltfio's createCamera: yfov, znear, zfar),
+// its aspect set to the image's through Camera.setScaling, as gltfio sets the file's.
+//
+// adsref's settings: exposure 1 (Camera.setExposureDirect(1): aperture 1, shutter 1.2 s, ISO 100), post-processing
+// off (View.setPostProcessingEnabled(false): no tone mapping, no output transform, no dithering, no
+// anti-aliasing), an indirect light of intensity 0 and no skybox, clear colour black, gltfio's lights cast no
+// shadows (its default).  Diffuse only unless specular=1: the file's materials are made diffuse before gltfio reads
+// it (gltf-file.js: KHR_materials_specular factor 0, metallic 0, roughness 1), so that Filament's Lambert
+// (Fd_Lambert = 1 / pi) is all that shades: with specularFactor 0 its f0 and f90 are 0 and the specular lobe is 0.
+//
+// Read back in float: the JS bindings have no Renderer.readPixels, so the view renders into a RenderTarget whose
+// colour attachment is an RGBA32F Texture (WebGL2 EXT_color_buffer_float), and the page reads that texture with
+// WebGL2's own readPixels(RGBA, FLOAT) on the context Filament renders with (the texture is the one Filament's
+// driver allocates with texStorage2D(RGBA32F, W, H), watched on the context), after Filament has submitted the
+// frame.  The GL bindings the read changes are restored.  Frames are rendered until two read-backs agree.
+import { floatResult, requireFloatTargets, run } from "./adsref-page.js";
+import { diffuseGlb, glbJson, loadGlb } from "./gltf-file.js";
+
+const MAX_FRAMES = 12;
+const TEXTURE_USAGE = { COLOR_ATTACHMENT: 1, DEPTH_ATTACHMENT: 2, SAMPLEABLE: 16 };  // filament.d.ts TextureUsage
+
+function watchFloatTextures(gl) {
+  const found = [];
+  const texStorage2D = gl.texStorage2D;
+  gl.texStorage2D = function (target, levels, format, w, h) {
+    if (target === gl.TEXTURE_2D && format === gl.RGBA32F) {
+      found.push({ texture: gl.getParameter(gl.TEXTURE_BINDING_2D), width: w, height: h });
+    }
+    return texStorage2D.call(gl, target, levels, format, w, h);
+  };
+  return found;
+}
+
+function readTexture(gl, texture, width, height) {
+  const drawFb = gl.getParameter(gl.DRAW_FRAMEBUFFER_BINDING);
+  const readFb = gl.getParameter(gl.READ_FRAMEBUFFER_BINDING);
+  const pack = gl.getParameter(gl.PIXEL_PACK_BUFFER_BINDING);
+  const fb = gl.createFramebuffer();
+  const rgba = new Float32Array(width * height * 4);
+  try {
+    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, fb);
+    gl.framebufferTexture2D(gl.READ_FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, texture, 0);
+    gl.bindBuffer(gl.PIXEL_PACK_BUFFER, null);
+    const status = gl.checkFramebufferStatus(gl.READ_FRAMEBUFFER);
+    if (status !== gl.FRAMEBUFFER_COMPLETE) {
+      throw new Error(`Filament's RGBA32F target cannot be read (framebuffer status 0x${status.toString(16)})`);
+    }
+    gl.readPixels(0, 0, width, height, gl.RGBA, gl.FLOAT, rgba);
+  } finally {
+    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, readFb);
+    gl.bindFramebuffer(gl.DRAW_FRAMEBUFFER, drawFb);
+    gl.bindBuffer(gl.PIXEL_PACK_BUFFER, pack);
+    gl.deleteFramebuffer(fb);
+  }
+  return rgba;
+}
+
+function initFilament(assets) {
+  return new Promise((resolve) => Filament.init(assets, resolve));
+}
+
+function floatTarget(engine, width, height) {
+  const texture = (format, usage) => Filament.Texture.Builder().width(width).height(height).levels(1)
+    .usage(usage).format(format).build(engine);
+  const color = texture(Filament.Texture$InternalFormat.RGBA32F,
+                        TEXTURE_USAGE.COLOR_ATTACHMENT | TEXTURE_USAGE.SAMPLEABLE);
+  const depth = texture(Filament.Texture$InternalFormat.DEPTH32F, TEXTURE_USAGE.DEPTH_ATTACHMENT);
+  return Filament.RenderTarget.Builder()
+    .texture(Filament.RenderTarget$AttachmentPoint.COLOR, color)
+    .texture(Filament.RenderTarget$AttachmentPoint.DEPTH, depth)
+    .build(engine);
+}
+
+function sceneCamera(engine, asset, width, height, notes) {
+  const cameras = asset.getCameraEntities();
+  if (!cameras.length) throw new Error("the glTF file has no camera (adsref export writes one)");
+  const camera = engine.getCameraComponent(cameras[0]);
+  camera.setScaling([height / width, 1.0]);  // gltfio: setScaling({1 / aspect, 1}) with the file's aspect
+  camera.setExposureDirect(1.0);
+  if (cameras.length > 1) notes.push(`${cameras.length} cameras in the file: the first is used`);
+  return camera;
+}
+
+function loadAsset(asset) {
+  return new Promise((resolve) => asset.loadResources(resolve, null, null, 1));
+}
+
+function nextFrame() {
+  return new Promise((resolve) => requestAnimationFrame(resolve));
+}
+
+function same(a, b) {
+  if (!a || a.length !== b.length) return false;
+  for (let i = 0; i < a.length; i++) if (a[i] !== b[i]) return false;
+  return true;
+}
+
+run(async ({ scene: url, width, height, specular }) => {
+  const version = (await (await fetch("/node_modules/filament/package.json")).json()).version;
+  const notes = [];
+  let glb = await loadGlb(url);
+  const materials = (glbJson(glb).materials || []).length;
+  if (specular) {
+    notes.push("materials as in the file (Filament's own specular lobe)");
+  } else {
+    glb = diffuseGlb(glb);
+    notes.push(`diffuse only: ${materials} materials given KHR_materials_specular specularFactor 0, metallic 0, ` +
+               "roughness 1 before gltfio reads the file");
+  }
+
+  const canvas = document.createElement("canvas");
+  canvas.width = width; canvas.height = height;
+  document.body.appendChild(canvas);
+  // the context Engine.create will get again (same attributes as its defaults), watched before Filament uses it
+  const gl = canvas.getContext("webgl2", { antialias: false, depth: true, alpha: false });
+  requireFloatTargets(gl);
+  const floatTextures = watchFloatTextures(gl);
+
+  await initFilament([]);
+  const engine = Filament.Engine.create(canvas);
+  const scene = engine.createScene();
+  const view = engine.createView();
+  const renderer = engine.createRenderer();
+  const swapChain = engine.createSwapChain();
+  scene.setIndirectLight(Filament.IndirectLight.Builder().irradianceSh(1, new Float32Array([0, 0, 0]))
+    .intensity(0.0).build(engine));
+  scene.setSkybox(null);
+
+  const loader = engine.createAssetLoader();
+  const asset = loader.createAsset(glb);
+  if (!asset) throw new Error("gltfio could not read the file");
+  await loadAsset(asset);
+  scene.addEntities(asset.getEntities());
+  view.setScene(scene);
+  view.setCamera(sceneCamera(engine, asset, width, height, notes));
+  view.setViewport([0, 0, width, height]);
+  view.setPostProcessingEnabled(false);
+  view.setRenderTarget(floatTarget(engine, width, height));
+  renderer.setClearOptions({ clearColor: [0, 0, 0, 1], clear: true });
+  notes.push(`${scene.getLightCount()} lights from KHR_lights_punctual (gltfio), ${scene.getRenderableCount()} ` +
+             "renderables");
+
+  let previous = null;
+  for (let frame = 1; frame <= MAX_FRAMES; frame++) {
+    await nextFrame();
+    renderer.render(swapChain, view);
+    engine.execute();
+    gl.finish();
+    const target = floatTextures.filter((t) => t.width === width && t.height === height).pop();
+    if (!target) continue;
+    const rgba = readTexture(gl, target.texture, width, height);
+    if (same(previous, rgba) || frame === MAX_FRAMES) {
+      notes.push("float read-back: Filament's RGBA32F RenderTarget read with WebGL2 readPixels(RGBA, FLOAT) " +
+                 `(frame ${frame}${same(previous, rgba) ? ", the same as the one before" : ", still changing"})`);
+      return floatResult(rgba, width, height, { version, notes });
+    }
+    previous = rgba;
+  }
+  throw new Error(`Filament allocated no RGBA32F ${width}x${height} colour target in ${MAX_FRAMES} frames`);
+});
