@@ -48,6 +48,7 @@ nav:
   - Sweeps: sweeps.md
   - Tolerance tests: tolerance-tests.md
   - Engines: engines.md
+  - Filament and the glTF Sample Viewer: engines-filament-khronos.md
   - Studies: studies.md
   - Numerics: numerics.md
   - How it works: how-it-works.md

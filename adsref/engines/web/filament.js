@@ -19,6 +19,8 @@
 // WebGL2's own readPixels(RGBA, FLOAT) on the context Filament renders with (the texture is the one Filament's
 // driver allocates with texStorage2D(RGBA32F, W, H), watched on the context), after Filament has submitted the
 // frame.  The GL bindings the read changes are restored.  Frames are rendered until two read-backs agree.
+// Each render starts from a fresh canvas and WebGL context and releases Filament's engine after it; the
+// WebAssembly module is compiled once per page.
 import { floatResult, requireFloatTargets, run } from "./adsref-page.js";
 import { diffuseGlb, glbJson, loadGlb } from "./gltf-file.js";
 
@@ -61,8 +63,11 @@ function readTexture(gl, texture, width, height) {
   return rgba;
 }
 
-function initFilament(assets) {
-  return new Promise((resolve) => Filament.init(assets, resolve));
+// Filament.init compiles the WebAssembly once per page (a later call would never call back): kept for reuse
+let ready = null;
+function initFilament() {
+  if (ready === null) ready = new Promise((resolve) => Filament.init([], resolve));
+  return ready;
 }
 
 function floatTarget(engine, width, height) {
@@ -101,9 +106,8 @@ function same(a, b) {
   return true;
 }
 
-run(async ({ scene: url, width, height, specular }) => {
-  const version = (await (await fetch("/node_modules/filament/package.json")).json()).version;
-  const notes = [];
+// made: where the engine, the asset loader and the asset go, for the caller to release
+async function render(gl, canvas, { scene: url, width, height, specular }, notes, made) {
   let glb = await loadGlb(url);
   const materials = (glbJson(glb).materials || []).length;
   if (specular) {
@@ -113,17 +117,9 @@ run(async ({ scene: url, width, height, specular }) => {
     notes.push(`diffuse only: ${materials} materials given KHR_materials_specular specularFactor 0, metallic 0, ` +
                "roughness 1 before gltfio reads the file");
   }
-
-  const canvas = document.createElement("canvas");
-  canvas.width = width; canvas.height = height;
-  document.body.appendChild(canvas);
-  // the context Engine.create will get again (same attributes as its defaults), watched before Filament uses it
-  const gl = canvas.getContext("webgl2", { antialias: false, depth: true, alpha: false });
-  requireFloatTargets(gl);
   const floatTextures = watchFloatTextures(gl);
-
-  await initFilament([]);
-  const engine = Filament.Engine.create(canvas);
+  await initFilament();
+  const engine = made.engine = Filament.Engine.create(canvas);
   const scene = engine.createScene();
   const view = engine.createView();
   const renderer = engine.createRenderer();
@@ -132,9 +128,10 @@ run(async ({ scene: url, width, height, specular }) => {
     .intensity(0.0).build(engine));
   scene.setSkybox(null);
 
-  const loader = engine.createAssetLoader();
+  const loader = made.loader = engine.createAssetLoader();
   const asset = loader.createAsset(glb);
   if (!asset) throw new Error("gltfio could not read the file");
+  made.asset = asset;
   await loadAsset(asset);
   scene.addEntities(asset.getEntities());
   view.setScene(scene);
@@ -158,9 +155,36 @@ run(async ({ scene: url, width, height, specular }) => {
     if (same(previous, rgba) || frame === MAX_FRAMES) {
       notes.push("float read-back: Filament's RGBA32F RenderTarget read with WebGL2 readPixels(RGBA, FLOAT) " +
                  `(frame ${frame}${same(previous, rgba) ? ", the same as the one before" : ", still changing"})`);
-      return floatResult(rgba, width, height, { version, notes });
+      return rgba;
     }
     previous = rgba;
   }
   throw new Error(`Filament allocated no RGBA32F ${width}x${height} colour target in ${MAX_FRAMES} frames`);
+}
+
+let version = null;
+
+// one render from a fresh canvas and WebGL context; the asset, its loader, the engine and the context are released
+// after it (the runner may call again on this page for the session's next job)
+run(async (query) => {
+  if (version === null) version = (await (await fetch("/node_modules/filament/package.json")).json()).version;
+  const canvas = document.createElement("canvas");
+  canvas.width = query.width; canvas.height = query.height;
+  document.body.appendChild(canvas);
+  // the context Engine.create will get again (the same attributes as its defaults), watched before Filament uses it
+  const gl = canvas.getContext("webgl2", { antialias: false, depth: true, alpha: false });
+  const made = {};
+  try {
+    requireFloatTargets(gl);
+    const notes = [];
+    const rgba = await render(gl, canvas, query, notes, made);
+    return floatResult(rgba, query.width, query.height, { version, notes });
+  } finally {
+    if (made.asset) made.loader.destroyAsset(made.asset);
+    if (made.loader) made.loader.delete();
+    if (made.engine) Filament.Engine.destroy(made.engine);
+    const lose = gl && gl.getExtension("WEBGL_lose_context");
+    if (lose) lose.loseContext();
+    canvas.remove();
+  }
 });

@@ -18,7 +18,8 @@
 // tone map NONE) into the canvas.  Its own LINEAR_OUTPUT variant (the one it uses for its transmission pass:
 // g_finalColor = color) is selected by passing linearOutput = true to its drawPrimitive, and the framebuffer it
 // binds as the canvas (null) is replaced by an RGBA32F framebuffer (WebGL2 EXT_color_buffer_float) with a depth
-// buffer, read back with readPixels(RGBA, FLOAT).  Frames are rendered until two read-backs agree.
+// buffer, read back with readPixels(RGBA, FLOAT).  Frames are rendered until two read-backs agree.  Each render
+// starts from a fresh canvas and WebGL context (its GltfView and state with it), released after it.
 import { GltfState, GltfView } from "/node_modules/@khronosgroup/gltf-viewer/dist/gltf-viewer.module.js";
 import { floatResult, requireFloatTargets, run } from "./adsref-page.js";
 import { diffuseGlb, glbJson, loadGlb } from "./gltf-file.js";
@@ -106,9 +107,7 @@ function same(a, b) {
   return true;
 }
 
-run(async ({ scene: url, width, height, specular }) => {
-  const pkg = await (await fetch("/node_modules/@khronosgroup/gltf-viewer/package.json")).json();
-  const notes = [];
+async function render(gl, { scene: url, width, height, specular }, notes) {
   let glb = await loadGlb(url);
   const materials = (glbJson(glb).materials || []).length;
   if (specular) {
@@ -118,29 +117,20 @@ run(async ({ scene: url, width, height, specular }) => {
     notes.push(`diffuse only: ${materials} materials given KHR_materials_specular specularFactor 0, metallic 0, ` +
                "roughness 1 before the viewer reads the file");
   }
-
-  const canvas = document.createElement("canvas");
-  canvas.width = width; canvas.height = height;
-  document.body.appendChild(canvas);
-  const gl = canvas.getContext("webgl2", { antialias: false, depth: true, alpha: false });
-  requireFloatTargets(gl);
   const fb = floatFramebuffer(gl, width, height);
-
   const view = new GltfView(gl);
   const state = view.createState();
   const loader = view.createResourceLoader(undefined, undefined, LIB_PATH);
-  const buffer = glb.buffer.slice(glb.byteOffset, glb.byteOffset + glb.byteLength);
-  state.gltf = await loader.loadGltf(buffer);
+  state.gltf = await loader.loadGltf(glb.buffer.slice(glb.byteOffset, glb.byteOffset + glb.byteLength));
   configure(state, state.gltf, width, height, notes);
   linearOutput(view.renderer);
   withoutEnvironment(view.renderer);
-  const restore = redirectCanvas(gl, fb);
-  const lights = (state.gltf.extensions && state.gltf.extensions.KHR_lights_punctual &&
-                  state.gltf.extensions.KHR_lights_punctual.lights) || [];
-  notes.push(`${lights.length} lights from KHR_lights_punctual (the viewer's loader)`);
+  const punctual = state.gltf.extensions && state.gltf.extensions.KHR_lights_punctual;
+  notes.push(`${((punctual && punctual.lights) || []).length} lights from KHR_lights_punctual (the viewer's loader)`);
 
-  let previous = null;
+  const restore = redirectCanvas(gl, fb);
   try {
+    let previous = null;
     for (let frame = 1; frame <= MAX_FRAMES; frame++) {
       await new Promise((resolve) => requestAnimationFrame(resolve));
       view.renderFrame(state, width, height);
@@ -152,7 +142,7 @@ run(async ({ scene: url, width, height, specular }) => {
         notes.push("linear output: the viewer's LINEAR_OUTPUT shader variant into an RGBA32F framebuffer in place " +
                    "of the canvas, read with WebGL2 readPixels(RGBA, FLOAT) " +
                    `(frame ${frame}${same(previous, rgba) ? ", the same as the one before" : ", still changing"})`);
-        return floatResult(rgba, width, height, { version: pkg.version, notes });
+        return rgba;
       }
       previous = rgba;
     }
@@ -160,4 +150,28 @@ run(async ({ scene: url, width, height, specular }) => {
     restore();
   }
   throw new Error("unreachable");
+}
+
+let version = null;
+
+// one render from a fresh canvas and WebGL context, released after it (the runner may call again on this page for
+// the session's next job)
+run(async (query) => {
+  if (version === null) {
+    version = (await (await fetch("/node_modules/@khronosgroup/gltf-viewer/package.json")).json()).version;
+  }
+  const canvas = document.createElement("canvas");
+  canvas.width = query.width; canvas.height = query.height;
+  document.body.appendChild(canvas);
+  const gl = canvas.getContext("webgl2", { antialias: false, depth: true, alpha: false });
+  try {
+    requireFloatTargets(gl);
+    const notes = [];
+    const rgba = await render(gl, query, notes);
+    return floatResult(rgba, query.width, query.height, { version, notes });
+  } finally {
+    const lose = gl && gl.getExtension("WEBGL_lose_context");
+    if (lose) lose.loseContext();
+    canvas.remove();
+  }
 });
