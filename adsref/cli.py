@@ -13,6 +13,7 @@ it) and 1 when it started but failed (one line: its error).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -417,6 +418,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("adsref: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:      # the reader went away (``adsref check ... | head``): stop quietly, as cat does
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())      # so that Python's flush of stdout at exit raises nothing more
+        return 141                                 # 128 + SIGPIPE, the shell's status for a killed writer
     except Exception:
         traceback.print_exc()
         print("adsref: internal error (the traceback above is a bug report)", file=sys.stderr)

@@ -111,3 +111,17 @@ def test_the_occlusion_count_is_made_once_per_scene(monkeypatch):
     assert shadow_notes(scene, ambient_compared=False) == first and len(calls) == 2
     other = adsref.load_scene(bundled.path("showcase"))   # another scene object: counted anew
     assert f"the {mitsuba.occluded_pixels(other)} pixels in a shadow" in first[0] and len(calls) == 4
+
+
+def test_a_closed_pipe_ends_quietly():
+    """``adsref scenes | head -1``: the reader closes the pipe after one line; adsref stops with 141 (128 + SIGPIPE,
+    what the shell reports for a writer killed by the signal) and no traceback, as cat and grep do."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", "import sys; from adsref.cli import main; "
+                             "sys.exit(main(['scenes']))"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()                       # a reader that took nothing and left
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 141, err.decode()
+    assert b"Traceback" not in err and b"internal error" not in err
