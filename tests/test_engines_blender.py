@@ -39,13 +39,6 @@ SPOT = {"pos": np.array([0.75, 1.0, 0.0]), "cd": 200.0, "color": np.array([0.7, 
         "inner": math.radians(15.0), "outer": math.radians(30.0)}
 
 
-def _diffuse(scene):
-    """``scene`` without its materials' specular term (the engines render diffuse only by default)."""
-    objs = tuple(dataclasses.replace(o, material=dataclasses.replace(o.material, specular=(0.0, 0.0, 0.0)))
-                 for o in scene.objects)
-    return dataclasses.replace(scene, objects=objs)
-
-
 def _sized(scene, width, height):
     return dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=width, height=height))
 
@@ -158,7 +151,7 @@ def test_cycles_spot_passes_check_with_its_reading():
     assert r.engine == "cycles" and r.version.startswith("Blender 4.5") and r.rgb.shape == (72, 96, 3)
     assert r.rgb.dtype == np.float32 and r.encoding == "float"
     for reading, passes in (("cycles", True), ("gltf", False)):
-        scene = _sized(_diffuse(adsref.load_scene(GLTF / "spot.glb", lights=reading)), 96, 72)
+        scene = _sized(adsref.load_scene(GLTF / "spot.glb", lights=reading), 96, 72)
         res = check_image(r.rgb, scene, mask="interior", convention="radiance", median=1e-2)
         assert res.passed is passes, (reading, res.summary())
     lit_rel = M.relative_error(res.image, res.reference)[res.mask & (res.reference.sum(-1) > 1e-3)]
@@ -188,7 +181,7 @@ def test_cycles_point_lights_passes_check_and_agrees_with_mitsuba():
     from adsref.harness.mitsuba import render_mitsuba
 
     rgb, version, seconds, notes = blender.run_job(GLTF / "point_lights.glb", 96, 48, 64, False, "cycles")
-    scene = _sized(_diffuse(adsref.load_scene(GLTF / "point_lights.glb", lights="cycles")), 96, 48)
+    scene = _sized(adsref.load_scene(GLTF / "point_lights.glb", lights="cycles"), 96, 48)
     res = check_image(rgb, scene, mask="interior", convention="radiance", median=1e-2)
     assert res.passed, res.summary()
     mit = render_mitsuba(scene, spp=16, specular=False, quiet=True).rgb / math.pi
@@ -217,7 +210,7 @@ def test_cycles_shadows_follow_the_scene(tmp_path):
     assert blender.scene_facts(GLTF / "directional.glb")[0] is False
     assert blender.scene_facts(GLTF / "point_lights.glb")[2] == 8
     r = render_engine("cycles", tmp_path / "shadows.glb", width=80, height=60, spp=1)
-    shadowed = _sized(_diffuse(adsref.load_scene(tmp_path / "shadows.glb", lights="cycles")), 80, 60)
+    shadowed = _sized(adsref.load_scene(tmp_path / "shadows.glb", lights="cycles"), 80, 60)
     res = check_image(r.rgb, shadowed, mask="interior", convention="radiance", median=1e-2, p99=1e-2)
     assert res.passed, res.summary()
     plain = dataclasses.replace(shadowed, render=dataclasses.replace(shadowed.render, shadows="none"))
@@ -235,7 +228,7 @@ def test_cycles_file_without_camera_gets_adsrefs(tmp_path):
     doc.save_binary(str(tmp_path / "nocam.glb"))
     r = render_engine("cycles", tmp_path / "nocam.glb", width=64, height=48, spp=1)
     assert any("fitted camera" in n for n in r.notes)
-    scene = _sized(_diffuse(adsref.load_scene(tmp_path / "nocam.glb", lights="cycles")), 64, 48)
+    scene = _sized(adsref.load_scene(tmp_path / "nocam.glb", lights="cycles"), 64, 48)
     assert check_image(r.rgb, scene, mask="interior", convention="radiance", median=1e-2).passed
 
 
