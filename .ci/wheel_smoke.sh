@@ -64,6 +64,15 @@ adsref check v.png --scene validation_lambert
 if adsref render no_such_scene -o n.exr 2> err.txt; then echo "an unknown scene name was accepted" >&2; exit 1; fi
 grep -q "adsref scenes" err.txt
 
+if [ -x /usr/bin/chromium ] && [ -d "$ROOT/node_modules/three" ]; then
+    step "a real engine from the wheel: three.js (its page is package data; the npm packages are the checkout's)"
+    pip install -q "playwright>=1.40"
+    ADSREF_NODE_MODULES="$ROOT/node_modules" adsref engine threejs spot -o t.exr
+    adsref check t.exr --scene spot --lights threejs --convention radiance --mask interior --median 1e-2 --tol 1
+else
+    step "no Chromium or no npm packages (npm ci): the engine step is skipped"
+fi
+
 step "compare (Mitsuba)"
 adsref compare validation_lambert --out cmp --spp 4 --no-curves
 test -s cmp/index.html -a -s cmp/metrics.json
