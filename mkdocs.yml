@@ -47,8 +47,10 @@ nav:
   - Comparisons with Mitsuba: comparisons.md
   - Sweeps: sweeps.md
   - Tolerance tests: tolerance-tests.md
-  - Engines: engines.md
-  - Filament and the glTF Sample Viewer: engines-filament-khronos.md
+  - Engines:
+      - Real engines and their readings: engines.md
+      - Filament and the glTF Sample Viewer: engines-filament-khronos.md
+      - "Blender: Cycles and EEVEE": engines-blender.md
   - Studies: studies.md
   - Numerics: numerics.md
   - How it works: how-it-works.md
