@@ -428,7 +428,7 @@ def test_glTF_cone_falloffs_closed_forms(falloff, inner, outer, theta, expected)
     assert float(got[0]) == pytest.approx(expected, rel=1e-9, abs=1e-15)
 
 
-def test_engine_models_in_toml_and_drjit_sends_them_to_numpy():
+def test_engine_models_in_toml_and_the_drjit_kernel_takes_them():
     from adsref.backends.drjit_phong import unsupported
 
     scene = adsref.scene_from_dict({"objects": [{"mesh": "plane"}], "lights": [
@@ -441,7 +441,7 @@ def test_engine_models_in_toml_and_drjit_sends_them_to_numpy():
 
     class Context:
         materials = Materials()
-    assert "glTF cone falloff 'threejs'" in unsupported(scene, Context())
+    assert unsupported(scene, Context()) is None     # the cone and the model are written over ops: the kernel records them
 
 
 def test_mirroring_node_matrix_keeps_front_faces(tmp_path):

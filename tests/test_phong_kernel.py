@@ -13,13 +13,17 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
+from types import SimpleNamespace
+from typing import get_args, get_type_hints
 
 import numpy as np
 from PIL import Image
 import pytest
 
 import adsref
-from adsref.scene.model import MeshData
+from adsref.backends.drjit_phong import unsupported
+from adsref.scene.attenuation import MODEL_PARAMS
+from adsref.scene.model import MeshData, SpotLight
 from adsref.testing.analytic import camera_rays, hit_plane_y0
 from conftest import require_drjit
 
@@ -48,15 +52,27 @@ def _both(scene, **kw):
     return ref, got
 
 
-def _assert_agree(ref, got, shininess=100.0):
+def _assert_agree(ref, got, shininess=100.0, atol=1e-6):
+    """Equal coverage, ids and mask; colours and layers within ``rtol = 1e-5 + 5e-7 p`` and ``atol`` of the peak
+    (1e-6 here; the property test's documented tolerance, docs/how-it-works.md, is ``atol = 1e-5``)."""
     rtol = 1e-5 + 5e-7 * shininess
     np.testing.assert_array_equal(got.mask, ref.mask)
     np.testing.assert_array_equal(got.object_id, ref.object_id)
     np.testing.assert_array_equal(got.coverage, ref.coverage)
     scale = max(float(ref.rgb.max()), 1e-6)
-    np.testing.assert_allclose(got.rgb, ref.rgb, rtol=rtol, atol=1e-6 * scale)
+    np.testing.assert_allclose(got.rgb, ref.rgb, rtol=rtol, atol=atol * scale)
     for name in ref.layers:
-        np.testing.assert_allclose(got.layers[name], ref.layers[name], rtol=rtol, atol=1e-6 * scale)
+        np.testing.assert_allclose(got.layers[name], ref.layers[name], rtol=rtol, atol=atol * scale)
+
+
+NO_TEXTURE = SimpleNamespace(materials=SimpleNamespace(any_texture=False))   # what unsupported() reads of a context
+
+
+def _kernel_takes(d: dict):
+    """The scene of ``d``, after checking that the Phong kernel takes it (:func:`unsupported` gives no reason)."""
+    scene = adsref.scene_from_dict(d)
+    assert unsupported(scene, NO_TEXTURE) is None
+    return scene
 
 
 @pytest.mark.parametrize("model", ["phong", "blinn", "phong_normalized", "blinn_normalized"])
@@ -67,14 +83,68 @@ def test_two_objects_three_lights(model):
     _assert_agree(ref, got)
 
 
-@pytest.mark.parametrize("falloff", ["linear_angle", "linear_cosine", "smoothstep", "d3d9", "hard"])
-def test_spot_falloffs_and_attenuations(falloff):
+FALLOFFS = get_args(get_type_hints(SpotLight)["falloff"])    # adsref's four and the glTF cones
+
+
+@pytest.mark.parametrize("hard", [False, True])
+@pytest.mark.parametrize("falloff", FALLOFFS)
+def test_every_spot_falloff_on_the_kernel(falloff, hard):
+    """Every falloff a spot can name (adsref.lights.spot.factor, the glTF cones of adsref.lights.cones), soft and
+    with a hard edge (``inner == outer``: the glTF ramp's guard, three.js' and Blender's smoothstep step), recorded
+    by the kernel from the same functions numpy runs: the images agree to float32 rounding."""
     spot = {"type": "spot", "position": [0.0, 1.8, 0.3], "direction": [0, -1, -0.1], "color": [5, 5, 5],
-            "inner": 25 if falloff == "hard" else 10, "outer": 25, "falloff": "linear_angle" if falloff == "hard"
-            else falloff, "exponent": 3.5, "attenuation": {"model": "opengl", "constant": 1, "quadratic": 0.4}}
+            "inner": 25 if hard else 10, "outer": 25, "falloff": falloff, "exponent": 3.5,
+            "attenuation": {"model": "opengl", "constant": 1, "quadratic": 0.4}}
     d = {**BASE, "lights": [spot], "objects": [{"mesh": "plane", "size": 4, "material": BOX["material"]}, SPHERE]}
-    ref, got = _both(adsref.scene_from_dict(d))
-    _assert_agree(ref, got)
+    ref, got = _both(_kernel_takes(d))
+    assert ref.layers["diffuse"].max() > 0 and (ref.layers["diffuse"][ref.mask] == 0).any()   # the cone's edge in view
+    _assert_agree(ref, got, atol=1e-5)
+
+
+# every attenuation model with parameters that put its range, window or cut on the floor (2 to 3.9 from the lights)
+MODEL_CASES = {"polynomial": {"a0": 0.5, "a1": 0.2, "a2": 0.3}, "opengl": {"constant": 1, "quadratic": 0.4},
+               "d3d9": {"att0": 0.2, "att2": 0.5, "range": 3.0}, "ogre": {"range": 7}, "ue4": {"radius": 3.0},
+               "frostbite": {"radius": 3.0}, "unity_urp": {"range": 3.0}, "godot": {"range": 3.0, "decay": 1.5},
+               "threejs": {"distance": 3.0, "decay": 2.0}, "threejs_legacy": {"distance": 3.0, "decay": 1.3},
+               "eevee": {"radius": 3.0}, "gltf": {"range": 3.0}, "filament": {"range": 3.0}, "babylon": {"range": 3.0}}
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+@pytest.mark.parametrize("model", sorted(MODEL_PARAMS))
+def test_every_attenuation_model_on_the_kernel(model, precision):
+    """Every attenuation model a scene can name (adsref.scene.attenuation.MODEL_PARAMS; adsref.lights.attenuation
+    writes each once over ``ops``) on a point and a glTF spot light, with light vectors in float32 and float64:
+    the kernel takes the scene and its image equals numpy's to float32 rounding."""
+    att = {"model": model, **MODEL_CASES[model]}
+    lights = [{"type": "point", "position": [0.3, 2.0, 0.5], "color": [3, 3, 3], "attenuation": att},
+              {"type": "spot", "position": [-0.8, 2.0, 0.2], "direction": [0.3, -1, -0.2], "color": [4, 3, 2],
+               "inner": 15, "outer": 40, "falloff": "gltf", "attenuation": att}]
+    d = {**BASE, "render": {**BASE["render"], "geometry_precision": precision}, "lights": lights,
+         "objects": [{"mesh": "plane", "size": 4, "material": BOX["material"]}, SPHERE]}
+    ref, got = _both(_kernel_takes(d))
+    assert ref.layers["diffuse"].max() > 0
+    _assert_agree(ref, got, atol=1e-5)
+
+
+# two rectangle lights facing down: the second dips below the floor (its corners at y = -0.1 and 0.7), so every
+# floor point's horizon (y = 0) clips it and the form factor's clipped slots are taken
+RECTS = [{"type": "rectangle", "center": [0.2, 1.5, 0.3], "edge1": [1.0, 0, 0], "edge2": [0, -0.3, 1.2],
+          "color": [2, 2, 2]},
+         {"type": "rectangle", "center": [0.0, 0.3, -0.9], "edge1": [1.5, 0, 0], "edge2": [0, 0.8, 0.6],
+          "color": [2, 1.5, 1]}]
+
+
+@pytest.mark.parametrize("precision", ["float32", "auto", "float64"])
+@pytest.mark.parametrize("model", ["phong", "blinn_normalized"])
+def test_rectangle_lights_on_the_kernel(model, precision):
+    """Rectangle lights (adsref.lights.rectangle, over ``ops``): the exact form factor with horizon clipping for
+    the diffuse term and the irradiance vector for the specular one, recorded by the kernel; the images equal
+    numpy's to float32 rounding in every ``geometry_precision``."""
+    d = {**BASE, "render": {**BASE["render"], "geometry_precision": precision, "specular_model": model},
+         "lights": RECTS, "objects": [{"mesh": "plane", "size": 4, "material": SPHERE["material"]}, SPHERE]}
+    ref, got = _both(_kernel_takes(d))
+    assert ref.layers["diffuse"].max() > 0 and ref.layers["specular"].max() > 0
+    _assert_agree(ref, got, atol=1e-5)
 
 
 def test_area_light_and_orthographic_camera():
@@ -210,19 +280,32 @@ def test_exact_shadows_agree_with_numpy_where_auto_mixes_precisions():
     _assert_agree(ref, got)
 
 
+def test_rectangle_shadow_maps_on_the_kernel():
+    """A rectangle light's shadow map (a cube map from its centre, as numpy looks it up) on the kernel: the sphere
+    shadows the floor, the same lookups are made and the images agree to float32 rounding."""
+    d = {**BASE, "render": {**BASE["render"], "shadows": "map", "shadow_map": {"size": 256, "pcf": 3}},
+         "lights": [RECTS[0], *BASE["lights"][1:]], "objects": [FLOOR, SPHERE, BOX]}
+    _kernel_takes(d)
+    _assert_shadows_agree(d)
+
+
 def test_auto_sends_what_the_kernel_lacks_to_numpy():
-    """Rectangle lights, textures and engine attenuation models are numpy's; ``drjit`` refuses them by name."""
+    """A rectangle light's exact shadows are numpy's (adsref.lights.rectangle says why): ``auto`` renders that
+    scene on numpy with the reason, ``drjit`` refuses it by name; without the rectangle's own shadows the scene
+    (the point light's exact shadows included) is the kernel's again."""
     require_drjit()
-    rect = {**BASE, "objects": [SPHERE], "lights": [{"type": "rectangle", "center": [0, 2, 0], "edge1": [1, 0, 0],
-                                                     "edge2": [0, 0, -1], "color": [2, 2, 2]}]}
-    ue4 = {**BASE, "objects": [SPHERE], "lights": [{"type": "point", "position": [1, 2, 1], "color": [3, 3, 3],
-                                                    "attenuation": {"model": "ue4", "radius": 5}}]}
-    for d, why in ((rect, "rectangle light"), (ue4, "'ue4' attenuation")):
-        res = adsref.render(adsref.scene_from_dict(d))
-        assert res.stats["backend"] == "numpy" and why in res.stats["backend_note"]
-        with pytest.raises(ValueError, match=why):
-            adsref.render(adsref.scene_from_dict(d), backend="drjit")
-    assert adsref.render(adsref.scene_from_dict({**BASE, "objects": [SPHERE]})).stats["backend"] == "drjit-llvm"
+    d = {**BASE, "render": {**BASE["render"], "shadows": "exact"}, "objects": [FLOOR, SPHERE],
+         "lights": [RECTS[0], BASE["lights"][0]]}
+    why = "lights[0], a rectangle light, casts exact shadows"
+    assert why in unsupported(adsref.scene_from_dict(d), NO_TEXTURE)
+    res = adsref.render(adsref.scene_from_dict(d))
+    assert res.stats["backend"] == "numpy" and why in res.stats["backend_note"]
+    with pytest.raises(ValueError, match=r"lights\[0\], a rectangle light, casts exact shadows"):
+        adsref.render(adsref.scene_from_dict(d), backend="drjit")
+    unshadowed = {**d, "lights": [{**RECTS[0], "shadows": False}, BASE["lights"][0]]}
+    ref, got = _both(_kernel_takes(unshadowed))
+    assert got.stats["shadow_rays"] == ref.stats["shadow_rays"] > 0
+    _assert_agree(ref, got, atol=1e-5)
 
 
 @pytest.mark.parametrize("mode", ["gouraud", "flat", "none"])
@@ -230,8 +313,8 @@ def test_auto_sends_what_the_kernel_lacks_to_numpy():
 def test_other_shading_modes_on_the_kernel_agree_with_numpy(mode, ssaa, cull, tmp_path):
     """Gouraud, flat and unlit on the kernel path (lit on the host in float64, then interpolated or looked up
     per sample): the same images as the numpy shaders, to float32 rounding, with several objects, per-vertex
-    colours, a rectangle light and an engine attenuation model (which only the Phong kernel cannot take),
-    two-sided back faces and ssaa with a background colour."""
+    colours, a rectangle light and an engine attenuation model (lit on the host), two-sided back faces and ssaa
+    with a background colour."""
     V = np.array([[-1.5, -0.6, -1.0], [1.5, -0.6, -1.0], [0.0, 0.9, -1.4]])
     tri = MeshData(vertices=V, faces=np.array([[0, 1, 2]]), kd=np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1.0]]))
     lights = BASE["lights"] + [{"type": "rectangle", "center": [0, 2, 0], "edge1": [1, 0, 0], "edge2": [0, 0, -1],

@@ -108,8 +108,6 @@ def assert_close(got, ref, where, rtol=1e-4, atol=1e-6):
 @pytest.mark.parametrize("model", ["phong", "blinn", "phong_normalized", "blinn_normalized"])
 def test_phong_shading_matches_closed_form(light, model, backend):
     lights = LIGHTS[light]
-    if light == "rectangle" and backend == "drjit":
-        pytest.skip("the kernel does not shade rectangle lights (auto sends them to numpy)")
     res = adsref.render(adsref.scene_from_dict(plane_dict("phong", lights, model=model)), backend=backend)
     P, inside = reference_hits()
     flat = P.reshape(-1, 3)

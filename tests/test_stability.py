@@ -23,9 +23,6 @@ def test_case(case, backend):
             build_scene(case)
         return
     scene = build_scene(case)
-    if backend == "drjit" and scene.render.shading == "phong" and any(
-            isinstance(light, adsref.RectangleLight) for light in scene.lights):
-        pytest.skip("the drjit Phong kernel does not shade rectangle lights (auto sends this to numpy)")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = adsref.render(scene, backend=backend)

@@ -36,6 +36,7 @@ class NumpyArrays:
     exp2 = staticmethod(np.exp2)
     atan2 = staticmethod(np.arctan2)
     power = staticmethod(np.power)
+    full_like = staticmethod(np.full_like)
 
     @staticmethod
     def const(value, like=None):
@@ -68,6 +69,10 @@ class DrjitArrays:
         self.select, self.maximum, self.minimum = dr.select, dr.maximum, dr.minimum
         self.clip, self.sqrt, self.abs = dr.clip, dr.sqrt, dr.abs
         self.log2, self.exp2, self.atan2, self.power = dr.log2, dr.exp2, dr.atan2, dr.power
+
+    def full_like(self, x, value):
+        """An array of ``value`` of ``x``'s type and width."""
+        return self.dr.full(type(x), value, self.dr.width(x))
 
     def const(self, value, like=None):
         """An opaque scalar of ``like``'s type (float32 by default): a kernel parameter, not a literal."""

@@ -17,15 +17,19 @@ attribute stage on drjit (planes at the samples, positions, normals, material
 lookups), from the same :class:`adsref.shaders.phong.PhongInputs` the numpy
 shader reads, held to it by tests/test_phong_kernel.py.
 
-Supported: Phong shading with point, spot (all four falloffs), directional and
-the lecture's area lights, polynomial attenuation ``[a0, a1, a2]``, the four
-specular models, per-object or per-vertex ka/kd/ks, perspective and
-orthographic cameras, both cull modes, every ``geometry_precision``, exact
-shadows (the shadow rays generated on drjit, traced by Embree) and shadow maps
-(the samples' positions generated on drjit, the maps looked up by
-:mod:`adsref.shadows.maps`): :mod:`adsref.backends.drjit_shadows`.  Scenes with
-a texture, a rectangle light or an engine attenuation model, and images of more
-than 2^30 samples, are shaded by numpy (:func:`unsupported` says why).
+Supported: Phong shading with every light type (point, spot, directional, the
+lecture's area light and the rectangle light's exact form factor), every spot
+falloff (adsref's four and the glTF cones: :mod:`adsref.lights.cones`), every
+attenuation model (the polynomial and the engines': :mod:`adsref.lights.attenuation`),
+all written once over ``ops`` and recorded here, the four specular models,
+per-object or per-vertex ka/kd/ks, perspective and orthographic cameras, both
+cull modes, every ``geometry_precision``, exact shadows (the shadow rays
+generated on drjit, traced by Embree) and shadow maps (the samples' positions
+generated on drjit, the maps looked up by :mod:`adsref.shadows.maps`):
+:mod:`adsref.backends.drjit_shadows`.  Scenes with a texture, a rectangle light
+casting exact shadows (its stratified shadow samples are numpy's:
+:mod:`adsref.lights.rectangle`), and images of more than 2^30 samples, are
+shaded by numpy (:func:`unsupported` says why).
 
 drjit's LLVM backend needs LLVM 16 or newer (:mod:`adsref.backends.runtime`);
 without it the renderer uses numpy and says so once.
@@ -35,12 +39,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from adsref.lights.attenuation import polynomial_coefficients
-from adsref.lights.spot import GLTF_FALLOFFS
 from adsref.backends.arrays import normalize
 from adsref.backends.drjit_samples import SampleKernel
 from adsref.backends.runtime import drjit_llvm, started, tell_fallback  # noqa: F401  (re-exported)
-from adsref.lights.types import in_kernel
+from adsref.lights.types import kernel_exact_shadows
 from adsref.shaders.ads import shade
 
 MAX_SAMPLES = 1 << 30   # larger images are shaded by numpy
@@ -57,13 +59,9 @@ def unsupported(scene, ctx) -> str | None:
     if rs.shading != "phong":    # lit on the host (per vertex, per triangle): any light and attenuation
         return None
     for i, light in enumerate(scene.lights):
-        if not in_kernel(light):
-            return f"lights[{i}] is a {type(light).__name__.removesuffix('Light').lower()} light"
-        if getattr(light, "falloff", None) in GLTF_FALLOFFS:
-            return f"lights[{i}] has the glTF cone falloff {light.falloff!r}"
-        att = getattr(light, "attenuation", None)
-        if att is not None and polynomial_coefficients(att) is None:
-            return f"lights[{i}] has the {att.model!r} attenuation model"
+        if rs.shadows == "exact" and light.shadows and not kernel_exact_shadows(light):
+            return (f"lights[{i}], a {light.type} light, casts exact shadows (its stratified shadow samples are "
+                    f"drawn by numpy)")
     return None
 
 

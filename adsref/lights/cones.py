@@ -1,7 +1,9 @@
 """The glTF spot cone (KHR_lights_punctual's inner and outer half-angles) as the extension and each engine reads
 it, with the engine curves those readings use (three.js, Blender): the falloffs a spot light's ``falloff`` can
-name beyond adsref's own four (:data:`GLTF_CONES`).  numpy only; the catalogue of every engine curve is
-:mod:`adsref.lights.spot_falloff`, which re-exports these."""
+name beyond adsref's own four (:data:`GLTF_CONES`).  Each curve is written once over the ``ops`` array operations
+(:mod:`adsref.backends.arrays`; numpy by default), in float64: the numpy shader runs it, the drjit Phong kernel
+records it.  The cone's constants (cosines, scales, offsets) are taken on the host.  The catalogue of every
+engine curve is :mod:`adsref.lights.spot_falloff`, which re-exports these."""
 
 from __future__ import annotations
 
@@ -9,32 +11,36 @@ from typing import Callable
 
 import numpy as np
 
-
-def _cos(cos_t) -> np.ndarray:
-    return np.clip(np.asarray(cos_t, dtype=np.float64), -1.0, 1.0)
+from adsref.backends.arrays import NUMPY
 
 
-def _smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
+def _cos(cos_t, ops=NUMPY):
+    """``cos theta`` in float64, clamped to [-1, 1] (any array-like for numpy)."""
+    c = np.asarray(cos_t, dtype=np.float64) if ops is NUMPY else ops.f64(cos_t)
+    return ops.clip(c, -1.0, 1.0)
+
+
+def _smoothstep(e0: float, e1: float, x, ops=NUMPY):
     """GLSL ``smoothstep(e0, e1, x)``: ``t^2 (3 - 2t)``, ``t = clamp((x - e0)/(e1 - e0), 0, 1)``; a step at ``e0``
     where ``e1 == e0`` (undefined in GLSL; GPUs give the step)."""
     if e1 == e0:
-        return (x >= e0).astype(np.float64)
-    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
+        return ops.f64(ops.select(x >= ops.const(e0, x), 1.0, 0.0))
+    t = ops.clip((x - ops.const(e0, x)) / ops.const(e1 - e0, x), 0.0, 1.0)
     return t * t * (3.0 - 2.0 * t)
 
 
-def threejs(cos_t, angle=60.0, penumbra=0.0):
+def threejs(cos_t, angle=60.0, penumbra=0.0, ops=NUMPY):
     """three.js ``SpotLight`` (mrdoob/three.js src/renderers/webgl/WebGLLights.js: ``coneCos = cos(angle)``,
     ``penumbraCos = cos(angle (1 - penumbra))``; src/renderers/shaders/ShaderChunk/lights_pars_begin.glsl.js
     ``getSpotAttenuation``): ``smoothstep(cos(angle), cos(angle (1 - penumbra)), cos theta)``; ``angle`` is the
     half-angle (three.js takes radians, default pi/3 = 60 degrees; here degrees), ``penumbra`` in [0, 1] (default 0:
     a hard edge)."""
-    c = _cos(cos_t)
+    c = _cos(cos_t, ops)
     a = np.radians(angle)
-    return _smoothstep(float(np.cos(a)), float(np.cos(a * (1.0 - penumbra))), c)
+    return _smoothstep(float(np.cos(a)), float(np.cos(a * (1.0 - penumbra))), c, ops)
 
 
-def blender(cos_t, spot_size=45.0, blend=0.15):
+def blender(cos_t, spot_size=45.0, blend=0.15, ops=NUMPY):
     """Blender EEVEE / Cycles 3.x+ (eevee_light_lib.glsl, kernel/light/spot.h):
     ``smoothstep(0, 1, (cos theta - cos(s/2)) / ((1 - cos(s/2)) b))``.
 
@@ -42,23 +48,28 @@ def blender(cos_t, spot_size=45.0, blend=0.15):
     [0, 1] (default 0.15; 0 is a hard edge).  Old Cycles multiplied by an extra
     ``cos theta``; not modelled.
     """
-    c = _cos(cos_t)
+    c = _cos(cos_t, ops)
     cs = float(np.cos(np.radians(spot_size) / 2.0))
-    return _smoothstep(cs, cs + (1.0 - cs) * float(blend), c)
+    return _smoothstep(cs, cs + (1.0 - cs) * float(blend), c, ops)
 
 
 # --- a glTF cone (KHR_lights_punctual inner/outer half-angles) as the extension and each engine read it --------
 
-def gltf_ramp(cos_t, inner=0.0, outer=45.0, guard=0.001):
+def _squared_ramp(c, scale: float, offset: float, ops):
+    """``saturate(cd scale + offset)^2``, the shape the glTF ramp, Filament and Babylon.js share."""
+    t = ops.clip(c * ops.const(scale, c) + ops.const(offset, c), 0.0, 1.0)
+    return t * t
+
+
+def gltf_ramp(cos_t, inner=0.0, outer=45.0, guard=0.001, ops=NUMPY):
     """KHR_lights_punctual (KhronosGroup/glTF extensions/2.0/Khronos/KHR_lights_punctual/README.md, "Inner and
     Outer Cone Angles"; glTF-Sample-Renderer punctual.glsl ``getSpotAttenuation``):
     ``saturate(cd scale + offset)^2``, ``scale = 1 / max(guard, cos i - cos o)``, ``offset = -cos o scale``;
     half-angles in degrees here (radians in the file), defaults 0 and 45 (pi/4)."""
-    c = _cos(cos_t)
+    c = _cos(cos_t, ops)
     ci, co = float(np.cos(np.radians(inner))), float(np.cos(np.radians(outer)))
     scale = 1.0 / max(guard, ci - co)
-    t = np.clip(c * scale - co * scale, 0.0, 1.0)
-    return t * t
+    return _squared_ramp(c, scale, -co * scale, ops)     # cd scale + (-(co scale)) is cd scale - co scale exactly
 
 
 def fast_cos(x, dtype=np.float32) -> np.ndarray:
@@ -93,19 +104,17 @@ def filament_scale_offset(inner: float, outer: float) -> tuple[float, float]:
     return float(scale), float(-co * scale)
 
 
-def filament_cone(cos_t, inner=0.0, outer=45.0):
+def filament_cone(cos_t, inner=0.0, outer=45.0, ops=NUMPY):
     """Filament (google/filament shaders/src/surface_light_punctual.fs ``getAngleAttenuation``: the square of
     ``saturate(cd scale + offset)``; libs/gltfio/src/AssetLoader.cpp passes glTF's half-angles as they are) with
     the ``scale`` and ``offset`` of :func:`filament_scale_offset`: the glTF ramp, with a 1/1024 guard, of
     ``fast::cos``'s cosines (the edge moves in by 0.05-0.07 degrees for cones of 15-45 degrees, out beyond 60)
     and angles clamped to [0.5, 90] degrees."""
-    c = _cos(cos_t)
     scale, offset = filament_scale_offset(inner, outer)
-    t = np.clip(c * scale + offset, 0.0, 1.0)
-    return t * t
+    return _squared_ramp(_cos(cos_t, ops), scale, offset, ops)
 
 
-def babylon_cone(cos_t, inner=0.0, outer=45.0):
+def babylon_cone(cos_t, inner=0.0, outer=45.0, ops=NUMPY):
     """Babylon.js (BabylonJS/Babylon.js packages/dev/loaders/src/glTF/2.0/Extensions/KHR_lights_punctual.ts:
     ``angle = 2 outer``, ``innerAngle = 2 inner``, full cone angles, and ``falloffType = FALLOFF_GLTF``;
     packages/dev/core/src/Lights/spotLight.ts ``_computeAngleValues`` halves them again:
@@ -114,21 +123,21 @@ def babylon_cone(cos_t, inner=0.0, outer=45.0):
     ``computeDirectionalLightFalloff_GLTF`` squares ``saturate(cd scale + offset)``): the glTF ramp of the same
     cone."""
     angle, inner_angle = 2.0 * outer, 2.0 * inner       # what the loader stores
-    return gltf_ramp(cos_t, inner_angle / 2.0, angle / 2.0, guard=0.001)
+    return gltf_ramp(cos_t, inner_angle / 2.0, angle / 2.0, guard=0.001, ops=ops)
 
 
-def threejs_cone(cos_t, inner=0.0, outer=45.0):
+def threejs_cone(cos_t, inner=0.0, outer=45.0, ops=NUMPY):
     """three.js GLTFLoader (mrdoob/three.js examples/jsm/loaders/GLTFLoader.js ``_loadLight``: ``angle = outer``,
     ``penumbra = 1 - inner/outer``), then its shader's ``smoothstep(cos angle, cos(angle (1 - penumbra)), cd)``
     (:func:`threejs`): ``smoothstep(cos outer, cos inner, cd)``."""
-    return threejs(cos_t, angle=outer, penumbra=1.0 - inner / outer)
+    return threejs(cos_t, angle=outer, penumbra=1.0 - inner / outer, ops=ops)
 
 
-def blender_cone(cos_t, inner=0.0, outer=45.0):
+def blender_cone(cos_t, inner=0.0, outer=45.0, ops=NUMPY):
     """Blender's glTF importer (KhronosGroup/glTF-Blender-IO addons/io_scene_gltf2/blender/imp/light.py
     ``calc_spot_cone_outer``: ``spot_size = 2 outer``; ``calc_spot_cone_inner``: ``spot_blend = 1 - inner/outer``),
     then EEVEE / Cycles' smoothstep mask (:func:`blender`)."""
-    return blender(cos_t, spot_size=2.0 * outer, blend=1.0 - inner / outer)
+    return blender(cos_t, spot_size=2.0 * outer, blend=1.0 - inner / outer, ops=ops)
 
 
 # adsref falloff name (a spot light's ``falloff``) -> the curve of a glTF cone, f(cos_t, inner, outer) in degrees
@@ -136,6 +145,7 @@ GLTF_CONES: dict[str, Callable] = {"gltf": gltf_ramp, "filament": filament_cone,
                                    "threejs": threejs_cone, "blender": blender_cone}
 
 
-def gltf_cone(name: str, cos_t, inner: float, outer: float) -> np.ndarray:
-    """The spot factor of falloff ``name`` (:data:`GLTF_CONES`) for a cone of half-angles ``inner``/``outer`` (degrees)."""
-    return GLTF_CONES[name](cos_t, inner, outer)
+def gltf_cone(name: str, cos_t, inner: float, outer: float, ops=NUMPY):
+    """The spot factor of falloff ``name`` (:data:`GLTF_CONES`) for a cone of half-angles ``inner``/``outer``
+    (degrees), in float64."""
+    return GLTF_CONES[name](cos_t, inner, outer, ops=ops)

@@ -2,32 +2,39 @@
 
 Diffuse is ``kd * color * F`` with ``F`` the exact point-to-polygon form factor (Lambert's formula, the rectangle
 clipped to the surface's horizon).  Specular uses the irradiance vector as the light direction and its length as
-the factor (a representative-direction approximation).  numpy only: the drjit kernel leaves these lights to numpy.
-Points are (3, N) arrays here; :func:`incident` and :func:`diffuse` take the shading equations' component tuples.
+the factor (a representative-direction approximation).  Written once over the ``ops`` array operations
+(:mod:`adsref.backends.arrays`) on component tuples: the numpy shader runs it, the drjit Phong kernel records it.
+:func:`rectangle_form_factor` and :func:`rectangle_irradiance_vector` are the numpy forms on (3, N) arrays.
+
+Exact shadows (``shadows = "exact"``) of a rectangle light stay on numpy (:data:`KERNEL_EXACT_SHADOWS`):
+:meth:`adsref.shadows.visibility.ShadowCaster._rectangle` draws each point's stratified samples from one
+sequential generator over the points that need rays, in the numpy shader's chunks, so a point's samples depend
+on every earlier point's decision; the kernel's float32 positions equal numpy's only to rounding, and one
+decision taken the other way would move every later point's samples (a different estimate of ``V``, not a
+rounding difference).  Shadow maps of a rectangle light (a lookup from its centre) run on the kernel.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from adsref.geometry.vectors import cross, dot, normalize
+from adsref.backends.arrays import NUMPY, const_vec, cross, dot, normalize
 from adsref.lights.point import rgb
 from adsref.scene.model import RectangleLight
 
-KERNEL = False   # the Phong kernel does not shade rectangle lights
+KERNEL_EXACT_SHADOWS = False   # see the module docstring: the stratified shadow samples are numpy's
 
 
 def incident(ops, light, P):
-    """``(l, f)`` for the specular term: the unit irradiance vector and its length (numpy only)."""
-    g = rectangle_irradiance_vector(light, np.stack(P))
-    l, g2 = normalize(g)
-    return tuple(l), np.sqrt(g2)
+    """``(l, f)`` for the specular term: the unit irradiance vector and its length."""
+    l, g2, _ = normalize(ops, irradiance_vector(ops, light, P))
+    return l, ops.sqrt(g2)
 
 
 def diffuse(ops, light, P, n):
-    """The diffuse weight ``F`` (N,) replacing ``max(n.l, 0) f``: :func:`rectangle_form_factor` (numpy only)."""
-    Pa = np.stack(P)
-    return rectangle_form_factor(light, Pa, np.stack(n).astype(Pa.dtype))
+    """The diffuse weight ``F`` replacing ``max(n.l, 0) f``: :func:`form_factor`, in ``P``'s precision."""
+    to_p = ops.f64 if ops.is_float64(P[0]) else ops.f32
+    return form_factor(ops, light, P, tuple(to_p(c) for c in n))
 
 
 def extent(light):
@@ -44,82 +51,94 @@ def rectangle_corners(light: RectangleLight, origin=(0.0, 0.0, 0.0)) -> np.ndarr
     return np.array([c - e1 - e2, c + e1 - e2, c + e1 + e2, c - e1 + e2])
 
 
-def _edge_sum(a: np.ndarray, b: np.ndarray, weight: np.ndarray | None) -> np.ndarray:
-    """One edge of Lambert's formula: ``Theta (a^ x b^) / |a^ x b^|`` (3, N), ``Theta`` the angle between ``a`` and ``b``.
+def _edge_sum(ops, a, b):
+    """One edge of Lambert's formula: ``Theta (a^ x b^) / |a^ x b^|``, ``Theta`` the angle between ``a`` and ``b``.
 
     ``Theta = atan2(|a x b|, a.b)`` keeps full precision for short edges; a
     zero-length cross product (a repeated vertex) contributes 0.
     """
     c = cross(a, b)
-    s = np.sqrt(dot(c, c))
-    theta = np.arctan2(s, dot(a, b))
-    k = np.divide(theta, s, out=np.zeros_like(s), where=s > 0)
-    if weight is not None:
-        k = k * weight
-    return c * k
+    s = ops.sqrt(dot(c, c))
+    k = ops.select(s > 0, ops.atan2(s, dot(a, b)) / s, 0.0)
+    return tuple(ci * k for ci in c)
 
 
-def rectangle_irradiance_vector(light: RectangleLight, P: np.ndarray, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """The form-factor vector ``g = -(1 / 2 pi) sum_i Theta_i Gamma_i`` (3, N) of the whole rectangle.
+def _to_corners(ops, light: RectangleLight, P, origin):
+    """``corner_i - P`` for the four corners (:func:`rectangle_corners`), in ``P``'s precision."""
+    return [tuple(ops.const(c, P[0]) - p for c, p in zip(corner, P)) for corner in rectangle_corners(light, origin)]
+
+
+def _front(ops, light: RectangleLight, P, origin):
+    """Where ``P`` lies on the emitting side of the rectangle's plane: ``(edge1 x edge2) . (P - c) > 0``."""
+    nrm = np.cross(np.asarray(light.edge1, dtype=np.float64), np.asarray(light.edge2, dtype=np.float64))
+    c = np.asarray(light.center, dtype=np.float64) - np.asarray(origin, dtype=np.float64)
+    return dot(const_vec(ops, nrm, P[0]), tuple(p - ops.const(ci, P[0]) for p, ci in zip(P, c))) > 0
+
+
+def _only_front(ops, front, x):
+    """``x`` where ``front``, else ``0 x`` (``x`` times the 0/1 mask, in ``x``'s type)."""
+    return ops.select(front, x, x * 0.0)
+
+
+def irradiance_vector(ops, light: RectangleLight, P, origin=(0.0, 0.0, 0.0)):
+    """The form-factor vector ``g = -(1 / 2 pi) sum_i Theta_i Gamma_i`` (a component tuple) of the whole rectangle.
 
     Lambert's formula (Lambert 1760, as in Arvo, "Applications of Irradiance Tensors", SIGGRAPH 1995):
     for a polygon entirely above a receiver's tangent plane the form factor is
     ``F = n.g``.  The sign: corners counter-clockwise about the emitting normal, seen from the lit side, give
     a negative sum.  Points behind the emitting side get ``g = 0`` (one-sided, as Mitsuba's ``area``).
     """
-    corners = rectangle_corners(light, origin).astype(P.dtype)
-    u = [corners[i][:, None] - P for i in range(4)]
-    g = sum(_edge_sum(u[i], u[(i + 1) % 4], None) for i in range(4)) * (-0.5 / np.pi)
-    front = _front(light, P, origin)
-    return g * front
+    u = _to_corners(ops, light, P, origin)
+    terms = [_edge_sum(ops, u[i], u[(i + 1) % 4]) for i in range(4)]
+    front = _front(ops, light, P, origin)
+    return tuple(_only_front(ops, front, sum(t[c] for t in terms) * (-0.5 / np.pi)) for c in range(3))
 
 
-def _front(light: RectangleLight, P: np.ndarray, origin) -> np.ndarray:
-    """1 where ``P`` lies on the emitting side of the rectangle's plane, else 0."""
-    e1 = np.asarray(light.edge1, dtype=np.float64)
-    e2 = np.asarray(light.edge2, dtype=np.float64)
-    nrm = np.cross(e1, e2)
-    c = np.asarray(light.center, dtype=np.float64) - np.asarray(origin, dtype=np.float64)
-    return (dot(nrm.astype(P.dtype)[:, None], P - c.astype(P.dtype)[:, None]) > 0).astype(P.dtype)
-
-
-def rectangle_form_factor(light: RectangleLight, P: np.ndarray, n: np.ndarray, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """Exact point-to-rectangle form factor ``F`` (N,) for receivers at ``P`` with unit normals ``n``.
+def form_factor(ops, light: RectangleLight, P, n, origin=(0.0, 0.0, 0.0)):
+    """Exact point-to-rectangle form factor ``F`` at receivers ``P`` with unit normals ``n`` (component tuples).
 
     ``F = (1 / 2 pi) sum_i Theta_i (n . Gamma_i)`` over the rectangle clipped to the receiver's upper
     half-space ``n.(x - P) >= 0`` (Lambert's formula; clipping as ``ClipQuadToHorizon`` in
     Heitz et al. 2016, selfshadow/ltc_code).  A Lambertian receiver of albedo ``kd`` under radiance ``L``
     then reflects ``kd L F`` (``= (kd / pi) E``).  Clipping is Sutherland-Hodgman with fixed slots: edge
-    ``i`` keeps corner ``i`` if above and adds the crossing point if the edge crosses the horizon (at most
-    5 vertices), then the slots are compacted per point.  No occlusion (ADS has no shadows); 0 behind the
-    emitting side.
+    ``i`` keeps corner ``i`` if above and the crossing point if the edge crosses the horizon (at most 5
+    vertices); each kept slot starts one edge of the clipped polygon, to the next kept slot (found by selects:
+    a corner goes to its edge's crossing or the next corner, a crossing to the next corner if that is above,
+    else along the horizon to the next crossing), summed in slot order.  No occlusion (ADS has no shadows);
+    0 behind the emitting side.
     """
-    dt = P.dtype
-    corners = rectangle_corners(light, origin).astype(dt)
-    u = np.stack([corners[i][:, None] - P for i in range(4)])            # (4, 3, N)
-    h = np.einsum("kcn,cn->kn", u, n)                                    # heights above the tangent plane
-    up = h >= 0
-    slots, valid = [], []
+    u = _to_corners(ops, light, P, origin)
+    h = [dot(ui, n) for ui in u]                                         # heights above the tangent plane
+    up = [hi >= 0 for hi in h]
+    crosses = [up[i] ^ up[(i + 1) % 4] for i in range(4)]
+    x = []                                                               # each edge's crossing point
     for i in range(4):
         j = (i + 1) % 4
-        slots.append(u[i])
-        valid.append(up[i])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(up[i] != up[j], h[i] / (h[i] - h[j]), 0)
-        slots.append(u[i] + t * (u[j] - u[i]))
-        valid.append(up[i] != up[j])
-    slots = np.stack(slots)                                              # (8, 3, N)
-    valid = np.stack(valid)                                              # (8, N)
-    order = np.argsort(~valid, axis=0, kind="stable")                    # valid slots first, in order
-    poly = np.take_along_axis(slots, order[:, None, :], axis=0)
-    k = valid.sum(axis=0)
-    cols = np.arange(P.shape[1])
-    total = np.zeros(P.shape[1], dtype=dt)
-    for e in range(5):                                                   # a clipped quad has at most 5 edges
-        nxt = np.where(k > 0, (e + 1) % np.maximum(k, 1), 0)
-        b = poly[nxt, :, cols].T
-        total += dot(n, _edge_sum(poly[e], b, (e < k).astype(dt)))
-    return np.maximum(-total / (2 * np.pi), 0) * _front(light, P, origin)
+        t = ops.select(crosses[i], h[i] / (h[i] - h[j]), 0.0)
+        x.append(tuple(a + t * (b - a) for a, b in zip(u[i], u[j])))
+    pick = lambda m, a, b: tuple(ops.select(m, p, q) for p, q in zip(a, b))   # noqa: E731
+    total = ops.full_like(h[0], 0.0)
+    for i in range(4):
+        j = (i + 1) % 4
+        onward = x[i]                                                    # the next crossing after edge i
+        for k in (3, 2, 1):
+            onward = pick(crosses[(i + k) % 4], x[(i + k) % 4], onward)
+        for kept, a, b in ((up[i], u[i], pick(crosses[i], x[i], u[j])), (crosses[i], x[i], pick(up[j], u[j], onward))):
+            total = ops.select(kept, total + dot(n, _edge_sum(ops, a, b)), total)
+    F = ops.maximum(-total / (2 * np.pi), 0.0)
+    return _only_front(ops, _front(ops, light, P, origin), F)
+
+
+def rectangle_irradiance_vector(light: RectangleLight, P: np.ndarray, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """:func:`irradiance_vector` on numpy: (3, N) from points ``P`` (3, N)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.stack(irradiance_vector(NUMPY, light, tuple(P), origin))
+
+
+def rectangle_form_factor(light: RectangleLight, P: np.ndarray, n: np.ndarray, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """:func:`form_factor` on numpy: ``F`` (N,) for receivers at ``P`` (3, N) with unit normals ``n`` (3, N)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return form_factor(NUMPY, light, tuple(P), tuple(n), origin)
 
 
 def mitsuba_emitter(light, T) -> dict:

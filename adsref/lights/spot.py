@@ -25,10 +25,12 @@ def factor(ops, cos_t, sin_t, light):
     - ``smoothstep``: ``s^2 (3 - 2 s)`` of the cosine ratio above
     - ``d3d9``: cosine ratio ``^ exponent`` (Direct3D 9 "Attenuation and Spotlight Factor", ``Falloff``)
 
-    Each is 1 for ``theta <= inner`` and 0 for ``theta > outer``; ``inner == outer`` is a hard edge.
+    Each is 1 for ``theta <= inner`` and 0 for ``theta > outer``; ``inner == outer`` is a hard edge.  A glTF
+    cone (:data:`GLTF_FALLOFFS`) is the extension's or an engine's curve of ``cos theta``
+    (:func:`adsref.lights.cones.gltf_cone`, float64, written over ``ops`` too).
     """
-    if light.falloff in GLTF_FALLOFFS:      # numpy only: the kernel leaves these to numpy
-        return _gltf_cone(cos_t, light)
+    if light.falloff in GLTF_FALLOFFS:
+        return gltf_cone(light.falloff, cos_t, light.inner, light.outer, ops)
     theta = ops.f64(ops.atan2(sin_t, cos_t))
     inner, outer = np.radians(light.inner), np.radians(light.outer)
     inside = theta <= ops.const(inner, theta)
@@ -47,13 +49,7 @@ def factor(ops, cos_t, sin_t, light):
     return ops.select(inside, 1.0, ops.select(theta > outer_c, 0.0, ops.clip(t, 0.0, 1.0)))
 
 
-GLTF_FALLOFFS = ("gltf", "threejs", "filament", "babylon", "blender")
-
-
-def _gltf_cone(cos_t, light):
-    """A glTF cone as KHR_lights_punctual (``gltf``: ``saturate(cd scale + offset)^2``) or an engine reads it;
-    the curves and their sources are in :func:`adsref.lights.cones.gltf_cone`."""
-    return gltf_cone(light.falloff, cos_t, light.inner, light.outer)
+GLTF_FALLOFFS = ("gltf", "threejs", "filament", "babylon", "blender")   # the curves of adsref.lights.cones
 
 
 def incident(ops, light, P):

@@ -16,6 +16,8 @@ def module_for(light):
     return MODULES[type(light)]
 
 
-def in_kernel(light) -> bool:
-    """Whether the drjit kernel shades this light type (the rectangle's form factor is numpy only)."""
-    return getattr(module_for(light), "KERNEL", True)
+def kernel_exact_shadows(light) -> bool:
+    """Whether the drjit Phong kernel traces this light type's exact shadows (a module's
+    ``KERNEL_EXACT_SHADOWS``; every type but the rectangle, whose reason :mod:`adsref.lights.rectangle` gives).
+    The kernel shades every type, and looks every type's shadow maps up."""
+    return getattr(module_for(light), "KERNEL_EXACT_SHADOWS", True)
