@@ -5,8 +5,8 @@ array operations per chunk of samples, each a pass over memory, and one core at
 a time because numpy takes the GIL back between calls.  drjit, the array
 library under Mitsuba (a dependency already), records the same arithmetic and
 compiles it with LLVM into one vectorized kernel that runs on all cores.  A
-kernel is compiled once per scene *structure* (light types, falloffs, specular
-model, camera type, which attributes vary); every value (positions, colours,
+kernel is compiled once per scene *structure* (light types, falloffs, attenuation
+models and their exponents, specular model, camera type, which attributes vary); every value (positions, colours,
 angles, coefficients) is a kernel parameter, so new lights or materials reuse
 it (drjit caches kernels in memory and on disk).
 

@@ -9,9 +9,10 @@ the factor (a representative-direction approximation).  Written once over the ``
 Exact shadows (``shadows = "exact"``) of a rectangle light stay on numpy (:data:`KERNEL_EXACT_SHADOWS`):
 :meth:`adsref.shadows.visibility.ShadowCaster._rectangle` draws each point's stratified samples from one
 sequential generator over the points that need rays, in the numpy shader's chunks, so a point's samples depend
-on every earlier point's decision; the kernel's float32 positions equal numpy's only to rounding, and one
-decision taken the other way would move every later point's samples (a different estimate of ``V``, not a
-rounding difference).  Shadow maps of a rectangle light (a lookup from its centre) run on the kernel.
+on every earlier point's decision (and on the chunk size, which the thread count sets); the kernel's float32
+positions equal numpy's only to rounding, and one decision taken the other way would move every later point's
+samples (a different estimate of ``V``, not a rounding difference).  Shadow maps of a rectangle light (a lookup
+from its centre) run on the kernel.
 """
 
 from __future__ import annotations
