@@ -180,3 +180,47 @@ def test_auto_first_render_of_a_large_mesh_starts_the_kernels():
             "print(decide(None, s, 20).setup.__name__, decide(None, s, 2_000_000).setup.__name__)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
     assert out == ["False True", "adsref.pipeline.raster adsref.backends.drjit_setup"]
+
+
+def _small_scene():
+    """A sphere, a box and a floor that runs behind the camera (so the near plane clips some of it)."""
+    import adsref
+
+    return adsref.scene_from_dict({
+        "render": {"width": 40, "height": 30, "cull": "none"},
+        "camera": {"position": [0, 0.5, 4], "target": [0, 0, 0]},
+        "objects": [{"mesh": "sphere", "radius": 0.8, "translate": [-0.7, 0, 0]},
+                    {"mesh": "box", "size": 1.0, "translate": [0.8, 0, 0]},
+                    {"mesh": "plane", "size": 40, "translate": [0, -1, 0]}],
+        "lights": [{"type": "point", "position": [1, 2, 3], "color": [5, 5, 5]}]})
+
+
+def test_triangles_are_frozen_and_both_setups_build_the_same_record():
+    """``Triangles`` is a frozen record: assigning a field raises ``FrozenInstanceError`` (each stage returns a new
+    record, e.g. :meth:`without_vertices`, leaving the one it was given as it was).  The render's setup of one small
+    scene on numpy (:mod:`adsref.pipeline.raster`) and on drjit (:mod:`adsref.backends.drjit_setup`) gives records
+    with equal arrays; the expected values are the numpy reference's own, computed independently of drjit."""
+    import dataclasses
+
+    from adsref.backends import drjit_setup
+    from adsref.geometry.world import cached_geometry
+    from adsref.pipeline.render import setup
+
+    scene = _small_scene()
+    geo = cached_geometry(scene)
+    _, want = setup(scene, geo, raster)
+    assert len(want) > 100 and len(want) > want.n_direct        # clipped pieces are part of the record
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        want.prep = None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        want.n_direct = 0
+    bare = want.without_vertices()
+    assert bare.X is None and bare.lam is None and bare.prep is want.prep
+    assert want.X is not None and want.lam is not None          # the setup's record is unchanged
+    require_drjit()
+    _, got = setup(scene, geo, drjit_setup)
+    assert got.n_direct == want.n_direct and got.plane_builder is drjit_setup.vertex_planes
+    for name in ("parent", "back", "X", "Y", "Xf", "Yf", "q", "z", "piece_bary", "piece_w"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
+    for name in ("i0", "i1", "j0", "j1", "A", "B", "C", "T", "dplane"):
+        np.testing.assert_array_equal(getattr(got.prep, name), getattr(want.prep, name), err_msg=name)

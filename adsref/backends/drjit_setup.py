@@ -133,10 +133,8 @@ def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, h
         vids = L.UInt32(np.concatenate([vids.numpy(), len(clip) + np.arange(3 * len(pc), dtype=np.uint32)]))
         parent = np.concatenate([direct, pc.parent])
         piece_bary, piece_w = pc.piece_bary, pc.piece_w
-    tris = _triangles(dr, L, pool, depth, vids, len(parent), width, height, perspective)
-    tris.parent, tris.n_direct, tris.piece_bary, tris.piece_w = parent, len(direct), piece_bary, piece_w
-    tris.plane_builder = vertex_planes
-    return tris
+    lineage = {"parent": parent, "n_direct": len(direct), "piece_bary": piece_bary, "piece_w": piece_w}
+    return _triangles(dr, L, pool, depth, vids, lineage, width, height, perspective)
 
 
 def _cull(dr, L, pool, fidx, start: int, stop: int, width: int, height: int, cull_back: bool):
@@ -169,19 +167,20 @@ def _cull(dr, L, pool, fidx, start: int, stop: int, width: int, height: int, cul
     return out
 
 
-def _triangles(dr, L, pool, depth, vids, R: int, width: int, height: int, perspective: bool) -> Triangles:
+def _triangles(dr, L, pool, depth, vids, lineage: dict, width: int, height: int, perspective: bool) -> Triangles:
     """Pass 2: the raster triangles whose vertices are pool entries ``vids`` (3R,): screen data and raster prep,
     the arithmetic of :func:`adsref.pipeline.raster.setup_triangles` and
-    :func:`adsref.pipeline.raster.prepare_raster`."""
+    :func:`adsref.pipeline.raster.prepare_raster`, in one record with ``lineage`` (``parent`` (R,),
+    ``n_direct``, ``piece_bary``, ``piece_w``: which face each triangle comes from)."""
     F64, I64 = L.Float64, L.Int64
+    R = len(lineage["parent"])
     if R == 0:
         e = np.zeros((0, 3))
-        tris = Triangles(X=e, Y=e, Xf=e.astype(np.int64), Yf=e.astype(np.int64), q=e, z=e, parent=None,
-                         back=np.zeros(0, bool), n_direct=0, piece_bary=None, perspective=perspective)
         z0, table = np.zeros(0, np.int64), np.zeros((0, 3, 4), np.int64)
-        tris.prep = RasterPrep(z0, z0, z0, z0, *(table[:, :, m].T for m in range(4)), dplane=np.zeros((3, 0)),
-                               table=table)
-        return tris
+        prep = RasterPrep(z0, z0, z0, z0, *(table[:, :, m].T for m in range(4)), dplane=np.zeros((3, 0)),
+                          table=table)
+        return Triangles(X=e, Y=e, Xf=e.astype(np.int64), Yf=e.astype(np.int64), q=e, z=e, back=np.zeros(0, bool),
+                         perspective=perspective, prep=prep, plane_builder=vertex_planes, **lineage)
     r = dr.arange(L.UInt32, R)
     X, Y, q, z, Xf, Yf = [], [], [], [], [], []
     for i in range(3):
@@ -217,12 +216,10 @@ def _triangles(dr, L, pool, depth, vids, R: int, width: int, height: int, perspe
     tab = table.numpy().reshape(R, 3, 4)
     prep = RasterPrep(*(b.numpy() for b in box), *(tab[:, :, m].T for m in range(4)), dplane=n["dplane"].reshape(3, R),
                       table=tab)
-    tris = Triangles(X=n["X"].reshape(R, 3), Y=n["Y"].reshape(R, 3), Xf=n["Xf"].reshape(R, 3),
-                     Yf=n["Yf"].reshape(R, 3), q=n["q"].reshape(R, 3), z=n["z"].reshape(R, 3), parent=None,
-                     back=back.numpy(), n_direct=0, piece_bary=None, perspective=perspective,
-                     origin=tuple(o.numpy() for o in origin))
-    tris.prep = prep
-    return tris
+    return Triangles(X=n["X"].reshape(R, 3), Y=n["Y"].reshape(R, 3), Xf=n["Xf"].reshape(R, 3),
+                     Yf=n["Yf"].reshape(R, 3), q=n["q"].reshape(R, 3), z=n["z"].reshape(R, 3), back=back.numpy(),
+                     perspective=perspective, prep=prep, plane_builder=vertex_planes,
+                     origin=tuple(o.numpy() for o in origin), **lineage)
 
 
 def _edges(dr, Xf, Yf):

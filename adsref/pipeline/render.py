@@ -81,7 +81,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     rs = scene.render
     W, H = rs.width * rs.ssaa, rs.height * rs.ssaa
     chosen = select.stages(plan, ctx, shader, tris, H)
-    tris.release_vertices()  # the raster prep and the shader's planes hold all that is needed from here on
+    tris = ctx.tris = tris.without_vertices()   # the raster prep and the shader's planes hold all that is needed
     timings["setup"] = perf_counter() - t
     film = Film(rs, layers, ctx.materials.tri_object, len(scene.objects), chosen.shading)
     stage_times, threads = schedule.run(schedule.BandWorker(tris, W, H, film, chosen.shading, chosen.span_solver),

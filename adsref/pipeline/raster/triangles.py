@@ -7,7 +7,7 @@ shared by every band).  The drjit setup (:mod:`adsref.backends.drjit_setup`) giv
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -18,25 +18,33 @@ SUBPIXEL = 256          # 8 bits of sub-pixel precision
 HALF = SUBPIXEL // 2
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Triangles:
-    """Screen-space triangles ready to rasterize (after culling and clipping).
+    """Screen-space triangles ready to rasterize (after culling and clipping); R triangles, P of them clipped pieces.
+
+    A frozen record: each setup stage returns a new one (``dataclasses.replace``), none is changed in place.
 
     ``X``, ``Y``: (R, 3) pixel coordinates (y down, float64; unsnapped, or snapped for slivers);
     ``Xf``, ``Yf``: the same snapped to 1/256 pixel (int64); ``q``: (R, 3)
-    ``1/w``; ``z``: (R, 3) view depth; ``parent``: original triangle index;
-    ``back``: back-facing (clockwise on screen); ``n_direct``: the first
+    ``1/w``; ``z``: (R, 3) view depth; ``parent``: (R,) original triangle index;
+    ``back``: (R,) back-facing (clockwise on screen); ``n_direct``: the first
     ``n_direct`` triangles are unclipped, the rest are clipped pieces whose
     vertices have clip-space barycentrics ``piece_bary`` (P, 3, 3) in their
     parent, whose vertices have clip ``w`` ``piece_w`` (P, 3).
+    ``prep``: the :class:`RasterPrep` of the triangles (None before :func:`prepare_raster`);
+    ``lam``: their :func:`barycentric_planes` (R, 3, 3), where the setup computed them;
+    ``plane_builder``: the ``vertex_planes`` of the setup that built them (None: numpy's);
+    ``origin``: ``(X0, Y0)`` (R,) of :func:`plane_origin`, where the setup computed them;
+    ``clip``: (P, 3, 4) clip coordinates of clipped pieces (:func:`clip_pieces` only).
+    After :meth:`without_vertices` the per-vertex arrays (``X`` .. ``z``, ``lam``) are None.
     """
 
-    X: np.ndarray
-    Y: np.ndarray
-    Xf: np.ndarray
-    Yf: np.ndarray
-    q: np.ndarray
-    z: np.ndarray
+    X: np.ndarray | None
+    Y: np.ndarray | None
+    Xf: np.ndarray | None
+    Yf: np.ndarray | None
+    q: np.ndarray | None
+    z: np.ndarray | None
     parent: np.ndarray
     back: np.ndarray
     n_direct: int
@@ -44,23 +52,23 @@ class Triangles:
     perspective: bool
     piece_w: np.ndarray | None = None
     prep: "RasterPrep | None" = None
-    _lam: np.ndarray | None = None
-    plane_builder: Callable | None = None   # the vertex_planes of the setup that built them (None: numpy's)
-    origin: tuple | None = None             # (X0, Y0) of plane_origin, where the setup computed them
+    lam: np.ndarray | None = None
+    plane_builder: Callable | None = None
+    origin: tuple | None = None
+    clip: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.parent)
 
     def barycentrics(self) -> np.ndarray:
-        """:func:`barycentric_planes` of the triangles, computed once (depth and attribute planes share them)."""
-        if self._lam is None:
-            self._lam = barycentric_planes(self.X, self.Y)
-        return self._lam
+        """:func:`barycentric_planes` of the triangles: the setup's (``lam``, shared by depth and attribute
+        planes), else computed here."""
+        return self.lam if self.lam is not None else barycentric_planes(self.X, self.Y)
 
-    def release_vertices(self) -> None:
-        """Drop the per-vertex screen data once :func:`prepare_raster` and the attribute planes are built
-        (it is a few hundred MB for a million triangles)."""
-        self.X = self.Y = self.Xf = self.Yf = self.q = self.z = self._lam = None
+    def without_vertices(self) -> "Triangles":
+        """The record without the per-vertex screen data, for the bands once :func:`prepare_raster` and the
+        attribute planes are built (it is a few hundred MB for a million triangles)."""
+        return replace(self, X=None, Y=None, Xf=None, Yf=None, q=None, z=None, lam=None)
 
 
 def _to_screen(clip: np.ndarray, width: int, height: int):
@@ -95,8 +103,8 @@ def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, h
     (bounding boxes, edge functions, depth planes).  :func:`adsref.backends.drjit_setup.setup` takes the same
     arguments and returns the same integers and floats, computed by drjit kernels."""
     tris = setup_triangles(clip, view_z, faces, width, height, cull_back, perspective)
-    prepare_raster(tris, width, height)
-    return tris
+    tris = replace(tris, lam=barycentric_planes(tris.X, tris.Y))     # shared by the depth and attribute planes
+    return replace(tris, prep=prepare_raster(tris, width, height))
 
 
 def outcodes(clip: np.ndarray) -> np.ndarray:
@@ -173,10 +181,9 @@ def clip_pieces(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, cidx: n
     pb, parent = pb[kp], cidx[pp[kp]]
     zv = view_z[faces[parent]]
     zp = pb[:, :, 0] * zv[:, None, 0] + pb[:, :, 1] * zv[:, None, 1] + pb[:, :, 2] * zv[:, None, 2]
-    pc = Triangles(X=Xp[kp], Y=Yp[kp], Xf=Xfp[kp], Yf=Yfp[kp], q=qp[kp], z=zp, parent=parent, back=bp[kp], n_direct=0,
-                   piece_bary=pb, perspective=True, piece_w=clip[faces[parent], 3])  # the parents' clip w
-    pc.clip = pieces[kp]
-    return pc
+    return Triangles(X=Xp[kp], Y=Yp[kp], Xf=Xfp[kp], Yf=Yfp[kp], q=qp[kp], z=zp, parent=parent, back=bp[kp],
+                     n_direct=0, piece_bary=pb, perspective=True, piece_w=clip[faces[parent], 3],  # the parents' w
+                     clip=pieces[kp])
 
 
 def snapped_where_sliver(X: np.ndarray, Y: np.ndarray, Xf: np.ndarray, Yf: np.ndarray):
@@ -289,7 +296,7 @@ class RasterPrep:
 
 
 def prepare_raster(tris: Triangles, width: int, height: int) -> RasterPrep:
-    """Bounding boxes, edge functions and depth planes of all triangles (stored on ``tris.prep``)."""
+    """Bounding boxes, edge functions and depth planes of all triangles (:func:`setup` keeps them as ``prep``)."""
     Xf, Yf = tris.Xf, tris.Yf
     ymin = np.minimum(np.minimum(Yf[:, 0], Yf[:, 1]), Yf[:, 2])
     ymax = np.maximum(np.maximum(Yf[:, 0], Yf[:, 1]), Yf[:, 2])
@@ -302,8 +309,7 @@ def prepare_raster(tris: Triangles, width: int, height: int) -> RasterPrep:
     j1 = np.minimum((xmax - HALF) // SUBPIXEL, width - 1)
     A, B, C, T = (np.ascontiguousarray(x.T) for x in _edges(Xf, Yf))
     dplane = np.ascontiguousarray(depth_planes(tris).T)
-    tris.prep = RasterPrep(i0, i1, j0, j1, A, B, C, T, dplane)
-    return tris.prep
+    return RasterPrep(i0, i1, j0, j1, A, B, C, T, dplane)
 
 
 def depth_planes(tris: Triangles) -> np.ndarray:
