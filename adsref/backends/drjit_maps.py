@@ -4,7 +4,8 @@ pass over the samples, gathering from depth images drawn and evaluated on drjit.
 The numpy reference is :meth:`adsref.shadows.maps.LightMaps.visibility`; every step here is its float64
 arithmetic, operation by operation (scalars opaque, so that nothing is folded or reordered):
 
-1. the unit vectors to the light (:func:`adsref.shadows.visibility.unit_to_light`), the map of each point (a cube
+1. the unit vectors to the light (:func:`adsref.shadows.visibility.unit_to_light`: the direction of the light's
+   ``shadow_segment``, the same function recorded here), the map of each point (a cube
    face: the largest ``|q|`` component of ``q = P - position``, first on ties, as ``np.argmax``), its coordinates
    along the map's axes, the normal offset, the texel ``(I, J)``, the depth ``d`` and the bias
    ``b = tau (bias + slope_bias sqrt(1 - cos^2) / cos)`` (:func:`adsref.shadows.maps.project`);
@@ -27,10 +28,10 @@ import numpy as np
 
 from adsref.backends import drjit_depth
 from adsref.backends.drjit_raster import floor_divide
+from adsref.lights.types import module_for
 from adsref.pipeline.cameras import image_plane_maps
-from adsref.scene.model import AreaLight, DirectionalLight, RectangleLight, ShadowMapSettings
+from adsref.scene.model import ShadowMapSettings
 from adsref.shadows.maps import DepthMap, LightMaps, coverage
-from adsref.shadows.visibility import unit_to_light
 
 
 def _dot(a, b):
@@ -38,20 +39,15 @@ def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def visibility(dr, L, maps: LightMaps, light, P, n, settings: ShadowMapSettings):
+def visibility(ops, maps: LightMaps, light, P, n, settings: ShadowMapSettings):
     """``V`` (Float64, in [0, 1]) of points ``P`` (three Float64) with normals ``n`` (three Float64) from the
-    light's maps ``maps``: :meth:`LightMaps.visibility`'s values."""
+    light's maps ``maps``: :meth:`LightMaps.visibility`'s values (``ops``: the kernel's
+    :class:`adsref.backends.arrays.DrjitArrays`)."""
+    dr, L = ops.dr, ops.L
     D = L.Float64
     f = lambda v: dr.opaque(D, float(v))                                 # noqa: E731
     m = dr.width(P[0])
-    if isinstance(light, (DirectionalLight, AreaLight)):
-        l = [f(c) for c in unit_to_light(light, np.zeros((3, 1)))[:, 0]]
-    else:                                                 # normalize(at - P): v * (1 / sqrt(v.v)), 0 for v = 0
-        pos = np.asarray(light.center if isinstance(light, RectangleLight) else light.position, np.float64)
-        v = [f(c) - p for c, p in zip(pos, P)]
-        n2 = _dot(v, v)
-        inv = dr.select(n2 > 0, 1.0 / dr.sqrt(n2), 0.0)
-        l = [c * inv for c in v]
+    l, _ = module_for(light).shadow_segment(ops, light, P)   # numpy's unit_to_light, recorded
     fr, size = maps.maps[0].frame, maps.maps[0].size    # a cube's faces share eye, window and projection
     if maps.cube:
         pos = maps.position

@@ -10,8 +10,8 @@ one drjit pass per light over the launch's covered samples:
    :class:`adsref.pipeline.precision.Float64Samples` on the triangles shaded in float64, else the float32
    position), moved in float64 onto its triangle's exact plane ``P - n_g (n_g . P - n_g . V0)``, the geometric normal turned to the ray's side,
    Wachter & Binder's origin offset (:func:`adsref.shadows.rays.offset_origins`, here on the float32 bit
-   pattern with ``reinterpret_array``), the unit direction and ``tfar`` (to the light, ``1 - SHADOW_EPSILON``
-   of the way; along ``-direction``, unbounded or up to the area light's window);
+   pattern with ``reinterpret_array``), the unit direction and ``tfar`` from the light's own ``toward`` and
+   ``shadow_segment`` (:mod:`adsref.lights.types`), the functions numpy's rays are built with, recorded here;
 3. in the same pass, which rays may hit anything at all (:mod:`adsref.shadows.bounds`: the objects'
    bounding spheres, flat objects' planes, and a closed convex object for the rays leaving it through their
    own face); only those are compressed again and come to the host, as (M, 3) float32 origins and directions, Embree traces them (on several threads: it releases the GIL), and
@@ -33,10 +33,8 @@ import numpy as np
 
 from adsref.backends.arrays import dot
 from adsref.lights.types import module_for
-from adsref.scene.model import AreaLight, DirectionalLight
 from adsref.backends import drjit_maps
 from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN
-from adsref.shadows.visibility import SHADOW_EPSILON, light_at
 
 
 class KernelShadows:
@@ -107,7 +105,7 @@ class KernelShadows:
         rays) and the shading normals ``n`` looked up on drjit (:func:`adsref.backends.drjit_maps.visibility`:
         the numpy lookup's texels, bias, slope bias and PCF, from depth images drawn on drjit)."""
         Pn, _ = self._positions(t, row, col, P32)
-        return drjit_maps.visibility(self.dr, self.L, self.caster.maps[index], light, Pn,
+        return drjit_maps.visibility(self.ops, self.caster.maps[index], light, Pn,
                                      [self.L.Float64(c) for c in n], self.caster.settings)
 
     def _positions(self, t, row, col, P32):
@@ -143,30 +141,13 @@ class KernelShadows:
         dr, L, f = self.dr, self.L, self.opaque
         D, F = L.Float64, L.Float
         Pn, ng = self._positions(t, row, col, P32)
-        parallel = isinstance(light, (DirectionalLight, AreaLight))
-        if parallel:           # the unit vector to the light, as numpy computes it (one constant)
-            l0, _ = light_at(light, np.zeros((3, 1), np.float32))
-            ln = [f(float(c[0]), D) for c in l0.astype(np.float64)]
-        else:
-            Lp = [f(c, D) for c in light.position]
-            ln = [a - p for a, p in zip(Lp, Pn)]      # unnormalized: only its side of the plane is used
-        side = dr.select(dot(ng, ln) < 0, -1.0, 1.0)
+        kind = module_for(light)
+        towards = kind.toward(self.ops, light, Pn)     # any length: only its side of the plane is used
+        side = dr.select(dot(ng, towards) < 0, -1.0, 1.0)
         O = _offset(dr, L, [F(p) for p in Pn], [F(g * side) for g in ng], self.caster.tracer.scale, f)
-        if parallel:
-            d = [F(c) + dr.zeros(F, m) for c in ln]      # the one direction, for every ray
-            if isinstance(light, AreaLight):      # up to the window's plane: t = mw.(c - O) / mw.l
-                mw = np.cross(np.asarray(light.edge1, np.float64), np.asarray(light.edge2, np.float64))
-                c = np.asarray(light.center, np.float64)
-                den = float(mw @ l0[:, 0].astype(np.float64))
-                tfar = sum((f(float(mw[j]), D) * (f(float(c[j]), D) - D(O[j]))) for j in range(3)) / f(den, D)
-            else:
-                tfar = dr.full(D, np.inf, m)
-        else:
-            to = [a - D(o) for a, o in zip(Lp, O)]
-            length = dr.sqrt(dot(to, to))
-            inv = dr.select(length > 0, 1.0 / length, 0.0)    # as numpy's normalize: a zero vector stays zero
-            d = [F(c * inv) for c in to]
-            tfar = length * (1.0 - SHADOW_EPSILON)
+        d, tfar = kind.shadow_segment(self.ops, light, [D(o) for o in O])   # the light's own segment, as numpy's
+        d = [_wide(dr, F(c), m) for c in d]            # a constant (a parallel light's) for every ray
+        tfar = _wide(dr, tfar, m)
         tfar = F(dr.minimum(tfar, float(np.finfo(np.float32).max)))
         tracer = self.caster.tracer
         bounds = tracer.bounds if tracer.bounds is not None and tracer.bounds.objects else None
@@ -193,6 +174,11 @@ class KernelShadows:
     def _host(O, d, tfar):
         """The rays as Embree takes them: (m, 3) float32 origins and directions, (m,) tfar."""
         return (*(np.stack([c.numpy() for c in v], axis=1) for v in (O, d)), tfar.numpy())
+
+
+def _wide(dr, x, m: int):
+    """``x`` at width ``m``: a constant (width 1) broadcast, ``x + 0``; an array of width ``m`` unchanged."""
+    return x if dr.width(x) == m else x + dr.zeros(type(x), m)
 
 
 def _offset(dr, L, p, n, scale: float, opaque):

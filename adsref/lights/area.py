@@ -6,8 +6,12 @@ from __future__ import annotations
 import numpy as np
 
 from adsref.backends.arrays import const_vec, dot
+from adsref.lights import directional
 from adsref.lights.directional import unit_to_light
-from adsref.lights.point import rgb
+from adsref.lights.point import rgb, toward_point
+
+toward = directional.toward   # the vector towards the light: the directional l
+map_projection = directional.map_projection   # and its shadow map a directional light's
 
 
 def incident(ops, light, P):
@@ -29,7 +33,7 @@ def mask(ops, light, P, l: np.ndarray):
     denom = float(np.dot(nrm, l))
     if denom == 0.0:
         return 0.0 * P[0]
-    cp = tuple(ops.const(c, P[0]) - p for c, p in zip(light.center, P))
+    cp = toward_point(ops, light.center, P)
     t = dot(const_vec(ops, nrm / denom, P[0]), cp)
     Q = tuple(t * ops.const(li, P[0]) - ci for li, ci in zip(l, cp))
     gi = np.linalg.inv(np.array([[e1 @ e1, e1 @ e2], [e1 @ e2, e2 @ e2]]))
@@ -37,6 +41,16 @@ def mask(ops, light, P, l: np.ndarray):
     d2 = const_vec(ops, gi[1, 0] * e1 + gi[1, 1] * e2, P[0])
     inside = (t > 0) & (ops.abs(dot(d1, Q)) <= 0.5) & (ops.abs(dot(d2, Q)) <= 0.5)
     return ops.select(inside, 1.0, 0.0)
+
+
+def shadow_segment(ops, light, O):
+    """``(d, tfar)``: ``d = l`` from ray origins ``O``, up to the window's plane, ``tfar = m.(c - O) / m.l`` with
+    ``m = edge1 x edge2`` and ``c`` the centre (the ray ``O + t l`` meets the plane at ``t = tfar``)."""
+    l = unit_to_light(light)
+    nrm = np.cross(np.asarray(light.edge1, np.float64), np.asarray(light.edge2, np.float64))
+    cp = toward_point(ops, light.center, O)
+    tfar = dot(const_vec(ops, nrm, O[0]), cp) / ops.const(float(np.dot(nrm, l)), O[0])
+    return const_vec(ops, l, O[0]), tfar
 
 
 def extent(light):

@@ -19,6 +19,22 @@ def incident(ops, light, P):
     return const_vec(ops, unit_to_light(light), P[0]), 1.0
 
 
+def toward(ops, light, P):
+    """The vector towards the light from every point: ``l``."""
+    return const_vec(ops, unit_to_light(light), P[0])
+
+
+def shadow_segment(ops, light, O):
+    """``(d, tfar)``: ``d = l`` from every ray origin ``O``, unbounded (``tfar = inf``; Mitsuba 3's
+    ``directional`` emitter returns an infinite distance, src/emitters/directional.cpp)."""
+    return const_vec(ops, unit_to_light(light), O[0]), ops.const(np.inf, O[0])
+
+
+def map_projection(light) -> str:
+    """A directional light's shadow map: orthographic along its direction."""
+    return "orthographic"
+
+
 def extent(light):
     """Directional lights subtract no surface point: no ball."""
     return None

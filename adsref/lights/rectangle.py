@@ -20,10 +20,11 @@ from __future__ import annotations
 import numpy as np
 
 from adsref.backends.arrays import NUMPY, const_vec, cross, dot, normalize
-from adsref.lights.point import rgb
+from adsref.lights.point import rgb, segment_to, toward_point
 from adsref.scene.model import RectangleLight
 
 KERNEL_EXACT_SHADOWS = False   # see the module docstring: the stratified shadow samples are numpy's
+SAMPLED_SHADOWS = True         # exact shadows sample the rectangle (ShadowCaster._rectangle), not one segment
 
 
 def incident(ops, light, P):
@@ -36,6 +37,23 @@ def diffuse(ops, light, P, n):
     """The diffuse weight ``F`` replacing ``max(n.l, 0) f``: :func:`form_factor`, in ``P``'s precision."""
     to_p = ops.f64 if ops.is_float64(P[0]) else ops.f32
     return form_factor(ops, light, P, tuple(to_p(c) for c in n))
+
+
+def toward(ops, light, P):
+    """A vector from points ``P`` towards the rectangle: ``center - P``."""
+    return toward_point(ops, light.center, P)
+
+
+def shadow_segment(ops, light, O):
+    """``(d, tfar)`` to the rectangle's centre (:func:`adsref.lights.point.segment_to`): the one segment of a
+    shadow-map lookup, whose maps are drawn from the centre; exact shadows sample the rectangle instead
+    (:data:`SAMPLED_SHADOWS`)."""
+    return segment_to(ops, light.center, O)
+
+
+def map_projection(light) -> str:
+    """A rectangle light's shadow maps: a cube about its centre (one lookup from the centre)."""
+    return "cube"
 
 
 def extent(light):

@@ -12,6 +12,8 @@ from adsref.lights import point
 from adsref.lights.point import rgb, to_position
 
 extent = point.extent   # a spot's extent is its position's
+toward = point.toward   # and its shadow rays a point light's
+shadow_segment = point.shadow_segment
 
 
 def factor(ops, cos_t, sin_t, light):
@@ -50,6 +52,11 @@ def factor(ops, cos_t, sin_t, light):
 
 
 GLTF_FALLOFFS = ("gltf", "threejs", "filament", "babylon", "blender")   # the curves of adsref.lights.cones
+
+
+def map_projection(light) -> str:
+    """A spot's shadow map: one perspective map along the axis, a cube for cones wider than 80 degrees."""
+    return "cube" if light.outer > 80 else "perspective"
 
 
 def incident(ops, light, P):

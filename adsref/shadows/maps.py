@@ -42,10 +42,11 @@ import threading
 import numpy as np
 
 from adsref.geometry.vectors import dot
+from adsref.lights.types import module_for
 from adsref.pipeline.cameras import CameraFrame, camera_frame, image_plane_maps
 from adsref.pipeline import raster
 from adsref.pipeline.raster import Triangles, rasterize_spans
-from adsref.scene.model import AreaLight, Camera, DirectionalLight, Light, RectangleLight, ShadowMapSettings, SpotLight
+from adsref.scene.model import Camera, Light, ShadowMapSettings
 
 BAND_TEXELS = 1 << 21          # texels rasterized at once
 # texels of a map drawn at once where a lookup first needs them: 512 rows of a 2048^2 map.  Bands of 64 rows
@@ -362,10 +363,11 @@ class LightMaps:
                  drawing=None):
         """``drawing``: who draws the maps (:class:`adsref.backends.base.DepthDrawing`; default numpy's)."""
         self.source = None                   # what the maps were drawn from (set by their cache)
-        self.cube = not isinstance(light, (DirectionalLight, AreaLight, SpotLight)) or \
-            (isinstance(light, SpotLight) and light.outer > 80)
+        kind = module_for(light)
+        projection = kind.map_projection(light)        # "cube", "perspective" (a spot) or "orthographic"
+        self.cube = projection == "cube"
         if self.cube:
-            pos = np.asarray(light.center if isinstance(light, RectangleLight) else light.position, np.float64)
+            pos = kind.extent(light)[0]                 # the position (a rectangle's centre)
             self.position = pos
             planes = face_planes(vertices, faces)
             self.known = np.zeros(6 * size * size, dtype=np.uint32)    # the six faces' depth caches, end to end
@@ -380,7 +382,7 @@ class LightMaps:
             # a face axis v = s e_c: v.q = v0 q0 + v1 q1 + v2 q2 = s q_c exactly (the other products are zeros)
             c = np.argmax(np.abs(axes), axis=2)                                 # (6 faces, 3 axes)
             self._components = (c.T, np.take_along_axis(axes, c[..., None], 2)[..., 0].T)   # c and s: (3, 6)
-        elif isinstance(light, SpotLight):
+        elif projection == "perspective":
             pos = np.asarray(light.position, np.float64)
             axis = np.asarray(light.direction, np.float64)
             cam = Camera(position=tuple(pos), target=tuple(pos + axis), up=_perpendicular(axis),

@@ -28,33 +28,29 @@ from adsref.geometry.vectors import dot, normalize
 from adsref.backends.arrays import NUMPY
 from adsref.lights.incident import in_frame
 from adsref.lights.rectangle import rectangle_corners
-from adsref.lights.types import module_for
-from adsref.scene.model import AreaLight, DirectionalLight, Light, RectangleLight, Scene, ShadowMapSettings
+from adsref.lights.point import SHADOW_EPSILON
+from adsref.lights.types import module_for, sampled_shadows
+from adsref.scene.model import Light, RectangleLight, Scene, ShadowMapSettings
 from adsref.shadows.maps import LightMaps
 from adsref.shadows.points import ShadedPoints
 from adsref.shadows.rays import OcclusionScene, offset_origins
 
-SHADOW_EPSILON = 1e-5     # a ray towards a point ends at (1 - 1e-5) of the way (the light is not geometry)
 SAMPLE_SEED = 0x5AD0      # the rectangle's stratified jitter: a fixed seed, so renders are repeatable
 
 
-def light_at(light: Light, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(l, f)`` of ``light`` at points ``P`` (3, N): the light type's own ``incident``, as a
-    (3, N) array and an (N,) array."""
-    N = P.shape[1]
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        l, f = module_for(light).incident(NUMPY, light, P)
-    return np.stack([np.broadcast_to(np.asarray(c), (N,)) for c in l]), np.broadcast_to(np.asarray(f), (N,))
-
-
-
 def unit_to_light(light: Light, P: np.ndarray) -> np.ndarray:
-    """Unit vectors (3, M) float64 from points ``P`` (3, M) float64 towards ``light``: one column (3, 1) for a
-    directional or the lecture's area light (its ``l``), else towards its position (a rectangle's centre)."""
-    if isinstance(light, (DirectionalLight, AreaLight)):
-        return light_at(light, P[:, :1])[0].astype(np.float64)
-    at = np.asarray(light.center if isinstance(light, RectangleLight) else light.position, np.float64)
-    return normalize(at[:, None] - P)[0]
+    """Unit vectors (3, M) float64 from points ``P`` (3, M) float64 towards ``light``: the direction of its shadow
+    segment (``shadow_segment`` of :mod:`adsref.lights.types`' module: ``l`` of a directional or the lecture's area
+    light, else towards its position, a rectangle's centre)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d, _ = module_for(light).shadow_segment(NUMPY, light, tuple(P))
+    return _rows(d, P.shape[1], np.float64)
+
+
+def _rows(v, M: int, dtype) -> np.ndarray:
+    """A component tuple (arrays or floats) as a (3, M) array of ``dtype``."""
+    return np.stack([np.broadcast_to(np.asarray(c, dtype), (M,)) for c in v])
+
 
 class ShadowCaster:
     """Shadows for one render, in the frame ``x' = rotation (x - origin)`` (the scene's lights already in it:
@@ -96,7 +92,7 @@ class ShadowCaster:
         for i, light in enumerate(self.lights):
             if not light.shadows:
                 out.append(None)
-            elif isinstance(light, RectangleLight) and self.mode == "exact":
+            elif sampled_shadows(light) and self.mode == "exact":
                 out.append(self._rectangle(light, pts))
             else:
                 out.append(self._delta(i, light, pts))
@@ -104,9 +100,11 @@ class ShadowCaster:
 
     def _delta(self, index: int, light: Light, pts: ShadedPoints) -> np.ndarray:
         """``V`` of a point, spot, directional or the lecture's area light (and, with maps, a rectangle light from
-        its centre): one ray or one map lookup per point that it lights."""
+        its centre): one ray or one map lookup per point that it lights, the ray the light's own ``toward`` (the
+        side it leaves on) and ``shadow_segment`` (direction and length from the offset origin)."""
+        kind = module_for(light)
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-            l, f = module_for(light).incident(NUMPY, light, pts.P)     # as the shader computes them
+            l, f = kind.incident(NUMPY, light, pts.P)                  # as the shader computes them
         n = pts.n
         ndl = sum(n[j] * np.asarray(l[j], dtype=n.dtype) for j in range(3))
         vis = np.ones(len(pts), dtype=np.float32)
@@ -115,39 +113,20 @@ class ShadowCaster:
             return vis
         g = pts.geometric_normals(need)
         Pn = pts.positions(need, g)
-        parallel = isinstance(light, (DirectionalLight, AreaLight))
-        if parallel:                                        # one unit vector to the light for every point
-            ln = light_at(light, pts.P[:, need[:1]])[0].astype(np.float64)
-            towards = ln
-        else:
-            at = np.asarray(light.center if isinstance(light, RectangleLight) else light.position, np.float64)
-            towards = at[:, None] - Pn                      # unnormalized: only its side of the plane is used
         self.rays += len(need)
         if self.mode == "map":
-            vis[need] = self.maps[index].visibility(Pn, pts.n[:, need].astype(np.float64),
-                                                    np.broadcast_to(unit_to_light(light, Pn), Pn.shape), self.settings)
+            vis[need] = self.maps[index].visibility(Pn, pts.n[:, need].astype(np.float64), unit_to_light(light, Pn),
+                                                    self.settings)
             return vis
+        towards = kind.toward(NUMPY, light, tuple(Pn))    # any length: only its side of the plane is used
         side = np.where(dot(g, towards) < 0, -1.0, 1.0)
         front = side > 0                                    # the origin moves off the front of its face ...
         g *= side                                           # the geometric normal on the ray's side
         O = offset_origins(Pn, g, self.tracer.scale)        # (M, 3) float32
-        if parallel:
-            d = np.ascontiguousarray(np.broadcast_to(ln.T, O.shape), dtype=np.float32)
-            tfar = np.full(len(need), np.inf)
-            if isinstance(light, AreaLight):               # up to the window's plane: t = m.(c - P) / m.l
-                m = np.cross(np.asarray(light.edge1, np.float64), np.asarray(light.edge2, np.float64))
-                c = np.asarray(light.center, np.float64)
-                tfar = (m @ (c[:, None] - O.T.astype(np.float64))) / float(m @ ln[:, 0])
-        else:                                               # to the light's position, from the moved origin
-            to_light = at - O                               # (M, 3) float64
-            r2 = np.einsum("mc,mc->m", to_light, to_light)
-            inv = np.sqrt(r2)
-            tfar = inv * (1.0 - SHADOW_EPSILON)
-            with np.errstate(divide="ignore"):
-                np.reciprocal(inv, out=inv)
-            inv[~(r2 > 0)] = 0
-            to_light *= inv[:, None]
-            d = to_light.astype(np.float32)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d, tfar = kind.shadow_segment(NUMPY, light, tuple(np.ascontiguousarray(O.T, dtype=np.float64)))
+        d = np.ascontiguousarray(_rows(d, len(need), np.float32).T)
+        tfar = np.broadcast_to(np.asarray(tfar, np.float64), (len(need),))
         own = pts.objects_of(need)
         if own is not None:   # ... and the ray leaves through it: no hit on its own closed convex object
             front &= np.einsum("cm,mc->m", g, d) > 0
