@@ -1,5 +1,5 @@
-"""Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``engine``, ``sweep``;
-``adsref study``; ``adsref scenes`` (the bundled scenes and sweeps).
+"""Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``engine``, ``engines``,
+``sweep``; ``adsref study``; ``adsref scenes`` (the bundled scenes and sweeps).
 
 A scene argument is a file, or the name of a bundled scene (``adsref render showcase -o x.exr``); a sweep
 argument a file, or the name of a bundled sweep.
@@ -86,18 +86,7 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("--report", help="write the compare-style page (images, heat map, FLIP map, metrics) here")
     _lights_arg(k)
 
-    w = sub.add_parser("sweep", help="a parameter sweep: many compare() points, crash-safe Parquet results, report")
-    w.add_argument("sweep", help="sweep file (TOML: a base scene, [harness] settings, [[axes]]), or the name of a "
-                                 "bundled sweep (adsref scenes lists them)")
-    w.add_argument("--out", required=True, help="results directory (results.parquet, references/, index.html)")
-    w.add_argument("--workers", type=_positive_int, help="worker processes of the pool or LocalCluster (default: one per core)")
-    w.add_argument("--scheduler", help="'local' (a Dask LocalCluster) or a Dask scheduler address tcp://HOST:PORT "
-                                       "(default: a local process pool)")
-    w.add_argument("--retries", type=_nonnegative_int, default=2, help="reruns of a failing point (default 2)")
-    w.add_argument("--dry-run", action="store_true", help="print the points and the Mitsuba renders they need")
-    w.add_argument("--compact", action="store_true", help="only merge DIR's finished rows into fewer files")
-    w.add_argument("--wait", action="store_true", help="if another sweep is running into DIR, wait for it to end "
-                                                       "(default: exit 2 naming its pid)")
+    _sweep_parser(sub)
 
     g = sub.add_parser("engine", help="render a scene with a real engine (three.js, Babylon.js, Filament, the glTF "
                                       "Sample Viewer, Cycles, EEVEE) into linear float EXR")
@@ -110,6 +99,8 @@ def _parser() -> argparse.ArgumentParser:
                                                      "one sample per pixel, at its centre)")
     g.add_argument("--specular", action="store_true", help="the engine's own material model (default: diffuse only, "
                                                            "each engine's Lambert)")
+
+    _engines_parser(sub)
 
     b = sub.add_parser("scenes", help="list the bundled scenes and sweeps: name, kind, description")
     b.add_argument("--paths", action="store_true", help="print each one's file instead of its description")
@@ -124,6 +115,38 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"],
                    help="Mitsuba variant (default: llvm_ad_rgb where LLVM 16+ is found, else scalar_rgb)")
     return p
+
+
+def _sweep_parser(sub) -> None:
+    """``adsref sweep``'s arguments."""
+    w = sub.add_parser("sweep", help="a parameter sweep: many compare() points, crash-safe Parquet results, report")
+    w.add_argument("sweep", help="sweep file (TOML: a base scene, [harness] settings, [[axes]]), or the name of a "
+                                 "bundled sweep (adsref scenes lists them)")
+    w.add_argument("--out", required=True, help="results directory (results.parquet, references/, index.html)")
+    w.add_argument("--workers", type=_positive_int, help="worker processes of the pool or LocalCluster (default: one per core)")
+    w.add_argument("--scheduler", help="'local' (a Dask LocalCluster) or a Dask scheduler address tcp://HOST:PORT "
+                                       "(default: a local process pool)")
+    w.add_argument("--retries", type=_nonnegative_int, default=2, help="reruns of a failing point (default 2)")
+    w.add_argument("--dry-run", action="store_true", help="print the points and the Mitsuba renders they need")
+    w.add_argument("--compact", action="store_true", help="only merge DIR's finished rows into fewer files")
+    w.add_argument("--wait", action="store_true", help="if another sweep is running into DIR, wait for it to end "
+                                                       "(default: exit 2 naming its pid)")
+
+
+def _engines_parser(sub) -> None:
+    """``adsref engines``' arguments."""
+    n = sub.add_parser("engines", help="a scene in every real engine, each against adsref's reading of it and "
+                                       "against physics (Mitsuba): engines.json and an HTML report")
+    n.add_argument("scene", help=SCENE_HELP + "; a TOML scene is exported to glTF first")
+    n.add_argument("--out", required=True, help="report directory (index.html, engines.json, images)")
+    n.add_argument("--engines", metavar="A,B,...",
+                   help="which engines, comma-separated (default: all of " + ", ".join(ENGINE_NAMES) + ")")
+    n.add_argument("--width", type=_positive_int, help="image width (default: the scene's)")
+    n.add_argument("--height", type=_positive_int, help="image height (default: the scene's)")
+    n.add_argument("--spp", type=_positive_int, default=64,
+                   help="samples per pixel of Mitsuba and of Cycles and EEVEE (default 64)")
+    n.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"],
+                   help="Mitsuba variant (default: llvm_ad_rgb where LLVM 16+ is found, else scalar_rgb)")
 
 
 def _lights_arg(p) -> None:
@@ -294,6 +317,20 @@ def _cmd_engine(args) -> int:
     return 0
 
 
+def _cmd_engines(args) -> int:
+    from adsref.engines.lineup import cross_check, parse_engines, run_lineup
+    from adsref.engines.report import write_report
+
+    names = parse_engines(args.engines)
+    check_output_dir(args.out)
+    lineup = run_lineup(args.scene, args.out, names, width=args.width, height=args.height, spp=args.spp,
+                        variant=args.variant, progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+    path = write_report(lineup, args.out)
+    print(cross_check(lineup)["line"], file=sys.stderr)
+    print(f"report: {path.resolve()} (and engines.json)", file=sys.stderr)
+    return 0
+
+
 def _cmd_sweep(args) -> int:
     import shlex
 
@@ -372,8 +409,8 @@ def main(argv=None) -> int:
     tune_allocator()
     try:
         return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare, "export": _cmd_export,
-                "check": _cmd_check, "engine": _cmd_engine, "sweep": _cmd_sweep, "study": _cmd_study,
-                "scenes": _cmd_scenes}[args.command](args)
+                "check": _cmd_check, "engine": _cmd_engine, "engines": _cmd_engines, "sweep": _cmd_sweep,
+                "study": _cmd_study, "scenes": _cmd_scenes}[args.command](args)
     except SceneError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)
         return 2

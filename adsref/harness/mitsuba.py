@@ -50,6 +50,8 @@ from adsref.lights.types import module_for
 from adsref.lights.attenuation import AttenuationModel, is_inverse_square
 from adsref.pipeline.cameras import camera_frame
 from adsref.geometry.world import Geometry, cached_geometry
+from adsref.harness.spot_profile import (MAX_OUTER, PROFILE_SIZE, profile_emitter, profile_error,
+                                         profile_supported)
 from adsref.harness.variant import load_mitsuba
 from adsref.scene.model import AreaLight, DirectionalLight, RectangleLight, Scene, SpotLight, specular_color
 
@@ -195,8 +197,9 @@ class _Builder:
     """Builds Mitsuba scene dictionaries for one adsref scene (meshes and BSDFs are shared between passes)."""
 
     def __init__(self, mi, scene: Scene, geo: Geometry, spp: int, specular: bool, seed: int,
-                 sampler: str = "multijitter"):
+                 sampler: str = "multijitter", spot_profile: str = "mitsuba"):
         self.sampler = sampler
+        self.spot_profile = spot_profile
         self.mi = mi
         self.scene = scene
         self.geo = geo
@@ -281,7 +284,10 @@ class _Builder:
                 if self.geo.vertex_ranges[o][1] > self.geo.vertex_ranges[o][0]}
 
     def emitter(self, light) -> dict:
-        """The light's Mitsuba twin (each light type's ``mitsuba_emitter``, :mod:`adsref.lights`)."""
+        """The light's Mitsuba twin (each light type's ``mitsuba_emitter``, :mod:`adsref.lights`); with
+        ``spot_profile = "scene"`` a spot carries its own falloff (:mod:`adsref.harness.spot_profile`)."""
+        if self.spot_profile == "scene" and isinstance(light, SpotLight) and profile_supported(light):
+            return profile_emitter(light, self.mi, self.mi.ScalarTransform4f)
         return module_for(light).mitsuba_emitter(light, self.mi.ScalarTransform4f)
 
     def rectangle_visible(self, areas) -> bool:
@@ -397,7 +403,8 @@ def shadow_notes(scene: Scene, ambient_compared: bool) -> list[str]:
 def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode: str = "per-light",
                    specular: bool = True, seed: int = 0,
                    progress: Callable[[int, int, str], None] | None = None, quiet: bool = False,
-                   sampler: str = "multijitter", integrator: str = "direct") -> MitsubaRender:
+                   sampler: str = "multijitter", integrator: str = "direct",
+                   spot_profile: str = "mitsuba") -> MitsubaRender:
     """Render ``scene`` physically with Mitsuba 3 (direct illumination).
 
     ``mode = "per-light"`` renders each light alone (noise-free for delta
@@ -410,22 +417,25 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
     ``spp^-1/2`` on smooth images) or ``"independent"`` (plain Monte Carlo, ``spp^-1/2``); the particle
     tracer always uses ``independent``.  ``integrator``: ``"direct"`` (direct illumination, what the ADS model
     counts) or ``"path"`` (Mitsuba's path tracer with every bounce: interreflections too, for measuring what
-    direct lighting leaves out); area lights (particle tracer) stay direct.
+    direct lighting leaves out); area lights (particle tracer) stay direct.  ``spot_profile``: ``"mitsuba"``
+    (Mitsuba's own spot, linear in angle from ``inner`` to ``outer``: the falloff is then a measured difference)
+    or ``"scene"`` (each spot's own falloff as Mitsuba's emission texture, :mod:`adsref.harness.spot_profile`:
+    the light as the scene defines it, inverse square).
     """
     from adsref.scene.validate import validate
 
     validate(scene)   # the loader's checks for scenes built in Python, as render() does
-    _check_options(mode, sampler, integrator)
+    _check_options(mode, sampler, integrator, spot_profile)
     mi = load_mitsuba(variant, quiet=quiet)
     geo = cached_geometry(scene)
     with_spec = specular and geo.any_specular
-    b = _Builder(mi, scene, geo, spp, with_spec, seed, sampler)
+    b = _Builder(mi, scene, geo, spp, with_spec, seed, sampler, spot_profile)
     delta = [l for l in scene.lights if not isinstance(l, (AreaLight, RectangleLight))]
     areas = [l for l in scene.lights if isinstance(l, AreaLight)]
     rects = [l for l in scene.lights if isinstance(l, RectangleLight)]
     want_amb = any(a > 0 for a in scene.ambient)
     with_amb = want_amb and ambient_comparable(geo)
-    notes = _model_notes(scene, delta, with_spec, mode, want_amb and not with_amb)
+    notes = _model_notes(scene, delta, with_spec, mode, want_amb and not with_amb, spot_profile)
     passes = _delta_passes(b, scene, delta, mode, integrator, with_spec, notes)
     passes += _other_passes(b, scene, areas, rects, integrator, with_spec, with_amb)
     notes += _scene_notes(scene, geo, b, areas, rects, with_spec, with_amb)
@@ -440,16 +450,19 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
                          includes_ambient=with_amb, includes_specular=with_spec)
 
 
-def _check_options(mode: str, sampler: str, integrator: str) -> None:
+def _check_options(mode: str, sampler: str, integrator: str, spot_profile: str = "mitsuba") -> None:
     if mode not in ("per-light", "joint"):
         raise ValueError(f"mode must be 'per-light' or 'joint', got {mode!r}")
     if sampler not in ("multijitter", "independent"):
         raise ValueError(f"sampler must be 'multijitter' or 'independent', got {sampler!r}")
     if integrator not in ("direct", "path"):
         raise ValueError(f"integrator must be 'direct' or 'path', got {integrator!r}")
+    if spot_profile not in ("mitsuba", "scene"):
+        raise ValueError(f"spot_profile must be 'mitsuba' or 'scene', got {spot_profile!r}")
 
 
-def _model_notes(scene: Scene, delta: list, with_spec: bool, mode: str, ambient_left_out: bool) -> list[str]:
+def _model_notes(scene: Scene, delta: list, with_spec: bool, mode: str, ambient_left_out: bool,
+                 spot_profile: str = "mitsuba") -> list[str]:
     """What of the classic model Mitsuba cannot reproduce: ambient with ``ka != kd``, attenuation other than
     inverse square, spot falloffs other than Mitsuba's, a specular colour in a joint render."""
     notes = []
@@ -462,7 +475,13 @@ def _model_notes(scene: Scene, delta: list, with_spec: bool, mode: str, ambient_
             desc = list(att) if not isinstance(att, AttenuationModel) else f"{att.model} {dict(att.params)}"
             notes.append(f"attenuation {desc} is not inverse square: Mitsuba's 1/r^2 is the physics "
                          "the difference measures")
-        if isinstance(l, SpotLight) and l.falloff != "linear_angle":
+        if isinstance(l, SpotLight) and spot_profile == "scene" and profile_supported(l):
+            notes.append(f"spot falloff {l.falloff!r} given to Mitsuba's spot as its emission profile (a "
+                         f"{PROFILE_SIZE}^2 texture, bilinear: its largest error along a texel row {profile_error(l):.1e})")
+        elif isinstance(l, SpotLight) and spot_profile == "scene":
+            notes.append(f"spot cone of {l.outer:g} degrees is too wide for a profile texture (at most "
+                         f"{MAX_OUTER:g}): Mitsuba's own linear_angle spot; the falloff {l.falloff!r} is measured")
+        elif isinstance(l, SpotLight) and l.falloff != "linear_angle":
             notes.append(f"spot falloff {l.falloff!r} differs from Mitsuba's linear_angle: measured, not hidden")
     if with_spec and mode == "joint" and any(np.any(np.asarray(specular_color(l)) != np.asarray(l.color))
                                              for l in scene.lights):
