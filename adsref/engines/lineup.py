@@ -12,11 +12,13 @@ For a scene (a glTF file, or a TOML scene exported to one: :func:`adsref.engines
   engines), against its reading and against physics (after :func:`adsref.engines.physics.unit_scale`, Blender's
   683 lm/W undone).  An engine that cannot start, or fails, is a row with its reason.
 
-Every comparison is over the **interior** pixels (covered, away from silhouettes: the engines' rasterizers and
-anti-aliasing differ from adsref's at edges, which is not lighting) where Mitsuba's value is finite, with the
-metrics of :mod:`adsref.report.metrics` (as ``adsref compare``) and the per-pixel relative error's median and
-99th percentile (:func:`adsref.report.metrics.relative_error`); ``power_ratio`` is the sum of the image over the
-sum of the reference (the light each puts on the scene).  Each reading is compared with physics too
+Every comparison is over the **interior, unshadowed** pixels where Mitsuba's value is finite: covered and away
+from silhouettes (the engines' rasterizers and anti-aliasing differ from adsref's at edges, which is not
+lighting), lit by every light and not beside a shadow (the engines draw no shadows here, Mitsuba always traces
+them: :func:`adsref.harness.mitsuba.shadowed_pixels`).  The metrics are :mod:`adsref.report.metrics`' (as
+``adsref compare``'s), with the per-pixel relative error's median and 99th percentile
+(:func:`adsref.report.metrics.relative_error`) and ``power_ratio``, the sum of the image over the sum of the
+reference (the light each puts on the scene).  Each reading is compared with physics too
 (``reading_vs_physics``, without FLIP, which takes seconds per image): what the engine's formulas predict,
 known without the engine.
 
@@ -30,6 +32,7 @@ from __future__ import annotations
 __all__ = ["CHECK_MEDIAN", "EngineRow", "Lineup", "cross_check", "measure", "parse_engines", "run_lineup"]
 
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -173,28 +176,42 @@ def _judge(row: EngineRow, scene, physics, mask: np.ndarray) -> None:
 
 
 def run_lineup(scene, out: str | Path, engines=None, *, width: int | None = None, height: int | None = None,
-               spp: int = 64, variant: str | None = None,
-               progress: Callable[[str], None] | None = None) -> Lineup:
+               spp: int = 64, variant: str | None = None, progress: Callable[[str], None] | None = None,
+               session=None) -> Lineup:
     """Render ``scene`` in ``engines`` (names; default every one), their readings and physics; ``out`` is the
-    report directory (checked by the caller; the scene's file is written there when one is made)."""
+    report directory (checked by the caller; the scene's file is written there when one is made).  ``session``:
+    an open :func:`adsref.engines.session` to render in (one browser for several line-ups), else one is opened
+    for this run."""
     from adsref import engines as registry
     from adsref.engines.physics import physics_scene, render_physics, unit_scale
     from adsref.engines.scenefile import engine_file
+    from adsref.files import check_output_dir
+    from adsref.harness.mitsuba import shadowed_pixels
     from adsref.pipeline.render import render
     from adsref.report.metrics import interior_mask
 
     say = progress or (lambda msg: None)
     names = parse_engines(",".join(engines)) if engines is not None else registry.ENGINE_NAMES
     t0 = time.perf_counter()
-    ef = engine_file(scene, Path(out))
+    ef = engine_file(scene, check_output_dir(out))
     phys_scene = physics_scene(ef.path, width, height)
     w, h = phys_scene.render.width, phys_scene.render.height
     say(f"physics: Mitsuba, {plural(len(phys_scene.lights), 'light')} one per pass, {spp} spp")
     physics = render_physics(phys_scene, spp=spp, variant=variant)
     mask = interior_mask(render(phys_scene, layers=False))
+    shadowed = shadowed_pixels(phys_scene)
+    if shadowed is not None:      # and the pixels beside a shadow: Mitsuba's box filter reaches into it
+        shadowed = _dilate(shadowed)
+    notes = list(ef.notes) + list(physics.notes)
+    if shadowed is None:
+        notes.append("shadows: the scene was too large to find its shadowed pixels; they are compared too")
+    elif shadowed.any():
+        mask &= ~shadowed
+        notes.append(f"shadows: the {int(shadowed.sum())} pixels in or beside a shadow are left out (the engines "
+                     "draw no shadows here; Mitsuba traces them)")
     seconds = {"setup_and_physics": time.perf_counter() - t0}
     rows, readings = [], {}
-    with registry.session() as sess:
+    with (nullcontext(session) if session is not None else registry.session()) as sess:
         for k, name in enumerate(names, 1):
             reading = registry.READINGS[name]
             if reading not in readings:
@@ -211,7 +228,14 @@ def run_lineup(scene, out: str | Path, engines=None, *, width: int | None = None
             rows.append(row)
     seconds["total"] = time.perf_counter() - t0
     return Lineup(file=ef, width=w, height=h, spp=spp, physics=physics, mask=mask, rows=rows, seconds=seconds,
-                  notes=list(ef.notes) + list(physics.notes))
+                  notes=notes)
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    """``mask`` grown by one pixel (its 8 neighbours)."""
+    pad = np.pad(mask, 1)
+    H, W = mask.shape
+    return np.any([pad[1 + i:1 + i + H, 1 + j:1 + j + W] for i in (-1, 0, 1) for j in (-1, 0, 1)], axis=0)
 
 
 def progress_line(row: EngineRow, k: int, n: int) -> str:
@@ -246,7 +270,7 @@ def cross_check(lineup: Lineup) -> dict:
     vp = row.vs_physics
     line = (f"Cross-check of the reference: Cycles ({row.version}, {lineup.spp} spp, direct light only) against "
             f"Mitsuba ({lineup.physics.variant}, one light per pass), two physically based renderers: median "
-            f"relative error {vp['median_rel_error']:.3g} on interior pixels, light {vp['power_ratio']:.4f} x "
+            f"relative error {vp['median_rel_error']:.3g} on interior, unshadowed pixels, light {vp['power_ratio']:.4f} x "
             f"Mitsuba's")
     if spots:
         line += ("; the scene has spot lights, whose cones differ (Blender's blend is not the extension's ramp), "

@@ -71,7 +71,8 @@ def render_physics(scene, spp: int = 64, variant: str | None = None) -> Physics:
 
     m = render_mitsuba(scene, spp=spp, variant=variant, mode="per-light", specular=False, quiet=True,
                        spot_profile="scene")
-    notes = [n for n in m.notes if "is not inverse square" not in n]   # the range is left out on purpose
+    # the range is left out on purpose; shadows are the line-up's (it leaves shadowed pixels out)
+    notes = [n for n in m.notes if "is not inverse square" not in n and not n.startswith("shadows:")]
     return Physics(rgb=m.rgb.astype(np.float64) / math.pi, finite=m.finite, variant=m.variant, spp=m.spp,
                    seconds=m.seconds, notes=notes)
 

@@ -4,8 +4,8 @@
 The page shows, per engine, its image, its reading (adsref's render with ``--lights READINGS[engine]``) and
 physics (Mitsuba) side by side at one exposure, and two heat maps: ``|engine - physics|`` and
 ``|engine - reading|`` (the largest channel, as ``max_abs``; :func:`adsref.report.html.difference_map`), over the
-compared (interior) pixels; then a table of every engine's numbers, its version and time, and the cross-check
-line (Cycles against Mitsuba).  Images are in radiance at physics' units: an engine whose units differ
+compared (interior, unshadowed) pixels; then a table of every engine's numbers, its version and time, and the
+cross-check line (Cycles against Mitsuba).  Images are in radiance at physics' units: an engine whose units differ
 (Blender's 683 lm/W) is shown times its ``unit_scale``, said in its caption.  ``DIR/ENGINE.exr`` holds each
 engine's image as it rendered it (its own units), for ``adsref check``; ``DIR/physics.exr`` the reference.
 Every file is written atomically (:mod:`adsref.files`).
@@ -47,7 +47,7 @@ def summary(lineup: Lineup) -> dict:
     p = lineup.physics
     return {"schema_version": SCHEMA_VERSIONS["engines"], "adsref_version": __version__,
             "scene": lineup.file.source, "file": str(lineup.file.path), "width": lineup.width,
-            "height": lineup.height, "spp": lineup.spp, "mask": "interior",
+            "height": lineup.height, "spp": lineup.spp, "mask": "interior, unshadowed",
             "physics": {"renderer": "mitsuba", "variant": p.variant, "spp": p.spp, "seconds": p.seconds,
                         "definition": PHYSICS, "notes": list(p.notes)},
             "cross_check": cross_check(lineup), "notes": list(lineup.notes), "timings": lineup.seconds,
@@ -158,7 +158,8 @@ def write_report(lineup: Lineup, out_dir: str | Path) -> Path:
 {lineup.width} x {lineup.height}. Physics: {html.escape(PHYSICS)}; Mitsuba {html.escape(p.variant)}, {p.spp} spp,
 {p.seconds:.2f} s. Each engine's reading is adsref's render of the same file with that engine's formulas
 (<code>--lights</code>), divided by pi (<code>--convention radiance</code>). Compared: the {int(lineup.mask.sum())}
-interior pixels (covered, away from silhouettes). Pictures at one exposure (x{scale:.3g}), sRGB.</p>
+interior, unshadowed pixels (covered, away from silhouettes, lit by every light: the engines draw no shadows
+here). Pictures at one exposure (x{scale:.3g}), sRGB.</p>
 <p><b>{html.escape(data['cross_check']['line'])}</b></p>
 <h2>Numbers</h2>
 {_table(lineup)}

@@ -56,7 +56,7 @@ from adsref.harness.variant import load_mitsuba
 from adsref.scene.model import AreaLight, DirectionalLight, RectangleLight, Scene, SpotLight, specular_color
 
 __all__ = ["DIRECT_DELTA", "DIRECT_MIS", "PATH", "MitsubaRender", "ambient_comparable", "orthographic_to_world",
-           "radiance_along_rays", "render_mitsuba"]
+           "radiance_along_rays", "render_mitsuba", "shadowed_pixels"]
 
 PI = math.pi
 _registered: set[str] = set()
@@ -341,14 +341,17 @@ def occluded_pixels(scene: Scene) -> int | None:
     return count
 
 
-def _count_occluded(scene: Scene) -> int | None:
+def shadowed_pixels(scene: Scene, ssaa: int = 1) -> np.ndarray | None:
+    """Bool (H, W): the covered pixels where some light's shadow ray is blocked, as Mitsuba sees the scene (every
+    light casts shadows there): adsref's render with exact shadows (Embree's rays) against the same render
+    without them, the pixels the shadows darken; under the default memory budget (None where it refuses them)."""
     import dataclasses
 
     from adsref.pipeline.budget import MemoryBudgetError
     from adsref.pipeline.render import render
 
     lights = tuple(dataclasses.replace(light, shadows=True) for light in scene.lights)
-    rs = dataclasses.replace(scene.render, ssaa=1, max_memory=None)
+    rs = dataclasses.replace(scene.render, ssaa=ssaa, max_memory=None)
     try:
         lit = render(dataclasses.replace(scene, lights=lights, render=dataclasses.replace(rs, shadows="none")),
                      layers=False)
@@ -356,8 +359,12 @@ def _count_occluded(scene: Scene) -> int | None:
                           layers=False)
     except MemoryBudgetError:
         return None
-    darker = np.any(shadowed.rgb < lit.rgb * (1 - 1e-4) - 1e-7, axis=-1)
-    return int(np.count_nonzero(darker & lit.mask))
+    return np.any(shadowed.rgb < lit.rgb * (1 - 1e-4) - 1e-7, axis=-1) & lit.mask
+
+
+def _count_occluded(scene: Scene) -> int | None:
+    darker = shadowed_pixels(scene)
+    return None if darker is None else int(np.count_nonzero(darker))
 
 
 def shadow_notes(scene: Scene, ambient_compared: bool) -> list[str]:
