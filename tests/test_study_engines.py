@@ -94,6 +94,31 @@ def test_cones_against_hand_formulas(formulas_only):
     assert h["babylon_cone_max_diff"] < 1e-12
 
 
+def _fast_cos(x):
+    """Filament's fast::cos (libs/math/include/math/fast.h), written out again here, in float64."""
+    u = x / (2 * math.pi)
+    u -= 0.25 + math.floor(u + 0.25)
+    y = u * (16 * abs(u) - 8)
+    return y + 0.225 * y * (abs(y) - 1)
+
+
+def test_filament_fast_cos_by_hand(formulas_only):
+    """fast::cos(30 deg): u = 1/12 - 1/4 = -1/6, y = -1/6 (16/6 - 8) = 8/9, y + 0.225 y (y - 1) = 8/9 (1 - 0.025)
+    = 13/15 = 0.866667 (cos 30 deg = 0.866025): Filament's cone ends where cos theta = 13/15, at acos(13/15) =
+    29.9264 degrees; its ramp over fast::cos(15 deg) = 35/36 (1 - 0.225/36) = 0.966146 against the extension's,
+    largest difference on a 1e-4 degree grid (float32 in Filament and in the reading: to 1e-5)."""
+    h = formulas_only[0].headline
+    assert _fast_cos(math.radians(30)) == pytest.approx(13 / 15, rel=1e-12)
+    assert h["filament_cone_edge_deg"] == pytest.approx(math.degrees(math.acos(13 / 15)), abs=2e-4)
+    assert h["extension_cone_edge_deg"] == pytest.approx(30.0, abs=1e-6)
+    co, ci = 13 / 15, 35 / 36 * (1 - 0.225 / 36)
+    th = np.radians(np.linspace(0, 30, 300001))
+    ours = np.clip((np.cos(th) - co) / (ci - co), 0, 1) ** 2
+    ext = np.clip((np.cos(th) - math.cos(math.radians(30))) / (math.cos(math.radians(15)) - math.cos(math.radians(30))),
+                  0, 1) ** 2
+    assert h["filament_cone_max_diff"] == pytest.approx(float(np.max(np.abs(ours - ext))), abs=1e-4)
+
+
 def test_readings_against_mitsuba_where_the_answer_is_known(formulas_only):
     """directional.glb: a directional light has no distance law and no cone, so every reading is physics (Blender's
     683 undone) on the unshadowed interior, to float rounding.  point_lights.glb: Cycles' reading is inverse

@@ -88,6 +88,15 @@ def cone_factor(reading: str, theta: np.ndarray) -> np.ndarray:
     return np.asarray(factor(NUMPY, np.cos(t), np.sin(t), light), dtype=np.float64)
 
 
+def cone_edge(reading: str, lo: float = 0.0, hi: float = 89.0) -> float:
+    """The angle (degrees) where ``spot.glb``'s spot as ``reading`` reads it goes dark: bisection on
+    ``factor > 0`` between ``lo`` (lit) and ``hi`` (dark)."""
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if cone_factor(reading, np.array([mid]))[0] > 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 def cone_curves(theta: np.ndarray) -> dict:
     """``{"theta", "cone": (inner, outer), "physics": the extension's ramp, engine: factor}``."""
     from adsref.engines import READINGS

@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from adsref.studies.engines.measure import SCENES
-from adsref.studies.engines.theory import (CAUSES, NO_RANGE, WITH_RANGE, cutoff, distance_ratio, engines,
-                                            extension_ratio, flux)
+from adsref.studies.engines.theory import (CAUSES, NO_RANGE, WITH_RANGE, cone_edge, cutoff, distance_ratio,
+                                            engines, extension_ratio, flux)
 from adsref.studies.writeup import Figure, Section, Study, Table, pyplot
 
 NAN = float("nan")
@@ -46,6 +46,8 @@ def theory_headline(curves: dict) -> dict:
         "blender_cone_max_diff": float(np.max(np.abs(k["cycles"] - phys))),
         "blender_cone_flux_ratio": flux(th, k["cycles"]) / flux(th, phys),
         "filament_cone_max_diff": float(np.max(np.abs(k["filament"] - phys))),
+        "filament_cone_edge_deg": cone_edge("filament"),
+        "extension_cone_edge_deg": cone_edge("gltf"),
         "babylon_cone_max_diff": float(np.max(np.abs(k["babylon"] - phys))),
     }
 
@@ -205,8 +207,10 @@ def findings(h: dict, lineups: dict) -> list[str]:
         f"square (largest deviation {h['cycles_max_distance_deviation']:.1e} on 1 mm to 3 m).",
         f"Cones: three.js' smoothstep is up to {h['threejs_cone_max_diff']:.3f} above the extension's ramp "
         f"({h['threejs_cone_flux_ratio']:.3f} times its flux on the 15/30 degree cone), Blender's spot blend up to "
-        f"{h['blender_cone_max_diff']:.3f} ({h['blender_cone_flux_ratio']:.3f} times); Babylon's and Filament's ramps "
-        f"are the extension's (largest difference {max(h['babylon_cone_max_diff'], h['filament_cone_max_diff']):.1e}).",
+        f"{h['blender_cone_max_diff']:.3f} ({h['blender_cone_flux_ratio']:.3f} times); Babylon's ramp is the "
+        f"extension's (largest difference {h['babylon_cone_max_diff']:.1e}); Filament's takes its cosines from "
+        f"fast::cos (cos 30 deg = 13/15), so its cone ends at {h['filament_cone_edge_deg']:.3f} degrees instead of "
+        f"{h['extension_cone_edge_deg']:.3f} and differs from the ramp by up to {h['filament_cone_max_diff']:.1e}.",
         f"The extension's own formulas (Khronos' viewer) put {h['spot_khronos_reading_power']:.4f} of physics' light "
         f"on spot.glb's floor (its window at d = 2 to 2.3 m of a 6 m range) and three.js' "
         f"{h['spot_threejs_reading_power']:.3f} (its smoothstep cone outweighs its squared window).",
