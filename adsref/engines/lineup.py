@@ -16,8 +16,8 @@ Every comparison is over the **interior, unshadowed** pixels where Mitsuba's val
 from silhouettes (the engines' rasterizers and anti-aliasing differ from adsref's at edges, which is not
 lighting), lit by every light and not beside a shadow (the engines draw no shadows here, Mitsuba always traces
 them: :func:`adsref.harness.mitsuba.shadowed_pixels`).  The metrics are :mod:`adsref.report.metrics`' (as
-``adsref compare``'s), with the per-pixel relative error's median and 99th percentile
-(:func:`adsref.report.metrics.relative_error`) and ``power_ratio``, the sum of the image over the sum of the
+``adsref compare``'s), with the per-pixel relative error's median and 99th percentile over the lit
+pixels (:func:`adsref.report.metrics.relative_error`, :func:`measure`) and ``power_ratio``, the sum of the image over the sum of the
 reference (the light each puts on the scene).  Each reading is compared with physics too
 (``reading_vs_physics``, without FLIP, which takes seconds per image): what the engine's formulas predict,
 known without the engine.
@@ -29,7 +29,7 @@ spot: Blender's spot blend is not the extension's ramp).
 
 from __future__ import annotations
 
-__all__ = ["CHECK_MEDIAN", "EngineRow", "Lineup", "cross_check", "measure", "parse_engines", "run_lineup"]
+__all__ = ["CHECK_MEDIAN", "LIT", "EngineRow", "Lineup", "cross_check", "measure", "parse_engines", "run_lineup"]
 
 import time
 from contextlib import nullcontext
@@ -47,6 +47,7 @@ def plural(n: int, one: str) -> str:
     return f"{n} {one}{'' if n == 1 else 's'}"
 
 CHECK_MEDIAN = 0.01            # item 2's criterion: median relative error on interior pixels
+LIT = 1e-3                     # a pixel counts in the relative-error quantiles above this fraction of the brightest
 
 
 @dataclass
@@ -111,12 +112,16 @@ def measure(test: np.ndarray, ref: np.ndarray, region: np.ndarray, valid: np.nda
             with_flip: bool = True) -> dict:
     """``test`` against ``ref`` over ``region``: compare's metrics (:func:`adsref.report.metrics.compute`, its
     ``covered`` entry: here the region; FLIP only ``with_flip``, it takes seconds), the per-pixel relative
-    error's median and 99th percentile, and ``power_ratio`` (sum of test over sum of ref)."""
+    error's median and 99th percentile over the region's lit pixels (the reference above :data:`LIT` of its
+    largest value there: a dark pixel's relative error is 0 against 0 and would only dilute them), and
+    ``power_ratio`` (sum of test over sum of ref)."""
     from adsref.report import metrics as M
 
     region = region & (valid if valid is not None else True)
     out = M.compute(test, ref, region, with_flip=with_flip)["covered"]
-    rel = M.relative_error(test, ref)[region]
+    level = ref.sum(-1)
+    lit = region & (level > LIT * (float(level[region].max()) if region.any() else 0.0))
+    rel = M.relative_error(test, ref)[lit]
     out["median_rel_error"] = float(np.median(rel)) if rel.size else None
     out["p99_rel_error"] = float(np.percentile(rel, 99)) if rel.size else None
     total = float(np.sum(ref[region]))
@@ -171,7 +176,8 @@ def _judge(row: EngineRow, scene, physics, mask: np.ndarray) -> None:
     row.vs_reading = measure(res.image, res.reference, mask, physics.finite)
     row.vs_reading |= {"passed": res.passed, "criterion": f"median relative error <= {CHECK_MEDIAN:g} and rmse <= "
                        f"{res.tol:g} on interior pixels (adsref check --lights {row.reading} --convention radiance "
-                       f"--mask interior --median {CHECK_MEDIAN:g})", "reference_note": res.reference_note}
+                       f"--mask interior --median {CHECK_MEDIAN:g}, on the scene diffuse only)",
+                       "reference_note": res.reference_note}
     row.vs_physics = measure(row.image * row.unit_scale, physics.rgb, mask, physics.finite)
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adsref.engines.lineup import CHECK_MEDIAN, EngineRow, Lineup, cross_check
+from adsref.engines.lineup import CHECK_MEDIAN, LIT, EngineRow, Lineup, cross_check
 from adsref.engines.physics import PHYSICS
 
 _METRIC_KEYS = ("rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean", "median_rel_error",
@@ -163,7 +163,8 @@ here). Pictures at one exposure (x{scale:.3g}), sRGB.</p>
 <p><b>{html.escape(data['cross_check']['line'])}</b></p>
 <h2>Numbers</h2>
 {_table(lineup)}
-<p><small>median rel.: the median over the compared pixels of sum_c |x - y| / sum_c y; light / physics: the sum of
+<p><small>median rel.: the median of sum_c |x - y| / sum_c y over the compared pixels the reference lights (above
+{LIT:g} of its brightest); light / physics: the sum of
 the image over the sum of physics; check: <code>adsref check</code>'s verdict against the reading (median relative
 error at most {CHECK_MEDIAN:g} and rmse within its default). engines.json holds every number.</small></p>
 <h2>Images</h2>
