@@ -15,8 +15,8 @@ whose HTTP cache keeps the npm modules between renders.  No host name resolves (
 a page cannot reach or wait on the network.
 
 **The page protocol** (all a page needs to know).  The runner opens
-``/pages/<engine>.html?scene=/scene/<job>/<file>&width=W&height=H&specular=0|1`` in a fresh page (a fresh WebGL
-context) of a ``W x H`` viewport.  The page loads the scene with its engine's own glTF loader, renders one frame
+``/pages/<engine>.html?scene=/scene/<job>/<file>&width=W&height=H&specular=0|1`` in a new page of a ``W x H``
+viewport.  The page loads the scene with its engine's own glTF loader, renders one frame
 and sets ``window.adsrefResult`` to
 
 - ``{ok: true, width, height, encoding: "float", pixels, version, notes}``: ``pixels`` the base64 of the
@@ -117,7 +117,7 @@ def availability(packages: tuple[str, ...]) -> str | None:
     try:
         import playwright.sync_api  # noqa: F401
     except ImportError:
-        return "Playwright is not installed: pip install 'adsref[engines]' (its browser download is not needed)"
+        return "Playwright is not installed: pip install playwright (its own browser download is not needed)"
     root = node_modules()
     repo = Path(__file__).resolve().parents[2]
     if root is None:
@@ -266,9 +266,15 @@ class EngineSession:
         """Open ``/pages/<page>`` on ``glb`` as the module docstring says and return its decoded result:
         ``{"rgb": (H, W, 3) float32, "encoding", "version", "notes", "seconds"}``; an
         :class:`~adsref.engines.EngineError` naming the page's error and its console errors otherwise."""
-        from adsref.engines.errors import EngineError
+        from playwright.sync_api import Error as PlaywrightError
 
-        self._start()
+        from adsref.engines.errors import EngineError, EngineUnavailable
+
+        try:
+            self._start()
+        except PlaywrightError as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise EngineUnavailable(engine, f"Chromium ({chromium()}) did not start: {first}") from None
         job = f"j{next(self._jobs)}"
         with self._server.lock:
             self._server.jobs[job] = Path(glb).resolve().parent
