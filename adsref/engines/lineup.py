@@ -76,14 +76,16 @@ class EngineRow:
 @dataclass
 class Lineup:
     """A finished run: the ``file`` rendered (:class:`~adsref.engines.scenefile.EngineFile`), the size, ``spp``,
-    the ``physics`` (:class:`~adsref.engines.physics.Physics`), the comparison ``mask``, one
-    :class:`EngineRow` per engine asked for, ``seconds`` per stage and ``notes``."""
+    the ``physics`` (:class:`~adsref.engines.physics.Physics`) and the ``scene`` it rendered (the file read as
+    the extension, diffuse only), the comparison ``mask``, one :class:`EngineRow` per engine asked for,
+    ``seconds`` per stage and ``notes``."""
 
     file: object
     width: int
     height: int
     spp: int
     physics: object
+    scene: object
     mask: np.ndarray
     rows: list[EngineRow]
     seconds: dict = field(default_factory=dict)
@@ -233,8 +235,8 @@ def run_lineup(scene, out: str | Path, engines=None, *, width: int | None = None
             say(progress_line(row, k, len(names)))
             rows.append(row)
     seconds["total"] = time.perf_counter() - t0
-    return Lineup(file=ef, width=w, height=h, spp=spp, physics=physics, mask=mask, rows=rows, seconds=seconds,
-                  notes=notes)
+    return Lineup(file=ef, width=w, height=h, spp=spp, physics=physics, scene=phys_scene, mask=mask, rows=rows,
+                  seconds=seconds, notes=notes)
 
 
 def _dilate(mask: np.ndarray) -> np.ndarray:
@@ -244,19 +246,23 @@ def _dilate(mask: np.ndarray) -> np.ndarray:
     return np.any([pad[1 + i:1 + i + H, 1 + j:1 + j + W] for i in (-1, 0, 1) for j in (-1, 0, 1)], axis=0)
 
 
+def _g(v, fmt: str = ".3g") -> str:
+    """A number as the progress lines print it; ``n/a`` for an undefined one (None: no lit pixel, black)."""
+    return "n/a" if v is None else format(v, fmt)
+
+
 def progress_line(row: EngineRow, k: int, n: int) -> str:
     """The line printed as engine ``k`` of ``n`` finishes."""
     head = f"engine {k}/{n} {row.engine}"
     pred = row.reading_vs_physics
     predicted = (f"its reading ({row.reading}) against physics: median relative error "
-                 f"{pred['median_rel_error']:.3g}, light {pred['power_ratio']:.3f} x physics"
-                 if pred and pred["median_rel_error"] is not None else "")
+                 f"{_g(pred['median_rel_error'])}, light {_g(pred['power_ratio'], '.3f')} x physics" if pred else "")
     if row.error is not None:
         return f"{head}: {row.error}" + (f"; {predicted}" if predicted else "")
     vr, vp = row.vs_reading, row.vs_physics
     return (f"{head} {row.version}: {row.seconds:.2f} s; against its reading ({row.reading}): median relative "
-            f"error {vr['median_rel_error']:.3g} ({'pass' if vr['passed'] else 'FAIL'}); against physics: median "
-            f"{vp['median_rel_error']:.3g}, light {vp['power_ratio']:.3f} x physics")
+            f"error {_g(vr['median_rel_error'])} ({'pass' if vr['passed'] else 'FAIL'}); against physics: median "
+            f"{_g(vp['median_rel_error'])}, light {_g(vp['power_ratio'], '.3f')} x physics")
 
 
 def cross_check(lineup: Lineup) -> dict:
@@ -270,14 +276,12 @@ def cross_check(lineup: Lineup) -> dict:
     if row.error is not None:
         return {"engine": "cycles", "median_rel_error": None,
                 "line": f"Cycles did not run ({row.error}): no cross-check of the reference"}
-    from adsref.engines.physics import physics_scene
-
-    spots = any(isinstance(l, SpotLight) for l in physics_scene(lineup.file.path).lights)
+    spots = any(isinstance(l, SpotLight) for l in lineup.scene.lights)
     vp = row.vs_physics
     line = (f"Cross-check of the reference: Cycles ({row.version}, {lineup.spp} spp, direct light only) against "
             f"Mitsuba ({lineup.physics.variant}, one light per pass), two physically based renderers: median "
-            f"relative error {vp['median_rel_error']:.3g} on interior, unshadowed pixels, light {vp['power_ratio']:.4f} x "
-            f"Mitsuba's")
+            f"relative error {_g(vp['median_rel_error'])} on interior, unshadowed pixels, light "
+            f"{_g(vp['power_ratio'], '.4f')} x Mitsuba's")
     if spots:
         line += ("; the scene has spot lights, whose cones differ (Blender's blend is not the extension's ramp), "
                  "so the figure includes that difference")

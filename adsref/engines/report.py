@@ -152,7 +152,9 @@ def write_report(lineup: Lineup, out_dir: str | Path) -> Path:
     page = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>adsref engines: {html.escape(lineup.file.source)}</title>
 <style>
-{REPORT_CSS}.err {{ color: #a00; text-align: left; }}</style></head><body>
+{REPORT_CSS}.err {{ color: #a00; text-align: left; }}
+.row {{ flex-wrap: nowrap; }} .row figure {{ flex: 1 1 0; min-width: 0; }} .row img {{ width: 100%; height: auto; }}
+table {{ font-size: 0.85em; }}</style></head><body>
 <h1>Real engines against their readings and physics</h1>
 <p>Scene <code>{html.escape(lineup.file.source)}</code> (the engines render <code>{html.escape(str(lineup.file.path))}</code>),
 {lineup.width} x {lineup.height}. Physics: {html.escape(PHYSICS)}; Mitsuba {html.escape(p.variant)}, {p.spp} spp,

@@ -34,10 +34,9 @@ def floor_angles(lineup) -> np.ndarray:
     """Per pixel of ``spot.glb``'s line-up, the angle (degrees) between the spot's axis and the direction from the
     light to the floor (``y = 0``) point the pixel's centre sees: the camera ray (:func:`adsref.pipeline.cameras.
     image_plane`) met with the plane; NaN where the ray misses it."""
-    from adsref.engines.physics import physics_scene
     from adsref.pipeline.cameras import camera_frame, image_plane
 
-    scene = physics_scene(lineup.file.path, lineup.width, lineup.height)
+    scene = lineup.scene
     light = scene.lights[0]
     frame = camera_frame(scene.camera, lineup.width, lineup.height)
     jj, ii = np.meshgrid(np.arange(lineup.width) + 0.5, np.arange(lineup.height) + 0.5)
