@@ -128,6 +128,17 @@ def test_toml_scene_is_exported_without_adsref_light_extras(tmp_path):
     assert any("extras.adsref.lights" in n and "extras.adsref.ambient" in n for n in ef.notes)
     kept = engine_file("point_lights", tmp_path / "other")       # no adsref light extras: the file as it is
     assert not kept.written and kept.path.name == "point_lights.glb"
+    import warnings
+
+    from adsref.export.gltf import export_gltf
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")                           # the export's own notes on those extras
+        export_gltf(load_scene("showcase"), tmp_path / "showcase.gltf")
+    (tmp_path / "copy").mkdir()
+    copy = engine_file(tmp_path / "showcase.gltf", tmp_path / "copy")  # an exported .gltf: a GLB copy without them
+    assert copy.written and copy.path == tmp_path / "copy" / "scene.glb"
+    assert [l.type for l in load_scene(copy.path).lights] == ["point", "spot", "directional"]
 
 
 def test_spot_profile_texture_error_is_within_the_kink_bound():

@@ -172,5 +172,6 @@ def test_engine_images_enter_the_study_where_the_engine_runs(spot_with_threejs):
     assert both.sum() > 30
     rel = np.abs(prof["threejs"][both] / prof["reading:threejs"][both] - 1)
     assert np.median(rel) < 1e-3 and np.max(rel) < 2e-2
+    assert writeup.checks_finding({"spot": spot_with_threejs}).endswith("1 of the 1 engine images pass: every one.")
     fig = writeup.images_figure({"spot": spot_with_threejs}).figure
     assert [a.get_title() for a in fig.axes[:2]] == ["physics (Mitsuba)", "threejs"]

@@ -16,9 +16,9 @@ Every comparison is over the **interior, unshadowed** pixels where Mitsuba's val
 from silhouettes (the engines' rasterizers and anti-aliasing differ from adsref's at edges, which is not
 lighting), lit by every light and not beside a shadow (the engines draw no shadows here, Mitsuba always traces
 them: :func:`adsref.harness.mitsuba.shadowed_pixels`).  The metrics are :mod:`adsref.report.metrics`' (as
-``adsref compare``'s), with the per-pixel relative error's median and 99th percentile over the lit
-pixels (:func:`adsref.report.metrics.relative_error`, :func:`measure`) and ``power_ratio``, the sum of the image over the sum of the
-reference (the light each puts on the scene).  Each reading is compared with physics too
+``adsref compare``'s), with the per-pixel relative error's median and 99th percentile over the lit pixels
+(:func:`adsref.report.metrics.relative_error`, :func:`measure`) and ``power_ratio``, the sum of the image over
+the sum of the reference (the light each puts on the scene).  Each reading is compared with physics too
 (``reading_vs_physics``, without FLIP, which takes seconds per image): what the engine's formulas predict,
 known without the engine.
 
@@ -156,7 +156,7 @@ def _engine_image(row: EngineRow, file_path: Path, width: int, height: int, spp:
     except registry.EngineError as exc:
         row.error = f"failed: {exc.message}"
         return
-    except (SceneError, OSError, RuntimeError, ValueError) as exc:   # an engine's crash is its row, not the run's
+    except Exception as exc:     # a browser's or Blender's own error type: the engine's row, not the run's crash
         row.error = f"failed: {type(exc).__name__}: {exc}"
         return
     rgb = np.asarray(r.rgb, dtype=np.float64)
@@ -187,7 +187,8 @@ def run_lineup(scene, out: str | Path, engines=None, *, width: int | None = None
                spp: int = 64, variant: str | None = None, progress: Callable[[str], None] | None = None,
                session=None) -> Lineup:
     """Render ``scene`` in ``engines`` (names; default every one), their readings and physics; ``out`` is the
-    report directory (checked by the caller; the scene's file is written there when one is made).  ``session``:
+    report directory (checked first, :func:`adsref.files.check_output_dir`; the scene's file is written there
+    when one is made).  ``session``:
     an open :func:`adsref.engines.session` to render in (one browser for several line-ups), else one is opened
     for this run."""
     from adsref import engines as registry

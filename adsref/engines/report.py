@@ -23,12 +23,13 @@ import numpy as np
 from adsref.engines.lineup import CHECK_MEDIAN, LIT, EngineRow, Lineup, cross_check
 from adsref.engines.physics import PHYSICS
 
+# the keys of a comparison in engines.json (the schema's "comparison"); the check's verdict only against the reading
 _METRIC_KEYS = ("rmse", "relmse", "max_abs", "psnr", "cie2000_mean", "flip_mean", "median_rel_error",
-                "p99_rel_error", "power_ratio", "pixels")
+                "p99_rel_error", "power_ratio", "pixels", "passed", "criterion", "reference_note")
 
 
 def _metrics(m: dict | None) -> dict | None:
-    return None if m is None else {k: m.get(k) for k in (*_METRIC_KEYS, "passed", "criterion", "reference_note") if k in m}
+    return None if m is None else {k: m[k] for k in _METRIC_KEYS if k in m}
 
 
 def _row_json(row: EngineRow) -> dict:
@@ -112,7 +113,8 @@ def _table(lineup: Lineup) -> str:
 
 
 def _figure(src: str, caption: str) -> str:
-    return f"<figure><img src='{html.escape(src)}' alt='{html.escape(caption)}'><figcaption>{caption}</figcaption></figure>"
+    return (f"<figure><img src='{html.escape(src)}' alt='{html.escape(caption)}'>"
+            f"<figcaption>{caption}</figcaption></figure>")
 
 
 def _engine_section(r: EngineRow) -> str:
@@ -156,7 +158,8 @@ def write_report(lineup: Lineup, out_dir: str | Path) -> Path:
 .row {{ flex-wrap: nowrap; }} .row figure {{ flex: 1 1 0; min-width: 0; }} .row img {{ width: 100%; height: auto; }}
 table {{ font-size: 0.85em; }}</style></head><body>
 <h1>Real engines against their readings and physics</h1>
-<p>Scene <code>{html.escape(lineup.file.source)}</code> (the engines render <code>{html.escape(str(lineup.file.path))}</code>),
+<p>Scene <code>{html.escape(lineup.file.source)}</code> (the engines render
+<code>{html.escape(str(lineup.file.path))}</code>),
 {lineup.width} x {lineup.height}. Physics: {html.escape(PHYSICS)}; Mitsuba {html.escape(p.variant)}, {p.spp} spp,
 {p.seconds:.2f} s. Each engine's reading is adsref's render of the same file with that engine's formulas
 (<code>--lights</code>), divided by pi (<code>--convention radiance</code>). Compared: the {int(lineup.mask.sum())}

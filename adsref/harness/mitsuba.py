@@ -484,7 +484,8 @@ def _model_notes(scene: Scene, delta: list, with_spec: bool, mode: str, ambient_
                          "the difference measures")
         if isinstance(l, SpotLight) and spot_profile == "scene" and profile_supported(l):
             notes.append(f"spot falloff {l.falloff!r} given to Mitsuba's spot as its emission profile (a "
-                         f"{PROFILE_SIZE}^2 texture, bilinear: its largest error along a texel row {profile_error(l):.1e})")
+                         f"{PROFILE_SIZE}^2 texture, bilinear: its largest error along a texel row "
+                         f"{profile_error(l):.1e})")
         elif isinstance(l, SpotLight) and spot_profile == "scene":
             notes.append(f"spot cone of {l.outer:g} degrees is too wide for a profile texture (at most "
                          f"{MAX_OUTER:g}): Mitsuba's own linear_angle spot; the falloff {l.falloff!r} is measured")

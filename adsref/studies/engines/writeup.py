@@ -60,7 +60,8 @@ def _value(row, part: str, key: str) -> float:
 
 def measured_headline(lineups: dict) -> dict:
     """The numbers of the renders: readings against physics (always), engines where they ran."""
-    out = {"engines_rendered": float(len({r.engine for lu in lineups.values() for r in lu.rows if r.image is not None}))}
+    rendered = {r.engine for lu in lineups.values() for r in lu.rows if r.image is not None}
+    out = {"engines_rendered": float(len(rendered))}
     for scene, lu in lineups.items():
         for r in lu.rows:
             out[f"{scene}_{r.engine}_reading_power"] = _value(r, "reading_vs_physics", "power_ratio")
@@ -184,6 +185,24 @@ def angle_figure(prof: dict, cone: tuple) -> Figure:
                   "(range 6 m, d from 2 to 2.3 m) takes 3 to 4 %.", fig)
 
 
+def checks_finding(lineups: dict) -> str:
+    """Which engines matched their readings (adsref check's criterion) on which scenes, which did not, and which
+    did not render."""
+    fails = [f"{r.engine} on {scene} (median relative error {_short(r.vs_reading['median_rel_error'])})"
+             for scene, lu in lineups.items() for r in lu.rows
+             if r.vs_reading is not None and not r.vs_reading["passed"]]
+    missing = [f"{r.engine} on {scene} ({r.error})" for scene, lu in lineups.items() for r in lu.rows
+               if r.error is not None]
+    rendered = sum(r.vs_reading is not None for lu in lineups.values() for r in lu.rows)
+    if not rendered:
+        return ""
+    out = (f"Against their readings (adsref check: median relative error at most 0.01 and rmse within its "
+           f"default on interior pixels), "
+           f"{rendered - len(fails)} of the {rendered} engine images pass")
+    out += (": every one." if not fails else "; these do not: " + "; ".join(fails) + ".")
+    return out + (" Not rendered: " + "; ".join(missing) + "." if missing else "")
+
+
 def findings(h: dict, lineups: dict) -> list[str]:
     """The findings, from the headline numbers (NaN for a scene or engine not in this run)."""
     from collections import defaultdict
@@ -196,8 +215,8 @@ def findings(h: dict, lineups: dict) -> list[str]:
     out = [
         f"three.js, Babylon.js and Filament square the extension's range window: at 0.75 R their light is "
         f"{h['squared_window_075R_vs_physics']:.3f} of physics, the square of the extension's 1 - 0.75^4 = "
-        f"{h['extension_window_075R_vs_physics']:.3f}; without a range three.js and Babylon are inverse square beyond three.js' "
-        f"0.1 m floor ({h['threejs_floor_ratio_5cm']:.2f} of physics at 5 cm).",
+        f"{h['extension_window_075R_vs_physics']:.3f}; without a range three.js and Babylon are inverse square "
+        f"beyond three.js' 0.1 m floor ({h['threejs_floor_ratio_5cm']:.2f} of physics at 5 cm).",
         f"Filament gives a range-less {h['intensity_cd']:g} cd light the radius (I / 0.05)^(1/4) = "
         f"{h['filament_rangeless_radius_m']:.3f} m: at 1 m it has {h['filament_rangeless_ratio_1m']:.2f} of physics; "
         f"its floor 1 / max(d^2, 1e-4) acts only within 1 cm ({h['filament_floor_ratio_5mm']:.2f} of physics at 5 mm).",
@@ -218,7 +237,7 @@ def findings(h: dict, lineups: dict) -> list[str]:
          "empty and every number above comes from the readings and Mitsuba.") + " "
         + (cross_check(lineups["point_lights"])["line"] + "." if "point_lights" in lineups else ""),
     ]
-    return out
+    return out + [f for f in (checks_finding(lineups),) if f]
 
 
 def causes_table() -> Table:
