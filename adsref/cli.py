@@ -130,8 +130,9 @@ def _engines_parser(sub) -> None:
                    help="which engines, comma-separated (default: all of " + ", ".join(ENGINE_NAMES) + ")")
     n.add_argument("--width", type=_positive_int, help="image width (default: the scene's)")
     n.add_argument("--height", type=_positive_int, help="image height (default: the scene's)")
-    n.add_argument("--spp", type=_positive_int, default=64,
-                   help="samples per pixel of Mitsuba and of Cycles and EEVEE (default 64)")
+    n.add_argument("--spp", type=_positive_int,
+                   help="samples per pixel of Mitsuba and of Cycles and EEVEE (default: 64 for Mitsuba, each "
+                        "engine's own default for Cycles and EEVEE)")
     n.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"],
                    help="Mitsuba variant (default: llvm_ad_rgb where LLVM 16+ is found, else scalar_rgb)")
 
@@ -347,8 +348,9 @@ def _cmd_engines(args) -> int:
 
     names = parse_engines(args.engines)
     check_output_dir(args.out)
-    lineup = run_lineup(args.scene, args.out, names, width=args.width, height=args.height, spp=args.spp,
-                        variant=args.variant, progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+    lineup = run_lineup(args.scene, args.out, names, width=args.width, height=args.height, spp=args.spp or 64,
+                        engine_spp=args.spp, variant=args.variant,
+                        progress=lambda msg: print(msg, file=sys.stderr, flush=True))
     path = write_report(lineup, args.out)
     print(cross_check(lineup)["line"], file=sys.stderr)
     print(f"report: {path.resolve()} (and engines.json)", file=sys.stderr)

@@ -75,7 +75,8 @@ class EngineRow:
 
 @dataclass
 class Lineup:
-    """A finished run: the ``file`` rendered (:class:`~adsref.engines.scenefile.EngineFile`), the size, ``spp``,
+    """A finished run: the ``file`` rendered (:class:`~adsref.engines.scenefile.EngineFile`), the size, ``spp``
+    (Mitsuba's) and ``engine_spp`` (the path-tracing engines'; None: each engine's default),
     the ``physics`` (:class:`~adsref.engines.physics.Physics`) and the ``scene`` it rendered (the file read as
     the extension, diffuse only), the comparison ``mask``, one :class:`EngineRow` per engine asked for,
     ``seconds`` per stage and ``notes``."""
@@ -84,6 +85,7 @@ class Lineup:
     width: int
     height: int
     spp: int
+    engine_spp: int | None
     physics: object
     scene: object
     mask: np.ndarray
@@ -143,7 +145,7 @@ def _reading(file_path: Path, reading: str, width: int, height: int):
     return scene, render(scene, layers=False).rgb.astype(np.float64) / math.pi
 
 
-def _engine_image(row: EngineRow, file_path: Path, width: int, height: int, spp: int, session) -> None:
+def _engine_image(row: EngineRow, file_path: Path, width: int, height: int, spp: int | None, session) -> None:
     """Render ``row.engine`` into ``row`` (image, version, seconds, encoding, notes) or set ``row.error``."""
     from adsref import engines as registry
 
@@ -184,11 +186,12 @@ def _judge(row: EngineRow, scene, physics, mask: np.ndarray) -> None:
 
 
 def run_lineup(scene, out: str | Path, engines=None, *, width: int | None = None, height: int | None = None,
-               spp: int = 64, variant: str | None = None, progress: Callable[[str], None] | None = None,
-               session=None) -> Lineup:
+               spp: int = 64, engine_spp: int | None = None, variant: str | None = None,
+               progress: Callable[[str], None] | None = None, session=None) -> Lineup:
     """Render ``scene`` in ``engines`` (names; default every one), their readings and physics; ``out`` is the
     report directory (checked first, :func:`adsref.files.check_output_dir`; the scene's file is written there
-    when one is made).  ``session``:
+    when one is made).  ``spp``: Mitsuba's samples per pixel; ``engine_spp``: Cycles' and EEVEE's (None: their
+    defaults, :mod:`adsref.engines`).  ``session``:
     an open :func:`adsref.engines.session` to render in (one browser for several line-ups), else one is opened
     for this run."""
     from adsref import engines as registry
@@ -230,13 +233,13 @@ def run_lineup(scene, out: str | Path, engines=None, *, width: int | None = None
             row.reading_image = rimg
             row.reading_vs_physics = measure(rimg * row.unit_scale, physics.rgb, mask, physics.finite,
                                              with_flip=False)
-            _engine_image(row, ef.path, w, h, spp, sess)
+            _engine_image(row, ef.path, w, h, engine_spp, sess)
             if row.error is None:
                 _judge(row, rscene, physics, mask)
             say(progress_line(row, k, len(names)))
             rows.append(row)
     seconds["total"] = time.perf_counter() - t0
-    return Lineup(file=ef, width=w, height=h, spp=spp, physics=physics, scene=phys_scene, mask=mask, rows=rows,
+    return Lineup(file=ef, width=w, height=h, spp=spp, engine_spp=engine_spp, physics=physics, scene=phys_scene, mask=mask, rows=rows,
                   seconds=seconds, notes=notes)
 
 
@@ -279,7 +282,8 @@ def cross_check(lineup: Lineup) -> dict:
                 "line": f"Cycles did not run ({row.error}): no cross-check of the reference"}
     spots = any(isinstance(l, SpotLight) for l in lineup.scene.lights)
     vp = row.vs_physics
-    line = (f"Cross-check of the reference: Cycles ({row.version}, {lineup.spp} spp, direct light only) against "
+    spp = "its default spp" if lineup.engine_spp is None else f"{lineup.engine_spp} spp"
+    line = (f"Cross-check of the reference: Cycles ({row.version}, {spp}, direct light only) against "
             f"Mitsuba ({lineup.physics.variant}, one light per pass), two physically based renderers: median "
             f"relative error {_g(vp['median_rel_error'])} on interior, unshadowed pixels, light "
             f"{_g(vp['power_ratio'], '.4f')} x Mitsuba's")

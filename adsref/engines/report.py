@@ -48,7 +48,8 @@ def summary(lineup: Lineup) -> dict:
     p = lineup.physics
     return {"schema_version": SCHEMA_VERSIONS["engines"], "adsref_version": __version__,
             "scene": lineup.file.source, "file": str(lineup.file.path), "width": lineup.width,
-            "height": lineup.height, "spp": lineup.spp, "mask": "interior, unshadowed",
+            "height": lineup.height, "spp": lineup.spp, "engine_spp": lineup.engine_spp,
+            "mask": "interior, unshadowed",
             "physics": {"renderer": "mitsuba", "variant": p.variant, "spp": p.spp, "seconds": p.seconds,
                         "definition": PHYSICS, "notes": list(p.notes)},
             "cross_check": cross_check(lineup), "notes": list(lineup.notes), "timings": lineup.seconds,

@@ -14,7 +14,7 @@ SCENES = ("point_lights", "spot", "directional", "showcase")
 
 def lineups(quick: bool, variant, say, engines=None) -> dict:
     """Scene name -> :class:`~adsref.engines.lineup.Lineup` of ``engines`` (default: every one), at a quarter of
-    each scene's size in a quick run; Mitsuba (and the path-tracing engines) at 4 spp quick, 64 otherwise."""
+    each scene's size in a quick run; Mitsuba at 4 spp quick, 64 otherwise; Cycles and EEVEE at their defaults."""
     from adsref import engines as registry
     from adsref import load_scene
     from adsref.engines.lineup import run_lineup

@@ -271,6 +271,6 @@ def study(curves: dict, lineups: dict, profile: dict, quick: bool, timings: dict
              "(adsref.engines.READINGS), diffuse only, divided by pi. Engines: `adsref.engines.render_engine`, one "
              "browser session for the web engines; an engine missing here is reported with its reason. Curves: "
              "point_lights.glb's lights (0.25 cd, with and without a 1.5 m range) and spot.glb's 15/30 degree spot "
-             "read as each engine." + (" Quick run: a quarter of each scene's size, 4 spp." if quick else ""))
+             "read as each engine." + (" Quick run: a quarter of each scene's size, Mitsuba at 4 spp." if quick else ""))
     return Study(name="engines", title="Real engines' punctual lights against physics", setup=setup,
                  findings=findings(headline, lineups), headline=headline, timings=timings, sections=sections)
