@@ -39,16 +39,16 @@ def test_range_windows_and_floors_by_hand(formulas_only):
     """At d = 0.75 R the extension's window is 1 - 0.75^4 = 0.68359375 of inverse square; three.js, Babylon and
     Filament square it: 0.68359375^2 = 0.46730042.  Without a range three.js divides by max(d^2, 0.01): at
     5 cm 0.0025 / 0.01 = 0.25 of physics; Filament by max(d^2, 1e-4): at 5 mm 0.25 again, times its range-less
-    window (1 - (0.005/R_f)^4)^2 = 1 - 2.5e-10, where R_f = (0.25 / 0.05)^(1/4) = 5^(1/4) = 1.49535 m, and at
-    1 m that window is (1 - 1/5)^2 = 0.64."""
+    window, negligible there; gltfio 1.53.4 gives a range-less light R_f = 10 m, so at 1 m that window is
+    (1 - (1/10)^4)^2 = 0.99980001."""
     h = formulas_only[0].headline
     assert h["extension_window_075R_vs_physics"] == pytest.approx(1 - 0.75 ** 4, rel=1e-12)
     for e in ("squared_window", "babylon_window", "filament_window"):
         assert h[f"{e}_075R_vs_physics"] == pytest.approx((1 - 0.75 ** 4) ** 2, rel=1e-12)
     assert h["threejs_floor_ratio_5cm"] == pytest.approx(0.25, rel=1e-12)
     assert h["filament_floor_ratio_5mm"] == pytest.approx(0.25, rel=1e-8)
-    assert h["filament_rangeless_radius_m"] == pytest.approx(5 ** 0.25, rel=1e-9)
-    assert h["filament_rangeless_ratio_1m"] == pytest.approx(0.64, rel=1e-12)
+    assert h["filament_rangeless_radius_m"] == pytest.approx(10.0, rel=1e-9)
+    assert h["filament_rangeless_ratio_1m"] == pytest.approx((1 - 1e-4) ** 2, rel=1e-12)
 
 
 def test_eevee_influence_radius_by_hand(formulas_only):

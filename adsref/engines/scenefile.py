@@ -8,7 +8,7 @@ a glTF file as it is when it has none (else writes a copy without them).  ``extr
 ``camera`` (image size, anti-aliasing, near and far planes) stay: they are adsref's own settings for its render.
 
 :func:`diffuse_scene` is a loaded scene as the comparison renders it: diffuse only (the engines' default: no
-specular, no ambient), Phong shading (per pixel, as the engines shade), no shadows (adsref's readings are the
+specular, no ambient; ``adsref check``'s radiance scene), Phong shading (per pixel, as the engines shade), no shadows (adsref's readings are the
 engines' formulas, which the engines run without shadow maps here), and the requested size.
 """
 
@@ -107,15 +107,11 @@ def engine_file(scene: str | Path, out_dir: Path) -> EngineFile:
 
 
 def diffuse_scene(scene, width: int | None = None, height: int | None = None):
-    """``scene`` as the engines' comparison renders it: no specular (every material's ``ks`` 0), no ambient, Phong
-    shading, no shadows, at ``width`` x ``height`` when given."""
+    """``scene`` as the engines' comparison renders it: ``adsref check``'s radiance scene (no ambient, no specular:
+    :func:`adsref.report.check.radiance_scene`), Phong shading, no shadows, at ``width`` x ``height`` when
+    given."""
+    from adsref.report.check import radiance_scene
+
     rs = dataclasses.replace(scene.render, shading="phong", shadows="none",
                              width=width or scene.render.width, height=height or scene.render.height)
-    objects = []
-    for o in scene.objects:
-        mesh = o.mesh
-        if getattr(mesh, "ks", None) is not None:
-            mesh = dataclasses.replace(mesh, ks=None)
-        objects.append(dataclasses.replace(o, mesh=mesh, material=dataclasses.replace(o.material,
-                                                                                      specular=(0.0, 0.0, 0.0))))
-    return dataclasses.replace(scene, render=rs, ambient=(0.0, 0.0, 0.0), objects=tuple(objects))
+    return dataclasses.replace(radiance_scene(scene), render=rs)

@@ -5,7 +5,7 @@ transcribes its formulas (``--lights READING``) and, where the engine runs here,
 against physics: the file's lights as the extension defines them (inverse square, no range window, its cone),
 rendered by Mitsuba 3 (:mod:`adsref.engines.physics`).
 
-1. distance: each engine's light over ``I / d^2`` from 1 mm to 3 m, with and without ``range``, from its
+1. distance: each engine's light over ``I / d^2`` from 1 mm to 20 m, with and without ``range``, from its
    reading: the squared range windows, the distance floors (0.01 in three.js, 1e-4 in Filament), Filament's
    range-less radius, EEVEE's influence radius;
 2. the cone: each engine's spot factor against the extension's squared ramp (three.js' smoothstep, Blender's

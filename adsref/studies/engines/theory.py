@@ -113,9 +113,9 @@ def flux(theta: np.ndarray, f: np.ndarray) -> float:
 
 
 def curves(quick: bool) -> dict:
-    """Both families of curves: distances 1 mm to 3 m (log grid), angles 0 to 32 degrees on a 0.005 degree grid
+    """Both families of curves: distances 1 mm to 20 m (log grid), angles 0 to 32 degrees on a 0.005 degree grid
     (0.02 in a quick run)."""
-    d = np.geomspace(1e-3, 3.0, 600 if quick else 2400)
+    d = np.geomspace(1e-3, 20.0, 600 if quick else 2400)
     theta = np.arange(0.0, 32.0 + 1e-9, 0.02 if quick else 0.005)
     return {"distance": distance_curves(d), "cone": cone_curves(theta)}
 
@@ -128,8 +128,8 @@ CAUSES = {
     "babylon": ("the range window squared (GLTF falloff mode); the extension's squared ramp for the cone (the "
                 "loader doubles the angles, the light halves them back)",
                 "Babylon.js pbrDirectLightingFalloffFunctions.fx, KHR_lights_punctual.ts"),
-    "filament": ("the range window squared, with 1 / max(d^2, 1e-4) (1 cm); a range-less light gets the radius "
-                 "(I / 0.05)^(1/4) from gltfio; the cone's cosines from fast::cos",
+    "filament": ("the range window squared, with 1 / max(d^2, 1e-4) (1 cm); a range-less light gets a 10 m radius "
+                 "from gltfio 1.53.4 (later releases: (I / 0.05)^(1/4)); the cone's cosines from fast::cos",
                  "Filament surface_light_punctual.fs, gltfio AssetLoader.cpp createLight, LightManager.cpp"),
     "khronos": ("the extension's own formulas: its window 1 - (d/R)^4 (not squared) where a range is given; "
                 "no guard on cos inner - cos outer",

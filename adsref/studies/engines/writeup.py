@@ -217,13 +217,15 @@ def findings(h: dict, lineups: dict) -> list[str]:
         f"{h['squared_window_075R_vs_physics']:.3f} of physics, the square of the extension's 1 - 0.75^4 = "
         f"{h['extension_window_075R_vs_physics']:.3f}; without a range three.js and Babylon are inverse square "
         f"beyond three.js' 0.1 m floor ({h['threejs_floor_ratio_5cm']:.2f} of physics at 5 cm).",
-        f"Filament gives a range-less {h['intensity_cd']:g} cd light the radius (I / 0.05)^(1/4) = "
-        f"{h['filament_rangeless_radius_m']:.3f} m: at 1 m it has {h['filament_rangeless_ratio_1m']:.2f} of physics; "
-        f"its floor 1 / max(d^2, 1e-4) acts only within 1 cm ({h['filament_floor_ratio_5mm']:.2f} of physics at 5 mm).",
+        f"Filament (gltfio of npm filament 1.53.4) gives a range-less light the falloff radius "
+        f"{h['filament_rangeless_radius_m']:.4g} m whatever its intensity, so its squared window keeps "
+        f"{h['filament_rangeless_ratio_1m']:.4f} of physics at 1 m (later gltfio releases derive the radius from the "
+        f"intensity, (I / 0.05)^(1/4): 1.495 m for 0.25 cd); its floor 1 / max(d^2, 1e-4) acts only within 1 cm "
+        f"({h['filament_floor_ratio_5mm']:.2f} of physics at 5 mm).",
         f"EEVEE windows every light by its influence radius: {h['eevee_influence_radius_m']:.4f} m for "
         f"{h['intensity_cd']:g} cd, so point_lights.glb's floor, 0.5 m below its lights, is black in EEVEE "
         f"(its reading puts {h['point_lights_eevee_reading_power']:.3g} of physics' light there). Cycles is inverse "
-        f"square (largest deviation {h['cycles_max_distance_deviation']:.1e} on 1 mm to 3 m).",
+        f"square (largest deviation {h['cycles_max_distance_deviation']:.1e} on 1 mm to 20 m).",
         f"Cones: three.js' smoothstep is up to {h['threejs_cone_max_diff']:.3f} above the extension's ramp "
         f"({h['threejs_cone_flux_ratio']:.3f} times its flux on the 15/30 degree cone), Blender's spot blend up to "
         f"{h['blender_cone_max_diff']:.3f} ({h['blender_cone_flux_ratio']:.3f} times); Babylon's ramp is the "
