@@ -463,3 +463,39 @@ def test_inscribed_ball_of_a_far_icosphere(offset):
     assert got is not None
     np.testing.assert_allclose(got[0], centre, rtol=0, atol=1e-9 * max(1.0, offset))
     np.testing.assert_allclose(got[1], want, rtol=1e-9 * max(1.0, offset))
+
+
+# Wachter & Binder's offset (Ray Tracing Gems ch. 6) by hand, scale 1 unless given: (p, n, scale, want) with want
+# from the float32 layout (an ulp in [2^e, 2^(e+1)) is 2^(e-23)) and the paper's rules: 256 n truncated to an
+# int of ulps, taken towards larger |p| along n (down in magnitude where p < 0 and n > 0), or p + scale n / 65536
+# where |p| < scale / 32.
+OFFSET_CASES = [
+    (1.0, 1.0, 1.0, 1.0 + 256 * 2.0 ** -23),                 # 0x3F800000 + 256: 1 + 2^-15
+    (-2.0, 1.0, 1.0, -(2.0 - 256 * 2.0 ** -23)),             # 0xC0000000 - 256 = 0xBFFFFF00: into [1, 2)
+    (3.0, -0.7, 1.0, 3.0 - 179 * 2.0 ** -22),                # int(-179.2) = -179 (not -180), ulps of [2, 4)
+    (-0.0, 0.5, 1.0, 0.5 * 2.0 ** -16),                      # -0 is near zero: 0 + 0.5 / 65536
+    (0.01, -1.0, 1.0, float(np.float32(np.float32(0.01) - np.float32(2.0 ** -16)))),   # |p| < 1/32
+    (0.1, 1.0, 4.0, float(np.float32(np.float32(0.1) + np.float32(2.0 ** -14)))),      # |p| < 4/32: + 4/65536
+    (0.2, 1.0, 4.0, float(np.float32(0.2)) + 256 * 2.0 ** -26),   # 0.2 >= 4/32: 256 ulps of [1/8, 1/4)
+]
+
+
+@pytest.mark.parametrize("p, n, scale, want", OFFSET_CASES)
+def test_origin_offset_by_hand_on_numpy_and_drjit(p, n, scale, want):
+    """adsref.shadows.rays.offset_ray, written once over ops: the hand-derived float32 of OFFSET_CASES from
+    numpy (and from offset_origins' (N, 3) layout), and drjit's recorded kernel equal to numpy's bit for bit."""
+    from adsref.backends.arrays import NUMPY, DrjitArrays
+    from adsref.shadows.rays import offset_origins, offset_ray
+
+    got = offset_ray(NUMPY, np.array([p], np.float32), np.array([n], np.float32), scale)
+    assert got.dtype == np.float32 and float(got[0]) == want
+    P = np.array([[p], [-p], [0.5]], np.float64)                      # (3, 1): the layout the shader passes
+    O = offset_origins(P, np.array([[n], [-n], [0.0]]), scale)
+    assert O.shape == (1, 3) and O[0, 0] == want and O[0, 1] == -want and O[0, 2] == np.float32(0.5)
+    require_drjit()
+    from adsref.backends.runtime import drjit_llvm
+
+    dr, _ = drjit_llvm()
+    L = dr.llvm
+    recorded = offset_ray(DrjitArrays(dr, L), L.Float([p]), L.Float([n]), scale).numpy()
+    np.testing.assert_array_equal(recorded.view(np.uint32), got.view(np.uint32))

@@ -13,7 +13,10 @@ an array or a Python float (a constant, broadcast).  Scene values enter through
 opaque kernel parameter for drjit (another value reuses the compiled kernel).
 Two precisions meet in the equations: light vectors may be computed in float64
 (``geometry_precision``) and the shading arithmetic in float32; :meth:`f32` and
-:meth:`f64` convert.
+:meth:`f64` convert.  Bit-level work on float32 (the shadow-ray origin offset of
+:func:`adsref.shadows.rays.offset_ray`) uses :meth:`int32` (a truncating
+conversion), :meth:`float_as_int` and :meth:`int_as_float` (the bits
+reinterpreted, CUDA's ``__float_as_int`` and ``__int_as_float``).
 """
 
 from __future__ import annotations
@@ -55,6 +58,21 @@ class NumpyArrays:
     def is_float64(x) -> bool:
         return isinstance(x, np.ndarray) and x.dtype == np.float64
 
+    @staticmethod
+    def int32(x):
+        """float32 -> int32, truncated towards zero (C's cast)."""
+        return x.astype(np.int32)
+
+    @staticmethod
+    def float_as_int(x):
+        """The bits of float32 ``x`` as int32 (a view, no copy)."""
+        return x.view(np.int32)
+
+    @staticmethod
+    def int_as_float(x):
+        """The bits of int32 ``x`` as float32 (a view, no copy)."""
+        return x.view(np.float32)
+
 
 NUMPY = NumpyArrays()
 
@@ -89,6 +107,18 @@ class DrjitArrays:
 
     def is_float64(self, x) -> bool:
         return isinstance(x, self.L.Float64)
+
+    def int32(self, x):
+        """float32 -> int32, truncated towards zero (drjit's cast, LLVM ``fptosi``)."""
+        return self.L.Int32(x)
+
+    def float_as_int(self, x):
+        """The bits of float32 ``x`` as int32 (``reinterpret_array``)."""
+        return self.dr.reinterpret_array(self.L.Int32, x)
+
+    def int_as_float(self, x):
+        """The bits of int32 ``x`` as float32 (``reinterpret_array``)."""
+        return self.dr.reinterpret_array(self.L.Float, x)
 
 
 # -- vector helpers on (x, y, z) tuples, for either backend ---------------------------------------------------

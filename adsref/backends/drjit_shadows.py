@@ -9,9 +9,9 @@ one drjit pass per light over the launch's covered samples:
 2. at those samples only: the position in the shading's precision (the float64 depth planes of
    :class:`adsref.pipeline.precision.Float64Samples` on the triangles shaded in float64, else the float32
    position), moved in float64 onto its triangle's exact plane ``P - n_g (n_g . P - n_g . V0)``, the geometric normal turned to the ray's side,
-   Wachter & Binder's origin offset (:func:`adsref.shadows.rays.offset_origins`, here on the float32 bit
-   pattern with ``reinterpret_array``), the unit direction and ``tfar`` from the light's own ``toward`` and
-   ``shadow_segment`` (:mod:`adsref.lights.types`), the functions numpy's rays are built with, recorded here;
+   Wachter & Binder's origin offset (:func:`adsref.shadows.rays.offset_ray`, numpy's function, recorded
+   here: its bit reinterpretations are ``reinterpret_array``), the unit direction and ``tfar`` from the
+   light's own ``toward`` and ``shadow_segment`` (:mod:`adsref.lights.types`), the functions numpy's rays are built with, recorded here;
 3. in the same pass, which rays may hit anything at all (:mod:`adsref.shadows.bounds`: the objects'
    bounding spheres, flat objects' planes, and a closed convex object for the rays leaving it through their
    own face); only those are compressed again and come to the host, as (M, 3) float32 origins and directions, Embree traces them (on several threads: it releases the GIL), and
@@ -34,7 +34,7 @@ import numpy as np
 from adsref.backends.arrays import dot
 from adsref.lights.types import module_for
 from adsref.backends import drjit_maps
-from adsref.shadows.rays import FLOAT_SCALE, INT_SCALE, ORIGIN
+from adsref.shadows.rays import offset_ray
 
 
 class KernelShadows:
@@ -138,13 +138,14 @@ class KernelShadows:
 
     def _exact(self, light, t, row, col, m: int, P32) -> np.ndarray:
         """Bool (m,): the samples' shadow rays (origins offset off the surface) that Embree finds blocked."""
-        dr, L, f = self.dr, self.L, self.opaque
+        dr, L = self.dr, self.L
         D, F = L.Float64, L.Float
         Pn, ng = self._positions(t, row, col, P32)
         kind = module_for(light)
         towards = kind.toward(self.ops, light, Pn)     # any length: only its side of the plane is used
         side = dr.select(dot(ng, towards) < 0, -1.0, 1.0)
-        O = _offset(dr, L, [F(p) for p in Pn], [F(g * side) for g in ng], self.caster.tracer.scale, f)
+        scale = self.caster.tracer.scale
+        O = [offset_ray(self.ops, F(p), F(g * side), scale) for p, g in zip(Pn, ng)]   # shadows.rays, recorded
         d, tfar = kind.shadow_segment(self.ops, light, [D(o) for o in O])   # the light's own segment, as numpy's
         d = [_wide(dr, F(c), m) for c in d]            # a constant (a parallel light's) for every ray
         tfar = _wide(dr, tfar, m)
@@ -179,19 +180,3 @@ class KernelShadows:
 def _wide(dr, x, m: int):
     """``x`` at width ``m``: a constant (width 1) broadcast, ``x + 0``; an array of width ``m`` unchanged."""
     return x if dr.width(x) == m else x + dr.zeros(type(x), m)
-
-
-def _offset(dr, L, p, n, scale: float, opaque):
-    """Wachter & Binder's ``offset_ray`` on float32 ``p``, unit ``n`` (component lists): as
-    :func:`adsref.shadows.rays.offset_origins`, per component ``int_as_float(float_as_int(p) +- int(256 n))``,
-    or ``p + n / 65536`` where ``|p| < 1/32`` (lengths times ``scale``)."""
-    I, F = L.Int32, L.Float
-    near = opaque(float(np.float32(ORIGIN * scale)))
-    step = opaque(float(np.float32(FLOAT_SCALE * scale)))
-    out = []
-    for pc, nc in zip(p, n):
-        of_i = I(nc * float(np.float32(INT_SCALE)))
-        bits = dr.reinterpret_array(I, pc)
-        stepped = dr.reinterpret_array(F, bits + dr.select(pc < 0, -of_i, of_i))
-        out.append(dr.select(dr.abs(pc) < near, pc + step * nc, stepped))
-    return out

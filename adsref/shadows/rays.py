@@ -112,24 +112,27 @@ def thread_pool(threads: int) -> ThreadPoolExecutor:
 
 def offset_origins(P: np.ndarray, ng: np.ndarray, scale: float) -> np.ndarray:
     """Ray origins (N, 3) float32 off the surface at ``P`` (3, N) along ``ng`` (3, N), the unit geometric normal
-    turned to the side the ray leaves on.
+    turned to the side the ray leaves on: :func:`offset_ray` on numpy.
 
-    Wachter & Binder (Ray Tracing Gems, ch. 6, ``offset_ray``): per component
-    ``p_i = int_as_float(float_as_int(p) +- int(256 n))`` (the sign of ``p``),
-    or ``p + n / 65536`` where ``|p| < 1/32``; lengths scaled by ``scale``
-    (here the scene's radius).  ``P`` may be float64: it is rounded to float32
-    (half an ulp) before the 256-ulp step, so the step dominates the rounding.
+    ``P`` may be float64: it is rounded to float32 (half an ulp) before the
+    256-ulp step, so the step dominates the rounding.
     """
     p = np.asarray(P, dtype=np.float32)               # (3, N): component rows, the fast layout for numpy
     n = np.asarray(ng, dtype=np.float32)
-    bits = p.view(np.int32)
-    step = (n * np.float32(INT_SCALE)).astype(np.int32)
-    sign = bits >> 31                                   # -1 where p's sign bit is set (p < 0; -0 is near zero)
-    step ^= sign
-    step -= sign                                        # +-int(256 n): towards larger |p| along n
-    step += bits
-    out = step.view(np.float32)
-    near_zero = np.abs(p) < np.float32(ORIGIN * scale)
-    if near_zero.any():
-        out[near_zero] = p[near_zero] + np.float32(FLOAT_SCALE * scale) * n[near_zero]
-    return np.ascontiguousarray(out.T)
+    return np.ascontiguousarray(offset_ray(NUMPY, p, n, scale).T)
+
+
+def offset_ray(ops, p, n, scale: float):
+    """Wachter & Binder's ``offset_ray`` (Ray Tracing Gems, ch. 6), per component of float32 ``p`` and the unit
+    normal ``n`` (arrays of any shape, elementwise; ``ops``: :mod:`adsref.backends.arrays`):
+
+    ``p' = int_as_float(float_as_int(p) + s int(256 n))``, ``s = -1`` where ``p``'s sign bit is set, else 1
+    (the step goes towards larger ``|p|`` along ``n``); ``p' = p + n / 65536`` where ``|p| < 1/32`` (ulps
+    vanish near zero; -0 lies there).  Lengths are times ``scale`` (the scene's radius).
+    """
+    bits = ops.float_as_int(p)
+    step = ops.int32(n * INT_SCALE)                    # truncated towards zero, as the paper's (int) cast
+    sign = bits >> 31                                  # arithmetic shift: -1 where the sign bit is set, else 0
+    stepped = ops.int_as_float(((step ^ sign) - sign) + bits)   # (step ^ -1) + 1 = -step
+    near = ops.abs(p) < ops.const(float(np.float32(ORIGIN * scale)), p)
+    return ops.select(near, p + ops.const(float(np.float32(FLOAT_SCALE * scale)), p) * n, stepped)
