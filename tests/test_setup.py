@@ -224,3 +224,41 @@ def test_triangles_are_frozen_and_both_setups_build_the_same_record():
         np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
     for name in ("i0", "i1", "j0", "j1", "A", "B", "C", "T", "dplane"):
         np.testing.assert_array_equal(getattr(got.prep, name), getattr(want.prep, name), err_msg=name)
+
+
+def test_stages_hands_back_triangles_without_edges_and_frees_them():
+    """``RasterPrep`` is frozen (assigning a field raises ``FrozenInstanceError``).  Where the drjit span kernel
+    rasterizes, :func:`adsref.backends.select.stages` hands back the triangles with ``prep.without_edges()``
+    and leaves the record it was given unchanged; once the caller drops that record, the edge functions are
+    freed: a weak reference to the setup's edge table (Python's own bookkeeping, no adsref code) dies, so
+    neither the kernel nor the backend record keeps them (the context, which the kernel's inputs hold, takes
+    the new record, as in :func:`adsref.pipeline.render.render`)."""
+    import dataclasses
+    import gc
+    import weakref
+
+    from adsref.backends import select
+    from adsref.geometry.world import cached_geometry
+    from adsref.pipeline.render import setup
+    from adsref.shaders.context import ShadingContext
+    from adsref.shaders.modes import shader_for
+
+    scene = _small_scene()
+    geo = cached_geometry(scene)
+    _, tris = setup(scene, geo, raster)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        tris.prep.A = None
+    require_drjit()
+    plan = select.decide("drjit", scene, len(geo.faces))
+    frame, tris = setup(scene, geo, plan.setup)
+    ctx = ShadingContext.of(scene, geo, frame, tris, plan.depth)
+    given = tris.prep
+    edges = weakref.ref(given.table if given.table is not None else given.A)
+    chosen, bands = select.stages(plan, ctx, shader_for(ctx), tris, scene.render.height * scene.render.ssaa)
+    assert chosen.span_solver is not None and bands is not tris
+    assert bands.prep.A is None and bands.prep.table is None and bands.prep.i0 is given.i0
+    assert given.A is not None and tris.prep is given                # the record handed in is unchanged
+    ctx.tris = bands           # as render() does: the context (which the kernel's inputs hold) takes the new record
+    del tris, given
+    gc.collect()
+    assert edges() is None

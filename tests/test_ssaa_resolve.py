@@ -32,7 +32,7 @@ def _kernel(scene):
     frame, tris = setup(scene, geo, plan.setup)
     ctx = ShadingContext.of(scene, geo, frame, tris, plan.depth)
     rs = scene.render
-    return select.stages(plan, ctx, shader_for(ctx), tris, rs.height * rs.ssaa).shading, ctx.materials.tri_object
+    return select.stages(plan, ctx, shader_for(ctx), tris, rs.height * rs.ssaa)[0].shading, ctx.materials.tri_object
 
 
 @pytest.mark.parametrize("k,layers", [(2, False), (3, True), (4, True)])

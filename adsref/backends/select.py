@@ -135,12 +135,16 @@ def decide(requested: str | None, scene, triangles: int = 0) -> Backend:
                    memory="numpy" if choice == "numpy" else "drjit", setup=setup, depth=depth_drawing(choice))
 
 
-def stages(plan: Backend, ctx: ShadingContext, shader, tris: Triangles, height: int) -> Backend:
-    """``plan`` (:func:`decide`) with the sample shading and the span solver of the render: ``shader`` is the
-    numpy shader of the scene's shading mode, whose kernel inputs (:meth:`kernel_inputs`) build the kernel."""
+def stages(plan: Backend, ctx: ShadingContext, shader, tris: Triangles, height: int) -> tuple[Backend, Triangles]:
+    """``plan`` (:func:`decide`) with the sample shading and the span solver of the render, and the triangles the
+    bands then read: ``shader`` is the numpy shader of the scene's shading mode, whose kernel inputs
+    (:meth:`kernel_inputs`) build the kernel.  Where the drjit span solver rasterizes, it has its own copy of the
+    edge functions, and the triangles come back with ``prep.without_edges()`` (``tris`` itself is unchanged:
+    the caller drops it and gives the context the new record, and with that the last reference to the edge
+    arrays goes)."""
     numpy = dataclasses.replace(plan, shading=NumpyShading(shader, thread_count()), name=NumpyShading.name)
     if plan.requested == "numpy" or (plan.requested == "auto" and plan.note):
-        return numpy
+        return numpy, tris
     dr, why = runtime.drjit_llvm()
     reason = drjit_phong.unsupported(ctx.scene, ctx) if dr is not None else why
     if reason is not None:
@@ -148,13 +152,13 @@ def stages(plan: Backend, ctx: ShadingContext, shader, tris: Triangles, height: 
             raise ValueError(f"backend 'drjit' cannot shade this scene: {reason}")
         if dr is None:
             runtime.tell_fallback(why)
-        return dataclasses.replace(numpy, note=reason)
+        return dataclasses.replace(numpy, note=reason), tris
     kernel = _kernel(dr, shader)
     solver = None
     if SpanKernel.fits(tris.prep, height, ctx.frame.width):   # with the kernels, drjit rasterizes too
         solver = SpanKernel(tris.prep, dr)     # its visibility() makes the bands' buffers
-        tris.prep.A = tris.prep.B = tris.prep.C = tris.prep.T = tris.prep.table = None   # uploaded too
-    return dataclasses.replace(plan, shading=kernel, span_solver=solver, name=kernel.name, note="")
+        tris = dataclasses.replace(tris, prep=tris.prep.without_edges())   # uploaded too
+    return dataclasses.replace(plan, shading=kernel, span_solver=solver, name=kernel.name, note=""), tris
 
 
 def _kernel(dr, shader):

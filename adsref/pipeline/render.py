@@ -80,7 +80,7 @@ def render(scene: Scene, layers: bool = True, progress: Callable[[int, int], Non
     shader = shader_for(ctx)
     rs = scene.render
     W, H = rs.width * rs.ssaa, rs.height * rs.ssaa
-    chosen = select.stages(plan, ctx, shader, tris, H)
+    chosen, tris = select.stages(plan, ctx, shader, tris, H)   # the edge functions dropped where drjit has them
     tris = ctx.tris = tris.without_vertices()   # the raster prep and the shader's planes hold all that is needed
     timings["setup"] = perf_counter() - t
     film = Film(rs, layers, ctx.materials.tri_object, len(scene.objects), chosen.shading)

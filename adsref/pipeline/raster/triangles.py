@@ -265,27 +265,35 @@ def plane_origin(tris: Triangles) -> tuple[np.ndarray, np.ndarray]:
     return tris.X[:, 0].astype(np.float32).astype(np.float64), tris.Y[:, 0].astype(np.float32).astype(np.float64)
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class RasterPrep:
     """Per-triangle rasterization constants, computed once and shared by every band (and thread).
+
+    A frozen record, as :class:`Triangles`: :meth:`without_edges` returns a new one, none is changed in place.
 
     ``i0..i1`` / ``j0..j1``: rows and columns whose sample centres fall in the
     snapped bounding box (clipped to the image); ``A, B, C, T``: (3, R)
     integer edge functions and top-left biases; ``dplane``: (3, R) depth plane.
     ``table``: the edge functions interleaved per triangle, (R, 3 [edge], 4 [A, B, C, T]), where the setup
     built them so (the drjit setup; ``A..T`` are then views of it), else None.
+    After :meth:`without_edges` ``A .. T`` and ``table`` are None.
     """
 
     i0: np.ndarray
     i1: np.ndarray
     j0: np.ndarray
     j1: np.ndarray
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    T: np.ndarray
+    A: np.ndarray | None
+    B: np.ndarray | None
+    C: np.ndarray | None
+    T: np.ndarray | None
     dplane: np.ndarray
     table: np.ndarray | None = None
+
+    def without_edges(self) -> "RasterPrep":
+        """The record without the edge functions, for the bands once the drjit span kernel
+        (:class:`adsref.backends.drjit_raster.SpanKernel`) holds its own copy of them (nine int64 per triangle)."""
+        return replace(self, A=None, B=None, C=None, T=None, table=None)
 
     def edge_table(self) -> np.ndarray:
         """The edge functions interleaved per triangle, (R, 3, 4) int64 contiguous: one triangle's in a cache line
