@@ -8,10 +8,12 @@ What is checked, and where each expected value comes from:
   Lambert is ``kd / pi`` at exposure 1, and gltfio 1.53's falloff radius for a range-less light is 10 m
   (libs/gltfio/src/AssetLoader.cpp ``createLight`` before PR #10327: "Use 10.0f units as a reasonable default
   falloff"), with the squared window ``saturate(1 - (d / r)^4)^2`` of shaders/src/surface_light_punctual.fs;
+- showcase.toml exported to GLB (a near plane at zfar * 1e-10) against the GLB's ``filament`` reading: its point and
+  spot lights are drawn (the page raises a near plane below zfar * 1e-6);
 - the same floor under a spot light: the cone edges are ``fast::cos`` of the half-angles
   (filament/src/components/LightManager.cpp ``setSpotLightCone``; libs/math/include/math/fast.h), not ``cos``.
 
-One browser for the module; five renders of at most 96 x 96 pixels.  Skipped where Chromium, Playwright or the npm
+One browser for the module; six renders of at most 96 x 96 pixels.  Skipped where Chromium, Playwright or the npm
 packages are missing.
 """
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -69,6 +72,26 @@ def test_bundled_scene_passes_check_against_the_filament_reading(browser, name):
     r = render_engine("filament", name, width=96, height=72, session=browser)
     assert r.encoding == "float" and r.version.startswith("1.53")
     res = check_image(r.rgb, sized(name, 96, 72), mask="interior", convention="radiance", median=1e-2)
+    assert res.passed, res.worst
+    assert res.quantiles["median"] <= 5e-3
+
+
+def test_exported_toml_scene_keeps_its_point_and_spot_lights(browser, tmp_path):
+    """showcase.toml exported to GLB (its camera's fitted znear is zfar * 1e-10) passes ``check --lights filament
+    --convention radiance --mask interior`` against the GLB's ``filament`` reading (point, spot and directional
+    lights): with the file's near plane as it is, Filament 1.53.4 drew only the directional light (median relative
+    error 0.75 at 320 x 240); with the page's near plane raised to zfar * 1e-6 the median is 1.1e-4."""
+    from adsref.export.gltf import export_gltf
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        glb = export_gltf(load_scene("showcase"), tmp_path / "showcase.glb")
+        scene = load_scene(glb, lights="filament")
+    assert sorted(light.type for light in scene.lights) == ["directional", "point", "spot"]
+    r = render_engine("filament", glb, width=96, height=72, session=browser)
+    assert any("near plane" in note for note in r.notes), r.notes
+    scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=96, height=72))
+    res = check_image(r.rgb, scene, mask="interior", convention="radiance", median=1e-2)
     assert res.passed, res.worst
     assert res.quantiles["median"] <= 5e-3
 

@@ -5,7 +5,8 @@
 // createLight: intensityCandela, the falloff radius = range, or gltfio's default without one; setSpotLightCone with
 // the half-angles, which LightManager turns into a ramp with fast::cos) and its ubershader materials are what
 // renders.  The camera is the file's first (asset.getCameraEntities(), gltfio's createCamera: yfov, znear, zfar),
-// its aspect set to the image's through Camera.setScaling, as gltfio sets the file's.
+// its aspect set to the image's through Camera.setScaling, as gltfio sets the file's; a near plane below
+// zfar * 1e-6 is raised to it (raiseNear: Filament's point and spot lights fail under a far/near ratio of 1e10).
 //
 // adsref's settings: exposure 1 (Camera.setExposureDirect(1): aperture 1, shutter 1.2 s, ISO 100), post-processing
 // off (View.setPostProcessingEnabled(false): no tone mapping, no output transform, no dithering, no
@@ -82,10 +83,28 @@ function floatTarget(engine, width, height) {
     .build(engine);
 }
 
+// Filament's froxel light lists fail under a near plane too small against the far one: with the file's znear at
+// zfar * 1e-10 (adsref export's fitted near) the point and spot lights reach no pixel and only the directional light
+// shades, while zfar * 1e-8 still renders them (measured on the showcase scene).  A perspective near below
+// zfar * NEAR_OVER_FAR_MIN is raised to it: it clips only what lies closer to the eye than that.
+const NEAR_OVER_FAR_MIN = 1e-6;
+
+function raiseNear(camera, notes) {
+  const near = camera.getNear(), far = camera.getCullingFar();
+  const m = camera.getCullingProjectionMatrix();  // column-major; gltfio's projection has aspect 1 (m[0] = m[5])
+  if (m[11] === 0 || !(far > 0) || near >= far * NEAR_OVER_FAR_MIN) return;  // orthographic, or near enough
+  const yfov = 2 * Math.atan(1 / m[5]) * 180 / Math.PI;
+  camera.setProjectionFov(yfov, 1.0, far * NEAR_OVER_FAR_MIN, far, Filament.Camera$Fov.VERTICAL);
+  notes.push(`the camera's near plane ${near.toPrecision(3)} raised to zfar * ${NEAR_OVER_FAR_MIN.toExponential()} = ` +
+             `${(far * NEAR_OVER_FAR_MIN).toPrecision(3)} (Filament's froxelized point and spot lights fail ` +
+             "under a far/near ratio this large)");
+}
+
 function sceneCamera(engine, asset, width, height, notes) {
   const cameras = asset.getCameraEntities();
   if (!cameras.length) throw new Error("the glTF file has no camera (adsref export writes one)");
   const camera = engine.getCameraComponent(cameras[0]);
+  raiseNear(camera, notes);
   camera.setScaling([height / width, 1.0]);  // gltfio: setScaling({1 / aspect, 1}) with the file's aspect
   camera.setExposureDirect(1.0);
   if (cameras.length > 1) notes.push(`${cameras.length} cameras in the file: the first is used`);
