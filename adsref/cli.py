@@ -330,15 +330,29 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_engine(args) -> int:
-    from adsref.engines import render_engine
+    import tempfile
+
+    from adsref.engines import READINGS, render_engine
+    from adsref.engines.scenefile import engine_file
+    from adsref.files import write_bytes
     from adsref.report.images import write_image
 
     out = check_output_file(args.output, OUTPUT_SUFFIXES)
-    res = render_engine(args.name, args.scene, width=args.width, height=args.height, spp=args.spp,
-                        specular=args.specular)
+    glb = check_output_file(out.with_suffix(".glb"), (".glb",))
+    with tempfile.TemporaryDirectory(prefix="adsref-engine-") as tmp:
+        # the file the engine renders: a glTF file as it is, or (a TOML scene, or adsref's light extras, which no
+        # engine reads) the file without them, kept beside the image so that the check reads what the engine drew
+        ef = engine_file(args.scene, Path(tmp))
+        res = render_engine(args.name, ef.path, width=args.width, height=args.height, spp=args.spp,
+                            specular=args.specular)
+        if ef.written:
+            write_bytes(glb, ef.path.read_bytes())
     write_image(out, res.rgb)
-    for note in res.notes:
+    for note in (*ef.notes, *res.notes):
         print(f"note: {note}", file=sys.stderr)
+    if ef.written:
+        print(f"note: the engine rendered {glb}; check against it: adsref check {out} --scene {glb} --lights "
+              f"{READINGS[args.name]} --convention radiance", file=sys.stderr)
     print(f"{res.engine} {res.version}: {res.rgb.shape[1]}x{res.rgb.shape[0]} in {res.seconds:.2f} s: wrote {out}")
     return 0
 

@@ -238,3 +238,28 @@ def test_cli_unavailable_engine_exits_3(monkeypatch, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "engine babylon is not available" in err[0] and "npm ci" in err[0]
     assert not (tmp_path / "b.exr").exists()
+
+
+def test_cli_engine_keeps_the_file_it_rendered(web, tmp_path, capsys):
+    """``adsref engine threejs showcase -o OUT.exr``: a TOML scene is exported for the engine without adsref's light
+    extras (ambient, the area light, the classic attenuation and falloff, which no engine reads), and that file is
+    kept as ``OUT.glb`` and named in a note, so that the check reads what the engine drew: against OUT.glb read as
+    three.js the image passes, and OUT.glb (read as glTF, which applies adsref's extras) has neither the TOML's
+    ambient nor its area light."""
+    from adsref.cli import main
+    from adsref.images import read_image
+
+    out = tmp_path / "show.exr"
+    assert main(["engine", "threejs", "showcase", "-o", str(out), "--width", "64", "--height", "48"]) == 0
+    glb = tmp_path / "show.glb"
+    assert glb.is_file() and f"--scene {glb} --lights threejs" in capsys.readouterr().err
+    image = read_image(out)[..., :3]
+
+    def sized(sc):
+        return dataclasses.replace(sc, render=dataclasses.replace(sc.render, width=64, height=48))
+
+    limits = dict(convention="radiance", mask="interior", metric="relmse", median=1e-2)
+    assert check_image(image, sized(load_scene(glb, lights="threejs")), **limits).passed
+    toml, kept = load_scene("showcase"), load_scene(glb)
+    assert max(toml.ambient) > 0 and any(type(light).__name__ == "AreaLight" for light in toml.lights)
+    assert max(kept.ambient) == 0 and not any(type(light).__name__ == "AreaLight" for light in kept.lights)
