@@ -121,7 +121,11 @@ def availability(packages: tuple[str, ...]) -> str | None:
     root = node_modules()
     repo = Path(__file__).resolve().parents[2]
     if root is None:
-        return f"npm packages not installed: run `npm ci` in {repo} (or set ADSREF_NODE_MODULES)"
+        if (repo / "package.json").is_file():      # a source checkout: its package.json pins the engines
+            return f"npm packages not installed: run `npm ci` in {repo} (or set ADSREF_NODE_MODULES)"
+        return ("npm packages not found: set ADSREF_NODE_MODULES to a node_modules folder made by `npm ci` with "
+                "adsref's package.json and package-lock.json (in its source repository), or run adsref from such "
+                "a folder's parent")
     missing = [p for p in packages if not (root / p / "package.json").is_file()]
     if missing:
         return f"npm packages not installed in {root}: {', '.join(missing)}: run `npm ci` in {root.parent}"

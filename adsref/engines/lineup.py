@@ -203,6 +203,8 @@ def run_lineup(scene, out: str | Path, engines=None, *, width: int | None = None
     from adsref.report.metrics import interior_mask
 
     say = progress or (lambda msg: None)
+    if isinstance(engines, str):                  # "threejs,babylon", as the command line gives it
+        engines = engines.split(",")
     names = parse_engines(",".join(engines)) if engines is not None else registry.ENGINE_NAMES
     t0 = time.perf_counter()
     ef = engine_file(scene, check_output_dir(out))

@@ -11,8 +11,8 @@ The lights are written for a reading (``lights``, :data:`adsref.scene.gltf.LIGHT
 the engine it transcribes renders what adsref's reading of the source did.  The intensity is ``max(colour)``
 divided by what the reading makes of a unit intensity (Blender's importer: 1/683), the colour the rest; the
 ``range`` the one the reading turns into the light's attenuation (three.js's window ``distance``, Filament's falloff
-radius, written even where gltfio would derive one from the intensity, since the colour's renormalization changes
-that intensity; none for inverse square under ``gltf``).
+radius, none where the engine's own default gives the same window: inverse square under ``gltf``, gltfio 1.53.4's
+10 m radius under ``filament``).
 
 What the reading cannot express goes into ``extras.adsref`` with one warning each: another attenuation, another
 spot curve (and cones with ``inner == outer``), a light's separate specular colour, ambient light, area and
