@@ -127,8 +127,11 @@ def run_job(glb: Path, width: int, height: int, spp: int, specular: bool, engine
         rgb = read_image(tmp / "render.exr").astype(np.float32)
     if rgb.shape != (height, width, 3):
         raise EngineError(engine, f"Blender wrote a {rgb.shape[1]}x{rgb.shape[0]} image, {width}x{height} asked")
-    notes = list(result["notes"]) + [f"Blender process {wall:.2f} s wall (Python start and bpy import included)"]
-    return rgb, result["version"], float(result["seconds"]), notes
+    # the time is the whole job's, as a web engine's includes its page load (and the browser's start when it starts
+    # one): Python's start, bpy's import and the glTF import are part of what an engine render costs here
+    notes = list(result["notes"]) + [f"Blender process {wall:.2f} s wall, of which the render "
+                                     f"{float(result['seconds']):.2f} s (Python start and bpy import included)"]
+    return rgb, result["version"], wall, notes
 
 
 def _result(path: Path, proc: subprocess.CompletedProcess, engine: str) -> dict:
