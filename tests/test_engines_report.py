@@ -202,3 +202,17 @@ def test_threejs_is_its_reading_and_as_far_from_physics(threejs_run):
     schemas.validate("engines", data)
     assert data["engines"][0]["version"] == row.version and (out / "threejs.exr").is_file()
     assert row.version in (out / "index.html").read_text()
+
+
+def test_a_bad_size_is_refused_before_physics_runs(tmp_path, monkeypatch):
+    """``adsref engines SCENE --width 20000``: the size is refused (one SceneError naming --width) before Mitsuba
+    or any reading renders, not found by each engine after them."""
+    from adsref.engines import lineup, physics
+    from adsref.errors import SceneError
+
+    def no_physics(*args, **kwargs):
+        raise AssertionError("Mitsuba ran before the size was checked")
+
+    monkeypatch.setattr(physics, "render_physics", no_physics)
+    with pytest.raises(SceneError, match="--width"):
+        lineup.run_lineup("spot", tmp_path / "out", ["threejs"], width=20000, height=100, spp=4)

@@ -104,6 +104,18 @@ def session(timeout: float | None = None):
         s.close()
 
 
+MAX_SIZE = 16384    # pixels a side that the engine runners accept (a larger target than the engine allows fails in
+                    # the engine, with its own message)
+
+
+def check_size(width, height, source: str = "--width/--height") -> None:
+    """A :class:`~adsref.errors.SceneError` unless ``width`` and ``height`` are integers from 1 to
+    :data:`MAX_SIZE`; checked before any work (``adsref engines`` checks them before Mitsuba runs)."""
+    for key, v in (("--width", width), ("--height", height)):
+        if not (isinstance(v, int) and 1 <= v <= MAX_SIZE):
+            raise SceneError(source, key, f"expected an integer from 1 to {MAX_SIZE}, got {v!r}")
+
+
 def render_engine(name: str, scene, *, width: int | None = None, height: int | None = None, spp: int | None = None,
                   specular: bool = False, session: EngineSession | None = None) -> EngineRender:
     """Render ``scene`` (a glTF/GLB or TOML file, a bundled scene's name, or a loaded :class:`~adsref.Scene`)
@@ -117,9 +129,7 @@ def render_engine(name: str, scene, *, width: int | None = None, height: int | N
     with tempfile.TemporaryDirectory(prefix="adsref-engine-") as tmp:
         glb, size, notes, source = _scene_file(scene, Path(tmp), need_size=width is None or height is None)
         w, h = (width or size[0]), (height or size[1])
-        for key, v in (("--width", w), ("--height", h)):
-            if not (isinstance(v, int) and 1 <= v <= 16384):
-                raise SceneError(source, key, f"expected an integer from 1 to 16384, got {v!r}")
+        check_size(w, h, source)
         job = RenderJob(engine=name, glb=glb, width=w, height=h, spp=spp, specular=bool(specular), source=source,
                         notes=notes)
         if session is not None:

@@ -205,6 +205,7 @@ def run_lineup(scene, out: str | Path, engines=None, *, width: int | None = None
     say = progress or (lambda msg: None)
     if isinstance(engines, str):                  # "threejs,babylon", as the command line gives it
         engines = engines.split(",")
+    registry.check_size(width or 1, height or 1, str(scene))   # before Mitsuba and the readings run
     names = parse_engines(",".join(engines)) if engines is not None else registry.ENGINE_NAMES
     t0 = time.perf_counter()
     ef = engine_file(scene, check_output_dir(out))
