@@ -29,9 +29,10 @@ NAMES = ("cycles", "eevee")
 # samples per pixel by default.  Cycles' only noise is which light a sample picks (a 0.01 px filter: every sample
 # sees the pixel's centre): 64 keeps point_lights.glb's median relative error near 1e-3, and a scene with one
 # light needs one sample (each gives the same value).  EEVEE's samples only antialias (nothing at a 0.01 px
-# filter) and filter shadow maps
+# filter) and filter shadow maps: 16 where the scene has shadows, one where it has none
 DEFAULT_SPP = {"cycles": 64, "eevee": 16}
 SINGLE_LIGHT_SPP = {"cycles": 1, "eevee": 16}
+UNSHADOWED_EEVEE_SPP = 1
 JOB_TIMEOUT_S = 900.0       # EEVEE's first render compiles its shaders on the CPU (llvmpipe): about a minute
 JOB_SCRIPT = Path(__file__).resolve().parent / "blender_job.py"
 _INSTALL = "install it with pip install -e '.[engines]' (the bpy wheel, Blender 4.5 LTS, Python 3.11, about 350 MB)"
@@ -150,6 +151,8 @@ def render(job, session=None) -> EngineRender:
     """The registry's entry (:mod:`adsref.engines`): ``job`` rendered by Cycles or EEVEE; the session is unused."""
     shadows, camera, lights = scene_facts(job.glb)
     spp = job.spp or (DEFAULT_SPP if lights > 1 else SINGLE_LIGHT_SPP)[job.engine]
+    if job.spp is None and job.engine == "eevee" and not shadows:
+        spp = UNSHADOWED_EEVEE_SPP
     rgb, ver, seconds, notes = run_job(job.glb, job.width, job.height, spp, job.specular, job.engine, shadows,
                                        camera)
     return EngineRender(rgb=rgb, engine=job.engine, version=f"Blender {ver}", seconds=seconds, encoding="float",
