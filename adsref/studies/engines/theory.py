@@ -16,6 +16,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from adsref.studies.gltf_lights.theory import flux  # noqa: F401  (a cone's flux over 2 pi I: the write-up)
+
 LIGHTS_FILE, NO_RANGE, WITH_RANGE = "point_lights", 0, 4     # point_lights.glb: lights 0-3 range-less, 4-7 range 1.5
 SPOT_FILE = "spot"
 
@@ -107,9 +109,6 @@ def cone_curves(theta: np.ndarray) -> dict:
     return out
 
 
-def flux(theta: np.ndarray, f: np.ndarray) -> float:
-    """``int f(theta) sin theta dtheta`` over the grid (trapezoid): a cone's flux over ``2 pi I``."""
-    return float(np.trapezoid(f * np.sin(np.radians(theta)), np.radians(theta)))
 
 
 def curves(quick: bool) -> dict:
