@@ -139,3 +139,17 @@ def test_no_pointers_outside_the_repository():
                 if word in line:
                     found.append(f"{path.relative_to(ROOT)}:{n}: {word}")
     assert not found, "\n".join(found)
+
+
+def test_the_set_up_commands_agree_everywhere():
+    """The README's two set-up commands (the lines in its first ``sh`` block that start with ``(apt-get``) appear
+    verbatim in the site's getting-started page, and the second, the test command, in ``.ci/run``: the three drifted
+    apart once (the site kept an install without the engines)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = readme.split("```sh", 1)[1].split("```", 1)[0]
+    commands = [line for line in block.splitlines() if line.startswith("(apt-get")]
+    assert len(commands) == 2, commands
+    site = (ROOT / "docs" / "index.md").read_text(encoding="utf-8")
+    for command in commands:
+        assert command in site
+    assert commands[1] in (ROOT / ".ci" / "run").read_text(encoding="utf-8")
