@@ -20,7 +20,8 @@ engine with adsref's transcription of its formulas.
 - ``render(job: RenderJob, session: EngineSession) -> EngineRender``: render ``job.glb`` at ``job.width x
   job.height``; ``job.engine`` is the name (one module may serve several, as Blender serves ``cycles`` and
   ``eevee``).  Web engines call :meth:`EngineSession.render_page` (:mod:`adsref.engines.browser` documents the
-  page protocol); others ignore the session.
+  page protocol); others ignore the session.  A web engine's module binds the three from one
+  :class:`~adsref.engines.browser.WebEngine` (its page and npm packages).
 
 A failure to render is an :class:`EngineError`; a missing tool an :class:`EngineUnavailable` (raised by
 :func:`render_engine` from ``availability`` before any work).  A module that is not present in this build makes

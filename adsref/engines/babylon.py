@@ -18,15 +18,5 @@ from adsref.engines import browser
 NAME = "babylon"
 PACKAGES = ("@babylonjs/core", "@babylonjs/loaders")
 PAGE = "babylon.html"
-
-
-def availability(name: str = NAME) -> str | None:
-    return browser.availability(PACKAGES)
-
-
-def version(name: str = NAME) -> str:
-    return browser.package_version(PACKAGES[0]) or "unknown"
-
-
-def render(job, session):
-    return browser.render_web(job, session, PAGE, PACKAGES[0])
+ENGINE = browser.WebEngine(PAGE, PACKAGES)
+availability, version, render = ENGINE.availability, ENGINE.version, ENGINE.render

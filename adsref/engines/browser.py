@@ -47,6 +47,7 @@ import shutil
 import threading
 import time
 import urllib.parse
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -400,3 +401,22 @@ def render_web(job, session: EngineSession, page: str, package: str):
         notes.append(f"spp {job.spp} ignored: a web engine takes one sample per pixel")
     return EngineRender(rgb=out["rgb"], engine=job.engine, version=version, seconds=seconds,
                         encoding=out["encoding"], notes=tuple(notes))
+
+
+@dataclass(frozen=True)
+class WebEngine:
+    """A web engine's entry in the registry (:mod:`adsref.engines`): its ``page`` under ``web/`` and its npm
+    ``packages`` (the first one's version is the engine's).  The engine modules bind these methods as their
+    ``availability``, ``version`` and ``render``."""
+
+    page: str
+    packages: tuple[str, ...]
+
+    def availability(self, name: str = "") -> str | None:
+        return availability(self.packages)
+
+    def version(self, name: str = "") -> str:
+        return package_version(self.packages[0]) or "unknown"
+
+    def render(self, job, session):
+        return render_web(job, session, self.page, self.packages[0])

@@ -16,15 +16,5 @@ from adsref.engines import browser
 NAME = "threejs"
 PACKAGE = "three"
 PAGE = "threejs.html"
-
-
-def availability(name: str = NAME) -> str | None:
-    return browser.availability((PACKAGE,))
-
-
-def version(name: str = NAME) -> str:
-    return browser.package_version(PACKAGE) or "unknown"
-
-
-def render(job, session):
-    return browser.render_web(job, session, PAGE, PACKAGE)
+ENGINE = browser.WebEngine(PAGE, (PACKAGE,))
+availability, version, render = ENGINE.availability, ENGINE.version, ENGINE.render
