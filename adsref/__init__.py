@@ -16,13 +16,14 @@ import typing
 # reference, which read them statically.
 if typing.TYPE_CHECKING:
     from adsref.errors import SceneError
+    from adsref.fitting import FitResult, fit
     from adsref.pipeline.memory import tune_allocator
     from adsref.pipeline.render import RenderResult, render
     from adsref.scene.load import load_scene, scene_from_dict
     from adsref.scene.model import (AreaLight, Camera, DirectionalLight, Material, MeshData, PointLight,
                                     RectangleLight, RenderSettings, Scene, SceneObject, SpotLight)
 
-_HOME = {"SceneError": "adsref.errors", "tune_allocator": "adsref.pipeline.memory",
+_HOME = {"SceneError": "adsref.errors", "fit": "adsref.fitting", "FitResult": "adsref.fitting", "tune_allocator": "adsref.pipeline.memory",
          "RenderResult": "adsref.pipeline.render", "render": "adsref.pipeline.render",
          "load_scene": "adsref.scene.load", "scene_from_dict": "adsref.scene.load",
          **{name: "adsref.scene.model" for name in ("AreaLight", "Camera", "DirectionalLight", "Material",
@@ -46,8 +47,8 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
-    "AreaLight", "Camera", "DirectionalLight", "Material", "MeshData", "PointLight", "RectangleLight", "RenderResult",
-    "RenderSettings", "Scene", "SceneError", "SceneObject", "SpotLight", "load_scene", "render", "scene_from_dict", "tune_allocator",
+    "AreaLight", "Camera", "DirectionalLight", "FitResult", "Material", "MeshData", "PointLight", "RectangleLight", "RenderResult",
+    "RenderSettings", "Scene", "SceneError", "SceneObject", "SpotLight", "fit", "load_scene", "render", "scene_from_dict", "tune_allocator",
 ]
 
 

@@ -38,6 +38,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("report", "export"),
     ("harness",),
     ("engines",),                    # the real engines (browsers, Blender) and their report, against harness and readings
+    ("fitting",),                    # adsref fit: the classic parameters fitted to Mitsuba or an image
     ("sweep", "studies", "testing"),
     ("cli", "comparison", "mitsuba_bridge"),
 ]

@@ -17,6 +17,11 @@ Two precisions meet in the equations: light vectors may be computed in float64
 :func:`adsref.shadows.rays.offset_ray`) uses :meth:`int32` (a truncating
 conversion), :meth:`float_as_int` and :meth:`int_as_float` (the bits
 reinterpreted, CUDA's ``__float_as_int`` and ``__int_as_float``).
+
+A scene value is a host number in a render.  :mod:`adsref.fitting` passes drjit AD scalars instead (the parameters
+it fits), so the host derivations of scene values go through :meth:`cos` and :meth:`radians` (numpy's on a host
+number, drjit's on an array) and :meth:`DrjitArrays.const` hands an array on as it is: the derivatives then flow
+through the same equations.
 """
 
 from __future__ import annotations
@@ -40,6 +45,8 @@ class NumpyArrays:
     atan2 = staticmethod(np.arctan2)
     power = staticmethod(np.power)
     full_like = staticmethod(np.full_like)
+    cos = staticmethod(np.cos)            # of scene values (angles), on the host
+    radians = staticmethod(np.radians)
 
     @staticmethod
     def const(value, like=None):
@@ -77,6 +84,11 @@ class NumpyArrays:
 NUMPY = NumpyArrays()
 
 
+def _host_number(x) -> bool:
+    """Whether ``x`` is a number on the host (Python's or numpy's), not a drjit array."""
+    return isinstance(x, (int, float, np.number))
+
+
 class DrjitArrays:
     """drjit's LLVM arrays (``drjit.llvm``): operations are recorded, then compiled into one kernel."""
 
@@ -93,11 +105,23 @@ class DrjitArrays:
         return self.dr.full(type(x), value, self.dr.width(x))
 
     def const(self, value, like=None):
-        """An opaque scalar of ``like``'s type (float32 by default): a kernel parameter, not a literal."""
+        """An opaque scalar of ``like``'s type (float32 by default): a kernel parameter, not a literal.  A drjit
+        array (a parameter :mod:`adsref.fitting` differentiates) is handed on, in ``like``'s precision."""
         t = type(like) if like is not None and not isinstance(like, (int, float)) else self.L.Float
         if t not in (self.L.Float, self.L.Float64):
             t = self.L.Float
+        if not _host_number(value):
+            return value if type(value) is t else t(value)
         return self.dr.opaque(t, float(value))
+
+    def cos(self, x):
+        """``cos`` of a scene value: numpy's on a host number (the constant numpy's shader computes), drjit's on
+        an array."""
+        return np.cos(x) if _host_number(x) else self.dr.cos(x)
+
+    def radians(self, x):
+        """Degrees to radians of a scene value (numpy's on a host number)."""
+        return np.radians(x) if _host_number(x) else x * (np.pi / 180.0)
 
     def f32(self, x):
         return self.L.Float(x) if not isinstance(x, self.L.Float) else x

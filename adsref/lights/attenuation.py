@@ -155,8 +155,16 @@ MODELS = {name: (_FUNCTIONS[name], spec) for name, spec in MODEL_PARAMS.items()}
 
 
 def is_inverse_square(att) -> bool:
-    """True for the physical ``1/r^2`` (``[0, 0, 1]``), the one Mitsuba's point and spot lights have."""
-    return not isinstance(att, AttenuationModel) and tuple(float(a) for a in att) == (0.0, 0.0, 1.0)
+    """True for the physical ``1/r^2`` (``[0, 0, 1]``), the one Mitsuba's point and spot lights have (never for
+    coefficients :mod:`adsref.fitting` differentiates: they take the polynomial's path)."""
+    if isinstance(att, AttenuationModel) or not all(isinstance(a, (int, float, np.number)) for a in att):
+        return False
+    return tuple(float(a) for a in att) == (0.0, 0.0, 1.0)
+
+
+def _coefficient(a):
+    """A coefficient as a float; a drjit array (a fitted parameter) as it is."""
+    return float(a) if isinstance(a, (int, float, np.number)) else a
 
 
 def _model(att: AttenuationModel):
@@ -170,18 +178,18 @@ def factor(att, r, ops=NUMPY):
     if isinstance(att, AttenuationModel):
         fn, kw = _model(att)
         return fn(r, **kw, ops=ops)
-    return polynomial(r, *(float(a) for a in att), ops=ops)
+    return polynomial(r, *(_coefficient(a) for a in att), ops=ops)
 
 
 def polynomial_coefficients(att) -> tuple[float, float, float] | None:
     """``(a0, a1, a2)`` where ``att`` is ``1 / (a0 + a1 r + a2 r^2)``: the lecture's list, the ``polynomial`` model,
     OpenGL's ``(constant, linear, quadratic)``; None for the other engine models."""
     if not isinstance(att, AttenuationModel):
-        return tuple(float(a) for a in att)
+        return tuple(_coefficient(a) for a in att)
     if att.model not in ("polynomial", "opengl"):
         return None
     _, kw = _model(att)
-    return tuple(float(kw[k]) for k in MODELS[att.model][1])
+    return tuple(_coefficient(kw[k]) for k in MODELS[att.model][1])
 
 
 def evaluate(ops, att, r2, inv_r, on_light):

@@ -34,7 +34,7 @@ def factor(ops, cos_t, sin_t, light):
     if light.falloff in GLTF_FALLOFFS:
         return gltf_cone(light.falloff, cos_t, light.inner, light.outer, ops)
     theta = ops.f64(ops.atan2(sin_t, cos_t))
-    inner, outer = np.radians(light.inner), np.radians(light.outer)
+    inner, outer = ops.radians(light.inner), ops.radians(light.outer)
     inside = theta <= ops.const(inner, theta)
     if light.outer == light.inner:
         return ops.select(inside, 1.0, 0.0)
@@ -42,7 +42,7 @@ def factor(ops, cos_t, sin_t, light):
     if light.falloff == "linear_angle":
         t = (outer_c - theta) / ops.const(outer - inner, theta)
     else:
-        ci, co = np.cos(inner), np.cos(outer)
+        ci, co = ops.cos(inner), ops.cos(outer)
         t = ops.clip((ops.f64(cos_t) - ops.const(co, theta)) / ops.const(ci - co, theta), 0.0, 1.0)
         if light.falloff == "smoothstep":
             t = t * t * (3.0 - 2.0 * t)

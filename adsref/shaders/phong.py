@@ -44,6 +44,22 @@ class PhongInputs:
     float64: Float64Samples | None
 
 
+@dataclass
+class SurfaceSamples:
+    """The model's inputs at N samples, in the camera's frame: positions ``P``, unit normals ``n`` and view vectors
+    ``v`` (3, N) (``v`` (3, 1) orthographic), ``ka``/``kd``/``ks`` (3, N) or (3, 1), ``shininess`` (N,) or a
+    scalar, and the shadows' per-light visibility (None, or per light None or (N,))."""
+
+    P: np.ndarray
+    n: np.ndarray
+    v: np.ndarray
+    ka: np.ndarray
+    kd: np.ndarray
+    ks: np.ndarray
+    shininess: np.ndarray
+    visibility: tuple | None
+
+
 def phong_inputs(ctx: ShadingContext) -> PhongInputs:
     """The planes, frame-rotated lights and precision of a Phong render."""
     frame, geo, tris = ctx.frame, ctx.geo, ctx.tris
@@ -82,7 +98,8 @@ class PhongShader:
         """What a Phong kernel reads (with :attr:`shadows`, the shadow tables)."""
         return self.inputs
 
-    def shade(self, frag: Fragments) -> Layers:
+    def surface(self, frag: Fragments) -> SurfaceSamples:
+        """What the model is evaluated with at the samples (float32 positions and normals)."""
         ctx, inp = self.ctx, self.inputs
         num = inp.planes.interpolate(frag)
         n = self._normals(frag, num)
@@ -90,8 +107,14 @@ class PhongShader:
         kd = ctx.kd_at(inp.planes, num, frag)
         ka, ks = (ctx.material_at(inp.planes, num, frag, name) for name in ("ka", "ks"))
         shin = ctx.materials.object_value("shininess", frag)
-        sel, all64 = self._float64_samples(frag)
         vis = self.shadows.visibility(frag, P, n) if self.shadows is not None else None   # shadows: per light V
+        return SurfaceSamples(P, n, v, ka, kd, ks, shin, vis)
+
+    def shade(self, frag: Fragments) -> Layers:
+        inp = self.inputs
+        sf = self.surface(frag)
+        P, n, v, ka, kd, ks, shin, vis = sf.P, sf.n, sf.v, sf.ka, sf.kd, sf.ks, sf.shininess, sf.visibility
+        sel, all64 = self._float64_samples(frag)
         if all64:
             return self._light(inp.float64.positions(frag), inp.float64.normals(frag), v, ka, kd, ks, shin, vis)
         out = self._light(P, n, v, ka, kd, ks, shin, vis)

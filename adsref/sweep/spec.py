@@ -22,7 +22,6 @@ from __future__ import annotations
 import copy
 import itertools
 import math
-import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,13 +33,13 @@ from adsref.scene.load import describe_value as _describe
 from adsref.scene.load import load_scene, scene_from_dict
 from adsref.scene.model import Scene
 from adsref.scene.bundled import resolve_scene
+from adsref.scene.keys import PathError as _PathError
+from adsref.scene.keys import parse_key, set_key as _set  # noqa: F401  (parse_key re-exported)
 from adsref.scene.gltf import GLTF_SUFFIXES
 
 HARNESS_DEFAULTS = {"spp": 64, "mode": "per-light", "variant": None, "specular": True}   # compare()'s defaults
 MODES = ("per-light", "joint")
 VARIANTS = ("scalar_rgb", "llvm_ad_rgb")
-_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
-_KEY = re.compile(r"[A-Za-z_]\w*(\[\d+\])*(\.[A-Za-z_]\w*(\[\d+\])*)*")
 
 
 @dataclass(frozen=True)
@@ -168,13 +167,6 @@ def check_harness(name: str, value, source: str, where: str):
             raise SceneError(source, where, f"expected a boolean, got {_describe(value)}")
         return value
     raise SceneError(source, where, f"unknown harness setting; expected one of: {', '.join(HARNESS_DEFAULTS)}")
-
-
-def parse_key(key: str) -> tuple | None:
-    """``objects[0].material.shininess`` -> ``("objects", 0, "material", "shininess")``; None if malformed."""
-    if not _KEY.fullmatch(key):
-        return None
-    return tuple(m.group(1) if m.group(1) else int(m.group(2)) for m in _TOKEN.finditer(key))
 
 
 def _axis(t: dict, i: int, source: str, random: bool = False) -> Axis:
@@ -316,32 +308,6 @@ def _draw(ax: Axis, u: float):
     start, stop, integer = ax.range
     v = start * (stop / start) ** u if ax.log else start + u * (stop - start)
     return int(round(v)) if integer else float(v)
-
-
-def _set(data: dict, tokens: tuple, value, scene_source: str) -> None:
-    """Put ``value`` at the key path in the scene dict, creating missing tables; lists must hold the index."""
-    node, path = data, ""
-    for tok, nxt in zip(tokens, tokens[1:] + (None,)):
-        here = f"{path}[{tok}]" if isinstance(tok, int) else (f"{path}.{tok}" if path else tok)
-        if isinstance(tok, int):
-            if not isinstance(node, list):
-                raise _PathError(f"{path} is {_describe(node)} in {scene_source}, not an array: [{tok}] has no meaning")
-            if tok >= len(node):
-                raise _PathError(f"index {tok} out of range: {path} has {len(node)} entries in {scene_source}")
-        elif not isinstance(node, dict):
-            raise _PathError(f"{path} is {_describe(node)} in {scene_source}, not a table: .{tok} has no meaning")
-        if nxt is None:
-            node[tok] = copy.deepcopy(value)
-            return
-        if isinstance(tok, str) and tok not in node:
-            if isinstance(nxt, int):
-                raise _PathError(f"{here} is not in {scene_source}: index {nxt} out of range (0 entries)")
-            node[tok] = {}
-        node, path = node[tok], here
-
-
-class _PathError(Exception):
-    pass
 
 
 def resolve(sweep: Sweep, values: tuple) -> tuple[dict, dict]:
