@@ -1,5 +1,5 @@
-"""Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``engine``, ``engines``,
-``sweep``; ``adsref study``; ``adsref scenes`` (the bundled scenes and sweeps).
+"""Command line: ``adsref render``, ``mitsuba``, ``compare``, ``export``, ``check``, ``fit``, ``engine``,
+``engines``, ``sweep``; ``adsref study``; ``adsref scenes`` (the bundled scenes and sweeps).
 
 A scene argument is a file, or the name of a bundled scene (``adsref render showcase -o x.exr``); a sweep
 argument a file, or the name of a bundled sweep.
@@ -84,6 +84,8 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("--report", help="write the compare-style page (images, heat map, FLIP map, metrics) here")
     _lights_arg(k)
 
+    _fit_parser(sub)
+
     _sweep_parser(sub)
 
     _engine_parser(sub)
@@ -163,6 +165,28 @@ def _export_parser(sub) -> None:
     e.add_argument("--validate", action="store_true",
                    help="run the Khronos glTF Validator (npm gltf-validator, through node) on the written file; "
                         "exit 1 on errors or warnings")
+
+
+def _fit_parser(sub) -> None:
+    f = sub.add_parser("fit", help="the classic parameters that bring adsref's render closest to Mitsuba or an image")
+    f.add_argument("scene", help=SCENE_HELP)
+    f.add_argument("--param", action="append", required=True, metavar="KEY",
+                   help="a key path to fit, as in sweeps (lights[0].attenuation, lights[1].outer, ambient.color, "
+                        "objects[0].material.shininess); repeat for several")
+    f.add_argument("--against", required=True, metavar="mitsuba|IMAGE",
+                   help="mitsuba (the scene rendered once by Mitsuba 3) or an image file, read as check reads it")
+    f.add_argument("--out", required=True, help="output directory (fitted.toml, fit.json, index.html)")
+    f.add_argument("--metric", choices=["rmse", "relmse"], default="rmse", help="what is minimized (default rmse)")
+    f.add_argument("--mask", choices=["covered", "interior"], default="covered",
+                   help="which pixels count (default covered; interior: away from silhouettes)")
+    f.add_argument("--convention", choices=list(CONVENTIONS), default="ads",
+                   help="for an image: ads (kd x E) or radiance (a physically based engine's kd/pi x E)")
+    f.add_argument("--spp", type=_positive_int, default=64, help="Mitsuba's samples per pixel (default 64)")
+    f.add_argument("--variant", choices=["scalar_rgb", "llvm_ad_rgb"], help="Mitsuba variant")
+    f.add_argument("--mode", choices=["per-light", "joint"], default="per-light", help="Mitsuba's passes")
+    f.add_argument("--max-evaluations", type=_positive_int, help="a limit on the solver's evaluations of the image")
+    f.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _lights_arg(f)
 
 
 def _lights_arg(p, more: str = "") -> None:
@@ -443,6 +467,50 @@ def _cmd_study(args) -> int:
     return 0
 
 
+def _cmd_fit(args) -> int:
+    from adsref import load_scene
+    from adsref.fitting import fit
+    from adsref.fitting.outputs import check_out, summary, write_fit, writable
+    from adsref.fitting.params import resolve_all
+
+    scene = load_scene(args.scene, lights=args.lights)
+    resolve_all(scene, args.param)   # an unknown or unfittable key: exit 2 before any rendering
+    writable(scene)
+    out = check_out(args.out)
+    target = "mitsuba" if args.against == "mitsuba" else args.against
+    if target != "mitsuba":
+        from adsref.report.check import load_engine_image
+
+        load_engine_image(target)   # a bad image: exit 2 before the work
+    say = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    bars = []
+
+    def progress(evaluation: int, loss: float) -> None:   # a bar from the solver's first evaluation on
+        if not bars:
+            from tqdm import tqdm
+
+            bars.append(tqdm(unit=" evaluations", file=sys.stderr, leave=False, dynamic_ncols=True))
+        bars[0].update(1)
+        bars[0].set_postfix_str(f"{args.metric} {loss:.5g}")
+
+    try:
+        result = fit(scene, args.param, target, metric=args.metric, mask=args.mask, spp=args.spp,
+                     convention=args.convention, variant=args.variant, mode=args.mode,
+                     progress=None if args.quiet else progress, say=say, max_evaluations=args.max_evaluations)
+    finally:
+        for bar in bars:
+            bar.close()
+    page = write_fit(result, out)
+    s = summary(result)
+    for key, value in result.params.items():
+        print(f"{key} = {value}  (standard error {result.stderr[key]})")
+    m = args.metric
+    print(f"{m}: {s['initial'][m]:.6g} -> {s['final'][m]:.6g} over {result.mask_name} pixels; "
+          f"{result.iterations} evaluations, {result.seconds['fit']:.2f} s ({result.gradient}); {result.stop_reason}")
+    say(f"wrote {out / 'fitted.toml'}, {out / 'fit.json'} and {page}")
+    return 0
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
@@ -450,7 +518,7 @@ def main(argv=None) -> int:
     tune_allocator()
     try:
         return {"render": _cmd_render, "mitsuba": _cmd_mitsuba, "compare": _cmd_compare, "export": _cmd_export,
-                "check": _cmd_check, "engine": _cmd_engine, "engines": _cmd_engines, "sweep": _cmd_sweep,
+                "check": _cmd_check, "fit": _cmd_fit, "engine": _cmd_engine, "engines": _cmd_engines, "sweep": _cmd_sweep,
                 "study": _cmd_study, "scenes": _cmd_scenes}[args.command](args)
     except SceneError as exc:
         print(f"adsref: error: {exc}", file=sys.stderr)

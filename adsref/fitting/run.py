@@ -20,10 +20,9 @@ from adsref.fitting.gbuffer import capture
 from adsref.fitting.params import Param, resolve_all, split, with_values
 from adsref.fitting.shading import ImageModel, RenderedImageModel
 from adsref.fitting.solve import METRICS, Solution, solve
-from adsref.fitting.targets import Target, check_fittable, image_target, mitsuba_target
+from adsref.fitting.targets import Target, check_fittable, for_target, image_target, mitsuba_target
 from adsref.pipeline.render import RenderResult, render
 from adsref.report import metrics as M
-from adsref.report.check import radiance_scene
 from adsref.scene.model import Scene
 
 FIT_MASKS = ("covered", "interior")
@@ -89,7 +88,7 @@ def fit(scene: Scene, params, target="mitsuba", *, metric: str = "rmse", mask: s
     else:
         tgt = image_target(target, scene, convention)
     check_fittable(tgt, ps)
-    model_scene = tgt.scene
+    model_scene = for_target(scene, tgt)
     first = render(model_scene)
     region = _region(first, tgt, mask)
     model, notes = _model(model_scene, ps, tgt, region, use_ad)
@@ -129,7 +128,7 @@ def _model(scene: Scene, ps: tuple[Param, ...], tgt: Target, region: np.ndarray,
 def _result(scene, tgt, ps, keys, sol: Solution, first, region, mask, metric, model, notes, seconds) -> FitResult:
     values = split(ps, sol.x)
     fitted = with_values(scene, ps, values)
-    final = render(radiance_scene(fitted) if tgt.scene is not scene else fitted)
+    final = render(for_target(fitted, tgt))
     region_mask = np.zeros(first.mask.size, dtype=bool)
     region_mask[region] = True
     region_mask = region_mask.reshape(first.mask.shape)

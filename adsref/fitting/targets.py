@@ -23,14 +23,14 @@ from adsref.scene.model import Scene
 @dataclass
 class Target:
     """``rgb`` linear float64 (H, W, 3); ``valid`` (H, W) where it may be compared; the comparable ``parts`` of
-    adsref's layers times ``scale``; ``scene``: the scene adsref renders for it (the radiance convention's own);
-    ``label`` and ``seconds`` (its render time, 0 for a file)."""
+    adsref's layers times ``scale``; ``radiance``: adsref renders the fitted scene as :func:`for_target` says (the
+    radiance convention's scene); ``label`` and ``seconds`` (its render time, 0 for a file)."""
 
     rgb: np.ndarray
     valid: np.ndarray
     parts: tuple[str, ...]
     scale: float
-    scene: Scene
+    radiance: bool
     label: str
     seconds: float = 0.0
     notes: tuple[str, ...] = ()
@@ -46,7 +46,7 @@ def mitsuba_target(scene: Scene, spp: int = 64, variant: str | None = None, mode
     parts = ("diffuse",) + (("ambient",) if mit.includes_ambient else ()) + (("specular",) if mit.includes_specular
                                                                             else ())
     valid = mit.finite if mit.finite is not None else np.ones(mit.rgb.shape[:2], dtype=bool)
-    return Target(mit.rgb.astype(np.float64), valid, parts, 1.0, scene,
+    return Target(mit.rgb.astype(np.float64), valid, parts, 1.0, False,
                   f"Mitsuba 3 ({mit.variant}, {mit.spp} spp, {mit.mode})", mit.seconds, tuple(mit.notes))
 
 
@@ -65,10 +65,16 @@ def image_target(image, scene: Scene, convention: str = "ads", source: str = "IM
     notes = () if engine.encoding == "float" else (
         "the image is 8-bit: fitted in linear light as decoded (its quantization is not modelled)",)
     if convention == "radiance":
-        return Target(rgb, valid, ("diffuse",), 1.0 / math.pi, radiance_scene(scene), f"{source} (radiance)", 0.0,
+        return Target(rgb, valid, ("diffuse",), 1.0 / math.pi, True, f"{source} (radiance)", 0.0,
                       notes + ("radiance convention: adsref's diffuse layer / pi, without the ADS ambient and "
                                "specular terms",))
-    return Target(rgb, valid, ("ambient", "diffuse", "specular"), 1.0, scene, source, 0.0, notes)
+    return Target(rgb, valid, ("ambient", "diffuse", "specular"), 1.0, False, source, 0.0, notes)
+
+
+def for_target(scene: Scene, target: Target) -> Scene:
+    """The scene adsref renders to compare with ``target``: the radiance convention's without the ADS ambient and
+    specular terms, else ``scene``."""
+    return radiance_scene(scene) if target.radiance else scene
 
 
 def check_fittable(target: Target, params, source: str = "--param") -> None:

@@ -5,7 +5,9 @@
 - ``sweep-row``: one row of ``DIR/results.parquet`` of ``adsref sweep`` (its columns, with the table's version);
 - ``sweep-plan``: ``DIR/plan.json`` of ``adsref sweep`` (the points in the plan's order);
 - ``study-results``: ``DIR/results.json`` of ``adsref study NAME --out DIR``;
-- ``engines``: ``DIR/engines.json`` of ``adsref engines SCENE --out DIR`` (:mod:`adsref.engines.report`).
+- ``engines``: ``DIR/engines.json`` of ``adsref engines SCENE --out DIR`` (:mod:`adsref.engines.report`);
+- ``fit``: ``DIR/fit.json`` of ``adsref fit SCENE --param KEY --against TARGET --out DIR``
+  (:mod:`adsref.fitting.outputs`).
 
 Every file carries ``schema_version`` (an integer; the results table keeps it in its Arrow schema's metadata
 under the key ``schema_version``).  It is raised when a file changes incompatibly (a key removed, renamed or
@@ -34,10 +36,10 @@ import math
 from functools import lru_cache
 from importlib import resources
 
-NAMES = ("compare-metrics", "check-metrics", "sweep-row", "sweep-plan", "study-results", "engines")
+NAMES = ("compare-metrics", "check-metrics", "sweep-row", "sweep-plan", "study-results", "engines", "fit")
 # the schema_version each writer puts in its file; each schema's "schema_version" property is this constant
 SCHEMA_VERSIONS = {"compare-metrics": 1, "check-metrics": 1, "sweep-row": 1, "sweep-plan": 1, "study-results": 1,
-                   "engines": 1}
+                   "engines": 1, "fit": 1}
 TABLE_METADATA_KEY = "schema_version"
 
 
