@@ -47,6 +47,7 @@ nav:
   - Comparisons with Mitsuba: comparisons.md
   - Sweeps: sweeps.md
   - Tolerance tests: tolerance-tests.md
+  - Fitting to physics: fit.md
   - Engines:
       - Real engines and their readings: engines.md
       - Filament and the glTF Sample Viewer: engines-filament-khronos.md
