@@ -143,22 +143,28 @@ class ImageModel:
         return primal, grads
 
 
-def _materials_numpy(scene: Scene, gbuf: GBuffer, params) -> tuple:
-    """``ka``, ``kd``, ``ks`` (3, N) and shininess (N,) at the samples with the fitted objects' values put in."""
-    s = gbuf.surface
-    out = {"ka": s.ka, "kd": s.kd, "ks": s.ks, "shininess": s.shininess}
-    names = {"ambient": "ka", "diffuse": "kd", "specular": "ks", "shininess": "shininess"}
+SLOTS = {"ambient": "ka", "diffuse": "kd", "specular": "ks", "shininess": "shininess"}
+
+
+def fitted_materials(scene: Scene, params, base: dict, on, where) -> tuple:
+    """``ka``, ``kd``, ``ks`` (three components each) and shininess at the samples, ``base`` with each fitted
+    object's values put on its samples: ``on(i)`` the samples of object ``i``, ``where(mask, value, current)``
+    the backend's select (numpy's ``where``, drjit's ``select``: then the values may be AD scalars)."""
+    out = dict(base)
     for p in params:
         if p.kind != "material":
             continue
-        name = names[p.field]
-        value = getattr(scene.objects[p.index].material, p.field)
-        on = gbuf.object == p.index
-        if name == "shininess":
-            out[name] = np.where(on, np.float32(value), out[name])
-        else:
-            out[name] = np.where(on[None, :], np.asarray(value, np.float32)[:, None], out[name])
+        name, value, mask = SLOTS[p.field], getattr(scene.objects[p.index].material, p.field), on(p.index)
+        out[name] = (where(mask, value, out[name]) if name == "shininess" else
+                     tuple(where(mask, value[c], out[name][c]) for c in range(3)))
     return out["ka"], out["kd"], out["ks"], out["shininess"]
+
+
+def _materials_numpy(scene: Scene, gbuf: GBuffer, params) -> tuple:
+    s = gbuf.surface
+    base = {"ka": tuple(s.ka), "kd": tuple(s.kd), "ks": tuple(s.ks), "shininess": s.shininess}
+    return fitted_materials(scene, params, base, lambda i: gbuf.object == i,
+                            lambda m, v, cur: np.where(m, np.float32(v), cur))
 
 
 class _Uploaded:
@@ -180,23 +186,8 @@ class _Uploaded:
 
     def materials(self, scene: Scene, params) -> tuple:
         """``ka``, ``kd``, ``ks`` and shininess with each fitted object's (AD) values selected on its samples."""
-        dr = self.dr
-        out = {"ka": self.ka, "kd": self.kd, "ks": self.ks, "shininess": self.shininess}
-        names = {"ambient": "ka", "diffuse": "kd", "specular": "ks", "shininess": "shininess"}
-        for p in params:
-            if p.kind != "material":
-                continue
-            name = names[p.field]
-            value = getattr(scene.objects[p.index].material, p.field)
-            on = self.object == p.index
-            if name == "shininess":
-                out[name] = dr.select(on, value, out[name])
-            else:
-                out[name] = tuple(dr.select(on, value[c], out[name][c]) for c in range(3))
-        return out["ka"], out["kd"], out["ks"], out["shininess"]
-
-
-
+        base = {"ka": self.ka, "kd": self.kd, "ks": self.ks, "shininess": self.shininess}
+        return fitted_materials(scene, params, base, lambda i: self.object == i, self.dr.select)
 
 
 class RenderedImageModel:
