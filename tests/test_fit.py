@@ -224,3 +224,34 @@ def test_gltf_scene_fitted_toml_renders_the_fitted_scene(tmp_path):
     again = adsref.render(adsref.load_scene(tmp_path / "fitted.toml")).rgb
     np.testing.assert_allclose(again, adsref.render(r.scene).rgb, rtol=1e-5, atol=1e-6)   # float32 rounding
     assert math.isfinite(r.final["rmse"])
+
+
+def test_fit_against_an_engine_finds_its_effective_light():
+    """three.js's render of spot.glb, fitted in the radiance convention with the threejs reading of the file's
+    light, from half the spot's colour: the image is linear in the colour, so the least-squares answer is closed
+    form, ``c_fit = c_start * sum(e m) / sum(m^2)`` per channel (``e`` the engine's pixels, ``m`` adsref's
+    radiance at ``c_start``, over the mask); the fit finds it to 1e-4.  (three.js comes out 2.9 % brighter than
+    the reading on the lit floor at 160 x 120: what the engine is effectively using.)"""
+    import math
+
+    from adsref.engines import availability, render_engine
+    from adsref.report import metrics as M
+    from adsref.report.check import radiance_scene
+    from adsref.scene.bundled import resolve_scene
+
+    reason = availability("threejs")
+    if reason is not None:
+        pytest.skip(f"three.js cannot run here: {reason}")
+    sc = adsref.load_scene(resolve_scene("spot"), lights="threejs")
+    sc = dataclasses.replace(sc, render=dataclasses.replace(sc.render, width=160, height=120))
+    image = render_engine("threejs", sc).rgb.astype(np.float64)
+    key = "lights[0].color"
+    ps = resolve_all(sc, [key])
+    start = with_values(sc, ps, [tuple(0.5 * c for c in ps[0].initial)])
+    res = adsref.render(radiance_scene(start))
+    m = res.layers["diffuse"].astype(np.float64) / math.pi
+    region = M.interior_mask(res)
+    want = [0.5 * ps[0].initial[c] * np.sum(image[..., c][region] * m[..., c][region]) /
+            np.sum(m[..., c][region] ** 2) for c in range(3)]
+    r = adsref.fit(start, [key], image, convention="radiance", mask="interior")
+    np.testing.assert_allclose(r.params[key], want, rtol=1e-4)
