@@ -1,6 +1,6 @@
 """Speed and memory benchmark of the adsref rasterizer against Mesa's llvmpipe (software OpenGL).
 
-Run:  python comparisons/bench_raster.py [--quick] [--skip-memory] [--repeats N]
+Run:  python comparisons/bench_raster.py [--quick] [--ssaa] [--targets] [--skip-memory] [--repeats N]
 
 Run with ADSREF_THREADS=1 to measure one thread.
 
@@ -13,7 +13,7 @@ shading with specular, at 512^2, 1024^2, 2048^2, and supersampled at 1024^2
 sweep: icospheres of 5120 to 5.2M triangles at 1024^2 and the 20480- and
 1.3M-triangle meshes at 512^2 to 4096^2, with adsref's and llvmpipe's cost per
 triangle and per pixel.  ``--quick``: the 1024^2 sphere and the 1.3M mesh only; ``--ssaa``: the
-supersampled cases and the 2048^2 sphere only.
+supersampled cases and the 2048^2 sphere only; ``--targets``: issue 23's figures only (:func:`targets`).
 Each case is rendered by adsref and by llvmpipe
 (same camera, mesh, light and material) in the same run; the printed ratio is
 adsref time / llvmpipe time (medians of the repeats, the two renderers' frames
@@ -134,9 +134,10 @@ class AdsrefFrames:
         return self.stages[int(np.argmin(self.times))]
 
 
-def time_llvmpipe(scene: Scene, repeats: int, interleave=None, size: int | None = None):
-    """llvmpipe's frames of ``scene`` (at ``size`` x ``size`` if given: the ssaa case's samples), alternating with
-    ``interleave()``: ``((image, stats), renderer)``, or ``(None, why)`` where llvmpipe is missing."""
+def time_llvmpipe(scene: Scene, repeats: int, interleave=None, size: int | None = None, resolve: int = 1):
+    """llvmpipe's frames of ``scene`` (at ``size`` x ``size`` if given: the ssaa case's samples; ``resolve = k``:
+    box-filtered by k x k on llvmpipe and read back at ``size / k``), alternating with ``interleave()``:
+    ``((image, stats), renderer)``, or ``(None, why)`` where llvmpipe is missing."""
     import llvmpipe_peer   # the sibling module: this file runs as a script
 
     ok, why = llvmpipe_peer.available()
@@ -152,7 +153,7 @@ def time_llvmpipe(scene: Scene, repeats: int, interleave=None, size: int | None 
         geo.vertices.astype(np.float32), geo.normals.astype(np.float32), geo.faces.astype(np.int32),
         view=frame.view, proj=frame.proj, width=rs.width, height=rs.height, light_pos=light.position,
         light_color=light.color, ambient=scene.ambient, kd=KD, ks=KS, shininess=SHININESS, repeats=repeats,
-        interleave=interleave)
+        interleave=interleave, resolve=resolve)
     return (img, st), st["renderer"]
 
 
@@ -256,11 +257,86 @@ def shading_modes(repeats: int) -> None:
         print(f"shading modes, {label} 1024^2: " + "; ".join(parts))
 
 
+FIRST_CHILD = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import adsref
+from adsref.backends import runtime
+t1 = time.perf_counter()
+size = int(sys.argv[2])   # sphere_scene(size), as a user's scene file gives it
+scene = adsref.scene_from_dict({
+    "render": {"width": size, "height": size, "shading": "phong"}, "ambient": {"color": [0.05, 0.05, 0.05]},
+    "camera": {"position": [0, 0, 3], "target": [0, 0, 0], "up": [0, 1, 0], "fov": 45, "near": 0.1, "far": 20},
+    "objects": [{"mesh": "sphere", "radius": 1.0, "subdivisions": 5, "material": {"ambient": [0.8, 0.3, 0.2],
+                 "diffuse": [0.8, 0.3, 0.2], "specular": [0.5, 0.5, 0.5], "shininess": 32}}],
+    "lights": [{"type": "point", "position": [-2, 2, 2], "color": [6, 6, 6]}]})
+t2 = time.perf_counter()
+if sys.argv[3] == "started":        # the parts before the render paid first: drjit, the render modules
+    runtime.drjit_llvm()
+    from adsref.pipeline import render as _
+t3 = time.perf_counter()
+first = adsref.render(scene, layers=False)
+t4 = time.perf_counter()
+times = []
+for _ in range(int(sys.argv[4])):
+    t = time.perf_counter(); r = adsref.render(scene, layers=False); times.append(time.perf_counter() - t)
+print(json.dumps({"import_s": t1 - t0, "started_s": t3 - t2, "first_s": t4 - t3, "warm_s": sorted(times)[len(times) // 2],
+                  "backend": first.stats["backend"], "warm_backend": r.stats["backend"],
+                  "geometry_s": first.timings["geometry"], "setup_s": first.timings["setup"]}))
+"""
+
+
+def first_render(size: int, mode: str, warm: int = 7) -> dict:
+    """A fresh process's first render of the ``size``^2 sphere with the default backend (``auto``), against the
+    median of ``warm`` renders after it; ``mode="started"``: drjit and the render modules imported first."""
+    out = subprocess.run([sys.executable, "-c", FIRST_CHILD, "", str(size), mode, str(warm)],
+                         capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def targets(repeats: int) -> None:
+    """Issue 23's figures, adsref's default backend against llvmpipe in the same run: the 20480-triangle sphere at
+    1024^2 (steady state), 5.2M triangles at 1024^2, ssaa 2 and 4 at 1024^2 against llvmpipe at the same samples
+    ((kN)^2), box-filtered to 1024^2 on llvmpipe and read back at 1024^2 ("fair") and read back at (kN)^2
+    unresolved, and the first render of a process against a warm one."""
+    print(f"{'case':<44}{'adsref ms':>10}{'llvmpipe ms':>12}{'ratio':>7}  target")
+    rows = [("sphere 20480 tris 1024^2, steady", sphere_scene(1024), None, "<= 0.8"),
+            (f"mesh {len(million_mesh(9).faces)} tris 1024^2", sphere_scene(1024, mesh=million_mesh(9)), None,
+             "<= 1.3")]
+    for name, scene, _, goal in rows:
+        row = run_case(scene, repeats, layers_too=False)
+        print(f"{name:<44}{row['adsref'] * 1e3:>10.1f}{row['llvmpipe'] * 1e3:>12.1f}{row['ratio']:>7.2f}  {goal}",
+              flush=True)
+    for k in (2, 4):
+        scene = sphere_scene(1024, ssaa=k)
+        cold_render(scene, layers=False)
+        frames = AdsrefFrames(scene, layers=False)
+        peers = {}
+        for label, resolve in (("fair: resolved on llvmpipe, 1024^2 read", k), ("read-back of the large image", 1)):
+            peer, _ = time_llvmpipe(scene, repeats, interleave=frames, size=1024 * k, resolve=resolve)
+            peers[label] = peer[1]["median_s"] if peer is not None else float("nan")
+        for label, peer_s in peers.items():
+            name = f"ssaa {k} vs {1024 * k}^2, {label}"
+            print(f"{name:<44}{frames.median() * 1e3:>10.1f}{peer_s * 1e3:>12.1f}{frames.median() / peer_s:>7.2f}"
+                  f"  <= 1.0", flush=True)
+    for mode, label in (("cold", "a fresh process"), ("started", "drjit and the render modules imported first")):
+        runs = [first_render(1024, mode) for _ in range(3)]
+        f = statistics.median(r["first_s"] for r in runs)
+        w = statistics.median(r["warm_s"] for r in runs)
+        extra = f"; before it: import adsref {statistics.median(r['import_s'] for r in runs) * 1e3:.0f} ms"
+        if mode == "started":
+            extra = f"; those imports {statistics.median(r['started_s'] for r in runs) * 1e3:.0f} ms"
+        print(f"first render 1024^2 ({label}): {f * 1e3:.0f} ms against warm {w * 1e3:.1f} ms = {f / w:.2f}x "
+              f"(target <= 2); first on {runs[0]['backend']}, warm on {runs[0]['warm_backend']}; geometry "
+              f"{statistics.median(r['geometry_s'] for r in runs) * 1e3:.0f} ms{extra}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--quick", action="store_true", help="only the 1024^2 sphere and the 1.3M-triangle mesh")
     ap.add_argument("--ssaa", action="store_true", help="only the supersampled cases and the 2048^2 sphere")
+    ap.add_argument("--targets", action="store_true", help="only issue 23's figures (targets())")
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--skip-scaling", action="store_true")
     ap.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
@@ -270,6 +346,11 @@ def main() -> None:
         return
 
     tuned = adsref.tune_allocator()
+    if args.targets:   # first the fresh processes' first renders, then this process's cases
+        print(f"machine: {os.cpu_count()} cores; load {os.getloadavg()[0]:.2f}; adsref {adsref.__version__}")
+        targets(min(args.repeats, 9))
+        print(f"load after: {os.getloadavg()[0]:.2f}")
+        return
     tiny = sphere_scene(16)
     t = time.perf_counter()   # the first render starts the kernels ("auto" would keep numpy for small images)
     try:

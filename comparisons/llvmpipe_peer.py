@@ -65,6 +65,31 @@ void main() {
 }
 """
 
+# The supersampled peer's resolve: a full-screen pass at the output size whose fragment averages the k x k block of
+# the large image's texels under it (a box filter, adsref's ``ssaa = k`` resolve), one texelFetch each.
+_RESOLVE_VERTEX = """
+#version 330
+void main() {
+    vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
+    gl_Position = vec4(p, 0.0, 1.0);   // one triangle covering the screen
+}
+"""
+
+_RESOLVE_FRAGMENT = """
+#version 330
+uniform sampler2D u_samples;
+uniform int u_k;
+out vec4 f_color;
+void main() {
+    ivec2 base = ivec2(gl_FragCoord.xy) * u_k;
+    vec3 sum = vec3(0.0);
+    for (int a = 0; a < u_k; ++a)
+        for (int b = 0; b < u_k; ++b)
+            sum += texelFetch(u_samples, base + ivec2(b, a), 0).rgb;
+    f_color = vec4(sum / float(u_k * u_k), 1.0);
+}
+"""
+
 _CTX = None
 
 
@@ -96,6 +121,39 @@ def float_target(ctx, width: int, height: int):
     return ctx.framebuffer(color_attachments=[color_rb], depth_attachment=depth_rb), color_rb, depth_rb
 
 
+class BoxResolve:
+    """A supersampled target of ``k`` x the output size, resolved on llvmpipe by a box filter into the output
+    (a fragment pass averaging each pixel's k x k texels, as ``ssaa = k``'s resolve), so the read-back is the
+    output's size (release it).  ``fbo`` is the large target to draw into; :meth:`run` resolves it into ``out``."""
+
+    def __init__(self, ctx, width: int, height: int, k: int):
+        self.ctx, self.k = ctx, int(k)
+        self.texture = ctx.texture((width * self.k, height * self.k), 4, dtype="f4")
+        self.texture.filter = (ctx.NEAREST, ctx.NEAREST)
+        self.depth = ctx.depth_renderbuffer((width * self.k, height * self.k))
+        self.fbo = ctx.framebuffer(color_attachments=[self.texture], depth_attachment=self.depth)
+        self.out, self.out_rb, self.out_depth = float_target(ctx, width, height)
+        self.prog = ctx.program(vertex_shader=_RESOLVE_VERTEX, fragment_shader=_RESOLVE_FRAGMENT)
+        self.prog["u_k"].value = self.k
+        self.prog["u_samples"].value = 0
+        self.vao = ctx.vertex_array(self.prog, [])
+
+    def run(self) -> None:
+        """The box filter of the large target into the output framebuffer (left bound)."""
+        import moderngl
+
+        depth_test = self.ctx.DEPTH_TEST
+        self.out.use()
+        self.ctx.disable(depth_test)
+        self.texture.use(location=0)
+        self.vao.render(moderngl.TRIANGLES, vertices=3)
+        self.ctx.enable(depth_test)
+
+    def release(self) -> None:
+        for obj in (self.vao, self.prog, self.out, self.out_rb, self.out_depth, self.fbo, self.depth, self.texture):
+            obj.release()
+
+
 def mesh_vertex_array(ctx, prog, faces, **attributes):
     """``(vao, vbo, ibo)`` of a mesh: its per-vertex float arrays ``attributes`` (name: (V,) or (V, k)) interleaved
     in one float32 buffer, read by ``prog``'s inputs of those names (an array the program does not read is
@@ -116,7 +174,7 @@ def _vec3(x):
 
 def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
                     light_pos, light_color, ambient, kd, ks, shininess,
-                    repeats=5, read_back=True, interleave=None):
+                    repeats=5, read_back=True, interleave=None, resolve=1):
     """Render a mesh with llvmpipe and time it.
 
     positions, normals: (V,3) world-space positions and unit normals.
@@ -128,6 +186,9 @@ def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
     clear + draw + ``ctx.finish()`` (+ framebuffer readback if ``read_back``).
     ``interleave()``, if given, is called before each timed frame (a peer's own
     timed frame), so both renderers meet the same machine load.
+    ``resolve = k > 1``: ``width`` x ``height`` are the samples, box-filtered by
+    k x k on llvmpipe (:class:`BoxResolve`) into the image of ``width / k`` x
+    ``height / k`` that each frame then reads back (supersampling's equal work).
     Returns (image float32 (H,W,3), row 0 at the top, stats dict).
     """
     ok, renderer = available()
@@ -150,26 +211,34 @@ def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
     prog["u_ks"].value = _vec3(ks)
     prog["u_shininess"].value = float(shininess)
 
-    fbo, color_rb, depth_rb = float_target(ctx, width, height)
+    k = int(resolve)
+    if k > 1:
+        box = BoxResolve(ctx, width // k, height // k, k)
+        fbo, read_fbo, keep = box.fbo, box.out, [box]
+    else:
+        fbo, color_rb, depth_rb = float_target(ctx, width, height)
+        read_fbo, keep = fbo, [fbo, depth_rb, color_rb]
 
     t0 = time.perf_counter()
     vao, vbo, ibo = mesh_vertex_array(ctx, prog, faces, in_pos=positions, in_nrm=normals)
     ctx.finish()
     upload_s = time.perf_counter() - t0
 
-    out = np.empty((height, width, 3), np.float32)
+    out = np.empty((height // k, width // k, 3), np.float32)
     ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
     ctx.front_face = "ccw"
     ctx.cull_face = "back"
-    fbo.use()
 
     def frame(read):
+        fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
         vao.render(moderngl.TRIANGLES)
+        if k > 1:
+            box.run()
         ctx.finish()
         t_draw = time.perf_counter()
         if read:
-            fbo.read_into(out, components=3, dtype="f4")
+            read_fbo.read_into(out, components=3, dtype="f4")
         return t_draw
 
     try:
@@ -185,7 +254,7 @@ def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
         if not read_back:
             frame(True)  # untimed, so the caller still gets the image
     finally:
-        for obj in (vao, ibo, vbo, fbo, depth_rb, color_rb, prog):
+        for obj in (vao, ibo, vbo, *keep, prog):
             obj.release()
 
     stats = {
@@ -199,6 +268,7 @@ def render_llvmpipe(positions, normals, faces, *, view, proj, width, height,
         "read_back": bool(read_back),
         "width": width,
         "height": height,
+        "resolve": k,
         "n_faces": int(len(faces)),
         "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
         "cpu_count": os.cpu_count(),

@@ -117,9 +117,9 @@ def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, i
     r0, r1 = rows if rows is not None else (0, height)
     nrows = r1 - r0
     n_pix = nrows * width
-    nothing = np.full((nrows, width), -1, dtype=np.int32), Spans.empty()
+    nothing = lambda: (np.full((nrows, width), -1, dtype=np.int32), Spans.empty())  # noqa: E731  (filled if needed)
     if len(tris) == 0:
-        return nothing
+        return nothing()
     p = tris.prep if tris.prep is not None else prepare_raster(tris, width, height)
     if solver is not None and not with_spans:
         return solver.visibility(r0, r1, width, tris.perspective).reshape(nrows, width), Spans.empty()
@@ -127,7 +127,7 @@ def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, i
     nr = np.where(p.j1 >= p.j0, np.maximum(np.minimum(p.i1, r1 - 1) - first_row + 1, 0), 0)
     live = np.flatnonzero(nr)
     if len(live) == 0:
-        return nothing
+        return nothing()
     nr = nr[live]
     first_row = first_row[live]
     if solver is not None:
@@ -136,7 +136,7 @@ def rasterize_spans(tris: Triangles, width: int, height: int, rows: tuple[int, i
         parts = [_spans(live[s:e], nr[s:e], first_row[s:e], p, r0, width) for s, e in chunks(nr, PAIR_CHUNK)]
     tri, begin, length = (np.concatenate(x) for x in zip(*parts)) if len(parts) > 1 else parts[0]
     if len(tri) == 0:
-        return nothing
+        return nothing()
     vis, spans = _resolve_spans(tri, begin, length, p, tris.perspective, r0, width, n_pix, with_spans)
     return vis.reshape(nrows, width), spans
 
