@@ -299,6 +299,9 @@ def targets(repeats: int) -> None:
     1024^2 (steady state), 5.2M triangles at 1024^2, ssaa 2 and 4 at 1024^2 against llvmpipe at the same samples
     ((kN)^2), box-filtered to 1024^2 on llvmpipe and read back at 1024^2 ("fair") and read back at (kN)^2
     unresolved, and the first render of a process against a warm one."""
+    # the default backend's steady state: "auto" shades a process's first small renders with numpy until the
+    # savings forgone pay drjit's start-up; starting drjit first skips that detour (measured below on its own)
+    adsref.render(sphere_scene(16), layers=False, backend=os.environ.get("ADSREF_BACKEND") or "drjit")
     print(f"{'case':<44}{'adsref ms':>10}{'llvmpipe ms':>12}{'ratio':>7}  target")
     rows = [("sphere 20480 tris 1024^2, steady", sphere_scene(1024), None, "<= 0.8"),
             (f"mesh {len(million_mesh(9).faces)} tris 1024^2", sphere_scene(1024, mesh=million_mesh(9)), None,

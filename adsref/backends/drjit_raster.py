@@ -71,10 +71,11 @@ class SpanKernel:
 
         self.dr, self.L = dr, L
         self.R = len(prep.j0)
-        self.j = (L.Int64(prep.j0), L.Int64(prep.j1))
         self.i = (L.Int64(prep.i0), L.Int64(prep.i1))
-        # per triangle the three edges' (A, B, C, T) side by side: one triangle's gathers share cache lines
-        self.edges = L.Int64(prep.edge_table().ravel())
+        self.j = (L.Int64(prep.j0), L.Int64(prep.j1))
+        # per triangle the three edges' (A, B, C, T) side by side: one triangle's gathers share cache lines; the
+        # integers in float64, which holds them exactly below 2^52 (fits), for the span solver's arithmetic
+        self.edges_f64 = L.Float64(prep.edge_table().ravel().astype(np.float64))
         self.dplane = L.Float64(np.ascontiguousarray(prep.dplane).ravel())   # (3 [a, b, c], R)
 
     @staticmethod
@@ -121,29 +122,40 @@ class SpanKernel:
         (Int64, per triangle): ``(triangle, row, first column, length)``, the exact span (lazy drjit arrays).
         The caller makes sure there is at least one pair: drjit refuses to combine a width-0 array with a
         literal (``incompatible sizes (0, 1)``), so every kernel here returns before its first operation on
-        an empty input."""
+        an empty input.
+
+        The integers are carried in float64, which holds every one of them exactly: each product and partial
+        sum of ``R = -(b py + c - T) - 128 a`` is below 2^52 (:meth:`fits`), the column bounds are image
+        columns, and ``floor(R / den)`` is the float64 quotient corrected by the exact remainder
+        (:func:`floor_divide`'s rule).  On AVX2 this saves the emulated 64-bit integer products and the
+        int64/float64 conversions of every edge; the spans are the integer solver's, bit for bit."""
         dr, L = self.dr, self.L
-        I64 = L.Int64
+        I64, F64 = L.Int64, L.Float64
         local, start = expand(dr, L, rows)                  # pair -> its triangle, the triangle's first pair
         t = dr.gather(L.UInt32, tri, local)
         row = dr.gather(I64, first_row, local) + I64(
             dr.arange(L.UInt32, dr.width(local)) - dr.gather(L.UInt32, start, local))
-        py = row * SUBPIXEL + HALF
-        lo = dr.gather(I64, self.j[0], t)
-        hi = dr.gather(I64, self.j[1], t)
+        py = F64(row) * SUBPIXEL + HALF
+        lo = F64(dr.gather(I64, self.j[0], t))
+        hi = F64(dr.gather(I64, self.j[1], t))
         empty = L.Bool(False)
         for e in range(3):
-            a, b, c, bias = (dr.gather(I64, self.edges, t * 12 + (4 * e + m)) for m in range(4))
+            a, b, c, bias = (dr.gather(F64, self.edges_f64, t * 12 + (4 * e + m)) for m in range(4))
             K = b * py + c - bias
             R = -K - HALF * a                     # need a * 256 j >= R
             pos, neg = a > 0, a < 0
-            den = dr.select(pos | neg, a * SUBPIXEL, 1)
+            den = dr.select(pos | neg, a * SUBPIXEL, 1.0)
             # a > 0: j >= ceil(R / den) = -floor(-R / den);  a < 0: j <= floor(R / den)
-            q = floor_divide(dr, dr.select(pos, -R, R), den)
+            num = dr.select(pos, -R, R)
+            q = dr.floor(num / den)
+            r = num - q * den                     # floor: 0 <= r < den (den > 0), den < r <= 0 (den < 0)
+            low = dr.select(den > 0, r < 0, r > 0)
+            high = dr.select(den > 0, r >= den, r <= den)
+            q = dr.select(low, q - 1.0, dr.select(high, q + 1.0, q))
             lo = dr.select(pos, dr.maximum(lo, -q), lo)
             hi = dr.select(neg, dr.minimum(hi, q), hi)
             empty |= ~(pos | neg) & (K < 0)
-        return t, row, lo, dr.select(empty, 0, dr.maximum(hi - lo + 1, 0))
+        return t, row, I64(lo), dr.select(empty, 0, I64(dr.maximum(hi - lo + 1.0, 0.0)))
 
     def visibility(self, r0: int, r1: int, width: int, perspective: bool) -> np.ndarray:
         """The visibility buffer of image rows ``r0..r1`` (flat int32, triangle or -1): the numpy span buffer's
