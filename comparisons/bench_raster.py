@@ -302,13 +302,13 @@ def targets(repeats: int) -> None:
     # the default backend's steady state: "auto" shades a process's first small renders with numpy until the
     # savings forgone pay drjit's start-up; starting drjit first skips that detour (measured below on its own)
     adsref.render(sphere_scene(16), layers=False, backend=os.environ.get("ADSREF_BACKEND") or "drjit")
-    print(f"{'case':<44}{'adsref ms':>10}{'llvmpipe ms':>12}{'ratio':>7}  target")
+    print(f"{'case':<56}{'adsref ms':>10}{'llvmpipe ms':>12}{'ratio':>7}  target")
     rows = [("sphere 20480 tris 1024^2, steady", sphere_scene(1024), None, "<= 0.8"),
             (f"mesh {len(million_mesh(9).faces)} tris 1024^2", sphere_scene(1024, mesh=million_mesh(9)), None,
              "<= 1.3")]
     for name, scene, _, goal in rows:
         row = run_case(scene, repeats, layers_too=False)
-        print(f"{name:<44}{row['adsref'] * 1e3:>10.1f}{row['llvmpipe'] * 1e3:>12.1f}{row['ratio']:>7.2f}  {goal}",
+        print(f"{name:<56}{row['adsref'] * 1e3:>10.1f}{row['llvmpipe'] * 1e3:>12.1f}{row['ratio']:>7.2f}  {goal}",
               flush=True)
     for k in (2, 4):
         scene = sphere_scene(1024, ssaa=k)
@@ -320,7 +320,7 @@ def targets(repeats: int) -> None:
             peers[label] = peer[1]["median_s"] if peer is not None else float("nan")
         for label, peer_s in peers.items():
             name = f"ssaa {k} vs {1024 * k}^2, {label}"
-            print(f"{name:<44}{frames.median() * 1e3:>10.1f}{peer_s * 1e3:>12.1f}{frames.median() / peer_s:>7.2f}"
+            print(f"{name:<56}{frames.median() * 1e3:>10.1f}{peer_s * 1e3:>12.1f}{frames.median() / peer_s:>7.2f}"
                   f"  <= 1.0", flush=True)
     for mode, label in (("cold", "a fresh process"), ("started", "drjit and the render modules imported first")):
         runs = [first_render(1024, mode) for _ in range(3)]
