@@ -34,10 +34,8 @@ class SampleKernel(ABC):
         self.dr, self.L, self.ops = dr, L, DrjitArrays(dr, L)
         self.slots, self.perspective, self.materials = {}, False, materials
         if planes is not None:
-            # attribute planes interleaved per triangle, [k][a, b, c]: one triangle's gathers share a cache line
             self.k1 = planes.table.shape[1]
-            self.planes = L.Float(np.ascontiguousarray(planes.table, dtype=np.float32).ravel())
-            self.X0, self.Y0 = L.Float(planes.X0), L.Float(planes.Y0)
+            self.pairs, self.planes = _plane_rows(planes)
             self.slots, self.perspective = planes.slots, planes.perspective
         self.n_obj = len(materials.shininess)
         if self.n_obj > 1:
@@ -111,10 +109,20 @@ class SampleKernel(ABC):
 
     def _plane(self, s, k: int):
         """Plane ``k`` ``a (x - X0) + b (y - Y0) + c`` at the samples."""
-        dr, F = self.dr, self.L.Float
-        base = s.t * (3 * self.k1) + 3 * k
-        g = [dr.gather(F, self.planes, base + j) for j in range(3)]
+        g = s.table_row[3 * k:3 * k + 3]
         return g[0] * s.dx + g[1] * s.dy + g[2]
+
+    def _gather_row(self, t) -> list:
+        """The float32 values of the triangles' rows of the plane table (:func:`_plane_rows`), gathered two at a
+        time: an AVX2 gather costs about the same per element whatever its width, so 64-bit elements halve the
+        plane stage's gathers (the bits are moved, never converted: the values are the table's exactly)."""
+        dr, L = self.dr, self.L
+        base = t * self.pairs
+        row = []
+        for j in range(self.pairs):
+            two = dr.gather(L.UInt64, self.planes, base + j)
+            row += [dr.reinterpret_array(L.Float, L.UInt32(two)), dr.reinterpret_array(L.Float, L.UInt32(two >> 32))]
+        return row
 
     def _attribute(self, s, name: str) -> list:
         """Attribute ``name``: its planes, divided by the denominator with perspective."""
@@ -146,9 +154,10 @@ class SampleKernel(ABC):
         and the plane offsets and perspective denominator the attribute stage reads."""
         dr, L = self.dr, self.L
         s = _Samples(t, row, col, L.Float(col) + 0.5, L.Float(row) + 0.5)
-        if self.slots:
-            s.dx = s.x - dr.gather(L.Float, self.X0, t)
-            s.dy = s.y - dr.gather(L.Float, self.Y0, t)
+        if self.slots:   # the triangle's planes and plane origin: one row of the table
+            s.table_row = self._gather_row(t)
+            s.dx = s.x - s.table_row[3 * self.k1]
+            s.dy = s.y - s.table_row[3 * self.k1 + 1]
         s.den = self._plane(s, self.k1 - 1) if self.slots else None
         return s
 
@@ -193,11 +202,26 @@ class SampleKernel(ABC):
         return s.obj
 
 
+def _plane_rows(planes: AttributePlanes):
+    """``(pairs, table)``: per raster triangle one row of ``2 pairs`` float32, its planes ``[k][a, b, c]``, then
+    the plane origin ``X0, Y0`` (zero-padded to an even count), the row's bits uploaded as ``pairs`` UInt64 (one
+    triangle's values share a cache line; :meth:`SampleKernel._gather_row` reads them back)."""
+    import drjit.llvm as L
+
+    R, k1 = planes.table.shape[:2]
+    pairs = (3 * k1 + 3) // 2
+    table = np.zeros((R, 2 * pairs), np.float32)
+    table[:, :3 * k1] = planes.table.reshape(R, 3 * k1)
+    table[:, 3 * k1], table[:, 3 * k1 + 1] = planes.X0, planes.Y0
+    return pairs, L.UInt64(table.view(np.uint64).ravel())
+
+
 class _Samples:
     """The covered samples of one launch: raster triangle, row, column, pixel centre; filled in as recorded."""
 
     def __init__(self, t, row, col, x, y):
         self.t, self.row, self.col, self.x, self.y = t, row, col, x, y
         self.dx = self.dy = self.den = self.sx = self.sy = self.obj = None
+        self.table_row: list = []   # the triangle's row of the plane table (SampleKernel._gather_row)
 
 
