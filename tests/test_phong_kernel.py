@@ -367,19 +367,19 @@ def test_without_llvm_auto_falls_back_to_numpy_with_one_line():
 
 def test_auto_amortizes_drjit_start_up_over_a_process():
     """A process that keeps rendering small images adds up the kernel savings it forwent: 64 x 48 with one light
-    of a 2-triangle plane saves 3072 x 25 ns + 2 x 200 ns = 77.2 us a render (select.py's constants), so the
-    renders stay on numpy until the savings forgone reach STARTUP_S (lowered here to 1 ms: the 13th render,
-    13 x 77.2 us >= 1 ms, starts drjit)."""
+    of a 2-triangle plane saves 3072 x (120 + 30) ns + 2 x 200 ns = 461.2 us a render (select.py's constants),
+    so the renders stay on numpy until the savings forgone reach STARTUP_S (lowered here to 5 ms: the 11th
+    render, 11 x 461.2 us >= 5 ms > 10 x 461.2 us, starts drjit)."""
     import subprocess
     import sys
 
     require_drjit()
-    code = ("import adsref\nfrom adsref.backends import select\nselect.STARTUP_S = 1e-3\n"
+    code = ("import adsref\nfrom adsref.backends import select\nselect.STARTUP_S = 5e-3\n"
             "s = adsref.scene_from_dict({'render': {'width': 64, 'height': 48}, 'objects': [{'mesh': 'plane'}],"
             " 'lights': [{'type': 'point', 'position': [1, 2, 3]}]})\n"
             "print(' '.join(adsref.render(s).stats['backend'] for _ in range(15)))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["numpy"] * 12 + ["drjit-llvm"] * 3
+    assert out == ["numpy"] * 10 + ["drjit-llvm"] * 5
 
 
 def test_auto_keeps_one_shot_renders_off_drjit_start_up():

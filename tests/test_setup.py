@@ -165,7 +165,7 @@ def test_drjit_visibility_buffer_is_the_span_buffer(case, perspective, monkeypat
 
 
 def test_auto_first_render_of_a_large_mesh_starts_the_kernels():
-    """In a fresh process, ``auto`` weighs drjit's start-up (0.25 s) against what the kernels save: a 64 x 48
+    """In a fresh process, ``auto`` weighs drjit's start-up (0.3 s) against what the kernels save: a 64 x 48
     image of a 20-triangle mesh saves far less (numpy setup and shading), but 2M triangles save
     2M x 200 ns = 0.4 s of setup (the constant measured by comparisons/bench_raster.py), so the setup and the
     shading both go to drjit even for a small image."""

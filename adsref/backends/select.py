@@ -37,15 +37,17 @@ from adsref.shadows.maps import NUMPY_DEPTH
 
 # A process's first kernel render pays drjit's start-up (import, LLVM, thread pool) and the kernel's compilation
 # or its load from drjit's disk cache; the kernel then saves about this much numpy time per sample (per light in
-# Phong shading), measured on 2 cores by comparisons/bench_backends.py.
-STARTUP_S = 0.25
-SAVED_S_PER_SAMPLE = 15e-9
-SAVED_S_PER_SAMPLE_LIGHT = 10e-9
+# Phong shading), measured on 2 cores by comparisons/bench_backends.py (2026-12-23, loaded: drjit's import
+# 0.24-0.29 s and a first kernel render 0.03-0.24 s over a warm one; warm numpy against warm drjit 130-240 ns a
+# sample at 512^2-1024^2 with one light, 20-50 ns more a light)
+STARTUP_S = 0.3
+SAVED_S_PER_SAMPLE = 120e-9
+SAVED_S_PER_SAMPLE_LIGHT = 30e-9
 # triangle setup on the kernels (adsref.backends.drjit_setup) against numpy's: the 1.3M-triangle mesh of
 # comparisons/bench_raster.py set up in 400-1000 ms by numpy and 100-250 ms by drjit, about 300-600 ns a face
 SAVED_S_PER_TRIANGLE = 200e-9
 # a shadow map of this many texels draws on the drjit kernel even in a process that has not started drjit: numpy's
-# rasterizer takes ~100 ms a 1024^2 face of a 20k-triangle scene here, more than drjit's ~0.25 s start-up spread
+# rasterizer takes ~100 ms a 1024^2 face of a 20k-triangle scene here, more than drjit's ~0.3 s start-up spread
 # over a cube's faces
 KERNEL_TEXELS = 1 << 20
 _forgone = [0.0]   # the kernels' savings this process forwent by keeping first renders on numpy
