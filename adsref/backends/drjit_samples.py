@@ -35,14 +35,15 @@ class SampleKernel(ABC):
         self.slots, self.perspective, self.materials = {}, False, materials
         if planes is not None:
             self.k1 = planes.table.shape[1]
-            self.pairs, self.planes = _plane_rows(planes)
+            R = len(planes.table)   # per raster triangle its planes [k][a, b, c], then the plane origin X0, Y0
+            self.pairs, self.planes = _pack_rows([planes.table.reshape(R, -1), planes.X0, planes.Y0])
             self.slots, self.perspective = planes.slots, planes.perspective
         self.n_obj = len(materials.shininess)
-        if self.n_obj > 1:
+        if self.n_obj > 1:   # per object one row: its colours' (r, g, b) in the order of materials.tables, shininess
             self.tri_object = L.UInt32(materials.tri_object.astype(np.uint32))
-            self.obj = {nm: L.Float(np.ascontiguousarray(t, dtype=np.float32).ravel())
-                        for nm, t in materials.tables.items()}
-            self.obj["shininess"] = L.Float(materials.shininess)
+            self.obj_columns = {nm: 3 * i for i, nm in enumerate(materials.tables)}
+            self.obj_columns["shininess"] = 3 * len(materials.tables)
+            self.obj_pairs, self.obj = _pack_rows([*materials.tables.values(), materials.shininess])
         self.frame = frame
         self.maps = image_plane_maps(frame)                  # sx = ax x + bx, sy = ay y + by
         self._bad = dr.zeros(L.UInt32, 1)
@@ -112,15 +113,16 @@ class SampleKernel(ABC):
         g = s.table_row[3 * k:3 * k + 3]
         return g[0] * s.dx + g[1] * s.dy + g[2]
 
-    def _gather_row(self, t) -> list:
-        """The float32 values of the triangles' rows of the plane table (:func:`_plane_rows`), gathered two at a
-        time: an AVX2 gather costs about the same per element whatever its width, so 64-bit elements halve the
-        plane stage's gathers (the bits are moved, never converted: the values are the table's exactly)."""
+    def _gather_row(self, table, pairs: int, index) -> list:
+        """The float32 values of rows ``index`` of a table packed by :func:`_pack_rows`, gathered two at a time: an
+        AVX2 gather costs about the same per element whatever its width, so 64-bit elements halve the gathers (the
+        bits are moved, never converted: the values are the table's exactly).  drjit drops the values no
+        expression reads."""
         dr, L = self.dr, self.L
-        base = t * self.pairs
+        base = index * pairs
         row = []
-        for j in range(self.pairs):
-            two = dr.gather(L.UInt64, self.planes, base + j)
+        for j in range(pairs):
+            two = dr.gather(L.UInt64, table, base + j)
             row += [dr.reinterpret_array(L.Float, L.UInt32(two)), dr.reinterpret_array(L.Float, L.UInt32(two >> 32))]
         return row
 
@@ -155,7 +157,7 @@ class SampleKernel(ABC):
         dr, L = self.dr, self.L
         s = _Samples(t, row, col, L.Float(col) + 0.5, L.Float(row) + 0.5)
         if self.slots:   # the triangle's planes and plane origin: one row of the table
-            s.table_row = self._gather_row(t)
+            s.table_row = self._gather_row(self.planes, self.pairs, t)
             s.dx = s.x - s.table_row[3 * self.k1]
             s.dy = s.y - s.table_row[3 * self.k1 + 1]
         s.den = self._plane(s, self.k1 - 1) if self.slots else None
@@ -182,38 +184,37 @@ class SampleKernel(ABC):
     # -- the attribute stage, as adsref.pipeline.attributes and adsref.shaders.phong do it in numpy ------------
     def material(self, s, name: str) -> list:
         """``ka``, ``kd`` or ``ks`` at the samples: interpolated where it varies, else the object's."""
-        dr, F = self.dr, self.L.Float
         if name in self.slots:
-            return [dr.maximum(c, 0.0) for c in self._attribute(s, name)]
+            return [self.dr.maximum(c, 0.0) for c in self._attribute(s, name)]
         if self.n_obj == 1:
             return self.opaque_vec(self.materials.tables[name][0])
-        return [dr.gather(F, self.obj[name], self._object(s) * 3 + j) for j in range(3)]
+        at = self.obj_columns[name]
+        return self._object(s)[at:at + 3]
 
     def shininess(self, s):
         """The object's shininess at the samples."""
         if self.n_obj == 1:
             return self.opaque(self.materials.shininess[0])
-        return self.dr.gather(self.L.Float, self.obj["shininess"], self._object(s))
+        return self._object(s)[self.obj_columns["shininess"]]
 
-    def _object(self, s):
-        """Each sample's object, gathered once per launch."""
+    def _object(self, s) -> list:
+        """Each sample's object's row of material values (:attr:`obj_columns`), gathered once per launch."""
         if s.obj is None:
-            s.obj = self.dr.gather(self.L.UInt32, self.tri_object, s.t)
+            s.obj = self._gather_row(self.obj, self.obj_pairs, self.dr.gather(self.L.UInt32, self.tri_object, s.t))
         return s.obj
 
 
-def _plane_rows(planes: AttributePlanes):
-    """``(pairs, table)``: per raster triangle one row of ``2 pairs`` float32, its planes ``[k][a, b, c]``, then
-    the plane origin ``X0, Y0`` (zero-padded to an even count), the row's bits uploaded as ``pairs`` UInt64 (one
-    triangle's values share a cache line; :meth:`SampleKernel._gather_row` reads them back)."""
+def _pack_rows(columns: list[np.ndarray]):
+    """``(pairs, table)``: ``columns`` ((R,) or (R, m) arrays) side by side as one row of float32 per item, zero-padded
+    to an even count, its bits uploaded as ``pairs`` UInt64 a row (one item's values share a cache line; read back
+    by :meth:`SampleKernel._gather_row`)."""
     import drjit.llvm as L
 
-    R, k1 = planes.table.shape[:2]
-    pairs = (3 * k1 + 3) // 2
-    table = np.zeros((R, 2 * pairs), np.float32)
-    table[:, :3 * k1] = planes.table.reshape(R, 3 * k1)
-    table[:, 3 * k1], table[:, 3 * k1 + 1] = planes.X0, planes.Y0
-    return pairs, L.UInt64(table.view(np.uint64).ravel())
+    cols = [np.asarray(c, dtype=np.float32).reshape(len(c), -1) for c in columns]
+    width = sum(c.shape[1] for c in cols)
+    table = np.zeros((len(cols[0]), width + width % 2), np.float32)
+    table[:, :width] = np.concatenate(cols, axis=1)
+    return table.shape[1] // 2, L.UInt64(table.view(np.uint64).ravel())
 
 
 class _Samples:
