@@ -294,7 +294,7 @@ def first_render(size: int, mode: str, warm: int = 7) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def targets(repeats: int) -> None:
+def targets(repeats: int, sphere_only: bool = False) -> None:
     """Issue 23's figures, adsref's default backend against llvmpipe in the same run: the 20480-triangle sphere at
     1024^2 (steady state), 5.2M triangles at 1024^2, ssaa 2 and 4 at 1024^2 against llvmpipe at the same samples
     ((kN)^2), box-filtered to 1024^2 on llvmpipe and read back at 1024^2 ("fair") and read back at (kN)^2
@@ -306,10 +306,13 @@ def targets(repeats: int) -> None:
     rows = [("sphere 20480 tris 1024^2, steady", sphere_scene(1024), None, "<= 0.8"),
             (f"mesh {len(million_mesh(9).faces)} tris 1024^2", sphere_scene(1024, mesh=million_mesh(9)), None,
              "<= 1.3")]
-    for name, scene, _, goal in rows:
+    for name, scene, _, goal in rows[:1] if sphere_only else rows:
         row = run_case(scene, repeats, layers_too=False)
         print(f"{name:<56}{row['adsref'] * 1e3:>10.1f}{row['llvmpipe'] * 1e3:>12.1f}{row['ratio']:>7.2f}  {goal}",
               flush=True)
+    if sphere_only:   # the first row alone, with its stages (one render's): a short run for before/after checks
+        print("stages " + " ".join(f"{k}={v * 1e3:.1f}" for k, v in row["stages"].items() if k != "total"))
+        return
     for k in (2, 4):
         scene = sphere_scene(1024, ssaa=k)
         cold_render(scene, layers=False)
@@ -340,6 +343,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="only the 1024^2 sphere and the 1.3M-triangle mesh")
     ap.add_argument("--ssaa", action="store_true", help="only the supersampled cases and the 2048^2 sphere")
     ap.add_argument("--targets", action="store_true", help="only issue 23's figures (targets())")
+    ap.add_argument("--sphere", action="store_true", help="with --targets: only its first row, the 1024^2 sphere")
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--skip-scaling", action="store_true")
     ap.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
@@ -351,7 +355,7 @@ def main() -> None:
     tuned = adsref.tune_allocator()
     if args.targets:   # first the fresh processes' first renders, then this process's cases
         print(f"machine: {os.cpu_count()} cores; load {os.getloadavg()[0]:.2f}; adsref {adsref.__version__}")
-        targets(min(args.repeats, 9))
+        targets(min(args.repeats, 9), sphere_only=args.sphere)
         print(f"load after: {os.getloadavg()[0]:.2f}")
         return
     tiny = sphere_scene(16)
