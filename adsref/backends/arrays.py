@@ -16,7 +16,9 @@ Two precisions meet in the equations: light vectors may be computed in float64
 :meth:`f64` convert.  Bit-level work on float32 (the shadow-ray origin offset of
 :func:`adsref.shadows.rays.offset_ray`) uses :meth:`int32` (a truncating
 conversion), :meth:`float_as_int` and :meth:`int_as_float` (the bits
-reinterpreted, CUDA's ``__float_as_int`` and ``__int_as_float``).
+reinterpreted, CUDA's ``__float_as_int`` and ``__int_as_float``).  Where a result leaves the equations,
+:meth:`vector` gives each backend's own vector (a (3, N) numpy array, a drjit list), and :meth:`replace_lanes`
+puts fallback values into the lanes of a mask (numpy computes them at those lanes only).
 """
 
 from __future__ import annotations
@@ -73,6 +75,23 @@ class NumpyArrays:
         """The bits of int32 ``x`` as float32 (a view, no copy)."""
         return x.view(np.float32)
 
+    @staticmethod
+    def vector(components):
+        """A (3, N) array of three components (three floats: a (3, 1) float32 column)."""
+        if all(isinstance(c, float) for c in components):
+            return np.array(components, dtype=np.float32)[:, None]
+        return np.stack(components)
+
+    @staticmethod
+    def replace_lanes(mask, vec, source):
+        """``vec`` (three component arrays) with the lanes where ``mask`` holds replaced by ``source(mask)``,
+        (3, M) values at those lanes only, computed only where any lane is masked (in place)."""
+        if np.any(mask):
+            values = source(mask)
+            for c, v in zip(vec, values):
+                c[mask] = v
+        return vec
+
 
 NUMPY = NumpyArrays()
 
@@ -119,6 +138,14 @@ class DrjitArrays:
     def int_as_float(self, x):
         """The bits of int32 ``x`` as float32 (``reinterpret_array``)."""
         return self.dr.reinterpret_array(self.L.Float, x)
+
+    def vector(self, components):
+        """The components as a list (floats as float32 arrays of width 1)."""
+        return [self.L.Float(c) if isinstance(c, (int, float)) else c for c in components]
+
+    def replace_lanes(self, mask, vec, source):
+        """``vec`` with the lanes where ``mask`` holds taken from ``source(mask)`` (gathered where ``mask``)."""
+        return [self.dr.select(mask, v, c) for c, v in zip(vec, source(mask))]
 
 
 # -- vector helpers on (x, y, z) tuples, for either backend ---------------------------------------------------

@@ -12,10 +12,12 @@ it (drjit caches kernels in memory and on disk).
 
 The lighting equations are not re-derived here: the kernel records
 :func:`adsref.shaders.ads.shade` itself, with drjit's arrays
-(:class:`adsref.backends.arrays.DrjitArrays`).  What this module writes is the
-attribute stage on drjit (planes at the samples, positions, normals, material
-lookups), from the same :class:`adsref.shaders.phong.PhongInputs` the numpy
-shader reads, held to it by tests/test_phong_kernel.py.
+(:class:`adsref.backends.arrays.DrjitArrays`), and the camera-frame positions,
+normals and view vectors are :mod:`adsref.shaders.surface`'s, recorded the same
+way.  What this module writes is the attribute stage's data flow on drjit (the
+planes gathered at the samples, material lookups), from the same
+:class:`adsref.shaders.phong.PhongInputs` the numpy shader reads, held to it by
+tests/test_phong_kernel.py.
 
 Supported: Phong shading with every light type (point, spot, directional, the
 lecture's area light and the rectangle light's exact form factor), every spot
@@ -39,10 +41,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from adsref.backends.arrays import normalize
-from adsref.backends.drjit_samples import SampleKernel
+from adsref.backends.drjit_samples import SampleKernel, precise_offsets, precise_positions
 from adsref.backends.runtime import drjit_llvm, started, tell_fallback  # noqa: F401  (re-exported)
 from adsref.lights.types import kernel_exact_shadows
+from adsref.pipeline.cameras import image_plane
+from adsref.shaders import surface
 from adsref.shaders.ads import shade
 
 MAX_SAMPLES = 1 << 30   # larger images are shaded by numpy
@@ -110,53 +113,28 @@ class PhongKernel(SampleKernel):
         return out.ambient, out.diffuse, out.specular
 
     def _normals(self, s, use64=None):
-        """Renormalized interpolated normals; the triangle's own where they cancel.  In float64 from float64
-        planes where the precision policy asks (``n.l`` then decided in float64; ``use64`` False: float32)."""
+        """Renormalized interpolated normals; the triangle's own where they cancel
+        (:func:`adsref.shaders.surface.normals`).  In float64 from float64 planes where the precision policy asks
+        (``n.l`` then decided in float64; ``use64`` False: float32): :func:`adsref.shaders.surface.precise_normals`."""
         dr, L = self.dr, self.L
         if self.use64 if use64 is None else use64:
             D = L.Float64
-            x64, y64 = D(s.col) + 0.5, D(s.row) + 0.5
-            dx, dy = x64 - dr.gather(D, self.X0_64, s.t), y64 - dr.gather(D, self.Y0_64, s.t)
-            base = s.t * 9
-            nrm = []
-            for c in range(3):
-                g = [dr.gather(D, self.normal64, base + 3 * c + j) for j in range(3)]
-                nrm.append(g[0] * dx + g[1] * dy + g[2])
-            n, n2, _ = normalize(self.ops, nrm)
-            scale = dr.maximum(dr.maximum(dr.abs(nrm[0]), dr.abs(nrm[1])), dr.abs(nrm[2]))
-            bad = ~(dr.sqrt(n2) > 1e-9 * scale) | (n2 == 0)
-            return [dr.select(bad, dr.gather(D, self.face_n64, s.t * 3 + j, bad), n[j]) for j in range(3)]
-        n, n2, _ = normalize(self.ops, self._attribute_raw(s, "normal"))
-        degenerate = n2 <= dr.square(1e-6 * s.den) if self.inp.planes.perspective else n2 <= 1e-12
-        return [dr.select(degenerate, dr.gather(L.Float, self.face_n, s.t * 3 + j, degenerate), n[j])
-                for j in range(3)]
+            dx, dy = precise_offsets(self, s.t, s.row, s.col, self.X0_64, self.Y0_64)
+            planes = [[dr.gather(D, self.normal64, s.t * 9 + (3 * c + j)) for j in range(3)] for c in range(3)]
+            face = lambda mask: [dr.gather(D, self.face_n64, s.t * 3 + j, mask) for j in range(3)]  # noqa: E731
+            return surface.precise_normals(self.ops, planes, dx, dy, face)
+        face = lambda mask: [dr.gather(L.Float, self.face_n, s.t * 3 + j, mask) for j in range(3)]  # noqa: E731
+        return surface.normals(self.ops, self._attribute_raw(s, "normal"), s.den, self.inp.planes.perspective, face)
 
     def _view(self, s):
-        """``v = -d / |d|`` on the primary ray ``d = (sx, sy, -1)`` (orthographic: ``(0, 0, 1)``)."""
-        dr, F = self.dr, self.L.Float
-        (ax, bx), (ay, by) = self.maps
-        s.sx, s.sy = s.x * self.opaque(ax) + self.opaque(bx), s.y * self.opaque(ay) + self.opaque(by)
-        if not self.inp.ctx.frame.perspective:
-            return [F(0.0), F(0.0), F(1.0)]
-        inv = 1.0 / dr.sqrt(s.sx * s.sx + s.sy * s.sy + 1.0)
-        return [-s.sx * inv, -s.sy * inv, inv]
+        """``v = -d / |d|`` on the primary ray ``d = (sx, sy, -1)`` (:func:`adsref.shaders.surface.view_vectors`)."""
+        s.sx, s.sy = image_plane(self.frame, s.x, s.y, ops=self.ops)
+        return surface.view_vectors(self.ops, s.sx, s.sy, self.frame.perspective)
 
     def _positions(self, s, use64=None):
-        """Camera-frame positions ``P = w d`` (perspective) or ``(sx, sy, -depth)``, float64 where asked."""
-        dr, L = self.dr, self.L
-        persp = self.inp.ctx.frame.perspective
-        if not (self.use64 if use64 is None else use64):
-            if persp:
-                w = 1.0 / s.den
-                return [s.sx * w, s.sy * w, -w]
-            return [s.sx, s.sy, -self._attribute(s, "depth")[0]]
-        D = L.Float64
-        (ax, bx), (ay, by) = self.maps
-        x64, y64 = D(s.col) + 0.5, D(s.row) + 0.5
-        g = [dr.gather(D, self.depth64, s.t * 3 + j) for j in range(3)]
-        depth = g[0] * (x64 - dr.gather(D, self.X0_64, s.t)) + g[1] * (y64 - dr.gather(D, self.Y0_64, s.t)) + g[2]
-        sx64, sy64 = x64 * self.opaque(ax, D) + self.opaque(bx, D), y64 * self.opaque(ay, D) + self.opaque(by, D)
-        if persp:
-            w = 1.0 / depth
-            return [sx64 * w, sy64 * w, -w]
-        return [sx64, sy64, -depth]
+        """Camera-frame positions ``P = w d`` (perspective) or ``(sx, sy, -depth)``, float64 where asked
+        (:func:`adsref.shaders.surface.positions`, :func:`adsref.backends.drjit_samples.precise_positions`)."""
+        if self.use64 if use64 is None else use64:
+            return precise_positions(self, s.t, s.row, s.col, self.depth64, self.X0_64, self.Y0_64)
+        depth = s.den if self.frame.perspective else self._attribute(s, "depth")[0]
+        return surface.positions(self.ops, s.sx, s.sy, depth, self.frame.perspective)

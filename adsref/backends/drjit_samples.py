@@ -17,8 +17,8 @@ from adsref.backends.arrays import DrjitArrays
 from adsref.backends.drjit_raster import floor_divide
 from adsref.backends.drjit_resolve import LAUNCH_SAMPLES, KernelResolve
 from adsref.pipeline.attributes import AttributePlanes
-from adsref.pipeline.cameras import image_plane_maps
-
+from adsref.pipeline.cameras import image_plane
+from adsref.shaders import surface
 
 
 class SampleKernel(ABC):
@@ -46,7 +46,6 @@ class SampleKernel(ABC):
                         for nm, t in materials.tables.items()}
             self.obj["shininess"] = L.Float(materials.shininess)
         self.frame = frame
-        self.maps = image_plane_maps(frame)                  # sx = ax x + bx, sy = ay y + by
         self._bad = dr.zeros(L.UInt32, 1)
         self._pending: list = []    # bands recorded into one launch: (vis, first, width, images, offset)
 
@@ -191,6 +190,26 @@ class SampleKernel(ABC):
         if s.obj is None:
             s.obj = self.dr.gather(self.L.UInt32, self.tri_object, s.t)
         return s.obj
+
+
+def precise_offsets(kernel, t, row, col, X0, Y0):
+    """The float64 sample centres' offsets ``(x - X0, y - Y0)`` from the planes' origins ``X0``, ``Y0`` (float64
+    drjit arrays, per raster triangle) of triangles ``t`` at ``row``, ``col`` (as
+    :class:`adsref.pipeline.precision.Float64Samples`); ``kernel``: a sample kernel, or what has its ``dr``,
+    ``L``, ``ops`` and ``frame``."""
+    dr, D = kernel.dr, kernel.L.Float64
+    return D(col) + 0.5 - dr.gather(D, X0, t), D(row) + 0.5 - dr.gather(D, Y0, t)
+
+
+def precise_positions(kernel, t, row, col, depth, X0, Y0):
+    """Float64 camera-frame positions of the samples at ``row``, ``col`` of triangles ``t`` from their float64 depth
+    planes ``depth`` ((R, 3 [a, b, c]) flat) of origins ``X0``, ``Y0``: :func:`adsref.shaders.surface.positions`
+    as :meth:`adsref.pipeline.precision.Float64Samples.positions` computes them, recorded on ``kernel``'s ops."""
+    dr, D = kernel.dr, kernel.L.Float64
+    plane = [dr.gather(D, depth, t * 3 + j) for j in range(3)]
+    value = surface.plane_value(plane, *precise_offsets(kernel, t, row, col, X0, Y0))
+    sx, sy = image_plane(kernel.frame, D(col) + 0.5, D(row) + 0.5, ops=kernel.ops)
+    return surface.positions(kernel.ops, sx, sy, value, kernel.frame.perspective)
 
 
 class _Samples:

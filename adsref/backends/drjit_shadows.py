@@ -34,6 +34,7 @@ import numpy as np
 from adsref.backends.arrays import dot
 from adsref.lights.types import module_for
 from adsref.backends import drjit_maps
+from adsref.backends.drjit_samples import precise_positions
 from adsref.shadows.rays import offset_ray
 
 
@@ -43,11 +44,10 @@ class KernelShadows:
 
     def __init__(self, kernel, shadows, threads: int = 1):
         """``kernel``: the :class:`adsref.backends.drjit_phong.PhongKernel` whose samples these are (its public
-        drjit modules, image-plane maps, lights, objects and float64 planes are read here, once)."""
+        drjit modules, camera frame, lights, objects and float64 planes are read here, once)."""
         L = kernel.L
         self.caster, self.threads = shadows.caster, threads
-        self.dr, self.L, self.ops, self.opaque = kernel.dr, L, kernel.ops, kernel.opaque
-        self.maps, self.perspective, self.lights = kernel.maps, kernel.frame.perspective, kernel.inp.lights
+        self.dr, self.L, self.ops, self.frame, self.lights = kernel.dr, L, kernel.ops, kernel.frame, kernel.inp.lights
         self.tri_object = kernel.tri_object if kernel.n_obj > 1 else None
         self.ng = L.Float64(np.ascontiguousarray(shadows.ng.T).ravel())            # (R, 3)
         self.plane_d = L.Float64(np.asarray(shadows.plane_d, np.float64))
@@ -112,20 +112,11 @@ class KernelShadows:
         """Camera-frame positions of the samples in the shading's precision (float64 as
         :meth:`Float64Samples.positions` where the shader shades in float64, else the float32 ones ``P32``, as
         :class:`adsref.shadows.points.SampleShadows`), moved onto their triangle's exact plane in float64."""
-        dr, L, f = self.dr, self.L, self.opaque
+        dr, L = self.dr, self.L
         D = L.Float64
         P = None
         if self.float64:
-            (ax, bx), (ay, by) = self.maps
-            x64, y64 = D(col) + 0.5, D(row) + 0.5
-            g = [dr.gather(D, self.depth64, t * 3 + j) for j in range(3)]
-            depth = g[0] * (x64 - dr.gather(D, self.X0_64, t)) + g[1] * (y64 - dr.gather(D, self.Y0_64, t)) + g[2]
-            sx, sy = x64 * f(ax, D) + f(bx, D), y64 * f(ay, D) + f(by, D)
-            if self.perspective:
-                w = 1.0 / depth
-                P = [sx * w, sy * w, -w]
-            else:
-                P = [sx, sy, -depth]
+            P = precise_positions(self, t, row, col, self.depth64, self.X0_64, self.Y0_64)
         if P32 is not None:
             if P is None:
                 P = [D(c) for c in P32]

@@ -112,16 +112,18 @@ def camera_frame(cam: Camera, width: int, height: int, bounds=None) -> CameraFra
                        height=height, near=near, far=far, perspective=cam.type == "perspective", half_h=half)
 
 
-def image_plane(frame: CameraFrame, x: np.ndarray, y: np.ndarray, dtype=np.float64):
+def image_plane(frame: CameraFrame, x: np.ndarray, y: np.ndarray, dtype=np.float64, ops=None):
     """Camera-plane coordinates of sample centres given in pixel units (``x = j + 0.5``, ``y = i + 0.5``).
 
     ``x_ndc = 2 x / W - 1`` and ``y_ndc = 1 - 2 y / H``, scaled
     to ``(x_ndc tan(fov/2) aspect, y_ndc tan(fov/2))`` for perspective (the
     ray is ``sx right + sy up + forward``) or by the half extents for
     orthographic views (the ray starts at ``eye + sx right + sy up``).
+    numpy arrays take the map's coefficients as ``dtype``; with an ``ops`` of :mod:`adsref.backends.arrays`
+    (a drjit kernel) they are its constants of ``x``'s precision.
     """
-    t = dtype
     (ax, bx), (ay, by) = image_plane_maps(frame)
+    t = dtype if ops is None else (lambda value: ops.const(value, x))
     return x * t(ax) + t(bx), y * t(ay) + t(by)
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from adsref.backends.arrays import NUMPY
 from adsref.geometry.world import Geometry
 from adsref.lights.incident import extent
 from adsref.pipeline.attributes import Rotated, vertex_planes
@@ -26,6 +27,7 @@ from adsref.pipeline.raster import Fragments, Triangles, plane_origin
 from adsref.lights import point, spot
 from adsref.lights.types import module_for
 from adsref.scene.model import Light
+from adsref.shaders import surface
 
 KAPPA_FLOAT32 = 32.0     # float64 positions where the float32 error bound on L - P exceeds 32 ulp
 NDOTL_MIN = 2.0 ** -16   # float64 normals where |n.l| may fall below this: float32's error (~4e-7) is then < 3 %
@@ -155,27 +157,19 @@ class Float64Samples:
         return t, frag.col[span] + 0.5 + off, frag.row[span] + 0.5
 
     def positions(self, frag: Fragments, sel: np.ndarray | None = None) -> np.ndarray:
-        """Camera-frame positions (3, M) float64 of the samples ``sel`` (all by default)."""
+        """Camera-frame positions (3, M) float64 of the samples ``sel`` (all by default)
+        (:func:`adsref.shaders.surface.positions`)."""
         t, x, y = self._sample_xy(frag, sel)
         pl = np.take(self.depth, t, axis=1)                   # (3 [a, b, c], M)
-        depth = pl[0] * (x - np.take(self.X0, t)) + pl[1] * (y - np.take(self.Y0, t)) + pl[2]
+        depth = surface.plane_value(pl, x - np.take(self.X0, t), y - np.take(self.Y0, t))
         sx, sy = image_plane(self.frame, x, y, np.float64)
-        if self.frame.perspective:
-            w = 1.0 / depth                                   # w = 1 / (1/w)
-            return np.stack([sx * w, sy * w, -w])
-        return np.stack([sx, sy, -depth])
+        return surface.positions(NUMPY, sx, sy, depth, self.frame.perspective)
 
     def normals(self, frag: Fragments, sel: np.ndarray | None = None) -> np.ndarray:
         """Unit camera-frame normals (3, M) float64 of the samples ``sel``: the interpolated vertex normals
-        renormalized, the triangle's own where they cancel."""
+        renormalized, the triangle's own where they cancel (:func:`adsref.shaders.surface.precise_normals`)."""
         t, x, y = self._sample_xy(frag, sel)
         pl = self.normal_table[t]                             # (M, 3 [nx, ny, nz], 3 [a, b, c])
-        dx, dy = x - self.X0[t], y - self.Y0[t]
-        n = (pl[:, :, 0] * dx[:, None] + pl[:, :, 1] * dy[:, None] + pl[:, :, 2]).T
-        length = np.sqrt(np.sum(n * n, axis=0))
-        scale = np.abs(pl[:, :, 2]).max(axis=1) if len(t) else length
-        bad = ~(length > 1e-9 * np.maximum(scale, 1e-300))
-        n = n / np.where(bad, 1.0, length)
-        if np.any(bad):
-            n[:, bad] = self.face_normals[t[bad]].T
-        return n
+        planes = [[pl[:, k, j] for j in range(3)] for k in range(3)]
+        face = lambda mask: self.face_normals[t[mask]].T      # noqa: E731
+        return surface.precise_normals(NUMPY, planes, x - self.X0[t], y - self.Y0[t], face)

@@ -4,7 +4,7 @@ Shading runs in the camera's frame: eye at the origin, x right, y up, looking do
 sample is ``d = (sx, sy, -1)``, the position ``P = w d`` (perspective) or ``(sx, sy, -depth)`` (orthographic) and
 the view vector ``v = -d / |d|``.  :class:`PhongInputs` is what either backend needs (the numpy
 :class:`PhongShader` here, the drjit kernel :class:`adsref.backends.drjit_phong.PhongKernel`); both call the
-same equations (:func:`adsref.shaders.ads.shade`).
+same equations (:mod:`adsref.shaders.surface` for ``P``, ``n`` and ``v``, :func:`adsref.shaders.ads.shade`).
 """
 
 from __future__ import annotations
@@ -13,13 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adsref.geometry.vectors import normalize
+from adsref.backends.arrays import NUMPY
 from adsref.lights.incident import in_frame
 from adsref.pipeline.attributes import AttributePlanes, Rotated, build_planes
 from adsref.pipeline.cameras import image_plane
 from adsref.pipeline.precision import Float64Samples, precise_triangles
 from adsref.pipeline.raster import Fragments
 from adsref.shaders.ads import Layers, shade
+from adsref.shaders import surface
 from adsref.shaders.context import ShadingContext
 from adsref.shadows import SampleShadows
 
@@ -112,24 +113,21 @@ class PhongShader:
                                                                     (out.ambient, out.diffuse, out.specular)))
 
     def _normals(self, frag: Fragments, num: np.ndarray) -> np.ndarray:
-        """Renormalized interpolated normals (3, N) float32; the triangle's own where they cancel."""
+        """Renormalized interpolated normals (3, N) float32; the triangle's own where they cancel
+        (:func:`adsref.shaders.surface.normals`)."""
         inp = self.inputs
-        n, n2 = normalize(num[inp.planes.slots["normal"]])
-        degenerate = n2 <= (1e-6 * num[-1]) ** 2 if inp.planes.perspective else n2 <= 1e-12
-        if np.any(degenerate):
-            n[:, degenerate] = inp.face_normals[frag.triangles()[degenerate]].T
-        return n
+        face = lambda mask: inp.face_normals[frag.triangles()[mask]].T   # noqa: E731
+        with np.errstate(divide="ignore"):      # 1 / |m| of cancelled normals: masked
+            return surface.normals(NUMPY, num[inp.planes.slots["normal"]], num[-1], inp.planes.perspective, face)
 
     def _view_and_positions(self, frag: Fragments, num: np.ndarray):
-        """``v = -d / |d|`` and ``P`` (3, N) float32 on the primary rays ``d = (sx, sy, -1)``."""
+        """``v = -d / |d|`` and ``P`` (3, N) float32 on the primary rays ``d = (sx, sy, -1)``
+        (:mod:`adsref.shaders.surface`)."""
         fr = self.ctx.frame
         sx, sy = image_plane(fr, frag.x(), frag.y(), np.float32)
-        if not fr.perspective:
-            depth = num[self.inputs.planes.slots["depth"]][0]
-            return np.array([[0.0], [0.0], [1.0]], dtype=np.float32), np.stack([sx, sy, -depth])
-        inv = 1.0 / np.sqrt(sx * sx + sy * sy + np.float32(1))
-        w = 1.0 / num[-1]
-        return np.stack([-sx * inv, -sy * inv, inv]), np.stack([sx * w, sy * w, -w])
+        depth = num[-1] if fr.perspective else num[self.inputs.planes.slots["depth"]][0]
+        return (surface.view_vectors(NUMPY, sx, sy, fr.perspective),
+                surface.positions(NUMPY, sx, sy, depth, fr.perspective))
 
     def _float64_samples(self, frag: Fragments) -> tuple[np.ndarray | None, bool]:
         """``(sel, all)``: the samples of float64 triangles (None if none), or all of them."""
