@@ -39,6 +39,8 @@ without it the renderer uses numpy and says so once.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from adsref.backends.drjit_samples import SampleKernel, precise_offsets, precise_positions
@@ -79,7 +81,8 @@ class PhongKernel(SampleKernel):
         if dr is None:
             raise RuntimeError("drjit's LLVM backend is not available")
         super().__init__(dr, inputs.planes, inputs.ctx.materials, inputs.ctx.frame)
-        L, self.inp = self.L, inputs
+        L = self.L
+        self.inp = dataclasses.replace(inputs, planes=inputs.planes.without_table())   # uploaded: kept without it
         self.face_n = L.Float(np.ascontiguousarray(inputs.face_normals, dtype=np.float32).ravel())
         f64 = inputs.float64
         self.use64 = f64 is not None

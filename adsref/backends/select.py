@@ -162,10 +162,9 @@ def stages(plan: Backend, ctx: ShadingContext, shader, tris: Triangles, height: 
 
 
 def _kernel(dr, shader):
-    """The drjit kernel of the shader's mode, built from its typed inputs (the planes' table then released)."""
-    inputs = shader.kernel_inputs()
+    """The drjit kernel of the shader's mode, built from its typed inputs (Phong's handed over: the planes' table,
+    uploaded by the kernel, is then held by neither)."""
     if shader.mode == "phong":
-        kernel = drjit_phong.PhongKernel(inputs, shader.shadows)
-        inputs.planes.table = None      # uploaded: the kernel has its own copy
-        return kernel
+        return drjit_phong.PhongKernel(shader.hand_over(), shader.shadows)
+    inputs = shader.kernel_inputs()
     return {"gouraud": GouraudKernel, "flat": FlatKernel, "none": UnlitKernel}[shader.mode](dr, inputs)

@@ -9,6 +9,7 @@ Clipped pieces take their vertices' values from the parent triangle through thei
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -117,6 +118,11 @@ class AttributePlanes:
         num = frag.per_sample(v0)
         num += frag.per_sample(a) * frag.offset
         return num
+
+    def without_table(self) -> "AttributePlanes":
+        """The record without its table (a new one; this one is unchanged), for holders of the planes once a
+        kernel has uploaded the table: its layout (``slots``, origins) stays readable."""
+        return dataclasses.replace(self, table=None)
 
     def attribute(self, num: np.ndarray, name: str) -> np.ndarray:
         """Attribute ``name`` (K, N) from interpolated planes ``num``: divided by the denominator with perspective."""

@@ -9,6 +9,7 @@ same equations (:mod:`adsref.shaders.surface` for ``P``, ``n`` and ``v``, :func:
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,6 +83,14 @@ class PhongShader:
     def kernel_inputs(self) -> PhongInputs:
         """What a Phong kernel reads (with :attr:`shadows`, the shadow tables)."""
         return self.inputs
+
+    def hand_over(self) -> PhongInputs:
+        """:meth:`kernel_inputs` for a kernel that shades this render's samples from here on: the shader's record is
+        replaced by one without the planes' table (a new record; none is changed in place), so that once the
+        kernel has uploaded it, nothing holds the numpy table and it is freed."""
+        inputs = self.inputs
+        self.inputs = dataclasses.replace(inputs, planes=inputs.planes.without_table())
+        return inputs
 
     def shade(self, frag: Fragments) -> Layers:
         ctx, inp = self.ctx, self.inputs
