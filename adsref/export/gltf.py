@@ -34,9 +34,9 @@ import numpy as np
 
 from adsref.files import atomic_path, check_output_file
 from adsref.lights.attenuation import AttenuationModel
+from adsref.lights.types import attenuated, cone, delta_light
 from adsref.scene.attenuation import MODEL_PARAMS
-from adsref.scene.model import (AreaLight, DirectionalLight, PointLight, RectangleLight, RenderSettings, Scene,
-                                SpotLight)
+from adsref.scene.model import RenderSettings, Scene
 
 EXPORT_SUFFIXES = (".glb", ".gltf")
 
@@ -199,9 +199,9 @@ def _punctual(scene: Scene, i: int, light, reading: str) -> tuple[dict, dict]:
     if light.specular is not None:
         _warn(scene, f"lights[{i}]'s separate specular colour")
         extras["specular"] = list(light.specular)
-    if isinstance(light, DirectionalLight):
+    if not attenuated(light):                   # a directional light: no range, no cone
         return out, extras
-    if isinstance(light, SpotLight):
+    if cone(light):
         out["spot"] = {"innerConeAngle": math.radians(light.inner), "outerConeAngle": math.radians(light.outer)}
         if light.inner >= light.outer:
             _warn(scene, f"lights[{i}]'s cone with inner == outer (glTF needs inner < outer)")
@@ -215,7 +215,7 @@ def _punctual(scene: Scene, i: int, light, reading: str) -> tuple[dict, dict]:
             else list(att)
     elif math.isfinite(rng):
         out["range"] = rng
-    if isinstance(light, SpotLight) and read_punctual(out, reading)["falloff"] != light.falloff:
+    if cone(light) and read_punctual(out, reading)["falloff"] != light.falloff:
         _warn(scene, f"lights[{i}]'s spot falloff {light.falloff!r} for the {reading} reading (its curve of the "
                      "cone is another)")
         extras |= {"falloff": light.falloff, "exponent": light.exponent}
@@ -273,7 +273,7 @@ def _toml_light(light) -> dict:
 def _lights(w: _Writer, scene: Scene, reading: str) -> tuple[list[int], list[dict]]:
     defs, nodes, other = [], [], []
     for i, light in enumerate(scene.lights):
-        if isinstance(light, (AreaLight, RectangleLight)):
+        if not delta_light(light):                    # glTF's punctual lights are the delta lights
             _warn(scene, f"lights[{i}], {'an area' if light.type == 'area' else 'a rectangle'} light")
             other.append(_toml_light(light))
             continue
@@ -282,9 +282,9 @@ def _lights(w: _Writer, scene: Scene, reading: str) -> tuple[list[int], list[dic
             out["extras"] = {"adsref": extras}
         defs.append(out)
         kw = {"extensions": {"KHR_lights_punctual": {"light": len(defs) - 1}}, "name": f"lights[{i}]"}
-        if isinstance(light, (PointLight, SpotLight)):
+        if hasattr(light, "position"):
             kw["translation"] = [float(x) for x in light.position]
-        if isinstance(light, (DirectionalLight, SpotLight)):
+        if hasattr(light, "direction"):
             kw["rotation"] = _rotation(light.direction, [0.0, 1.0, 0.0])
         nodes.append(w.node(**kw))
     if defs:

@@ -46,14 +46,15 @@ from typing import Callable
 
 import numpy as np
 
-from adsref.lights.types import module_for
+from adsref.lights import area, rectangle
+from adsref.lights.types import attenuated, cone, delta_light, module_for, sampled_shadows
 from adsref.lights.attenuation import AttenuationModel, is_inverse_square
 from adsref.pipeline.cameras import camera_frame
 from adsref.geometry.world import Geometry, cached_geometry
 from adsref.harness.spot_profile import (MAX_OUTER, PROFILE_SIZE, profile_emitter, profile_error,
                                          profile_supported)
 from adsref.harness.variant import load_mitsuba
-from adsref.scene.model import AreaLight, DirectionalLight, RectangleLight, Scene, SpotLight, specular_color
+from adsref.scene.model import Scene, specular_color
 
 __all__ = ["DIRECT_DELTA", "DIRECT_MIS", "PATH", "MitsubaRender", "ambient_comparable", "orthographic_to_world",
            "radiance_along_rays", "render_mitsuba", "shadowed_pixels"]
@@ -286,7 +287,7 @@ class _Builder:
     def emitter(self, light) -> dict:
         """The light's Mitsuba twin (each light type's ``mitsuba_emitter``, :mod:`adsref.lights`); with
         ``spot_profile = "scene"`` a spot carries its own falloff (:mod:`adsref.harness.spot_profile`)."""
-        if self.spot_profile == "scene" and isinstance(light, SpotLight) and profile_supported(light):
+        if self.spot_profile == "scene" and cone(light) and profile_supported(light):
             return profile_emitter(light, self.mi, self.mi.ScalarTransform4f)
         return module_for(light).mitsuba_emitter(light, self.mi.ScalarTransform4f)
 
@@ -401,7 +402,7 @@ def shadow_notes(scene: Scene, ambient_compared: bool) -> list[str]:
                      "measured difference")
     notes += ambient
     for i, light in enumerate(scene.lights):
-        if isinstance(light, RectangleLight) and light.shadows:
+        if sampled_shadows(light) and light.shadows:
             notes.append(f"light {i}: the rectangle's visible share is estimated from {light.shadow_samples} "
                          "stratified shadow rays per point (noise in penumbrae)")
     return notes
@@ -437,9 +438,9 @@ def render_mitsuba(scene: Scene, spp: int = 64, variant: str | None = None, mode
     geo = cached_geometry(scene)
     with_spec = specular and geo.any_specular
     b = _Builder(mi, scene, geo, spp, with_spec, seed, sampler, spot_profile)
-    delta = [l for l in scene.lights if not isinstance(l, (AreaLight, RectangleLight))]
-    areas = [l for l in scene.lights if isinstance(l, AreaLight)]
-    rects = [l for l in scene.lights if isinstance(l, RectangleLight)]
+    delta = [l for l in scene.lights if delta_light(l)]
+    areas = [l for l in scene.lights if module_for(l) is area]
+    rects = [l for l in scene.lights if module_for(l) is rectangle]
     want_amb = any(a > 0 for a in scene.ambient)
     with_amb = want_amb and ambient_comparable(geo)
     notes = _model_notes(scene, delta, with_spec, mode, want_amb and not with_amb, spot_profile)
@@ -477,19 +478,19 @@ def _model_notes(scene: Scene, delta: list, with_spec: bool, mode: str, ambient_
         notes.append("ambient not comparable: ka != kd (or kd is textured), so Mitsuba's constant emitter cannot "
                      "reproduce ka * A; the comparison leaves ambient out")
     for l in delta:
-        if not isinstance(l, DirectionalLight) and not is_inverse_square(l.attenuation):
+        if attenuated(l) and not is_inverse_square(l.attenuation):
             att = l.attenuation
             desc = list(att) if not isinstance(att, AttenuationModel) else f"{att.model} {dict(att.params)}"
             notes.append(f"attenuation {desc} is not inverse square: Mitsuba's 1/r^2 is the physics "
                          "the difference measures")
-        if isinstance(l, SpotLight) and spot_profile == "scene" and profile_supported(l):
+        if cone(l) and spot_profile == "scene" and profile_supported(l):
             notes.append(f"spot falloff {l.falloff!r} given to Mitsuba's spot as its emission profile (a "
                          f"{PROFILE_SIZE}^2 texture, bilinear: its largest error along a texel row "
                          f"{profile_error(l):.1e})")
-        elif isinstance(l, SpotLight) and spot_profile == "scene":
+        elif cone(l) and spot_profile == "scene":
             notes.append(f"spot cone of {l.outer:g} degrees is too wide for a profile texture (at most "
                          f"{MAX_OUTER:g}): Mitsuba's own linear_angle spot; the falloff {l.falloff!r} is measured")
-        elif isinstance(l, SpotLight) and l.falloff != "linear_angle":
+        elif cone(l) and l.falloff != "linear_angle":
             notes.append(f"spot falloff {l.falloff!r} differs from Mitsuba's linear_angle: measured, not hidden")
     if with_spec and mode == "joint" and any(np.any(np.asarray(specular_color(l)) != np.asarray(l.color))
                                              for l in scene.lights):

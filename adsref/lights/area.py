@@ -14,6 +14,10 @@ toward = directional.toward   # the vector towards the light: the directional l
 map_projection = directional.map_projection   # and its shadow map a directional light's
 
 
+DELTA = False        # a parallelogram of parallel rays (adsref.lights.types.delta_light)
+ATTENUATED = False   # no attenuation: f is 1 or 0 (adsref.lights.types.attenuated)
+
+
 def incident(ops, light, P):
     """``(l, f)``: the directional ``l`` and the mask of :func:`mask`."""
     l = unit_to_light(light)

@@ -8,6 +8,9 @@ from adsref.backends.arrays import const_vec
 from adsref.lights.point import rgb
 
 
+ATTENUATED = False   # parallel rays: no distance to fall off with (adsref.lights.types.attenuated)
+
+
 def unit_to_light(light) -> np.ndarray:
     """``l = -d / |d|`` (float64), the reversed direction the light travels."""
     d = np.asarray(light.direction, dtype=np.float64)

@@ -23,6 +23,8 @@ from adsref.backends.arrays import NUMPY, const_vec, cross, dot, normalize
 from adsref.lights.point import rgb, segment_to, toward_point
 from adsref.scene.model import RectangleLight
 
+DELTA = False                 # an emitting rectangle (adsref.lights.types.delta_light)
+ATTENUATED = False            # its form factor holds its fall-off, no attenuation (adsref.lights.types.attenuated)
 KERNEL_EXACT_SHADOWS = False   # see the module docstring: the stratified shadow samples are numpy's
 SAMPLED_SHADOWS = True         # exact shadows sample the rectangle (ShadowCaster._rectangle), not one segment
 

@@ -11,6 +11,7 @@ from adsref.lights.cones import gltf_cone
 from adsref.lights import point
 from adsref.lights.point import rgb, to_position
 
+CONE = True             # inner, outer, falloff (adsref.lights.types.cone)
 extent = point.extent   # a spot's extent is its position's
 toward = point.toward   # and its shadow rays a point light's
 shadow_segment = point.shadow_segment

@@ -2,8 +2,9 @@
 ray's ``toward(ops, light, P)`` (a vector towards the light: which side of a surface the ray leaves on) and
 ``shadow_segment(ops, light, O) -> (d, tfar)`` (its unit direction and length from the ray origins ``O``),
 ``map_projection(light)`` (its shadow maps' kind), and for
-the rectangle light its exact ``diffuse`` weight.  The one place light types are told apart for shading and
-shadows."""
+the rectangle light its exact ``diffuse`` weight; what each type is (:func:`delta_light`, :func:`attenuated`,
+:func:`cone`) for the exporters and the Mitsuba harness.  The one place light types are told apart for shading,
+shadows and export."""
 
 from __future__ import annotations
 
@@ -25,6 +26,24 @@ def kernel_exact_shadows(light) -> bool:
     ``KERNEL_EXACT_SHADOWS``; every type but the rectangle, whose reason :mod:`adsref.lights.rectangle` gives).
     The kernel shades every type, and looks every type's shadow maps up."""
     return getattr(module_for(light), "KERNEL_EXACT_SHADOWS", True)
+
+
+def delta_light(light) -> bool:
+    """Whether the light is a delta light, lighting each point from one position or direction (a module's
+    ``DELTA``: point, spot and directional lights; not the area and rectangle lights): glTF's
+    ``KHR_lights_punctual`` lights and Mitsuba's delta emitters."""
+    return getattr(module_for(light), "DELTA", True)
+
+
+def attenuated(light) -> bool:
+    """Whether the light's ``f`` falls off with distance by its ``attenuation`` (a module's ``ATTENUATED``:
+    point and spot lights)."""
+    return getattr(module_for(light), "ATTENUATED", True)
+
+
+def cone(light) -> bool:
+    """Whether the light has a spot cone (``inner``, ``outer``, ``falloff``; a module's ``CONE``: the spot)."""
+    return getattr(module_for(light), "CONE", False)
 
 
 def sampled_shadows(light) -> bool:
