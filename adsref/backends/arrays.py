@@ -16,9 +16,11 @@ Two precisions meet in the equations: light vectors may be computed in float64
 :meth:`f64` convert.  Bit-level work on float32 (the shadow-ray origin offset of
 :func:`adsref.shadows.rays.offset_ray`) uses :meth:`int32` (a truncating
 conversion), :meth:`float_as_int` and :meth:`int_as_float` (the bits
-reinterpreted, CUDA's ``__float_as_int`` and ``__int_as_float``).  Where a result leaves the equations,
-:meth:`vector` gives each backend's own vector (a (3, N) numpy array, a drjit list), and :meth:`replace_lanes`
-puts fallback values into the lanes of a mask (numpy computes them at those lanes only).
+reinterpreted, CUDA's ``__float_as_int`` and ``__int_as_float``); the triangle setup
+(:mod:`adsref.pipeline.raster.equations`) snaps with :meth:`rint` and :meth:`int64`, clips images with
+:meth:`int_const` and builds outcodes with :meth:`bits`.  Where a result leaves the equations, :meth:`vector`
+gives each backend's own vector (a (3, N) numpy array, a drjit list), and :meth:`replace_lanes` puts fallback
+values into the lanes of a mask (numpy computes them at those lanes only).
 """
 
 from __future__ import annotations
@@ -74,6 +76,28 @@ class NumpyArrays:
     def int_as_float(x):
         """The bits of int32 ``x`` as float32 (a view, no copy)."""
         return x.view(np.float32)
+
+    @staticmethod
+    def bits(conditions):
+        """uint8 flags: bit k set where ``conditions[k]`` holds (an iterable of bool arrays, at most 8)."""
+        code = None
+        for bit, cond in enumerate(conditions):
+            if code is None:
+                code = np.zeros(np.shape(cond), dtype=np.uint8)
+            code |= cond.astype(np.uint8) << bit
+        return code
+
+    rint = staticmethod(np.rint)
+
+    @staticmethod
+    def int64(x):
+        """float64 -> int64 (integral values, as :meth:`rint` gives them)."""
+        return x.astype(np.int64)
+
+    @staticmethod
+    def int_const(value, like=None):
+        """An integer scene value (an image size) as a Python int."""
+        return int(value)
 
     @staticmethod
     def vector(components):
@@ -138,6 +162,25 @@ class DrjitArrays:
     def int_as_float(self, x):
         """The bits of int32 ``x`` as float32 (``reinterpret_array``)."""
         return self.dr.reinterpret_array(self.L.Float, x)
+
+    def bits(self, conditions):
+        """UInt32 flags: bit k set where ``conditions[k]`` holds."""
+        U = self.L.UInt32
+        code = U(0)
+        for bit, cond in enumerate(conditions):
+            code |= self.dr.select(cond, U(1 << bit), U(0))
+        return code
+
+    def rint(self, x):
+        """Round to the nearest integer, ties to even (numpy's ``rint``)."""
+        return self.dr.round(x)
+
+    def int64(self, x):
+        return self.L.Int64(x)
+
+    def int_const(self, value, like):
+        """An opaque integer of ``like``'s type: a kernel parameter (another image size reuses the kernel)."""
+        return self.dr.opaque(type(like), int(value))
 
     def vector(self, components):
         """The components as a list (floats as float32 arrays of width 1)."""

@@ -10,12 +10,13 @@ as a few fused kernels: the temporaries are registers, only the outputs touch
 memory (drjit's allocator reuses it from one render to the next), and the
 outputs reach numpy as views of drjit's buffers (no copy).
 
-Every operation is the numpy reference's, in the same order (no fused
-multiply-add: LLVM does not contract drjit's separate products and sums), so
-the results are the same, bit for bit: the snapped coordinates, edge
-functions, top-left biases and bounding boxes (int64, exact), and the float64
-screen coordinates, depth and attribute planes (tests/test_setup.py).  The
-integer floor divisions are by 256, an arithmetic shift.  Clipping stays in
+The arithmetic is the numpy reference's own, :mod:`adsref.pipeline.raster.equations`
+recorded over drjit's ``ops`` (no fused multiply-add: LLVM does not contract
+drjit's separate products and sums), so the results are the same, bit for bit:
+the snapped coordinates, edge functions, top-left biases and bounding boxes
+(int64, exact), and the float64 screen coordinates, depth and attribute planes
+(tests/test_setup.py).  What this module writes is the data flow: gathers from
+the vertex pool, the culling pass's compaction, and the scatters of the outputs.  Clipping stays in
 numpy (:func:`adsref.pipeline.raster.clip_pieces`): only triangles that cross
 the near or far plane or the guard band are clipped, usually none or a few;
 their pieces are appended to the vertex pool and set up by the same kernel.
@@ -27,10 +28,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from adsref.backends.arrays import DrjitArrays
 from adsref.backends.runtime import drjit_modules
-from adsref.pipeline.clipping import GUARD
 from adsref.pipeline.attributes import Rotated, piece_weights
-from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep, Triangles, clip_pieces
+from adsref.pipeline.raster import SUBPIXEL, RasterPrep, Triangles, clip_pieces
+import adsref.pipeline.raster.equations as eq
 
 CHUNK = 1 << 22          # triangles per culling pass (bounds the compaction's index arrays)
 _faces_cache: list = []  # (faces array, its uint32 drjit copy): a mesh's faces are uploaded once
@@ -55,15 +57,15 @@ def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
     V = len(vertices)
     if V == 0:
         return np.zeros((0, 4)), np.zeros(0)
+    ops = DrjitArrays(dr, L)
     flat = F64(np.ascontiguousarray(vertices, dtype=np.float64).ravel())
     i = dr.arange(L.UInt32, V)
     x, y, z = (dr.gather(F64, flat, i * 3 + c) for c in range(3))
-    M, v = _opaque(dr, F64, frame.view_proj), _opaque(dr, F64, frame.view[2:3])[0]
     clip = dr.empty(F64, 4 * V)
     dr.eval(clip)
     for k in range(4):
-        dr.scatter(clip, x * M[k][0] + y * M[k][1] + z * M[k][2] + M[k][3], i * 4 + k, mode=dr.ReduceMode.Permute)
-    view_z = -(x * v[0] + y * v[1] + z * v[2] + v[3])
+        dr.scatter(clip, eq.homogeneous_row(ops, x, y, z, frame.view_proj[k]), i * 4 + k, mode=dr.ReduceMode.Permute)
+    view_z = -eq.homogeneous_row(ops, x, y, z, frame.view[2])
     dr.eval(clip, view_z)
     return clip.numpy().reshape(V, 4), view_z.numpy()
 
@@ -73,29 +75,11 @@ def _opaque(dr, T, matrix: np.ndarray):
     return [[dr.opaque(T, float(a)) for a in row] for row in np.asarray(matrix, dtype=np.float64)]
 
 
-def _outcode(dr, L, x, y, z, w):
-    """:func:`adsref.pipeline.raster.outcodes` of one vertex: bit k where ``PLANES[k] . (x, y, z, w) < 0``."""
-    gw = w * GUARD
-    code = L.UInt32(0)
-    for bit, d in enumerate((z + w, w - z, gw - x, x + gw, gw - y, y + gw)):
-        code |= dr.select(d < 0.0, L.UInt32(1 << bit), L.UInt32(0))
-    return code
-
-
-def _screen(L, x, y, w, width: int, height: int):
-    """:func:`adsref.pipeline.raster._to_screen`: ``X = (x/w + 1) W/2``, ``Y = (1 - y/w) H/2``, ``q = 1/w``; and
-    the snapped ``rint(256 X)``, ``rint(256 Y)`` (int64; ties to even, as numpy's ``rint``)."""
-    import drjit as dr
-
-    q = 1.0 / w
-    X = (x * q + 1.0) * dr.opaque(L.Float64, 0.5 * width)     # image sizes as kernel parameters: one kernel for all
-    Y = (1.0 - y * q) * dr.opaque(L.Float64, 0.5 * height)
-    return X, Y, q, L.Int64(dr.round(X * SUBPIXEL)), L.Int64(dr.round(Y * SUBPIXEL))
-
-
-def _area2(P, Q):
-    """Twice the signed area ``(P1 - P0)(Q2 - Q0) - (P2 - P0)(Q1 - Q0)`` (:func:`adsref.pipeline.raster._area2`)."""
-    return (P[1] - P[0]) * (Q[2] - Q[0]) - (P[2] - P[0]) * (Q[1] - Q[0])
+def _screen(ops, x, y, w, width: int, height: int):
+    """:func:`adsref.pipeline.raster.equations.screen` (``X``, ``Y``, ``q = 1/w``; the image sizes kernel
+    parameters: one kernel for all) and the snapped ``rint(256 X)``, ``rint(256 Y)`` (int64)."""
+    X, Y, q = eq.screen(ops, x, y, w, width, height)
+    return X, Y, q, eq.snap(ops, X), eq.snap(ops, Y)
 
 
 def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, height: int, cull_back: bool,
@@ -140,21 +124,22 @@ def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, h
 def _cull(dr, L, pool, fidx, start: int, stop: int, width: int, height: int, cull_back: bool):
     """Faces ``start..stop``: ``(unclipped faces that survive culling, faces to clip)``, int64 numpy index arrays,
     exactly as :func:`adsref.pipeline.raster.setup_triangles` decides them."""
+    ops = DrjitArrays(dr, L)
     f = dr.arange(L.UInt32, start, stop)
     codes, Xf, Yf = [], [], []
     for i in range(3):
         v = dr.gather(L.UInt32, fidx, f * 3 + i) * 4
         x, y, z, w = (dr.gather(L.Float64, pool, v + c) for c in range(4))
-        code = _outcode(dr, L, x, y, z, w)
+        code = eq.outcode(ops, x, y, z, w)
         inside = code == 0                        # screen coordinates only where w > 0 is guaranteed, as numpy
         x, y, w = dr.select(inside, x, 0.0), dr.select(inside, y, 0.0), dr.select(inside, w, 1.0)
-        _, _, _, xf, yf = _screen(L, x, y, w, width, height)
+        _, _, _, xf, yf = _screen(ops, x, y, w, width, height)
         codes.append(code)
         Xf.append(xf)
         Yf.append(yf)
     touched = (codes[0] | codes[1] | codes[2]) != 0
     rejected = (codes[0] & codes[1] & codes[2]) != 0
-    area2 = _area2(Xf, Yf)
+    area2 = eq.area2(Xf, Yf)
     keep = ~touched & (area2 != 0)
     if cull_back:
         keep &= area2 <= 0                        # back faces (clockwise on screen: area2 > 0) culled
@@ -181,21 +166,21 @@ def _triangles(dr, L, pool, depth, vids, lineage: dict, width: int, height: int,
                           table=table)
         return Triangles(X=e, Y=e, Xf=e.astype(np.int64), Yf=e.astype(np.int64), q=e, z=e, back=np.zeros(0, bool),
                          perspective=perspective, prep=prep, plane_builder=vertex_planes, **lineage)
+    ops = DrjitArrays(dr, L)
     r = dr.arange(L.UInt32, R)
     X, Y, q, z, Xf, Yf = [], [], [], [], [], []
     for i in range(3):
         v = dr.gather(L.UInt32, vids, r * 3 + i)
         x, y, w = (dr.gather(F64, pool, v * 4 + c) for c in (0, 1, 3))
-        for lst, value in zip((X, Y, q, Xf, Yf), _screen(L, x, y, w, width, height)):
+        for lst, value in zip((X, Y, q, Xf, Yf), _screen(ops, x, y, w, width, height)):
             lst.append(value)
         z.append(dr.gather(F64, depth, v))
     # slivers interpolate on the snapped triangle (raster.snapped_where_sliver)
     Xs, Ys = [F64(a) / SUBPIXEL for a in Xf], [F64(a) / SUBPIXEL for a in Yf]
-    a_snap = _area2(Xs, Ys)
-    sliver = ~(dr.abs(_area2(X, Y) - a_snap) <= 1e-3 * dr.abs(a_snap))
+    sliver = eq.sliver(ops, X, Y, Xs, Ys)
     X = [dr.select(sliver, a, b) for a, b in zip(Xs, X)]
     Y = [dr.select(sliver, a, b) for a, b in zip(Ys, Y)]
-    back = _area2(Xf, Yf) > 0
+    back = eq.area2(Xf, Yf) > 0
     out = {name: dr.empty(F64, 3 * R) for name in ("X", "Y", "q", "z", "dplane")}
     out.update({name: dr.empty(I64, 3 * R) for name in ("Xf", "Yf")})
     table = dr.empty(I64, 12 * R)
@@ -204,12 +189,13 @@ def _triangles(dr, L, pool, depth, vids, lineage: dict, width: int, height: int,
     for i in range(3):
         for name, vals in (("X", X), ("Y", Y), ("q", q), ("z", z), ("Xf", Xf), ("Yf", Yf)):
             dr.scatter(out[name], vals[i], r * 3 + i, mode=_PERMUTE)
-    for e, coeffs in enumerate(_edges(dr, Xf, Yf)):
+    for e, coeffs in enumerate(eq.edges(ops, Xf, Yf)):
         for m, value in enumerate(coeffs):
             dr.scatter(table, value, r * 12 + (4 * e + m), mode=_PERMUTE)
-    for c, value in enumerate(_depth_plane(dr, X, Y, q if perspective else z)):
+    lam = eq.barycentric_planes(ops, X, Y)
+    for c, value in enumerate(eq.depth_plane(lam, q if perspective else z)):
         dr.scatter(out["dplane"], value, r + c * dr.opaque(L.UInt32, R), mode=_PERMUTE)
-    box = _bounding_box(dr, Xf, Yf, width, height)
+    box = eq.bounding_box(ops, Xf, Yf, width, height)
     origin = [F64(L.Float(X[0])), F64(L.Float(Y[0]))]   # raster.plane_origin: the first vertex, rounded to float32
     dr.eval(back, *box, *origin, table, *out.values())
     n = {k: v.numpy() for k, v in out.items()}
@@ -220,57 +206,6 @@ def _triangles(dr, L, pool, depth, vids, lineage: dict, width: int, height: int,
                      Yf=n["Yf"].reshape(R, 3), q=n["q"].reshape(R, 3), z=n["z"].reshape(R, 3), back=back.numpy(),
                      perspective=perspective, prep=prep, plane_builder=vertex_planes,
                      origin=tuple(o.numpy() for o in origin), **lineage)
-
-
-def _edges(dr, Xf, Yf):
-    """:func:`adsref.pipeline.raster._edges`: per edge i (opposite vertex i) the integers ``(A, B, C, T)``,
-    ``E_i = A x + B y + C`` positive inside, ``T`` 0 on top and left edges, else 1."""
-    raw = []
-    for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        raw.append((-(Yf[k] - Yf[j]), Xf[k] - Xf[j], Xf[j] * Yf[k] - Xf[k] * Yf[j]))
-    A0, B0, C0 = raw[0]
-    area2 = A0 * Xf[0] + B0 * Yf[0] + C0
-    sgn = dr.select(area2 > 0, type(area2)(1), type(area2)(-1))
-    out = []
-    for A, B, C in raw:
-        A, B, C = A * sgn, B * sgn, C * sgn
-        top_left = (A > 0) | ((A == 0) & (B > 0))
-        out.append((A, B, C, dr.select(top_left, type(A)(0), type(A)(1))))
-    return out
-
-
-def _bounding_box(dr, Xf, Yf, width: int, height: int):
-    """Rows and columns whose sample centres lie in the snapped extent: ``ceil((min - 128)/256) ..
-    floor((max - 128)/256)``, clipped to the image (:func:`adsref.pipeline.raster.prepare_raster`); ``>> 8`` is
-    the floor division by 256 of the two's-complement integers."""
-    ymin = dr.minimum(dr.minimum(Yf[0], Yf[1]), Yf[2])
-    ymax = dr.maximum(dr.maximum(Yf[0], Yf[1]), Yf[2])
-    xmin = dr.minimum(dr.minimum(Xf[0], Xf[1]), Xf[2])
-    xmax = dr.maximum(dr.maximum(Xf[0], Xf[1]), Xf[2])
-    last_row, last_col = (dr.opaque(type(ymin), n - 1) for n in (height, width))
-    i0 = dr.maximum(-((HALF - ymin) >> 8), 0)
-    i1 = dr.minimum((ymax - HALF) >> 8, last_row)
-    j0 = dr.maximum(-((HALF - xmin) >> 8), 0)
-    j1 = dr.minimum((xmax - HALF) >> 8, last_col)
-    return i0, i1, j0, j1
-
-
-def _barycentric_planes(dr, X, Y):
-    """:func:`adsref.pipeline.raster.barycentric_planes`: ``lambda_i = a_i x + b_i y + c_i`` as ``[(a, b, c)]_i``."""
-    area2 = _area2(X, Y)
-    inv = dr.select(area2 != 0, 1.0 / area2, 0.0)
-    lam = []
-    for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        lam.append((-(Y[k] - Y[j]) * inv, (X[k] - X[j]) * inv, (X[j] * Y[k] - X[k] * Y[j]) * inv))
-    return lam
-
-
-def _depth_plane(dr, X, Y, v):
-    """:func:`adsref.pipeline.raster.depth_planes`: ``(a, b, c) = sum_k lambda_k v_k``, in vertex order."""
-    lam = _barycentric_planes(dr, X, Y)
-    return [lam[0][c] * v[0] + lam[1][c] * v[1] + lam[2][c] * v[2] for c in range(3)]
 
 
 def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space: bool,
@@ -296,10 +231,9 @@ def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space:
     Y = [dr.gather(F64, F64(np.ascontiguousarray(tris.Y).ravel()), r * 3 + i) for i in range(3)]
     qs = F64(np.ascontiguousarray(tris.q).ravel())
     w = [dr.gather(F64, qs, r * 3 + i) if perspective else F64(1.0) for i in range(3)]
-    lam = _barycentric_planes(dr, X, Y)
+    lam = eq.barycentric_planes(DrjitArrays(dr, L), X, Y)
     X0, Y0 = F64(L.Float(X[0])), F64(L.Float(Y[0]))      # the plane origin, rounded to float32
-    weights = [[lam[i][0] for i in range(3)], [lam[i][1] for i in range(3)],
-               [lam[i][0] * X0 + lam[i][1] * Y0 + lam[i][2] for i in range(3)]]
+    weights = eq.plane_weights(lam, X0, Y0)
     gather = _VertexValues(dr, L, tris, geo.faces, screen_space)
     base = r * ((K + 1) * 3)
     col = 0
@@ -316,10 +250,9 @@ def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space:
 
 
 def _store_plane(dr, T, out, at, weights, wv) -> None:
-    """Scatter the plane ``(a, b, c)_c = sum_i weights[c][i] wv_i`` (in vertex order, as numpy), as type ``T``,
-    at ``at + c``."""
-    for c in range(3):
-        value = weights[c][0] * wv[0] + weights[c][1] * wv[1] + weights[c][2] * wv[2]
+    """Scatter the plane ``(a, b, c)`` of :func:`adsref.pipeline.raster.equations.interpolated_plane` (in vertex
+    order, as numpy), as type ``T``, at ``at + c``."""
+    for c, value in enumerate(eq.interpolated_plane(weights, wv)):
         dr.scatter(out, T(value), at + c, mode=dr.ReduceMode.Permute)
 
 

@@ -1,5 +1,6 @@
 """Rasterization: triangle setup, exact fixed-point coverage, z-buffer, visibility buffer, in two stages:
-:mod:`adsref.pipeline.raster.triangles` (setup: :class:`Triangles`, :class:`RasterPrep`) and
+:mod:`adsref.pipeline.raster.triangles` (setup: :class:`Triangles`, :class:`RasterPrep`; its arithmetic
+:mod:`adsref.pipeline.raster.equations`, over ``ops``, which the drjit setup runs too) and
 :mod:`adsref.pipeline.raster.spans` (the span solver and z-buffer: :class:`Spans`, :class:`Fragments`); this
 package holds their names (``transform`` and ``setup`` make it the numpy setup stage).
 

@@ -2,7 +2,8 @@
 exact integer edge functions, bounding boxes and depth planes the span solver reads.
 
 Its records: :class:`Triangles` (the screen triangles) and :class:`RasterPrep` (their rasterization constants,
-shared by every band).  The drjit setup (:mod:`adsref.backends.drjit_setup`) gives the same integers and floats.
+shared by every band).  The arithmetic is :mod:`adsref.pipeline.raster.equations`, which the drjit setup
+(:mod:`adsref.backends.drjit_setup`) runs too: the same integers and floats.
 """
 
 from __future__ import annotations
@@ -12,10 +13,10 @@ from typing import Callable
 
 import numpy as np
 
-from adsref.pipeline.clipping import GUARD, clip_triangles
-
-SUBPIXEL = 256          # 8 bits of sub-pixel precision
-HALF = SUBPIXEL // 2
+from adsref.backends.arrays import NUMPY
+from adsref.pipeline.clipping import clip_triangles
+import adsref.pipeline.raster.equations as eq
+from adsref.pipeline.raster.equations import HALF, SUBPIXEL  # noqa: F401  (the raster package's names)
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,11 +74,7 @@ class Triangles:
 
 def _to_screen(clip: np.ndarray, width: int, height: int):
     """Clip -> pixel coordinates: ``X = (x/w + 1) W/2``, ``Y = (1 - y/w) H/2`` (row 0 at the top)."""
-    w = clip[..., 3]
-    inv_w = 1.0 / w
-    X = (clip[..., 0] * inv_w + 1.0) * (0.5 * width)
-    Y = (1.0 - clip[..., 1] * inv_w) * (0.5 * height)
-    return X, Y, inv_w
+    return eq.screen(NUMPY, clip[..., 0], clip[..., 1], clip[..., 3], width, height)
 
 
 def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
@@ -85,16 +82,15 @@ def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
     world-space vertices (camera matrices: :mod:`adsref.pipeline.cameras`).
 
     Written as sums of products in column order rather than a matrix
-    product: BLAS's threads fight drjit's pool for the cores (a 3-column
-    product took 3 to 500 ms here), and the drjit setup's
-    :func:`adsref.backends.drjit_setup.transform` repeats these operations exactly.
+    product (:func:`adsref.pipeline.raster.equations.homogeneous_row`): BLAS's threads fight drjit's pool for
+    the cores (a 3-column product took 3 to 500 ms here), and the drjit setup's
+    :func:`adsref.backends.drjit_setup.transform` records the same function.
     """
-    M, v = frame.view_proj, frame.view[2]
     x, y, z = vertices[:, 0], vertices[:, 1], vertices[:, 2]
     clip = np.empty((len(vertices), 4))
     for i in range(4):
-        clip[:, i] = x * M[i, 0] + y * M[i, 1] + z * M[i, 2] + M[i, 3]
-    return clip, -(x * v[0] + y * v[1] + z * v[2] + v[3])
+        clip[:, i] = eq.homogeneous_row(NUMPY, x, y, z, frame.view_proj[i])
+    return clip, -eq.homogeneous_row(NUMPY, x, y, z, frame.view[2])
 
 
 def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, height: int, cull_back: bool,
@@ -108,18 +104,9 @@ def setup(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, h
 
 
 def outcodes(clip: np.ndarray) -> np.ndarray:
-    """Outcodes (V,) uint8 of clip-space vertices: bit k set where the vertex is outside ``PLANES[k]``.
-
-    ``plane . (x, y, z, w) < 0``, written out as the one addition each plane
-    needs (``z + w``, ``w - z``, ``16 w -+ x``, ``16 w -+ y``; the products by 0,
-    1 and 16 are exact), so the drjit kernel decides every vertex the same way.
-    """
-    x, y, z, w = clip[:, 0], clip[:, 1], clip[:, 2], clip[:, 3]
-    gw = GUARD * w
-    code = np.zeros(len(clip), dtype=np.uint8)
-    for bit, d in enumerate((z + w, w - z, gw - x, x + gw, gw - y, y + gw)):   # the order of PLANES
-        code |= (d < 0.0).astype(np.uint8) << bit
-    return code
+    """Outcodes (V,) uint8 of clip-space vertices: bit k set where the vertex is outside ``PLANES[k]``
+    (:func:`adsref.pipeline.raster.equations.outcode`, the order of ``PLANES``)."""
+    return eq.outcode(NUMPY, clip[:, 0], clip[:, 1], clip[:, 2], clip[:, 3])
 
 
 def setup_triangles(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, width: int, height: int,
@@ -141,8 +128,7 @@ def setup_triangles(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, wid
     safe = np.where(inside_v[:, None], clip, [0.0, 0.0, 0.0, 1.0])
     Xv, Yv, qv = _to_screen(safe, width, height)
     del safe
-    Xfv = np.rint(Xv * SUBPIXEL).astype(np.int64)
-    Yfv = np.rint(Yv * SUBPIXEL).astype(np.int64)
+    Xfv, Yfv = eq.snap(NUMPY, Xv), eq.snap(NUMPY, Yv)
 
     fd = faces[~touched]
     area2 = _area2(Xfv[fd], Yfv[fd])
@@ -173,8 +159,7 @@ def clip_pieces(clip: np.ndarray, view_z: np.ndarray, faces: np.ndarray, cidx: n
     coordinates (P, 3, 4), for the drjit setup, which computes their screen coordinates itself)."""
     pieces, pb, pp = clip_triangles(clip[faces[cidx]])
     Xp, Yp, qp = _to_screen(pieces, width, height)
-    Xfp = np.rint(Xp * SUBPIXEL).astype(np.int64)
-    Yfp = np.rint(Yp * SUBPIXEL).astype(np.int64)
+    Xfp, Yfp = eq.snap(NUMPY, Xp), eq.snap(NUMPY, Yp)
     ap = _area2(Xfp, Yfp)
     bp = ap > 0
     kp = (ap != 0) & ~(bp & cull_back)
@@ -191,48 +176,32 @@ def snapped_where_sliver(X: np.ndarray, Y: np.ndarray, Xf: np.ndarray, Yf: np.nd
     near-degenerate triangles: ``|area - snapped area| > 1e-3 |snapped area|``): there the snapped triangle, the
     one coverage tested, keeps every covered sample's barycentrics in [0, 1] and its area non-zero."""
     Xs, Ys = Xf / SUBPIXEL, Yf / SUBPIXEL
-    a_exact = _area2(X, Y)
-    a_snap = _area2(Xs, Ys)
-    sliver = ~(np.abs(a_exact - a_snap) <= 1e-3 * np.abs(a_snap))
+    sliver = eq.sliver(NUMPY, X.T, Y.T, Xs.T, Ys.T)
     return np.where(sliver[:, None], Xs, X), np.where(sliver[:, None], Ys, Y)
 
 
 def _area2(Xf: np.ndarray, Yf: np.ndarray) -> np.ndarray:
-    """Twice the signed area of snapped triangles (exact int64); negative for counter-clockwise in NDC."""
-    return (Xf[:, 1] - Xf[:, 0]) * (Yf[:, 2] - Yf[:, 0]) - (Xf[:, 2] - Xf[:, 0]) * (Yf[:, 1] - Yf[:, 0])
+    """Twice the signed area of (R, 3) triangles (exact int64 for snapped ones; :func:`equations.area2`)."""
+    return eq.area2(Xf.T, Yf.T)
 
 
 def _edges(Xf: np.ndarray, Yf: np.ndarray):
-    """Integer edge functions ``E_i = A_i x + B_i y + C_i`` (i opposite vertex i), oriented positive inside.
-
-    ``E_i(p) = (X_k - X_j)(p_y - Y_j) - (Y_k - Y_j)(p_x - X_j)`` for cyclic
-    ``(i, j, k)``; ``E_i(V_i)`` is twice the signed area.  Also returns the
-    top-left bias ``t_i`` (0 on top/left edges, 1 elsewhere): covered iff
-    ``E_i - t_i >= 0`` for all three edges.
-    """
-    j = np.array([1, 2, 0])
-    k = np.array([2, 0, 1])
-    A = -(Yf[:, k] - Yf[:, j])
-    B = Xf[:, k] - Xf[:, j]
-    C = Xf[:, j] * Yf[:, k] - Xf[:, k] * Yf[:, j]
-    area2 = A[:, 0] * Xf[:, 0] + B[:, 0] * Yf[:, 0] + C[:, 0]
-    sgn = np.where(area2 > 0, 1, -1)[:, None]
-    A, B, C = A * sgn, B * sgn, C * sgn
-    # y grows downwards: a left edge has the inside to its right (A > 0); a top edge is horizontal with the inside below (B > 0)
-    top_left = (A > 0) | ((A == 0) & (B > 0))
-    return A, B, C, np.where(top_left, 0, 1)
+    """Integer edge functions ``E_i = A_i x + B_i y + C_i`` and top-left biases ``T_i`` of (R, 3) snapped
+    triangles, each (3 [edge], R) int64 (:func:`adsref.pipeline.raster.equations.edges`)."""
+    per_edge = eq.edges(NUMPY, Xf.T, Yf.T)
+    return tuple(np.stack([e[m] for e in per_edge]) for m in range(4))
 
 
 def barycentric_planes(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """Screen-space barycentrics as planes: ``lambda_i(x, y) = a_i x + b_i y + c_i``; (R, 3 [i], 3 [a, b, c]) float64."""
-    j = np.array([1, 2, 0])
-    k = np.array([2, 0, 1])
-    a = -(Y[:, k] - Y[:, j])
-    b = X[:, k] - X[:, j]
-    c = X[:, j] * Y[:, k] - X[:, k] * Y[:, j]
-    area2 = (X[:, 1] - X[:, 0]) * (Y[:, 2] - Y[:, 0]) - (X[:, 2] - X[:, 0]) * (Y[:, 1] - Y[:, 0])
-    inv = np.divide(1.0, area2, out=np.zeros_like(area2), where=area2 != 0)[:, None]
-    return np.stack([a * inv, b * inv, c * inv], axis=-1)
+    """Screen-space barycentrics as planes: ``lambda_i(x, y) = a_i x + b_i y + c_i``; (R, 3 [i], 3 [a, b, c]) float64
+    (:func:`adsref.pipeline.raster.equations.barycentric_planes`)."""
+    with np.errstate(divide="ignore"):
+        lam = eq.barycentric_planes(NUMPY, X.T, Y.T)
+    out = np.empty((len(X), 3, 3))
+    for i in range(3):
+        for m in range(3):
+            out[:, i, m] = lam[i][m]
+    return out
 
 
 def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool, dtype=np.float32) -> np.ndarray:
@@ -252,9 +221,10 @@ def attribute_planes(tris: Triangles, values: np.ndarray, perspective: bool, dty
     wv = np.concatenate([values * w[:, :, None], w[:, :, None]], axis=2)   # (R, 3, K + 1)
     out = np.empty((len(tris), wv.shape[2], 3), dtype=dtype)
     X0, Y0 = plane_origin(tris)
-    lam0 = lam[:, :, 0] * X0[:, None] + lam[:, :, 1] * Y0[:, None] + lam[:, :, 2]   # barycentrics at (X0, Y0)
-    for c, weights in enumerate((lam[:, :, 0], lam[:, :, 1], lam0)):   # sums in vertex order, as the drjit setup
-        out[:, :, c] = weights[:, 0:1] * wv[:, 0] + weights[:, 1:2] * wv[:, 1] + weights[:, 2:3] * wv[:, 2]
+    columns = [[lam[:, i, m:m + 1] for m in range(3)] for i in range(3)]   # (R, 1): broadcast over the K + 1
+    weights = eq.plane_weights(columns, X0[:, None], Y0[:, None])
+    for c, plane in enumerate(eq.interpolated_plane(weights, [wv[:, 0], wv[:, 1], wv[:, 2]])):
+        out[:, :, c] = plane
     return out
 
 
@@ -305,27 +275,17 @@ class RasterPrep:
 
 def prepare_raster(tris: Triangles, width: int, height: int) -> RasterPrep:
     """Bounding boxes, edge functions and depth planes of all triangles (:func:`setup` keeps them as ``prep``)."""
-    Xf, Yf = tris.Xf, tris.Yf
-    ymin = np.minimum(np.minimum(Yf[:, 0], Yf[:, 1]), Yf[:, 2])
-    ymax = np.maximum(np.maximum(Yf[:, 0], Yf[:, 1]), Yf[:, 2])
-    xmin = np.minimum(np.minimum(Xf[:, 0], Xf[:, 1]), Xf[:, 2])
-    xmax = np.maximum(np.maximum(Xf[:, 0], Xf[:, 1]), Xf[:, 2])
-    # rows (columns) whose centre lies within the snapped extent: ceil((min - 128)/256) .. floor((max - 128)/256)
-    i0 = np.maximum(-((HALF - ymin) // SUBPIXEL), 0)
-    i1 = np.minimum((ymax - HALF) // SUBPIXEL, height - 1)
-    j0 = np.maximum(-((HALF - xmin) // SUBPIXEL), 0)
-    j1 = np.minimum((xmax - HALF) // SUBPIXEL, width - 1)
-    A, B, C, T = (np.ascontiguousarray(x.T) for x in _edges(Xf, Yf))
-    dplane = np.ascontiguousarray(depth_planes(tris).T)
-    return RasterPrep(i0, i1, j0, j1, A, B, C, T, dplane)
+    i0, i1, j0, j1 = eq.bounding_box(NUMPY, tris.Xf.T, tris.Yf.T, width, height)
+    return RasterPrep(i0, i1, j0, j1, *_edges(tris.Xf, tris.Yf), depth_planes(tris))
 
 
 def depth_planes(tris: Triangles) -> np.ndarray:
-    """Screen-space plane ``(a, b, c)`` of the z-buffer's depth value, per triangle.
+    """Screen-space plane ``(a, b, c)`` (3, R) of the z-buffer's depth value, per triangle
+    (:func:`adsref.pipeline.raster.equations.depth_plane`).
 
     ``1/w`` for perspective (affine in screen space, larger is nearer) and the
     view depth for orthographic cameras (affine, smaller is nearer).
     """
     v = tris.q if tris.perspective else tris.z
     lam = tris.barycentrics()
-    return lam[:, 0] * v[:, 0:1] + lam[:, 1] * v[:, 1:2] + lam[:, 2] * v[:, 2:3]   # vertex order, as the drjit setup
+    return np.stack(eq.depth_plane([[lam[:, i, c] for c in range(3)] for i in range(3)], v.T))
