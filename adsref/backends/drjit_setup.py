@@ -70,11 +70,6 @@ def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
     return clip.numpy().reshape(V, 4), view_z.numpy()
 
 
-def _opaque(dr, T, matrix: np.ndarray):
-    """The entries of ``matrix`` as opaque drjit scalars of type ``T``: kernel parameters, not compiled-in constants."""
-    return [[dr.opaque(T, float(a)) for a in row] for row in np.asarray(matrix, dtype=np.float64)]
-
-
 def _screen(ops, x, y, w, width: int, height: int):
     """:func:`adsref.pipeline.raster.equations.screen` (``X``, ``Y``, ``q = 1/w``; the image sizes kernel
     parameters: one kernel for all) and the snapped ``rint(256 X)``, ``rint(256 Y)`` (int64)."""
@@ -293,19 +288,17 @@ class _VertexValues:
             return per_vertex
         F64 = L.Float64
         b = [[dr.gather(F64, self.bary, self.p * 9 + (3 * i + j), self.piece) for j in range(3)] for i in range(3)]
-        return [dr.select(self.piece, b[i][0] * per_vertex[0] + b[i][1] * per_vertex[1] + b[i][2] * per_vertex[2],
-                          per_vertex[i]) for i in range(3)]
+        return [dr.select(self.piece, v, per_vertex[i]) for i, v in enumerate(eq.interpolated_plane(b, per_vertex))]
 
     def _column(self, attr, k: int, v, active):
-        """Column ``k`` of ``attr`` at vertices ``v`` (lanes ``active``); a :class:`Rotated` is turned here,
-        ``v_0 M_k0 + v_1 M_k1 + v_2 M_k2`` as :meth:`adsref.pipeline.attributes.Rotated.apply`."""
+        """Column ``k`` of ``attr`` at vertices ``v`` (lanes ``active``); a :class:`Rotated` is turned here by
+        :func:`adsref.pipeline.raster.equations.linear_row`, as :meth:`adsref.pipeline.attributes.Rotated.apply`."""
         dr, F64 = self.dr, self.L.Float64
         active = True if active is None else active
         if isinstance(attr, Rotated):
-            src, width = self._upload(attr.values), 3
-            M = _opaque(dr, F64, attr.matrix)[k]
-            c = [dr.gather(F64, src, v * width + j, active) for j in range(3)]
-            return c[0] * M[0] + c[1] * M[1] + c[2] * M[2]
+            src = self._upload(attr.values)
+            c = [dr.gather(F64, src, v * 3 + j, active) for j in range(3)]
+            return eq.linear_row(DrjitArrays(dr, self.L), *c, attr.matrix[k])
         return dr.gather(F64, self._upload(attr), v * attr.shape[1] + k, active)
 
     def _upload(self, values: np.ndarray):

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import adsref.pipeline.raster.equations as eq
+from adsref.backends.arrays import NUMPY
 from adsref.geometry.world import Geometry
 from adsref.pipeline.raster import Fragments, Triangles, attribute_planes, plane_origin
 
@@ -32,11 +34,12 @@ class Rotated:
         return self.values.shape
 
     def apply(self) -> np.ndarray:
-        """``M v`` per vertex, ``v_0 M_k0 + v_1 M_k1 + v_2 M_k2`` (no BLAS, see :func:`transform`)."""
-        v, M = self.values, self.matrix
+        """``M v`` per vertex, ``v_0 M_k0 + v_1 M_k1 + v_2 M_k2`` (no BLAS, see :func:`transform`;
+        :func:`adsref.pipeline.raster.equations.linear_row`)."""
+        v, M = np.asarray(self.values, dtype=np.float64), self.matrix   # float64, as the kernel turns them
         out = np.empty(v.shape)
         for k in range(3):
-            out[:, k] = v[:, 0] * M[k, 0] + v[:, 1] * M[k, 1] + v[:, 2] * M[k, 2]
+            out[:, k] = eq.linear_row(NUMPY, v[:, 0], v[:, 1], v[:, 2], M[k])
         return out
 
 
@@ -64,7 +67,7 @@ def raster_values(tris: Triangles, geo: Geometry, per_vertex, screen_space: bool
     if nd < len(tris):
         b = piece_weights(tris, screen_space)[:, :, :, None]
         v = vals[nd:]
-        vals[nd:] = b[:, :, 0] * v[:, None, 0] + b[:, :, 1] * v[:, None, 1] + b[:, :, 2] * v[:, None, 2]
+        vals[nd:] = eq.interpolated_plane([[b[:, :, j] for j in range(3)]], [v[:, None, j] for j in range(3)])[0]
     return vals
 
 

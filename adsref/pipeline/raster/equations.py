@@ -21,12 +21,17 @@ SUBPIXEL = 256          # 8 bits of sub-pixel precision
 HALF = SUBPIXEL // 2
 
 
+def linear_row(ops, x, y, z, row):
+    """``row[:3] . (x, y, z)``, a sum of products in column order (``row``'s entries the backend's constants): a
+    component of vectors turned by a matrix (normals into the camera's frame)."""
+    r = [ops.const(float(a), x) for a in row[:3]]
+    return x * r[0] + y * r[1] + z * r[2]
+
+
 def homogeneous_row(ops, x, y, z, row):
-    """``row . (x, y, z, 1)`` of world-space vertices, a sum of products in column order (``row``: one row of a
-    4 x 4 camera matrix, its entries the backend's constants): a clip coordinate of ``proj view``, or with the
-    view matrix's third row minus the view depth."""
-    r = [ops.const(float(a), x) for a in row]
-    return x * r[0] + y * r[1] + z * r[2] + r[3]
+    """``row . (x, y, z, 1)`` of world-space vertices (``row``: one row of a 4 x 4 camera matrix): a clip
+    coordinate of ``proj view``, or with the view matrix's third row minus the view depth."""
+    return linear_row(ops, x, y, z, row) + ops.const(float(row[3]), x)
 
 
 def plane_distances(x, y, z, w):
@@ -119,7 +124,9 @@ def barycentric_planes(ops, X, Y):
 
 def interpolated_plane(weights, values):
     """The plane ``(a, b, c)`` of per-vertex ``values`` under per-vertex ``weights`` (``weights[c][i]``, the
-    barycentric planes' coefficient ``c`` of vertex ``i``): ``sum_i weights[c][i] values_i``, in vertex order."""
+    barycentric planes' coefficient ``c`` of vertex ``i``): ``sum_i weights[c][i] values_i``, in vertex order.
+    With a clipped piece's barycentrics in its parent as ``weights`` (``weights[i][j]``), the values at its
+    vertices."""
     return [w[0] * values[0] + w[1] * values[1] + w[2] * values[2] for w in weights]
 
 

@@ -86,6 +86,7 @@ def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
     the cores (a 3-column product took 3 to 500 ms here), and the drjit setup's
     :func:`adsref.backends.drjit_setup.transform` records the same function.
     """
+    vertices = np.asarray(vertices, dtype=np.float64)      # float64 whatever the input, as the kernel's
     x, y, z = vertices[:, 0], vertices[:, 1], vertices[:, 2]
     clip = np.empty((len(vertices), 4))
     for i in range(4):
