@@ -21,7 +21,7 @@ from adsref.pipeline.cameras import image_plane
 from adsref.pipeline.precision import Float64Samples, precise_triangles
 from adsref.pipeline.raster import Fragments
 from adsref.shaders.ads import Layers, shade
-from adsref.shaders import surface
+from adsref.shaders.surface import normals as shading_normals, positions as sample_positions, view_vectors
 from adsref.shaders.context import ShadingContext
 from adsref.shadows import SampleShadows
 
@@ -44,6 +44,22 @@ class PhongInputs:
     precision: str
     precise: np.ndarray | None
     float64: Float64Samples | None
+
+
+@dataclass
+class SurfaceSamples:
+    """The model's inputs at N samples, in the camera's frame: positions ``P``, unit normals ``n`` and view vectors
+    ``v`` (3, N) (``v`` (3, 1) orthographic), ``ka``/``kd``/``ks`` (3, N) or (3, 1), ``shininess`` (N,) or a
+    scalar, and the shadows' per-light visibility (None, or per light None or (N,))."""
+
+    P: np.ndarray
+    n: np.ndarray
+    v: np.ndarray
+    ka: np.ndarray
+    kd: np.ndarray
+    ks: np.ndarray
+    shininess: np.ndarray
+    visibility: tuple | None
 
 
 def phong_inputs(ctx: ShadingContext) -> PhongInputs:
@@ -92,7 +108,8 @@ class PhongShader:
         self.inputs = dataclasses.replace(inputs, planes=inputs.planes.without_table())
         return inputs
 
-    def shade(self, frag: Fragments) -> Layers:
+    def surface(self, frag: Fragments) -> SurfaceSamples:
+        """What the model is evaluated with at the samples (float32 positions and normals)."""
         ctx, inp = self.ctx, self.inputs
         num = inp.planes.interpolate(frag)
         n = self._normals(frag, num)
@@ -100,8 +117,14 @@ class PhongShader:
         kd = ctx.kd_at(inp.planes, num, frag)
         ka, ks = (ctx.material_at(inp.planes, num, frag, name) for name in ("ka", "ks"))
         shin = ctx.materials.object_value("shininess", frag)
-        sel, all64 = self._float64_samples(frag)
         vis = self.shadows.visibility(frag, P, n) if self.shadows is not None else None   # shadows: per light V
+        return SurfaceSamples(P, n, v, ka, kd, ks, shin, vis)
+
+    def shade(self, frag: Fragments) -> Layers:
+        inp = self.inputs
+        sf = self.surface(frag)
+        P, n, v, ka, kd, ks, shin, vis = sf.P, sf.n, sf.v, sf.ka, sf.kd, sf.ks, sf.shininess, sf.visibility
+        sel, all64 = self._float64_samples(frag)
         if all64:
             return self._light(inp.float64.positions(frag), inp.float64.normals(frag), v, ka, kd, ks, shin, vis)
         out = self._light(P, n, v, ka, kd, ks, shin, vis)
@@ -127,7 +150,7 @@ class PhongShader:
         inp = self.inputs
         face = lambda mask: inp.face_normals[frag.triangles()[mask]].T   # noqa: E731
         with np.errstate(divide="ignore"):      # 1 / |m| of cancelled normals: masked
-            return surface.normals(NUMPY, num[inp.planes.slots["normal"]], num[-1], inp.planes.perspective, face)
+            return shading_normals(NUMPY, num[inp.planes.slots["normal"]], num[-1], inp.planes.perspective, face)
 
     def _view_and_positions(self, frag: Fragments, num: np.ndarray):
         """``v = -d / |d|`` and ``P`` (3, N) float32 on the primary rays ``d = (sx, sy, -1)``
@@ -135,8 +158,7 @@ class PhongShader:
         fr = self.ctx.frame
         sx, sy = image_plane(fr, frag.x(), frag.y(), np.float32)
         depth = num[-1] if fr.perspective else num[self.inputs.planes.slots["depth"]][0]
-        return (surface.view_vectors(NUMPY, sx, sy, fr.perspective),
-                surface.positions(NUMPY, sx, sy, depth, fr.perspective))
+        return view_vectors(NUMPY, sx, sy, fr.perspective), sample_positions(NUMPY, sx, sy, depth, fr.perspective)
 
     def _float64_samples(self, frag: Fragments) -> tuple[np.ndarray | None, bool]:
         """``(sel, all)``: the samples of float64 triangles (None if none), or all of them."""
