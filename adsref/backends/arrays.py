@@ -16,7 +16,11 @@ Two precisions meet in the equations: light vectors may be computed in float64
 :meth:`f64` convert.  Bit-level work on float32 (the shadow-ray origin offset of
 :func:`adsref.shadows.rays.offset_ray`) uses :meth:`int32` (a truncating
 conversion), :meth:`float_as_int` and :meth:`int_as_float` (the bits
-reinterpreted, CUDA's ``__float_as_int`` and ``__int_as_float``).
+reinterpreted, CUDA's ``__float_as_int`` and ``__int_as_float``); the triangle setup
+(:mod:`adsref.pipeline.raster.equations`) snaps with :meth:`rint` and :meth:`int64`, clips images with
+:meth:`int_const` and builds outcodes with :meth:`bits`.  Where a result leaves the equations, :meth:`vector`
+gives each backend's own vector (a (3, N) numpy array, a drjit list), and :meth:`replace_lanes` puts fallback
+values into the lanes of a mask (numpy computes them at those lanes only).
 
 A scene value is a host number in a render.  :mod:`adsref.fitting` passes drjit AD scalars instead (the parameters
 it fits), so the host derivations of scene values go through :meth:`cos` and :meth:`radians` (numpy's on a host
@@ -79,6 +83,45 @@ class NumpyArrays:
     def int_as_float(x):
         """The bits of int32 ``x`` as float32 (a view, no copy)."""
         return x.view(np.float32)
+
+    @staticmethod
+    def bits(conditions):
+        """uint8 flags: bit k set where ``conditions[k]`` holds (an iterable of bool arrays, at most 8)."""
+        code = None
+        for bit, cond in enumerate(conditions):
+            if code is None:
+                code = np.zeros(np.shape(cond), dtype=np.uint8)
+            code |= cond.astype(np.uint8) << bit
+        return code
+
+    rint = staticmethod(np.rint)
+
+    @staticmethod
+    def int64(x):
+        """float64 -> int64 (integral values, as :meth:`rint` gives them)."""
+        return x.astype(np.int64)
+
+    @staticmethod
+    def int_const(value, like=None):
+        """An integer scene value (an image size) as a Python int."""
+        return int(value)
+
+    @staticmethod
+    def vector(components):
+        """A (3, N) array of three components (three floats: a (3, 1) float32 column)."""
+        if all(isinstance(c, float) for c in components):
+            return np.array(components, dtype=np.float32)[:, None]
+        return np.stack(components)
+
+    @staticmethod
+    def replace_lanes(mask, vec, source):
+        """``vec`` (three component arrays) with the lanes where ``mask`` holds replaced by ``source(mask)``,
+        (3, M) values at those lanes only, computed only where any lane is masked (in place)."""
+        if np.any(mask):
+            values = source(mask)
+            for c, v in zip(vec, values):
+                c[mask] = v
+        return vec
 
 
 NUMPY = NumpyArrays()
@@ -143,6 +186,33 @@ class DrjitArrays:
     def int_as_float(self, x):
         """The bits of int32 ``x`` as float32 (``reinterpret_array``)."""
         return self.dr.reinterpret_array(self.L.Float, x)
+
+    def bits(self, conditions):
+        """UInt32 flags: bit k set where ``conditions[k]`` holds."""
+        U = self.L.UInt32
+        code = U(0)
+        for bit, cond in enumerate(conditions):
+            code |= self.dr.select(cond, U(1 << bit), U(0))
+        return code
+
+    def rint(self, x):
+        """Round to the nearest integer, ties to even (numpy's ``rint``)."""
+        return self.dr.round(x)
+
+    def int64(self, x):
+        return self.L.Int64(x)
+
+    def int_const(self, value, like):
+        """An opaque integer of ``like``'s type: a kernel parameter (another image size reuses the kernel)."""
+        return self.dr.opaque(type(like), int(value))
+
+    def vector(self, components):
+        """The components as a list (floats as float32 arrays of width 1)."""
+        return [self.L.Float(c) if isinstance(c, (int, float)) else c for c in components]
+
+    def replace_lanes(self, mask, vec, source):
+        """``vec`` with the lanes where ``mask`` holds taken from ``source(mask)`` (gathered where ``mask``)."""
+        return [self.dr.select(mask, v, c) for c, v in zip(vec, source(mask))]
 
 
 # -- vector helpers on (x, y, z) tuples, for either backend ---------------------------------------------------

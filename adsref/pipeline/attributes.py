@@ -9,11 +9,14 @@ Clipped pieces take their vertices' values from the parent triangle through thei
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+import adsref.pipeline.raster.equations as eq
+from adsref.backends.arrays import NUMPY
 from adsref.geometry.world import Geometry
 from adsref.pipeline.raster import Fragments, Triangles, attribute_planes, plane_origin
 
@@ -31,11 +34,12 @@ class Rotated:
         return self.values.shape
 
     def apply(self) -> np.ndarray:
-        """``M v`` per vertex, ``v_0 M_k0 + v_1 M_k1 + v_2 M_k2`` (no BLAS, see :func:`transform`)."""
-        v, M = self.values, self.matrix
+        """``M v`` per vertex, ``v_0 M_k0 + v_1 M_k1 + v_2 M_k2`` (no BLAS, see :func:`transform`;
+        :func:`adsref.pipeline.raster.equations.linear_row`)."""
+        v, M = np.asarray(self.values, dtype=np.float64), self.matrix   # float64, as the kernel turns them
         out = np.empty(v.shape)
         for k in range(3):
-            out[:, k] = v[:, 0] * M[k, 0] + v[:, 1] * M[k, 1] + v[:, 2] * M[k, 2]
+            out[:, k] = eq.linear_row(NUMPY, v[:, 0], v[:, 1], v[:, 2], M[k])
         return out
 
 
@@ -63,7 +67,7 @@ def raster_values(tris: Triangles, geo: Geometry, per_vertex, screen_space: bool
     if nd < len(tris):
         b = piece_weights(tris, screen_space)[:, :, :, None]
         v = vals[nd:]
-        vals[nd:] = b[:, :, 0] * v[:, None, 0] + b[:, :, 1] * v[:, None, 1] + b[:, :, 2] * v[:, None, 2]
+        vals[nd:] = eq.interpolated_plane([[b[:, :, j] for j in range(3)]], [v[:, None, j] for j in range(3)])[0]
     return vals
 
 
@@ -117,6 +121,11 @@ class AttributePlanes:
         num = frag.per_sample(v0)
         num += frag.per_sample(a) * frag.offset
         return num
+
+    def without_table(self) -> "AttributePlanes":
+        """The record without its table (a new one; this one is unchanged), for holders of the planes once a
+        kernel has uploaded the table: its layout (``slots``, origins) stays readable."""
+        return dataclasses.replace(self, table=None)
 
     def attribute(self, num: np.ndarray, name: str) -> np.ndarray:
         """Attribute ``name`` (K, N) from interpolated planes ``num``: divided by the denominator with perspective."""
