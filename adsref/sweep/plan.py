@@ -18,6 +18,7 @@ import adsref
 from adsref.harness.reference import reference_key
 from adsref.harness.variant import choose_variant
 from adsref.errors import SceneError
+from adsref.sweep.fits import check_point
 from adsref.sweep.spec import Sweep, blame, point_values, resolve, validate_point
 
 
@@ -38,6 +39,7 @@ class Plan:
     sweep: Sweep
     points: list[PlannedPoint]
     references: dict[str, list[int]] = field(default_factory=dict)
+    fit: dict[str, int] = field(default_factory=dict)   # a fit sweep's keys and their sizes (1 or 3 numbers)
 
     def scene_dict(self, point: PlannedPoint) -> dict:
         return resolve(self.sweep, point.values)[0]
@@ -54,14 +56,23 @@ def make_plan(sweep: Sweep, progress=None) -> Plan:
 
     ``harness.variant`` left unset resolves here to what ``compare()`` would pick (llvm_ad_rgb where LLVM 16+
     is found), so the reference key names the variant that will render it.  Points with the same id (an axis
-    that does not change the scene) are kept once."""
+    that does not change the scene) are kept once.  In a fit sweep every point's scene must fit the keys
+    (:func:`adsref.sweep.fits.check_point`), each key the same size on all of them."""
     auto_variant = None
+    fit: dict[str, int] = {}
     points: list[PlannedPoint] = []
     seen: set[str] = set()
     refs: dict[str, list[int]] = {}
     values = point_values(sweep)
     for n, vals in enumerate(values):
         data, harness, scene = validate_point(sweep, vals)
+        if "fit" in harness:
+            sizes = check_point(sweep, vals, scene, harness)
+            fit = fit or sizes
+            if sizes != fit:
+                key = next(k for k in fit if sizes[k] != fit[k])
+                raise SceneError(sweep.source, f"harness.fit ({key})", f"{fit[key]} numbers at the first point, "
+                                                                      f"{sizes[key]} at {vals!r}: one column each")
         if harness["variant"] is None:
             auto_variant = auto_variant or choose_variant(None)[0]
             harness["variant"] = auto_variant
@@ -80,7 +91,7 @@ def make_plan(sweep: Sweep, progress=None) -> Plan:
         points.append(PlannedPoint(id=pid, values=vals, harness=harness, reference=key))
         if progress is not None and (n + 1) % 1000 == 0:
             progress(n + 1, len(values))
-    return Plan(sweep=sweep, points=points, references=refs)
+    return Plan(sweep=sweep, points=points, references=refs, fit=fit)
 
 
 def reference_path(out: Path, key: str) -> Path:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from adsref.files import atomic_path, write_text
+from adsref.sweep.fits import FITTED, INITIAL, fitted_scene
 from adsref.sweep.plan import Plan, reference_path
 from adsref.sweep.store import METRICS
 
@@ -299,9 +300,9 @@ def axes_plot(ok, axes: list[dict], path: Path, colour_by: str | None) -> None:
     _save(fig, path)
 
 
-def point_pair(plan: Plan, out: Path, point_id: str) -> tuple[np.ndarray, np.ndarray] | None:
+def point_pair(plan: Plan, out: Path, point_id: str, row=None) -> tuple[np.ndarray, np.ndarray] | None:
     """The point's adsref render (the compared layers) and its Mitsuba reference, linear RGB; ``None`` without
-    the reference file."""
+    the reference file.  In a fit sweep, the render of the fitted scene (``row``'s ``fitted.KEY`` values)."""
     from adsref.harness.comparison import comparable_image
     from adsref.harness.reference import load_reference
     from adsref.pipeline.render import render
@@ -312,8 +313,10 @@ def point_pair(plan: Plan, out: Path, point_id: str) -> tuple[np.ndarray, np.nda
     if not ref_file.is_file():
         return None
     ref = load_reference(ref_file)
-    img, _ = comparable_image(render(point_scene(plan.sweep, plan.scene_dict(point))), ref.includes_ambient,
-                              ref.includes_specular)
+    scene = point_scene(plan.sweep, plan.scene_dict(point))
+    if plan.fit and row is not None:
+        scene = fitted_scene(scene, list(plan.fit), row)
+    img, _ = comparable_image(render(scene), ref.includes_ambient, ref.includes_specular)
     return img, ref.rgb
 
 
@@ -371,7 +374,7 @@ def _axis_formats(plan: Plan, df) -> dict:
 
 def _gallery(plan: Plan, out: Path, ok, ids: list[str], prefix: str) -> str:
     """A row of points beside their Mitsuba references, every image at one exposure (:func:`exposure`)."""
-    pairs = [(pid, point_pair(plan, out, pid)) for pid in ids]
+    pairs = [(pid, point_pair(plan, out, pid, ok[ok["point"] == pid].iloc[0])) for pid in ids]
     pairs = [(pid, p) for pid, p in pairs if p is not None]
     if not pairs:
         return "<p>No Mitsuba references on disk for these points.</p>"
@@ -437,9 +440,11 @@ def write_report(plan: Plan, df, out: str | Path, images: int = 6, worst: int = 
         pareto_ids = list(ok[front].sort_values(TIME)["point"])
         step = max(1, math.ceil(len(pareto_ids) / images))
         worst_ids = list(ok.sort_values(ERROR, ascending=False)["point"][:worst])
-        sections += ["<h2>Error against run time</h2><p>RMSE of adsref against Mitsuba on covered pixels against "
-                     "adsref's render time; circled and numbered by run time: the Pareto front (no other point is "
-                     "both faster and closer), keyed beside the plot and in the table below it.</p>"
+        what = ("RMSE of adsref against Mitsuba on covered pixels against adsref's render time" if not plan.fit else
+                f"RMSE of the fitted scene against Mitsuba (fit: {', '.join(plan.fit)}) against the fit's time")
+        sections += ["<h2>Error against run time</h2><p>" + html.escape(what) + "; circled and numbered by run "
+                     "time: the Pareto front (no other point is both faster and closer), keyed beside the plot "
+                     "and in the table below it.</p>"
                      "<img src=\"pareto.png\" alt=\"error against run time\">"
                      "<h3>The Pareto front</h3>" + _front_table(plan, ok, front),
                      "<h2>Error against each axis</h2><img src=\"axes.png\" alt=\"error against each axis\">",
@@ -448,6 +453,8 @@ def write_report(plan: Plan, df, out: str | Path, images: int = 6, worst: int = 
                      "<h2>Worst points</h2>" + _gallery(plan, out, ok, worst_ids, "worst")]
     columns = ["point"] + [a["key"] for a in axes] + ["status", "error", *METRICS, "adsref_s", "mitsuba_s",
                                                       "mitsuba_cached"]
+    if plan.fit:   # a fit sweep: the metrics are the fitted scene's; the starting point's and the values beside
+        columns += [INITIAL + ERROR, "fit_iterations"] + [FITTED + k for k in plan.fit]
     shown = df.sort_values(ERROR, na_position="first") if len(df) else df
     note = f" (the {MAX_TABLE} with the largest errors first)" if len(df) > MAX_TABLE else ""
     if len(df) > MAX_TABLE:

@@ -22,6 +22,8 @@ from adsref.files import check_output_dir, write_text
 from adsref.harness.reference import save_reference
 from adsref.schemas import SCHEMA_VERSIONS
 from adsref.sweep.executors import DaskExecutor, PoolExecutor, check_scheduler
+from adsref.sweep.fits import columns as fit_columns
+from adsref.sweep.fits import fit_point
 from adsref.sweep.lock import hold
 from adsref.sweep.plan import Plan, PlannedPoint, make_plan, reference_path
 from adsref.sweep.progress import Progress
@@ -70,6 +72,8 @@ class _Driver:
     def __init__(self, plan: Plan, out: Path, store: ResultStore, executor, progress: Progress, todo: list[int]):
         self.plan, self.out, self.store, self.ex, self.progress = plan, out, store, executor, progress
         self.columns = [(f.name, f.type) for f in store.schema][1:1 + len(plan.sweep.axes)]
+        self.extra = [name for name, _ in fit_columns(plan.fit)] if plan.fit else []
+        self.task_fn = fit_point if plan.fit else run_point
         self.pending: dict[str, deque] = {}
         for i in todo:
             self.pending.setdefault(plan.points[i].reference, deque()).append(i)
@@ -92,7 +96,8 @@ class _Driver:
                 if not self.pending[key]:
                     self.ready.popleft()
                 self.unsent -= 1
-                self.ex.submit(("point", i), run_point, point_task(self.plan, self.plan.points[i]), self.handles[key])
+                self.ex.submit(("point", i), self.task_fn, point_task(self.plan, self.plan.points[i]),
+                               self.handles[key])
             else:
                 key = self.to_render.popleft()
                 self.ex.submit(("ref", key), render_reference, point_task(self.plan, self.plan.points[self.pending[key][0]]))
@@ -125,7 +130,7 @@ class _Driver:
     def on_point(self, i: int, ok: bool, value) -> None:
         point = self.plan.points[i]
         row = make_row(point, self.columns, value if ok else {}, None if ok else value,
-                       cached=self.first.get(point.reference) != i)
+                       cached=self.first.get(point.reference) != i, extra=self.extra)
         self.store.write(row)
         self.failed += not ok
         self.ok += ok
@@ -135,14 +140,14 @@ class _Driver:
             self.ex.release(point.reference)
 
 
-def make_row(point: PlannedPoint, columns, result: dict, error: str | None, cached: bool) -> dict:
-    """A point's row (the results columns, then provenance)."""
+def make_row(point: PlannedPoint, columns, result: dict, error: str | None, cached: bool, extra=()) -> dict:
+    """A point's row (the results columns, the ``extra`` ones of a fit sweep, then provenance)."""
     h = point.harness
     return {"point": point.id, **{name: encode(v, kind) for (name, kind), v in zip(columns, point.values)},
             "status": "error" if error else "ok", "error": error,
             **{m: result.get(m) for m in METRICS}, "adsref_s": result.get("adsref_s"),
             "mitsuba_s": result.get("mitsuba_s"), "mitsuba_cached": bool(cached) if not error else None,
-            "worker_s": result.get("worker_s"),
+            "worker_s": result.get("worker_s"), **{name: result.get(name) for name in extra},
             "reference": point.reference, "variant": result.get("variant", h["variant"]), "spp": h["spp"],
             "mode": h["mode"], "adsref_backend": result.get("adsref_backend"), "adsref_version": adsref.__version__, "mitsuba_version": _mitsuba_version(),
             "host": result.get("host", socket.gethostname()),
@@ -159,7 +164,7 @@ def make_executor(workers: int | None, scheduler: str | None, retries: int):
 
 def prepare(plan: Plan, out: Path) -> tuple[ResultStore, set[str]]:
     """Reconcile what ``out`` (checked, and locked by the caller) already holds with the plan; write plan.json."""
-    store = ResultStore(out, schema(plan.sweep.axes))
+    store = ResultStore(out, schema(plan.sweep.axes, fit_columns(plan.fit) if plan.fit else ()))
     columns = [(ax.key, axis_type(ax.values)) for ax in plan.sweep.axes]
     done = store.reconcile(plan, columns)
     _write_json(out / "plan.json", {"schema_version": SCHEMA_VERSIONS["sweep-plan"],

@@ -7,7 +7,8 @@ A sweep file names a base scene, optional ``[harness]`` settings (``compare()``'
 ``range = {start, stop, num, log}``.  Points are the Cartesian product of the
 axes; axes sharing ``zip = "label"`` step together; a top-level ``random = {n,
 seed}`` draws ``n`` points instead (uniform, or log-uniform on log ranges; there
-a range needs no ``num``, since its values are drawn, not listed).
+a range needs no ``num``, since its values are drawn, not listed).  ``[harness] fit = [KEY, ...]`` (with
+``fit_metric``, ``fit_mask``) makes each point a fit of those keys instead (:mod:`adsref.sweep.fits`).
 
 Everything is checked here, before anything renders: every point's scene goes
 through the scene loader, and a problem is one :class:`~adsref.errors.SceneError`
@@ -36,8 +37,11 @@ from adsref.scene.bundled import resolve_scene
 from adsref.scene.keys import PathError as _PathError
 from adsref.scene.keys import parse_key, set_key as _set  # noqa: F401  (parse_key re-exported)
 from adsref.scene.gltf import GLTF_SUFFIXES
+from adsref.sweep.fits import FIT_SETTINGS
+from adsref.sweep.fits import check_setting as check_fit_setting
 
 HARNESS_DEFAULTS = {"spp": 64, "mode": "per-light", "variant": None, "specular": True}   # compare()'s defaults
+HARNESS_SETTINGS = (*HARNESS_DEFAULTS, *FIT_SETTINGS)
 MODES = ("per-light", "joint")
 VARIANTS = ("scalar_rgb", "llvm_ad_rgb")
 
@@ -109,6 +113,11 @@ def _parse(data: dict, source: str, here: Path) -> Sweep:
         fail("harness", f"expected a table, got {_describe(h)}")
     for key, value in h.items():
         harness[key] = check_harness(key, value, source, f"harness.{key}")
+    if "fit" in harness:   # a fit sweep's settings (left out of every other sweep's harness, and so of its ids)
+        harness = {**{k: v for k, v in FIT_SETTINGS.items() if k != "fit"}, **harness}
+    elif any(k in FIT_SETTINGS for k in harness):
+        k = next(k for k in harness if k in FIT_SETTINGS)
+        fail(f"harness.{k}", "only with harness.fit (the key paths to fit at each point)")
     axes = data.get("axes")
     if not isinstance(axes, list) or not axes or not all(isinstance(a, dict) for a in axes):
         fail("axes", f"expected an array of tables ([[axes]]) with at least one axis, got {_describe(axes)}")
@@ -119,6 +128,9 @@ def _parse(data: dict, source: str, here: Path) -> Sweep:
         if ax.key in seen:
             fail(f"axes[{ax.index}].key", f"{ax.key} is already swept by axes[{seen[ax.key]}]")
         seen[ax.key] = ax.index
+    for ax in parsed:
+        if ax.harness and ax.tokens[1] in FIT_SETTINGS and "fit" not in harness:
+            fail(f"axes[{ax.index}].key", f"{ax.key}: only with harness.fit (the key paths to fit at each point)")
     _check_zips(parsed, source, random=rnd is not None)
     if rnd is not None:
         rnd = _random(rnd, source)
@@ -152,7 +164,10 @@ def _base_scene(value, source: str, here: Path) -> tuple[dict, Path, str]:
 
 
 def check_harness(name: str, value, source: str, where: str):
-    """A ``compare()`` setting: ``spp`` (integer >= 1), ``mode``, ``variant``, ``specular`` (boolean)."""
+    """A ``compare()`` setting: ``spp`` (integer >= 1), ``mode``, ``variant``, ``specular`` (boolean); or a fit
+    sweep's ``fit``, ``fit_metric``, ``fit_mask`` (:func:`adsref.sweep.fits.check_setting`)."""
+    if name in FIT_SETTINGS:
+        return check_fit_setting(name, value, source, where)
     if name == "spp":
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise SceneError(source, where, f"expected an integer >= 1, got {_describe(value)}")
@@ -166,7 +181,7 @@ def check_harness(name: str, value, source: str, where: str):
         if not isinstance(value, bool):
             raise SceneError(source, where, f"expected a boolean, got {_describe(value)}")
         return value
-    raise SceneError(source, where, f"unknown harness setting; expected one of: {', '.join(HARNESS_DEFAULTS)}")
+    raise SceneError(source, where, f"unknown harness setting; expected one of: {', '.join(HARNESS_SETTINGS)}")
 
 
 def _axis(t: dict, i: int, source: str, random: bool = False) -> Axis:
@@ -180,9 +195,12 @@ def _axis(t: dict, i: int, source: str, random: bool = False) -> Axis:
     tokens = parse_key(key)
     if tokens is None:
         raise SceneError(source, f"{where}.key", f"not a key path (name.name[index]...), got \"{key}\"")
-    if tokens[0] == "harness" and (len(tokens) != 2 or tokens[1] not in HARNESS_DEFAULTS):
+    if tokens[0] == "harness" and (len(tokens) != 2 or tokens[1] not in HARNESS_SETTINGS):
         raise SceneError(source, f"{where}.key", f"{key}: unknown harness setting; expected one of: "
-                                                 f"{', '.join('harness.' + k for k in HARNESS_DEFAULTS)}")
+                                                 f"{', '.join('harness.' + k for k in HARNESS_SETTINGS if k != 'fit')}")
+    if tokens == ("harness", "fit"):
+        raise SceneError(source, f"{where}.key", "harness.fit is one list for the whole sweep (its keys name the "
+                                                 "results' columns): set it in [harness]")
     if ("values" in t) == ("range" in t):
         raise SceneError(source, where, "expected exactly one of 'values' or 'range'")
     log = t.get("log", False)

@@ -108,15 +108,17 @@ def encode(value, kind: pa.DataType):
     return value
 
 
-def schema(axes) -> pa.Schema:
-    """``point``, one column per axis (named by its key), ``status``, ``error``, the metrics, the times, provenance;
-    the metadata's ``schema_version`` is the table's format version (:data:`METADATA`)."""
+def schema(axes, extra=()) -> pa.Schema:
+    """``point``, one column per axis (named by its key), ``status``, ``error``, the metrics, the times, the
+    ``extra`` columns (``(name, type)``: a fit sweep's, :func:`adsref.sweep.fits.columns`), provenance; the
+    metadata's ``schema_version`` is the table's format version (:data:`METADATA`)."""
     fields = [pa.field("point", pa.string())]
     fields += [pa.field(ax.key, axis_type(ax.values)) for ax in axes]
     fields += [pa.field("status", pa.string()), pa.field("error", pa.string())]
     fields += [pa.field(m, pa.float64()) for m in METRICS]
     fields += [pa.field("adsref_s", pa.float64()), pa.field("mitsuba_s", pa.float64()),
                pa.field("mitsuba_cached", pa.bool_()), pa.field("worker_s", pa.float64())]
+    fields += [pa.field(n, t) for n, t in extra]
     fields += [pa.field(n, t) for n, t in PROVENANCE]
     return pa.schema(fields, metadata=METADATA)
 
