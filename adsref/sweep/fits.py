@@ -79,10 +79,11 @@ def _base_fits(sweep, keys) -> bool:
     import copy
 
     from adsref.fitting.params import resolve_all
-    from adsref.sweep.spec import point_scene
+    from adsref.scene.load import scene_from_dict
 
-    try:
-        resolve_all(point_scene(sweep, copy.deepcopy(sweep.scene)), keys)
+    try:   # the base scene as adsref.sweep.spec.point_scene builds a point's
+        resolve_all(scene_from_dict(copy.deepcopy(sweep.scene), base_dir=sweep.scene_dir, source=sweep.scene_source),
+                    keys)
     except SceneError:
         return False
     return True
