@@ -96,3 +96,46 @@ def test_writes_the_write_up(study):
     data = json.loads((out / "results.json").read_text())
     assert data["headline"]["mitsuba_probe_max_rel_err"] == st.headline["mitsuba_probe_max_rel_err"]
     assert "## Findings" in (out / "README.md").read_text()
+
+
+def _direct_fit(d, ref, a0):
+    """The lecture's 1/(a0 + a1 d + a2 d^2) fitted to the probed law directly, with scipy's least squares in
+    relative error in float64 (no rendering): the independent path the study's adsref.fit must agree with."""
+    from scipy.optimize import least_squares
+
+    fn = lambda x: 1.0 / (a0 + x[0] * d + x[1] * d * d)  # noqa: E731
+    res = least_squares(lambda x: fn(x) / ref - 1.0, [0.1, 1.0], bounds=([0.0, 0.0], [np.inf, np.inf]),
+                        x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=20000)
+    e = fn(res.x) / ref - 1.0
+    return res.x, float(np.sqrt(np.mean(e * e)))
+
+
+@pytest.mark.parametrize("rng,lo,hi", [("near", 0.05, 0.5), ("mid", 0.5, 5.0), ("far", 5.0, 50.0)])
+def test_fits_from_adsref_fit_agree_with_direct_least_squares(study, rng, lo, hi):
+    """The study's a0 = 1 polynomial fits are adsref.fit's on the probe scene; on the same probed values (its
+    arrays.npz) scipy's direct float64 fit gives the same RMS and coefficients (float32 renders: 1e-4)."""
+    _, out = study
+    with np.load(out / "arrays.npz") as z:
+        d, ref = z["distance_m"], z["mitsuba_inverse_square"]
+    sel = (d >= lo * (1 - 1e-9)) & (d <= hi * (1 + 1e-9))
+    (a1, a2), rms = _direct_fit(d[sel], ref[sel], 1.0)
+    h = study[0].headline
+    assert h[f"poly_a0_1.{rng}.rms"] == pytest.approx(rms, rel=1e-4)
+    assert h[f"poly_a0_1.{rng}.a2"] == pytest.approx(a2, rel=1e-4, abs=1e-9)
+    assert h[f"poly_a0_1.{rng}.a1"] == pytest.approx(a1, rel=1e-3, abs=1e-6)
+
+
+def test_probe_scene_shades_each_tile_at_its_distance():
+    """Each tile's pixel is shaded at the tile's centre: adsref's render of the probe scene with the exact
+    inverse square is I cos_k / d_k^2 (cos_k = depth / d from the geometry, written out here), to float32."""
+    from adsref import render
+    from adsref.studies.attenuation import probe
+
+    d = np.geomspace(0.01, 100.0, 61)
+    scene, pixel, cos = probe.probe_scene(d, (0.0, 0.0, 1.0))
+    g = int(np.ceil(np.sqrt(len(d))))
+    k = np.arange(len(d))
+    rho = np.hypot((k % g + 0.5 - g / 2) * probe.CELL, (k // g + 0.5 - g / 2) * probe.CELL)
+    np.testing.assert_allclose(cos, np.sqrt(d * d - rho * rho) / d, rtol=1e-12)
+    img = render(scene).rgb.reshape(-1, 3)[pixel]
+    np.testing.assert_allclose(img, (probe.INTENSITY * cos / d ** 2)[:, None] * np.ones(3), rtol=1e-5)

@@ -17,6 +17,7 @@ linking them (:func:`write_index`).
 - ``gltf-lights``: one glTF file's KHR_lights_punctual lights as the extension and each engine read them
 - ``shadows``: shadow-map size x bias x PCF against exact shadow rays and Mitsuba
 - ``engines``: the real engines' punctual lights (their readings, and their images where they run) against physics
+- ``fit``: each bundled scene's best classic fit to Mitsuba (:func:`adsref.fit`) and the error floor that remains
 
 ``quick=True`` runs a smaller version (fewer pixels, samples and parameter
 values) with the same headline numbers to looser precision; the tests use it.  ``STUDIES`` names them in
@@ -30,7 +31,7 @@ __all__ = ["STUDIES", "run_study", "write_index"]
 import importlib
 from pathlib import Path
 
-STUDIES = ("attenuation", "spot", "specular", "ambient", "area", "gltf-lights", "shadows", "engines")
+STUDIES = ("attenuation", "spot", "specular", "ambient", "area", "gltf-lights", "shadows", "engines", "fit")
 
 
 def run_study(name: str, out, quick: bool = False, variant: str | None = None, progress=None):

@@ -12,7 +12,10 @@ with each model as the light's ``attenuation``; ``att(d) = diffuse / cos``.
 
 Error measure: the relative error of the shaded value, ``e(d) = s att(d) / ref(d) - 1``, least squares
 over distances spaced uniformly in ``log d`` (every octave weighs the same) within each range; ``s`` is
-the best light scale (engine intensity units differ), fitted per range with scipy's ``least_squares``.
+the best light scale (engine intensity units differ), fitted per range.  Every fit (the light scales and the
+lecture's polynomial) is :func:`adsref.fit`'s: the light's colour or attenuation fitted, metric ``relmse``, on a
+probe scene of one tile per distance whose target image is the probe's values
+(:mod:`adsref.studies.attenuation.probe`), so the fit's objective is this least squares in relative error.
 """
 
 from __future__ import annotations

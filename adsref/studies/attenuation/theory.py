@@ -1,7 +1,8 @@
 """The attenuation study's theory: the engine models compared, the least-squares fits and the 10 % bands.
 
 Error measure (the study's docstring): ``e(d) = s att(d) / ref(d) - 1`` over distances log-spaced within
-each range, ``s`` the best light scale (scipy ``least_squares``).
+each range, ``s`` the best light scale; the fits are :func:`adsref.fit`'s on the probe scene
+(:mod:`adsref.studies.attenuation.probe`).
 """
 
 from __future__ import annotations
@@ -9,8 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
-
 from adsref.lights.attenuation import AttenuationModel
 
 #: metres; "near" is a hand-held light, "mid" a room, "far" a street
@@ -88,36 +87,6 @@ def candidates(quick: bool = False) -> list[Candidate]:
     return out
 
 
-def fit_scale(a: np.ndarray, ref: np.ndarray) -> tuple[float, np.ndarray]:
-    """Best light scale ``s`` for ``min sum (s a / ref - 1)^2`` (scipy ``least_squares``); returns ``(s, e)``."""
-    q = a / ref
-    if not np.any(q > 0):
-        return float("nan"), np.full_like(q, -1.0)
-    s0 = float(np.sum(q) / np.sum(q * q))
-    res = least_squares(lambda s: s[0] * q - 1.0, [s0], bounds=([0.0], [np.inf]), x_scale=[s0], xtol=1e-15, ftol=1e-15)
-    s = float(res.x[0])
-    return s, s * q - 1.0
-
-
-def fit_polynomial(d: np.ndarray, ref: np.ndarray, a0: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The lecture's ``1 / (a0 + a1 d + a2 d^2)`` fitted to ``ref`` by least squares in relative error, coefficients >= 0.
-
-    ``a0 = None`` fits all three (a light scale is then folded into them).  A number fixes ``a0`` and the
-    light's intensity (no scale): ``a0 = 1`` is the OpenGL / Ogre convention "full brightness at the light"
-    for a light whose colour is its physical intensity.  Returns ``(coefficients, relative error per distance)``.
-    """
-    if a0 is None:
-        fn = lambda x: 1.0 / (x[0] + x[1] * d + x[2] * d * d)  # noqa: E731
-        x0 = [0.1, 0.1, 1.0]
-    else:
-        fn = lambda x: 1.0 / (a0 + x[0] * d + x[1] * d * d)  # noqa: E731
-        x0 = [0.1, 1.0]
-    res = least_squares(lambda x: fn(x) / ref - 1.0, x0, bounds=([0.0] * len(x0), [np.inf] * len(x0)),
-                        x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=20000)
-    coef = res.x.copy() if a0 is None else np.array([a0, *res.x])
-    return coef, fn(res.x) / ref - 1.0
-
-
 def band(d: np.ndarray, e: np.ndarray, tol: float = TOLERANCE) -> tuple[float, float]:
     """The run of distances around the best-fitting one where ``|e| <= tol`` (``nan`` if none); the ends are
     interpolated linearly in ``log d`` between the last sample inside and the first outside."""
@@ -172,12 +141,15 @@ def range_masks(d: np.ndarray) -> dict[str, np.ndarray]:
 
 def fit_all(cands: list[Candidate], d: np.ndarray, att: dict, ref: np.ndarray) -> Fits:
     """Each model's best scale per range, its residual over all distances at the mid-range scale and where that
-    stays within :data:`TOLERANCE`, and the lecture's polynomial fitted per range and over everything."""
+    stays within :data:`TOLERANCE`, and the lecture's polynomial fitted per range and over everything: every
+    fit an :func:`adsref.fit` of the probe scene (:mod:`adsref.studies.attenuation.probe`)."""
+    from adsref.studies.attenuation.probe import fit_polynomial, fit_scale
+
     sel = range_masks(d)
     per_range = {}
     for c in cands:
         for name, m in sel.items():
-            s, e = fit_scale(att[c.label][m], ref[m])
+            s, e = fit_scale(d[m], ref[m], c.attenuation, att[c.label][m])
             per_range[c.label, name] = (s, float(np.sqrt(np.mean(e * e))), float(np.max(np.abs(e))))
     curves, bands = {}, {}
     for c in cands:
