@@ -38,20 +38,17 @@ def parameters(scene: Scene) -> list[str]:
 
 def left(scene: Scene, shadow_share: float | None) -> str:
     """What the ADS model cannot express in ``scene``: the missing shadows (``shadow_share``, the part of the
-    floor exact shadows remove, where they change the render), the ambient term's occlusion, the area
-    light's form; else only Mitsuba's sampling noise."""
+    floor exact shadows remove, where they change the render) and the ambient term's occlusion (where the
+    scene has an ambient colour and more than a lone sphere).  A scene's area light is no such term: Mitsuba
+    renders the same model (adsref's exact rectangle form factor against its ``area`` emitter, the lecture's
+    beam against its ``directionalarea``), so what else is left is Mitsuba's sampling noise."""
     out = []
     if shadow_share is not None and shadow_share > 0.05:
         out.append(f"shadows ({shadow_share * 100:.0f} % of the floor; ADS has none)")
     if any(scene.ambient) and not convex(scene):
         out.append("ambient occlusion (the ADS ambient term is unoccluded)" if not scene.lights else
                    "the ambient term's occlusion")
-    kinds = {light.type for light in scene.lights}
-    if "area" in kinds:
-        out.append("the area light (the lecture's directional rays through a rectangle)")
-    if "rectangle" in kinds:
-        out.append("the rectangle light's horizon (the exact form factor, clipped)")
-    return "; ".join(out) or "Mitsuba's sampling noise only"
+    return "; ".join(out + ["Mitsuba's sampling noise"]) if out else "Mitsuba's sampling noise only"
 
 
 def convex(scene: Scene) -> bool:
