@@ -63,14 +63,14 @@ def test_row_is_adsref_fit_against_the_shared_reference(fitted):
     """The row's numbers are adsref.fit's on the point's scene and the saved Mitsuba render (no other path)."""
     import adsref
     from adsref.harness.reference import load_reference
-    from adsref.sweep.fits import reference_target
+    from adsref.fitting.targets import rendered_target
 
     df, _, out = fitted
     row = df.iloc[1]
     scene = adsref.scene_from_dict({**copy.deepcopy(FLOOR), "lights": [dict(FLOOR["lights"][0],
                                                                              attenuation=[0, 0, 3])]})
     ref = load_reference(out / "references" / f"{row['reference']}.npz")
-    res = adsref.fit(scene, ["lights[0].attenuation[2]"], reference_target(scene, ref), mask="interior")
+    res = adsref.fit(scene, ["lights[0].attenuation[2]"], rendered_target(ref), mask="interior")
     assert row["fitted.lights[0].attenuation[2]"] == pytest.approx(res.params["lights[0].attenuation[2]"], rel=1e-9)
     assert row["rmse"] == pytest.approx(res.final["rmse"], rel=1e-9)
     assert row["initial_rmse"] == pytest.approx(res.initial["rmse"], rel=1e-9)

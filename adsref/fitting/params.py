@@ -124,9 +124,9 @@ def _attenuation_param(att, key: str, i: int, rest: tuple, fail) -> Param:
         return Param(key, "light", i, "attenuation", rest[0], (value,), (float(minimum),), (math.inf,))
     coeffs = tuple(map(float, att))
     if not rest:
-        return Param(key, "light", i, "attenuation", None, coeffs, (0.0,) * 3, (1e30,) * 3)
+        return Param(key, "light", i, "attenuation", None, coeffs, (0.0,) * 3, (math.inf,) * 3)
     if len(rest) == 1 and isinstance(rest[0], int) and rest[0] < 3:
-        return Param(key, "light", i, "attenuation", rest[0], (coeffs[rest[0]],), (0.0,), (1e30,))
+        return Param(key, "light", i, "attenuation", rest[0], (coeffs[rest[0]],), (0.0,), (math.inf,))
     raise fail("the attenuation is [a0, a1, a2]: fit it whole or one coefficient (attenuation[0..2])")
 
 

@@ -63,12 +63,13 @@ class FitResult:
 def fit(scene: Scene, params, target="mitsuba", *, metric: str = "rmse", mask: str = "covered", spp: int = 64,
         convention: str = "ads", variant: str | None = None, mode: str = "per-light",
         progress: Callable[[int, float], None] | None = None, say: Callable[[str], None] | None = None,
-        max_evaluations: int | None = None, use_ad: bool | None = None) -> FitResult:
+        max_evaluations: int | None = None, use_ad: bool | None = None, tolerance: float = 1e-8) -> FitResult:
     """Fit ``params`` (a key path or a list of them, as in sweeps: ``"lights[0].attenuation"``) of ``scene`` so that
     adsref's render matches ``target``: ``"mitsuba"`` (Mitsuba 3 renders the scene once, ``spp``, ``variant``,
     ``mode``), an image (a path or an (H, W, 3) array, read as ``adsref check`` reads it, in ``convention``), or a
     :class:`~adsref.fitting.targets.Target`.  ``metric``: ``"rmse"`` or ``"relmse"`` over ``mask`` (``"covered"``
-    or ``"interior"``).  ``progress(evaluation, loss)`` follows the solver.  An unknown or unfittable key is a
+    or ``"interior"``).  ``progress(evaluation, loss)`` follows the solver; it stops at ``max_evaluations`` or on
+    ``tolerance`` (scipy's ``ftol``, ``xtol`` and ``gtol``).  An unknown or unfittable key is a
     :class:`~adsref.errors.SceneError`."""
     tell = say or (lambda msg: None)
     t_start = perf_counter()
@@ -95,7 +96,7 @@ def fit(scene: Scene, params, target="mitsuba", *, metric: str = "rmse", mask: s
     want = tgt.rgb.reshape(-1, 3)[region]
     x0 = np.concatenate([np.asarray(p.initial, dtype=np.float64) for p in ps])
     tell(f"fitting {len(x0)} numbers on {len(region)} pixels ({model.gradient})")
-    sol = solve(model, want, x0, ps, metric, max_evaluations, progress)
+    sol = solve(model, want, x0, ps, metric, max_evaluations, progress, tolerance)
     return _result(scene, tgt, ps, keys, sol, first, region, mask, metric, model, notes,
                    {"reference": tgt.seconds, "fit": sol.seconds, "total": perf_counter() - t_start})
 

@@ -43,11 +43,17 @@ def mitsuba_target(scene: Scene, spp: int = 64, variant: str | None = None, mode
 
     mit = render_mitsuba(scene, spp=spp, variant=variant, mode=mode,
                          progress=(lambda k, n, label: progress(f"mitsuba pass {k}/{n}: {label}")) if progress else None)
+    return rendered_target(mit)
+
+
+def rendered_target(mit) -> Target:
+    """The :class:`Target` of a Mitsuba render already made (:class:`adsref.harness.mitsuba.MitsubaRender`, e.g. a
+    sweep's shared reference): its diffuse, plus ambient and specular where it renders them; its render time."""
     parts = ("diffuse",) + (("ambient",) if mit.includes_ambient else ()) + (("specular",) if mit.includes_specular
                                                                             else ())
     valid = mit.finite if mit.finite is not None else np.ones(mit.rgb.shape[:2], dtype=bool)
-    return Target(mit.rgb.astype(np.float64), valid, parts, 1.0, False,
-                  f"Mitsuba 3 ({mit.variant}, {mit.spp} spp, {mit.mode})", mit.seconds, tuple(mit.notes))
+    return Target(np.asarray(mit.rgb, dtype=np.float64), valid, parts, 1.0, False,
+                  f"Mitsuba 3 ({mit.variant}, {mit.spp} spp, {mit.mode})", float(mit.seconds), tuple(mit.notes))
 
 
 def image_target(image, scene: Scene, convention: str = "ads", source: str = "IMAGE") -> Target:

@@ -20,7 +20,6 @@ import time
 from pathlib import Path
 from time import perf_counter
 
-import numpy as np
 import pyarrow as pa
 
 from adsref.errors import SceneError
@@ -103,18 +102,6 @@ def columns(sizes: dict[str, int]) -> list[tuple[str, pa.DataType]]:
     return out
 
 
-def reference_target(scene: Scene, mit):
-    """The fit's :class:`~adsref.fitting.targets.Target` of a Mitsuba render already made (a sweep's shared
-    reference): the comparable layers of :func:`adsref.fitting.targets.mitsuba_target`, the render's time."""
-    from adsref.fitting.targets import Target
-
-    parts = ("diffuse",) + (("ambient",) if mit.includes_ambient else ()) + \
-        (("specular",) if mit.includes_specular else ())
-    valid = mit.finite if mit.finite is not None else np.ones(mit.rgb.shape[:2], dtype=bool)
-    return Target(np.asarray(mit.rgb, dtype=np.float64), valid, parts, 1.0, scene,
-                  f"Mitsuba 3 ({mit.variant}, {mit.spp} spp, {mit.mode})", float(mit.seconds), tuple(mit.notes))
-
-
 def _number(v):
     return None if v is None else float(v)
 
@@ -123,6 +110,7 @@ def fit_point(task, reference) -> dict:
     """:func:`adsref.fit` of the task's scene (``harness.fit`` keys, metric and mask) against ``reference`` (a
     MitsubaRender, or the path of a saved one): the row's values (the module docstring's columns)."""
     from adsref.fitting.run import fit
+    from adsref.fitting.targets import rendered_target
     from adsref.harness.reference import load_reference
     from adsref.pipeline.memory import tune_allocator
     from adsref.sweep.store import METRICS
@@ -133,7 +121,7 @@ def fit_point(task, reference) -> dict:
         reference = load_reference(Path(reference))
     h = task.harness
     scene = task.load()
-    res = fit(scene, h["fit"], reference_target(scene, reference), metric=h["fit_metric"], mask=h["fit_mask"])
+    res = fit(scene, h["fit"], rendered_target(reference), metric=h["fit_metric"], mask=h["fit_mask"])
     return {**{m: _number(res.final.get(m)) for m in METRICS},
             **{INITIAL + m: _number(res.initial.get(m)) for m in METRICS},
             "fit_metric": res.metric, "fit_mask": res.mask_name, "fit_iterations": int(res.iterations),
