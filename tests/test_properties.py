@@ -139,9 +139,30 @@ def _assert_same(a, b):
     np.testing.assert_allclose(x, y, rtol=1e-3, atol=1e-5 * scale)
 
 
+def _grazing(d) -> bool:
+    """Whether a light grazes a vertex (``|n.l| < 1e-9``), where Gouraud shading is not invariant: the model's
+    specular term is gated by ``n.l > 0`` and jumps from 0 to ``(n.h)^p`` there, so a normal's last-bit rounding
+    (a sphere's equator vertex under a light straight above: ``n.l = +-9e-18``) flips a vertex colour."""
+    from adsref.geometry.world import build_geometry
+
+    geo = build_geometry(adsref.scene_from_dict(d))
+    for light in d["lights"]:
+        if "position" in light:
+            l = np.asarray(light["position"]) - geo.vertices
+            l /= np.maximum(np.linalg.norm(l, axis=1, keepdims=True), 1e-300)
+        elif "direction" in light:
+            l = -np.asarray(light["direction"], dtype=float) / np.linalg.norm(light["direction"])
+        else:
+            continue
+        if np.any(np.abs(np.sum(geo.normals * l, axis=-1)) < 1e-9):
+            return True
+    return False
+
+
 @SETTINGS
 @given(scenes(smooth=True), st.lists(st.floats(-100.0, 100.0), min_size=3, max_size=3))
 def test_translating_everything_changes_nothing(d, t):
+    assume(d["render"]["shading"] != "gouraud" or not _grazing(d))
     a = adsref.render(adsref.scene_from_dict(d))
     b = adsref.render(adsref.scene_from_dict(_translate(d, t)))
     _assert_same(b, a)
@@ -150,6 +171,7 @@ def test_translating_everything_changes_nothing(d, t):
 @SETTINGS
 @given(scenes(smooth=True), st.sampled_from([1e-3, 0.1, 7.0, 1e3]))
 def test_uniform_scaling_with_inverse_square_rescaled_changes_nothing(d, s):
+    assume(d["render"]["shading"] != "gouraud" or not _grazing(d))
     a = adsref.render(adsref.scene_from_dict(d))
     b = adsref.render(adsref.scene_from_dict(_scale(d, s)))
     _assert_same(b, a)
