@@ -26,6 +26,13 @@ A scene value is a host number in a render.  :mod:`adsref.fitting` passes drjit 
 it fits), so the host derivations of scene values go through :meth:`cos` and :meth:`radians` (numpy's on a host
 number, drjit's on an array) and :meth:`DrjitArrays.const` hands an array on as it is: the derivatives then flow
 through the same equations.
+
+Where only some elements need the rest of a computation (the points inside a
+shadow map), :meth:`restrict` and :meth:`extend` say how each backend skips the
+others: numpy gathers those elements and works on them alone (the index array
+is the "active" set), drjit keeps every lane of its kernel and a mask.
+:meth:`gather` reads a table (a host array, uploaded for drjit) at integer
+indices; :meth:`floor` and :meth:`index` turn texel coordinates into indices.
 """
 
 from __future__ import annotations
@@ -51,6 +58,7 @@ class NumpyArrays:
     full_like = staticmethod(np.full_like)
     cos = staticmethod(np.cos)            # of scene values (angles), on the host
     radians = staticmethod(np.radians)
+    floor = staticmethod(np.floor)
 
     @staticmethod
     def const(value, like=None):
@@ -123,6 +131,29 @@ class NumpyArrays:
                 c[mask] = v
         return vec
 
+    @staticmethod
+    def index(x):
+        """Integral floats ``x`` (:meth:`floor`'s) as int64 indices."""
+        return x.astype(np.int64)
+
+    @staticmethod
+    def gather(table, index, active=None):
+        """``table[index]`` of a host array ``table`` (``active``, the :meth:`restrict` set, is implied)."""
+        return np.take(table, index)
+
+    @staticmethod
+    def restrict(mask, arrays):
+        """``(active, arrays)``: the indices where ``mask`` holds and each array (None passed on) taken there."""
+        active = np.flatnonzero(mask)
+        return active, tuple(None if a is None else np.take(a, active) for a in arrays)
+
+    @staticmethod
+    def extend(active, values, like, fill):
+        """``values`` at the :meth:`restrict` set ``active``, ``fill`` elsewhere (float64, ``like``'s length)."""
+        out = np.full(len(like), fill)
+        out[active] = values
+        return out
+
 
 NUMPY = NumpyArrays()
 
@@ -142,6 +173,7 @@ class DrjitArrays:
         self.select, self.maximum, self.minimum = dr.select, dr.maximum, dr.minimum
         self.clip, self.sqrt, self.abs = dr.clip, dr.sqrt, dr.abs
         self.log2, self.exp2, self.atan2, self.power = dr.log2, dr.exp2, dr.atan2, dr.power
+        self.floor = dr.floor
 
     def full_like(self, x, value):
         """An array of ``value`` of ``x``'s type and width."""
@@ -213,6 +245,32 @@ class DrjitArrays:
     def replace_lanes(self, mask, vec, source):
         """``vec`` with the lanes where ``mask`` holds taken from ``source(mask)`` (gathered where ``mask``)."""
         return [self.dr.select(mask, v, c) for c, v in zip(vec, source(mask))]
+
+    def index(self, x):
+        """Integral floats ``x`` (:meth:`floor`'s) as Int32 indices."""
+        return self.L.Int32(x)
+
+    def array(self, a: np.ndarray):
+        """A host array uploaded, flat: float64 as Float64, float32 as Float, uint32 as UInt32, bool as Bool,
+        other integers as Int32."""
+        a = np.ascontiguousarray(a).ravel()
+        kind = {np.dtype(np.float64): self.L.Float64, np.dtype(np.float32): self.L.Float,
+                np.dtype(np.uint32): self.L.UInt32, np.dtype(bool): self.L.Bool}.get(a.dtype)
+        return kind(a) if kind is not None else self.L.Int32(a.astype(np.int32))
+
+    def gather(self, table, index, active=True):
+        """``table[index]`` (``table`` a host array, uploaded by :meth:`array`, or a drjit one), where ``active``."""
+        table = self.array(table) if isinstance(table, np.ndarray) else table
+        return self.dr.gather(type(table), table, index, active)
+
+    def restrict(self, mask, arrays):
+        """``(mask, arrays)``: every lane is kept; outside ``mask`` each array (None passed on) reads 0, so that
+        no lane converts an out-of-range float to an index."""
+        return mask, tuple(None if a is None else self.dr.select(mask, a, 0) for a in arrays)
+
+    def extend(self, active, values, like, fill):
+        """``values`` where the mask ``active`` holds, ``fill`` elsewhere."""
+        return self.dr.select(active, values, fill)
 
 
 # -- vector helpers on (x, y, z) tuples, for either backend ---------------------------------------------------

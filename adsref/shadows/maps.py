@@ -30,18 +30,22 @@ float32, so a render pays for the texels its points project to, and a sweep
 over bias and PCF reads them back.  A cube map's lookup takes every point at
 once, each with its face's axes (the faces share eye, window and projection).
 
-The drjit Phong kernel does the same lookups on drjit (:mod:`adsref.backends.drjit_maps`); it draws, per map,
-the rectangle of texels its points reach and evaluates those depths at once, kept on the map
-(:attr:`DepthMap.kernel_depths`) beside this host cache.
+The lookup (:func:`look_up`: projection, bias and PCF) and the depth formula (:func:`plane_depth`) are written
+once over the ``ops`` arrays of :mod:`adsref.backends.arrays`, as the lighting is: numpy runs them here, the drjit
+Phong kernel records them (:mod:`adsref.backends.drjit_maps`), so both give the same numbers by construction.
+What differs is where the depths come from: numpy reads them through this host cache; the kernel draws, per
+map, the rectangle of texels its points reach and evaluates those depths at once, kept on the map
+(:attr:`DepthMap.kernel_depths`).
 """
 
 from __future__ import annotations
 
 import threading
+from dataclasses import dataclass
 
 import numpy as np
 
-from adsref.geometry.vectors import dot
+from adsref.backends.arrays import NUMPY, const_vec, dot
 from adsref.lights.types import module_for
 from adsref.pipeline.cameras import CameraFrame, camera_frame, image_plane_maps
 from adsref.pipeline import raster
@@ -137,41 +141,53 @@ class DepthMap:
 
     def _evaluate(self, texels: np.ndarray) -> np.ndarray:
         """The depth at texel centres ``texels`` (their bands drawn) along their rays to their triangles' planes
-        (float32): ``t = k / (a sx + b sy + c) |(sx, sy, 1)|`` (perspective) or ``k + a sx + b sy``
-        (:func:`_depth_coefficients`), ``inf`` where no triangle or not ahead; each operation as in that
-        formula's order, in place where it can be (a temporary less each)."""
-        (ax, bx), (ay, by) = image_plane_maps(self.frame)
+        (:func:`plane_depth`; float32, ``inf`` where no triangle)."""
         w = np.take(self.winner, texels)
         hit = np.flatnonzero(w >= 0)
         out = np.full(len(texels), np.inf, dtype=np.float32)
-        k, a, b, c = np.take(self.table, np.take(w, hit), axis=0).T
         row, col = np.divmod(np.take(texels, hit), self.size)
-        sx = col + 0.5
-        sx *= ax
-        sx += bx
-        sy = row + 0.5
-        sy *= ay
-        sy += by
-        den = a * sx
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            if self.frame.perspective:                     # radial: t |d|
-                norm = sx * sx
-                norm += sy * sy
-                norm += 1.0
-                np.sqrt(norm, out=norm)
-                sy *= b
-                den += sy
-                den += c
-                t = k / den
-                t *= norm
-            else:
-                sy *= b
-                den += sy
-                den += c
-                t = k + den
-            t[~(t >= 0)] = np.inf                          # NaN and -inf too; +inf stays inf
-        out[hit] = t
+            out[hit] = plane_depth(NUMPY, self.frame, np.take(self.table, np.take(w, hit), axis=0).T, row, col)
         return out
+
+    @property
+    def view(self) -> "MapView":
+        """What a lookup needs of this map alone (:class:`MapView`)."""
+        return MapView(self.frame, self.size)
+
+
+def plane_depth(ops, frame: CameraFrame, coefficients, row, col):
+    """The depth (float64) at texel centres ``(row, col)`` along their rays to planes of depth coefficients
+    ``(k, a, b, c)`` (:func:`_depth_coefficients`): ``t = k / (a sx + b sy + c) |(sx, sy, 1)|`` (perspective:
+    radial) or ``k + a sx + b sy`` (orthographic), ``(sx, sy)`` the centre's image-plane point
+    (:func:`adsref.pipeline.cameras.image_plane_maps`); ``inf`` where not ahead (``t < 0``, NaN, ``-inf``).
+    Written over ``ops`` (:mod:`adsref.backends.arrays`): numpy's maps and the drjit kernel's
+    (:mod:`adsref.backends.drjit_maps`) evaluate the same numbers."""
+    k, a, b, c = coefficients
+    (ax, bx), (ay, by) = image_plane_maps(frame)
+    # each operation in the formula's order; augmented ones on fresh arrays (numpy: in place, a temporary less)
+    sx = ops.f64(col) + 0.5
+    sx *= ops.const(ax, k)
+    sx += ops.const(bx, k)
+    sy = ops.f64(row) + 0.5
+    sy *= ops.const(ay, k)
+    sy += ops.const(by, k)
+    den = a * sx
+    if frame.perspective:                              # radial: t |(sx, sy, 1)|
+        norm = sx * sx
+        norm += sy * sy
+        norm += 1.0
+        sy *= b
+        den += sy
+        den += c
+        t = k / den
+        t *= ops.sqrt(norm)
+    else:
+        sy *= b
+        den += sy
+        den += c
+        t = k + den
+    return ops.select(t >= 0, t, np.inf)               # NaN and -inf too; +inf stays inf
 
 
 def known_depths(known: np.ndarray, texels: np.ndarray, evaluate) -> np.ndarray:
@@ -283,77 +299,107 @@ def _depth_coefficients(frame: CameraFrame, p0: np.ndarray, m: np.ndarray):
         return mp / mf, -mr / mf, -mu / mf, np.zeros(len(m))
 
 
-def _along(v: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """``v . q`` of a (3,) vector and (3, N) points, as sums of products (no BLAS call: its threads fight the
-    shading threads for the cores)."""
-    return v[0] * q[0] + v[1] * q[1] + v[2] * q[2]
+@dataclass(frozen=True)
+class MapView:
+    """What a lookup needs of a light's map(s): ``frame`` (eye, axes, window and projection), ``size`` texels a
+    side and, for a cube map, ``centre`` (its faces' shared eye) and ``components`` ``(c, s)`` (3 axes, 6 faces):
+    face ``f``'s right, up and forward axes are ``s[a, f] e_{c[a, f]}`` (signed unit vectors), the faces sharing
+    ``frame``'s eye, window and projection."""
+
+    frame: CameraFrame
+    size: int
+    centre: np.ndarray | None = None
+    components: tuple[np.ndarray, np.ndarray] | None = None
+
+    def faces(self, ops, P):
+        """``(face, coordinates)`` of points ``P``: each point's map (a cube face, OpenGL's selection: the largest
+        ``|q|`` component of ``q = P - centre``, the first on ties, as ``np.argmax``, its sign; None for one map)
+        and ``coordinates(q)``, the components of ``q = P - eye`` along that map's right, up and forward axes
+        (``v . q`` as sums of products; a cube face's ``s q_c`` exactly: its other products are zeros)."""
+        if self.centre is None:
+            axes = (self.frame.right, self.frame.up, self.frame.forward)
+            return None, lambda q: tuple(dot(const_vec(ops, v, q[0]), q) for v in axes)
+        q = tuple(p - ops.const(c, p) for p, c in zip(P, self.centre))
+        a = tuple(ops.abs(c) for c in q)
+        first = (a[0] >= a[1]) & (a[0] >= a[2])
+        second = ~first & (a[1] >= a[2])
+        along = ops.select(first, q[0], ops.select(second, q[1], q[2]))
+        face = ops.select(first, 0, ops.select(second, 1, 2)) * 2 + ops.select(along < 0, 1, 0)
+        comp, sign = self.components
+        picks = [ops.gather(comp[a], face) for a in range(3)]
+        signs = [ops.gather(sign[a], face) for a in range(3)]
+
+        def coordinates(q):
+            return tuple(signs[a] * ops.select(picks[a] == 0, q[0], ops.select(picks[a] == 1, q[1], q[2]))
+                         for a in range(3))
+        return face, coordinates
 
 
 def lookup(m: DepthMap, P: np.ndarray, n: np.ndarray, l: np.ndarray, settings: ShadowMapSettings) -> np.ndarray:
     """Visibility (N,) in [0, 1] of points ``P`` (3, N, float64) with normals ``n`` and unit light vectors ``l``."""
-    fr = m.frame
-    axes = (fr.right, fr.up, fr.forward)
-    sel, d, bias, I, J = project(fr, lambda q: tuple(_along(v, q) for v in axes), m.size, P, n, l, settings)
-    vis = np.ones(P.shape[1])
-    vis[sel] = percentage_closer(d, bias, I, J, m.size, settings.pcf, m.depths)
-    return vis
+    def texels(I, J, face, active):
+        return lambda i, j: m.depths(i * m.size + j)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return look_up(NUMPY, m.view, P, n, l, settings, texels)
 
 
-def project(fr: CameraFrame, coordinates, size: int, P: np.ndarray, n: np.ndarray, l: np.ndarray,
-            settings: ShadowMapSettings):
-    """Points ``P`` (3, N) in a map of ``size`` texels seen from ``fr`` (its eye, window and projection), with
-    ``coordinates(q)`` the components ``(x, y, z)`` of ``q = P - eye`` along the map's right, up and forward axes:
-    ``(sel, d, bias, I, J)``, the points inside the map (an index array; outside: lit), their depths, biases and
-    texel rows and columns."""
-    (ax, bx), (ay, by) = image_plane_maps(fr)
-    texel = 2.0 * fr.half_h / size                         # perspective: per unit forward distance
-    q = P - fr.eye[:, None]
+def look_up(ops, view: MapView, P, n, l, settings: ShadowMapSettings, texels):
+    """Visibility (float64, in [0, 1]) of points ``P`` with normals ``n`` and unit light vectors ``l`` (component
+    tuples or (3, N) rows) in the map(s) ``view``, written once over ``ops`` (:mod:`adsref.backends.arrays`):
+    numpy's lookups (:func:`lookup`, :meth:`LightMaps.visibility`) and the drjit kernel's
+    (:mod:`adsref.backends.drjit_maps`) run this function.
+
+    Each point's map and its coordinates ``(x, y, z)`` along the map's axes (:meth:`MapView.faces`); its
+    texel footprint ``tau`` (the world size of one texel at the point: ``texel |z|`` in perspective, ``texel``
+    orthographic); with ``normal_offset`` the point first moved ``normal_offset tau`` along ``n`` (Holbert,
+    "Normal offset shadows", 2011); its pixel coordinates ``X = (x / z - bx) / ax`` (``x`` orthographic; texel
+    ``j`` covers ``[j, j + 1)``), ``Y`` alike; outside the map (or behind a perspective eye) it is lit; inside,
+    its depth ``d`` (``|q|`` radial in perspective, ``z`` orthographic), the slope-scaled bias
+    ``b = tau (bias + slope_bias sqrt(1 - cos^2) / cos)``, ``cos = clip(n . l, 1e-6, 1)`` (``glPolygonOffset``'s
+    slope term), and :func:`percentage_closer` over its texel ``(floor Y, floor X)``.  ``texels(I, J, face,
+    active)`` (the backend's: where the depths come from) returns ``depths(i, j)``, the float32 depths of texels
+    ``(i, j)`` of the points' maps."""
+    fr, size = view.frame, view.size
+    face, coordinates = view.faces(ops, P)
+    eye = const_vec(ops, fr.eye, P[0])
+    q = tuple(p - e for p, e in zip(P, eye))
     x, y, z = coordinates(q)
-    tau = texel * np.abs(z) if fr.perspective else np.full(P.shape[1], texel)
+    texel = 2.0 * fr.half_h / size                         # perspective: per unit forward distance
+    tau = ops.const(texel, z) * ops.abs(z) if fr.perspective else ops.full_like(z, texel)
     if settings.normal_offset > 0:
-        P = P + n * (settings.normal_offset * tau)
-        q = P - fr.eye[:, None]
+        off = ops.const(settings.normal_offset, tau) * tau
+        q = tuple((p + c * off) - e for p, c, e in zip(P, n, eye))
         x, y, z = coordinates(q)
-    X, Y = x, y                                            # (fresh arrays: worked on in place)
-    if fr.perspective:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            X /= z
-            Y /= z
-    X -= bx
-    X /= ax                                                # pixel coordinates (x - bx) / ax: texel j covers [j, j + 1)
-    Y -= by
-    Y /= ay
-    inside = X >= 0                                        # False for NaN
-    inside &= X < size
-    inside &= Y >= 0
-    inside &= Y < size
+    (ax, bx), (ay, by) = image_plane_maps(fr)
+    X, Y = (x / z, y / z) if fr.perspective else (x, y)
+    X = (X - ops.const(bx, X)) / ops.const(ax, X)          # pixel coordinates
+    Y = (Y - ops.const(by, Y)) / ops.const(ay, Y)
+    inside = (X >= 0) & (X < size) & (Y >= 0) & (Y < size)   # False for NaN
     if fr.perspective:
         inside &= z > 0
-    sel = np.flatnonzero(inside)
-    # per point inside: b = tau (bias + slope_bias sqrt(1 - cos^2) / cos), each operation in this order
-    cos = np.clip(np.take(dot(n, l), sel), 1e-6, 1.0)
-    bias = cos * cos
-    np.subtract(1.0, bias, out=bias)
-    np.sqrt(bias, out=bias)
-    bias *= settings.slope_bias
-    bias /= cos
-    bias += settings.bias
-    bias *= np.take(tau, sel)
-    d = np.sqrt(np.take(dot(q, q), sel)) if fr.perspective else np.take(z, sel)
-    return sel, d, bias, np.floor(np.take(Y, sel)).astype(np.int64), np.floor(np.take(X, sel)).astype(np.int64)
+    d = dot(q, q) if fr.perspective else z                 # |q|^2 (radial) or z
+    active, (X, Y, cos, tau, d, face) = ops.restrict(inside, (X, Y, dot(n, l), tau, d, face))
+    cos = ops.clip(cos, 1e-6, 1.0)
+    bias = (ops.sqrt(1.0 - cos * cos) * ops.const(settings.slope_bias, cos) / cos
+            + ops.const(settings.bias, cos)) * tau
+    d = ops.sqrt(d) if fr.perspective else d
+    I, J = ops.index(ops.floor(Y)), ops.index(ops.floor(X))
+    lit = percentage_closer(ops, d, bias, I, J, size, settings.pcf, texels(I, J, face, active))
+    return ops.extend(active, lit, P[0], 1.0)
 
 
-def percentage_closer(d, bias, I, J, size: int, pcf: int, depths) -> np.ndarray:
+def percentage_closer(ops, d, bias, I, J, size: int, pcf: int, depths):
     """The share of the ``pcf`` x ``pcf`` texels around texel ``(I, J)`` (clamped at the map's edges) whose depth
-    ``D`` (``depths`` of flat indices ``row * size + column``) lights a point of depth ``d``: ``d <= D + bias``."""
+    ``D`` (float32 ``depths(i, j)``) lights a point of depth ``d``: ``d <= D + bias`` (percentage-closer
+    filtering, Reeves, Salesin & Cook, SIGGRAPH 1987), over ``ops``."""
     r = (pcf - 1) // 2
-    lit = np.zeros(len(d))
+    lit = ops.full_like(d, 0.0)
     for di in range(-r, r + 1):                            # the k x k kernel: loop over offsets, not points
-        i = np.clip(I + di, 0, size - 1) if di else I
+        i = ops.clip(I + di, 0, size - 1) if di else I
         for dj in range(-r, r + 1):
-            j = np.clip(J + dj, 0, size - 1) if dj else J
-            lit += d <= depths(i * size + j) + bias
-    return lit / (2 * r + 1) ** 2
+            j = ops.clip(J + dj, 0, size - 1) if dj else J
+            lit += d <= depths(i, j) + bias                # float32 + float64: float64; a true comparison adds 1
+    return lit / float((2 * r + 1) ** 2)
 
 
 class LightMaps:
@@ -368,7 +414,6 @@ class LightMaps:
         self.cube = projection == "cube"
         if self.cube:
             pos = kind.extent(light)[0]                 # the position (a rectangle's centre)
-            self.position = pos
             planes = face_planes(vertices, faces)
             self.known = np.zeros(6 * size * size, dtype=np.uint32)    # the six faces' depth caches, end to end
             # (each face's cache a view of the six: a face's own zeros would be a 16 MiB memset at 2048^2, the
@@ -381,7 +426,9 @@ class LightMaps:
             assert np.array_equal(np.abs(axes).sum(axis=2), np.ones((6, 3)))     # signed unit axis vectors
             # a face axis v = s e_c: v.q = v0 q0 + v1 q1 + v2 q2 = s q_c exactly (the other products are zeros)
             c = np.argmax(np.abs(axes), axis=2)                                 # (6 faces, 3 axes)
-            self._components = (c.T, np.take_along_axis(axes, c[..., None], 2)[..., 0].T)   # c and s: (3, 6)
+            components = (c.T, np.take_along_axis(axes, c[..., None], 2)[..., 0].T)   # c and s: (3, 6)
+            # the faces share eye, window and projection
+            self.view = MapView(self.maps[0].frame, size, pos, components)
         elif projection == "perspective":
             pos = np.asarray(light.position, np.float64)
             axis = np.asarray(light.direction, np.float64)
@@ -391,30 +438,23 @@ class LightMaps:
         else:
             self.maps = [render_depth(vertices, faces, _fitted_orthographic(light.direction, vertices), size,
                                       bounds, drawing=drawing)]
+        if not self.cube:
+            self.view = self.maps[0].view      # what a lookup needs of the maps (:class:`MapView`)
 
     def visibility(self, P: np.ndarray, n: np.ndarray, l: np.ndarray, settings: ShadowMapSettings) -> np.ndarray:
         """Visibility (N,) of points ``P`` (3, N) with normals ``n`` and unit light vectors ``l`` (3, N), looked up
-        with ``settings``' bias, normal offset and PCF kernel."""
+        with ``settings``' bias, normal offset and PCF kernel (:func:`look_up` on numpy)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return look_up(NUMPY, self.view, P, n, l, settings, self._host_texels)
+
+    def _host_texels(self, I, J, face, active):
+        """numpy's depths of texels ``(i, j)`` of the points' maps (``face``: each point's cube face), read
+        through the depth caches (:func:`known_depths`)."""
+        size = self.view.size
         if not self.cube:
-            return lookup(self.maps[0], P, n, l, settings)
-        q = P - self.position[:, None]
-        N = q.shape[1]
-        axis = np.argmax(np.abs(q), axis=0)
-        face = 2 * axis + (q.ravel()[axis * N + np.arange(N)] < 0)
-        fr, size = self.maps[0].frame, self.maps[0].size   # the faces share eye, window and projection
-        at = [np.take(self._components[0][a], face) * N + np.arange(N) for a in range(3)]   # flat (3, N) indices
-        sign = [np.take(self._components[1][a], face) for a in range(3)]
-
-        def coordinates(q):                                # each point's face's (right, up, forward) . q
-            q = np.ascontiguousarray(q).ravel()
-            return tuple(sign[a] * np.take(q, at[a]) for a in range(3))
-
-        sel, d, bias, I, J = project(fr, coordinates, size, P, n, l, settings)
-        base = face[sel] * (size * size)
-        vis = np.ones(P.shape[1])
-        vis[sel] = percentage_closer(d, bias, I, J, size, settings.pcf,
-                                     lambda texels: known_depths(self.known, base + texels, self._evaluate))
-        return vis
+            return lambda i, j: self.maps[0].depths(i * size + j)
+        base = face * (size * size)
+        return lambda i, j: known_depths(self.known, base + i * size + j, self._evaluate)
 
     def _evaluate(self, texels: np.ndarray) -> np.ndarray:
         """Depths (float32) at indices ``texels`` of the six faces end to end (face ``texel // size^2``)."""
