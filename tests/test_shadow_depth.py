@@ -336,3 +336,41 @@ def test_kernel_rectangles_drawn_by_numpy_where_the_kernel_cannot(monkeypatch):
     assert sum(dm.setup is not None for dm in lm.maps) >= 3
     for dm, depth in zip(lm.maps, got):
         np.testing.assert_array_equal(depth.numpy().reshape(80, 65), dm.depth[10:90, 5:70])
+
+
+@pytest.mark.parametrize("light", ["point", "spot", "directional"])
+@pytest.mark.parametrize("pcf,normal_offset", [(1, 0.0), (3, 0.5)])
+def test_kernel_lookup_is_numpys(light, pcf, normal_offset):
+    """The drjit kernel's lookup (adsref.backends.drjit_maps.visibility: adsref.shadows.maps.look_up recorded, its
+    depths from rectangles drawn and evaluated on drjit) against numpy's (LightMaps.visibility, the same
+    function run eagerly, its depths from the host cache), bit for bit, on points on the plane and the sphere
+    around the light: a cube map (point), a perspective map (spot) and an orthographic one (directional); points
+    outside the map, in its shadow, on PCF edges."""
+    from adsref.backends import drjit_maps
+    from adsref.backends.arrays import DrjitArrays
+    from adsref.shadows.visibility import unit_to_light
+    import drjit.llvm as L
+
+    dr = drjit_or_skip()
+    V, F = sphere_over_plane()
+    rng = np.random.default_rng(5)
+    n = 20000
+    P = np.stack([rng.uniform(-5, 5, n), np.zeros(n), rng.uniform(-5, 5, n)])   # some outside a spot's map
+    nrm = np.zeros_like(P)
+    nrm[1] = 1
+    s = rng.normal(size=(3, n // 4))
+    s /= np.linalg.norm(s, axis=0)
+    P[:, :n // 4], nrm[:, :n // 4] = s + [[0.0], [1.2], [0.0]], s
+    source = {"point": PointLight(position=(-1.5, 3.5, 1.0), color=(1.0,) * 3),
+              "spot": SpotLight(position=(-1.5, 3.5, 1.0), direction=(0.4, -1.0, -0.3), color=(1.0,) * 3,
+                                inner=30, outer=40),
+              "directional": DirectionalLight(direction=(0.3, -1.0, -0.2), color=(1.0,) * 3)}[light]
+    st = ShadowMapSettings(size=128, pcf=pcf, bias=0.7, slope_bias=0.7, normal_offset=normal_offset)
+    want = M.LightMaps(source, V, F, bounds_of(V), 128, S.depth_drawing(None)).visibility(
+        P, nrm, unit_to_light(source, P), st)
+    kernel_maps = M.LightMaps(source, V, F, bounds_of(V), 128, S.depth_drawing("drjit"))
+    got = drjit_maps.visibility(DrjitArrays(dr, L), kernel_maps, source, [L.Float64(c) for c in P],
+                                [L.Float64(c) for c in nrm], st)
+    np.testing.assert_array_equal(got.numpy(), want)
+    assert 0.01 < np.mean(want < 1) < 0.8 and np.mean(want == 1) > 0.2
+    assert np.any((want > 0) & (want < 1)) == (pcf > 1)      # PCF's fractions

@@ -399,7 +399,7 @@ def percentage_closer(ops, d, bias, I, J, size: int, pcf: int, depths):
         for dj in range(-r, r + 1):
             j = ops.clip(J + dj, 0, size - 1) if dj else J
             lit += d <= depths(i, j) + bias                # float32 + float64: float64; a true comparison adds 1
-    return lit / float((2 * r + 1) ** 2)
+    return lit / ops.const((2 * r + 1) ** 2, lit)         # opaque on drjit: divided, not times 1/k^2
 
 
 class LightMaps:
