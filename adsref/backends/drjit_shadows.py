@@ -21,10 +21,9 @@ one drjit pass per light over the launch's covered samples:
 :meth:`KernelShadows.visibility` is the kernel's one hook: per light a drjit ``V`` or None.  What a light's
 visibility is computed from (the compressed samples, their float64 positions on the plane, normals) is shared;
 :meth:`KernelShadows._exact` traces rays from them, :meth:`KernelShadows._map` (``shadows = "map"``) looks the
-light's shadow map up on drjit (:mod:`adsref.backends.drjit_maps`: numpy's lookup of
-:class:`adsref.shadows.maps.LightMaps`, the same bias, slope bias and PCF, operation by operation, from the
-rectangles of the maps its points reach, drawn and evaluated on drjit), and ``V`` (in [0, 1] with PCF) is
-scattered into the samples' the same way.
+light's shadow map up on drjit (:mod:`adsref.backends.drjit_maps`: numpy's lookup,
+:func:`adsref.shadows.maps.look_up`, recorded, its depths from the rectangles of the maps its points reach, drawn
+and evaluated on drjit), and ``V`` (in [0, 1] with PCF) is scattered into the samples' the same way.
 """
 
 from __future__ import annotations
