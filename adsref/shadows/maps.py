@@ -320,9 +320,9 @@ class MapView:
             axes = (self.frame.right, self.frame.up, self.frame.forward)
             return None, lambda q: tuple(dot(const_vec(ops, v, q[0]), q) for v in axes)
         q = tuple(p - ops.const(c, p) for p, c in zip(P, self.centre))
-        a = tuple(ops.abs(c) for c in q)
-        first = (a[0] >= a[1]) & (a[0] >= a[2])
-        second = ~first & (a[1] >= a[2])
+        mag = tuple(ops.abs(c) for c in q)
+        first = (mag[0] >= mag[1]) & (mag[0] >= mag[2])
+        second = ~first & (mag[1] >= mag[2])
         along = ops.select(first, q[0], ops.select(second, q[1], q[2]))
         face = ops.select(first, 0, ops.select(second, 1, 2)) * 2 + ops.select(along < 0, 1, 0)
         comp, sign = self.components
