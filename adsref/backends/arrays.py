@@ -292,6 +292,15 @@ def normalize(ops, v):
     return tuple(c * inv for c in v), n2, inv
 
 
+def choose(ops, index, choices):
+    """Per element, ``choices[index]`` (integer ``index``), as a chain of ``select`` (on numpy faster than
+    ``np.choose`` for a few choices)."""
+    out = choices[-1]
+    for k in range(len(choices) - 2, -1, -1):
+        out = ops.select(index == k, choices[k], out)
+    return out
+
+
 def const_vec(ops, v, like=None):
     """A host vector (three floats) as kernel constants (or Python floats for numpy)."""
     return tuple(ops.const(c, like) for c in v)

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adsref.backends.arrays import NUMPY, const_vec, dot
+from adsref.backends.arrays import NUMPY, choose, const_vec, dot
 from adsref.lights.types import module_for
 from adsref.pipeline.cameras import CameraFrame, camera_frame, image_plane_maps
 from adsref.pipeline import raster
@@ -324,14 +324,13 @@ class MapView:
         first = (mag[0] >= mag[1]) & (mag[0] >= mag[2])
         second = ~first & (mag[1] >= mag[2])
         along = ops.select(first, q[0], ops.select(second, q[1], q[2]))
-        face = ops.select(first, 0, ops.select(second, 1, 2)) * 2 + ops.select(along < 0, 1, 0)
+        face = ops.select(first, 0, ops.select(second, 2, 4)) + ops.select(along < 0, 1, 0)   # 2 axis + (q_axis < 0)
         comp, sign = self.components
         picks = [ops.gather(comp[a], face) for a in range(3)]
         signs = [ops.gather(sign[a], face) for a in range(3)]
 
         def coordinates(q):
-            return tuple(signs[a] * ops.select(picks[a] == 0, q[0], ops.select(picks[a] == 1, q[1], q[2]))
-                         for a in range(3))
+            return tuple(signs[a] * choose(ops, picks[a], q) for a in range(3))
         return face, coordinates
 
 
