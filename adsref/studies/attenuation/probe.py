@@ -14,7 +14,6 @@ relative error, summed over the probed distances (log-spaced: every octave weigh
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -77,7 +76,7 @@ def probe_target(scene: Scene, pixel: np.ndarray, cos: np.ndarray, ref: np.ndarr
     rgb[pixel] = (INTENSITY * cos * ref)[:, None]
     valid = np.zeros(g * g, dtype=bool)
     valid[pixel] = True
-    return Target(rgb.reshape(g, g, 3), valid.reshape(g, g), ("diffuse",), 1.0, scene,
+    return Target(rgb.reshape(g, g, 3), valid.reshape(g, g), ("diffuse",), 1.0, False,
                   "Mitsuba's point light, probed (the study's distance law on the probe tiles)")
 
 
@@ -95,7 +94,6 @@ def fit_probe(d: np.ndarray, ref: np.ndarray, attenuation, keys, colour: float =
         if res.iterations <= 2 or res.final["relmse"] >= res.initial["relmse"]:
             break
         scene = res.scene
-        target = dataclasses.replace(target, scene=scene)
     final = res.images["final"].reshape(-1, 3)[pixel, 0]
     return res, final / target.rgb.reshape(-1, 3)[pixel, 0] - 1.0
 

@@ -39,7 +39,7 @@ def shadows_matter(scene) -> bool:
 def _fit(scene, keys, target, quick):
     from adsref.fitting.run import fit
 
-    return fit(scene, keys, dataclasses.replace(target, scene=scene), metric="rmse", mask="covered",
+    return fit(scene, keys, target, metric="rmse", mask="covered",
                max_evaluations=QUICK_EVALUATIONS if quick else None)
 
 
