@@ -36,7 +36,7 @@ class SampleKernel(ABC):
         if planes is not None:
             self.k1 = planes.table.shape[1]
             R = len(planes.table)   # per raster triangle its planes [k][a, b, c], then the plane origin X0, Y0
-            self.pairs, self.planes = _pack_rows([planes.table.reshape(R, -1), planes.X0, planes.Y0])
+            self.pairs, self.planes = _pack_rows([planes.table.reshape(R, 3 * self.k1), planes.X0, planes.Y0])
             self.slots, self.perspective = planes.slots, planes.perspective
         self.n_obj = len(materials.shininess)
         if self.n_obj > 1:   # per object one row: its colours' (r, g, b) in the order of materials.tables, shininess
@@ -209,7 +209,8 @@ def _pack_rows(columns: list[np.ndarray]):
     by :meth:`SampleKernel._gather_row`)."""
     import drjit.llvm as L
 
-    cols = [np.asarray(c, dtype=np.float32).reshape(len(c), -1) for c in columns]
+    cols = [np.asarray(c, dtype=np.float32) for c in columns]
+    cols = [c.reshape(len(c), int(np.prod(c.shape[1:]))) for c in cols]   # (R,) as (R, 1); R may be 0
     width = sum(c.shape[1] for c in cols)
     table = np.zeros((len(cols[0]), width + width % 2), np.float32)
     table[:, :width] = np.concatenate(cols, axis=1)

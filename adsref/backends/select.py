@@ -37,9 +37,9 @@ from adsref.shadows.maps import NUMPY_DEPTH
 
 # A process's first kernel render pays drjit's start-up (import, LLVM, thread pool) and the kernel's compilation
 # or its load from drjit's disk cache; the kernel then saves about this much numpy time per sample (per light in
-# Phong shading), measured on 2 cores by comparisons/bench_backends.py (2026-12-23, loaded: drjit's import
-# 0.24-0.29 s and a first kernel render 0.03-0.24 s over a warm one; warm numpy against warm drjit 130-240 ns a
-# sample at 512^2-1024^2 with one light, 20-50 ns more a light)
+# Phong shading), measured on 2 cores in child processes as comparisons/bench_backends.py runs them (2026-12-23,
+# loaded: drjit's import 0.24-0.29 s and a first kernel render 0.03-0.24 s over a warm one; warm numpy against
+# warm drjit 130-240 ns a sample at 512^2-1024^2 with one light, 20-50 ns more a light; comparisons/README.md)
 STARTUP_S = 0.3
 SAVED_S_PER_SAMPLE = 120e-9
 SAVED_S_PER_SAMPLE_LIGHT = 30e-9
