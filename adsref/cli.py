@@ -470,13 +470,13 @@ def _cmd_study(args) -> int:
 def _cmd_fit(args) -> int:
     from adsref import load_scene
     from adsref.fitting import fit
-    from adsref.fitting.outputs import check_out, summary, write_fit, writable
+    from adsref.fitting.outputs import summary, write_fit, writable
     from adsref.fitting.params import resolve_all
 
     scene = load_scene(args.scene, lights=args.lights)
     resolve_all(scene, args.param)   # an unknown or unfittable key: exit 2 before any rendering
     writable(scene)
-    out = check_out(args.out)
+    out = check_output_dir(args.out)
     target = "mitsuba" if args.against == "mitsuba" else args.against
     if target != "mitsuba":
         from adsref.report.check import load_engine_image

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adsref.pipeline.raster import Fragments, Spans, chunks
+from adsref.pipeline.raster import Spans, span_fragments
 
 SHADE_CHUNK = 1 << 16            # samples shaded at once by one thread (keeps temporaries in cache)
 SHADE_CHUNK_THREADED = 1 << 17   # with several threads: fewer, longer numpy calls, fewer GIL hand-offs
@@ -37,13 +37,9 @@ class NumpyShading:
         return [np.zeros((count, 3), dtype=np.float32) for _ in range(4 if layers else 1)]
 
     def shade(self, vis: np.ndarray, spans: Spans, first: int, width: int, images: list, offset: int = 0) -> None:
-        r0, base = first // width, first - offset
-        for s, e in chunks(spans.length, self.chunk):
-            begin = spans.begin[s:e]
-            frag = Fragments(spans.tri[s:e], begin // width + r0, begin % width, spans.length[s:e])
+        for frag, dst in span_fragments(spans, first // width, width, self.chunk):
             part = self.shader.shade(frag)
-            dst = frag.per_sample(begin + base - frag.first)
-            dst += np.arange(len(frag))
+            dst += first - offset
             total = part.total
             if not np.isfinite(total).all():
                 self._nonfinite.append(True)

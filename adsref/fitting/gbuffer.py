@@ -17,9 +17,9 @@ import numpy as np
 from adsref.errors import SceneError
 from adsref.geometry.world import cached_geometry
 from adsref.pipeline import raster
-from adsref.pipeline.raster import Fragments, chunks, rasterize_spans
+from adsref.pipeline.raster import rasterize_spans, span_fragments
 from adsref.pipeline.render import setup
-from adsref.pipeline.schedule import BAND_SAMPLES
+from adsref.pipeline.schedule import plan_bands
 from adsref.scene.model import Scene
 from adsref.scene.validate import validate
 from adsref.shaders.context import ShadingContext
@@ -66,21 +66,17 @@ def capture(scene: Scene) -> GBuffer:
     ctx = ShadingContext.of(scene, geo, frame, tris)
     shader = PhongShader(ctx)
     parts, objects, samples = [], [], []
-    band_rows = max(k, BAND_SAMPLES // W // k * k)
     count = 0
-    for r0 in range(0, H, band_rows):
-        _, spans = rasterize_spans(tris, W, H, (r0, min(H, r0 + band_rows)))
+    for r0, r1 in plan_bands(W, H, k, 1, True)[0]:
+        _, spans = rasterize_spans(tris, W, H, (r0, r1))
         count += int(spans.length.sum())
         if count > MAX_SAMPLES:
             raise SceneError(scene.source, "render", f"more than {MAX_SAMPLES} covered samples: too large an image "
                                                      "to fit (lower render.width/height or ssaa)")
-        for s, e in chunks(spans.length, CHUNK):
-            begin = spans.begin[s:e]
-            frag = Fragments(spans.tri[s:e], begin // W + r0, begin % W, spans.length[s:e])
+        for frag, idx in span_fragments(spans, r0, W, CHUNK):
             parts.append(shader.surface(frag))
             objects.append(ctx.materials.tri_object[frag.triangles()])
-            idx = frag.per_sample(begin - frag.first) + np.arange(len(frag)) + r0 * W
-            samples.append(idx)
+            samples.append(idx + r0 * W)
     idx = np.concatenate(samples) if samples else np.zeros(0, np.int64)
     pixel = (idx // W // k) * rs.width + (idx % W) // k
     mask = np.zeros(rs.height * rs.width, dtype=bool)

@@ -12,7 +12,6 @@ scene had them).
 from __future__ import annotations
 
 import html
-import math
 import os
 import tomllib
 from pathlib import Path
@@ -24,6 +23,7 @@ from adsref.files import atomic_path, check_output_dir, write_text
 from adsref.fitting.run import FitResult
 from adsref.materials.colors import to_srgb8
 from adsref.report.html import REPORT_CSS, _heatmap, difference_map, save_figure, write_json
+from adsref.report.html import _fmt as html_fmt
 from adsref.report.images import save_png
 from adsref.scene.keys import parse_key, set_key
 from adsref.scene.model import MeshData, Scene
@@ -31,11 +31,6 @@ from adsref.scene.validate import scene_to_dict
 from adsref.schemas import SCHEMA_VERSIONS
 
 FILE_KEYS = ("mesh", "texture")
-
-
-def check_out(out_dir) -> Path:
-    """The output folder, checked before the work starts."""
-    return check_output_dir(out_dir)
 
 
 def writable(scene: Scene) -> None:
@@ -195,13 +190,8 @@ def _history_plots(result: FitResult, out: Path) -> None:
 
 
 def _fmt(v) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, float):
-        return "inf" if math.isinf(v) else f"{v:.4g}"
-    if isinstance(v, list):
-        return "(" + ", ".join(_fmt(c) for c in v) + ")"
-    return str(v)
+    """A number as the reports write it; three as ``(a, b, c)``."""
+    return "(" + ", ".join(html_fmt(c) for c in v) + ")" if isinstance(v, list) else html_fmt(v)
 
 
 def _page(r: FitResult) -> str:

@@ -205,6 +205,12 @@ def light_with(light, p: Param, v):
     return dataclasses.replace(light, attenuation=tuple(coeffs))
 
 
+def bounds(params: tuple[Param, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)``: the bounds of every number of the flat vector, float64."""
+    return (np.array([b for p in params for b in p.lower], dtype=np.float64),
+            np.array([b for p in params for b in p.upper], dtype=np.float64))
+
+
 def split(params: tuple[Param, ...], x: np.ndarray) -> list:
     """The flat vector ``x`` as each parameter's value (a float, or a tuple of 3)."""
     out, at = [], 0

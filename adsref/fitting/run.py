@@ -17,7 +17,7 @@ import numpy as np
 
 from adsref.errors import SceneError
 from adsref.fitting.gbuffer import capture
-from adsref.fitting.params import Param, resolve_all, split, with_values
+from adsref.fitting.params import MATERIAL_COLOURS, Param, resolve_all, split, with_values
 from adsref.fitting.shading import ImageModel, RenderedImageModel
 from adsref.fitting.solve import METRICS, Solution, solve
 from adsref.fitting.targets import Target, check_fittable, for_target, image_target, mitsuba_target
@@ -116,7 +116,7 @@ def _model(scene: Scene, ps: tuple[Param, ...], tgt: Target, region: np.ndarray,
         return RenderedImageModel(scene, ps, tgt.parts, tgt.scale, region), notes
     gbuf = capture(scene)
     for p in ps:
-        name = {"ambient": "ka", "diffuse": "kd", "specular": "ks"}.get(p.field)
+        name = MATERIAL_COLOURS.get(p.field)
         if p.kind == "material" and (p.index, name) in gbuf.vertex_colours:
             raise SceneError(scene.source, p.key, "not fittable: the object's colour varies across its vertices "
                                                   "(vertex colours)")

@@ -21,7 +21,7 @@ import numpy as np
 from adsref.backends.arrays import DrjitArrays
 from adsref.backends.runtime import drjit_llvm
 from adsref.fitting.gbuffer import GBuffer
-from adsref.fitting.params import Param, split, with_values
+from adsref.fitting.params import MATERIAL_COLOURS, Param, bounds, split, with_values
 from adsref.lights.incident import in_frame
 from adsref.lights.spot import GLTF_FALLOFFS
 from adsref.scene.model import Scene
@@ -89,8 +89,8 @@ class ImageModel:
 
     def _clamped(self, x, j, step):
         y = np.array(x, dtype=np.float64)
-        flat = [b for p in self.params for b in zip(p.lower, p.upper)]
-        y[j] = np.clip(y[j] + step, *flat[j])
+        lower, upper = bounds(self.params)
+        y[j] = np.clip(y[j] + step, lower[j], upper[j])
         return y
 
     def _resolve(self, cols) -> np.ndarray:
@@ -143,7 +143,7 @@ class ImageModel:
         return primal, grads
 
 
-SLOTS = {"ambient": "ka", "diffuse": "kd", "specular": "ks", "shininess": "shininess"}
+SLOTS = {**MATERIAL_COLOURS, "shininess": "shininess"}
 
 
 def fitted_materials(scene: Scene, params, base: dict, on, where) -> tuple:
@@ -210,11 +210,11 @@ class RenderedImageModel:
 
     def jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         img = self.image(x)
-        flat = [b for p in self.params for b in zip(p.lower, p.upper)]
+        upper = bounds(self.params)[1]
         J = np.empty((img.size, len(x)))
         for j in range(len(x)):
             h = 1e-4 * max(abs(float(x[j])), 1.0)
             y = np.array(x, dtype=np.float64)
-            y[j] = y[j] + h if y[j] + h <= flat[j][1] else y[j] - h
+            y[j] = y[j] + h if y[j] + h <= upper[j] else y[j] - h
             J[:, j] = (self.image(y) - img).ravel() / (y[j] - x[j])
         return img, J

@@ -20,7 +20,7 @@ from typing import Callable
 
 import numpy as np
 
-from adsref.fitting.params import Param, spot_pairs
+from adsref.fitting.params import Param, bounds, spot_pairs
 from adsref.report.metrics import RELMSE_EPS
 
 METRICS = ("rmse", "relmse")
@@ -52,8 +52,7 @@ class _Reparam:
     def __init__(self, params: tuple[Param, ...]):
         offsets = np.cumsum([0] + [p.size for p in params])
         self.pairs = [(offsets[a], offsets[b]) for a, b in spot_pairs(params)]
-        self.lower = np.concatenate([p.lower for p in params]).astype(np.float64)
-        self.upper = np.concatenate([p.upper for p in params]).astype(np.float64)
+        self.lower, self.upper = bounds(params)
         for i, _ in self.pairs:
             self.lower[i], self.upper[i] = 0.0, 1.0
 

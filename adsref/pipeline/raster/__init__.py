@@ -27,7 +27,7 @@ Work is chunked so memory stays bounded for any image or mesh size.
 
 from adsref.pipeline.raster.spans import (EMPTY, FRAG_CHUNK, PAIR_CHUNK, Fragments, Spans,  # noqa: F401
                                           _argsort_pixels, _depth_key, _resolve_spans, _spans, _zbuffer_clusters,
-                                          chunks, rasterize, rasterize_spans)
+                                          chunks, rasterize, rasterize_spans, span_fragments)
 from adsref.pipeline.raster.triangles import (HALF, SUBPIXEL, RasterPrep, Triangles, _area2, _edges,  # noqa: F401
                                               _to_screen, attribute_planes, barycentric_planes, clip_pieces,
                                               depth_planes, outcodes, plane_origin, prepare_raster, setup,

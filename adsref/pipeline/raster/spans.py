@@ -90,6 +90,18 @@ class Fragments:
         return self.per_sample(self.tri)
 
 
+def span_fragments(spans: Spans, r0: int, width: int, size: int):
+    """The visible ``spans`` of a band whose first image row is ``r0``, as :class:`Fragments` of about ``size``
+    samples each: yields ``(fragments, index)``, ``index`` each sample's position in the band (row-major, rows of
+    ``width`` samples, from the band's first sample)."""
+    for s, e in chunks(spans.length, size):
+        begin = spans.begin[s:e]
+        frag = Fragments(spans.tri[s:e], begin // width + r0, begin % width, spans.length[s:e])
+        index = frag.per_sample(begin - frag.first)
+        index += np.arange(len(frag))
+        yield frag, index
+
+
 def rasterize(tris: Triangles, width: int, height: int, rows: tuple[int, int] | None = None) -> np.ndarray:
     """Visibility buffer for image rows ``rows = (r0, r1)``: (r1 - r0, width) int32, triangle index or -1."""
     return rasterize_spans(tris, width, height, rows)[0]
