@@ -95,6 +95,31 @@ def test_drjit_attribute_planes_are_the_numpy_planes(case, perspective, screen_s
         np.testing.assert_array_equal(b, a)
 
 
+@pytest.mark.parametrize("case", ["soup", "clipped"])
+@pytest.mark.parametrize("two_sided", [False, True])
+def test_drjit_face_normals_are_the_numpy_face_normals(case, two_sided):
+    """Each raster triangle's own normal in the camera's frame (its parent face's, turned in float64, negated on back
+    faces of a two-sided scene), in float64 and rounded to float32: identical floats."""
+    from types import SimpleNamespace
+
+    from adsref.backends import drjit_setup
+    from adsref.pipeline import attributes
+
+    want, got, faces = _both(case, cull_back=False, perspective=True)
+    rng = np.random.default_rng(6)
+    fn = rng.normal(size=(len(faces), 3))
+    geo = SimpleNamespace(faces=faces, face_normals=fn / np.linalg.norm(fn, axis=1, keepdims=True))
+    turn = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    assert want.back.any() and got.normal_builder is drjit_setup.face_normals
+    for dtype in (np.float64, np.float32):
+        a = attributes.face_normals(want, geo, turn, two_sided, dtype)
+        b = drjit_setup.face_normals(got, geo, turn, two_sided, dtype)
+        assert a.shape == (len(want), 3) and a.dtype == b.dtype == dtype
+        np.testing.assert_array_equal(b, a)
+    flipped = attributes.face_normals(want, geo, turn, True)[want.back]   # by hand: M n, negated on back faces
+    np.testing.assert_allclose(flipped, -(geo.face_normals[want.parent[want.back]] @ turn.T), rtol=1e-12)
+
+
 def test_rasterized_images_agree():
     """The visibility buffers of both setups, through the same rasterizer, are identical (the spans' integers
     come only from the setup's)."""

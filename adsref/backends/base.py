@@ -93,6 +93,13 @@ class Resolve(Protocol):
     def collect(self) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, int]: ...
 
 
+class FilmMaps(Protocol):
+    """A backend's own coverage, object-id and mask maps of a render at ``ssaa = 1``, made as it shades."""
+
+    def collect(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(coverage, object_id, mask)``, flat, once the images are finished."""
+
+
 class SampleShading(Protocol):
     """Sample shading, band by band.  ``needs_spans``: whether the rasterizer must produce span lists;
     ``threaded``: whether :meth:`shade` may run on the band's worker thread."""
@@ -110,6 +117,10 @@ class SampleShading(Protocol):
 
     def finish(self, images: list) -> tuple[list[np.ndarray], int]:
         """The images as numpy arrays, and how many colours were not finite."""
+
+    def film_maps(self, count: int, obj_of: np.ndarray | None, dtype) -> FilmMaps | None:
+        """At ``ssaa = 1``: the backend's own :class:`FilmMaps` of ``count`` pixels (``obj_of`` each raster
+        triangle's object then -1, None for one object; ``dtype`` the ids'), or None for the film's numpy ones."""
 
     def resolver(self, rs, layers: bool, tri_object: np.ndarray) -> Resolve | None:
         """For ``ssaa > 1``: the backend's own :class:`Resolve`, or None for the film's numpy box filter."""

@@ -73,9 +73,10 @@ class SpanKernel:
         self.R = len(prep.j0)
         self.i = (L.Int64(prep.i0), L.Int64(prep.i1))
         self.j = (L.Int64(prep.j0), L.Int64(prep.j1))
-        # per triangle the three edges' (A, B, C, T) side by side: one triangle's gathers share cache lines; the
-        # integers in float64, which holds them exactly below 2^52 (fits), for the span solver's arithmetic
-        self.edges_f64 = L.Float64(prep.edge_table().ravel().astype(np.float64))
+        # per triangle the three edges' (A, B, C, T) side by side, read by one packet gather; the integers in
+        # float64, which holds them exactly below 2^52 (fits), for the span solver's arithmetic (converted by drjit
+        # on every core: the int64 table, often drjit's own memory already, is not copied on the host)
+        self.edges_f64 = L.Float64(L.Int64(prep.edge_table().ravel()))
         self.dplane = L.Float64(np.ascontiguousarray(prep.dplane).ravel())   # (3 [a, b, c], R)
 
     @staticmethod
@@ -139,8 +140,9 @@ class SpanKernel:
         lo = F64(dr.gather(I64, self.j[0], t))
         hi = F64(dr.gather(I64, self.j[1], t))
         empty = L.Bool(False)
+        edges = dr.gather(L.ArrayXf64, self.edges_f64, t, shape=(12, dr.width(t)))   # packets of 8 and 4
         for e in range(3):
-            a, b, c, bias = (dr.gather(F64, self.edges_f64, t * 12 + (4 * e + m)) for m in range(4))
+            a, b, c, bias = (edges[4 * e + m] for m in range(4))
             K = b * py + c - bias
             R = -K - HALF * a                     # need a * 256 j >= R
             pos, neg = a > 0, a < 0

@@ -36,17 +36,18 @@ class SampleKernel(ABC):
         if planes is not None:
             self.k1 = planes.table.shape[1]
             R = len(planes.table)   # per raster triangle its planes [k][a, b, c], then the plane origin X0, Y0
-            self.pairs, self.planes = _pack_rows([planes.table.reshape(R, 3 * self.k1), planes.X0, planes.Y0])
+            self.row_width, self.planes = _pack_rows([planes.table.reshape(R, 3 * self.k1), planes.X0, planes.Y0])
             self.slots, self.perspective = planes.slots, planes.perspective
         self.n_obj = len(materials.shininess)
         if self.n_obj > 1:   # per object one row: its colours' (r, g, b) in the order of materials.tables, shininess
             self.tri_object = L.UInt32(materials.tri_object.astype(np.uint32))
             self.obj_columns = {nm: 3 * i for i, nm in enumerate(materials.tables)}
             self.obj_columns["shininess"] = 3 * len(materials.tables)
-            self.obj_pairs, self.obj = _pack_rows([*materials.tables.values(), materials.shininess])
+            self.obj_width, self.obj = _pack_rows([*materials.tables.values(), materials.shininess])
         self.frame = frame
         self._bad = dr.zeros(L.UInt32, 1)
         self._pending: list = []    # bands recorded into one launch: (vis, first, width, images, offset)
+        self._maps: FilmMaps | None = None
 
     @abstractmethod
     def layers(self, s) -> tuple:
@@ -78,6 +79,13 @@ class SampleKernel(ABC):
         diffuse and specular with ``layers``."""
         return [self.dr.zeros(self.L.Float, 3 * count) for _ in range(4 if layers else 1)]
 
+    def film_maps(self, count: int, obj_of: np.ndarray | None, dtype) -> "FilmMaps":
+        """At ``ssaa = 1``: the film's coverage, object-id and mask maps of ``count`` pixels, made on drjit from the
+        visibility buffers that :meth:`shade` reads (``obj_of``: each raster triangle's object, then -1 for the
+        background; None: one object, whose id is then ``min(vis, 0)``; ``dtype`` the ids', int16 or int32)."""
+        self._maps = FilmMaps(self.dr, self.L, count, obj_of, np.dtype(dtype))
+        return self._maps
+
     def shade(self, vis: np.ndarray, spans, first: int, width: int, images: list, offset: int = 0) -> None:
         """Shade the samples ``first + i`` of the visibility buffer ``vis`` (n,) int32 (rows of ``width``
         samples; -1 is background, left untouched) into ``images`` at sample ``first + i - offset``.
@@ -104,7 +112,8 @@ class SampleKernel(ABC):
         """Run what :meth:`shade` recorded: ``images`` as numpy (count, 3) float32 views of drjit's memory
         (no copy) and the number of samples whose colour is not finite so far."""
         self.flush()
-        self.dr.eval(images, self._bad)
+        maps = self._maps.record() if self._maps is not None else ()
+        self.dr.eval(images, self._bad, *maps)
         return [buf.numpy().reshape(-1, 3) for buf in images], int(self._bad.numpy()[0])
 
     def _plane(self, s, k: int):
@@ -112,18 +121,13 @@ class SampleKernel(ABC):
         g = s.table_row[3 * k:3 * k + 3]
         return g[0] * s.dx + g[1] * s.dy + g[2]
 
-    def _gather_row(self, table, pairs: int, index) -> list:
-        """The float32 values of rows ``index`` of a table packed by :func:`_pack_rows`, gathered two at a time: an
-        AVX2 gather costs about the same per element whatever its width, so 64-bit elements halve the gathers (the
-        bits are moved, never converted: the values are the table's exactly).  drjit drops the values no
-        expression reads."""
+    def _gather_row(self, table, width: int, index) -> list:
+        """The float32 values of rows ``index`` of a table packed by :func:`_pack_rows` (``width`` floats a row, a
+        power of two): one packet gather (drjit's ``PacketOps``: aligned vector loads and a transpose, no gather
+        instruction), the values the table's exactly.  drjit drops the values no expression reads."""
         dr, L = self.dr, self.L
-        base = index * pairs
-        row = []
-        for j in range(pairs):
-            two = dr.gather(L.UInt64, table, base + j)
-            row += [dr.reinterpret_array(L.Float, L.UInt32(two)), dr.reinterpret_array(L.Float, L.UInt32(two >> 32))]
-        return row
+        row = dr.gather(L.ArrayXf, table, index, shape=(width, dr.width(index)))
+        return [row[j] for j in range(width)]
 
     def _attribute(self, s, name: str) -> list:
         """Attribute ``name``: its planes, divided by the denominator with perspective."""
@@ -138,6 +142,8 @@ class SampleKernel(ABC):
         """Record the shading of the covered samples of ``vis`` (``dr.compress``) and their scatter."""
         dr, L = self.dr, self.L
         tri_all = L.Int32(np.ascontiguousarray(vis, dtype=np.int32).ravel())
+        if self._maps is not None:
+            self._maps.write(tri_all, first)
         sel = dr.compress(tri_all >= 0)                          # the covered samples
         if dr.width(sel) == 0:
             return
@@ -156,7 +162,7 @@ class SampleKernel(ABC):
         dr, L = self.dr, self.L
         s = _Samples(t, row, col, L.Float(col) + 0.5, L.Float(row) + 0.5)
         if self.slots:   # the triangle's planes and plane origin: one row of the table
-            s.table_row = self._gather_row(self.planes, self.pairs, t)
+            s.table_row = self._gather_row(self.planes, self.row_width, t)
             s.dx = s.x - s.table_row[3 * self.k1]
             s.dy = s.y - s.table_row[3 * self.k1 + 1]
         s.den = self._plane(s, self.k1 - 1) if self.slots else None
@@ -199,22 +205,34 @@ class SampleKernel(ABC):
     def _object(self, s) -> list:
         """Each sample's object's row of material values (:attr:`obj_columns`), gathered once per launch."""
         if s.obj is None:
-            s.obj = self._gather_row(self.obj, self.obj_pairs, self.dr.gather(self.L.UInt32, self.tri_object, s.t))
+            s.obj = self._gather_row(self.obj, self.obj_width, self.dr.gather(self.L.UInt32, self.tri_object, s.t))
         return s.obj
 
 
 def _pack_rows(columns: list[np.ndarray]):
-    """``(pairs, table)``: ``columns`` ((R,) or (R, m) arrays) side by side as one row of float32 per item, zero-padded
-    to an even count, its bits uploaded as ``pairs`` UInt64 a row (one item's values share a cache line; read back
-    by :meth:`SampleKernel._gather_row`)."""
+    """``(width, table)``: ``columns`` ((R,) or (R, m) arrays) side by side as one row of float32 per item, zero-padded
+    to a power of two (one item's values share cache lines and are read by one packet gather,
+    :meth:`SampleKernel._gather_row`).  Packed by drjit on every core, from the columns as they are (the setup's
+    planes are drjit's memory already): one packet store per row."""
+    import drjit as dr
     import drjit.llvm as L
 
-    cols = [np.asarray(c, dtype=np.float32) for c in columns]
-    cols = [c.reshape(len(c), int(np.prod(c.shape[1:]))) for c in cols]   # (R,) as (R, 1); R may be 0
-    width = sum(c.shape[1] for c in cols)
-    table = np.zeros((len(cols[0]), width + width % 2), np.float32)
-    table[:, :width] = np.concatenate(cols, axis=1)
-    return table.shape[1] // 2, L.UInt64(table.view(np.uint64).ravel())
+    cols = [np.asarray(c) for c in columns]
+    cols = [c.reshape(len(c), int(np.prod(c.shape[1:]))) for c in cols]   # (R,) as (R, 1)
+    R, used = len(cols[0]), sum(c.shape[1] for c in cols)
+    width = 1 << max(1, (used - 1).bit_length())
+    if R == 0:
+        return width, L.Float()
+    r = dr.arange(L.UInt32, R)
+    values = []
+    for c in cols:   # float64 columns (plane origins, colours) are rounded to float32 here, as numpy's astype
+        src = (L.Float64 if c.dtype == np.float64 else L.Float)(np.ascontiguousarray(c).ravel())
+        m = c.shape[1]
+        values += [L.Float(src if m == 1 else dr.gather(type(src), src, r * m + j)) for j in range(m)]
+    values += [dr.zeros(L.Float, R)] * (width - used)
+    table = dr.empty(L.Float, R * width)
+    dr.scatter(table, L.ArrayXf(values), r)
+    return width, table
 
 
 def precise_offsets(kernel, t, row, col, X0, Y0):
@@ -235,6 +253,55 @@ def precise_positions(kernel, t, row, col, depth, X0, Y0):
     value = surface.plane_value(plane, *precise_offsets(kernel, t, row, col, X0, Y0))
     sx, sy = image_plane(kernel.frame, D(col) + 0.5, D(row) + 0.5, ops=kernel.ops)
     return surface.positions(kernel.ops, sx, sy, value, kernel.frame.perspective)
+
+
+class FilmMaps:
+    """The film's per-pixel maps at ``ssaa = 1`` made on drjit (:class:`adsref.backends.base.FilmMaps`): each launch's
+    visibility buffer is copied into the image's (:meth:`write`), and at the end one kernel on every core gives
+    the coverage (1 or 0, float32), the object ids (``obj_of`` at the triangle, -1 background) and the mask,
+    :class:`adsref.pipeline.film.Film`'s numpy resolve at ``ssaa = 1``, the same values.  int16 ids are formed
+    two to a 32-bit lane (drjit has no 16-bit integers): the bytes of the film's int16 array."""
+
+    def __init__(self, dr, L, count: int, obj_of: np.ndarray | None, dtype: np.dtype):
+        self.dr, self.L, self.count, self.dtype = dr, L, count, dtype
+        self.obj_of = None if obj_of is None else L.Int32(obj_of.astype(np.int32))
+        self.vis = dr.empty(L.Int32, count)
+        dr.eval(self.vis)
+        self._out: tuple = ()
+
+    def write(self, tri, first: int) -> None:
+        """A launch's visibility buffer ``tri`` (Int32) at pixels ``first ..``."""
+        dr, L = self.dr, self.L
+        dr.scatter(self.vis, tri, dr.arange(L.UInt32, dr.width(tri)) + dr.opaque(L.UInt32, first),
+                   mode=dr.ReduceMode.Permute)
+
+    def _object(self, vis):
+        dr, L = self.dr, self.L
+        if self.obj_of is None:
+            return dr.minimum(vis, 0)
+        last = dr.opaque(L.Int32, len(self.obj_of) - 1)
+        return dr.gather(L.Int32, self.obj_of, L.UInt32(dr.select(vis < 0, last, vis)))
+
+    def record(self) -> tuple:
+        """The maps' expressions, for the caller's ``dr.eval`` (with the images)."""
+        dr, L = self.dr, self.L
+        covered = self.vis >= 0
+        coverage = dr.select(covered, L.Float(1.0), L.Float(0.0))
+        if self.dtype == np.int16:   # pixels 2i and 2i + 1 in one lane: low and high half
+            i = dr.arange(L.UInt32, (self.count + 1) // 2) * 2
+            lo = self._object(dr.gather(L.Int32, self.vis, i))
+            hi = self._object(dr.gather(L.Int32, self.vis, i + 1, i + 1 < dr.opaque(L.UInt32, self.count)))
+            ids = (L.UInt32(lo) & 0xFFFF) | (L.UInt32(hi) << 16)
+        else:
+            ids = self._object(self.vis)
+        self._out = (coverage, ids, covered)
+        return self._out
+
+    def collect(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(coverage, object_id, mask)`` as flat numpy arrays (views of drjit's memory), after the images' eval."""
+        coverage, ids, covered = self._out
+        ids = ids.numpy().view(np.int16)[:self.count] if self.dtype == np.int16 else ids.numpy()
+        return coverage.numpy(), ids, covered.numpy()
 
 
 class _Samples:

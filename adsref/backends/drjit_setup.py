@@ -160,7 +160,8 @@ def _triangles(dr, L, pool, depth, vids, lineage: dict, width: int, height: int,
         prep = RasterPrep(z0, z0, z0, z0, *(table[:, :, m].T for m in range(4)), dplane=np.zeros((3, 0)),
                           table=table)
         return Triangles(X=e, Y=e, Xf=e.astype(np.int64), Yf=e.astype(np.int64), q=e, z=e, back=np.zeros(0, bool),
-                         perspective=perspective, prep=prep, plane_builder=vertex_planes, **lineage)
+                         perspective=perspective, prep=prep, plane_builder=vertex_planes, normal_builder=face_normals,
+                         **lineage)
     ops = DrjitArrays(dr, L)
     r = dr.arange(L.UInt32, R)
     X, Y, q, z, Xf, Yf = [], [], [], [], [], []
@@ -199,7 +200,7 @@ def _triangles(dr, L, pool, depth, vids, lineage: dict, width: int, height: int,
                       table=tab)
     return Triangles(X=n["X"].reshape(R, 3), Y=n["Y"].reshape(R, 3), Xf=n["Xf"].reshape(R, 3),
                      Yf=n["Yf"].reshape(R, 3), q=n["q"].reshape(R, 3), z=n["z"].reshape(R, 3), back=back.numpy(),
-                     perspective=perspective, prep=prep, plane_builder=vertex_planes,
+                     perspective=perspective, prep=prep, plane_builder=vertex_planes, normal_builder=face_normals,
                      origin=tuple(o.numpy() for o in origin), **lineage)
 
 
@@ -242,6 +243,30 @@ def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space:
     _store_plane(dr, T, out, base + 3 * K, weights, w)
     dr.eval(out)
     return out.numpy().reshape(R, K + 1, 3)
+
+
+def face_normals(tris: Triangles, geo, rotation: np.ndarray, two_sided: bool, dtype=np.float64) -> np.ndarray:
+    """:func:`adsref.pipeline.attributes.face_normals` on drjit: (R, 3) ``dtype`` normals of the triangles' parent
+    faces turned by ``rotation`` (the same sums of products, in float64), negated on back faces where
+    ``two_sided``, the same floats."""
+    dr, L = drjit_modules()
+    F64 = L.Float64
+    R = len(tris)
+    if R == 0:
+        return np.zeros((0, 3), dtype)
+    ops = DrjitArrays(dr, L)
+    parent = L.UInt32(L.Int64(np.ascontiguousarray(tris.parent, dtype=np.int64)))
+    src = F64(np.ascontiguousarray(geo.face_normals, dtype=np.float64).ravel())
+    n = [dr.gather(F64, src, parent * 3 + j) for j in range(3)]
+    rows = [eq.linear_row(ops, *n, rotation[k]) for k in range(3)]
+    if two_sided and np.any(tris.back):
+        flip = dr.select(L.Bool(np.asarray(tris.back, dtype=bool)), -1.0, 1.0)
+        rows = [c * flip for c in rows]
+    T, Arr = (L.Float64, L.ArrayXf64) if np.dtype(dtype) == np.float64 else (L.Float, L.ArrayXf)
+    out = dr.empty(T, 3 * R)
+    dr.scatter(out, Arr([T(c) for c in rows]), dr.arange(L.UInt32, R))
+    dr.eval(out)
+    return out.numpy().reshape(R, 3)
 
 
 def _store_plane(dr, T, out, at, weights, wv) -> None:

@@ -6,6 +6,8 @@ The sample-shading interface, which :class:`adsref.backends.drjit_phong.PhongKer
 - ``shade(vis, spans, first, width, images, offset)``: the samples ``first + i`` of a band (its visibility
   buffer ``vis`` and span list ``spans``, rows of ``width`` samples) into ``images`` at ``first + i - offset``;
 - ``finish(images)``: the images as numpy arrays and whether (how many) colours were not finite;
+- ``film_maps(count, obj_of, dtype)``: at ``ssaa = 1``, the backend's own coverage, object-id and mask maps
+  (:class:`adsref.backends.drjit_samples.FilmMaps`), or None for the film's numpy ones;
 - ``resolver(rs, layers, tri_object)``: for ``ssaa > 1``, the backend's own resolve of a band's samples into the
   film (:class:`adsref.backends.drjit_resolve.KernelResolve`), or None for the film's numpy box filter.
 
@@ -50,6 +52,9 @@ class NumpyShading:
 
     def finish(self, images: list) -> tuple[list[np.ndarray], int]:
         return images, len(self._nonfinite)
+
+    def film_maps(self, count: int, obj_of: np.ndarray | None, dtype) -> None:
+        return None   # the film makes the coverage, object ids and mask itself
 
     def resolver(self, rs, layers: bool, tri_object: np.ndarray) -> None:
         return None   # the film box-filters numpy samples itself

@@ -7,7 +7,7 @@ triangles, vertex normals, per-vertex colours, UVs and textures.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -47,6 +47,22 @@ class Geometry:
     uv: np.ndarray | None
     textures: list
     vertex_ranges: list = None   # per object (first, end) into vertices; faces of object o index only these
+    # results derived from the geometry and a few other values (precision's grazing faces per light position),
+    # kept while the geometry is cached: :meth:`derived`
+    _derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def derived(self, key: tuple, compute, keep: int = 8):
+        """``compute()``, remembered under ``key`` (the values it depends on besides this geometry), the ``keep``
+        most recent: a geometry is never changed once built, so re-renders that keep it (and those values) skip
+        the work."""
+        memo = self._derived
+        if key in memo:
+            memo[key] = memo.pop(key)       # most recent last
+        else:
+            memo[key] = compute()
+            while len(memo) > keep:
+                memo.pop(next(iter(memo)))
+        return memo[key]
 
     @cached_property
     def bounds(self) -> tuple[np.ndarray, float] | None:
@@ -61,8 +77,9 @@ class Geometry:
         """Each face's plane ``n . x = d``: the offsets ``d`` (F,) (computed once)."""
         return np.einsum("ij,ij->i", self.face_normals, self.vertices[self.faces[:, 0]])
 
-    @property
+    @cached_property
     def any_specular(self) -> bool:
+        """Whether any vertex has a specular colour (computed once)."""
         return bool(np.any(self.ks > 0))
 
 

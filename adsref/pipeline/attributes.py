@@ -43,6 +43,18 @@ class Rotated:
         return out
 
 
+def face_normals(tris: Triangles, geo: Geometry, rotation: np.ndarray, two_sided: bool,
+                 dtype=np.float64) -> np.ndarray:
+    """Each raster triangle's own unit normal (R, 3) ``dtype`` in the camera's frame: its parent face's normal turned
+    by ``rotation`` in float64 (``M n``, :class:`Rotated`), negated on back faces of two-sided scenes; the
+    fallback where interpolated normals cancel.  :func:`adsref.backends.drjit_setup.face_normals` computes the
+    same floats."""
+    fn = Rotated(geo.face_normals[tris.parent], rotation).apply()   # no BLAS: see raster.transform
+    if two_sided:
+        fn = fn * np.where(tris.back, -1.0, 1.0)[:, None]
+    return fn.astype(dtype, copy=False)
+
+
 def piece_weights(tris: Triangles, screen_space: bool) -> np.ndarray:
     """The barycentrics (P, 3, 3) of clipped pieces' vertices in their parent by which attributes are carried over:
     clip-space ones, or for screen-space interpolation of a perspective image the screen-space ones

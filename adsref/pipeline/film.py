@@ -10,6 +10,7 @@ film box-filters numpy samples here.
 
 from __future__ import annotations
 
+import functools
 import warnings
 
 import numpy as np
@@ -41,7 +42,7 @@ class Film:
         self.coverage = np.empty(n, dtype=np.float32)     # every band writes all its pixels of both
         self.object_id = np.empty(n, dtype=np.int16 if n_objects < 32767 else np.int32)
         self.single_object = n_objects == 1
-        self.obj_of = np.append(tri_object, -1).astype(self.object_id.dtype)   # vis = -1 takes the last: -1
+        self.tri_object = tri_object
         n_out = 4 if layers else 1
         # k > 1: the backend's own resolve (its samples stay where it shaded them), or None: numpy's, here
         self.device = shading.resolver(rs, layers, tri_object) if self.k > 1 else None
@@ -51,7 +52,16 @@ class Film:
         # (the device resolve's are its own, taken at collect)
         self.images = (shading.images(n, layers) if self.k == 1 else [] if self.device is not None else
                        [np.zeros((n, 3), np.float32) for _ in range(n_out)])
+        # k = 1: coverage, object ids and mask made by the backend as it shades (the kernels), or None: here
+        self.maps = (shading.film_maps(n, None if self.single_object else self.obj_of, self.object_id.dtype)
+                     if self.k == 1 else None)
+        self.mask: np.ndarray | None = None
         self.nonfinite = 0
+
+    @functools.cached_property
+    def obj_of(self) -> np.ndarray:
+        """Each raster triangle's object, then -1: ``obj_of[vis]`` is a sample's object id (-1 for vis = -1)."""
+        return np.append(self.tri_object, -1).astype(self.object_id.dtype)
 
     def shaded(self, shading, samples: list) -> list:
         """A supersampled band's ``samples``, shaded now: as numpy for the film's box filter, or run where they
@@ -74,6 +84,8 @@ class Film:
             return
         r0, r1 = band
         W, k = self.W, self.k
+        if self.maps is not None:   # the backend's, at collect
+            return
         if k == 1:
             np.greater_equal(vis, 0, out=self.coverage[r0 * W:r1 * W], casting="unsafe")
             if self.single_object:   # object 0 or background -1: min(vis, 0), 4x faster than the gather
@@ -100,6 +112,8 @@ class Film:
         if self.k == 1:
             self.images, bad = shading.finish(self.images)
             self.nonfinite = max(self.nonfinite, bad)
+            if self.maps is not None:
+                self.coverage, self.object_id, self.mask = self.maps.collect()
         elif self.device is not None:
             self.images, coverage, object_id, bad = self.device.collect()
             self.coverage[:] = coverage
@@ -129,5 +143,6 @@ class Film:
         h, w = self.rs.height, self.rs.width
         cov = self.coverage.reshape(h, w)
         layers = {name: self.images[i + 1].reshape(h, w, 3) for i, name in enumerate(LAYER_NAMES)} if self.layers else {}
-        return {"rgb": self.images[0].reshape(h, w, 3), "mask": cov > 0, "layers": layers, "coverage": cov,
+        mask = self.mask.reshape(h, w) if self.mask is not None else cov > 0
+        return {"rgb": self.images[0].reshape(h, w, 3), "mask": mask, "layers": layers, "coverage": cov,
                 "object_id": self.object_id.reshape(h, w)}

@@ -58,21 +58,31 @@ def _grazing_faces(lights, geo: Geometry) -> np.ndarray | None:
     :data:`NDOTL_MIN`, the interpolated ``n.l`` sweeps through 0 across the face (a curved surface's terminator),
     the band where float32 could misjudge it is a thin line, and the truth itself changes sign there.
     """
-    fn, hit = geo.face_normals, None
+    hit = None
     for light in lights:
         kind = module_for(light)
         if hasattr(kind, "unit_to_light"):          # directional and the lecture's area light
-            near = np.abs(fn @ kind.unit_to_light(light)) < NDOTL_MIN
+            key = ("grazing", "direction", tuple(float(c) for c in kind.unit_to_light(light)))
         elif kind in (point, spot):
-            L = np.asarray(light.position, dtype=np.float64)
-            centre, radius = geo.bounds
-            near = np.abs(fn @ L - geo.plane_offsets) < NDOTL_MIN * (np.linalg.norm(L - centre) + radius)
+            key = ("grazing", "position", tuple(float(c) for c in light.position))
         else:
             continue
-        if np.any(near):
-            near = _flat(geo, near)
+        near = geo.derived(key, lambda: _grazing_light(geo, key[1], np.array(key[2])))   # per light, kept
+        if near is not None:
             hit = near if hit is None else hit | near
     return hit if hit is not None and np.any(hit) else None
+
+
+def _grazing_light(geo: Geometry, kind: str, value: np.ndarray) -> np.ndarray | None:
+    """:func:`_grazing_faces` of one light: its unit direction ``value`` (``kind = "direction"``) or its position
+    (``"position"``); None where no face grazes it."""
+    fn = geo.face_normals
+    if kind == "direction":
+        near = np.abs(fn @ value) < NDOTL_MIN
+    else:
+        centre, radius = geo.bounds
+        near = np.abs(fn @ value - geo.plane_offsets) < NDOTL_MIN * (np.linalg.norm(value - centre) + radius)
+    return _flat(geo, near) if np.any(near) else None
 
 
 def _flat(geo: Geometry, faces: np.ndarray) -> np.ndarray:

@@ -21,8 +21,11 @@ class Materials:
     def __init__(self, geo: Geometry, tris: Triangles):
         self.geo = geo
         self.textured = np.array([t is not None for t in geo.textures], dtype=bool)
-        self.tri_object = geo.face_object[tris.parent].astype(np.int32)
-        self.tri_textured = self.textured[self.tri_object] if len(self.textured) else np.zeros(0, bool)
+        one = len(geo.object_shininess) == 1                    # one object: every triangle's is 0
+        self.tri_object = (np.zeros(len(tris), np.int32) if one else
+                           geo.face_object[tris.parent].astype(np.int32))
+        self.tri_textured = (self.textured[self.tri_object] if np.any(self.textured) else
+                             np.zeros(len(tris), bool))
         self.any_texture = bool(np.any(self.tri_textured))
         self.tables = {name: getattr(geo, f"object_{name}").astype(np.float32) for name in COLOURS}
         self.shininess = geo.object_shininess.astype(np.float32)

@@ -16,7 +16,7 @@ import numpy as np
 
 from adsref.backends.arrays import NUMPY
 from adsref.lights.incident import in_frame
-from adsref.pipeline.attributes import AttributePlanes, Rotated, build_planes
+from adsref.pipeline.attributes import AttributePlanes, Rotated, build_planes, face_normals
 from adsref.pipeline.cameras import image_plane
 from adsref.pipeline.precision import Float64Samples, precise_triangles
 from adsref.pipeline.raster import Fragments
@@ -73,17 +73,16 @@ def phong_inputs(ctx: ShadingContext) -> PhongInputs:
     attrs += [(name, getattr(geo, name), None) for name in ("ka", "kd", "ks") if ctx.materials.varying(name)]
     attrs += ctx.uv_attribute()
     planes = build_planes(tris, geo, attrs, frame.perspective, screen_space=False)
-    fn = Rotated(geo.face_normals[tris.parent], rotation).apply()   # no BLAS: see raster.transform
-    if ctx.two_sided:
-        fn = fn * np.where(tris.back, -1.0, 1.0)[:, None]
     precision, precise = ctx.scene.render.geometry_precision, None
     if precision == "auto":
         precise = precise_triangles(ctx.scene.lights, geo, frame, tris)
         if not np.any(precise):
             precision, precise = "float32", None
+    build = tris.normal_builder or face_normals                # the setup's backend turns them (the same floats)
+    fn = build(tris, geo, rotation, ctx.two_sided, np.float64 if precision != "float32" else np.float32)
     f64 = Float64Samples(tris, geo, frame, rotation, fn, ctx.two_sided, False) if precision != "float32" else None
     lights = tuple(in_frame(light, rotation, frame.eye) for light in ctx.scene.lights)
-    return PhongInputs(ctx, rotation, lights, planes, fn.astype(np.float32), precision, precise, f64)
+    return PhongInputs(ctx, rotation, lights, planes, fn.astype(np.float32, copy=False), precision, precise, f64)
 
 
 class PhongShader:

@@ -35,6 +35,7 @@ class Triangles:
     ``prep``: the :class:`RasterPrep` of the triangles (None before :func:`prepare_raster`);
     ``lam``: their :func:`barycentric_planes` (R, 3, 3), where the setup computed them;
     ``plane_builder``: the ``vertex_planes`` of the setup that built them (None: numpy's);
+    ``normal_builder``: its ``face_normals`` (None: numpy's, :func:`adsref.pipeline.attributes.face_normals`);
     ``origin``: ``(X0, Y0)`` (R,) of :func:`plane_origin`, where the setup computed them;
     ``clip``: (P, 3, 4) clip coordinates of clipped pieces (:func:`clip_pieces` only).
     After :meth:`without_vertices` the per-vertex arrays (``X`` .. ``z``, ``lam``) are None.
@@ -55,6 +56,7 @@ class Triangles:
     prep: "RasterPrep | None" = None
     lam: np.ndarray | None = None
     plane_builder: Callable | None = None
+    normal_builder: Callable | None = None
     origin: tuple | None = None
     clip: np.ndarray | None = None
 
