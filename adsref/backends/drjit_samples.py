@@ -74,10 +74,16 @@ class SampleKernel(ABC):
         for ``ssaa > 1``: the samples stay in drjit's memory."""
         return KernelResolve(self, rs, layers, tri_object)
 
-    def images(self, count: int, layers: bool) -> list:
-        """Zeroed pixel-interleaved (r, g, b) images of ``count`` samples for :meth:`shade`: rgb, then ambient,
-        diffuse and specular with ``layers``."""
-        return [self.dr.zeros(self.L.Float, 3 * count) for _ in range(4 if layers else 1)]
+    def images(self, count: int, layers: bool, cleared: bool = True) -> list:
+        """Pixel-interleaved (r, g, b) images of ``count`` samples for :meth:`shade`: rgb, then ambient, diffuse and
+        specular with ``layers``; zeroed, or with ``cleared=False`` left to :class:`FilmMaps` (which zeroes the
+        pixels no sample covers, instead of a pass over every pixel first)."""
+        dr, L = self.dr, self.L
+        out = [(dr.zeros if cleared else dr.empty)(L.Float, 3 * count) for _ in range(4 if layers else 1)]
+        if not cleared:
+            dr.eval(out)                          # allocated: the shading's and the maps' scatters write into them
+            self._maps.clears(out)
+        return out
 
     def film_maps(self, count: int, obj_of: np.ndarray | None, dtype) -> "FilmMaps":
         """At ``ssaa = 1``: the film's coverage, object-id and mask maps of ``count`` pixels, made on drjit from the
@@ -268,6 +274,11 @@ class FilmMaps:
         self.vis = dr.empty(L.Int32, count)
         dr.eval(self.vis)
         self._out: tuple = ()
+        self._cleared: list = []   # images allocated uncleared, whose uncovered pixels the maps' kernel zeroes
+
+    def clears(self, images: list) -> None:
+        """``images`` (count pixels of (r, g, b), allocated, not zeroed) get 0 where no sample covers a pixel."""
+        self._cleared = images
 
     def write(self, tri, first: int) -> None:
         """A launch's visibility buffer ``tri`` (Int32) at pixels ``first ..``."""
@@ -287,6 +298,9 @@ class FilmMaps:
         dr, L = self.dr, self.L
         covered = self.vis >= 0
         coverage = dr.select(covered, L.Float(1.0), L.Float(0.0))
+        zero, pixel = L.Float(0.0), dr.arange(L.UInt32, self.count)
+        for img in self._cleared:   # the pixels the shading leaves: written once, by the same kernel
+            dr.scatter(img, L.Array3f(zero, zero, zero), pixel, ~covered)
         if self.dtype == np.int16:   # pixels 2i and 2i + 1 in one lane: low and high half
             i = dr.arange(L.UInt32, (self.count + 1) // 2) * 2
             lo = self._object(dr.gather(L.Int32, self.vis, i))

@@ -274,7 +274,7 @@ def progress_line(row: EngineRow, k: int, n: int) -> str:
 
 def cross_check(lineup: Lineup) -> dict:
     """Cycles against Mitsuba (the reference's cross-check): the figure and the line the report prints."""
-    from adsref.scene.model import SpotLight
+    from adsref.lights.types import cone
 
     row = lineup.row("cycles")
     if row is None:
@@ -283,7 +283,7 @@ def cross_check(lineup: Lineup) -> dict:
     if row.error is not None:
         return {"engine": "cycles", "median_rel_error": None,
                 "line": f"Cycles did not run ({row.error}): no cross-check of the reference"}
-    spots = any(isinstance(l, SpotLight) for l in lineup.scene.lights)
+    spots = any(cone(light) for light in lineup.scene.lights)
     vp = row.vs_physics
     spp = "its default spp" if lineup.engine_spp is None else f"{lineup.engine_spp} spp"
     line = (f"Cross-check of the reference: Cycles ({row.version}, {spp}, direct light only) against "
