@@ -181,8 +181,12 @@ def test_drjit_visibility_buffer_is_the_span_buffer(case, perspective, monkeypat
     kernel = SpanKernel(got.prep, drjit_llvm()[0])
     full = raster.rasterize(want, W, H)
     assert (full >= 0).mean() > 0.3
-    for run_length in (1 << 30, 0):   # per-pixel z-test, and long spans as runs (SpanKernel._runs)
+    # per-pixel z-test; long spans as runs (SpanKernel._runs) with 32-bit sums (16-bit halves), and with the 64-bit
+    # sums of more than PACKED_TRIANGLES triangles
+    for run_length, packed in ((1 << 30, None), (0, None), (0, 0)):
         monkeypatch.setattr(drjit_raster, "RUN_LENGTH", run_length)
+        if packed is not None:
+            monkeypatch.setattr(drjit_raster, "PACKED_TRIANGLES", packed)
         np.testing.assert_array_equal(raster.rasterize_spans(got, W, H, with_spans=False, solver=kernel)[0], full)
         for rows in ((0, 17), (17, 40), (40, H)):
             np.testing.assert_array_equal(kernel.visibility(*rows, W, perspective).reshape(-1, W),

@@ -26,6 +26,7 @@ from adsref.backends.runtime import KERNELS
 from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep
 
 RUN_LENGTH = 4   # mean span length above which a band's spans are written as runs, not depth-tested per pixel
+PACKED_TRIANGLES = (1 << 15) - 1   # up to this many raster triangles, the runs' sums are 32-bit (SpanKernel._runs)
 
 
 def floor_divide(dr, num, den):
@@ -229,16 +230,20 @@ class SpanKernel:
         """The band's visibility from long spans: each span written as a run, the pixels several spans cover
         depth-tested.
 
-        Each span adds ``m = 2^32 + (t + 1)`` at its first pixel and
-        subtracts it one past its last (a difference array, modulo 2^64); the
-        running sum at a pixel is then the sum of the ``m`` of the spans that
-        cover it: high word 0 where none does, exactly 1 where one does (the
-        low word is then its ``t + 1``), 2 or more where several do (their
-        ``t + 1`` may carry into it, but only upwards).  Those pixels take the
-        z-test of :meth:`_zbuffer` over the spans that reach any of them.
-        Two scatters of the spans and one scan of the pixels replace the span
-        buffer's sort.  Returns ``n_pix + 1`` values (the last is a pixel past
-        the band, which every span's end may reach).
+        Each span adds ``m = 2^s + (t + 1)`` at its first pixel and
+        subtracts it one past its last (a difference array, modulo 2^(2s));
+        the running sum at a pixel is then the sum of the ``m`` of the spans
+        that cover it: high half 0 where none does, exactly 1 where one does
+        (the low half is then its ``t + 1``), 2 or more where several do
+        (their ``t + 1`` may carry into it, but only upwards).  With at most
+        :data:`PACKED_TRIANGLES` raster triangles the halves are 16 bits
+        (32-bit sums: half the memory traffic): ``k`` spans over a pixel
+        (``k <= R``, one per triangle) then hold ``k`` plus a carry below ``k``
+        in the high half, below 2^16.  Otherwise they are 32 bits.  Those
+        pixels take the z-test of :meth:`_zbuffer` over the spans that reach
+        any of them.  Two scatters of the spans and one scan of the pixels
+        replace the span buffer's sort.  Returns ``n_pix + 1`` values (the
+        last is a pixel past the band, which every span's end may reach).
         """
         dr, L = self.dr, self.L
         I64, U32, U64 = L.Int64, L.UInt32, L.UInt64
@@ -246,13 +251,14 @@ class SpanKernel:
         tk, rk, lk, nk = (dr.gather(type(x), x, keep) for x in (t, row, lo, n))
         begin = U32((rk - dr.opaque(I64, r0)) * dr.opaque(I64, width) + lk)
         end = begin + nk
-        mark = (U64(1) << 32) | U64(tk + 1)
-        edges = dr.zeros(U64, n_pix + 1)
+        S, T = (16, U32) if self.R <= PACKED_TRIANGLES else (32, U64)
+        mark = (T(1) << S) | T(tk + 1)
+        edges = dr.zeros(T, n_pix + 1)
         dr.scatter_reduce(dr.ReduceOp.Add, edges, mark, begin)
-        dr.scatter_reduce(dr.ReduceOp.Add, edges, U64(0) - mark, end)
+        dr.scatter_reduce(dr.ReduceOp.Add, edges, T(0) - mark, end)
         cover = dr.cumsum(edges)                  # inclusive
-        count = U32(cover >> 32)                  # covering spans (at least, where several)
-        vis = dr.select(count == 0, -1, L.Int32(U32(cover & 0xFFFFFFFF)) - 1)
+        count = U32(cover >> S)                   # covering spans (at least, where several)
+        vis = dr.select(count == 0, -1, L.Int32(U32(cover & ((1 << S) - 1))) - 1)
         crowded = count > 1
         several = dr.zeros(U32, 1)                # pixels that several spans cover, counted in the same pass
         dr.scatter_reduce(dr.ReduceOp.Add, several, 1, 0, crowded)
