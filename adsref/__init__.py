@@ -32,7 +32,12 @@ _HOME = {"SceneError": "adsref.errors", "fit": "adsref.fitting", "FitResult": "a
 
 
 def __getattr__(name: str):
-    """``adsref.NAME`` for the names of ``__all__``, imported from their module on first use."""
+    """``adsref.NAME`` for the names of ``__all__``, imported from their module on first use, and
+    ``adsref.__version__``, read from the installed metadata on first use (importlib.metadata and the email
+    package behind it cost a fresh process about 70 ms, most of ``import adsref``)."""
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
     if name not in _HOME:
         raise AttributeError(f"module 'adsref' has no attribute {name!r}")
     import importlib
@@ -43,7 +48,7 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))
+    return sorted(set(globals()) | set(_HOME) | {"__version__"})
 
 
 __all__ = [
@@ -60,6 +65,3 @@ def _version() -> str:
         return version("adsref")
     except PackageNotFoundError:   # imported from a source tree that was never installed
         return "0+unknown"
-
-
-__version__ = _version()

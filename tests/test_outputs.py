@@ -69,6 +69,18 @@ def test_import_does_not_import_mitsuba():
     assert r.stdout.strip() == "(False, False) (False, False) False"
 
 
+def test_import_reads_the_version_on_first_use():
+    """``import adsref`` does not read the installed metadata (importlib.metadata and the email package behind it:
+    about 70 ms of a fresh process); ``adsref.__version__`` reads it when asked, the installed version."""
+    code = ("import sys; before = 'importlib.metadata' in sys.modules; import adsref\n"
+            "after = 'importlib.metadata' in sys.modules; from importlib.metadata import version\n"
+            "print(before, after, adsref.__version__ == version('adsref'), '__version__' in dir(adsref))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    if r.stdout.startswith("True"):
+        pytest.skip("this interpreter imports importlib.metadata at start-up (a .pth file)")
+    assert r.stdout.strip() == "False False True True", r.stdout + r.stderr
+
+
 # where a term is computed: the lighting equations are written once (adsref.shaders.ads, adsref.lights.spot) and
 # run eagerly on numpy or are recorded into the drjit kernel, so one hook serves both backends
 SPECULAR_HOOK = lambda mp, f: mp.setitem(ads.SPECULAR, "phong", f)  # noqa: E731
