@@ -10,6 +10,7 @@ file behind when it fails.
 
 from __future__ import annotations
 
+import dataclasses
 import errno
 import os
 import subprocess
@@ -229,6 +230,22 @@ def test_a_valid_dataclass_scene_renders_after_validation():
     scene = _scene(camera=adsref.Camera(position=(0.3, 0.3, 3), target=(0.3, 0.3, 0)),
                    objects=(adsref.SceneObject(mesh=TRI),), lights=(adsref.DirectionalLight(direction=(0, 0, -1)),))
     assert adsref.render(scene, backend="numpy").mask.any()
+
+
+def test_loaded_scenes_are_not_checked_twice(monkeypatch):
+    """A scene the loader built was checked as it was built: rendering it does not write it back into a dict and
+    check it again (scene_to_dict raises here if called), while a scene derived from it with dataclasses.replace,
+    and one built from the dataclasses, still get the loader's checks."""
+    from adsref.scene import validate
+
+    scene = adsref.scene_from_dict({"render": {"width": 8, "height": 6}})
+    monkeypatch.setattr(validate, "scene_to_dict", lambda s: (_ for _ in ()).throw(AssertionError("re-checked")))
+    validate.validate(scene)
+    with pytest.raises(AssertionError, match="re-checked"):
+        validate.validate(dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=9)))
+    monkeypatch.undo()
+    with pytest.raises(SceneError, match="render.width: must be >= 1, got 0"):
+        adsref.render(dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=0)))
 
 
 def _tmpfs(path: Path) -> bool:

@@ -14,6 +14,7 @@ import math
 import os
 import stat
 import tomllib
+import weakref
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,10 @@ MAX_SHININESS = 1e6
 MAX_COORD = 1e18       # positions and vectors: float32 shading squares distances (1e19^2 overflows float32)
 MAX_DECAY = 75.0       # Godot's max(d, 1e-4)^-decay stays below float64's 1.8e308 up to decay 77
 MAX_SHADOW_SAMPLES = 4096   # a rectangle light's shadow rays per shaded point
+
+# the scenes this module built (by identity, while they live): checked here, so adsref.scene.validate.validate
+# passes them without writing them back and checking them again (about 1 ms of a render's first call)
+BUILT: "weakref.WeakValueDictionary[int, S.Scene]" = weakref.WeakValueDictionary()
 
 
 def load_scene(path: str | Path, lights: str = "gltf") -> S.Scene:
@@ -61,7 +66,9 @@ def scene_from_dict(data: dict, base_dir: str | Path | None = None, source: str 
     lights of a wrapped glTF file (top-level ``gltf``)."""
     v = _Validator(source, Path(base_dir) if base_dir is not None else Path.cwd())
     v.gltf_lights = lights
-    return v.scene(data)
+    scene = v.scene(data)
+    BUILT[id(scene)] = scene
+    return scene
 
 
 def path_problem(path: Path) -> str | None:

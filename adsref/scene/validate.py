@@ -7,7 +7,8 @@ in refuse the same things with the same messages (``<scene>: render.width: must
 be >= 1, got 0``).  Arrays of a :class:`~adsref.scene.model.MeshData` are checked
 here: shapes, finite values, face indices in range, non-negative colours.
 :func:`validate` remembers the scenes it has passed (by identity, while they
-live), so re-rendering one costs nothing.
+live), so re-rendering one costs nothing, and passes the scenes the loader built
+(:data:`adsref.scene.load.BUILT`) without checking them again.
 """
 
 from __future__ import annotations
@@ -29,7 +30,10 @@ def validate(scene: S.Scene) -> None:
     """Raise the loader's :class:`SceneError` for anything a scene file could not say (the scene file's rules, docs/scenes.md)."""
     if _PASSED.get(id(scene)) is scene:
         return
-    from adsref.scene.load import scene_from_dict
+    from adsref.scene.load import BUILT, scene_from_dict
+
+    if BUILT.get(id(scene)) is scene:   # the loader's own, checked as it was built
+        return
 
     if not isinstance(scene, S.Scene):
         raise SceneError("<scene>", "", f"expected an adsref.Scene, got {type(scene).__name__}")
