@@ -96,3 +96,26 @@ def test_address_space_cap_is_a_refusal_not_a_segfault(tmp_path):
     assert r.returncode == 2, r.stderr
     assert "over the memory budget" in r.stderr and "of the memory available" in r.stderr
     assert "Traceback" not in r.stderr and not (tmp_path / "o.png").exists()
+
+
+def test_allocator_tuning_finds_glibc_without_ldconfig():
+    """tune_allocator reaches glibc's mallopt through its soname (ctypes.util.find_library, which runs ldconfig and
+    cost the CLI ~3 ms a run, is not called), and applies: in a fresh process, where glibc is the C library, it
+    returns True, and False with ADSREF_TUNE_MALLOC=0."""
+    import os
+
+    code = ("import ctypes.util, sys\n"
+            "ctypes.util.find_library = lambda name: sys.exit('find_library called')\n"
+            "from adsref.pipeline.memory import tune_allocator\n"
+            "print(tune_allocator())")
+    try:
+        libc = os.confstr("CS_GNU_LIBC_VERSION") or ""
+    except (ValueError, OSError):
+        libc = ""
+    if not libc.startswith("glibc"):
+        pytest.skip("not glibc: mallopt is glibc's")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "True", out.stderr
+    off = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**os.environ, "ADSREF_TUNE_MALLOC": "0"})
+    assert off.stdout.strip() == "False", off.stderr

@@ -31,11 +31,19 @@ def tune_allocator() -> bool:
     if os.environ.get("ADSREF_TUNE_MALLOC", "1") == "0":
         return False
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-        mallopt = libc.mallopt
+        mallopt = _libc().mallopt
     except (OSError, AttributeError):
         return False
     ok = (mallopt(_M_MMAP_THRESHOLD, 32 << 20) == 1) & (mallopt(_M_TRIM_THRESHOLD, 64 << 20) == 1) \
         & (mallopt(_M_TOP_PAD, 16 << 20) == 1)
     _done = bool(ok)
     return _done
+
+
+def _libc() -> ctypes.CDLL:
+    """glibc, by its soname first (already loaded: microseconds), else as ``ctypes.util.find_library`` finds the C
+    library (it runs ``ldconfig -p``: about 3 ms, a CLI run's whole allocator tuning before)."""
+    try:
+        return ctypes.CDLL("libc.so.6")
+    except OSError:
+        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
