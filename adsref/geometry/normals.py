@@ -24,8 +24,14 @@ def safe_normalize(v: np.ndarray, axis: int = -1, eps: float = 0.0) -> np.ndarra
 
 def face_cross(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Unnormalized triangle normals ``(B - A) x (C - A)``; their length is twice the area."""
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    return np.cross(b - a, c - a)
+    # np.take gathers rows faster than fancy indexing; the edges are made in place (fewer fresh pages)
+    a = np.take(vertices, faces[:, 0], axis=0)
+    b = np.take(vertices, faces[:, 1], axis=0)
+    b -= a
+    c = np.take(vertices, faces[:, 2], axis=0)
+    c -= a
+    del a
+    return np.cross(b, c)
 
 
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -36,10 +42,11 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return safe_normalize(cr, eps=(scale * 1e-15) ** 2)
 
 
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray, mode: str = "mean") -> np.ndarray:
-    """Per-vertex normals by the lecture's unweighted mean (``mean``), or ``area`` / ``angle`` weighting."""
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray, mode: str = "mean", fn: np.ndarray | None = None) -> np.ndarray:
+    """Per-vertex normals by the lecture's unweighted mean (``mean``), or ``area`` / ``angle`` weighting; ``fn``:
+    the faces' :func:`face_normals`, where the caller has them already."""
     nv = len(vertices)
-    fn = face_normals(vertices, faces)
+    fn = face_normals(vertices, faces) if fn is None else fn
     if mode == "mean":
         # trimesh sums the unit face normals per vertex and unitizes (zero where they cancel exactly)
         return np.asarray(trimesh.geometry.mean_vertex_normals(nv, faces, fn), dtype=np.float64)
@@ -59,5 +66,6 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray, mode: str = "mean") 
 def _accumulate(nv: int, faces: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Sum per-face vectors onto each vertex of the face (``np.bincount`` per component)."""
     idx = faces.ravel()
-    rep = np.repeat(values, faces.shape[1], axis=0)
-    return np.stack([np.bincount(idx, weights=rep[:, c], minlength=nv) for c in range(3)], axis=1)
+    # one component at a time: contiguous weights, and a third of the temporary memory
+    return np.stack([np.bincount(idx, weights=np.repeat(values[:, c], faces.shape[1]), minlength=nv)
+                     for c in range(3)], axis=1)

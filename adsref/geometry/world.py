@@ -69,13 +69,15 @@ class Geometry:
         """Bounding sphere ``(centre, radius)`` of the axis-aligned box, or None when empty (computed once)."""
         if len(self.vertices) == 0:
             return None
-        lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)
+        # per coordinate: numpy's min over axis 0 of a (V, 3) array is an order of magnitude slower
+        lo = np.array([self.vertices[:, k].min() for k in range(3)])
+        hi = np.array([self.vertices[:, k].max() for k in range(3)])
         return (lo + hi) / 2.0, float(np.linalg.norm(hi - lo) / 2.0)
 
     @cached_property
     def plane_offsets(self) -> np.ndarray:
         """Each face's plane ``n . x = d``: the offsets ``d`` (F,) (computed once)."""
-        return np.einsum("ij,ij->i", self.face_normals, self.vertices[self.faces[:, 0]])
+        return np.einsum("ij,ij->i", self.face_normals, np.take(self.vertices, self.faces[:, 0], axis=0))
 
     @cached_property
     def any_specular(self) -> bool:
@@ -203,14 +205,15 @@ def build_geometry(scene: Scene) -> Geometry:
             if mesh.normals is None:
                 raise SceneError(scene.source, f"{key}.normals",
                                  "\"mesh\" asks for stored normals, but this mesh has none")
-            n = safe_normalize(mesh.normals @ normal_matrix(M).T)
+            n, fn = safe_normalize(mesh.normals @ normal_matrix(M).T), None
         else:
-            n = vertex_normals(v, faces, obj.normals)
+            fn = face_normals(v, faces)
+            n = vertex_normals(v, faces, obj.normals, fn=fn)
         mat = obj.material
         nv = len(v)
         colours, varying = _object_colours(mesh, mat, nv)
         texture = _object_texture(scene, mesh, mat, key)
-        parts.append(dict(v=v, n=n, f=faces + offset, nf=len(faces), colours=colours, varying=varying,
+        parts.append(dict(v=v, n=n, f=faces + offset, nf=len(faces), colours=colours, varying=varying, fn=fn,
                           shin=np.full(nv, mat.shininess), uv=mesh.uv, texture=texture, mat=mat, nv=nv))
         offset += nv
 
@@ -219,20 +222,21 @@ def build_geometry(scene: Scene) -> Geometry:
         return Geometry(empty3, empty3, np.zeros((0, 3), np.int64), empty3, np.zeros(0, np.int64), empty3, empty3,
                         empty3, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0),
                         {"ka": False, "kd": False, "ks": False}, None, [], [])
-    verts = np.concatenate([p["v"] for p in parts])
-    faces = np.concatenate([p["f"] for p in parts])
+    verts = _joined([p["v"] for p in parts])
+    faces = _joined([p["f"] for p in parts])
     any_uv = any(p["uv"] is not None for p in parts)
     uv = np.concatenate([p["uv"] if p["uv"] is not None else np.zeros((p["nv"], 2)) for p in parts]) if any_uv else None
     return Geometry(
         vertices=verts,
-        normals=np.concatenate([p["n"] for p in parts]),
+        normals=_joined([p["n"] for p in parts]),
         faces=faces,
-        face_normals=face_normals(verts, faces),
-        face_object=np.concatenate([np.full(p["nf"], o, dtype=np.int64) for o, p in enumerate(parts)]),
+        # one object: its own face normals are the merged mesh's (same vertices, same zero-area threshold)
+        face_normals=parts[0]["fn"] if len(parts) == 1 and parts[0]["fn"] is not None else face_normals(verts, faces),
+        face_object=_joined([np.full(p["nf"], o, dtype=np.int64) for o, p in enumerate(parts)]),
         ka=np.concatenate([p["colours"]["ka"] for p in parts]),
         kd=np.concatenate([p["colours"]["kd"] for p in parts]),
         ks=np.concatenate([p["colours"]["ks"] for p in parts]),
-        shininess=np.concatenate([p["shin"] for p in parts]),
+        shininess=_joined([p["shin"] for p in parts]),
         object_ka=np.array([p["mat"].ambient for p in parts], dtype=np.float64),
         object_kd=np.array([p["mat"].diffuse for p in parts], dtype=np.float64),
         object_ks=np.array([p["mat"].specular for p in parts], dtype=np.float64),
@@ -242,3 +246,13 @@ def build_geometry(scene: Scene) -> Geometry:
         textures=[p["texture"] for p in parts],
         vertex_ranges=[(int(o), int(o + p["nv"])) for o, p in zip(np.cumsum([0] + [p["nv"] for p in parts]), parts)],
     )
+
+
+def _joined(arrays: list[np.ndarray]) -> np.ndarray:
+    """``np.concatenate(arrays)``; one array that owns its C-ordered, writable data (made for this geometry) is
+    taken as it is, not copied (a one-object scene: about 1 MB less fresh memory on a first render)."""
+    if len(arrays) == 1:
+        a = arrays[0]
+        if a.flags.owndata and a.flags.c_contiguous and a.flags.writeable:
+            return a
+    return np.concatenate(arrays)
