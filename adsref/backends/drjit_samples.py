@@ -263,7 +263,8 @@ def precise_positions(kernel, t, row, col, depth, X0, Y0):
 
 class FilmMaps:
     """The film's per-pixel maps at ``ssaa = 1`` made on drjit (:class:`adsref.backends.base.FilmMaps`): each launch's
-    visibility buffer is copied into the image's (:meth:`write`), and at the end one kernel on every core gives
+    visibility buffer is copied into the image's (:meth:`write`; a launch of the whole image is taken as it is),
+    and at the end one kernel on every core gives
     the coverage (1 or 0, float32), the object ids (``obj_of`` at the triangle, -1 background) and the mask,
     :class:`adsref.pipeline.film.Film`'s numpy resolve at ``ssaa = 1``, the same values.  int16 ids are formed
     two to a 32-bit lane (drjit has no 16-bit integers): the bytes of the film's int16 array."""
@@ -271,8 +272,7 @@ class FilmMaps:
     def __init__(self, dr, L, count: int, obj_of: np.ndarray | None, dtype: np.dtype):
         self.dr, self.L, self.count, self.dtype = dr, L, count, dtype
         self.obj_of = None if obj_of is None else L.Int32(obj_of.astype(np.int32))
-        self.vis = dr.empty(L.Int32, count)
-        dr.eval(self.vis)
+        self.vis = None             # the image's visibility buffer (Int32), made by the first write
         self._out: tuple = ()
         self._cleared: list = []   # images allocated uncleared, whose uncovered pixels the maps' kernel zeroes
 
@@ -283,6 +283,12 @@ class FilmMaps:
     def write(self, tri, first: int) -> None:
         """A launch's visibility buffer ``tri`` (Int32) at pixels ``first ..``."""
         dr, L = self.dr, self.L
+        if self.vis is None and first == 0 and dr.width(tri) == self.count:   # the whole image at once
+            self.vis = tri
+            return
+        if self.vis is None:
+            self.vis = dr.empty(L.Int32, self.count)
+            dr.eval(self.vis)
         dr.scatter(self.vis, tri, dr.arange(L.UInt32, dr.width(tri)) + dr.opaque(L.UInt32, first),
                    mode=dr.ReduceMode.Permute)
 
@@ -296,6 +302,8 @@ class FilmMaps:
     def record(self) -> tuple:
         """The maps' expressions, for the caller's ``dr.eval`` (with the images)."""
         dr, L = self.dr, self.L
+        if self.vis is None:        # no band was shaded: nothing is covered
+            self.vis = dr.full(L.Int32, -1, self.count)
         covered = self.vis >= 0
         coverage = dr.select(covered, L.Float(1.0), L.Float(0.0))
         zero, pixel = L.Float(0.0), dr.arange(L.UInt32, self.count)
