@@ -63,8 +63,7 @@ def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
     x, y, z = (dr.gather(F64, flat, i * 3 + c) for c in range(3))
     clip = dr.empty(F64, 4 * V)
     dr.eval(clip)
-    for k in range(4):
-        dr.scatter(clip, eq.homogeneous_row(ops, x, y, z, frame.view_proj[k]), i * 4 + k, mode=dr.ReduceMode.Permute)
+    dr.scatter(clip, L.ArrayXf64([eq.homogeneous_row(ops, x, y, z, frame.view_proj[k]) for k in range(4)]), i)
     view_z = -eq.homogeneous_row(ops, x, y, z, frame.view[2])
     dr.eval(clip, view_z)
     return clip.numpy().reshape(V, 4), view_z.numpy()
@@ -182,12 +181,9 @@ def _triangles(dr, L, pool, depth, vids, lineage: dict, width: int, height: int,
     table = dr.empty(I64, 12 * R)
     dr.eval(table, *out.values())             # allocated first, and every write a permutation: one kernel
     _PERMUTE = dr.ReduceMode.Permute          # (without it drjit runs a kernel per repeated write to a target)
-    for i in range(3):
-        for name, vals in (("X", X), ("Y", Y), ("q", q), ("z", z), ("Xf", Xf), ("Yf", Yf)):
-            dr.scatter(out[name], vals[i], r * 3 + i, mode=_PERMUTE)
-    for e, coeffs in enumerate(eq.edges(ops, Xf, Yf)):
-        for m, value in enumerate(coeffs):
-            dr.scatter(table, value, r * 12 + (4 * e + m), mode=_PERMUTE)
+    for name, vals in (("X", X), ("Y", Y), ("q", q), ("z", z), ("Xf", Xf), ("Yf", Yf)):   # a row per triangle:
+        dr.scatter(out[name], (L.ArrayXi64 if name in ("Xf", "Yf") else L.ArrayXf64)(vals), r)   # packet stores
+    dr.scatter(table, L.ArrayXi64([value for coeffs in eq.edges(ops, Xf, Yf) for value in coeffs]), r)
     lam = eq.barycentric_planes(ops, X, Y)
     for c, value in enumerate(eq.depth_plane(lam, q if perspective else z)):
         dr.scatter(out["dplane"], value, r + c * dr.opaque(L.UInt32, R), mode=_PERMUTE)
