@@ -60,7 +60,7 @@ def transform(vertices: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray]:
     ops = DrjitArrays(dr, L)
     flat = F64(np.ascontiguousarray(vertices, dtype=np.float64).ravel())
     i = dr.arange(L.UInt32, V)
-    x, y, z = (dr.gather(F64, flat, i * 3 + c) for c in range(3))
+    x, y, z = dr.gather(L.Array3f64, flat, i)             # packet gathers: a row per vertex
     clip = dr.empty(F64, 4 * V)
     dr.eval(clip)
     dr.scatter(clip, L.ArrayXf64([eq.homogeneous_row(ops, x, y, z, frame.view_proj[k]) for k in range(4)]), i)
@@ -121,9 +121,9 @@ def _cull(dr, L, pool, fidx, start: int, stop: int, width: int, height: int, cul
     ops = DrjitArrays(dr, L)
     f = dr.arange(L.UInt32, start, stop)
     codes, Xf, Yf = [], [], []
+    corners = dr.gather(L.Array3u, fidx, f)              # packet gathers: a face's three vertex ids, a vertex's row
     for i in range(3):
-        v = dr.gather(L.UInt32, fidx, f * 3 + i) * 4
-        x, y, z, w = (dr.gather(L.Float64, pool, v + c) for c in range(4))
+        x, y, z, w = dr.gather(L.Array4f64, pool, corners[i])
         code = eq.outcode(ops, x, y, z, w)
         inside = code == 0                        # screen coordinates only where w > 0 is guaranteed, as numpy
         x, y, w = dr.select(inside, x, 0.0), dr.select(inside, y, 0.0), dr.select(inside, w, 1.0)
@@ -164,9 +164,10 @@ def _triangles(dr, L, pool, depth, vids, lineage: dict, width: int, height: int,
     ops = DrjitArrays(dr, L)
     r = dr.arange(L.UInt32, R)
     X, Y, q, z, Xf, Yf = [], [], [], [], [], []
+    corners = dr.gather(L.Array3u, vids, r)              # packet gathers: a triangle's vertex ids, a vertex's row
     for i in range(3):
-        v = dr.gather(L.UInt32, vids, r * 3 + i)
-        x, y, w = (dr.gather(F64, pool, v * 4 + c) for c in (0, 1, 3))
+        v = corners[i]
+        x, y, _, w = dr.gather(L.Array4f64, pool, v)
         for lst, value in zip((X, Y, q, Xf, Yf), _screen(ops, x, y, w, width, height)):
             lst.append(value)
         z.append(dr.gather(F64, depth, v))
@@ -219,10 +220,10 @@ def vertex_planes(tris: Triangles, geo, blocks, perspective: bool, screen_space:
     out = dr.empty(T, R * (K + 1) * 3)
     dr.eval(out)                                  # allocated first, writes declared permutations: a kernel a block
     r = dr.arange(U32, R)
-    X = [dr.gather(F64, F64(np.ascontiguousarray(tris.X).ravel()), r * 3 + i) for i in range(3)]
-    Y = [dr.gather(F64, F64(np.ascontiguousarray(tris.Y).ravel()), r * 3 + i) for i in range(3)]
-    qs = F64(np.ascontiguousarray(tris.q).ravel())
-    w = [dr.gather(F64, qs, r * 3 + i) if perspective else F64(1.0) for i in range(3)]
+    X = list(dr.gather(L.Array3f64, F64(np.ascontiguousarray(tris.X).ravel()), r))   # packet gathers: a row each
+    Y = list(dr.gather(L.Array3f64, F64(np.ascontiguousarray(tris.Y).ravel()), r))
+    w = (list(dr.gather(L.Array3f64, F64(np.ascontiguousarray(tris.q).ravel()), r)) if perspective
+         else [F64(1.0)] * 3)
     lam = eq.barycentric_planes(DrjitArrays(dr, L), X, Y)
     X0, Y0 = F64(L.Float(X[0])), F64(L.Float(Y[0]))      # the plane origin, rounded to float32
     weights = eq.plane_weights(lam, X0, Y0)
@@ -253,7 +254,7 @@ def face_normals(tris: Triangles, geo, rotation: np.ndarray, two_sided: bool, dt
     ops = DrjitArrays(dr, L)
     parent = L.UInt32(L.Int64(np.ascontiguousarray(tris.parent, dtype=np.int64)))
     src = F64(np.ascontiguousarray(geo.face_normals, dtype=np.float64).ravel())
-    n = [dr.gather(F64, src, parent * 3 + j) for j in range(3)]
+    n = list(dr.gather(L.Array3f64, src, parent))
     rows = [eq.linear_row(ops, *n, rotation[k]) for k in range(3)]
     if two_sided and np.any(tris.back):
         flip = dr.select(L.Bool(np.asarray(tris.back, dtype=bool)), -1.0, 1.0)
@@ -282,7 +283,7 @@ class _VertexValues:
         self.r = dr.arange(L.UInt32, R)
         fidx = _faces_u32(dr, L, faces)
         parent = L.UInt32(np.asarray(tris.parent, dtype=np.uint32))
-        self.vid = [dr.gather(L.UInt32, fidx, parent * 3 + i) for i in range(3)]
+        self.vid = list(dr.gather(L.Array3u, fidx, parent))
         self.back = L.Bool(np.asarray(tris.back, dtype=bool)) if np.any(tris.back) else None
         self.piece = None
         if nd < R:                                 # pieces: their barycentrics in the parent, (P, 3, 3)
@@ -293,7 +294,7 @@ class _VertexValues:
         self.uploads: dict = {}
 
     def depth(self):
-        return [self.dr.gather(self.L.Float64, self.z, self.r * 3 + i) for i in range(3)]
+        return list(self.dr.gather(self.L.Array3f64, self.z, self.r))
 
     def values(self, front, bk, k: int):
         """Column ``k`` of a per-vertex attribute (an array or :class:`adsref.pipeline.attributes.Rotated`) at the three
