@@ -109,13 +109,17 @@ def test_ptracer_spp_not_a_power_of_four_finishes():
 
 
 def test_ambient_pass_has_no_specular_lobe():
-    """ks > 0 with ambient: the constant emitter must light only ka * A (the ADS ambient has no specular part)."""
+    """ks > 0 with ambient: the constant emitter must light only ka * A (the ADS ambient has no specular part).
+
+    64 spp: the mean ratio's Monte-Carlo error there is a few 1e-4 (measured |mean - 1| <= 3.4e-4 over seeds 0-2,
+    6.5e-5 to 1e-4 at 256 spp), far inside 5e-3; the bug moved it by 0.44.  (The Phong BSDF is Python in
+    scalar_rgb, so each spp costs; 256 spp took 20 s.)"""
     scene = _load("ambient_convex")
     objs = tuple(dataclasses.replace(o, material=dataclasses.replace(o.material, specular=(0.8, 0.8, 0.8),
                                                                      shininess=8.0)) for o in scene.objects)
     scene = dataclasses.replace(scene, objects=objs)
     ads = adsref.render(scene)
-    mit = render_mitsuba(scene, spp=256, variant=VARIANT)
+    mit = render_mitsuba(scene, spp=64, variant=VARIANT)
     mask = testing.interior_mask(ads)
     ratio = mit.rgb[mask].sum(-1) / ads.rgb[mask].sum(-1)
     assert abs(np.mean(ratio) - 1.0) < 5e-3  # the bug gave 1.44
