@@ -41,7 +41,8 @@ COMMANDS = {
     "compare": (["compare", "scene.toml", "--out", "compare", "--spp", "1", "--variant", "scalar_rgb",
                  "--no-curves"], "compare"),
     "check": (["check", "render/img.npy", "--scene", "scene.toml", "--report", "check"], "check"),
-    "study": (["study", "spot", "--out", "study", "--quick", "--variant", "scalar_rgb"], "study"),
+    # the cheapest study (about 2 s in process, spot's took 7): every study writes through adsref.studies.writeup
+    "study": (["study", "gltf-lights", "--out", "study", "--quick", "--variant", "scalar_rgb"], "study"),
     "sweep": (["sweep", "sweep.toml", "--out", "sweep", "--workers", "1"], "sweep"),
     "export-glb": (["export", "scene.toml", "-o", "export/s.glb"], "export/s.glb"),
     "export-gltf": (["export", "scene.toml", "-o", "export/s.gltf"], "export/s.gltf"),
