@@ -264,14 +264,19 @@ def test_best_parameters_by_grid_search(quick):
     si = h["fit.smoothstep.inner"]
     assert h["fit.threejs.penumbra"] == pytest.approx(1 - si / CUT, abs=2e-3)
     assert h["fit.blender.blend"] == pytest.approx((math.cos(math.radians(si)) - co) / (1 - co), abs=2e-3)
-    # OpenGL with the cutoff free too: a 2-D grid
-    best_gl = (np.inf, 0.0, 0.0)
+    # OpenGL with the cutoff free too: a 2-D grid.  c falls along the samples, so the cone cos >= cos(cut) is the
+    # first k samples; the squared error is the inside part, (c^e - fm)^2 summed over those k, plus the outside
+    # part, fm^2 summed over the rest: prefix sums give every (cut, e) of the grid from one pass over e
     es = np.arange(2.0, 6.0, 0.02)
-    for cut in np.arange(24.0, 30.0, 0.04):
-        curves = np.where(c[None, :] >= math.cos(math.radians(cut)), c[None, :] ** es[:, None], 0.0)
-        eb, r = best(es, curves)
-        if r < best_gl[0]:
-            best_gl = (r, cut, eb)
+    cuts = np.arange(24.0, 30.0, 0.04)
+    assert np.all(np.diff(c) < 0)
+    inside = np.concatenate([np.zeros((len(es), 1)), np.cumsum((c[None, :] ** es[:, None] - fm) ** 2, axis=1)],
+                            axis=1)
+    outside = np.concatenate([np.cumsum((fm ** 2)[::-1])[::-1], [0.0]])
+    k = np.searchsorted(-c, -np.cos(np.radians(cuts)), side="right")       # samples with c >= cos(cut)
+    rms = np.sqrt((inside[:, k] + outside[k][None, :]) / len(c))             # [e, cut]
+    ie, ic = np.unravel_index(int(np.argmin(rms)), rms.shape)
+    best_gl = (float(rms[ie, ic]), cuts[ic], es[ie])
     assert h["free.opengl.cutoff"] == pytest.approx(best_gl[1], abs=0.15)
     assert h["free.opengl.exponent"] == pytest.approx(best_gl[2], abs=0.15)
     assert h["rms_free.opengl"] == pytest.approx(best_gl[0], rel=0.02)
