@@ -211,10 +211,13 @@ def test_cli_fit_refuses_bad_keys_with_one_line(tmp_path):
 
 
 def test_gltf_scene_fitted_toml_renders_the_fitted_scene(tmp_path):
-    """A glTF scene's fitted.toml (its meshes written as PLY files) renders exactly as the fitted scene does."""
+    """A glTF scene's fitted.toml (its meshes written as PLY files) renders exactly as the fitted scene does.  At
+    80 x 60 (the file's 320 x 240 adds nothing to what is checked: the colour is linear in the image at any
+    size, the PLY round trip does not depend on it)."""
     from adsref.fitting.outputs import write_fit
 
     sc = adsref.load_scene("spot")
+    sc = dataclasses.replace(sc, render=dataclasses.replace(sc.render, width=80, height=60))
     key = "lights[0].color"
     ps = resolve_all(sc, [key])
     target = adsref.render(with_values(sc, ps, [tuple(0.7 * c for c in ps[0].initial)])).rgb
