@@ -59,12 +59,16 @@ direction = [0, 0, -1]
 color = [1, 1, 1]
 """
 
-# the inner sessions' shared helpers: the scene as a dict (tomllib's parse of the file above) and its render
+# the inner sessions' shared helpers: the scene as a dict (tomllib's parse of the file above), its render, and
+# image(): that render's rgb as this process rendered it (numpy backend) and stored beside the file, for the
+# inner tests that check baselines, which need an image but not the renderer (importing the renderer costs an
+# inner session about 2 s; the scene checks render in the inner session, as a user's test does)
 CONFTEST = """
 import tomllib
 from pathlib import Path
 
 import adsref
+import numpy as np
 
 HERE = Path(__file__).parent
 SCENE_FILE = HERE / "scene.toml"
@@ -77,6 +81,10 @@ def scene():
 
 def render():
     return adsref.render(scene())
+
+
+def image():
+    return np.load(HERE / "image.npy")
 """
 
 
@@ -90,10 +98,17 @@ def _args(*args: str) -> list[str]:
                                                                *args]
 
 
+@pytest.fixture(scope="module")
+def image():
+    """The scene's render (numpy backend), float32 rgb: what the inner conftest's image() loads."""
+    return adsref.render(adsref.scene_from_dict(tomllib.loads(SCENE_TOML)), backend="numpy").rgb
+
+
 @pytest.fixture
-def inner(pytester):
+def inner(pytester, image):
     pytester.makefile(".toml", scene=SCENE_TOML)
     pytester.makeconftest(CONFTEST)
+    np.save(pytester.path / "image.npy", image)
     return pytester
 
 
@@ -226,17 +241,17 @@ def test_scene_checks(inner, ref, tmp_path):
 
 BASELINE_TESTS = """
     import numpy as np
-    from conftest import render
+    from conftest import image
 
     OFFSET = {offset}
 
     def test_float(adsref_check):
-        res = adsref_check(render().rgb + OFFSET, baseline="ball")
+        res = adsref_check(image() + OFFSET, baseline="ball")
         assert res.value == 0.0
 
     def test_8bit(adsref_check):
         from adsref.materials.colors import to_srgb8
-        codes = to_srgb8(render().rgb)
+        codes = to_srgb8(image())
         codes[3:7, 4:8] = 200 + OFFSET * 1000   # 16 pixels: code 200, or 250 after the change
         np.save("codes.npy", codes)
         adsref_check(codes, baseline="ball8")
@@ -295,20 +310,20 @@ def test_two_checks_cannot_write_one_baseline_and_true_names_by_module_class_and
     names the file by module, class and test, so two files' test_x in one folder are two baselines."""
     inner.makepyfile(test_shared="""
         import pytest
-        from conftest import render
+        from conftest import image
 
         @pytest.mark.parametrize("k", [1.0, 1.5])
         def test_shared(adsref_check, k):
-            adsref_check(render().rgb * k, baseline="shared")
+            adsref_check(image() * k, baseline="shared")
 
         class TestBall:
             def test_x(self, adsref_check):
-                adsref_check(render().rgb, baseline=True)
+                adsref_check(image(), baseline=True)
     """, test_other="""
-        from conftest import render
+        from conftest import image
 
         def test_x(adsref_check):
-            adsref_check(render().rgb * 0.5, baseline=True)
+            adsref_check(image() * 0.5, baseline=True)
     """)
     result = _run(inner, "--adsref-generate")
     result.assert_outcomes(skipped=3, failed=1)
@@ -321,10 +336,10 @@ def test_two_checks_cannot_write_one_baseline_and_true_names_by_module_class_and
 
 def test_generate_does_not_hide_a_failing_test(inner):
     inner.makepyfile("""
-        from conftest import render
+        from conftest import image
 
         def test_then_fails(adsref_check):
-            adsref_check(render().rgb, baseline="later")
+            adsref_check(image(), baseline="later")
             assert False, "the test's own assertion"
     """)
     result = _run(inner, "--adsref-generate")
