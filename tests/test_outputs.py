@@ -48,13 +48,15 @@ def test_cli_render_writes_each_format(tmp_path, suffix):
             assert ref.max() > 1.0
 
 
-def test_cli_exit_codes(tmp_path):
-    bad_suffix = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(bundled.path("showcase")),
-                                 "-o", str(tmp_path / "x.jpg")], capture_output=True, text=True)
-    assert bad_suffix.returncode == 2 and "expected an output ending in" in bad_suffix.stderr
-    missing = subprocess.run([sys.executable, "-m", "adsref.cli", "render", str(tmp_path / "none.toml"), "-o",
-                              str(tmp_path / "x.png")], capture_output=True, text=True)
-    assert missing.returncode == 2 and "scene file not found" in missing.stderr
+def test_cli_exit_codes(tmp_path, capsys):
+    """The status ``adsref.cli.main`` returns for a bad suffix and a missing scene, with its message; the
+    process's own exit status through ``python -m adsref.cli`` once, for a usage error (argparse's exit)."""
+    from adsref import cli
+
+    assert cli.main(["render", str(bundled.path("showcase")), "-o", str(tmp_path / "x.jpg")]) == 2
+    assert "expected an output ending in" in capsys.readouterr().err
+    assert cli.main(["render", str(tmp_path / "none.toml"), "-o", str(tmp_path / "x.png")]) == 2
+    assert "scene file not found" in capsys.readouterr().err
     usage = subprocess.run([sys.executable, "-m", "adsref.cli", "render"], capture_output=True, text=True)
     assert usage.returncode == 2
 
