@@ -49,3 +49,33 @@ def test_kernel_maps_and_uncovered_pixels_are_numpys(name, size, shading):
     for layer in got.layers.values():
         assert not np.any(layer[~got.mask])
     np.testing.assert_allclose(got.rgb, want.rgb, atol=1e-4)     # the kernel's shading: float32 rounding apart
+
+
+@pytest.mark.parametrize("count", [1, 7, 8, 1001])
+@pytest.mark.parametrize("ids", ["one object", "int16", "int32"])
+def test_maps_of_launches_in_pieces_are_the_numpy_film_rule(count, ids):
+    """FilmMaps fed a visibility buffer in two launches (a copy into the image's buffer), odd and even counts (the
+    last 32-bit lane of int16 ids holds one pixel), int32 ids (32767 objects or more): coverage ``vis >= 0`` as
+    1.0/0.0, mask ``vis >= 0``, ids ``min(vis, 0)`` (one object) or ``obj_of[vis]``, as the numpy film makes them."""
+    require_drjit()
+    import drjit as dr
+    import drjit.llvm as L
+
+    from adsref.backends.drjit_samples import FilmMaps
+
+    rng = np.random.default_rng(count)
+    vis = rng.integers(-1, 50, count).astype(np.int32)
+    dtype = np.int32 if ids == "int32" else np.int16
+    obj_of = None if ids == "one object" else np.append(rng.integers(0, 30000, 50), -1).astype(dtype)
+    maps = FilmMaps(dr, L, count, obj_of, np.dtype(dtype))
+    cut = count // 2
+    for first, part in ((0, vis[:cut]), (cut, vis[cut:])):
+        if len(part):
+            maps.write(L.Int32(part), first)
+    dr.eval(*maps.record())
+    coverage, got, mask = maps.collect()
+    np.testing.assert_array_equal(coverage, (vis >= 0).astype(np.float32))
+    np.testing.assert_array_equal(mask, vis >= 0)
+    want = np.minimum(vis, 0).astype(dtype) if obj_of is None else obj_of[vis]
+    assert got.dtype == dtype
+    np.testing.assert_array_equal(got, want)

@@ -300,30 +300,40 @@ class FilmMaps:
         return dr.gather(L.Int32, self.obj_of, L.UInt32(dr.select(vis < 0, last, vis)))
 
     def record(self) -> tuple:
-        """The maps' expressions, for the caller's ``dr.eval`` (with the images)."""
+        """The maps' writes, for the caller's ``dr.eval`` (with the images): one kernel, each lane two neighbouring
+        pixels (int16 ids two to a 32-bit lane; coverage and mask by packet stores)."""
         dr, L = self.dr, self.L
+        n, half = self.count, (self.count + 1) // 2
         if self.vis is None:        # no band was shaded: nothing is covered
-            self.vis = dr.full(L.Int32, -1, self.count)
-        covered = self.vis >= 0
-        coverage = dr.select(covered, L.Float(1.0), L.Float(0.0))
-        zero, pixel = L.Float(0.0), dr.arange(L.UInt32, self.count)
-        for img in self._cleared:   # the pixels the shading leaves: written once, by the same kernel
-            dr.scatter(img, L.Array3f(zero, zero, zero), pixel, ~covered)
-        if self.dtype == np.int16:   # pixels 2i and 2i + 1 in one lane: low and high half
-            i = dr.arange(L.UInt32, (self.count + 1) // 2) * 2
-            lo = self._object(dr.gather(L.Int32, self.vis, i))
-            hi = self._object(dr.gather(L.Int32, self.vis, i + 1, i + 1 < dr.opaque(L.UInt32, self.count)))
-            ids = (L.UInt32(lo) & 0xFFFF) | (L.UInt32(hi) << 16)
+            self.vis = dr.full(L.Int32, -1, n)
+        i = dr.arange(L.UInt32, half)
+        pixel = (i * 2, i * 2 + 1)
+        exists = (True, pixel[1] < dr.opaque(L.UInt32, n))    # an odd count's last lane has one pixel
+        vis = [dr.gather(L.Int32, self.vis, p, e) for p, e in zip(pixel, exists)]
+        covered = [v >= 0 for v in vis]
+        coverage, mask = dr.empty(L.Float, 2 * half), dr.empty(L.Bool, 2 * half)
+        ids = dr.empty(L.UInt32 if self.dtype == np.int16 else L.Int32, half if self.dtype == np.int16 else 2 * half)
+        dr.eval(coverage, mask, ids)
+        dr.scatter(coverage, L.Array2f(*(dr.select(c, 1.0, 0.0) for c in covered)), i)
+        dr.scatter(mask, L.Array2b(*covered), i)
+        obj = [self._object(v) for v in vis]
+        if self.dtype == np.int16:   # pixels 2i and 2i + 1: low and high half
+            dr.scatter(ids, (L.UInt32(obj[0]) & 0xFFFF) | (L.UInt32(obj[1]) << 16), i)
         else:
-            ids = self._object(self.vis)
-        self._out = (coverage, ids, covered)
+            dr.scatter(ids, L.Array2i(*obj), i)
+        zero = L.Float(0.0)
+        for img in self._cleared:   # the pixels the shading leaves: written once, by the same kernel
+            for p, e, c in zip(pixel, exists, covered):
+                dr.scatter(img, L.Array3f(zero, zero, zero), p, e & ~c)
+        self._out = (coverage, ids, mask)
         return self._out
 
     def collect(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(coverage, object_id, mask)`` as flat numpy arrays (views of drjit's memory), after the images' eval."""
-        coverage, ids, covered = self._out
-        ids = ids.numpy().view(np.int16)[:self.count] if self.dtype == np.int16 else ids.numpy()
-        return coverage.numpy(), ids, covered.numpy()
+        coverage, ids, mask = self._out
+        n = self.count
+        ids = ids.numpy().view(np.int16)[:n] if self.dtype == np.int16 else ids.numpy()[:n]
+        return coverage.numpy()[:n], ids, mask.numpy()[:n]
 
 
 class _Samples:
