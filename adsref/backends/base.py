@@ -108,9 +108,8 @@ class SampleShading(Protocol):
     needs_spans: bool
     threaded: bool
 
-    def images(self, count: int, layers: bool, cleared: bool = True) -> list:
-        """(count, 3) images to shade into: rgb, then ambient, diffuse and specular with ``layers``; zeroed, or with
-        ``cleared=False`` (only after :meth:`film_maps`) zeroed where no sample lands by the backend's maps."""
+    def images(self, count: int, layers: bool) -> list:
+        """Zeroed (count, 3) images to shade into: rgb, then ambient, diffuse and specular with ``layers``."""
 
     def shade(self, vis: np.ndarray, spans, first: int, width: int, images: list, offset: int = 0) -> None:
         """The samples ``first + i`` of a band (visibility buffer ``vis``, span list ``spans``, rows of ``width``

@@ -74,16 +74,10 @@ class SampleKernel(ABC):
         for ``ssaa > 1``: the samples stay in drjit's memory."""
         return KernelResolve(self, rs, layers, tri_object)
 
-    def images(self, count: int, layers: bool, cleared: bool = True) -> list:
-        """Pixel-interleaved (r, g, b) images of ``count`` samples for :meth:`shade`: rgb, then ambient, diffuse and
-        specular with ``layers``; zeroed, or with ``cleared=False`` left to :class:`FilmMaps` (which zeroes the
-        pixels no sample covers, instead of a pass over every pixel first)."""
-        dr, L = self.dr, self.L
-        out = [(dr.zeros if cleared else dr.empty)(L.Float, 3 * count) for _ in range(4 if layers else 1)]
-        if not cleared:
-            dr.eval(out)                          # allocated: the shading's and the maps' scatters write into them
-            self._maps.clears(out)
-        return out
+    def images(self, count: int, layers: bool) -> list:
+        """Zeroed pixel-interleaved (r, g, b) images of ``count`` samples for :meth:`shade`: rgb, then ambient,
+        diffuse and specular with ``layers``."""
+        return [self.dr.zeros(self.L.Float, 3 * count) for _ in range(4 if layers else 1)]
 
     def film_maps(self, count: int, obj_of: np.ndarray | None, dtype) -> "FilmMaps":
         """At ``ssaa = 1``: the film's coverage, object-id and mask maps of ``count`` pixels, made on drjit from the
@@ -274,11 +268,6 @@ class FilmMaps:
         self.obj_of = None if obj_of is None else L.Int32(obj_of.astype(np.int32))
         self.vis = None             # the image's visibility buffer (Int32), made by the first write
         self._out: tuple = ()
-        self._cleared: list = []   # images allocated uncleared, whose uncovered pixels the maps' kernel zeroes
-
-    def clears(self, images: list) -> None:
-        """``images`` (count pixels of (r, g, b), allocated, not zeroed) get 0 where no sample covers a pixel."""
-        self._cleared = images
 
     def write(self, tri, first: int) -> None:
         """A launch's visibility buffer ``tri`` (Int32) at pixels ``first ..``."""
@@ -300,40 +289,33 @@ class FilmMaps:
         return dr.gather(L.Int32, self.obj_of, L.UInt32(dr.select(vis < 0, last, vis)))
 
     def record(self) -> tuple:
-        """The maps' writes, for the caller's ``dr.eval`` (with the images): one kernel, each lane two neighbouring
-        pixels (int16 ids two to a 32-bit lane; coverage and mask by packet stores)."""
+        """The maps' expressions, for the caller's ``dr.eval`` (with the images): coverage and mask per pixel, int16
+        ids two pixels a 32-bit lane (their visibility read by one packet gather where the count is even)."""
         dr, L = self.dr, self.L
-        n, half = self.count, (self.count + 1) // 2
+        n = self.count
         if self.vis is None:        # no band was shaded: nothing is covered
             self.vis = dr.full(L.Int32, -1, n)
-        i = dr.arange(L.UInt32, half)
-        pixel = (i * 2, i * 2 + 1)
-        exists = (True, pixel[1] < dr.opaque(L.UInt32, n))    # an odd count's last lane has one pixel
-        vis = [dr.gather(L.Int32, self.vis, p, e) for p, e in zip(pixel, exists)]
-        covered = [v >= 0 for v in vis]
-        coverage, mask = dr.empty(L.Float, 2 * half), dr.empty(L.Bool, 2 * half)
-        ids = dr.empty(L.UInt32 if self.dtype == np.int16 else L.Int32, half if self.dtype == np.int16 else 2 * half)
-        dr.eval(coverage, mask, ids)
-        dr.scatter(coverage, L.Array2f(*(dr.select(c, 1.0, 0.0) for c in covered)), i)
-        dr.scatter(mask, L.Array2b(*covered), i)
-        obj = [self._object(v) for v in vis]
+        covered = self.vis >= 0
+        coverage = dr.select(covered, L.Float(1.0), L.Float(0.0))
         if self.dtype == np.int16:   # pixels 2i and 2i + 1: low and high half
-            dr.scatter(ids, (L.UInt32(obj[0]) & 0xFFFF) | (L.UInt32(obj[1]) << 16), i)
+            i = dr.arange(L.UInt32, (n + 1) // 2)
+            if n % 2 == 0:
+                pair = dr.gather(L.Array2i, self.vis, i)
+            else:                    # the last lane has one pixel
+                pair = [dr.gather(L.Int32, self.vis, 2 * i), dr.gather(L.Int32, self.vis, 2 * i + 1,
+                                                                       2 * i + 1 < dr.opaque(L.UInt32, n))]
+            lo, hi = (self._object(v) for v in pair)
+            ids = (L.UInt32(lo) & 0xFFFF) | (L.UInt32(hi) << 16)
         else:
-            dr.scatter(ids, L.Array2i(*obj), i)
-        zero = L.Float(0.0)
-        for img in self._cleared:   # the pixels the shading leaves: written once, by the same kernel
-            for p, e, c in zip(pixel, exists, covered):
-                dr.scatter(img, L.Array3f(zero, zero, zero), p, e & ~c)
-        self._out = (coverage, ids, mask)
+            ids = self._object(self.vis)
+        self._out = (coverage, ids, covered)
         return self._out
 
     def collect(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(coverage, object_id, mask)`` as flat numpy arrays (views of drjit's memory), after the images' eval."""
         coverage, ids, mask = self._out
-        n = self.count
-        ids = ids.numpy().view(np.int16)[:n] if self.dtype == np.int16 else ids.numpy()[:n]
-        return coverage.numpy()[:n], ids, mask.numpy()[:n]
+        ids = ids.numpy().view(np.int16)[:self.count] if self.dtype == np.int16 else ids.numpy()
+        return coverage.numpy(), ids, mask.numpy()
 
 
 class _Samples:

@@ -35,7 +35,7 @@ class NumpyShading:
         self.chunk = SHADE_CHUNK_THREADED if threads > 1 else SHADE_CHUNK
         self._nonfinite: list[bool] = []   # appended to by any band (thread) that produced a non-finite value
 
-    def images(self, count: int, layers: bool, cleared: bool = True) -> list[np.ndarray]:
+    def images(self, count: int, layers: bool) -> list[np.ndarray]:
         return [np.zeros((count, 3), dtype=np.float32) for _ in range(4 if layers else 1)]
 
     def shade(self, vis: np.ndarray, spans: Spans, first: int, width: int, images: list, offset: int = 0) -> None:

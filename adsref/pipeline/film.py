@@ -50,12 +50,11 @@ class Film:
         self.fused = self.device is not None and self.device.fused
         # k = 1: the backend's own images (the kernel's are returned without a copy); else numpy, filtered into
         # (the device resolve's are its own, taken at collect)
-        # k = 1: coverage, object ids and mask made by the backend as it shades (the kernels; they then zero the
-        # images' uncovered pixels too), or None: here
+        self.images = (shading.images(n, layers) if self.k == 1 else [] if self.device is not None else
+                       [np.zeros((n, 3), np.float32) for _ in range(n_out)])
+        # k = 1: coverage, object ids and mask made by the backend as it shades (the kernels), or None: here
         self.maps = (shading.film_maps(n, None if self.single_object else self.obj_of, self.object_id.dtype)
                      if self.k == 1 else None)
-        self.images = (shading.images(n, layers, cleared=self.maps is None) if self.k == 1 else []
-                       if self.device is not None else [np.zeros((n, 3), np.float32) for _ in range(n_out)])
         self.mask: np.ndarray | None = None
         self.nonfinite = 0
 
