@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adsref.backends.runtime import KERNELS
+from adsref.backends.runtime import KERNELS, filled
 
 from adsref.pipeline.raster import HALF, SUBPIXEL, RasterPrep
 
@@ -196,8 +196,7 @@ class SpanKernel:
         if fragments > RUN_LENGTH * spans:        # long spans: runs, and a z-test only where spans overlap
             vis = self._runs(t, row, lo, n, r0, width, n_pix, perspective)   # n_pix + 1 pixels
         else:
-            zbuf = dr.full(L.UInt64, np.iinfo(np.int64).max, n_pix)
-            dr.eval(zbuf)
+            zbuf = filled(dr, L.UInt64, np.iinfo(np.int64).max, n_pix)
             self._zbuffer(zbuf, t, row, lo, n, r0, width, perspective)
             vis = self._winners(zbuf)
         dr.eval(vis)
@@ -253,7 +252,7 @@ class SpanKernel:
         end = begin + nk
         S, T = (16, U32) if self.R <= PACKED_TRIANGLES else (32, U64)
         mark = (T(1) << S) | T(tk + 1)
-        edges = dr.zeros(T, n_pix + 1)
+        edges = filled(dr, T, 0, n_pix + 1)
         dr.scatter_reduce(dr.ReduceOp.Add, edges, mark, begin)
         dr.scatter_reduce(dr.ReduceOp.Add, edges, T(0) - mark, end)
         cover = dr.cumsum(edges)                  # inclusive
@@ -267,8 +266,7 @@ class SpanKernel:
             return vis
         before = dr.prefix_sum(U32(crowded))         # crowded pixels before each pixel
         sel = dr.compress(dr.gather(U32, before, end) > dr.gather(U32, before, begin))   # spans reaching one
-        zbuf = dr.full(U64, np.iinfo(np.int64).max, n_pix + 1)
-        dr.eval(zbuf)
+        zbuf = filled(dr, U64, np.iinfo(np.int64).max, n_pix + 1)
         self._zbuffer(zbuf, *(dr.gather(type(x), x, sel) for x in (tk, rk, lk, nk)), r0, width, perspective)
         return dr.select(crowded, L.Int32(zbuf & 0xFFFFFFFF), vis)
 

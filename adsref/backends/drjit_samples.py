@@ -16,6 +16,7 @@ import numpy as np
 from adsref.backends.arrays import DrjitArrays
 from adsref.backends.drjit_raster import floor_divide
 from adsref.backends.drjit_resolve import LAUNCH_SAMPLES, KernelResolve
+from adsref.backends.runtime import filled
 from adsref.pipeline.attributes import AttributePlanes
 from adsref.pipeline.cameras import image_plane
 from adsref.shaders import surface
@@ -77,7 +78,7 @@ class SampleKernel(ABC):
     def images(self, count: int, layers: bool) -> list:
         """Zeroed pixel-interleaved (r, g, b) images of ``count`` samples for :meth:`shade`: rgb, then ambient,
         diffuse and specular with ``layers``."""
-        return [self.dr.zeros(self.L.Float, 3 * count) for _ in range(4 if layers else 1)]
+        return [filled(self.dr, self.L.Float, 0.0, 3 * count) for _ in range(4 if layers else 1)]
 
     def film_maps(self, count: int, obj_of: np.ndarray | None, dtype) -> "FilmMaps":
         """At ``ssaa = 1``: the film's coverage, object-id and mask maps of ``count`` pixels, made on drjit from the

@@ -95,6 +95,15 @@ def drjit_modules():
     return dr, L
 
 
+def filled(dr, T, value, n: int):
+    """An evaluated drjit array of ``n`` copies of ``value`` (type ``T``), written by a kernel on every core: a
+    scatter target.  (``dr.zeros``/``dr.full`` are literals that drjit fills with a memset on one thread when a
+    scatter first writes into them: about three times slower for an image.)"""
+    out = dr.full(T, value, n) + dr.opaque(T, 0)
+    dr.eval(out)
+    return out
+
+
 def started() -> bool:
     """Whether this process has already started drjit (or found it missing): its start-up is paid."""
     return _state is not None
