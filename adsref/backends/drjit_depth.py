@@ -146,13 +146,15 @@ def _band(dr, L, kernel: SpanKernel, part, rects: list, perspective: bool):
     R0, R1, C0, C1 = (I64(np.array([r[m] for r in rects], np.int64)) for m in range(4))
     BASE = I64(bases)
     pr0, pr1, pc0, pc1 = (dr.gather(I64, v, part) for v in (R0, R1, C0, C1))
-    first = dr.maximum(kernel.i[0], pr0)
-    across = (kernel.j[1] >= kernel.j[0]) & (kernel.j[1] >= pc0) & (kernel.j[0] < pc1) & (pc1 > pc0)
-    nrows = U32(dr.select(across, dr.maximum(dr.minimum(kernel.i[1], pr1 - 1) - first + 1, 0), 0))
+    i0, i1, j0, j1 = (I64(v) for v in (*kernel.i, *kernel.j))      # the kernel's Int32 boxes, in this module's int64
+    first = dr.maximum(i0, pr0)
+    across = (j1 >= j0) & (j1 >= pc0) & (j0 < pc1) & (pc1 > pc0)
+    nrows = U32(dr.select(across, dr.maximum(dr.minimum(i1, pr1 - 1) - first + 1, 0), 0))
     dr.eval(nrows)
     if not dr.any(nrows > 0)[0]:                                     # no triangle reaches the band
         return dr.full(L.Int32, -1, N)
-    t, row, lo0, length = kernel._pairs(dr.arange(U32, kernel.R), nrows, first)
+    t, row, lo0, length = kernel._pairs(dr.arange(U32, kernel.R), nrows, L.Int32(first))   # rows < 2^31
+    row, lo0, length = I64(row), I64(lo0), I64(length)
     pt = dr.gather(U32, part, t)
     r0, c0, c1 = (dr.gather(I64, v, pt) for v in (R0, C0, C1))
     lo = dr.maximum(lo0, c0)                                         # clipped to the columns

@@ -72,8 +72,10 @@ class SpanKernel:
 
         self.dr, self.L = dr, L
         self.R = len(prep.j0)
-        self.i = (L.Int64(prep.i0), L.Int64(prep.i1))
-        self.j = (L.Int64(prep.j0), L.Int64(prep.j1))
+        # bounding boxes as Int32 (image rows and columns): their conversions to float64 are native instructions,
+        # where int64's are emulated on AVX2
+        self.i = (L.Int32(L.Int64(prep.i0)), L.Int32(L.Int64(prep.i1)))
+        self.j = (L.Int32(L.Int64(prep.j0)), L.Int32(L.Int64(prep.j1)))
         # per triangle the three edges' (A, B, C, T) side by side, read by one packet gather; the integers in
         # float64, which holds them exactly below 2^52 (fits), for the span solver's arithmetic (converted by drjit
         # on every core: the int64 table, often drjit's own memory already, is not copied on the host)
@@ -103,25 +105,26 @@ class SpanKernel:
         """:func:`adsref.pipeline.raster._spans`: the non-empty spans ``(triangle, first pixel, length)`` of triangles
         ``tri`` over ``counts`` rows from ``first_row``, pixels indexed ``(row - r0) * width + column``."""
         dr, L = self.dr, self.L
-        I64 = L.Int64
+        I64, I32 = L.Int64, L.Int32
         none = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
         if int(np.sum(counts)) == 0:              # no (triangle, row) pair: drjit cannot mix empty and scalar arrays
             return none
         t, row, lo, length = self._pairs(L.UInt32(tri.astype(np.uint32)), L.UInt32(counts.astype(np.uint32)),
-                                         I64(first_row.astype(np.int64)))
+                                         I32(first_row.astype(np.int32)))
         dr.eval(t, row, lo, length)               # one kernel computes them; the compaction below reads them
         keep = dr.compress(length > 0)
         if dr.width(keep) == 0:                   # every row's span empty (e.g. slivers between sample centres)
             return none
         out_t = dr.gather(L.UInt32, t, keep)
-        out_b = (dr.gather(I64, row, keep) - r0) * width + dr.gather(I64, lo, keep)
-        out_n = dr.gather(I64, length, keep)
+        out_b = (I64(dr.gather(I32, row, keep)) - r0) * width + I64(dr.gather(I32, lo, keep))
+        out_n = I64(dr.gather(L.UInt32, length, keep))
         dr.eval(out_t, out_b, out_n)
         return out_t.numpy().astype(np.int64), out_b.numpy(), out_n.numpy()
 
     def _pairs(self, tri, rows, first_row):
         """Per (triangle, row) pair of triangles ``tri`` (UInt32) over ``rows`` (UInt32) rows from ``first_row``
-        (Int64, per triangle): ``(triangle, row, first column, length)``, the exact span (lazy drjit arrays).
+        (Int32, per triangle): ``(triangle, row, first column, length)`` (UInt32, Int32, Int32, UInt32), the exact
+        span (lazy drjit arrays).
         The caller makes sure there is at least one pair: drjit refuses to combine a width-0 array with a
         literal (``incompatible sizes (0, 1)``), so every kernel here returns before its first operation on
         an empty input.
@@ -132,14 +135,14 @@ class SpanKernel:
         (:func:`floor_divide`'s rule).  On AVX2 this saves the emulated 64-bit integer products and the
         int64/float64 conversions of every edge; the spans are the integer solver's, bit for bit."""
         dr, L = self.dr, self.L
-        I64, F64 = L.Int64, L.Float64
+        I32, F64 = L.Int32, L.Float64
         local, start = expand(dr, L, rows)                  # pair -> its triangle, the triangle's first pair
         t = dr.gather(L.UInt32, tri, local)
-        row = dr.gather(I64, first_row, local) + I64(
+        row = dr.gather(I32, first_row, local) + I32(
             dr.arange(L.UInt32, dr.width(local)) - dr.gather(L.UInt32, start, local))
         py = F64(row) * SUBPIXEL + HALF
-        lo = F64(dr.gather(I64, self.j[0], t))
-        hi = F64(dr.gather(I64, self.j[1], t))
+        lo = F64(dr.gather(I32, self.j[0], t))
+        hi = F64(dr.gather(I32, self.j[1], t))
         empty = L.Bool(False)
         edges = dr.gather(L.ArrayXf64, self.edges_f64, t, shape=(12, dr.width(t)))   # packets of 8 and 4
         for e in range(3):
@@ -158,7 +161,10 @@ class SpanKernel:
             lo = dr.select(pos, dr.maximum(lo, -q), lo)
             hi = dr.select(neg, dr.minimum(hi, q), hi)
             empty |= ~(pos | neg) & (K < 0)
-        return t, row, I64(lo), dr.select(empty, 0, I64(dr.maximum(hi - lo + 1.0, 0.0)))
+        length = dr.select(empty, 0, L.UInt32(I32(dr.maximum(hi - lo + 1.0, 0.0))))   # <= the image's width
+        # lo >= 0; it is a column wherever the span is not empty, and may be anything above where it is: clamped so
+        # that its conversion never leaves the int32 range
+        return t, row, I32(dr.minimum(lo, 2147483647.0)), length
 
     def visibility(self, r0: int, r1: int, width: int, perspective: bool) -> np.ndarray:
         """The visibility buffer of image rows ``r0..r1`` (flat int32, triangle or -1): the numpy span buffer's
@@ -178,13 +184,13 @@ class SpanKernel:
 
     def _visibility(self, r0: int, r1: int, width: int, perspective: bool) -> np.ndarray:
         dr, L = self.dr, self.L
-        I64 = L.Int64
+        I32 = L.Int32
         n_pix = (r1 - r0) * width
         if self.R == 0:                           # nothing on screen (drjit cannot mix empty and scalar arrays)
             return np.full(n_pix, -1, np.int32)
-        first = dr.maximum(self.i[0], dr.opaque(I64, r0))
+        first = dr.maximum(self.i[0], dr.opaque(I32, r0))
         rows = dr.select(self.j[1] >= self.j[0],
-                         dr.maximum(dr.minimum(self.i[1], dr.opaque(I64, r1 - 1)) - first + 1, 0), 0)
+                         dr.maximum(dr.minimum(self.i[1], dr.opaque(I32, r1 - 1)) - first + 1, 0), 0)
         if dr.sum(L.UInt64(rows))[0] == 0:        # no triangle reaches the band (e.g. sky above a floor)
             return np.full(n_pix, -1, np.int32)
         t, row, lo, length = self._pairs(dr.arange(L.UInt32, self.R), L.UInt32(rows), first)
@@ -213,16 +219,16 @@ class SpanKernel:
         the depth formed as there (at the span's first sample, stepped by the plane's ``a``); the nearest key
         wins by an atomic minimum."""
         dr, L = self.dr, self.L
-        I64, F64, U64 = L.Int64, L.Float64, L.UInt64
+        I32, F64, U64 = L.Int32, L.Float64, L.UInt64
         span, first = expand(dr, L, n)                                # fragment -> its span, the span's first
         if dr.width(span) == 0:
             return
         offs = dr.arange(L.UInt32, dr.width(span)) - dr.gather(L.UInt32, first, span)
-        tf, rf, lf = dr.gather(L.UInt32, t, span), dr.gather(I64, row, span), dr.gather(I64, lo, span)
+        tf, rf, lf = dr.gather(L.UInt32, t, span), dr.gather(I32, row, span), dr.gather(I32, lo, span)
         a, b, c = (dr.gather(F64, self.dplane, tf + dr.opaque(L.UInt32, k * self.R)) for k in range(3))
         start = a * (F64(lf) + 0.5) + b * (F64(rf) + 0.5) + c
         key = U64(_depth_bits(dr, L, start + a * F64(offs), perspective)) << 32 | U64(tf)
-        pixel = L.UInt32((rf - dr.opaque(I64, r0)) * dr.opaque(I64, width) + lf) + offs
+        pixel = L.UInt32((rf - dr.opaque(I32, r0)) * dr.opaque(I32, width) + lf) + offs   # < 2^31: a band
         dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pixel)
 
     def _runs(self, t, row, lo, n, r0: int, width: int, n_pix: int, perspective: bool):
@@ -245,10 +251,10 @@ class SpanKernel:
         last is a pixel past the band, which every span's end may reach).
         """
         dr, L = self.dr, self.L
-        I64, U32, U64 = L.Int64, L.UInt32, L.UInt64
+        I32, U32, U64 = L.Int32, L.UInt32, L.UInt64
         keep = dr.compress(n > 0)
         tk, rk, lk, nk = (dr.gather(type(x), x, keep) for x in (t, row, lo, n))
-        begin = U32((rk - dr.opaque(I64, r0)) * dr.opaque(I64, width) + lk)
+        begin = U32((rk - dr.opaque(I32, r0)) * dr.opaque(I32, width) + lk)
         end = begin + nk
         S, T = (16, U32) if self.R <= PACKED_TRIANGLES else (32, U64)
         mark = (T(1) << S) | T(tk + 1)
