@@ -121,13 +121,17 @@ def _cull(dr, L, pool, fidx, start: int, stop: int, width: int, height: int, cul
     ops = DrjitArrays(dr, L)
     f = dr.arange(L.UInt32, start, stop)
     codes, Xf, Yf = [], [], []
+    # the snapped area in float64 where it is exact: inside the guard band (|x| <= 16 w) snapped coordinates differ
+    # by at most 16 W 256, so each product of the area is below 2^24 W H; else in int64 (emulated on AVX2)
+    exact64 = 2 ** 24 * width * height < 2 ** 52
     corners = dr.gather(L.Array3u, fidx, f)              # packet gathers: a face's three vertex ids, a vertex's row
     for i in range(3):
         x, y, z, w = dr.gather(L.Array4f64, pool, corners[i])
         code = eq.outcode(ops, x, y, z, w)
         inside = code == 0                        # screen coordinates only where w > 0 is guaranteed, as numpy
         x, y, w = dr.select(inside, x, 0.0), dr.select(inside, y, 0.0), dr.select(inside, w, 1.0)
-        _, _, _, xf, yf = _screen(ops, x, y, w, width, height)
+        X, Y, _ = eq.screen(ops, x, y, w, width, height)
+        xf, yf = ((eq.snapped(ops, X), eq.snapped(ops, Y)) if exact64 else (eq.snap(ops, X), eq.snap(ops, Y)))
         codes.append(code)
         Xf.append(xf)
         Yf.append(yf)

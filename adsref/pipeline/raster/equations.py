@@ -55,9 +55,14 @@ def screen(ops, x, y, w, width: int, height: int):
     return X, Y, q
 
 
+def snapped(ops, X):
+    """``rint(256 X)``, the 1/256-pixel grid (ties to even), as floats (integral values)."""
+    return ops.rint(X * SUBPIXEL)
+
+
 def snap(ops, X):
-    """``rint(256 X)`` as int64: the 1/256-pixel grid (ties to even)."""
-    return ops.int64(ops.rint(X * SUBPIXEL))
+    """:func:`snapped` as int64."""
+    return ops.int64(snapped(ops, X))
 
 
 def area2(P, Q):
