@@ -153,7 +153,10 @@ def _band(dr, L, kernel: SpanKernel, part, rects: list, perspective: bool):
     dr.eval(nrows)
     if not dr.any(nrows > 0)[0]:                                     # no triangle reaches the band
         return dr.full(L.Int32, -1, N)
-    t, row, lo0, length = kernel._pairs(dr.arange(U32, kernel.R), nrows, L.Int32(first))   # rows < 2^31
+    pairs = kernel._pairs(dr.arange(U32, kernel.R), nrows, L.Int32(first))   # rows < 2^31
+    if pairs is None:
+        return dr.full(L.Int32, -1, N)
+    t, row, lo0, length = pairs
     row, lo0, length = I64(row), I64(lo0), I64(length)
     pt = dr.gather(U32, part, t)
     r0, c0, c1 = (dr.gather(I64, v, pt) for v in (R0, C0, C1))

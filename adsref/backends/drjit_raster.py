@@ -109,8 +109,11 @@ class SpanKernel:
         none = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
         if int(np.sum(counts)) == 0:              # no (triangle, row) pair: drjit cannot mix empty and scalar arrays
             return none
-        t, row, lo, length = self._pairs(L.UInt32(tri.astype(np.uint32)), L.UInt32(counts.astype(np.uint32)),
-                                         I32(first_row.astype(np.int32)))
+        pairs = self._pairs(L.UInt32(tri.astype(np.uint32)), L.UInt32(counts.astype(np.uint32)),
+                            I32(first_row.astype(np.int32)))
+        if pairs is None:
+            return none
+        t, row, lo, length = pairs
         dr.eval(t, row, lo, length)               # one kernel computes them; the compaction below reads them
         keep = dr.compress(length > 0)
         if dr.width(keep) == 0:                   # every row's span empty (e.g. slivers between sample centres)
@@ -124,8 +127,8 @@ class SpanKernel:
     def _pairs(self, tri, rows, first_row):
         """Per (triangle, row) pair of triangles ``tri`` (UInt32) over ``rows`` (UInt32) rows from ``first_row``
         (Int32, per triangle): ``(triangle, row, first column, length)`` (UInt32, Int32, Int32, UInt32), the exact
-        span (lazy drjit arrays).
-        The caller makes sure there is at least one pair: drjit refuses to combine a width-0 array with a
+        span (lazy drjit arrays); None where there is no pair.
+        Without a pair it returns None before any operation: drjit refuses to combine a width-0 array with a
         literal (``incompatible sizes (0, 1)``), so every kernel here returns before its first operation on
         an empty input.
 
@@ -137,6 +140,8 @@ class SpanKernel:
         dr, L = self.dr, self.L
         I32, F64 = L.Int32, L.Float64
         local, start = expand(dr, L, rows)                  # pair -> its triangle, the triangle's first pair
+        if dr.width(local) == 0:
+            return None
         t = dr.gather(L.UInt32, tri, local)
         row = dr.gather(I32, first_row, local) + I32(
             dr.arange(L.UInt32, dr.width(local)) - dr.gather(L.UInt32, start, local))
@@ -191,10 +196,10 @@ class SpanKernel:
         first = dr.maximum(self.i[0], dr.opaque(I32, r0))
         rows = dr.select(self.j[1] >= self.j[0],
                          dr.maximum(dr.minimum(self.i[1], dr.opaque(I32, r1 - 1)) - first + 1, 0), 0)
-        if dr.sum(L.UInt64(rows))[0] == 0:        # no triangle reaches the band (e.g. sky above a floor)
+        pairs = self._pairs(dr.arange(L.UInt32, self.R), L.UInt32(rows), first)
+        if pairs is None:                         # no triangle reaches the band (e.g. sky above a floor)
             return np.full(n_pix, -1, np.int32)
-        t, row, lo, length = self._pairs(dr.arange(L.UInt32, self.R), L.UInt32(rows), first)
-        n = L.UInt32(length)
+        t, row, lo, n = pairs
         dr.eval(t, row, lo, n)
         spans, fragments = dr.count(n > 0)[0], dr.sum(L.UInt64(n))[0]
         if spans == 0:                            # pairs, but every span empty (slivers between sample centres)
