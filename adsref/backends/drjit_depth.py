@@ -150,11 +150,8 @@ def _band(dr, L, kernel: SpanKernel, part, rects: list, perspective: bool):
     first = dr.maximum(i0, pr0)
     across = (j1 >= j0) & (j1 >= pc0) & (j0 < pc1) & (pc1 > pc0)
     nrows = U32(dr.select(across, dr.maximum(dr.minimum(i1, pr1 - 1) - first + 1, 0), 0))
-    dr.eval(nrows)
-    if not dr.any(nrows > 0)[0]:                                     # no triangle reaches the band
-        return dr.full(L.Int32, -1, N)
     pairs = kernel._pairs(dr.arange(U32, kernel.R), nrows, L.Int32(first))   # rows < 2^31
-    if pairs is None:
+    if pairs is None:                                                # no triangle reaches the band
         return dr.full(L.Int32, -1, N)
     t, row, lo0, length = pairs
     row, lo0, length = I64(row), I64(lo0), I64(length)
