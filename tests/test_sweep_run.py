@@ -310,6 +310,26 @@ def test_deterministic_errors_are_rows_at_once_faults_are_retried(tmp_path):
     assert got["io"][0] is False and got["io"][1].endswith("Input/output error (after 3 attempts)")
 
 
+def test_a_task_submitted_to_a_pool_a_dead_worker_broke_runs_on_a_fresh_pool():
+    """A worker dies between two completions (kill -9, the out-of-memory killer): the pool is broken before
+    ``completed`` has seen it, and the next ``submit`` must not raise.  The task runs on a fresh pool (one
+    restart) and gives its result; ``abs(-3) = 3`` is the task's own answer."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    from adsref.sweep.executors import PoolExecutor
+
+    ex = PoolExecutor(workers=1, retries=2)
+    try:
+        dead = ex.pool.submit(os._exit, 1)          # outside the executor's books: its worker exits at once
+        with pytest.raises(BrokenProcessPool):
+            dead.result(timeout=60)
+        ex.submit(("point", "after"), abs, -3)
+        got = list(ex.completed())
+    finally:
+        ex.close()
+    assert got == [(("point", "after"), True, 3)] and ex.restarts == 1
+
+
 def test_a_point_over_its_memory_budget_is_an_error_row_and_spares_the_others(tmp_path):
     path = write(tmp_path, '[[axes]]\nkey = "render.max_memory"\nvalues = ["1 MiB", "1 GiB"]')
     df, run = execute(path, tmp_path / "out", workers=1, retries=2, progress=False, report=False)

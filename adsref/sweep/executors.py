@@ -40,7 +40,7 @@ import threading
 import time
 from collections import deque
 from urllib.parse import urlsplit
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 
@@ -172,7 +172,15 @@ class PoolExecutor:
         """The driver's count of points still to submit: unused (a pool's worker takes one point when free)."""
 
     def submit(self, tag, fn, *args, attempts: int = 0) -> None:
-        self.tasks[self.pool.submit(call_task, fn, args)] = (tag, fn, args, attempts)
+        """Queue a task.  A worker that died between two completions has broken the pool before
+        :meth:`completed` saw it: the task then waits as a future holding that error, and :meth:`completed`
+        gives it and the pool's other tasks to a fresh pool, as for any task the broken pool lost."""
+        try:
+            fut = self.pool.submit(call_task, fn, args)
+        except BrokenProcessPool as exc:
+            fut = Future()
+            fut.set_exception(exc)
+        self.tasks[fut] = (tag, fn, args, attempts)
 
     def reference_handle(self, key: str, result, path) -> str:
         """What a point task takes for its reference: the saved file (workers share this machine's disk)."""
