@@ -181,6 +181,7 @@ def test_drjit_visibility_buffer_is_the_span_buffer(case, perspective, monkeypat
     kernel = SpanKernel(got.prep, drjit_llvm()[0])
     full = raster.rasterize(want, W, H)
     assert (full >= 0).mean() > 0.3
+    assert all(full[r1 - 1, -1] >= 0 for r1 in (17, 40, H))   # a span ends at each band's last pixel (no end mark)
     # per-pixel z-test; long spans as runs (SpanKernel._runs) with 32-bit sums (16-bit halves), and with the 64-bit
     # sums of more than PACKED_TRIANGLES triangles
     for run_length, packed in ((1 << 30, None), (0, None), (0, 0)):

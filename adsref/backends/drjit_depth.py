@@ -179,8 +179,8 @@ def _band(dr, L, kernel: SpanKernel, part, rects: list, perspective: bool):
     # last names, per texel, the one free span over it (0: none); texel N: past the band, never covered
     mark = dr.arange(U32, dr.width(n)) + 1
     diff = dr.zeros(U32, N + 1)
-    dr.scatter_reduce(dr.ReduceOp.Add, diff, mark, begin, active=free)
-    dr.scatter_reduce(dr.ReduceOp.Add, diff, U32(0) - mark, begin + n, active=free)
+    dr.scatter_reduce(dr.ReduceOp.Add, diff, mark, begin, active=free, mode=dr.ReduceMode.Local)
+    dr.scatter_reduce(dr.ReduceOp.Add, diff, U32(0) - mark, begin + n, active=free, mode=dr.ReduceMode.Local)
     run = dr.cumsum(diff)
     zbuf = dr.full(U64, _EMPTY, N + 1)
     dr.eval(run, zbuf)
@@ -191,7 +191,7 @@ def _band(dr, L, kernel: SpanKernel, part, rects: list, perspective: bool):
         under = dr.gather(U32, run, texel)
         shared = under > 0
         key = dr.select(shared, dr.minimum(key_at(span, texel), key_at(under - 1, texel, shared)), key_at(span, texel))
-        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, texel)
+        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, texel, mode=dr.ReduceMode.Local)
     dr.eval(zbuf)
     at = dr.arange(U32, N)                    # lazy: the caller's next kernel reads the winners from zbuf and run
     z, over = dr.gather(U64, zbuf, at), dr.gather(U32, run, at)

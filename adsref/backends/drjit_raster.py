@@ -205,7 +205,7 @@ class SpanKernel:
         if spans == 0:                            # pairs, but every span empty (slivers between sample centres)
             return np.full(n_pix, -1, np.int32)
         if fragments > RUN_LENGTH * spans:        # long spans: runs, and a z-test only where spans overlap
-            vis = self._runs(t, row, lo, n, r0, width, n_pix, perspective)   # n_pix + 1 pixels
+            vis = self._runs(t, row, lo, n, r0, width, n_pix, perspective)
         else:
             zbuf = filled(dr, L.UInt64, np.iinfo(np.int64).max, n_pix)
             self._zbuffer(zbuf, t, row, lo, n, r0, width, perspective)
@@ -234,7 +234,7 @@ class SpanKernel:
         start = a * (F64(lf) + 0.5) + b * (F64(rf) + 0.5) + c
         key = U64(_depth_bits(dr, L, start + a * F64(offs), perspective)) << 32 | U64(tf)
         pixel = L.UInt32((rf - dr.opaque(I32, r0)) * dr.opaque(I32, width) + lf) + offs   # < 2^31: a band
-        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pixel)
+        dr.scatter_reduce(dr.ReduceOp.Min, zbuf, key, pixel, mode=dr.ReduceMode.Local)
 
     def _runs(self, t, row, lo, n, r0: int, width: int, n_pix: int, perspective: bool):
         """The band's visibility from long spans: each span written as a run, the pixels several spans cover
@@ -252,8 +252,11 @@ class SpanKernel:
         in the high half, below 2^16.  Otherwise they are 32 bits.  Those
         pixels take the z-test of :meth:`_zbuffer` over the spans that reach
         any of them.  Two scatters of the spans and one scan of the pixels
-        replace the span buffer's sort.  Returns ``n_pix + 1`` values (the
-        last is a pixel past the band, which every span's end may reach).
+        replace the span buffer's sort.  A span that ends at the band's last
+        pixel subtracts nothing (no pixel follows), so every buffer holds
+        exactly ``n_pix`` values: one more would double drjit's allocation
+        (it rounds sizes up to powers of two) and, on a first render, touch
+        one more fresh page of each buffer.
         """
         dr, L = self.dr, self.L
         I32, U32, U64 = L.Int32, L.UInt32, L.UInt64
@@ -263,9 +266,10 @@ class SpanKernel:
         end = begin + nk
         S, T = (16, U32) if self.R <= PACKED_TRIANGLES else (32, U64)
         mark = (T(1) << S) | T(tk + 1)
-        edges = filled(dr, T, 0, n_pix + 1)
-        dr.scatter_reduce(dr.ReduceOp.Add, edges, mark, begin)
-        dr.scatter_reduce(dr.ReduceOp.Add, edges, T(0) - mark, end)
+        edges = filled(dr, T, 0, n_pix)
+        local = dr.ReduceMode.Local               # not drjit's per-thread copies (runtime.filled)
+        dr.scatter_reduce(dr.ReduceOp.Add, edges, mark, begin, mode=local)
+        dr.scatter_reduce(dr.ReduceOp.Add, edges, T(0) - mark, end, end < dr.opaque(U32, n_pix), mode=local)
         cover = dr.cumsum(edges)                  # inclusive
         count = U32(cover >> S)                   # covering spans (at least, where several)
         vis = dr.select(count == 0, -1, L.Int32(U32(cover & ((1 << S) - 1))) - 1)
@@ -275,9 +279,11 @@ class SpanKernel:
         dr.eval(vis, several)
         if several[0] == 0:
             return vis
-        before = dr.prefix_sum(U32(crowded))         # crowded pixels before each pixel
-        sel = dr.compress(dr.gather(U32, before, end) > dr.gather(U32, before, begin))   # spans reaching one
-        zbuf = filled(dr, U64, np.iinfo(np.int64).max, n_pix + 1)
+        upto = dr.cumsum(U32(crowded))   # crowded pixels up to each pixel, itself included
+        last = end - 1                                          # a kept span covers begin..end - 1
+        sel = dr.compress(dr.gather(U32, upto, last) - dr.gather(U32, upto, begin)
+                          + U32(U32(dr.gather(T, cover, begin) >> S) > 1) > 0)   # spans reaching a crowded pixel
+        zbuf = filled(dr, U64, np.iinfo(np.int64).max, n_pix)
         self._zbuffer(zbuf, *(dr.gather(type(x), x, sel) for x in (tk, rk, lk, nk)), r0, width, perspective)
         return dr.select(crowded, L.Int32(zbuf & 0xFFFFFFFF), vis)
 
