@@ -81,15 +81,17 @@ class SpanSolver(Protocol):
     def spans(self, tri: np.ndarray, counts: np.ndarray, first_row: np.ndarray, r0: int, width: int):
         """``(triangle, first pixel, length)`` of the covered spans, as numpy's span solver gives them."""
 
-    def visibility(self, r0: int, r1: int, width: int, perspective: bool) -> np.ndarray:
-        """The visibility buffer of image rows ``r0..r1`` (flat int32, raster triangle or -1)."""
+    def visibility(self, r0: int, r1: int, width: int, perspective: bool, on_device: bool = False):
+        """The visibility buffer of image rows ``r0..r1`` (flat int32, raster triangle or -1): numpy, or with
+        ``on_device`` the backend's own array (for a sample shading whose ``device_visibility`` says it reads
+        those: no copy to the host and back)."""
 
 
 class Resolve(Protocol):
     """A backend's own box filter of supersampled bands into the film."""
 
     def shaded(self, samples: list) -> list: ...
-    def resolve(self, band: tuple[int, int], vis: np.ndarray, samples: list | None = None) -> None: ...
+    def resolve(self, band: tuple[int, int], vis, samples: list | None = None) -> None: ...
     def collect(self) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, int]: ...
 
 
@@ -102,16 +104,19 @@ class FilmMaps(Protocol):
 
 class SampleShading(Protocol):
     """Sample shading, band by band.  ``needs_spans``: whether the rasterizer must produce span lists;
-    ``threaded``: whether :meth:`shade` may run on the band's worker thread."""
+    ``threaded``: whether :meth:`shade` may run on the band's worker thread; ``device_visibility``: whether
+    :meth:`shade` (and the backend's :class:`Resolve`) take the span solver's own visibility arrays
+    (``SpanSolver.visibility(..., on_device=True)``) as well as numpy ones."""
 
     name: str
     needs_spans: bool
     threaded: bool
+    device_visibility: bool
 
     def images(self, count: int, layers: bool) -> list:
         """Zeroed (count, 3) images to shade into: rgb, then ambient, diffuse and specular with ``layers``."""
 
-    def shade(self, vis: np.ndarray, spans, first: int, width: int, images: list, offset: int = 0) -> None:
+    def shade(self, vis, spans, first: int, width: int, images: list, offset: int = 0) -> None:
         """The samples ``first + i`` of a band (visibility buffer ``vis``, span list ``spans``, rows of ``width``
         samples) into ``images`` at ``first + i - offset``."""
 

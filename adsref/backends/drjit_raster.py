@@ -171,9 +171,12 @@ class SpanKernel:
         # that its conversion never leaves the int32 range
         return t, row, I32(dr.minimum(lo, 2147483647.0)), length
 
-    def visibility(self, r0: int, r1: int, width: int, perspective: bool) -> np.ndarray:
+    def visibility(self, r0: int, r1: int, width: int, perspective: bool, on_device: bool = False):
         """The visibility buffer of image rows ``r0..r1`` (flat int32, triangle or -1): the numpy span buffer's
-        (:func:`adsref.pipeline.raster.rasterize_spans`), the same integers.
+        (:func:`adsref.pipeline.raster.rasterize_spans`), the same integers.  As numpy, or with ``on_device``
+        as the drjit Int32 itself (evaluated, and its kernels finished: drjit orders launches per thread, and
+        the band is shaded on another), for the kernels that shade and filter the band: no copy to the host and
+        back (4 MB at 1024^2).
 
         Every triangle's rows in the band give its spans (:meth:`_pairs`).
         Where the spans are short (a mean of at most :data:`RUN_LENGTH`
@@ -185,33 +188,41 @@ class SpanKernel:
         buffers are the same.  Band workers call it; its kernels hold :data:`adsref.backends.runtime.KERNELS`.
         """
         with KERNELS:
-            return self._visibility(r0, r1, width, perspective)
+            vis = self._visibility(r0, r1, width, perspective)
+            if vis is None:
+                return self.dr.full(self.L.Int32, -1, (r1 - r0) * width) if on_device else \
+                    np.full((r1 - r0) * width, -1, np.int32)
+            self.dr.eval(vis)
+            if on_device:
+                self.dr.sync_thread()
+                return vis
+            return vis.numpy()
 
-    def _visibility(self, r0: int, r1: int, width: int, perspective: bool) -> np.ndarray:
+    def _visibility(self, r0: int, r1: int, width: int, perspective: bool):
+        """The band's buffer (Int32, unevaluated), or None where nothing covers it."""
         dr, L = self.dr, self.L
         I32 = L.Int32
         n_pix = (r1 - r0) * width
         if self.R == 0:                           # nothing on screen (drjit cannot mix empty and scalar arrays)
-            return np.full(n_pix, -1, np.int32)
+            return None
         first = dr.maximum(self.i[0], dr.opaque(I32, r0))
         rows = dr.select(self.j[1] >= self.j[0],
                          dr.maximum(dr.minimum(self.i[1], dr.opaque(I32, r1 - 1)) - first + 1, 0), 0)
         pairs = self._pairs(dr.arange(L.UInt32, self.R), L.UInt32(rows), first)
         if pairs is None:                         # no triangle reaches the band (e.g. sky above a floor)
-            return np.full(n_pix, -1, np.int32)
+            return None
         t, row, lo, n = pairs
         dr.eval(t, row, lo, n)
         spans, fragments = dr.count(n > 0)[0], dr.sum(L.UInt64(n))[0]
         if spans == 0:                            # pairs, but every span empty (slivers between sample centres)
-            return np.full(n_pix, -1, np.int32)
+            return None
         if fragments > RUN_LENGTH * spans:        # long spans: runs, and a z-test only where spans overlap
             vis = self._runs(t, row, lo, n, r0, width, n_pix, perspective)
         else:
             zbuf = filled(dr, L.UInt64, np.iinfo(np.int64).max, n_pix)
             self._zbuffer(zbuf, t, row, lo, n, r0, width, perspective)
             vis = self._winners(zbuf)
-        dr.eval(vis)
-        return vis.numpy()[:n_pix]
+        return vis
 
     def _winners(self, zbuf):
         """The triangle in each z-buffer key's low word, -1 where no fragment came."""
@@ -286,6 +297,17 @@ class SpanKernel:
         zbuf = filled(dr, U64, np.iinfo(np.int64).max, n_pix)
         self._zbuffer(zbuf, *(dr.gather(type(x), x, sel) for x in (tk, rk, lk, nk)), r0, width, perspective)
         return dr.select(crowded, L.Int32(zbuf & 0xFFFFFFFF), vis)
+
+
+def device_ints(dr, L, vis):
+    """A band's visibility buffer as a drjit Int32: the span kernel's own array as it is
+    (:meth:`SpanKernel.visibility` ``on_device``), a numpy one copied in.  The kernel's array may come from a band
+    worker's thread: a new drjit scope here orders what this thread records next after it (drjit's rule for
+    arrays handed between threads)."""
+    if isinstance(vis, L.Int32):
+        dr.detail.new_scope(dr.JitBackend.LLVM)
+        return vis
+    return L.Int32(np.ascontiguousarray(vis, dtype=np.int32).ravel())
 
 
 def _depth_bits(dr, L, value, perspective: bool):

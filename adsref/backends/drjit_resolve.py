@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adsref.backends.drjit_raster import floor_divide
+from adsref.backends.drjit_raster import device_ints, floor_divide
 
 LAUNCH_SAMPLES = 1 << 22   # samples recorded into one launch (bounds its index and id buffers)
 
@@ -56,8 +56,9 @@ class KernelResolve:
         self.kernel.flush()
         return samples
 
-    def resolve(self, band: tuple[int, int], vis: np.ndarray, samples: list | None = None) -> None:
-        """Box-filter the band's sample rows ``band`` (multiples of k), their visibility buffer ``vis`` and shaded
+    def resolve(self, band: tuple[int, int], vis, samples: list | None = None) -> None:
+        """Box-filter the band's sample rows ``band`` (multiples of k), their visibility buffer ``vis`` (numpy or
+        the span kernel's drjit Int32) and shaded
         ``samples`` (the kernel's images of the band) into the film's pixels; with ``samples`` None (where
         :attr:`fused`), each sample is shaded here, inside the filter's loop, and never stored.  The bands
         recorded are evaluated together once they hold :data:`LAUNCH_SAMPLES` samples, which bounds the buffers
@@ -73,7 +74,7 @@ class KernelResolve:
         n_px = (r1 - r0) // k * w
         if n_px == 0:
             return
-        tri = L.Int32(np.ascontiguousarray(vis, dtype=np.int32).ravel())
+        tri = device_ints(dr, L, vis)
         I32, D = L.Int32, L.Float64
         fused = samples is None
 

@@ -14,7 +14,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from adsref.backends.arrays import DrjitArrays
-from adsref.backends.drjit_raster import floor_divide
+from adsref.backends.drjit_raster import device_ints, floor_divide
 from adsref.backends.drjit_resolve import LAUNCH_SAMPLES, KernelResolve
 from adsref.backends.runtime import filled
 from adsref.pipeline.attributes import AttributePlanes
@@ -28,6 +28,7 @@ class SampleKernel(ABC):
     name = "drjit-llvm"
     needs_spans = False     # reads the visibility buffer itself
     threaded = False        # recorded on the calling thread; the kernel runs on drjit's pool of every core
+    device_visibility = True   # takes the span kernel's own buffers (drjit_raster.SpanKernel.visibility)
 
     def __init__(self, dr, planes: AttributePlanes | None, materials, frame):
         import drjit.llvm as L
@@ -87,9 +88,10 @@ class SampleKernel(ABC):
         self._maps = FilmMaps(self.dr, self.L, count, obj_of, np.dtype(dtype))
         return self._maps
 
-    def shade(self, vis: np.ndarray, spans, first: int, width: int, images: list, offset: int = 0) -> None:
-        """Shade the samples ``first + i`` of the visibility buffer ``vis`` (n,) int32 (rows of ``width``
-        samples; -1 is background, left untouched) into ``images`` at sample ``first + i - offset``.
+    def shade(self, vis, spans, first: int, width: int, images: list, offset: int = 0) -> None:
+        """Shade the samples ``first + i`` of the visibility buffer ``vis`` (n,) int32, numpy or the span kernel's
+        drjit Int32 (rows of ``width`` samples; -1 is background, left untouched) into ``images`` at sample
+        ``first + i - offset``.
 
         Consecutive bands into the same images are gathered into one launch of up to :data:`LAUNCH_SAMPLES`;
         what is left is recorded at :meth:`finish`.  ``spans`` is unused (the kernel reads ``vis``).
@@ -105,7 +107,7 @@ class SampleKernel(ABC):
         """Record the bands gathered for one launch (:meth:`shade`)."""
         pend, self._pending = self._pending, []
         if pend:
-            vis = pend[0][0] if len(pend) == 1 else np.concatenate([p[0] for p in pend])
+            vis = pend[0][0] if len(pend) == 1 else self.dr.concat([device_ints(self.dr, self.L, p[0]) for p in pend])
             _, first, width, images, offset = pend[0]
             self._record(vis, first, width, images, offset)
 
@@ -142,7 +144,7 @@ class SampleKernel(ABC):
     def _record(self, vis: np.ndarray, first: int, width: int, images: list, offset: int) -> None:
         """Record the shading of the covered samples of ``vis`` (``dr.compress``) and their scatter."""
         dr, L = self.dr, self.L
-        tri_all = L.Int32(np.ascontiguousarray(vis, dtype=np.int32).ravel())
+        tri_all = device_ints(dr, L, vis)
         if self._maps is not None:
             self._maps.write(tri_all, first)
         sel = dr.compress(tri_all >= 0)                          # the covered samples

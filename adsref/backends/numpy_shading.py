@@ -29,6 +29,7 @@ class NumpyShading:
     name = "numpy"
     needs_spans = True
     threaded = True
+    device_visibility = False
 
     def __init__(self, shader, threads: int = 1):
         self.shader = shader

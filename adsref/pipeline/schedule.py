@@ -48,7 +48,8 @@ def plan_bands(W: int, H: int, k: int, workers: int, threaded: bool) -> tuple[li
 @dataclass
 class Rastered:
     band: tuple[int, int]
-    vis: np.ndarray            # (rows * W,) int32 visible raster triangle per sample, -1 background
+    vis: object                # (rows * W,) int32 visible raster triangle per sample, -1 background: numpy, or
+                               # the span solver's own array where the shading reads those (device_visibility)
     spans: Spans | None
     seconds: float
 
@@ -62,9 +63,13 @@ class BandWorker:
 
     def raster(self, band: tuple[int, int]) -> Rastered:
         t = perf_counter()
-        vis, spans = rasterize_spans(self.tris, self.W, self.H, band, with_spans=self.shading.needs_spans,
-                                     solver=self.span_solver)
-        return Rastered(band, vis.ravel(), spans, perf_counter() - t)
+        if self.span_solver is not None and self.shading.device_visibility:   # kernel to kernel: no host copy
+            vis, spans = self.span_solver.visibility(*band, self.W, self.tris.perspective, on_device=True), None
+        else:
+            vis, spans = rasterize_spans(self.tris, self.W, self.H, band, with_spans=self.shading.needs_spans,
+                                         solver=self.span_solver)
+            vis = vis.ravel()
+        return Rastered(band, vis, spans, perf_counter() - t)
 
     def shade_and_resolve(self, r: Rastered) -> tuple[float, float, float]:
         """``(raster, shade, resolve)`` seconds of the band."""
