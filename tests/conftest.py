@@ -1,4 +1,20 @@
+import os
+import shutil
+import tempfile
+
 import pytest
+
+
+def pytest_configure(config):
+    """The built-in mesh cache (adsref.geometry.mesh_cache) in a directory of this session's own, which every
+    subprocess a test starts inherits: no test reads or writes the user's ~/.cache, or depends on what is there."""
+    config._adsref_cache = tempfile.mkdtemp(prefix="adsref-test-cache-")
+    os.environ["ADSREF_CACHE_DIR"] = config._adsref_cache
+
+
+def pytest_unconfigure(config):
+    if getattr(config, "_adsref_cache", None):
+        shutil.rmtree(config._adsref_cache, ignore_errors=True)
 
 
 def require_drjit() -> None:

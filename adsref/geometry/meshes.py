@@ -23,12 +23,14 @@ from __future__ import annotations
 import functools
 import math
 from pathlib import Path
+from time import perf_counter
 
 import numpy as np
 import trimesh
 
 from adsref.materials.colors import decode8
 from adsref.errors import SceneError
+from adsref.geometry import mesh_cache
 from adsref.scene.limits import (BUILTIN_DEFAULTS, BUILTIN_PARAMS, MESH_SUFFIXES,  # noqa: F401  (re-exported)
                                  builtin_triangles, check_mesh_generation)
 from adsref.scene.model import MeshData, SceneObject
@@ -49,6 +51,9 @@ def plane_mesh(size: float = 2.0, subdivisions: int = 1) -> MeshData:
     return MeshData(vertices=verts, faces=faces, normals=normals, uv=uv)
 
 
+_KEPT_ON_DISK = ("sphere", "uv_sphere", "torus", "cylinder")   # made by trimesh; a plane or box is made faster than read
+
+
 def builtin_mesh(name: str, params: dict) -> MeshData:
     """A built-in primitive (trimesh.creation) as :class:`MeshData`; cached, with read-only arrays."""
     return _builtin_cached(name, tuple(sorted(params.items())))
@@ -56,7 +61,13 @@ def builtin_mesh(name: str, params: dict) -> MeshData:
 
 @functools.lru_cache(maxsize=64)
 def _builtin_cached(name: str, items: tuple) -> MeshData:
-    mesh = _make_builtin(name, dict(items))
+    """In memory for the process, and on disk between processes (:mod:`adsref.geometry.mesh_cache`)."""
+    kept = mesh_cache.path_for(name, dict(items)) if name in _KEPT_ON_DISK else None
+    mesh = mesh_cache.load(kept)
+    if mesh is None:
+        t = perf_counter()
+        mesh = _make_builtin(name, dict(items))
+        mesh_cache.store(kept, mesh, perf_counter() - t)
     for a in (mesh.vertices, mesh.faces, mesh.normals, mesh.uv):
         if a is not None:
             a.flags.writeable = False

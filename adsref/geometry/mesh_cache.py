@@ -1,0 +1,121 @@
+"""Built-in meshes kept on disk between processes: what trimesh made once is read back, not made again.
+
+A process's first render of a built-in icosphere, UV sphere, torus or cylinder pays trimesh's construction
+(an icosphere of 20480 triangles takes about 12 ms, more than half a warm render of it at 1024^2; one of 1.3M
+triangles about 0.8 s).  Like drjit's kernel cache (``~/.drjit``), adsref keeps what it made: one ``.npz`` per
+mesh under ``meshes/`` of the cache directory, ``$ADSREF_CACHE_DIR`` (``off`` turns the cache off), else
+``$XDG_CACHE_HOME/adsref``, else ``~/.cache/adsref``.
+
+- A file's name is a hash of the built-in's name and parameters, the trimesh installed (its modules' sizes and
+  times) and this package's mesh code (the source of :mod:`adsref.geometry.meshes`), so a new trimesh or a
+  changed construction never reads an old file.
+- A mesh is kept where making it took at least :data:`MIN_BUILD_SECONDS` (reading it back takes about
+  0.3 ms) and its arrays hold at most :data:`MAX_BYTES`.
+- A file is read without pickles and checked (its arrays, their shapes and types, the face indices in range);
+  anything else is made again and the file rewritten.  Files are written under a temporary name and renamed
+  into place, so processes making the same mesh at once never read half a file.
+- The cache is an optimisation only: a directory that cannot be made or written leaves the mesh made as
+  before, silently.  The arrays read back are the ones written, bit for bit.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.util
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from adsref.files import atomic_path
+from adsref.scene.model import MeshData
+
+MIN_BUILD_SECONDS = 0.002
+MAX_BYTES = 256 << 20
+_FIELDS = ("vertices", "faces", "normals", "uv")
+
+
+def cache_dir() -> Path | None:
+    """The directory of cached meshes, or None where ``ADSREF_CACHE_DIR=off``."""
+    root = os.environ.get("ADSREF_CACHE_DIR")
+    if root is not None and root.strip().lower() in ("off", "0", "no", "false"):
+        return None
+    if not root:
+        root = os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+                            "adsref")
+    return Path(root) / "meshes"
+
+
+@functools.cache
+def _code_version() -> str:
+    """A fingerprint of the code that makes the meshes, taken once per process without importing trimesh (under a
+    millisecond): the name, size and modification time of trimesh's top-level modules (where its primitives are
+    made; an upgrade rewrites them), and a hash of :mod:`adsref.geometry.meshes`' source."""
+    spec = importlib.util.find_spec("trimesh")
+    entries = []
+    if spec is not None and spec.origin:   # its top-level modules (creation, remesh, grouping, ...): os.scandir
+        with os.scandir(Path(spec.origin).parent) as it:
+            for e in it:
+                if e.name.endswith(".py"):
+                    st = e.stat()
+                    entries.append(f"{e.name}:{st.st_size}:{st.st_mtime_ns}")
+    entries.sort()
+    meshes = Path(__file__).with_name("meshes.py")
+    return hashlib.sha256("\n".join(entries).encode() + meshes.read_bytes()).hexdigest()
+
+
+def path_for(name: str, params: dict) -> Path | None:
+    """Where the built-in ``name`` with ``params`` is kept (None: the cache is off)."""
+    root = cache_dir()
+    if root is None:
+        return None
+    key = repr((name, sorted((k, repr(v)) for k, v in params.items()), _code_version()))
+    return root / f"{name}-{hashlib.sha256(key.encode()).hexdigest()[:24]}.npz"
+
+
+def load(path: Path | None) -> MeshData | None:
+    """The mesh kept at ``path``, or None where there is none or the file is not one this module wrote."""
+    if path is None:
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        return None
+    if not _valid(arrays):
+        return None
+    return MeshData(vertices=arrays["vertices"], faces=arrays["faces"], normals=arrays.get("normals"),
+                    uv=arrays.get("uv"))
+
+
+def _valid(a: dict) -> bool:
+    """The arrays :func:`store` writes: float64 vertices (V, 3), int64 faces (F, 3) indexing them, float64 normals
+    (V, 3) and UVs (V, 2) where present, nothing else."""
+    if not {"vertices", "faces"} <= set(a) <= set(_FIELDS):
+        return False
+    v, f = a["vertices"], a["faces"]
+    if v.dtype != np.float64 or v.ndim != 2 or v.shape[1] != 3 or f.dtype != np.int64 or f.ndim != 2 \
+            or f.shape[1] != 3 or (f.size and (f.min() < 0 or f.max() >= len(v))):
+        return False
+    return all(a[k].dtype == np.float64 and a[k].shape == (len(v), width)
+               for k, width in (("normals", 3), ("uv", 2)) if k in a)
+
+
+def store(path: Path | None, mesh: MeshData, seconds: float) -> bool:
+    """Keep ``mesh`` (made in ``seconds``) at ``path`` where it is worth it; True if it was written."""
+    arrays = {k: getattr(mesh, k) for k in _FIELDS if getattr(mesh, k) is not None}
+    if path is None or seconds < MIN_BUILD_SECONDS or sum(a.nbytes for a in arrays.values()) > MAX_BYTES:
+        return False
+    if mesh.ka is not None or mesh.kd is not None or mesh.ks is not None or mesh.colors is not None \
+            or mesh.texture is not None:
+        return False   # built-ins carry none: not a mesh this cache describes
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **arrays)
+    except Exception:   # noqa: BLE001  (an optimisation: an unwritable cache leaves the mesh as it was made)
+        return False
+    return True

@@ -1,0 +1,131 @@
+"""Built-in meshes kept on disk (adsref.geometry.mesh_cache): what is read back is trimesh's construction bit for
+bit, a damaged or foreign file is made again, and the cache never stands in the way (off, unwritable)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from adsref.geometry import mesh_cache, meshes
+
+SPHERE = {"radius": 1.5, "subdivisions": 5}
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """An empty cache directory of the test's own, no mesh remembered in memory, and every trimesh built-in worth
+    keeping however fast this machine makes it (the time rule has its own test)."""
+    monkeypatch.setenv("ADSREF_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(mesh_cache, "MIN_BUILD_SECONDS", 0.0)
+    meshes._builtin_cached.cache_clear()
+    yield tmp_path / "meshes"
+    meshes._builtin_cached.cache_clear()
+
+
+def _fresh(name, params):
+    meshes._builtin_cached.cache_clear()
+    return meshes.builtin_mesh(name, params)
+
+
+def test_a_kept_sphere_reads_back_as_trimesh_makes_it(cache, monkeypatch):
+    """The icosphere of 20480 triangles is written once; a later process (the memory cache cleared) reads it,
+    without calling trimesh, and gets trimesh.creation.icosphere's vertices and faces, bit for bit, with the exact
+    normals v / |v|."""
+    first = _fresh("sphere", SPHERE)
+    files = list(cache.glob("sphere-*.npz"))
+    assert len(files) == 1
+    m = trimesh.creation.icosphere(subdivisions=5, radius=1.5)
+    monkeypatch.setattr(trimesh.creation, "icosphere", lambda **kw: pytest.fail("made again, not read"))
+    again = _fresh("sphere", SPHERE)
+    np.testing.assert_array_equal(again.vertices, np.asarray(m.vertices))
+    np.testing.assert_array_equal(again.faces, np.asarray(m.faces))
+    v = np.asarray(m.vertices)
+    np.testing.assert_array_equal(again.normals, v / np.linalg.norm(v, axis=1, keepdims=True))
+    for a, b in ((again.vertices, first.vertices), (again.faces, first.faces), (again.normals, first.normals)):
+        assert a.dtype == b.dtype and not a.flags.writeable
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("name, params", [("uv_sphere", {"rings": 64, "segments": 128}),
+                                          ("torus", {"major_sections": 128, "minor_sections": 64})])
+def test_other_trimesh_built_ins_read_back_equal(cache, name, params):
+    """A UV sphere and a torus large enough to be worth keeping: read back, every array equals the one made."""
+    made = _fresh(name, params)
+    assert len(list(cache.glob(f"{name}-*.npz"))) == 1
+    read = _fresh(name, params)
+    for field in ("vertices", "faces", "normals", "uv"):
+        a, b = getattr(read, field), getattr(made, field)
+        assert (a is None) == (b is None)
+        if a is not None:
+            assert a.dtype == b.dtype
+            np.testing.assert_array_equal(a, b)
+
+
+def test_parameters_and_cheap_meshes(cache, monkeypatch):
+    """Another radius is another file; a box and a plane (numpy makes them faster than a file is read) are never
+    kept; a mesh made faster than MIN_BUILD_SECONDS is not kept."""
+    _fresh("sphere", SPHERE)
+    _fresh("sphere", {**SPHERE, "radius": 2.0})
+    assert len(list(cache.glob("sphere-*.npz"))) == 2
+    _fresh("box", {"size": 1.0})
+    _fresh("plane", {"size": 2.0, "subdivisions": 64})
+    monkeypatch.setattr(mesh_cache, "MIN_BUILD_SECONDS", 3600.0)
+    _fresh("sphere", {"radius": 1.0, "subdivisions": 4})
+    assert len(list(cache.glob("*.npz"))) == 2
+
+
+@pytest.mark.parametrize("damage", ["truncated", "not_npz", "index_out_of_range", "wrong_dtype", "extra_array"])
+def test_a_damaged_or_foreign_file_is_made_again_and_rewritten(cache, damage):
+    """A file that is not what store() writes is ignored: the mesh is trimesh's again, and the file replaced by a
+    good one."""
+    good = _fresh("sphere", SPHERE)
+    (path,) = cache.glob("sphere-*.npz")
+    if damage == "truncated":
+        path.write_bytes(path.read_bytes()[:1000])
+    elif damage == "not_npz":
+        path.write_text("hello")
+    else:
+        arrays = {"vertices": good.vertices, "faces": good.faces.copy(), "normals": good.normals}
+        if damage == "index_out_of_range":
+            arrays["faces"][7, 1] = len(good.vertices)
+        elif damage == "wrong_dtype":
+            arrays["faces"] = arrays["faces"].astype(np.int32)
+        else:
+            arrays["colors"] = good.vertices
+        with open(path, "wb") as fh:
+            np.savez(fh, **arrays)
+    assert mesh_cache.load(path) is None
+    again = _fresh("sphere", SPHERE)
+    np.testing.assert_array_equal(again.faces, good.faces)
+    np.testing.assert_array_equal(again.vertices, good.vertices)
+    reread = mesh_cache.load(path)
+    assert reread is not None
+    np.testing.assert_array_equal(reread.faces, good.faces)
+
+
+def test_off_and_unwritable_caches_leave_the_mesh_made(tmp_path, monkeypatch):
+    """ADSREF_CACHE_DIR=off writes nothing; a cache directory under a regular file (cannot be made) is skipped
+    without an error; the mesh is the one trimesh makes either way."""
+    want = trimesh.creation.icosphere(subdivisions=5, radius=1.5)
+    monkeypatch.setattr(mesh_cache, "MIN_BUILD_SECONDS", 0.0)
+    monkeypatch.setenv("ADSREF_CACHE_DIR", "off")
+    assert mesh_cache.path_for("sphere", SPHERE) is None
+    np.testing.assert_array_equal(_fresh("sphere", SPHERE).faces, np.asarray(want.faces))
+    blocker = tmp_path / "file"
+    blocker.write_text("a file, not a directory")
+    monkeypatch.setenv("ADSREF_CACHE_DIR", str(blocker))
+    np.testing.assert_array_equal(_fresh("sphere", SPHERE).vertices, np.asarray(want.vertices))
+    assert blocker.read_text() == "a file, not a directory"
+    assert list(tmp_path.iterdir()) == [blocker]
+    meshes._builtin_cached.cache_clear()
+
+
+def test_default_directory_follows_xdg(monkeypatch, tmp_path):
+    """Without ADSREF_CACHE_DIR: $XDG_CACHE_HOME/adsref/meshes, else ~/.cache/adsref/meshes."""
+    monkeypatch.delenv("ADSREF_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert mesh_cache.cache_dir() == tmp_path / "adsref" / "meshes"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert mesh_cache.cache_dir() == tmp_path / "home" / ".cache" / "adsref" / "meshes"
