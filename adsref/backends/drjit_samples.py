@@ -141,7 +141,7 @@ class SampleKernel(ABC):
         sl = self.slots[name]
         return [self._plane(s, k) for k in range(sl.start, sl.stop)]
 
-    def _record(self, vis: np.ndarray, first: int, width: int, images: list, offset: int) -> None:
+    def _record(self, vis, first: int, width: int, images: list, offset: int) -> None:
         """Record the shading of the covered samples of ``vis`` (``dr.compress``) and their scatter."""
         dr, L = self.dr, self.L
         tri_all = device_ints(dr, L, vis)

@@ -51,7 +51,7 @@ def plane_mesh(size: float = 2.0, subdivisions: int = 1) -> MeshData:
     return MeshData(vertices=verts, faces=faces, normals=normals, uv=uv)
 
 
-_KEPT_ON_DISK = ("sphere", "uv_sphere", "torus", "cylinder")   # made by trimesh; a plane or box is made faster than read
+_KEPT_ON_DISK = ("sphere", "uv_sphere", "torus", "cylinder")   # trimesh's; numpy makes a plane or box faster
 
 
 def builtin_mesh(name: str, params: dict) -> MeshData:
