@@ -286,11 +286,13 @@ print(json.dumps({"import_s": t1 - t0, "started_s": t3 - t2, "first_s": t4 - t3,
 """
 
 
-def first_render(size: int, mode: str, warm: int = 7) -> dict:
+def first_render(size: int, mode: str, warm: int = 7, mesh_cache: bool = True) -> dict:
     """A fresh process's first render of the ``size``^2 sphere with the default backend (``auto``), against the
-    median of ``warm`` renders after it; ``mode="started"``: drjit and the render modules imported first."""
+    median of ``warm`` renders after it; ``mode="started"``: drjit and the render modules imported first;
+    ``mesh_cache=False``: the built-in sphere made by trimesh, not read from adsref's mesh cache on disk."""
+    env = dict(os.environ) if mesh_cache else {**os.environ, "ADSREF_CACHE_DIR": "off"}
     out = subprocess.run([sys.executable, "-c", FIRST_CHILD, "", str(size), mode, str(warm)],
-                         capture_output=True, text=True, check=True)
+                         capture_output=True, text=True, check=True, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -325,8 +327,11 @@ def targets(repeats: int, sphere_only: bool = False) -> None:
             name = f"ssaa {k} vs {1024 * k}^2, {label}"
             print(f"{name:<56}{frames.median() * 1e3:>10.1f}{peer_s * 1e3:>12.1f}{frames.median() / peer_s:>7.2f}"
                   f"  <= 1.0", flush=True)
-    for mode, label in (("cold", "a fresh process"), ("started", "drjit and the render modules imported first")):
-        runs = [first_render(1024, mode) for _ in range(3)]
+    first_render(1024, "started")   # the mesh cache on disk holds the sphere (as after any earlier run)
+    for mode, label, kept in (("cold", "a fresh process", True),
+                              ("started", "drjit and the render modules imported first", True),
+                              ("started", "the same, the sphere made by trimesh (no mesh cache)", False)):
+        runs = [first_render(1024, mode, mesh_cache=kept) for _ in range(5)]
         f = statistics.median(r["first_s"] for r in runs)
         w = statistics.median(r["warm_s"] for r in runs)
         extra = f"; before it: import adsref {statistics.median(r['import_s'] for r in runs) * 1e3:.0f} ms"

@@ -282,6 +282,7 @@ class SpanKernel:
         dr.scatter_reduce(dr.ReduceOp.Add, edges, mark, begin, mode=local)
         dr.scatter_reduce(dr.ReduceOp.Add, edges, T(0) - mark, end, end < dr.opaque(U32, n_pix), mode=local)
         cover = dr.cumsum(edges)                  # inclusive
+        del edges                                 # its memory back to drjit's cache, for the next buffer
         count = U32(cover >> S)                   # covering spans (at least, where several)
         vis = dr.select(count == 0, -1, L.Int32(U32(cover & ((1 << S) - 1))) - 1)
         crowded = count > 1
