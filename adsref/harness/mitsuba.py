@@ -108,35 +108,44 @@ def _register_bsdf(mi) -> None:
             self.p = float(props["shininess"])
             self.model = str(props["model"]) if "model" in props else "phong"
             self.blinn = self.model.startswith("blinn")
+            # what the per-sample calls would otherwise redo each time (the scalar variants call them from
+            # Python once per sample): constant colours made once, the normalization factor found once
+            self._kd = None if hasattr(self.kd, "eval") else mi.Color3f(self.kd)
+            self._ks = None if hasattr(self.ks, "eval") else mi.Color3f(self.ks)
+            self._norm = None
+            if self.model.endswith("_normalized"):  # (p+2)/2 or (p+8)/8 times n.l (adsref.shaders.ads)
+                self._norm = (self.p + 2.0) / 2.0 if self.model == "phong_normalized" else (self.p + 8.0) / 8.0
             flags = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide
             self.m_components = [flags]
             self.m_flags = flags
 
-        def _colour(self, tex, si, active):
-            return tex.eval(si, active) if hasattr(tex, "eval") else mi.Color3f(tex)
+        def _colour(self, tex, const, si, active):
+            return tex.eval(si, active) if const is None else const
 
-        def _value(self, si, wo, active):
-            ci = mi.Frame3f.cos_theta(si.wi)   # towards the viewer: v
-            co = mi.Frame3f.cos_theta(wo)      # towards the light: l
+        def _value(self, si, wo, active, ci, co):
+            """``ci``: cos towards the viewer (v), ``co``: towards the light (l)."""
             if self.blinn:
                 base = dr.maximum(dr.normalize(si.wi + wo).z, 0.0)
             else:  # r.v = 2 (n.l)(n.v) - l.v with n = +z
                 base = dr.maximum(2.0 * co * ci - dr.dot(wo, si.wi), 0.0)
             spec = dr.power(base, self.p) if self.p != 0 else dr.full(mi.Float, 1.0, dr.width(base))
-            if self.model.endswith("_normalized"):  # (p+2)/2 or (p+8)/8 times n.l (adsref.shaders.ads)
-                spec = spec * ((self.p + 2.0) / 2.0 if self.model == "phong_normalized" else (self.p + 8.0) / 8.0) * co
-            v = (self._colour(self.kd, si, active) * co + self._colour(self.ks, si, active) * spec) * dr.inv_pi
+            if self._norm is not None:
+                spec = spec * self._norm * co
+            v = (self._colour(self.kd, self._kd, si, active) * co
+                 + self._colour(self.ks, self._ks, si, active) * spec) * dr.inv_pi
             return dr.select(active & (ci > 0) & (co > 0), v, 0.0)
 
         def eval(self, ctx, si, wo, active=True):
-            return self._value(si, wo, active)
+            return self._value(si, wo, active, mi.Frame3f.cos_theta(si.wi), mi.Frame3f.cos_theta(wo))
 
         def pdf(self, ctx, si, wo, active=True):
             co = mi.Frame3f.cos_theta(wo)
             return dr.select(active & (mi.Frame3f.cos_theta(si.wi) > 0) & (co > 0), co * dr.inv_pi, 0.0)
 
         def eval_pdf(self, ctx, si, wo, active=True):
-            return self.eval(ctx, si, wo, active), self.pdf(ctx, si, wo, active)
+            ci, co = mi.Frame3f.cos_theta(si.wi), mi.Frame3f.cos_theta(wo)
+            return (self._value(si, wo, active, ci, co),
+                    dr.select(active & (ci > 0) & (co > 0), co * dr.inv_pi, 0.0))
 
         def sample(self, ctx, si, sample1, sample2, active=True):
             wo = mi.warp.square_to_cosine_hemisphere(sample2)
@@ -145,7 +154,8 @@ def _register_bsdf(mi) -> None:
             bs.wo, bs.pdf, bs.eta = wo, pdf, 1.0
             bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
             bs.sampled_component = 0
-            return bs, dr.select(pdf > 0, self._value(si, wo, active) / pdf, 0.0)
+            ci, co = mi.Frame3f.cos_theta(si.wi), mi.Frame3f.cos_theta(wo)
+            return bs, dr.select(pdf > 0, self._value(si, wo, active, ci, co) / pdf, 0.0)
 
         def to_string(self):
             return f"ADSPhongBSDF[p={self.p}, model={self.model}]"
