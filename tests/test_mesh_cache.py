@@ -33,7 +33,7 @@ def test_a_kept_sphere_reads_back_as_trimesh_makes_it(cache, monkeypatch):
     without calling trimesh, and gets trimesh.creation.icosphere's vertices and faces, bit for bit, with the exact
     normals v / |v|."""
     first = _fresh("sphere", SPHERE)
-    files = list(cache.glob("sphere-*.npz"))
+    files = list(cache.glob("sphere-*.npys"))
     assert len(files) == 1
     m = trimesh.creation.icosphere(subdivisions=5, radius=1.5)
     monkeypatch.setattr(trimesh.creation, "icosphere", lambda **kw: pytest.fail("made again, not read"))
@@ -52,7 +52,7 @@ def test_a_kept_sphere_reads_back_as_trimesh_makes_it(cache, monkeypatch):
 def test_other_trimesh_built_ins_read_back_equal(cache, name, params):
     """A UV sphere and a torus large enough to be worth keeping: read back, every array equals the one made."""
     made = _fresh(name, params)
-    assert len(list(cache.glob(f"{name}-*.npz"))) == 1
+    assert len(list(cache.glob(f"{name}-*.npys"))) == 1
     read = _fresh(name, params)
     for field in ("vertices", "faces", "normals", "uv"):
         a, b = getattr(read, field), getattr(made, field)
@@ -67,23 +67,23 @@ def test_parameters_and_cheap_meshes(cache, monkeypatch):
     kept; a mesh made faster than MIN_BUILD_SECONDS is not kept."""
     _fresh("sphere", SPHERE)
     _fresh("sphere", {**SPHERE, "radius": 2.0})
-    assert len(list(cache.glob("sphere-*.npz"))) == 2
+    assert len(list(cache.glob("sphere-*.npys"))) == 2
     _fresh("box", {"size": 1.0})
     _fresh("plane", {"size": 2.0, "subdivisions": 64})
     monkeypatch.setattr(mesh_cache, "MIN_BUILD_SECONDS", 3600.0)
     _fresh("sphere", {"radius": 1.0, "subdivisions": 4})
-    assert len(list(cache.glob("*.npz"))) == 2
+    assert len(list(cache.glob("*.npys"))) == 2
 
 
-@pytest.mark.parametrize("damage", ["truncated", "not_npz", "index_out_of_range", "wrong_dtype", "extra_array"])
+@pytest.mark.parametrize("damage", ["truncated", "not_npy", "index_out_of_range", "wrong_dtype", "extra_array"])
 def test_a_damaged_or_foreign_file_is_made_again_and_rewritten(cache, damage):
     """A file that is not what store() writes is ignored: the mesh is trimesh's again, and the file replaced by a
     good one."""
     good = _fresh("sphere", SPHERE)
-    (path,) = cache.glob("sphere-*.npz")
+    (path,) = cache.glob("sphere-*.npys")
     if damage == "truncated":
         path.write_bytes(path.read_bytes()[:1000])
-    elif damage == "not_npz":
+    elif damage == "not_npy":
         path.write_text("hello")
     else:
         arrays = {"vertices": good.vertices, "faces": good.faces.copy(), "normals": good.normals}
@@ -94,7 +94,7 @@ def test_a_damaged_or_foreign_file_is_made_again_and_rewritten(cache, damage):
         else:
             arrays["colors"] = good.vertices
         with open(path, "wb") as fh:
-            np.savez(fh, **arrays)
+            mesh_cache.write_arrays(fh, arrays)
     assert mesh_cache.load(path) is None
     again = _fresh("sphere", SPHERE)
     np.testing.assert_array_equal(again.faces, good.faces)

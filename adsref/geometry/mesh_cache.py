@@ -2,15 +2,16 @@
 
 A process's first render of a built-in icosphere, UV sphere, torus or cylinder pays trimesh's construction
 (an icosphere of 20480 triangles takes about 12 ms, more than half a warm render of it at 1024^2; one of 1.3M
-triangles about 0.8 s).  Like drjit's kernel cache (``~/.drjit``), adsref keeps what it made: one ``.npz`` per
-mesh under ``meshes/`` of the cache directory, ``$ADSREF_CACHE_DIR`` (``off`` turns the cache off), else
-``$XDG_CACHE_HOME/adsref``, else ``~/.cache/adsref``.
+triangles about 0.8 s).  Like drjit's kernel cache (``~/.drjit``), adsref keeps what it made, one file per mesh
+under ``meshes/`` of the cache directory: ``$ADSREF_CACHE_DIR`` (``off`` turns the cache off), else
+``$XDG_CACHE_HOME/adsref``, else ``~/.cache/adsref``.  A file (``.npys``) is its arrays' names as a NumPy
+``.npy`` record, then each array as one: read back in about 1 ms, where a ``.npz`` (a zip archive) took 5.
 
 - A file's name is a hash of the built-in's name and parameters, the trimesh installed (its modules' sizes and
   times) and this package's mesh code (the source of :mod:`adsref.geometry.meshes`), so a new trimesh or a
   changed construction never reads an old file.
-- A mesh is kept where making it took at least :data:`MIN_BUILD_SECONDS` (reading it back takes about
-  0.3 ms) and its arrays hold at most :data:`MAX_BYTES`.
+- A mesh is kept where making it took at least :data:`MIN_BUILD_SECONDS` (reading 20480 triangles back takes
+  about 1 ms) and its arrays hold at most :data:`MAX_BYTES`.
 - A file is read without pickles and checked (its arrays, their shapes and types, the face indices in range);
   anything else is made again and the file rewritten.  Files are written under a temporary name and renamed
   into place, so processes making the same mesh at once never read half a file.
@@ -24,7 +25,6 @@ import functools
 import hashlib
 import importlib.util
 import os
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -72,7 +72,7 @@ def path_for(name: str, params: dict) -> Path | None:
     if root is None:
         return None
     key = repr((name, sorted((k, repr(v)) for k, v in params.items()), _code_version()))
-    return root / f"{name}-{hashlib.sha256(key.encode()).hexdigest()[:24]}.npz"
+    return root / f"{name}-{hashlib.sha256(key.encode()).hexdigest()[:24]}.npys"
 
 
 def load(path: Path | None) -> MeshData | None:
@@ -80,9 +80,12 @@ def load(path: Path | None) -> MeshData | None:
     if path is None:
         return None
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        with open(path, "rb") as fh:
+            names = np.load(fh, allow_pickle=False)
+            if names.dtype.kind != "U" or names.ndim != 1 or len(names) > len(_FIELDS):
+                return None
+            arrays = {str(k): np.load(fh, allow_pickle=False) for k in names}
+    except (OSError, ValueError, EOFError):
         return None
     if not _valid(arrays):
         return None
@@ -103,6 +106,13 @@ def _valid(a: dict) -> bool:
                for k, width in (("normals", 3), ("uv", 2)) if k in a)
 
 
+def write_arrays(fh, arrays: dict) -> None:
+    """The ``.npys`` layout :func:`load` reads: the names, then each array, as NumPy ``.npy`` records."""
+    np.save(fh, np.array(list(arrays), dtype=str), allow_pickle=False)
+    for a in arrays.values():
+        np.save(fh, a, allow_pickle=False)
+
+
 def store(path: Path | None, mesh: MeshData, seconds: float) -> bool:
     """Keep ``mesh`` (made in ``seconds``) at ``path`` where it is worth it; True if it was written."""
     arrays = {k: getattr(mesh, k) for k in _FIELDS if getattr(mesh, k) is not None}
@@ -115,7 +125,7 @@ def store(path: Path | None, mesh: MeshData, seconds: float) -> bool:
         path.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
-                np.savez(fh, **arrays)
+                write_arrays(fh, arrays)
     except Exception:   # noqa: BLE001  (an optimisation: an unwritable cache leaves the mesh as it was made)
         return False
     return True
