@@ -49,29 +49,33 @@ def cache_dir() -> Path | None:
 
 
 @functools.cache
-def _code_version() -> str:
+def _code_version() -> str | None:
     """A fingerprint of the code that makes the meshes, taken once per process without importing trimesh (under a
     millisecond): the name, size and modification time of trimesh's top-level modules (where its primitives are
-    made; an upgrade rewrites them), and a hash of :mod:`adsref.geometry.meshes`' source."""
+    made; an upgrade rewrites them), and a hash of :mod:`adsref.geometry.meshes`' source; None (no cache) where
+    either cannot be read."""
     spec = importlib.util.find_spec("trimesh")
     entries = []
-    if spec is not None and spec.origin:   # its top-level modules (creation, remesh, grouping, ...): os.scandir
-        with os.scandir(Path(spec.origin).parent) as it:
-            for e in it:
-                if e.name.endswith(".py"):
-                    st = e.stat()
-                    entries.append(f"{e.name}:{st.st_size}:{st.st_mtime_ns}")
+    try:
+        if spec is not None and spec.origin:   # its top-level modules (creation, remesh, grouping, ...)
+            with os.scandir(Path(spec.origin).parent) as it:
+                for e in it:
+                    if e.name.endswith(".py"):
+                        st = e.stat()
+                        entries.append(f"{e.name}:{st.st_size}:{st.st_mtime_ns}")
+        source = Path(__file__).with_name("meshes.py").read_bytes()
+    except OSError:
+        return None
     entries.sort()
-    meshes = Path(__file__).with_name("meshes.py")
-    return hashlib.sha256("\n".join(entries).encode() + meshes.read_bytes()).hexdigest()
+    return hashlib.sha256("\n".join(entries).encode() + source).hexdigest()
 
 
 def path_for(name: str, params: dict) -> Path | None:
     """Where the built-in ``name`` with ``params`` is kept (None: the cache is off)."""
-    root = cache_dir()
-    if root is None:
+    root, code = cache_dir(), _code_version()
+    if root is None or code is None:
         return None
-    key = repr((name, sorted((k, repr(v)) for k, v in params.items()), _code_version()))
+    key = repr((name, sorted((k, repr(v)) for k, v in params.items()), code))
     return root / f"{name}-{hashlib.sha256(key.encode()).hexdigest()[:24]}.npys"
 
 
