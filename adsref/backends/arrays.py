@@ -182,12 +182,10 @@ class DrjitArrays:
     def const(self, value, like=None):
         """An opaque scalar of ``like``'s type (float32 by default): a kernel parameter, not a literal.  A drjit
         array (a parameter :mod:`adsref.fitting` differentiates) is handed on, in ``like``'s precision."""
-        t = type(like) if like is not None and not isinstance(like, (int, float)) else self.L.Float
-        if t not in (self.L.Float, self.L.Float64):
-            t = self.L.Float
-        if not _host_number(value):
-            return value if type(value) is t else t(value)
-        return self.dr.opaque(t, float(value))
+        t = self.L.Float64 if type(like) is self.L.Float64 else self.L.Float
+        if isinstance(value, (int, float, np.number)):
+            return self.dr.opaque(t, float(value))
+        return value if type(value) is t else t(value)
 
     def cos(self, x):
         """``cos`` of a scene value: numpy's on a host number (the constant numpy's shader computes), drjit's on

@@ -51,13 +51,21 @@ def look_at(position, target, up) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     eye = np.asarray(position, dtype=np.float64)
     f = np.asarray(target, dtype=np.float64) - eye
     f /= np.linalg.norm(f)
-    s = np.cross(f, np.asarray(up, dtype=np.float64))
+    s = _cross(f, np.asarray(up, dtype=np.float64))
     s /= np.linalg.norm(s)
-    u = np.cross(s, f)
+    u = _cross(s, f)
     view = np.eye(4)
     view[0, :3], view[1, :3], view[2, :3] = s, u, -f
     view[:3, 3] = -view[:3, :3] @ eye
     return view, s, u, f
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two 3-vectors, each component ``a_i b_j - a_j b_i`` rounded as ``np.cross`` rounds it (a product
+    each, then the difference), without its ~0.1 ms of array set-up on every render."""
+    a0, a1, a2 = (float(c) for c in a)
+    b0, b1, b2 = (float(c) for c in b)
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def clip_range(cam: Camera, eye: np.ndarray, forward: np.ndarray, bounds: tuple[np.ndarray, float] | None):

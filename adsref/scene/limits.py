@@ -74,35 +74,55 @@ def parse_bytes(value) -> int:
 
 
 def available_memory() -> int:
-    """Bytes this process can still get: min(MemAvailable, cgroup memory.max - memory.current, RLIMIT_AS - VmSize)."""
+    """Bytes this process can still get: min(MemAvailable, cgroup memory.max - memory.current, RLIMIT_AS - VmSize).
+
+    Read on every render (the budget is checked before any allocation), so each file is read in one binary read and
+    ``/proc/self/status`` only where an address-space limit is set."""
     limits = []
-    meminfo = _read_kib("/proc/meminfo", "MemAvailable:")
+    meminfo = _read_kib("/proc/meminfo", b"MemAvailable:")
     if meminfo is not None:
         limits.append(meminfo)
-    try:
-        cg_max = Path("/sys/fs/cgroup/memory.max").read_text().strip()
-        if cg_max != "max":
-            limits.append(int(cg_max) - int(Path("/sys/fs/cgroup/memory.current").read_text()))
-    except (OSError, ValueError):
-        pass
+    cg_max = _read_bytes("/sys/fs/cgroup/memory.max")
+    if cg_max is not None and cg_max.strip() != b"max":
+        current = _read_bytes("/sys/fs/cgroup/memory.current")
+        try:
+            limits.append(int(cg_max) - int(current))
+        except (TypeError, ValueError):
+            pass
     soft, _ = resource.getrlimit(resource.RLIMIT_AS)
-    vm_size = _read_kib("/proc/self/status", "VmSize:")
-    if soft != resource.RLIM_INFINITY and vm_size is not None:
-        limits.append(soft - vm_size)
+    if soft != resource.RLIM_INFINITY:
+        vm_size = _read_kib("/proc/self/status", b"VmSize:")
+        if vm_size is not None:
+            limits.append(soft - vm_size)
     if not limits:   # not Linux: the physical memory
         limits.append(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
     return max(0, min(limits))
 
 
-def _read_kib(path: str, key: str) -> int | None:
+def _read_bytes(path: str) -> bytes | None:
     try:
-        with open(path) as fh:
-            for line in fh:
-                if line.startswith(key):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return None
+        with open(path, "rb") as fh:
+            return fh.read()
+    except OSError:
+        return None
+
+
+def _read_kib(path: str, key: bytes) -> int | None:
+    """The value in kB of the line ``key`` of a ``/proc`` file (``MemAvailable:   123 kB``), in bytes."""
+    text = _read_bytes(path)
+    if text is None:
+        return None
+    at = text.find(b"\n" + key)
+    if at < 0:
+        if not text.startswith(key):
+            return None
+        at = -1
+    end = text.find(b"\n", at + 1)
+    line = text[at + 1 + len(key):end if end >= 0 else len(text)]
+    try:
+        return int(line.split()[0]) * 1024
+    except (ValueError, IndexError):
+        return None
 
 
 def budget(max_memory: int | None = None) -> tuple[int, str]:
