@@ -291,3 +291,28 @@ def test_drjit_span_solver_with_no_span_at_all():
         assert all(len(a) == 0 for a in spans)
     vis, _ = rasterize_spans(tris, W, H, solver=kernel)
     assert (vis == -1).all() and (rasterize(tris, W, H) == -1).all()
+
+
+@pytest.mark.parametrize("bound", [None, 1 << 24])
+def test_drjit_floor_divide_is_numpy_floor_divide(bound):
+    """``floor_divide`` (a floating-point quotient and one correction by the exact remainder) against numpy's integer
+    ``//`` on every divisor 1..4096 (powers of two, 3, 7, image widths) and numerators across 0..2^24 - 1, the
+    extremes and the exact multiples and their neighbours included (where a rounded quotient lands on the wrong
+    side of an integer); ``bound = 2^24`` takes the float32 quotient, None the float64 one, the same integers."""
+    from adsref.backends.drjit_phong import drjit_llvm
+    from adsref.backends.drjit_raster import floor_divide
+    from conftest import require_drjit
+
+    require_drjit()
+    dr, _ = drjit_llvm()
+    import drjit.llvm as L
+
+    rng = np.random.default_rng(5)
+    den = np.repeat(np.arange(1, 4097), 64)
+    num = rng.integers(0, 1 << 24, len(den))
+    multiple = (num // den) * den
+    num = np.concatenate([num, multiple, np.maximum(multiple - 1, 0), np.minimum(multiple + 1, (1 << 24) - 1),
+                          np.full(4096, (1 << 24) - 1), np.zeros(4096, np.int64)])
+    den = np.concatenate([den, den, den, den, np.arange(1, 4097), np.arange(1, 4097)])
+    got = floor_divide(dr, L.Int32(num.astype(np.int32)), L.Int32(den.astype(np.int32)), bound)
+    np.testing.assert_array_equal(got.numpy(), num // den)

@@ -29,12 +29,19 @@ RUN_LENGTH = 4   # mean span length above which a band's spans are written as ru
 PACKED_TRIANGLES = (1 << 15) - 1   # up to this many raster triangles, the runs' sums are 32-bit (SpanKernel._runs)
 
 
-def floor_divide(dr, num, den):
+def floor_divide(dr, num, den, bound: int | None = None):
     """Exact ``floor(num / den)`` of drjit integer arrays (``den != 0``): LLVM has no vector integer division, so
-    the float64 quotient (off by at most one where ``|num| < 2^52``), then one correction by the remainder."""
+    a floating-point quotient, off by at most one, then one correction by the remainder.  The quotient is float64's
+    where ``|num| < 2^52``; given a ``bound`` with ``|num| < bound <= 2^24`` it is float32's ``num * (1 / den)``
+    (half the vector width of float64's, and no division per lane): ``num`` and ``den`` are then exact in float32
+    and the two roundings move the quotient by less than ``|num / den| 2^-23 < 2/3`` where ``den`` is not a power
+    of two (``|den| >= 3``), by nothing where it is."""
     import drjit.llvm as L
 
-    q = type(num)(dr.floor(L.Float64(num) / L.Float64(den)))
+    if bound is not None and bound <= 1 << 24:
+        q = type(num)(dr.floor(L.Float(num) * (1.0 / L.Float(den))))
+    else:
+        q = type(num)(dr.floor(L.Float64(num) / L.Float64(den)))
     r = num - q * den                         # floor: 0 <= r < den (den > 0), den < r <= 0 (den < 0)
     pos = den > 0
     low = dr.select(pos, r < 0, r > 0)

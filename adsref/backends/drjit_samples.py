@@ -62,12 +62,12 @@ class SampleKernel(ABC):
     def opaque_vec(self, v, t=None):
         return [self.opaque(x, t) for x in v]
 
-    def _row_col(self, idx, width: int):
+    def _row_col(self, idx, width: int, bound: int | None = None):
         """``(idx // width, idx % width)`` by :func:`adsref.backends.drjit_raster.floor_divide` (no vector integer
-        division in LLVM)."""
+        division in LLVM); ``bound``: every ``idx`` is below it (float32's quotient where it is at most 2^24)."""
         w = self.dr.opaque(self.L.Int32, width)
         i = self.L.Int32(idx)
-        row = floor_divide(self.dr, i, w)
+        row = floor_divide(self.dr, i, w, bound)
         return row, i - row * w
 
     # -- images ------------------------------------------------------------------------------------
@@ -152,7 +152,7 @@ class SampleKernel(ABC):
             return
         t = L.UInt32(dr.gather(L.Int32, tri_all, sel))
         idx = sel + dr.opaque(L.UInt32, first)
-        row, col = self._row_col(idx, width)
+        row, col = self._row_col(idx, width, first + dr.width(tri_all))
         values = self.values(self.samples(t, row, col))
         target = idx - dr.opaque(L.UInt32, offset)
         for buf, img in zip(images, values):   # one (r, g, b) scatter per image: pixel-interleaved, as ``out``
