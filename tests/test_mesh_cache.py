@@ -129,3 +129,67 @@ def test_default_directory_follows_xdg(monkeypatch, tmp_path):
     monkeypatch.delenv("XDG_CACHE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
     assert mesh_cache.cache_dir() == tmp_path / "home" / ".cache" / "adsref" / "meshes"
+
+
+def _objects_scene(**obj):
+    import adsref
+
+    return adsref.scene_from_dict({
+        "render": {"width": 8, "height": 8},
+        "camera": {"position": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov": 45},
+        "objects": [{"mesh": "sphere", "radius": 1.5, "subdivisions": 4, "material": {"diffuse": [0.8, 0.8, 0.8]},
+                     **obj}],
+        "lights": [{"type": "point", "position": [0, 0, 4], "color": [1, 1, 1]}]})
+
+
+@pytest.mark.parametrize("obj", [{}, {"scale": [1.0, -2.0, 0.5], "rotate": [10.0, 20.0, 30.0],
+                                      "translate": [0.5, 0.0, -1.0]}, {"normals": "area"}])
+def test_an_objects_world_shape_reads_back_as_made(cache, monkeypatch, obj):
+    """An object's world-space vertices, faces, vertex normals and face normals are kept with its mesh: a later
+    process (the memory caches cleared) reads them without trimesh or the normals code and gets the arrays the
+    cache-off build makes, bit for bit, the mirroring transform's reversed winding included."""
+    from adsref.geometry import world
+
+    scene = _objects_scene(**obj)
+    monkeypatch.setenv("ADSREF_CACHE_DIR", "off")
+    want = world.build_geometry(scene)
+    monkeypatch.setenv("ADSREF_CACHE_DIR", str(cache.parent))
+    first = world.build_geometry(scene)
+    assert len(list(cache.glob("sphere-object-*.npys"))) == 1
+    meshes._builtin_cached.cache_clear()
+    for mod, name in ((trimesh.creation, "icosphere"), (world, "face_normals"), (world, "vertex_normals")):
+        monkeypatch.setattr(mod, name, lambda *a, **k: pytest.fail("made again, not read"))
+    again = world.build_geometry(scene)
+    for got in (first, again):
+        for field in ("vertices", "faces", "normals", "face_normals"):
+            a, b = getattr(got, field), getattr(want, field)
+            assert a.dtype == b.dtype
+            np.testing.assert_array_equal(a, b)
+
+
+def test_object_shapes_are_named_by_transform_and_normals_and_checked(cache):
+    """Another transform or normals mode is another file; the mesh's own normals ("mesh") are not kept; a damaged
+    file (face normals of the wrong shape, or cut short) is made again and rewritten."""
+    from adsref.geometry import world
+
+    world.build_geometry(_objects_scene())
+    world.build_geometry(_objects_scene(translate=[1.0, 0.0, 0.0]))
+    world.build_geometry(_objects_scene(normals="angle"))
+    world.build_geometry(_objects_scene(normals="mesh"))
+    files = sorted(cache.glob("sphere-object-*.npys"))
+    assert len(files) == 3
+    good = world.build_geometry(_objects_scene())
+    path = mesh_cache.object_path("sphere", {"radius": 1.5, "subdivisions": 4},
+                                  meshes.object_matrix(_objects_scene().objects[0]), "mean")
+    assert path in files
+    for damage in ("face_normals", "truncated"):
+        if damage == "truncated":
+            path.write_bytes(path.read_bytes()[:2000])
+        else:
+            with open(path, "wb") as fh:
+                mesh_cache.write_arrays(fh, {"vertices": good.vertices, "faces": good.faces, "normals": good.normals,
+                                             "face_normals": good.face_normals[:-1]})
+        assert mesh_cache.load_object(path) is None
+        again = world.build_geometry(_objects_scene())
+        np.testing.assert_array_equal(again.face_normals, good.face_normals)
+        assert mesh_cache.load_object(path) is not None

@@ -15,6 +15,10 @@ under ``meshes/`` of the cache directory: ``$ADSREF_CACHE_DIR`` (``off`` turns t
 - A file is read without pickles and checked (its arrays, their shapes and types, the face indices in range);
   anything else is made again and the file rewritten.  Files are written under a temporary name and renamed
   into place, so processes making the same mesh at once never read half a file.
+- Beside each mesh, an object's world-space shape (:func:`object_path`): its vertices under the object's transform,
+  faces, vertex normals and face normals, as :func:`adsref.geometry.world.build_geometry` makes them (some 10 ms
+  for that icosphere in a fresh process, where the mesh itself is read in 1), named by the mesh, the transform,
+  the normals mode and the source of the geometry modules too.
 - The cache is an optimisation only: a directory that cannot be made or written leaves the mesh made as
   before, silently.  The arrays read back are the ones written, bit for bit.
 """
@@ -35,6 +39,7 @@ from adsref.scene.model import MeshData
 MIN_BUILD_SECONDS = 0.002
 MAX_BYTES = 256 << 20
 _FIELDS = ("vertices", "faces", "normals", "uv")
+_OBJECT_FIELDS = _FIELDS + ("face_normals",)
 
 
 def cache_dir() -> Path | None:
@@ -53,7 +58,8 @@ def _code_version() -> str | None:
     """A fingerprint of the code that makes the meshes, taken once per process without importing trimesh (under a
     millisecond): the name, size and modification time of trimesh's top-level modules (where its primitives are
     made; an upgrade rewrites them), and a hash of :mod:`adsref.geometry.meshes`' source; None (no cache) where
-    either cannot be read."""
+    either cannot be read (the sources of :mod:`adsref.geometry.normals` and :mod:`adsref.geometry.world` too: they
+    make the objects' world-space shapes)."""
     spec = importlib.util.find_spec("trimesh")
     entries = []
     try:
@@ -63,7 +69,8 @@ def _code_version() -> str | None:
                     if e.name.endswith(".py"):
                         st = e.stat()
                         entries.append(f"{e.name}:{st.st_size}:{st.st_mtime_ns}")
-        source = Path(__file__).with_name("meshes.py").read_bytes()
+        here = Path(__file__).parent
+        source = b"".join((here / f).read_bytes() for f in ("meshes.py", "normals.py", "world.py"))
     except OSError:
         return None
     entries.sort()
@@ -79,19 +86,65 @@ def path_for(name: str, params: dict) -> Path | None:
     return root / f"{name}-{hashlib.sha256(key.encode()).hexdigest()[:24]}.npys"
 
 
-def load(path: Path | None) -> MeshData | None:
-    """The mesh kept at ``path``, or None where there is none or the file is not one this module wrote."""
+def object_path(name: str, params: dict, matrix: np.ndarray, normals: str) -> Path | None:
+    """Where the world-space shape of an object made of the built-in ``name`` (``params``) under the model
+    ``matrix`` (4 x 4 float64, by its bytes) with vertex normals by ``normals`` is kept (None: the cache is off)."""
+    base = path_for(name, params)
+    if base is None:
+        return None
+    key = repr((base.name, np.ascontiguousarray(matrix, dtype=np.float64).tobytes().hex(), normals))
+    return base.with_name(f"{name}-object-{hashlib.sha256(key.encode()).hexdigest()[:24]}.npys")
+
+
+def load_object(path: Path | None) -> dict | None:
+    """The world-space shape kept at ``path`` (``vertices``, ``faces``, ``normals``, ``face_normals`` and ``uv``
+    where the mesh has them), or None where there is none or the file is not one :func:`store_object` wrote."""
+    arrays = _read(path, _OBJECT_FIELDS)
+    if arrays is None or not _valid({k: arrays[k] for k in _FIELDS if k in arrays}):
+        return None
+    fn = arrays.get("face_normals")
+    if fn is None or fn.dtype != np.float64 or fn.shape != arrays["faces"].shape or "normals" not in arrays:
+        return None
+    return arrays
+
+
+def store_object(path: Path | None, arrays: dict, seconds: float) -> bool:
+    """Keep an object's world-space shape ``arrays`` (made in ``seconds``, as :func:`load_object` returns them) at
+    ``path`` where it is worth it; True if it was written."""
+    return _write(path, {k: a for k, a in arrays.items() if a is not None}, seconds)
+
+
+def _read(path: Path | None, fields: tuple) -> dict | None:
     if path is None:
         return None
     try:
         with open(path, "rb") as fh:
             names = np.load(fh, allow_pickle=False)
-            if names.dtype.kind != "U" or names.ndim != 1 or len(names) > len(_FIELDS):
+            if names.dtype.kind != "U" or names.ndim != 1 or len(names) > len(fields) \
+                    or not set(map(str, names)) <= set(fields):
                 return None
-            arrays = {str(k): np.load(fh, allow_pickle=False) for k in names}
+            return {str(k): np.load(fh, allow_pickle=False) for k in names}
     except (OSError, ValueError, EOFError):
         return None
-    if not _valid(arrays):
+
+
+def _write(path: Path | None, arrays: dict, seconds: float) -> bool:
+    if path is None or seconds < MIN_BUILD_SECONDS or sum(a.nbytes for a in arrays.values()) > MAX_BYTES:
+        return False
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                write_arrays(fh, arrays)
+    except Exception:   # noqa: BLE001  (an optimisation: an unwritable cache leaves the mesh as it was made)
+        return False
+    return True
+
+
+def load(path: Path | None) -> MeshData | None:
+    """The mesh kept at ``path``, or None where there is none or the file is not one this module wrote."""
+    arrays = _read(path, _FIELDS)
+    if arrays is None or not _valid(arrays):
         return None
     return MeshData(vertices=arrays["vertices"], faces=arrays["faces"], normals=arrays.get("normals"),
                     uv=arrays.get("uv"))
@@ -120,16 +173,7 @@ def write_arrays(fh, arrays: dict) -> None:
 def store(path: Path | None, mesh: MeshData, seconds: float) -> bool:
     """Keep ``mesh`` (made in ``seconds``) at ``path`` where it is worth it; True if it was written."""
     arrays = {k: getattr(mesh, k) for k in _FIELDS if getattr(mesh, k) is not None}
-    if path is None or seconds < MIN_BUILD_SECONDS or sum(a.nbytes for a in arrays.values()) > MAX_BYTES:
-        return False
     if mesh.ka is not None or mesh.kd is not None or mesh.ks is not None or mesh.colors is not None \
             or mesh.texture is not None:
         return False   # built-ins carry none: not a mesh this cache describes
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_path(path) as tmp:
-            with open(tmp, "wb") as fh:
-                write_arrays(fh, arrays)
-    except Exception:   # noqa: BLE001  (an optimisation: an unwritable cache leaves the mesh as it was made)
-        return False
-    return True
+    return _write(path, arrays, seconds)

@@ -51,7 +51,7 @@ def plane_mesh(size: float = 2.0, subdivisions: int = 1) -> MeshData:
     return MeshData(vertices=verts, faces=faces, normals=normals, uv=uv)
 
 
-_KEPT_ON_DISK = ("sphere", "uv_sphere", "torus", "cylinder")   # trimesh's; numpy makes a plane or box faster
+KEPT_ON_DISK = ("sphere", "uv_sphere", "torus", "cylinder")   # trimesh's; numpy makes a plane or box faster
 
 
 def builtin_mesh(name: str, params: dict) -> MeshData:
@@ -62,7 +62,7 @@ def builtin_mesh(name: str, params: dict) -> MeshData:
 @functools.lru_cache(maxsize=64)
 def _builtin_cached(name: str, items: tuple) -> MeshData:
     """In memory for the process, and on disk between processes (:mod:`adsref.geometry.mesh_cache`)."""
-    kept = mesh_cache.path_for(name, dict(items)) if name in _KEPT_ON_DISK else None
+    kept = mesh_cache.path_for(name, dict(items)) if name in KEPT_ON_DISK else None
     mesh = mesh_cache.load(kept)
     if mesh is None:
         t = perf_counter()

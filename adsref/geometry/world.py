@@ -9,15 +9,18 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
+from time import perf_counter
 
 import numpy as np
 import trimesh
 
 from adsref.errors import SceneError
 from adsref.materials.textures import fit_texture, read_texture, texels_needed
-from adsref.geometry.meshes import BUILTIN_PARAMS, normal_matrix, object_matrix, object_mesh
+from adsref.geometry import mesh_cache
+from adsref.geometry.meshes import (BUILTIN_PARAMS, KEPT_ON_DISK, check_mesh_generation, normal_matrix, object_matrix,
+                                    object_mesh)
 from adsref.geometry.normals import face_normals, safe_normalize, vertex_normals
-from adsref.scene.model import Scene
+from adsref.scene.model import MeshData, Scene
 
 
 @dataclass
@@ -185,30 +188,51 @@ def _object_texture(scene: Scene, mesh, mat, key: str):
     return texture
 
 
+def _object_shape(obj, source: str, key: str):
+    """``(mesh, v, faces, n, fn)``: one object's mesh, world-space vertices, faces (front faces counter-clockwise),
+    vertex normals and face normals (None with the mesh's own normals).  A built-in trimesh makes (with computed
+    normals) is kept on disk between processes (:func:`adsref.geometry.mesh_cache.object_path`); ``mesh`` is then
+    the read-back shape, which carries the UVs (built-ins have no colours or texture)."""
+    kept = None
+    if isinstance(obj.mesh, str) and obj.mesh in KEPT_ON_DISK and obj.normals != "mesh":
+        check_mesh_generation(obj.mesh, obj.params, source, key)
+        kept = mesh_cache.object_path(obj.mesh, obj.params, object_matrix(obj), obj.normals)
+        shape = mesh_cache.load_object(kept)
+        if shape is not None:
+            mesh = MeshData(vertices=shape["vertices"], faces=shape["faces"], uv=shape.get("uv"))
+            return mesh, shape["vertices"], shape["faces"], shape["normals"], shape["face_normals"]
+    t = perf_counter()
+    mesh = object_mesh(obj, source, key)
+    M = object_matrix(obj)
+    v = world_vertices(mesh.vertices, M, source, key)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(v)):
+        raise SceneError(source, f"{key}.mesh", "face indices out of range")
+    if not (isinstance(obj.mesh, str) and obj.mesh in BUILTIN_PARAMS) and len(faces):
+        faces = _consistent_winding(mesh.vertices, faces, source, key)
+    if np.linalg.det(M[:3, :3]) < 0:
+        faces = faces[:, ::-1]  # a mirroring transform reverses winding; keep the front faces in front
+    if obj.normals == "mesh":
+        if mesh.normals is None:
+            raise SceneError(source, f"{key}.normals", "\"mesh\" asks for stored normals, but this mesh has none")
+        n, fn = safe_normalize(mesh.normals @ normal_matrix(M).T), None
+    else:
+        fn = face_normals(v, faces)
+        n = vertex_normals(v, faces, obj.normals, fn=fn)
+    if kept is not None:
+        faces = np.ascontiguousarray(faces)
+        mesh_cache.store_object(kept, {"vertices": v, "faces": faces, "normals": n, "face_normals": fn,
+                                       "uv": mesh.uv}, perf_counter() - t)
+    return mesh, v, faces, n, fn
+
+
 def build_geometry(scene: Scene) -> Geometry:
     """Transform every object to world space and merge (normals by the object's ``normals`` mode)."""
     parts = []
     offset = 0
     for o, obj in enumerate(scene.objects):
         key = f"objects[{o}]"
-        mesh = object_mesh(obj, scene.source, key)
-        M = object_matrix(obj)
-        v = world_vertices(mesh.vertices, M, scene.source, key)
-        faces = np.asarray(mesh.faces, dtype=np.int64)
-        if len(faces) and (faces.min() < 0 or faces.max() >= len(v)):
-            raise SceneError(scene.source, f"{key}.mesh", "face indices out of range")
-        if not (isinstance(obj.mesh, str) and obj.mesh in BUILTIN_PARAMS) and len(faces):
-            faces = _consistent_winding(mesh.vertices, faces, scene.source, key)
-        if np.linalg.det(M[:3, :3]) < 0:
-            faces = faces[:, ::-1]  # a mirroring transform reverses winding; keep the front faces in front
-        if obj.normals == "mesh":
-            if mesh.normals is None:
-                raise SceneError(scene.source, f"{key}.normals",
-                                 "\"mesh\" asks for stored normals, but this mesh has none")
-            n, fn = safe_normalize(mesh.normals @ normal_matrix(M).T), None
-        else:
-            fn = face_normals(v, faces)
-            n = vertex_normals(v, faces, obj.normals, fn=fn)
+        mesh, v, faces, n, fn = _object_shape(obj, scene.source, key)
         mat = obj.material
         nv = len(v)
         colours, varying = _object_colours(mesh, mat, nv)
