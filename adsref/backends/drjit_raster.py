@@ -278,16 +278,16 @@ class SpanKernel:
         """
         dr, L = self.dr, self.L
         I32, U32, U64 = L.Int32, L.UInt32, L.UInt64
-        keep = dr.compress(n > 0)
-        tk, rk, lk, nk = (dr.gather(type(x), x, keep) for x in (t, row, lo, n))
-        begin = U32((rk - dr.opaque(I32, r0)) * dr.opaque(I32, width) + lk)
-        end = begin + nk
+        live = n > 0                              # the pairs' spans, empty ones masked (no compaction pass)
+        begin = U32((row - dr.opaque(I32, r0)) * dr.opaque(I32, width) + lo)
+        end = begin + n
         S, T = (16, U32) if self.R <= PACKED_TRIANGLES else (32, U64)
-        mark = (T(1) << S) | T(tk + 1)
+        mark = (T(1) << S) | T(t + 1)
         edges = filled(dr, T, 0, n_pix)
-        local = dr.ReduceMode.Local               # not drjit's per-thread copies (runtime.filled)
-        dr.scatter_reduce(dr.ReduceOp.Add, edges, mark, begin, mode=local)
-        dr.scatter_reduce(dr.ReduceOp.Add, edges, T(0) - mark, end, end < dr.opaque(U32, n_pix), mode=local)
+        direct = dr.ReduceMode.Direct             # an atomic add a lane: not drjit's per-thread copies
+        dr.scatter_reduce(dr.ReduceOp.Add, edges, mark, begin, live, mode=direct)   # (runtime.filled)
+        dr.scatter_reduce(dr.ReduceOp.Add, edges, T(0) - mark, end, live & (end < dr.opaque(U32, n_pix)),
+                          mode=direct)
         cover = dr.cumsum(edges)                  # inclusive
         del edges                                 # its memory back to drjit's cache, for the next buffer
         count = U32(cover >> S)                   # covering spans (at least, where several)
@@ -299,11 +299,11 @@ class SpanKernel:
         if several[0] == 0:
             return vis
         upto = dr.cumsum(U32(crowded))   # crowded pixels up to each pixel, itself included
-        last = end - 1                                          # a kept span covers begin..end - 1
-        sel = dr.compress(dr.gather(U32, upto, last) - dr.gather(U32, upto, begin)
-                          + U32(U32(dr.gather(T, cover, begin) >> S) > 1) > 0)   # spans reaching a crowded pixel
+        last = end - 1                                          # a live span covers begin..end - 1
+        sel = dr.compress(live & (dr.gather(U32, upto, last, live) - dr.gather(U32, upto, begin, live)
+                                  + U32(U32(dr.gather(T, cover, begin, live) >> S) > 1) > 0))   # reaching a crowded pixel
         zbuf = filled(dr, U64, np.iinfo(np.int64).max, n_pix)
-        self._zbuffer(zbuf, *(dr.gather(type(x), x, sel) for x in (tk, rk, lk, nk)), r0, width, perspective)
+        self._zbuffer(zbuf, *(dr.gather(type(x), x, sel) for x in (t, row, lo, n)), r0, width, perspective)
         return dr.select(crowded, L.Int32(zbuf & 0xFFFFFFFF), vis)
 
 

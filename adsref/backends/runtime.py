@@ -101,7 +101,8 @@ def filled(dr, T, value, n: int):
     scatter first writes into them: about three times slower for an image.)
 
     Scatter-reductions into such per-pixel or per-texel targets pass ``mode=dr.ReduceMode.Local`` (atomics,
-    merged within a SIMD packet): drjit's ``Auto`` mode *expands* any target of at most 2^20 entries into one copy
+    merged within a SIMD packet) or, where lanes seldom meet (the runs' span ends), ``Direct`` (an atomic a lane,
+    no merging loop): drjit's ``Auto`` mode *expands* any target of at most 2^20 entries into one copy
     per thread (a memset of threads x size, then a reduction and a copy back), which suits a counter but, for a
     1024^2 band, costs about 3 ms and 8 MB of fresh memory against the few conflicts spans have."""
     out = dr.full(T, value, n) + dr.opaque(T, 0)
