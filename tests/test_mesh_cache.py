@@ -193,3 +193,33 @@ def test_object_shapes_are_named_by_transform_and_normals_and_checked(cache):
         again = world.build_geometry(_objects_scene())
         np.testing.assert_array_equal(again.face_normals, good.face_normals)
         assert mesh_cache.load_object(path) is not None
+
+
+def test_object_shapes_past_their_budget_go_least_recently_used_first(cache, monkeypatch):
+    """A sweep of transforms leaves one shape per transform: past OBJECT_BYTES (here room for two) the least
+    recently used are removed, a shape read back counting as used; the mesh itself stays."""
+    import os
+    import time
+
+    from adsref.geometry import world
+
+    def path(x):
+        scene = _objects_scene(translate=[x, 0.0, 0.0])
+        return scene, mesh_cache.object_path("sphere", {"radius": 1.5, "subdivisions": 4},
+                                             meshes.object_matrix(scene.objects[0]), "mean")
+
+    world.build_geometry(path(0.0)[0])
+    size = path(0.0)[1].stat().st_size
+    monkeypatch.setattr(mesh_cache, "OBJECT_BYTES", 2 * size + size // 2)
+    stamp = time.time() - 100
+    for i, x in enumerate((1.0, 2.0)):
+        world.build_geometry(path(x)[0])
+        os.utime(path(x)[1], (stamp + i, stamp + i))      # 1.0 older than 2.0, both older than 0.0
+    assert not path(1.0)[1].exists() and path(2.0)[1].exists() and path(0.0)[1].exists()
+    os.utime(path(0.0)[1], (stamp - 10, stamp - 10))      # 0.0 now the oldest, until it is read back
+    meshes._builtin_cached.cache_clear()
+    world.build_geometry(path(0.0)[0])                    # read: its time refreshed
+    world.build_geometry(path(3.0)[0])
+    assert path(0.0)[1].exists() and path(3.0)[1].exists() and not path(2.0)[1].exists()
+    assert len(list(cache.glob("sphere-object-*.npys"))) == 2
+    assert len([p for p in cache.glob("sphere-*.npys") if "-object-" not in p.name]) == 1

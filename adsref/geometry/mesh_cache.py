@@ -18,7 +18,8 @@ under ``meshes/`` of the cache directory: ``$ADSREF_CACHE_DIR`` (``off`` turns t
 - Beside each mesh, an object's world-space shape (:func:`object_path`): its vertices under the object's transform,
   faces, vertex normals and face normals, as :func:`adsref.geometry.world.build_geometry` makes them (some 10 ms
   for that icosphere in a fresh process, where the mesh itself is read in 1), named by the mesh, the transform,
-  the normals mode and the source of the geometry modules too.
+  the normals mode and the source of the geometry modules too.  All of them together hold at most
+  :data:`OBJECT_BYTES`: past it the least recently used go (a sweep of transforms makes one per transform).
 - The cache is an optimisation only: a directory that cannot be made or written leaves the mesh made as
   before, silently.  The arrays read back are the ones written, bit for bit.
 """
@@ -38,6 +39,7 @@ from adsref.scene.model import MeshData
 
 MIN_BUILD_SECONDS = 0.002
 MAX_BYTES = 256 << 20
+OBJECT_BYTES = 512 << 20   # all object shapes together: past it the least recently used are removed
 _FIELDS = ("vertices", "faces", "normals", "uv")
 _OBJECT_FIELDS = _FIELDS + ("face_normals",)
 
@@ -105,13 +107,41 @@ def load_object(path: Path | None) -> dict | None:
     fn = arrays.get("face_normals")
     if fn is None or fn.dtype != np.float64 or fn.shape != arrays["faces"].shape or "normals" not in arrays:
         return None
+    try:
+        os.utime(path)   # recently used: the last to go (store_object)
+    except OSError:
+        pass
     return arrays
 
 
 def store_object(path: Path | None, arrays: dict, seconds: float) -> bool:
     """Keep an object's world-space shape ``arrays`` (made in ``seconds``, as :func:`load_object` returns them) at
     ``path`` where it is worth it; True if it was written."""
-    return _write(path, {k: a for k, a in arrays.items() if a is not None}, seconds)
+    written = _write(path, {k: a for k, a in arrays.items() if a is not None}, seconds)
+    if written:
+        _trim_objects(path.parent, path)
+    return written
+
+
+def _trim_objects(root: Path, keep: Path) -> None:
+    """Remove the least recently used object shapes (by modification time: written or read) until all of them
+    hold at most :data:`OBJECT_BYTES` (a sweep of transforms would otherwise leave a file per transform)."""
+    try:
+        files = []
+        with os.scandir(root) as it:
+            for e in it:
+                if "-object-" in e.name and e.name.endswith(".npys"):
+                    st = e.stat()
+                    files.append((st.st_mtime_ns, st.st_size, Path(e.path)))
+        total = sum(size for _, size, _ in files)
+        for _, size, path in sorted(files, key=lambda f: f[0]):
+            if total <= OBJECT_BYTES:
+                break
+            if path != keep:
+                path.unlink(missing_ok=True)
+                total -= size
+    except OSError:
+        pass
 
 
 def _read(path: Path | None, fields: tuple) -> dict | None:
