@@ -223,3 +223,18 @@ def test_object_shapes_past_their_budget_go_least_recently_used_first(cache, mon
     assert path(0.0)[1].exists() and path(3.0)[1].exists() and not path(2.0)[1].exists()
     assert len(list(cache.glob("sphere-object-*.npys"))) == 2
     assert len([p for p in cache.glob("sphere-*.npys") if "-object-" not in p.name]) == 1
+
+
+def test_a_kept_shape_is_held_to_the_renderers_range_when_read(cache, monkeypatch):
+    """A world-space shape read back is checked against the coordinate range as one made is: with the range
+    lowered below the sphere's radius (1.5, translated by 0.5 in x: reach 2.0) the read is refused in one line."""
+    from adsref.errors import SceneError
+    from adsref.geometry import world
+    import adsref.scene.load as load
+
+    scene = _objects_scene(translate=[0.5, 0.0, 0.0])
+    world.build_geometry(scene)
+    assert len(list(cache.glob("sphere-object-*.npys"))) == 1
+    monkeypatch.setattr(load, "MAX_COORD", 1.9)
+    with pytest.raises(SceneError, match="must lie within 1.9 of the origin, got 2"):
+        world.build_geometry(scene)

@@ -139,10 +139,16 @@ def _consistent_winding(vertices: np.ndarray, faces: np.ndarray, source: str, ke
 def world_vertices(vertices: np.ndarray, M: np.ndarray, source: str, key: str) -> np.ndarray:
     """``v' = M v``, refused in one line where it overflows or leaves the range the renderer holds
     (:data:`adsref.scene.load.MAX_COORD`: float32 shading squares distances)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        v = vertices @ M[:3, :3].T + M[:3, 3]
+    return _within_reach(v, source, key)
+
+
+def _within_reach(v: np.ndarray, source: str, key: str) -> np.ndarray:
+    """``v``, refused where a world coordinate is beyond :data:`adsref.scene.load.MAX_COORD` (or not finite)."""
     from adsref.scene.load import MAX_COORD
 
     with np.errstate(over="ignore", invalid="ignore"):
-        v = vertices @ M[:3, :3].T + M[:3, 3]
         reach = float(np.abs(v).max(initial=0.0))
     if not reach <= MAX_COORD:
         raise SceneError(source, key, f"world coordinates (mesh x scale, rotate, translate) must lie within "
@@ -200,7 +206,8 @@ def _object_shape(obj, source: str, key: str):
         shape = mesh_cache.load_object(kept)
         if shape is not None:
             mesh = MeshData(vertices=shape["vertices"], faces=shape["faces"], uv=shape.get("uv"))
-            return mesh, shape["vertices"], shape["faces"], shape["normals"], shape["face_normals"]
+            v = _within_reach(shape["vertices"], source, key)   # the renderer's range, as when it was made
+            return mesh, v, shape["faces"], shape["normals"], shape["face_normals"]
     t = perf_counter()
     mesh = object_mesh(obj, source, key)
     M = object_matrix(obj)
