@@ -17,7 +17,10 @@ class ShadedPoints:
     """The points a visibility query is about, in the caster's frame: positions ``P`` (3, N) (any float dtype; they
     decide which points need a ray), shading normals ``n`` (3, N), and, gathered only for the points that need a
     ray, their unit geometric normals ``ng_table[:, ng_index]`` (``ng_index`` None: ``ng_table`` is (3, N)) and,
-    where ``precise`` is given, float64 positions ``precise(indices)`` for the ray origins."""
+    where ``precise`` is given, float64 positions ``precise(indices)`` for the ray origins.  ``keys`` name the
+    points for the jitter of sampled lights (:func:`adsref.shadows.visibility.jitter`): a Phong sample's index in
+    the image, so that its shadow samples do not depend on the bands and threads that render it (None: the
+    points' order, for world points queried all at once)."""
 
     P: np.ndarray
     n: np.ndarray
@@ -26,6 +29,7 @@ class ShadedPoints:
     precise: Callable[[np.ndarray], np.ndarray] | None = None
     plane_d: np.ndarray | None = None     # per ng_table column: ng . V0 of the triangle (rasterized points only)
     objects: np.ndarray | None = None     # per ng_table column: the triangle's object (rasterized points only)
+    keys: np.ndarray | None = None        # (N,) each point's sample index in the image (sampled lights' jitter)
 
     def __len__(self) -> int:
         return self.P.shape[1]
@@ -87,6 +91,7 @@ class SampleShadows:
         self.objects = geo.face_object[tris.parent] if geo.face_object is not None else None   # (R,)
         self.float64 = inputs.float64            # the Phong shader's float64 planes (None: all float32)
         self.precise = inputs.precise if inputs.precision == "auto" else None   # (R,) triangles in float64
+        self.width = frame.width                 # samples a row: a sample's index is row * width + column
 
     @classmethod
     def of(cls, ctx, inputs) -> "SampleShadows | None":
@@ -101,7 +106,8 @@ class SampleShadows:
         if self.float64 is not None:
             precise = functools.partial(self.float64.positions, frag) if self.precise is None else \
                 functools.partial(self._positions, frag, P, tri)
-        return self.caster.visibility(ShadedPoints(P, n, self.ng, tri, precise, self.plane_d, self.objects))
+        keys = frag.per_sample(frag.row.astype(np.int64) * self.width + frag.col) + frag.offset.astype(np.int64)
+        return self.caster.visibility(ShadedPoints(P, n, self.ng, tri, precise, self.plane_d, self.objects, keys))
 
     def _positions(self, frag, P: np.ndarray, tri: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """(3, M) float64 positions of the samples ``idx``: float64 on the precise triangles, float32 elsewhere."""

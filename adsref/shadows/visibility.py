@@ -38,6 +38,24 @@ from adsref.shadows.rays import OcclusionScene, offset_origins
 SAMPLE_SEED = 0x5AD0      # the rectangle's stratified jitter: a fixed seed, so renders are repeatable
 
 
+def jitter(keys: np.ndarray, S: int, stream: int) -> np.ndarray:
+    """(M, S) uniform numbers in [0, 1), a function of each point's ``keys`` (M,) (its sample's place in the image),
+    the sample ``j < S`` and ``stream`` alone: the same point gets the same jitter however the image is cut into
+    bands and threads.  Each is SplitMix64's output function (Steele, Lea and Flood, "Fast splittable pseudorandom
+    number generators", OOPSLA 2014) of the counter ``(key S + j) 4 + stream`` offset by :data:`SAMPLE_SEED`,
+    its top 53 bits as a float64."""
+    k = np.asarray(keys, dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        x = ((k[:, None] * np.uint64(S) + np.arange(S, dtype=np.uint64)) * np.uint64(4) + np.uint64(stream)
+             + np.uint64(SAMPLE_SEED)) * np.uint64(0x9E3779B97F4A7C15)
+        x ^= x >> np.uint64(30)
+        x *= np.uint64(0xBF58476D1CE4E5B9)
+        x ^= x >> np.uint64(27)
+        x *= np.uint64(0x94D049BB133111EB)
+        x ^= x >> np.uint64(31)
+    return (x >> np.uint64(11)).astype(np.float64) * 2.0 ** -53
+
+
 def unit_to_light(light: Light, P: np.ndarray) -> np.ndarray:
     """Unit vectors (3, M) float64 from points ``P`` (3, M) float64 towards ``light``: the direction of its shadow
     segment (``shadow_segment`` of :mod:`adsref.lights.types`' module: ``l`` of a directional or the lecture's area
@@ -148,18 +166,20 @@ class ShadowCaster:
         need = np.flatnonzero(front & (heights.max(axis=0) > 0))
         S = light.shadow_samples
         step = max(1, (1 << 20) // S)                                      # points per batch: <= 1M rays
-        rng = np.random.default_rng(SAMPLE_SEED)
+        keys = pts.keys if pts.keys is not None else np.arange(len(pts))
         for s in range(0, len(need), step):
             idx = need[s:s + step]
             g = pts.geometric_normals(idx)
-            vis[idx] = self._rectangle_batch(pts.positions(idx, g), n64[:, idx], g, c, e1, e2, m[:, 0], S, rng)
+            vis[idx] = self._rectangle_batch(pts.positions(idx, g), n64[:, idx], g, c, e1, e2, m[:, 0], S,
+                                             keys[idx])
         return vis
 
-    def _rectangle_batch(self, P, n, ng, c, e1, e2, m, S: int, rng) -> np.ndarray:
-        """``sum w v / sum w`` over ``S`` samples for each of M points (3, M); Latin-hypercube strata in (u, v)."""
+    def _rectangle_batch(self, P, n, ng, c, e1, e2, m, S: int, keys: np.ndarray) -> np.ndarray:
+        """``sum w v / sum w`` over ``S`` samples for each of M points (3, M); Latin-hypercube strata in (u, v),
+        jittered by :func:`jitter` of the points' ``keys``."""
         M = P.shape[1]
-        u = (np.arange(S)[None, :] + rng.random((M, S))) / S
-        v = (np.argsort(rng.random((M, S)), axis=1) + rng.random((M, S))) / S      # one stratum per row and column
+        u = (np.arange(S)[None, :] + jitter(keys, S, 0)) / S
+        v = (np.argsort(jitter(keys, S, 1), axis=1) + jitter(keys, S, 2)) / S      # one stratum per row and column
         Y = c + (u - 0.5)[..., None] * e1 + (v - 0.5)[..., None] * e2     # (M, S, 3) sample points
         to_y = Y - P.T[:, None, :]
         r2 = np.einsum("msc,msc->ms", to_y, to_y)
