@@ -207,28 +207,29 @@ def visible_form_factor(P, center, half, height):
 def test_rectangle_light_visible_share_converges():
     """A square rectangle light over the occluder: plane points in its penumbra see part of it.  adsref's
     ``V F`` (stratified samples, form-factor weights) against the visible form factor by quadrature, over the
-    362 penumbra pixels of a 17 x 48 block: the RMS relative error falls with ``shadow_samples`` faster than
-    1/sqrt(samples), as stratification promises.  Latin-hypercube strata over an edge (the occluder's shadow
-    boundary) converge as N^(-3/4): the bounds are 18 % at 16 samples and 18 % x 16^(-3/4) = 2.25 % at 256
-    (measured 14.5 % and 1.55 %; a single row of 32 pixels gave anything from 8 % to 13 % at 16, by its
-    jitter)."""
+    362 penumbra pixels of a 17 x 48 block: the RMS error of the visible share ``V`` (the colour's error over the
+    unshadowed colour ``kd c F``) falls with ``shadow_samples`` faster than 1/sqrt(samples), as stratification
+    promises: under 5 % at 16 samples, under 1 % at 256, more than 4 times less (measured 4.0 % and 0.58 %; with
+    another jitter 3.8 % and 0.68 %).  The share's error, not the colour's relative error: that one is dominated
+    by the few pixels nearly in full shadow (14-17 % at 16 samples for the same two jitters)."""
     light = {"type": "rectangle", "center": [0.0, 3.0, 0.0], "edge1": [2.0, 0, 0], "edge2": [0, 0, 2.0],
              "color": [1.0, 1.0, 1.0]}
     rows, cols = np.arange(45, 62), np.arange(40, 88)   # pixel centres -3 + (k + 0.5) / 16
-    want, share = np.zeros((len(rows), len(cols))), np.zeros((len(rows), len(cols)))
+    want, unshadowed = np.zeros((len(rows), len(cols))), np.zeros((len(rows), len(cols)))
     for a, i in enumerate(rows):
         for b, j in enumerate(cols):
             P = np.array([-HALF + (j + 0.5) / 16, 0.0, -HALF + (i + 0.5) / 16])
             vis, full = visible_form_factor(P, light["center"], 1.0, 3.0)
-            want[a, b], share[a, b] = KD * vis, vis / full
+            want[a, b], unshadowed[a, b] = KD * vis, KD * full
+    share = want / unshadowed
     pen = (share > 0.05) & (share < 0.95)
     assert pen.sum() >= 300                             # a real penumbra
     errors = {}
     for samples in (16, 256):
         sc = with_meshes(adsref.scene_from_dict(scene_dict([{**light, "shadow_samples": samples}])))
         got = adsref.render(sc).rgb[np.ix_(rows, cols)][..., 0].astype(np.float64)
-        errors[samples] = float(np.sqrt(np.mean((got[pen] / want[pen] - 1) ** 2)))
-    assert errors[16] < 0.18 and errors[256] < 0.18 * 16 ** -0.75 and errors[256] < errors[16] / 4, errors
+        errors[samples] = float(np.sqrt(np.mean(((got[pen] - want[pen]) / unshadowed[pen]) ** 2)))
+    assert errors[16] < 0.05 and errors[256] < 0.01 and errors[256] < errors[16] / 4, errors
 
 
 # -- shadow maps (shadows = "map") ----------------------------------------------------------------------------
@@ -523,20 +524,25 @@ def test_rectangle_shadows_do_not_depend_on_threads_or_bands(monkeypatch):
         np.testing.assert_array_equal(img, images[0])
 
 
-def test_jitter_is_uniform_and_a_function_of_key_sample_and_stream():
-    """``jitter``: the same keys give the same numbers in any order or grouping; streams and samples differ; the
-    numbers are uniform on [0, 1) (Kolmogorov-Smirnov against the uniform law on 200,000 values: p > 0.01), and
-    the strata they jitter, with their column permutation, keep one sample per row and column."""
+def test_jitter_is_uniform_and_a_function_of_key_and_sample():
+    """``jitter``: the same keys give the same numbers in any order or grouping; its three fields and its samples
+    differ; the numbers are uniform on [0, 1) (Kolmogorov-Smirnov against the uniform law on 200,000 values of each
+    field: p > 0.01), and the strata they jitter, with their column permutation, keep one sample per row and
+    column."""
     from scipy import stats
 
     from adsref.shadows.visibility import jitter
 
-    keys = np.arange(10_000, dtype=np.int64) * 7919 + 12
-    a = jitter(keys, 16, 0)
-    np.testing.assert_array_equal(jitter(keys[::-1], 16, 0)[::-1], a)
-    np.testing.assert_array_equal(np.concatenate([jitter(keys[:3], 16, 0), jitter(keys[3:], 16, 0)]), a)
-    assert not np.array_equal(jitter(keys, 16, 1), a) and not np.array_equal(a[:, 0], a[:, 1])
-    assert a.min() >= 0.0 and a.max() < 1.0
-    assert stats.kstest(jitter(keys[:12_500], 16, 2).ravel(), "uniform").pvalue > 0.01
-    perm = np.argsort(jitter(keys, 16, 1), axis=1)
+    keys = np.arange(12_500, dtype=np.int64) * 7919 + 12
+    fields = jitter(keys, 16)
+    for got, want in zip(jitter(keys[::-1], 16), fields):
+        np.testing.assert_array_equal(got[::-1], want)
+    for got, want in zip((np.concatenate(p) for p in zip(jitter(keys[:3], 16), jitter(keys[3:], 16))), fields):
+        np.testing.assert_array_equal(got, want)
+    a, b, c = fields
+    assert not np.array_equal(a, b) and not np.array_equal(b, c) and not np.array_equal(a[:, 0], a[:, 1])
+    for f in fields:
+        assert f.min() >= 0.0 and f.max() < 1.0
+        assert stats.kstest(f.ravel(), "uniform").pvalue > 0.01
+    perm = np.argsort(b, axis=1)
     np.testing.assert_array_equal(np.sort(perm, axis=1), np.broadcast_to(np.arange(16), perm.shape))

@@ -38,22 +38,23 @@ from adsref.shadows.rays import OcclusionScene, offset_origins
 SAMPLE_SEED = 0x5AD0      # the rectangle's stratified jitter: a fixed seed, so renders are repeatable
 
 
-def jitter(keys: np.ndarray, S: int, stream: int) -> np.ndarray:
-    """(M, S) uniform numbers in [0, 1), a function of each point's ``keys`` (M,) (its sample's place in the image),
-    the sample ``j < S`` and ``stream`` alone: the same point gets the same jitter however the image is cut into
-    bands and threads.  Each is SplitMix64's output function (Steele, Lea and Flood, "Fast splittable pseudorandom
-    number generators", OOPSLA 2014) of the counter ``(key S + j) 4 + stream`` offset by :data:`SAMPLE_SEED`,
-    its top 53 bits as a float64."""
+def jitter(keys: np.ndarray, S: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Three (M, S) arrays of uniform numbers in [0, 1) on a grid of 2^-21, a function of each point's ``keys``
+    (M,) (its sample's place in the image) and the sample ``j < S`` alone: the same point gets the same jitter
+    however the image is cut into bands and threads.  One hash a sample, SplitMix64's output function (Steele,
+    Lea and Flood, "Fast splittable pseudorandom number generators", OOPSLA 2014) of the counter ``key S + j``
+    offset by :data:`SAMPLE_SEED`; its three 21-bit fields are the three numbers."""
     k = np.asarray(keys, dtype=np.uint64)
     with np.errstate(over="ignore"):
-        x = ((k[:, None] * np.uint64(S) + np.arange(S, dtype=np.uint64)) * np.uint64(4) + np.uint64(stream)
-             + np.uint64(SAMPLE_SEED)) * np.uint64(0x9E3779B97F4A7C15)
+        x = (k * np.uint64(S) + np.uint64(SAMPLE_SEED))[:, None] + np.arange(S, dtype=np.uint64)
+        x *= np.uint64(0x9E3779B97F4A7C15)
         x ^= x >> np.uint64(30)
         x *= np.uint64(0xBF58476D1CE4E5B9)
         x ^= x >> np.uint64(27)
         x *= np.uint64(0x94D049BB133111EB)
         x ^= x >> np.uint64(31)
-    return (x >> np.uint64(11)).astype(np.float64) * 2.0 ** -53
+    field = np.uint64((1 << 21) - 1)
+    return tuple(((x >> np.uint64(shift)) & field).astype(np.float64) * 2.0 ** -21 for shift in (43, 22, 1))
 
 
 def unit_to_light(light: Light, P: np.ndarray) -> np.ndarray:
@@ -178,8 +179,9 @@ class ShadowCaster:
         """``sum w v / sum w`` over ``S`` samples for each of M points (3, M); Latin-hypercube strata in (u, v),
         jittered by :func:`jitter` of the points' ``keys``."""
         M = P.shape[1]
-        u = (np.arange(S)[None, :] + jitter(keys, S, 0)) / S
-        v = (np.argsort(jitter(keys, S, 1), axis=1) + jitter(keys, S, 2)) / S      # one stratum per row and column
+        ju, order, jv = jitter(keys, S)
+        u = (np.arange(S)[None, :] + ju) / S
+        v = (np.argsort(order, axis=1) + jv) / S                          # one stratum per row and column
         Y = c + (u - 0.5)[..., None] * e1 + (v - 0.5)[..., None] * e2     # (M, S, 3) sample points
         to_y = Y - P.T[:, None, :]
         r2 = np.einsum("msc,msc->ms", to_y, to_y)
