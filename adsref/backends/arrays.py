@@ -183,7 +183,7 @@ class DrjitArrays:
         """An opaque scalar of ``like``'s type (float32 by default): a kernel parameter, not a literal.  A drjit
         array (a parameter :mod:`adsref.fitting` differentiates) is handed on, in ``like``'s precision."""
         t = self.L.Float64 if type(like) is self.L.Float64 else self.L.Float
-        if isinstance(value, (int, float, np.number)):
+        if _host_number(value):
             return self.dr.opaque(t, float(value))
         return value if type(value) is t else t(value)
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 import os
 import re
 import resource
-from pathlib import Path
 
 from adsref.errors import SceneError
 
@@ -109,20 +108,13 @@ def _read_bytes(path: str) -> bytes | None:
 
 def _read_kib(path: str, key: bytes) -> int | None:
     """The value in kB of the line ``key`` of a ``/proc`` file (``MemAvailable:   123 kB``), in bytes."""
-    text = _read_bytes(path)
-    if text is None:
-        return None
-    at = text.find(b"\n" + key)
-    if at < 0:
-        if not text.startswith(key):
-            return None
-        at = -1
-    end = text.find(b"\n", at + 1)
-    line = text[at + 1 + len(key):end if end >= 0 else len(text)]
-    try:
-        return int(line.split()[0]) * 1024
-    except (ValueError, IndexError):
-        return None
+    for line in (_read_bytes(path) or b"").splitlines():
+        if line.startswith(key):
+            try:
+                return int(line.split()[1]) * 1024
+            except (ValueError, IndexError):
+                return None
+    return None
 
 
 def budget(max_memory: int | None = None) -> tuple[int, str]:
