@@ -194,6 +194,49 @@ def test_degenerate_vertex_normals_fall_back_to_the_face_normal():
     _assert_agree(ref, got)
 
 
+def _kernel_fallbacks(monkeypatch, scene, forced: bool | None = None):
+    """``(image, fallback)``: the drjit render of ``scene`` and whether its Phong kernel recorded the face-normal
+    fallback (``forced``: that answer instead of the bound's)."""
+    from adsref.backends.drjit_phong import PhongKernel
+
+    seen = []
+    bound = PhongKernel._normals_can_cancel
+
+    def spy(self, inputs):
+        answer = bound(self, inputs) if forced is None else forced
+        seen.append(self)
+        return answer
+
+    monkeypatch.setattr(PhongKernel, "_normals_can_cancel", spy)
+    res = adsref.render(scene, backend="drjit")
+    return res, [k.normals_cancel for k in seen]
+
+
+def test_the_kernel_leaves_out_the_fallback_only_where_normals_cannot_cancel(monkeypatch):
+    """A smooth sphere (under one triangle per 16 samples, where the bound is taken): no triangle's normals can
+    cancel (adsref.shaders.surface.normals_can_cancel), the kernel has no fallback, and its image is the one with
+    the fallback recorded, bit for bit (no lane took it).  The triangles with opposite vertex normals of the test
+    above: the fallback is recorded."""
+    require_drjit()
+    scene = adsref.scene_from_dict({**BASE, "render": {"width": 320, "height": 240}, "objects": [
+        {**SPHERE, "subdivisions": 4}]})
+    lean, used = _kernel_fallbacks(monkeypatch, scene)
+    full, forced = _kernel_fallbacks(monkeypatch, scene, forced=True)
+    assert used == [False] and forced == [True]
+    for name in ("rgb", "coverage", "object_id"):
+        np.testing.assert_array_equal(getattr(lean, name), getattr(full, name))
+    for name in ("ambient", "diffuse", "specular"):
+        np.testing.assert_array_equal(lean.layers[name], full.layers[name])
+    verts = np.array([[-1.0, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]])
+    normals = np.array([[0.0, 1, 0], [0, 1, 0], [0, -1, 0], [0, 1, 0]])
+    mesh = MeshData(vertices=verts, faces=np.array([[0, 2, 1], [0, 3, 2]]), normals=normals)
+    base = adsref.scene_from_dict({**BASE, "objects": []})
+    obj = adsref.SceneObject(mesh=mesh, normals="mesh", material=adsref.Material(specular=(0.5, 0.5, 0.5)))
+    _, used = _kernel_fallbacks(monkeypatch, adsref.Scene(render=base.render, camera=base.camera,
+                                                          ambient=base.ambient, objects=(obj,), lights=base.lights))
+    assert used == [True]
+
+
 def test_shininess_zero_and_overflow_are_handled_alike():
     """``0^0 = 1`` (full specular where lit); a light of 1e30 at 1e-5 above a pixel's surface point overflows
     float32 there (1e30 / 1e-10) and both backends clamp and warn."""

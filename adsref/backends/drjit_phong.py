@@ -47,6 +47,7 @@ from adsref.backends.drjit_samples import SampleKernel, precise_offsets, precise
 from adsref.backends.runtime import drjit_llvm, started, tell_fallback  # noqa: F401  (re-exported)
 from adsref.lights.types import kernel_exact_shadows
 from adsref.pipeline.cameras import image_plane
+from adsref.pipeline.raster import SUBPIXEL
 from adsref.shaders import surface
 from adsref.shaders.ads import shade
 
@@ -91,6 +92,7 @@ class PhongKernel(SampleKernel):
             self.normal64 = L.Float64(np.ascontiguousarray(f64.normal_table).ravel())  # (R, 3, 3 [a, b, c])
             self.face_n64 = L.Float64(np.ascontiguousarray(f64.face_normals).ravel())
             self.X0_64, self.Y0_64 = L.Float64(f64.X0), L.Float64(f64.Y0)
+        self._cancel = self._normals_can_cancel(inputs)   # launched now, read when the kernel is recorded
         self.shadows = None
         if shadows is not None:   # shadow rays generated here, traced by Embree (adsref.backends.drjit_shadows)
             from adsref.backends.drjit_shadows import KernelShadows
@@ -126,8 +128,47 @@ class PhongKernel(SampleKernel):
             planes = [[dr.gather(D, self.normal64, s.t * 9 + (3 * c + j)) for j in range(3)] for c in range(3)]
             face = lambda mask: [dr.gather(D, self.face_n64, s.t * 3 + j, mask) for j in range(3)]  # noqa: E731
             return surface.precise_normals(self.ops, planes, dx, dy, face)
-        face = lambda mask: [dr.gather(L.Float, self.face_n, s.t * 3 + j, mask) for j in range(3)]  # noqa: E731
+        face = None
+        if self.normals_cancel:
+            face = lambda mask: [dr.gather(L.Float, self.face_n, s.t * 3 + j, mask) for j in range(3)]  # noqa: E731
         return surface.normals(self.ops, self._attribute_raw(s, "normal"), s.den, self.inp.planes.perspective, face)
+
+    def _normals_can_cancel(self, inputs):
+        """Whether the float32 normals of some triangle may cancel at one of its samples
+        (:func:`adsref.shaders.surface.normals_can_cancel` over the triangles' snapped vertices, on drjit): only
+        then is the face-normal fallback recorded (its gathers cost about a tenth of the kernel on a smooth mesh).
+        Taken as True without the bound where there are more than one triangle per 16 samples (the bound would
+        cost more than the fallback) or the snapped vertices are gone.  A bool, or the count of such triangles as a drjit
+        UInt32 of one element (launched, not waited for)."""
+        dr, L = self.dr, self.L
+        planes, frame, tris = inputs.planes, inputs.ctx.frame, inputs.ctx.tris
+        R = len(planes.X0)
+        if R == 0:
+            return False
+        if 16 * R > frame.width * frame.height or getattr(tris, "Xf", None) is None or len(tris.Xf) != R:
+            return True
+        D = L.Float64
+        row = [D(v) for v in self._gather_row(self.planes, self.row_width, dr.arange(L.UInt32, R))]
+        plane = lambda k: tuple(row[3 * k + j] for j in range(3))  # noqa: E731
+        snapped = [D(L.Int64(np.ascontiguousarray(a, dtype=np.int64).ravel())) * (1.0 / SUBPIXEL)
+                   for a in (tris.Xf, tris.Yf)]
+        i = dr.arange(L.UInt32, R) * 3
+        corners = [(dr.gather(D, snapped[0], i + k), dr.gather(D, snapped[1], i + k)) for k in range(3)]
+        sl = self.slots["normal"]
+        may = surface.normals_can_cancel(self.ops, [plane(k) for k in range(sl.start, sl.stop)],
+                                         plane(self.k1 - 1) if self.perspective else None, corners,
+                                         (row[3 * self.k1], row[3 * self.k1 + 1]))
+        count = dr.zeros(L.UInt32, 1)    # counted in the bound's kernel (drjit's any() would wait for it)
+        dr.scatter_reduce(dr.ReduceOp.Add, count, 1, 0, may)
+        dr.eval(count)   # runs while the bands rasterize; :attr:`normals_cancel` reads it
+        return count
+
+    @property
+    def normals_cancel(self) -> bool:
+        """Whether the kernel records the face-normal fallback (:meth:`_normals_can_cancel`)."""
+        if not isinstance(self._cancel, bool):
+            self._cancel = int(self._cancel[0]) > 0
+        return self._cancel
 
     def _view(self, s):
         """``v = -d / |d|`` on the primary ray ``d = (sx, sy, -1)`` (:func:`adsref.shaders.surface.view_vectors`)."""

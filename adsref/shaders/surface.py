@@ -55,14 +55,56 @@ def plane_value(plane, dx, dy):
 def normals(ops, m, den, perspective: bool, face_normal):
     """Unit shading normals from the interpolated planes ``m`` (three components; ``m / w`` with perspective)
     and the denominator ``den`` (``1/w``): ``m / |m|``, or ``face_normal(mask)`` (the triangle's own normal at
-    the masked lanes) where ``|m|^2 <= (1e-6 den)^2`` (perspective) or ``<= 1e-12``."""
+    the masked lanes) where ``|m|^2 <= (1e-6 den)^2`` (perspective) or ``<= 1e-12``.  ``face_normal`` None:
+    no sample's normals can cancel (:func:`normals_can_cancel` said so), ``m / |m|`` everywhere."""
     n, n2, _ = normalize(ops, m)
+    if face_normal is None:
+        return ops.vector(n)
     if perspective:
         limit = CANCEL_FLOAT32 * den
         cancel = n2 <= limit * limit
     else:
         cancel = n2 <= 1e-12                    # CANCEL_FLOAT32 squared
     return ops.vector(ops.replace_lanes(cancel, n, face_normal))
+
+
+def normals_can_cancel(ops, planes, den_plane, corners, origin):
+    """Per triangle, whether :func:`normals` may take the face normal at one of its samples (float64 arithmetic).
+
+    ``planes``: the three float32 normal planes ``(a, b, c)`` of :func:`normals`' ``m``; ``den_plane``: the
+    denominator's (perspective), None orthographic; ``corners``: points ``(x, y)`` (image samples) whose convex
+    hull holds the triangle's sample centres (its snapped vertices); ``origin``: the planes' ``(X0, Y0)``.  An
+    array each.
+
+    ``m`` is affine in the sample's position, so over that hull it takes the values of the hull of its values
+    ``m_k`` at the corners, and for ``u = sum_k m_k`` every sample has ``|m| >= min_k u.m_k / |u|``.  A float32
+    evaluation ``a dx + b dy + c`` is off by at most ``2^-20 (|a| |dx| + |b| |dy| + |c|)`` per component (four
+    roundings, each 2^-24 of those terms, with room), and so is ``den``.  False (no fallback needed) where that
+    bound stays above twice the cancel limit (``2e-6 |den|``, ``2e-6`` orthographic); True where it may not, and
+    where anything is not finite.
+    """
+    X0, Y0 = origin
+    offsets = [(x - X0, y - Y0) for x, y in corners]
+    values = [tuple(plane_value(p, dx, dy) for p in planes) for dx, dy in offsets]
+    u = tuple(sum(v[c] for v in values[1:]) + values[0][c] for c in range(3))
+    length = ops.sqrt(dot(u, u))
+    low = dot(u, values[0])
+    for v in values[1:]:
+        low = ops.minimum(low, dot(u, v))
+    low = low / ops.select(length > 0, length, 1.0)
+    reach_x, reach_y = ops.abs(offsets[0][0]), ops.abs(offsets[0][1])
+    for dx, dy in offsets[1:]:
+        reach_x, reach_y = ops.maximum(reach_x, ops.abs(dx)), ops.maximum(reach_y, ops.abs(dy))
+    slack = lambda p: (ops.abs(p[0]) * reach_x + ops.abs(p[1]) * reach_y + ops.abs(p[2])) * 2.0 ** -20  # noqa: E731
+    err = slack(planes[0]) + slack(planes[1]) + slack(planes[2])
+    if den_plane is None:
+        limit = 2.0 * CANCEL_FLOAT32
+    else:
+        den = ops.abs(plane_value(den_plane, *offsets[0]))      # |den| is largest at a corner
+        for dx, dy in offsets[1:]:
+            den = ops.maximum(den, ops.abs(plane_value(den_plane, dx, dy)))
+        limit = 2.0 * CANCEL_FLOAT32 * (den + slack(den_plane))
+    return ~((length > 0) & (low - err > limit))
 
 
 def precise_normals(ops, planes, dx, dy, face_normal):
