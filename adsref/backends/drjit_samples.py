@@ -145,9 +145,8 @@ class SampleKernel(ABC):
         """Record the shading of the covered samples of ``vis`` (``dr.compress``) and their scatter."""
         dr, L = self.dr, self.L
         tri_all = device_ints(dr, L, vis)
-        if self._maps is not None:
-            self._maps.write(tri_all, first)
-        sel = dr.compress(tri_all >= 0)                          # the covered samples
+        covered = self._maps.write(tri_all, first) if self._maps is not None else None
+        sel = dr.compress(tri_all >= 0 if covered is None else covered)     # the covered samples
         if dr.width(sel) == 0:
             return
         t = L.UInt32(dr.gather(L.Int32, tri_all, sel))
@@ -270,14 +269,20 @@ class FilmMaps:
         self.dr, self.L, self.count, self.dtype = dr, L, count, dtype
         self.obj_of = None if obj_of is None else L.Int32(obj_of.astype(np.int32))
         self.vis = None             # the image's visibility buffer (Int32), made by the first write
+        self.mask = self.coverage = None   # its covered pixels and coverage, where one launch wrote the whole image
         self._out: tuple = ()
 
-    def write(self, tri, first: int) -> None:
-        """A launch's visibility buffer ``tri`` (Int32) at pixels ``first ..``."""
+    def write(self, tri, first: int):
+        """A launch's visibility buffer ``tri`` (Int32) at pixels ``first ..``.  A launch of the whole image
+        returns the film's mask (``tri >= 0``) and makes its coverage in the same pass (the launch compresses
+        the mask; :meth:`record` takes both), else None."""
         dr, L = self.dr, self.L
         if self.vis is None and first == 0 and dr.width(tri) == self.count:   # the whole image at once
             self.vis = tri
-            return
+            self.mask = tri >= 0
+            self.coverage = dr.select(self.mask, L.Float(1.0), L.Float(0.0))
+            dr.eval(self.mask, self.coverage)          # one pass over the buffer
+            return self.mask
         if self.vis is None:
             self.vis = dr.empty(L.Int32, self.count)
             dr.eval(self.vis)
@@ -298,8 +303,11 @@ class FilmMaps:
         n = self.count
         if self.vis is None:        # no band was shaded: nothing is covered
             self.vis = dr.full(L.Int32, -1, n)
-        covered = self.vis >= 0
-        coverage = dr.select(covered, L.Float(1.0), L.Float(0.0))
+        if self.mask is None:
+            covered = self.vis >= 0
+            coverage = dr.select(covered, L.Float(1.0), L.Float(0.0))
+        else:
+            covered, coverage = self.mask, self.coverage
         if self.dtype == np.int16:   # pixels 2i and 2i + 1: low and high half
             i = dr.arange(L.UInt32, (n + 1) // 2)
             if n % 2 == 0:
