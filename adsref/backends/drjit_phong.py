@@ -138,8 +138,8 @@ class PhongKernel(SampleKernel):
         (:func:`adsref.shaders.surface.normals_can_cancel` over the triangles' snapped vertices, on drjit): only
         then is the face-normal fallback recorded (its gathers cost about a tenth of the kernel on a smooth mesh).
         Taken as True without the bound where there are more than one triangle per 16 samples (the bound would
-        cost more than the fallback) or the snapped vertices are gone.  A bool, or the count of such triangles as a drjit
-        UInt32 of one element (launched, not waited for)."""
+        cost more than the fallback) or the snapped vertices are gone.  A bool, or the count of such triangles
+        as a drjit UInt32 of one element (launched, not waited for: :attr:`normals_cancel` reads it)."""
         dr, L = self.dr, self.L
         planes, frame, tris = inputs.planes, inputs.ctx.frame, inputs.ctx.tris
         R = len(planes.X0)

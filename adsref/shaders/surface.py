@@ -86,7 +86,9 @@ def normals_can_cancel(ops, planes, den_plane, corners, origin):
     X0, Y0 = origin
     offsets = [(x - X0, y - Y0) for x, y in corners]
     values = [tuple(plane_value(p, dx, dy) for p in planes) for dx, dy in offsets]
-    u = tuple(sum(v[c] for v in values[1:]) + values[0][c] for c in range(3))
+    u = values[0]
+    for v in values[1:]:
+        u = tuple(a + b for a, b in zip(u, v))
     length = ops.sqrt(dot(u, u))
     low = dot(u, values[0])
     for v in values[1:]:
