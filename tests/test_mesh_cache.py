@@ -225,6 +225,32 @@ def test_object_shapes_past_their_budget_go_least_recently_used_first(cache, mon
     assert len([p for p in cache.glob("sphere-*.npys") if "-object-" not in p.name]) == 1
 
 
+def test_meshes_past_their_budget_go_least_recently_used_first(cache, monkeypatch):
+    """A sweep of a built-in's radius leaves one mesh per radius: past MESH_BYTES (here room for two) the least
+    recently used are removed, a mesh read back counting as used; object shapes are not counted."""
+    import os
+    import time
+
+    def path(r):
+        return mesh_cache.path_for("sphere", {"radius": r, "subdivisions": 4})
+
+    _fresh("sphere", {"radius": 1.0, "subdivisions": 4})
+    size = path(1.0).stat().st_size
+    monkeypatch.setattr(mesh_cache, "MESH_BYTES", 2 * size + size // 2)
+    (cache / "sphere-object-0000.npys").write_bytes(b"\0" * (4 * size))   # another budget's file: kept
+    stamp = time.time() - 100
+    for i, r in enumerate((2.0, 3.0)):
+        _fresh("sphere", {"radius": r, "subdivisions": 4})
+        os.utime(path(r), (stamp + i, stamp + i))          # 2.0 older than 3.0, both older than 1.0
+    assert not path(2.0).exists() and path(3.0).exists() and path(1.0).exists()
+    os.utime(path(1.0), (stamp - 10, stamp - 10))          # 1.0 now the oldest, until it is read back
+    _fresh("sphere", {"radius": 1.0, "subdivisions": 4})   # read: its time refreshed
+    _fresh("sphere", {"radius": 4.0, "subdivisions": 4})
+    assert path(1.0).exists() and path(4.0).exists() and not path(3.0).exists()
+    assert len([p for p in cache.glob("sphere-*.npys") if "-object-" not in p.name]) == 2
+    assert (cache / "sphere-object-0000.npys").exists()
+
+
 def test_a_kept_shape_is_held_to_the_renderers_range_when_read(cache, monkeypatch):
     """A world-space shape read back is checked against the coordinate range as one made is: with the range
     lowered below the sphere's radius (1.5, translated by 0.5 in x: reach 2.0) the read is refused in one line."""

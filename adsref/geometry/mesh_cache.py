@@ -18,8 +18,10 @@ under ``meshes/`` of the cache directory: ``$ADSREF_CACHE_DIR`` (``off`` turns t
 - Beside each mesh, an object's world-space shape (:func:`object_path`): its vertices under the object's transform,
   faces, vertex normals and face normals, as :func:`adsref.geometry.world.build_geometry` makes them (some 10 ms
   for that icosphere in a fresh process, where the mesh itself is read in 1), named by the mesh, the transform,
-  the normals mode and the source of the geometry modules too.  All of them together hold at most
-  :data:`OBJECT_BYTES`: past it the least recently used go (a sweep of transforms makes one per transform).
+  the normals mode and the source of the geometry modules too.
+- All meshes together hold at most :data:`MESH_BYTES`, all object shapes :data:`OBJECT_BYTES`: past that the
+  least recently used (written or read) go, so a sweep of a built-in's parameters or of an object's transform,
+  which makes one file per value, never fills the disk.
 - The cache is an optimisation only: a directory that cannot be made or written leaves the mesh made as
   before, silently.  The arrays read back are the ones written, bit for bit.
 """
@@ -39,7 +41,8 @@ from adsref.scene.model import MeshData
 
 MIN_BUILD_SECONDS = 0.002
 MAX_BYTES = 256 << 20
-OBJECT_BYTES = 512 << 20   # all object shapes together: past it the least recently used are removed
+MESH_BYTES = 1 << 30       # all meshes together: past it the least recently used are removed
+OBJECT_BYTES = 512 << 20   # all object shapes together, likewise
 _FIELDS = ("vertices", "faces", "normals", "uv")
 _OBJECT_FIELDS = _FIELDS + ("face_normals",)
 
@@ -107,10 +110,7 @@ def load_object(path: Path | None) -> dict | None:
     fn = arrays.get("face_normals")
     if fn is None or fn.dtype != np.float64 or fn.shape != arrays["faces"].shape or "normals" not in arrays:
         return None
-    try:
-        os.utime(path)   # recently used: the last to go (store_object)
-    except OSError:
-        pass
+    _touch(path)
     return arrays
 
 
@@ -119,23 +119,33 @@ def store_object(path: Path | None, arrays: dict, seconds: float) -> bool:
     ``path`` where it is worth it; True if it was written."""
     written = _write(path, {k: a for k, a in arrays.items() if a is not None}, seconds)
     if written:
-        _trim_objects(path.parent, path)
+        _trim(path.parent, path, objects=True)
     return written
 
 
-def _trim_objects(root: Path, keep: Path) -> None:
-    """Remove the least recently used object shapes (by modification time: written or read) until all of them
-    hold at most :data:`OBJECT_BYTES` (a sweep of transforms would otherwise leave a file per transform)."""
+def _touch(path: Path) -> None:
+    """Mark a file read back as recently used: the last to go (:func:`_trim`)."""
+    try:
+        os.utime(path)
+    except OSError:
+        pass
+
+
+def _trim(root: Path, keep: Path, objects: bool) -> None:
+    """Remove the least recently used object shapes (``objects``) or meshes (by modification time: written or
+    read) until all of them hold at most :data:`OBJECT_BYTES` or :data:`MESH_BYTES` (a sweep of transforms, or
+    of a built-in's parameters, would otherwise leave a file per value)."""
+    budget = OBJECT_BYTES if objects else MESH_BYTES
     try:
         files = []
         with os.scandir(root) as it:
             for e in it:
-                if "-object-" in e.name and e.name.endswith(".npys"):
+                if e.name.endswith(".npys") and ("-object-" in e.name) == objects:
                     st = e.stat()
                     files.append((st.st_mtime_ns, st.st_size, Path(e.path)))
         total = sum(size for _, size, _ in files)
         for _, size, path in sorted(files, key=lambda f: f[0]):
-            if total <= OBJECT_BYTES:
+            if total <= budget:
                 break
             if path != keep:
                 path.unlink(missing_ok=True)
@@ -176,6 +186,7 @@ def load(path: Path | None) -> MeshData | None:
     arrays = _read(path, _FIELDS)
     if arrays is None or not _valid(arrays):
         return None
+    _touch(path)
     return MeshData(vertices=arrays["vertices"], faces=arrays["faces"], normals=arrays.get("normals"),
                     uv=arrays.get("uv"))
 
@@ -206,4 +217,7 @@ def store(path: Path | None, mesh: MeshData, seconds: float) -> bool:
     if mesh.ka is not None or mesh.kd is not None or mesh.ks is not None or mesh.colors is not None \
             or mesh.texture is not None:
         return False   # built-ins carry none: not a mesh this cache describes
-    return _write(path, arrays, seconds)
+    written = _write(path, arrays, seconds)
+    if written:
+        _trim(path.parent, path, objects=False)
+    return written
