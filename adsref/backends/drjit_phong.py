@@ -147,13 +147,12 @@ class PhongKernel(SampleKernel):
             return False
         if 16 * R > frame.width * frame.height or getattr(tris, "Xf", None) is None or len(tris.Xf) != R:
             return True
-        D = L.Float64
-        row = [D(v) for v in self._gather_row(self.planes, self.row_width, dr.arange(L.UInt32, R))]
+        D, r = L.Float64, dr.arange(L.UInt32, R)
+        row = [D(v) for v in self._gather_row(self.planes, self.row_width, r)]
         plane = lambda k: tuple(row[3 * k + j] for j in range(3))  # noqa: E731
         snapped = [D(L.Int64(np.ascontiguousarray(a, dtype=np.int64).ravel())) * (1.0 / SUBPIXEL)
                    for a in (tris.Xf, tris.Yf)]
-        i = dr.arange(L.UInt32, R) * 3
-        corners = [(dr.gather(D, snapped[0], i + k), dr.gather(D, snapped[1], i + k)) for k in range(3)]
+        corners = [(dr.gather(D, snapped[0], 3 * r + k), dr.gather(D, snapped[1], 3 * r + k)) for k in range(3)]
         sl = self.slots["normal"]
         may = surface.normals_can_cancel(self.ops, [plane(k) for k in range(sl.start, sl.stop)],
                                          plane(self.k1 - 1) if self.perspective else None, corners,
