@@ -117,10 +117,7 @@ def load_object(path: Path | None) -> dict | None:
 def store_object(path: Path | None, arrays: dict, seconds: float) -> bool:
     """Keep an object's world-space shape ``arrays`` (made in ``seconds``, as :func:`load_object` returns them) at
     ``path`` where it is worth it; True if it was written."""
-    written = _write(path, {k: a for k, a in arrays.items() if a is not None}, seconds)
-    if written:
-        _trim(path.parent, path, objects=True)
-    return written
+    return _write(path, {k: a for k, a in arrays.items() if a is not None}, seconds, objects=True)
 
 
 def _touch(path: Path) -> None:
@@ -168,7 +165,9 @@ def _read(path: Path | None, fields: tuple) -> dict | None:
         return None
 
 
-def _write(path: Path | None, arrays: dict, seconds: float) -> bool:
+def _write(path: Path | None, arrays: dict, seconds: float, objects: bool) -> bool:
+    """Write ``arrays`` to ``path`` where making them took ``seconds`` or more, then keep the files of its kind
+    (object shapes or meshes) within their budget (:func:`_trim`); True if it was written."""
     if path is None or seconds < MIN_BUILD_SECONDS or sum(a.nbytes for a in arrays.values()) > MAX_BYTES:
         return False
     try:
@@ -178,6 +177,7 @@ def _write(path: Path | None, arrays: dict, seconds: float) -> bool:
                 write_arrays(fh, arrays)
     except Exception:   # noqa: BLE001  (an optimisation: an unwritable cache leaves the mesh as it was made)
         return False
+    _trim(path.parent, path, objects)
     return True
 
 
@@ -217,7 +217,4 @@ def store(path: Path | None, mesh: MeshData, seconds: float) -> bool:
     if mesh.ka is not None or mesh.kd is not None or mesh.ks is not None or mesh.colors is not None \
             or mesh.texture is not None:
         return False   # built-ins carry none: not a mesh this cache describes
-    written = _write(path, arrays, seconds)
-    if written:
-        _trim(path.parent, path, objects=False)
-    return written
+    return _write(path, arrays, seconds, objects=False)
