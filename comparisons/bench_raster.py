@@ -18,7 +18,8 @@ Each case is rendered by adsref and by llvmpipe
 (same camera, mesh, light and material) in the same run; the printed ratio is
 adsref time / llvmpipe time (medians of the repeats, the two renderers' frames
 alternating so both meet the same machine load; llvmpipe includes the read-back
-of the float framebuffer, as adsref returns an array).  adsref's Phong pass runs
+of the float framebuffer, as adsref returns an array); ``--targets`` also prints ``paired``, the median of
+the ratios of each adsref frame to the llvmpipe frame right after it (:func:`paired_ratio`).  adsref's Phong pass runs
 on the backend ``auto`` picks (the drjit kernel where LLVM 16+ is found; set
 ADSREF_BACKEND=numpy for the numpy reference).  Peak memory
 of a 4096^2 render of the 1M-triangle mesh is measured in a child process
@@ -203,7 +204,15 @@ def run_case(scene: Scene, repeats: int, peer_size: int | None = None, layers_to
         if peer_size is None:
             row["agree"] = agreement(frames.last.rgb, img, frames.last.mask)
     row["ratio"] = row["adsref"] / row["llvmpipe"]
+    row["paired"] = paired_ratio(frames.times, peer[1]["times_s"]) if peer is not None else float("nan")
     return row
+
+
+def paired_ratio(ours: list[float], peers: list[float]) -> float:
+    """The median of the ratios of adsref's frame to the llvmpipe frame drawn right after it: the frames alternate,
+    so each pair ran at nearly the same moment, and a drift in this machine's speed during the run (which moves
+    both medians, not always together) cancels within each pair."""
+    return statistics.median(a / b for a, b in zip(ours, peers, strict=True))
 
 
 def print_cases(cases, repeats: int) -> str:
@@ -304,13 +313,14 @@ def targets(repeats: int, sphere_only: bool = False) -> None:
     # the default backend's steady state: "auto" shades a process's first small renders with numpy until the
     # savings forgone pay drjit's start-up; starting drjit first skips that detour (measured below on its own)
     adsref.render(sphere_scene(16), layers=False, backend=os.environ.get("ADSREF_BACKEND") or "drjit")
-    print(f"{'case':<56}{'adsref ms':>10}{'llvmpipe ms':>12}{'ratio':>7}  target")
+    print(f"{'case':<56}{'adsref ms':>10}{'llvmpipe ms':>12}{'ratio':>7}{'paired':>8}  target")
     rows = [("sphere 20480 tris 1024^2, steady", sphere_scene(1024), None, "<= 0.8"),
             (f"mesh {len(million_mesh(9).faces)} tris 1024^2", sphere_scene(1024, mesh=million_mesh(9)), None,
              "<= 1.3")]
     for name, scene, _, goal in rows[:1] if sphere_only else rows:
         row = run_case(scene, repeats, layers_too=False)
-        print(f"{name:<56}{row['adsref'] * 1e3:>10.1f}{row['llvmpipe'] * 1e3:>12.1f}{row['ratio']:>7.2f}  {goal}",
+        print(f"{name:<56}{row['adsref'] * 1e3:>10.1f}{row['llvmpipe'] * 1e3:>12.1f}{row['ratio']:>7.2f}"
+              f"{row['paired']:>8.2f}  {goal}",
               flush=True)
     if sphere_only:   # the first row alone, with its stages (one render's): a short run for before/after checks
         print("stages " + " ".join(f"{k}={v * 1e3:.1f}" for k, v in row["stages"].items() if k != "total"))
@@ -321,12 +331,14 @@ def targets(repeats: int, sphere_only: bool = False) -> None:
         frames = AdsrefFrames(scene, layers=False)
         peers = {}
         for label, resolve in (("fair: resolved on llvmpipe, 1024^2 read", k), ("read-back of the large image", 1)):
+            ours = len(frames.times)        # adsref's frames from here on alternate with this peer's
             peer, _ = time_llvmpipe(scene, repeats, interleave=frames, size=1024 * k, resolve=resolve)
-            peers[label] = peer[1]["median_s"] if peer is not None else float("nan")
-        for label, peer_s in peers.items():
+            peers[label] = ((peer[1]["median_s"], paired_ratio(frames.times[ours:], peer[1]["times_s"]))
+                            if peer is not None else (float("nan"), float("nan")))
+        for label, (peer_s, paired) in peers.items():
             name = f"ssaa {k} vs {1024 * k}^2, {label}"
             print(f"{name:<56}{frames.median() * 1e3:>10.1f}{peer_s * 1e3:>12.1f}{frames.median() / peer_s:>7.2f}"
-                  f"  <= 1.0", flush=True)
+                  f"{paired:>8.2f}  <= 1.0", flush=True)
     first_render(1024, "started")   # the mesh cache on disk holds the sphere (as after any earlier run)
     for mode, label, kept in (("cold", "a fresh process", True),
                               ("started", "drjit and the render modules imported first", True),
